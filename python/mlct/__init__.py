@@ -1,0 +1,1 @@
+"""MLCT: latent consistency training for text-to-motion."""
