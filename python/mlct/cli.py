@@ -89,7 +89,9 @@ def build_parser() -> argparse.ArgumentParser:
             if e.name and (e.name == module or module.startswith(e.name + ".")):
                 continue  # that part is not built in this checkout
             raise
-        getattr(mod, fn)(sub)
+        add = getattr(mod, fn, None)
+        if add is not None:  # a module still being written may not register yet
+            add(sub)
     return parser
 
 

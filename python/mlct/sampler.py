@@ -56,14 +56,17 @@ def log_snr(s: Schedule, t: np.ndarray | float) -> np.ndarray:
 
 
 def c_skip(s: Schedule, t: np.ndarray | float) -> np.ndarray:
-    """eq. 11: eta^2 / ((10 t)^2 + eta^2); 1 at t = 0."""
-    st = s.time_scale * np.asarray(t, dtype=np.float64)
+    """eq. 11 with time counted from eps: eta^2 / ((10 (t - eps))^2 + eta^2).
+
+    The paper writes 10 t; counting from eps (as Song et al.'s consistency models do) makes
+    the boundary condition S(x, eps) = x exact instead of approximate (c_skip(eps) = 0.9984)."""
+    st = s.time_scale * (np.asarray(t, dtype=np.float64) - s.eps)
     return s.eta**2 / (st**2 + s.eta**2)
 
 
 def c_out(s: Schedule, t: np.ndarray | float) -> np.ndarray:
-    """eq. 11: 10 t / sqrt((10 t)^2 + eta^2); 0 at t = 0."""
-    st = s.time_scale * np.asarray(t, dtype=np.float64)
+    """eq. 11 with time counted from eps: 10 (t - eps) / sqrt((10 (t - eps))^2 + eta^2)."""
+    st = s.time_scale * (np.asarray(t, dtype=np.float64) - s.eps)
     return st / np.sqrt(st**2 + s.eta**2)
 
 
@@ -119,4 +122,28 @@ def sample(s: Schedule, denoise: DenoiseFn, noise: np.ndarray, nfe: int) -> Samp
         trace.times.append(t)
         trace.model_inputs.append(x)
         trace.model_outputs.append(z0)
+    return trace
+
+
+def ddim_times(s: Schedule, steps: int) -> np.ndarray:
+    """steps+1 times from T down to eps, uniform in t (MLD's DDIM uses uniform timesteps)."""
+    if not (isinstance(steps, int | np.integer) and 1 <= steps <= 1000):
+        raise ValueError(f"DDIM steps must be an integer in [1, 1000], got {steps!r}")
+    return np.linspace(s.T, s.eps, steps + 1)
+
+
+def ddim_sample(s: Schedule, eps_fn: DenoiseFn, noise: np.ndarray, steps: int) -> SampleTrace:
+    """Deterministic DDIM (eta = 0) for the latent-diffusion baseline; eps_fn(x, t) returns the
+    guided noise prediction. noise[0] is x_T. One model call per step (the caller may batch
+    conditional and unconditional inside eps_fn)."""
+    times = ddim_times(s, steps)
+    x = noise[0].astype(np.float64)
+    trace = SampleTrace(indices=list(range(steps)), times=[], model_inputs=[], model_outputs=[])
+    for t, t_next in zip(times[:-1], times[1:], strict=True):
+        eps = np.asarray(eps_fn(x.astype(np.float32), float(t)), dtype=np.float64)
+        x0 = np.clip((x - sigma(s, t) * eps) / alpha(s, t), -1.0, 1.0)
+        trace.times.append(float(t))
+        trace.model_inputs.append(x)
+        x = alpha(s, t_next) * x0 + sigma(s, t_next) * eps
+        trace.model_outputs.append(x0)
     return trace

@@ -45,12 +45,22 @@ class SkeletonLayout:
                 perm.append(self.index(name))
         return perm
 
-    def rest_pose(self, bone_lengths: np.ndarray) -> np.ndarray:
-        """(J, 3) T-pose joint positions from per-joint bone lengths (metres), pelvis at origin."""
+    def rest_pose(self, bone_lengths: np.ndarray, directions: tuple | None = None) -> np.ndarray:
+        """(J, 3) rest joint positions from per-joint bone lengths (metres), pelvis at origin;
+        directions default to the layout's raw offsets (HumanML3D's, arms hanging down)."""
+        dirs = np.asarray(directions if directions is not None else self.raw_offsets, dtype=np.float64)
         pose = np.zeros((self.num_joints, 3))
         for j in range(1, self.num_joints):
-            pose[j] = pose[self.parents[j]] + np.asarray(self.raw_offsets[j]) * bone_lengths[j]
+            pose[j] = pose[self.parents[j]] + dirs[j] * bone_lengths[j]
         return pose
+
+    def bone_lengths(self, joints: np.ndarray) -> np.ndarray:
+        """(J,) median length of each joint's bone to its parent over (T, J, 3) joints (root: 0)."""
+        out = np.zeros(self.num_joints)
+        for j, p in enumerate(self.parents):
+            if p >= 0:
+                out[j] = float(np.median(np.linalg.norm(joints[:, j] - joints[:, p], axis=-1)))
+        return out
 
 
 SMPL22 = SkeletonLayout(
@@ -72,6 +82,16 @@ SMPL22 = SkeletonLayout(
     feet_left=(7, 10),
     feet_right=(8, 11),
     feature_dim=263,
+)
+
+# A T-pose for skinning and BVH rest offsets: as the raw offsets, but arms out along +-X (the
+# character's left is +X when facing +Z), head up, toes forward.
+SMPL22_TPOSE = tuple(
+    (1, 0, 0) if name in ("l_collar", "l_shoulder", "l_elbow", "l_wrist")
+    else (-1, 0, 0) if name in ("r_collar", "r_shoulder", "r_elbow", "r_wrist")
+    else (0, 1, 0) if name == "head"
+    else off
+    for name, off in zip(SMPL22.joint_names, SMPL22.raw_offsets, strict=True)
 )
 
 # KIT-ML (Plappert et al.), as laid out by HumanML3D's paramUtil.

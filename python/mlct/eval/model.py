@@ -29,8 +29,9 @@ FRAMES_PER_MOVEMENT = 4  # two stride-2 convolutions
 @dataclass(frozen=True)
 class EvaluatorConfig:
     feature_dim: int = 263
-    movement_dim: int = 256
-    hidden_dim: int = 256
+    # 128 wide (Guo et al. use 512): an epoch over ~5k motions then costs ~20 s on one CPU thread.
+    movement_dim: int = 128
+    hidden_dim: int = 128
     # Test splits here hold hundreds of motions, not HumanML3D's 4,384; a 64-d space keeps the FID
     # covariance estimate (D x D from N samples) well conditioned, where Guo's 512-d would be singular.
     embedding_dim: int = 64

@@ -16,18 +16,18 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from mlct.data import MotionRecord
 from mlct.eval import metrics
-from mlct.eval.evaluator import Evaluator, motion_view, pad_batch
+from mlct.eval.evaluator import Evaluator, pad_batch
 from mlct.eval.model import FRAMES_PER_MOVEMENT, EvaluatorConfig, RetrievalModel, info_nce
 from mlct.eval.sentence import SentenceEmbedder
-from mlct.eval.split import EvalRecord
 from mlct.skeleton import MAX_FRAMES
 
 
 @dataclass(frozen=True)
 class TrainConfig:
-    epochs: int = 60
-    patience: int = 10  # epochs without a better val score before stopping
+    epochs: int = 15
+    patience: int = 4  # epochs without a better val score before stopping
     batch_size: int = 64
     learning_rate: float = 1e-3
     weight_decay: float = 1e-2
@@ -57,7 +57,7 @@ def random_crop(features: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     return features[start : start + length]
 
 
-def caption_vectors(records: list[EvalRecord], sentences: SentenceEmbedder) -> list[np.ndarray]:
+def caption_vectors(records: list[MotionRecord], sentences: SentenceEmbedder) -> list[np.ndarray]:
     """Per record, (captions, 384) frozen sentence embeddings."""
     flat = [c for r in records for c in r.captions]
     vectors = sentences.embed(flat, progress=True)
@@ -69,7 +69,7 @@ def caption_vectors(records: list[EvalRecord], sentences: SentenceEmbedder) -> l
 
 
 def validation_r_precision(
-    evaluator: Evaluator, records: list[EvalRecord], vectors: list[np.ndarray], config: TrainConfig
+    evaluator: Evaluator, records: list[MotionRecord], vectors: list[np.ndarray], config: TrainConfig
 ) -> np.ndarray:
     """Top-1..3 R-precision of real val pairs (a fixed caption draw), mean over shuffles."""
     rng = np.random.default_rng(config.seed)
@@ -79,7 +79,16 @@ def validation_r_precision(
     return np.mean([metrics.r_precision(text, motion, rng, pool=pool) for _ in range(config.val_shuffles)], 0)
 
 
-def _batch_loss(model, evaluator, records, vectors, index, config, rng) -> torch.Tensor:
+def _batch_loss(
+    model: RetrievalModel,
+    evaluator: Evaluator,
+    records: list[MotionRecord],
+    vectors: list[np.ndarray],
+    index: np.ndarray,
+    config: TrainConfig,
+    rng: np.random.Generator,
+) -> torch.Tensor:
+    """InfoNCE of one batch: random crops of the motions against one random caption each."""
     crops = [evaluator.normalise(random_crop(records[i].features, rng)) for i in index]
     sentence = np.stack([vectors[i][rng.integers(len(vectors[i]))] for i in index])
     motion_batch, lengths = pad_batch(crops)
@@ -94,8 +103,8 @@ def _batch_loss(model, evaluator, records, vectors, index, config, rng) -> torch
 
 
 def train_evaluator(
-    train: list[EvalRecord],
-    val: list[EvalRecord],
+    train: list[MotionRecord],
+    val: list[MotionRecord],
     mean: np.ndarray,
     std: np.ndarray,
     config: TrainConfig,
@@ -111,12 +120,13 @@ def train_evaluator(
         raise ValueError(f"need at least 2 train and 2 val motions, got {len(train)} and {len(val)}")
     train_vectors = caption_vectors(train, sentences)
     val_vectors = caption_vectors(val, sentences)
-    motion_view(train[0].features)  # fail early on a malformed first record
 
     # 2. model and optimiser
     model = RetrievalModel(config.model)
     evaluator = Evaluator(model, mean, std, sentences)
-    optimiser = torch.optim.AdamW(model.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay)
+    optimiser = torch.optim.AdamW(
+        model.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay
+    )
 
     # 3. epochs with early stopping on val R-precision (mean of top-1..3)
     best_score, best_epoch, best_state, best_r = -1.0, -1, None, None

@@ -18,12 +18,21 @@ from scipy.spatial.transform import Rotation
 
 from mlct.motion_io.skeleton_fit import SkeletonFit, fit_skeleton
 
-END_SITE_FRACTION = 0.25  # a leaf's end-site bone, as a fraction of its incoming bone (Blender drops 0-length bones)
+END_SITE_FRACTION = (
+    0.25  # a leaf's end-site bone, as a fraction of its incoming bone (Blender drops 0-length bones)
+)
 MIN_END_SITE_M = 0.01
 
 
-def write_bvh(path_or_file: str | Path | TextIO, joints: np.ndarray, fps: float, joint_names: Sequence[str],
-              parents: Sequence[int], rest_pose: np.ndarray | None = None, euler_order: str = "ZXY") -> None:
+def write_bvh(
+    path_or_file: str | Path | TextIO,
+    joints: np.ndarray,
+    fps: float,
+    joint_names: Sequence[str],
+    parents: Sequence[int],
+    rest_pose: np.ndarray | None = None,
+    euler_order: str = "ZXY",
+) -> None:
     """Write a (T, J, 3) motion in metres as BVH.
 
     The hierarchy's offsets are the T-pose bone directions (rest_pose, else the skeleton in
@@ -57,7 +66,9 @@ def bvh_text(fit: SkeletonFit, joint_names: list[str], fps: float, order: str) -
     return out.getvalue()
 
 
-def _write_joint(out: io.StringIO, fit: SkeletonFit, names: list[str], j: int, depth: int, order: str) -> None:
+def _write_joint(
+    out: io.StringIO, fit: SkeletonFit, names: list[str], j: int, depth: int, order: str
+) -> None:
     pad = "  " * depth
     rotations = " ".join(f"{axis}rotation" for axis in order)
     if j == 0:

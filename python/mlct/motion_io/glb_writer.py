@@ -34,15 +34,19 @@ class _BufferBuilder:
         self.views: list[gltf.BufferView] = []
         self.accessors: list[gltf.Accessor] = []
 
-    def add(self, array: np.ndarray, accessor_type: str, target: int | None = None,
-            with_bounds: bool = False) -> int:
+    def add(
+        self, array: np.ndarray, accessor_type: str, target: int | None = None, with_bounds: bool = False
+    ) -> int:
         data = np.ascontiguousarray(array)
         component = {np.dtype(np.float32): gltf.FLOAT, np.dtype(np.uint16): gltf.UNSIGNED_SHORT}[data.dtype]
         raw = data.tobytes()
-        self.views.append(gltf.BufferView(buffer=0, byteOffset=self.offset, byteLength=len(raw), target=target))
+        self.views.append(
+            gltf.BufferView(buffer=0, byteOffset=self.offset, byteLength=len(raw), target=target)
+        )
         rows = data.reshape(data.shape[0], -1)
-        accessor = gltf.Accessor(bufferView=len(self.views) - 1, componentType=component, count=rows.shape[0],
-                                 type=accessor_type)
+        accessor = gltf.Accessor(
+            bufferView=len(self.views) - 1, componentType=component, count=rows.shape[0], type=accessor_type
+        )
         if with_bounds:  # required for POSITION and animation inputs
             accessor.min = rows.min(axis=0).tolist()
             accessor.max = rows.max(axis=0).tolist()
@@ -56,8 +60,14 @@ class _BufferBuilder:
         return b"".join(self.chunks)
 
 
-def write_glb(path: str | Path, joints: np.ndarray, fps: float, joint_names: Sequence[str],
-              parents: Sequence[int], rest_pose: np.ndarray | None = None) -> None:
+def write_glb(
+    path: str | Path,
+    joints: np.ndarray,
+    fps: float,
+    joint_names: Sequence[str],
+    parents: Sequence[int],
+    rest_pose: np.ndarray | None = None,
+) -> None:
     """Write a (T, J, 3) motion in metres as an animated, skinned GLB file."""
     if not (isinstance(fps, int | float) and np.isfinite(fps) and fps > 0):
         raise ValueError(f"fps must be a positive number, got {fps!r}")
@@ -75,8 +85,11 @@ def build_gltf(fit: SkeletonFit, joint_names: list[str], fps: float) -> gltf.GLT
     nodes = []
     for j in range(num_joints):
         translation = fit.root_positions[0] if j == 0 else fit.offsets[j]
-        nodes.append(gltf.Node(name=joint_names[j], translation=[float(v) for v in translation],
-                               children=fit.children(j)))
+        nodes.append(
+            gltf.Node(
+                name=joint_names[j], translation=[float(v) for v in translation], children=fit.children(j)
+            )
+        )
 
     # 2. skin: the inverse bind matrix of a joint with identity rotation is a pure translation
     inverse_bind = np.tile(np.eye(4, dtype=np.float32), (num_joints, 1, 1))
@@ -94,8 +107,9 @@ def build_gltf(fit: SkeletonFit, joint_names: list[str], fps: float) -> gltf.GLT
         JOINTS_0=buffers.add(joint_ids, "VEC4", gltf.ARRAY_BUFFER),
         WEIGHTS_0=buffers.add(weights, "VEC4", gltf.ARRAY_BUFFER),
     )
-    primitive = gltf.Primitive(attributes=attributes, material=0,
-                               indices=buffers.add(indices, "SCALAR", gltf.ELEMENT_ARRAY_BUFFER))
+    primitive = gltf.Primitive(
+        attributes=attributes, material=0, indices=buffers.add(indices, "SCALAR", gltf.ELEMENT_ARRAY_BUFFER)
+    )
     mesh_node = len(nodes)
     nodes.append(gltf.Node(name="body", mesh=0, skin=0))  # skinned meshes ignore their node's transform
 
@@ -110,8 +124,14 @@ def build_gltf(fit: SkeletonFit, joint_names: list[str], fps: float) -> gltf.GLT
         nodes=nodes,
         skins=[skin],
         meshes=[gltf.Mesh(name="body", primitives=[primitive])],
-        materials=[gltf.Material(name="body", pbrMetallicRoughness=gltf.PbrMetallicRoughness(
-            baseColorFactor=BODY_COLOUR, metallicFactor=0.0, roughnessFactor=0.6))],
+        materials=[
+            gltf.Material(
+                name="body",
+                pbrMetallicRoughness=gltf.PbrMetallicRoughness(
+                    baseColorFactor=BODY_COLOUR, metallicFactor=0.0, roughnessFactor=0.6
+                ),
+            )
+        ],
         animations=[animation],
         accessors=buffers.accessors,
         bufferViews=buffers.views,
@@ -134,17 +154,32 @@ def _animation(fit: SkeletonFit, fps: float, buffers: _BufferBuilder) -> gltf.An
     frames, num_joints = fit.local_rotations.shape[:2]
     times = (np.arange(frames) / fps).astype(np.float32)
     time_accessor = buffers.add(times, "SCALAR", with_bounds=True)
-    samplers = [gltf.AnimationSampler(input=time_accessor, output=buffers.add(
-        fit.root_positions.astype(np.float32), "VEC3"), interpolation=gltf.ANIM_LINEAR)]
-    channels = [gltf.AnimationChannel(sampler=0, target=gltf.AnimationChannelTarget(node=0, path="translation"))]
+    samplers = [
+        gltf.AnimationSampler(
+            input=time_accessor,
+            output=buffers.add(fit.root_positions.astype(np.float32), "VEC3"),
+            interpolation=gltf.ANIM_LINEAR,
+        )
+    ]
+    channels = [
+        gltf.AnimationChannel(sampler=0, target=gltf.AnimationChannelTarget(node=0, path="translation"))
+    ]
     for j in range(num_joints):
         if not fit.children(j):
             continue  # a leaf's rotation is the identity in every frame: nothing to animate
         quats = _continuous(Rotation.from_matrix(fit.local_rotations[:, j]).as_quat())  # (x, y, z, w) as glTF
-        samplers.append(gltf.AnimationSampler(input=time_accessor, output=buffers.add(
-            quats.astype(np.float32), "VEC4"), interpolation=gltf.ANIM_LINEAR))
-        channels.append(gltf.AnimationChannel(sampler=len(samplers) - 1,
-                                              target=gltf.AnimationChannelTarget(node=j, path="rotation")))
+        samplers.append(
+            gltf.AnimationSampler(
+                input=time_accessor,
+                output=buffers.add(quats.astype(np.float32), "VEC4"),
+                interpolation=gltf.ANIM_LINEAR,
+            )
+        )
+        channels.append(
+            gltf.AnimationChannel(
+                sampler=len(samplers) - 1, target=gltf.AnimationChannelTarget(node=j, path="rotation")
+            )
+        )
     return gltf.Animation(name="motion", samplers=samplers, channels=channels)
 
 
@@ -157,7 +192,9 @@ def _continuous(quats: np.ndarray) -> np.ndarray:
     return out
 
 
-def _stick_figure(fit: SkeletonFit, bind: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _stick_figure(
+    fit: SkeletonFit, bind: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Boxes along each bone (moved by the parent joint) and a cube at each joint."""
     boxes = []
     for j in range(1, len(fit.parents)):
@@ -179,7 +216,13 @@ def _stick_figure(fit: SkeletonFit, bind: np.ndarray) -> tuple[np.ndarray, np.nd
 
 # a unit cube as 6 faces x 4 corners (flat normals need their own vertices), counter-clockwise outside
 _FACES = [  # (normal axis, sign)
-    (0, 1), (0, -1), (1, 1), (1, -1), (2, 1), (2, -1)]
+    (0, 1),
+    (0, -1),
+    (1, 1),
+    (1, -1),
+    (2, 1),
+    (2, -1),
+]
 _BOX_INDICES = np.concatenate([np.array([0, 1, 2, 0, 2, 3]) + 4 * f for f in range(6)])
 
 
@@ -191,7 +234,9 @@ def _box(start: np.ndarray, end: np.ndarray, width: float) -> tuple[np.ndarray, 
     helper = np.array([1.0, 0.0, 0.0]) if abs(along[0]) < 0.9 else np.array([0.0, 0.0, 1.0])
     side = np.cross(along, helper)
     side /= np.linalg.norm(side)
-    frame = np.stack([side * width / 2, along * length / 2, np.cross(side, along) * width / 2])  # half-extents
+    frame = np.stack(
+        [side * width / 2, along * length / 2, np.cross(side, along) * width / 2]
+    )  # half-extents
     centre = (start + end) / 2
     corners, normals = [], []
     for axis_id, sign in _FACES:

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mlct.skeleton import LAYOUTS
+from mlct.skeleton import LAYOUTS, SMPL22, SMPL22_TPOSE
 
 _TINY = 1e-9  # vectors shorter than this (metres) have no usable direction
 
@@ -57,27 +57,35 @@ def validate_motion(joints: np.ndarray, joint_names: Sequence[str], parents: Seq
             f"joints has {arr.shape[1]} joints but joint_names has {len(joint_names)} "
             f"and parents has {len(parents)}"
         )
-    if len(set(joint_names)) != len(joint_names) or any(not n or any(ch.isspace() for ch in n)
-                                                       for n in joint_names):
+    if len(set(joint_names)) != len(joint_names) or any(
+        not n or any(ch.isspace() for ch in n) for n in joint_names
+    ):
         raise ValueError("joint_names must be unique, non-empty and free of whitespace")
     if parents[0] != -1 or any(not 0 <= p < j for j, p in enumerate(parents) if j > 0):
         # topological order lets every loop below visit a parent before its children
-        raise ValueError(f"parents must start with -1 and list each parent before its child, got {list(parents)}")
+        raise ValueError(
+            f"parents must start with -1 and list each parent before its child, got {list(parents)}"
+        )
     return arr.astype(np.float64)
 
 
-def rest_directions(joint_names: Sequence[str], parents: Sequence[int],
-                    rest_pose: np.ndarray | None) -> np.ndarray:
+def rest_directions(
+    joint_names: Sequence[str], parents: Sequence[int], rest_pose: np.ndarray | None
+) -> np.ndarray:
     """(J, 3) unit direction of each bone (parent -> joint) in the T-pose; row 0 is zeros.
 
     rest_pose: (J, 3) T-pose positions (manifest.motion.rest_pose). Without it, the layout
-    in mlct.skeleton with the same joint names supplies the directions.
+    in mlct.skeleton with the same joint names supplies the directions: its T-pose where it
+    has one (SMPL22_TPOSE), else its raw offsets.
     """
     if rest_pose is None:
         layout = next((lay for lay in LAYOUTS.values() if tuple(joint_names) == lay.joint_names), None)
         if layout is None:
-            raise ValueError("no known skeleton has these joint names: pass rest_pose (J x 3 T-pose positions)")
-        directions = np.asarray(layout.raw_offsets, dtype=np.float64)
+            raise ValueError(
+                "no known skeleton has these joint names: pass rest_pose (J x 3 T-pose positions)"
+            )
+        tpose = SMPL22_TPOSE if layout is SMPL22 else layout.raw_offsets
+        directions = np.asarray(tpose, dtype=np.float64)
     else:
         pose = np.asarray(rest_pose, dtype=np.float64)
         if pose.shape != (len(parents), 3):
@@ -124,11 +132,14 @@ def kabsch(rest: np.ndarray, target: np.ndarray) -> np.ndarray:
 def quaternion_to_matrix(q: np.ndarray) -> np.ndarray:
     """(..., 4) unit quaternions (x, y, z, w) -> (..., 3, 3)."""
     x, y, z, w = np.moveaxis(q, -1, 0)
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
-    ], -2)
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+            np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+            np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        -2,
+    )
 
 
 def _unit(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:
@@ -137,8 +148,12 @@ def _unit(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:
     return np.where(norm > _TINY, v / np.maximum(norm, _TINY), fallback)
 
 
-def fit_skeleton(joints: np.ndarray, joint_names: Sequence[str], parents: Sequence[int],
-                 rest_pose: np.ndarray | None = None) -> SkeletonFit:
+def fit_skeleton(
+    joints: np.ndarray,
+    joint_names: Sequence[str],
+    parents: Sequence[int],
+    rest_pose: np.ndarray | None = None,
+) -> SkeletonFit:
     """Solve offsets and local rotations so that forward kinematics reproduces `joints`.
 
     1. Bone lengths: the median over frames, so one bad frame cannot stretch a bone.
@@ -171,16 +186,20 @@ def fit_skeleton(joints: np.ndarray, joint_names: Sequence[str], parents: Sequen
             in_parent = np.einsum("tba,tkb->tka", parent_world, observed)  # R_parent^T v
             target = _unit(in_parent, directions[kids])
             if len(kids) == 1:
-                local[:, j] = shortest_arc(np.broadcast_to(directions[kids[0]], target[:, 0].shape),
-                                           target[:, 0])
+                local[:, j] = shortest_arc(
+                    np.broadcast_to(directions[kids[0]], target[:, 0].shape), target[:, 0]
+                )
             else:
                 local[:, j] = kabsch(directions[kids], target)
         world[:, j] = parent_world @ local[:, j]
-    return SkeletonFit(parents=parents, offsets=offsets, local_rotations=local, root_positions=pos[:, 0].copy())
+    return SkeletonFit(
+        parents=parents, offsets=offsets, local_rotations=local, root_positions=pos[:, 0].copy()
+    )
 
 
-def forward_kinematics(parents: Sequence[int], offsets: np.ndarray, local_rotations: np.ndarray,
-                       root_positions: np.ndarray) -> np.ndarray:
+def forward_kinematics(
+    parents: Sequence[int], offsets: np.ndarray, local_rotations: np.ndarray, root_positions: np.ndarray
+) -> np.ndarray:
     """(T, J, 3) world positions from offsets (J, 3), local rotations (T, J, 3, 3), root (T, 3)."""
     frames, num_joints = local_rotations.shape[:2]
     world = np.empty_like(local_rotations)

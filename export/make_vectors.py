@@ -1,0 +1,135 @@
+"""Test vectors for the TypeScript side (and the Python ONNX pipeline), from the shipped models.
+
+`python -m export.make_vectors` (also run by `mlct export`) writes tests/vectors/{tokenizer,
+noise,schedule,sampler_trace}.json as docs/CONTRACT.md lays out. The sampler trace records
+every denoiser input and output of the ONNX pipeline, and the PyTorch pipeline's joints for the
+same noise when a checkpoint is given.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+import onnxruntime as ort
+from tokenizers import Tokenizer
+
+from mlct import noise as N
+from mlct import sampler as S
+
+SEED = 0
+TOKENIZER_TEXTS = [
+    "a person waves the right hand in a tired way", "", "A PERSON walks forward.", "someone runs, then stops!",
+    "an elderly person walks and turns left", "naïve café-goer waves 👋", "x" * 40,
+    " ".join(["walk"] * 200),  # over the limit: truncated
+]
+TRACE_CASES = [("a person waves the right hand in a tired way", 1, 4.0, 0),
+               ("a person waves the right hand in a tired way", 2, 4.0, 0),
+               ("a person walks forward", 4, 2.0, 7), ("", 2, 4.0, 3)]
+
+
+def _meta(generator: str, commit: str) -> dict:
+    return {"seed": SEED, "commit": commit, "generator": generator}
+
+
+def round_list(a: np.ndarray, digits: int = 7) -> list[float]:
+    return [float(round(float(v), digits)) for v in np.asarray(a, dtype=np.float64).ravel()]
+
+
+def write_vectors(models: Path, out: Path, torch_run: Path | None = None) -> list[Path]:
+    manifest = json.loads((models / "manifest.json").read_text())
+    commit = manifest.get("git_commit", "unknown")
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    tok = Tokenizer.from_file(str(models / manifest["text"]["tokenizer"]))
+    max_tokens = manifest["text"]["max_tokens"]
+
+    # tokenizer: ids with and without truncation
+    rows = []
+    for text in TOKENIZER_TEXTS:
+        tok.no_truncation()
+        full = tok.encode(text).ids
+        tok.enable_truncation(max_tokens)
+        enc = tok.encode(text)
+        rows.append({"text": text, "input_ids": enc.ids, "attention_mask": enc.attention_mask,
+                     "truncated": len(full) > max_tokens})
+    written.append(_dump(out / "tokenizer.json", {"meta": _meta("export.make_vectors", commit), "cases": rows}))
+
+    # noise
+    cases = [{"seed": s, "count": c, "values": round_list(N.gaussians(s, c), 12)}
+             for s, c in ((0, 8), (1, 7), (4294967295, 16), (123456789, 1024))]
+    written.append(_dump(out / "noise.json", {"meta": _meta("mlct.noise", commit), "cases": cases}))
+
+    # schedule
+    sched = S.Schedule(**{k: v for k, v in manifest["sampler"].items() if k != "grid"})
+    grid = np.array(sched.grid)
+    written.append(_dump(out / "schedule.json", {
+        "meta": _meta("mlct.sampler", commit), "t": round_list(grid, 15),
+        "alpha": round_list(S.alpha(sched, grid), 15), "sigma": round_list(S.sigma(sched, grid), 15),
+        "c_skip": round_list(S.c_skip(sched, grid), 15), "c_out": round_list(S.c_out(sched, grid), 15),
+        "indices": {str(k): S.step_indices(sched, k) for k in range(1, 9)}}))
+
+    # sampler trace through the shipped ONNX models
+    sess = {k: ort.InferenceSession(str(models / v["file"]), providers=["CPUExecutionProvider"])
+            for k, v in manifest["models"].items()}
+    n, d = manifest["latent"]["tokens"], manifest["latent"]["dim"]
+    torch_gen = None
+    if torch_run is not None and (torch_run / "last.pt").exists():
+        from mlct.generate import Generator
+
+        torch_gen = Generator(torch_run)
+    traces = []
+    fps = manifest["motion"]["fps"]
+    for prompt, nfe, omega, seed in TRACE_CASES:
+        tok.enable_truncation(max_tokens)
+        enc = tok.encode(prompt)
+        ids = np.array([enc.ids], np.int64)
+        emb = sess["text_encoder"].run(None, {"input_ids": ids, "attention_mask": np.ones_like(ids)})[0]
+        ref = sess["cluster"].run(None, {"embedding": emb})[0]
+        noise = N.generation_noise(seed, nfe, (1, n, d))
+        om = np.array([omega], np.float32)
+
+        def denoise(x: np.ndarray, t: float, emb=emb, ref=ref, om=om) -> np.ndarray:
+            return sess["denoiser"].run(None, {"sample": x, "timestep": np.array([t], np.float32),
+                                               "embedding": emb, "omega": om, "reference": ref})[0]
+
+        tr = S.sample(sched, denoise, noise, nfe)
+        frames = 2 * fps
+        joints = sess["decoder"].run(None, {"latent": tr.latent.astype(np.float32),
+                                            "length": np.array([frames], np.int64)})[0][0]
+        case = {"prompt": prompt, "nfe": nfe, "omega": omega, "seed": seed, "frames": frames,
+                "embedding": round_list(emb), "noise": round_list(noise, 10),
+                "steps": [{"index": i, "t": float(t), "alpha": float(S.alpha(sched, t)), "sigma": float(S.sigma(sched, t)),
+                           "model_input": round_list(x), "model_output": round_list(y)}
+                          for i, t, x, y in zip(tr.indices, tr.times, tr.model_inputs, tr.model_outputs, strict=True)],
+                "latent": round_list(tr.latent), "joints": round_list(joints, 6)}
+        if torch_gen is not None:
+            g = torch_gen.generate([prompt], [frames], nfe, omega, seed)
+            case["torch_latent"] = round_list(g.latents[0])
+            case["torch_joints"] = round_list(g.joints[0], 6)
+        traces.append(case)
+    written.append(_dump(out / "sampler_trace.json", {"meta": _meta("export.make_vectors", commit) |
+                                                      {"models": {k: v["sha256"] for k, v in manifest["models"].items()}},
+                                                      "cases": traces}))
+    return written
+
+
+def _dump(path: Path, obj: dict) -> Path:
+    path.write_text(json.dumps(obj, separators=(",", ":")) + "\n")
+    return path
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--models", default="public/models")
+    ap.add_argument("--out", default="tests/vectors")
+    ap.add_argument("--run", default="runs/ct_cpu", help="stage-2 run for the PyTorch reference (optional)")
+    a = ap.parse_args()
+    for p in write_vectors(Path(a.models), Path(a.out), Path(a.run)):
+        print(f"wrote {p}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,95 @@
+"""Typed configuration files: YAML -> frozen dataclasses, unknown keys are errors.
+
+Configs live in configs/*.yaml; a file may name a `base:` file whose values it overrides.
+Imports nothing from the project beyond the dataclasses it is given.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+
+CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
+T = TypeVar("T")
+
+
+def resolve_config_path(name_or_path: str | Path) -> Path:
+    p = Path(name_or_path)
+    if p.exists():
+        return p
+    cand = CONFIG_DIR / (p.name if p.suffix else f"{p}.yaml")
+    if cand.exists():
+        return cand
+    known = ", ".join(sorted(q.stem for q in CONFIG_DIR.glob("*.yaml")))
+    raise FileNotFoundError(f"config {name_or_path!r} not found (known in {CONFIG_DIR}: {known})")
+
+
+def read_yaml(path: Path) -> dict[str, Any]:
+    data = yaml.safe_load(path.read_text()) or {}
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: top level must be a mapping")
+    base = data.pop("base", None)
+    if base:
+        merged = read_yaml(resolve_config_path(path.parent / base if not Path(base).is_absolute() else base))
+        for k, v in data.items():
+            merged[k] = {**merged[k], **v} if isinstance(v, dict) and isinstance(merged.get(k), dict) else v
+        return merged
+    return data
+
+
+def build(cls: type[T], values: dict[str, Any], where: str = "") -> T:
+    """Instantiate a (nested) frozen dataclass, rejecting unknown keys with a helpful message."""
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    unknown = set(values) - set(fields)
+    if unknown:
+        raise ValueError(f"{where or cls.__name__}: unknown config key(s) {sorted(unknown)}; "
+                         f"allowed: {sorted(fields)}")
+    hints = typing.get_type_hints(cls)
+    kwargs = {}
+    for name, v in values.items():
+        tp = hints[name]
+        if dataclasses.is_dataclass(tp) and isinstance(v, dict):
+            v = build(tp, v, f"{where}.{name}" if where else name)
+        elif tp in (int, float, str, bool) and not isinstance(v, tp):
+            if tp is float and isinstance(v, int) and not isinstance(v, bool):
+                v = float(v)
+            else:
+                raise ValueError(f"{where or cls.__name__}.{name}: expected {tp.__name__}, got {v!r}")
+        elif typing.get_origin(tp) in (tuple,) and isinstance(v, list):
+            v = tuple(v)
+        elif isinstance(tp, types.UnionType) and isinstance(v, list):
+            v = tuple(v)
+        kwargs[name] = v
+    return cls(**kwargs)
+
+
+def load_config(cls: type[T], name_or_path: str | Path, overrides: dict[str, Any] | None = None) -> T:
+    path = resolve_config_path(name_or_path)
+    values = read_yaml(path)
+    for dotted, v in (overrides or {}).items():
+        node = values
+        *parents, leaf = dotted.split(".")
+        for p in parents:
+            node = node.setdefault(p, {})
+        node[leaf] = v
+    return build(cls, values, path.stem)
+
+
+def to_dict(cfg: Any) -> dict[str, Any]:
+    return dataclasses.asdict(cfg)
+
+
+def parse_overrides(items: list[str]) -> dict[str, Any]:
+    """`key=value` strings from the command line, values parsed as YAML scalars."""
+    out = {}
+    for item in items:
+        if "=" not in item:
+            raise ValueError(f"override {item!r} must look like key=value (e.g. train.max_steps=100)")
+        k, v = item.split("=", 1)
+        out[k] = yaml.safe_load(v)
+    return out

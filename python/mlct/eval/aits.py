@@ -1,0 +1,85 @@
+"""Average inference time per sentence (AITS): one prompt, batch 1, the longest motion (196 frames).
+
+As in the paper's appendix E, generation is repeated and the mean reported; the first `warmup`
+runs (allocator, lazy init, caches) are excluded. Per component: text encoder, clustering, each
+denoiser step, decoder, and the end-to-end total (which also holds tokenising, noise and sampler
+arithmetic). The per-component numbers come from each pipeline's own stage timers:
+mlct.generate's timings_ms for PyTorch (its decoder time includes features -> joints) and
+mlct.onnx_pipeline's Timings for onnxruntime (its decoder outputs joints directly).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mlct.skeleton import FPS, MAX_FRAMES
+
+
+@dataclass(frozen=True)
+class Aits:
+    backend: str
+    total_s: float  # mean end-to-end seconds per sentence
+    total_std_s: float
+    repeats: int
+    warmup: int
+    text_encoder_ms: float | None = None
+    cluster_ms: float | None = None
+    denoiser_steps_ms: tuple[float, ...] | None = None  # mean per step index
+    decoder_ms: float | None = None
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def time_pytorch(generator, prompt: str, nfe: int, omega: float, repeats: int, warmup: int) -> Aits:
+    """AITS of a mlct.generate.Generator (threads as the caller set them), batch 1, 196 frames."""
+    for seed in range(warmup):
+        generator.generate([prompt], [MAX_FRAMES], nfe, omega, seed)
+    seconds, timings = [], []
+    for k in range(repeats):
+        start = time.perf_counter()
+        result = generator.generate([prompt], [MAX_FRAMES], nfe, omega, warmup + k)
+        seconds.append(time.perf_counter() - start)
+        timings.append(result.timings_ms)
+    # one "step<k>_ms" per denoiser call (k from 1), whatever the sampler
+    steps = [[t[f"step{i + 1}_ms"] for i in range(sum(key.startswith("step") for key in t))] for t in timings]
+    return Aits(
+        backend="pytorch-cpu",
+        total_s=float(np.mean(seconds)),
+        total_std_s=float(np.std(seconds)),
+        repeats=repeats,
+        warmup=warmup,
+        text_encoder_ms=float(np.mean([t["text_ms"] for t in timings])),
+        cluster_ms=float(np.mean([t["cluster_ms"] for t in timings])),
+        denoiser_steps_ms=tuple(float(v) for v in np.mean(steps, axis=0)),
+        decoder_ms=float(np.mean([t["decode_ms"] for t in timings])),
+    )
+
+
+def time_onnx(
+    models_dir: Path, prompt: str, nfe: int, omega: float, repeats: int, warmup: int, threads: int
+) -> Aits:
+    """AITS of the exported ONNX models through mlct.onnx_pipeline on the CPU provider."""
+    from mlct.onnx_pipeline import OnnxPipeline
+
+    pipeline = OnnxPipeline(models_dir, threads=threads)
+    seconds = MAX_FRAMES / FPS
+    for seed in range(warmup):
+        pipeline.generate(prompt, nfe, omega, seconds, seed)
+    timings = [pipeline.generate(prompt, nfe, omega, seconds, warmup + k).timings for k in range(repeats)]
+    total = np.array([t.total_ms for t in timings]) / 1e3
+    return Aits(
+        backend="onnxruntime-cpu",
+        total_s=float(total.mean()),
+        total_std_s=float(total.std()),
+        repeats=repeats,
+        warmup=warmup,
+        text_encoder_ms=float(np.mean([t.text_ms for t in timings])),
+        cluster_ms=float(np.mean([t.cluster_ms for t in timings])),
+        denoiser_steps_ms=tuple(float(v) for v in np.mean([t.denoiser_ms for t in timings], axis=0)),
+        decoder_ms=float(np.mean([t.decode_ms for t in timings])),
+    )

@@ -1,0 +1,185 @@
+"""`mlct bench`: every row of rows.py through the protocol, with its AITS -> bench/quality.*.
+
+A row is measured only when its run directory exists and mlct.generate can load it; otherwise it
+is written as "not trained" (or "not available" when the generation code is not in this checkout)
+with the reason, and without numbers. Rows left out with --only keep their previous entry from
+bench/quality.json, each row carrying the date and commit of its own measurement.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from mlct.data import load_split
+from mlct.eval.aits import time_onnx, time_pytorch
+from mlct.eval.evaluator import load_evaluator
+from mlct.eval.plot import plot_quality_vs_aits
+from mlct.eval.protocol import ProtocolConfig, evaluate
+from mlct.eval.quality_report import write_quality_markdown
+from mlct.eval.report import provenance, write_json
+from mlct.eval.rows import BenchRow, default_rows
+from mlct.skeleton import MAX_FRAMES
+
+TIMING_WARMUP = 3
+
+
+@dataclass(frozen=True)
+class BenchConfig:
+    data: Path
+    evaluator: Path
+    runs: Path
+    models: Path
+    out: Path
+    replications: int = 20
+    mm_repeats: int = ProtocolConfig.mm_repeats
+    timing_repeats: int = 20
+    threads: int = 1
+    only: tuple[str, ...] = ()
+    # run name (rows.py) -> directory, for runs not stored as <runs>/<name>
+    run_dirs: tuple[tuple[str, Path], ...] = ()
+
+    def run_dir(self, name: str) -> Path:
+        return dict(self.run_dirs).get(name, self.runs / name)
+
+
+def _load_generator(row: BenchRow, config: BenchConfig):
+    """(generator, None) or (None, (status, reason))."""
+    run_dir = config.run_dir(row.run)
+    if not run_dir.exists():
+        return None, ("not trained", f"{run_dir} does not exist")
+    try:
+        from mlct.generate import load_generator
+    except ModuleNotFoundError as e:
+        return None, ("not available", f"cannot import mlct.generate.load_generator ({e})")
+    try:
+        return load_generator(run_dir), None
+    except FileNotFoundError as e:  # the folder exists but training has not written a checkpoint yet
+        return None, ("not trained", str(e))
+
+
+def _row_entry(row: BenchRow, config: BenchConfig) -> dict:
+    entry = {
+        "key": row.key,
+        "label": row.label,
+        "group": row.group,
+        "run": row.run,
+        "nfe": row.nfe,
+        "omega": row.omega,
+        "measured": provenance(),
+    }
+    if row.run is not None:
+        entry["run_dir"] = str(config.run_dir(row.run))
+    return entry
+
+
+def _measure_row(row: BenchRow, config: BenchConfig, evaluator, test, protocol: ProtocolConfig) -> dict:
+    entry = _row_entry(row, config)
+    if row.run is None:
+        summary, sizes = evaluate(evaluator, test, None, protocol, row.key)
+        return entry | {
+            "status": "ok",
+            "metrics": {k: asdict(v) for k, v in summary.items()},
+            "sizes": asdict(sizes),
+            "aits": {},
+        }
+    generator, problem = _load_generator(row, config)
+    if generator is None:
+        return entry | {"status": problem[0], "reason": problem[1]}
+    try:
+        generator.check_controls(row.nfe, row.omega)
+    except ValueError as e:  # e.g. an omega outside the run's trained range
+        return entry | {"status": "not available", "reason": str(e)}
+
+    def generate(captions: list[str], lengths: list[int], seed: int) -> list[np.ndarray]:
+        return generator.generate(captions, lengths, row.nfe, row.omega, seed).features
+
+    summary, sizes = evaluate(evaluator, test, generate, protocol, row.key)
+    prompt = test[0].captions[0]
+    aits = {
+        "pytorch_cpu": time_pytorch(
+            generator, prompt, row.nfe, row.omega, config.timing_repeats, TIMING_WARMUP
+        ).as_dict()
+    }
+    if row.exported and (config.models / "manifest.json").exists():
+        aits["onnxruntime_cpu"] = time_onnx(
+            config.models, prompt, row.nfe, row.omega, config.timing_repeats, TIMING_WARMUP, config.threads
+        ).as_dict()
+    return entry | {
+        "status": "ok",
+        "metrics": {k: asdict(v) for k, v in summary.items()},
+        "sizes": asdict(sizes),
+        "aits": aits,
+        "aits_prompt": prompt,
+        "steps_trained": getattr(generator, "steps_trained", None),
+    }
+
+
+def _previous_rows(path: Path) -> dict[str, dict]:
+    if not path.exists():
+        return {}
+    return {row["key"]: row for row in json.loads(path.read_text(encoding="utf-8"))["rows"]}
+
+
+def run_bench(config: BenchConfig) -> list[Path]:
+    torch.set_num_threads(config.threads)
+    rows = default_rows()
+    unknown = set(config.only) - {r.key for r in rows}
+    if unknown:
+        raise ValueError(f"unknown row keys {sorted(unknown)}; known: {[r.key for r in rows]}")
+    evaluator = load_evaluator(config.evaluator)
+    test = load_split(config.data, "test")
+    protocol = ProtocolConfig(replications=config.replications, mm_repeats=config.mm_repeats)
+    json_path = config.out / "quality.json"
+    previous = _previous_rows(json_path)
+
+    entries = []
+    measured: dict[
+        tuple, dict
+    ] = {}  # (run dir, nfe, omega) -> entry: rows such as NFE 2 and omega 4 coincide
+    for row in rows:
+        if config.only and row.key not in config.only:
+            entries.append(
+                previous.get(
+                    row.key,
+                    {
+                        "key": row.key,
+                        "label": row.label,
+                        "group": row.group,
+                        "status": "not measured",
+                        "reason": "left out with --only",
+                    },
+                )
+            )
+            continue
+        same = (None if row.run is None else str(config.run_dir(row.run)), row.nfe, row.omega)
+        if same in measured and measured[same]["status"] == "ok":
+            entries.append(measured[same] | _row_entry(row, config) | {"same_as": measured[same]["key"]})
+            continue
+        measured[same] = _measure_row(row, config, evaluator, test, protocol)
+        entries.append(measured[same])
+
+    payload = {
+        "meta": provenance()
+        | {
+            "data": str(config.data),
+            "evaluator": str(config.evaluator),
+            "runs": str(config.runs),
+            "models": str(config.models),
+            "test_motions": len(test),
+            "replications": config.replications,
+            "threads": config.threads,
+            "timing_repeats": config.timing_repeats,
+            "timing_warmup": TIMING_WARMUP,
+            "timing_frames": MAX_FRAMES,
+        },
+        "rows": entries,
+    }
+    write_json(json_path, payload)
+    md_path = write_quality_markdown(payload, config.out / "quality.md")
+    png_path = plot_quality_vs_aits(entries, config.out / "quality_vs_aits.png")
+    return [json_path, md_path, png_path]

@@ -1,0 +1,108 @@
+"""Subcommands `mlct train-evaluator` and `mlct bench`, registered by mlct.cli.
+
+Imports are inside the handlers: `mlct --help` must not pay for torch.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+DEFAULT_DATA = Path("data/bandai-hml")
+DEFAULT_EVALUATOR = Path("runs/evaluator")
+
+
+def _train_evaluator(args: argparse.Namespace) -> int:
+    import torch
+
+    from mlct.data import load_split, load_stats
+    from mlct.eval.evaluator import load_evaluator
+    from mlct.eval.evaluator_report import write_evaluator_report
+    from mlct.eval.sentence import SentenceEmbedder
+    from mlct.eval.train import TrainConfig, checkpoint_extra, train_evaluator
+
+    torch.set_num_threads(args.threads)
+    overrides = {k: getattr(args, k) for k in ("epochs", "patience", "seed") if getattr(args, k) is not None}
+    config = TrainConfig(**overrides)
+    mean, std = load_stats(args.data)
+    sentences = SentenceEmbedder()
+    train, val = load_split(args.data, "train"), load_split(args.data, "val")
+    print(f"train {len(train)} motions, val {len(val)} motions")
+    result = train_evaluator(train, val, mean, std, config, sentences)
+    path = result.evaluator.save(args.out, extra=checkpoint_extra(result, config) | {"data": str(args.data)})
+    print(
+        f"best epoch {result.best_epoch}, val R-precision {result.best_val_r_precision}, "
+        f"{result.seconds:.0f} s; wrote {path}"
+    )
+    if args.report:
+        evaluator = load_evaluator(args.out, sentences)
+        written = write_evaluator_report(
+            evaluator, load_split(args.data, "test"), args.out, Path(args.report)
+        )
+        print(f"wrote {', '.join(str(p) for p in written)}")
+    return 0
+
+
+def _run_mapping(item: str) -> tuple[str, Path]:
+    name, sep, path = item.partition("=")
+    if not sep or not name or not path:
+        raise ValueError(f"--run-dir wants NAME=DIR (e.g. ct_cpu=runs/ct_cpu_v2), got {item!r}")
+    return name, Path(path)
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from mlct.eval.bench import BenchConfig, run_bench
+
+    config = BenchConfig(
+        data=args.data,
+        evaluator=args.evaluator,
+        runs=args.runs,
+        models=args.models,
+        out=args.out,
+        replications=args.replications,
+        **({"mm_repeats": args.mm_repeats} if args.mm_repeats is not None else {}),
+        timing_repeats=args.timing_repeats,
+        threads=args.threads,
+        only=tuple(args.only or ()),
+        run_dirs=tuple(_run_mapping(item) for item in args.run_dir or ()),
+    )
+    for path in run_bench(config):
+        print(f"wrote {path}")
+    return 0
+
+
+def add_subcommands(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "train-evaluator", help="train the text-motion retrieval evaluator (train split; val stops)"
+    )
+    p.add_argument("--data", type=Path, default=DEFAULT_DATA)
+    p.add_argument("--out", type=Path, default=DEFAULT_EVALUATOR)
+    p.add_argument("--epochs", type=int, help="most epochs (default: TrainConfig's)")
+    p.add_argument("--patience", type=int, help="epochs without val improvement before stopping")
+    p.add_argument("--seed", type=int)
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads (the machine is shared)")
+    p.add_argument("--report", default="bench/evaluator", help="write <report>.json/.md; '' to skip")
+    p.set_defaults(func=_train_evaluator)
+
+    p = sub.add_parser("bench", help="quality (FID, R-precision, ...) and AITS of every trained row")
+    p.add_argument("--data", type=Path, default=DEFAULT_DATA)
+    p.add_argument("--evaluator", type=Path, default=DEFAULT_EVALUATOR)
+    p.add_argument("--runs", type=Path, default=Path("runs"), help="folder holding each row's run directory")
+    p.add_argument("--models", type=Path, default=Path("public/models"), help="exported ONNX models")
+    p.add_argument("--out", type=Path, default=Path("bench"))
+    p.add_argument("--replications", type=int, default=20, help="Guo et al. and the paper use 20")
+    p.add_argument(
+        "--mm-repeats", type=int, help="generations per MultiModality text (default 30, as Guo et al.)"
+    )
+    p.add_argument(
+        "--timing-repeats", type=int, default=20, help="timed generations per AITS (after warm-up)"
+    )
+    p.add_argument("--threads", type=int, default=1, help="CPU threads for PyTorch and onnxruntime")
+    p.add_argument("--only", nargs="*", help="row keys to run (default: all)")
+    p.add_argument(
+        "--run-dir",
+        nargs="*",
+        metavar="NAME=DIR",
+        help="where a run of rows.py lives when not at RUNS/NAME, e.g. ct_cpu=runs/ct_cpu_v2",
+    )
+    p.set_defaults(func=_bench)

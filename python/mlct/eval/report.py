@@ -1,0 +1,53 @@
+"""Writers of the bench files: JSON for machines, Markdown for people. No measuring here."""
+
+from __future__ import annotations
+
+import datetime
+import json
+import os
+import platform
+import subprocess
+from pathlib import Path
+
+
+def provenance() -> dict:
+    """Where and when a measurement was taken; CPU timings mean little without the load beside them."""
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=False)
+        status = subprocess.run(["git", "status", "--porcelain"], capture_output=True, text=True, check=False)
+        git_commit = commit.stdout.strip() or "uncommitted"
+        git_dirty = bool(status.stdout.strip())
+    except OSError:
+        git_commit, git_dirty = "unknown", None
+    return {
+        "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+        "git_commit": git_commit,
+        "git_dirty": git_dirty,  # uncommitted changes in the tree when measured
+        "machine": platform.machine(),
+        "processor": platform.processor() or platform.machine(),
+        "cpu_count": os.cpu_count(),
+        "load_average_1m": os.getloadavg()[0],
+    }
+
+
+def write_json(path: Path, payload: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(payload, indent=2) + "\n", encoding="utf-8")
+
+
+def markdown_table(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "| " + " | ".join("---" for _ in header) + " |"]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def interval_text(value: dict | None, digits: int = 3) -> str:
+    """'0.512 ± 0.004' from {'mean', 'ci95'}; '-' when the metric does not apply."""
+    if value is None:
+        return "-"
+    return f"{value['mean']:.{digits}f} ± {value['ci95']:.{digits}f}"
+
+
+def commit_text(meta: dict) -> str:
+    """'<sha>' or '<sha> (+ uncommitted changes)' for the prose of a bench file."""
+    return meta["git_commit"] + (" (+ uncommitted changes)" if meta.get("git_dirty") else "")

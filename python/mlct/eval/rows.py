@@ -1,0 +1,76 @@
+"""The rows of bench/quality: which run directory, NFE and omega each one measures.
+
+Run directories are looked up under the bench's runs folder by these names; a row whose directory
+is absent is reported as "not trained", never filled in. Defaults follow the paper where it
+speaks: omega 4 (its Table 7) and NFE 2 for the rows that compare components (the product's
+default NFE); the omega sweep varies omega at inference on the main run, which is meaningful only
+because our denoiser takes omega as an input (docs/CONTRACT.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+MAIN_RUN = "ct_cpu"  # configs/ct_cpu.yaml; the ONNX export in public/models is made from it
+# The ablation runs train on a shorter budget (configs/ct_cpu_{vanilla,kl,nocluster}.yaml: 1,500 steps),
+# so they are compared with ct_cpu_short, the full method on that same budget.
+SHORT_RUN = "ct_cpu_short"
+DEFAULT_OMEGA = 4.0
+DEFAULT_NFE = 2
+NFE_VALUES = (1, 2, 4, 8)
+OMEGA_VALUES = (0.0, 1.0, 2.0, 4.0, 6.0, 8.0)  # within ct_cpu's trained range [0, 8]
+# The paper uses K = 2048 clusters for ~45k HumanML3D texts (~4.5%); ct_cpu uses K = 128 for our
+# ~15k captions. The sweep brackets it on the short budget (K = 128 is ct_cpu_short itself).
+K_VALUES = (32, 128, 512)
+
+
+@dataclass(frozen=True)
+class BenchRow:
+    key: str  # stable id in quality.json
+    label: str
+    group: str  # real | mlct | baseline | ablation | omega | clusters
+    run: str | None  # run directory name under the runs folder; None for the Real row
+    nfe: int | None = None
+    omega: float | None = None
+    exported: bool = False  # the ONNX export in public/models is this run: time onnxruntime too
+
+
+def _short_run_for_k(k: int) -> str:
+    return SHORT_RUN if k == 128 else f"{SHORT_RUN}_k{k}"
+
+
+def default_rows() -> list[BenchRow]:
+    w, n = DEFAULT_OMEGA, DEFAULT_NFE
+    rows = [BenchRow("real", "Real (test motions)", "real", None)]
+    rows += [
+        BenchRow(f"mlct-nfe{k}", f"MLCT, NFE {k}", "mlct", MAIN_RUN, k, w, exported=True) for k in NFE_VALUES
+    ]
+    rows += [
+        BenchRow("ld-10", "Latent diffusion, 10 DDIM steps", "baseline", "ld_cpu", 10, w),
+        BenchRow("ld-50", "Latent diffusion, 50 DDIM steps", "baseline", "ld_cpu", 50, w),
+        BenchRow(
+            "mlct-short", f"MLCT, short budget (ablation reference), NFE {n}", "ablation", SHORT_RUN, n, w
+        ),
+        # configs/ct_cpu_vanilla.yaml: vanilla consistency training is MLCT with the CFG-format target off,
+        # so one run serves both the "vanilla CT" row and the "CFG-format target off" ablation.
+        BenchRow(
+            "vanilla-ct", f"Vanilla CT (CFG-format target off), NFE {n}", "ablation", "ct_cpu_vanilla", n, w
+        ),
+        BenchRow(
+            "ablation-kl", f"KL-VAE latent instead of quantization, NFE {n}", "ablation", "ct_cpu_kl", n, w
+        ),
+        BenchRow(
+            "ablation-no-cluster", f"No clustering guidance, NFE {n}", "ablation", "ct_cpu_nocluster", n, w
+        ),
+    ]
+    rows += [
+        BenchRow(f"omega-{o:g}", f"MLCT, omega {o:g}, NFE {n}", "omega", MAIN_RUN, n, o, exported=True)
+        for o in OMEGA_VALUES
+    ]
+    rows += [
+        BenchRow(
+            f"clusters-{k}", f"MLCT short, K = {k} clusters, NFE {n}", "clusters", _short_run_for_k(k), n, w
+        )
+        for k in K_VALUES
+    ]
+    return rows

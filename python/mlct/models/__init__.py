@@ -1,0 +1,1 @@
+"""Networks only: they know nothing of schedules, files or training loops."""

@@ -1,0 +1,330 @@
+"""Stage 1 training: `mlct train-ae --config ae_cpu` (and `mlct encode`).
+
+A straight script in the nanoGPT manner: load the corpus, build the autoencoder, loop with
+AdamW, validate on the val split, checkpoint atomically, resume from last.pt on restart.
+Loss (MLCT eq. 9): smooth-L1 on normalised features + lambda_j smooth-L1 on joint positions
+from the differentiable features -> joints transform (+ a KL term for the VAE ablation).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from tqdm import tqdm
+
+from mlct.config import load_config, parse_overrides, to_dict
+from mlct.data import MotionRecord, load_split, load_stats
+from mlct.models.autoencoder import AutoencoderConfig, MotionAutoencoder
+from mlct.models.motion_ops import features_to_joints
+from mlct.training import (Budget, CsvLog, NonFiniteLoss, check_finite, init_distributed, load_checkpoint,
+                           plot_curves, save_checkpoint, shutdown_distributed)
+
+
+@dataclass(frozen=True)
+class AETrainConfig:
+    batch_size: int = 64
+    lr: float = 2e-4
+    weight_decay: float = 0.0
+    warmup_steps: int = 200
+    max_steps: int = 4000
+    max_minutes: float = 0.0  # wall-clock budget across resumes (0 = none)
+    lambda_joints: float = 1e-3  # the paper's lambda_j
+    kl_weight: float = 1e-4
+    grad_clip: float = 1.0
+    eval_every: int = 250
+    ckpt_every: int = 100
+    log_every: int = 25
+    seed: int = 0
+    threads: int = 2
+    ddp: bool = False
+
+
+@dataclass(frozen=True)
+class AERunConfig:
+    name: str = "ae"
+    data: str = "data/bandai-hml"
+    model: AutoencoderConfig = field(default_factory=AutoencoderConfig)
+    train: AETrainConfig = field(default_factory=AETrainConfig)
+
+
+class Batcher:
+    """Seeded epoch permutations, bucketed by length so that a batch pads little (on CPU the
+    transformer's cost follows the longest motion in the batch). Its state (epoch, cursor) is
+    part of the checkpoint, so a resumed run sees the same batches."""
+
+    def __init__(self, n: int, batch: int, seed: int, rank: int = 0, world: int = 1,
+                 lengths: list[int] | None = None, bucket: int = 32):
+        self.n, self.batch, self.seed, self.rank, self.world = n, batch, seed, rank, world
+        self.lengths = np.asarray(lengths) if lengths is not None else None
+        self.bucket = bucket
+        self.epoch, self.cursor = 0, 0
+        self._perm = self._permutation()
+
+    def _permutation(self) -> np.ndarray:
+        rng = np.random.default_rng(self.seed + self.epoch)
+        perm = rng.permutation(self.n)
+        if self.lengths is None:
+            return perm
+        span = self.batch * self.world
+        chunk = span * self.bucket
+        out = []
+        for s in range(0, self.n, chunk):  # sort within chunks, then shuffle the batches
+            part = perm[s : s + chunk]
+            part = part[np.argsort(self.lengths[part], kind="stable")]
+            batches = [part[k : k + span] for k in range(0, len(part), span)]
+            out.extend(batches[i] for i in rng.permutation(len(batches)))
+        return np.concatenate(out)
+
+    def next(self) -> np.ndarray:
+        span = self.batch * self.world
+        if self.cursor + span > self.n:
+            self.epoch, self.cursor = self.epoch + 1, 0
+            self._perm = self._permutation()
+        idx = self._perm[self.cursor + self.rank * self.batch : self.cursor + (self.rank + 1) * self.batch]
+        self.cursor += span
+        return idx
+
+    def state(self) -> dict:
+        return {"epoch": self.epoch, "cursor": self.cursor}
+
+    def load(self, st: dict) -> None:
+        self.epoch, self.cursor = st["epoch"], st["cursor"]
+        self._perm = self._permutation()
+
+
+def collate(records: list[MotionRecord], idx: np.ndarray, mean: np.ndarray, std: np.ndarray,
+            multiple: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """(B, T, F) normalised features padded to the batch's longest (rounded up to `multiple`)."""
+    lengths = [records[i].length for i in idx]
+    t = int(math.ceil(max(lengths) / multiple) * multiple)
+    x = np.zeros((len(idx), t, mean.shape[0]), dtype=np.float32)
+    mask = np.zeros((len(idx), t), dtype=bool)
+    for k, i in enumerate(idx):
+        n = lengths[k]
+        x[k, :n] = (records[i].features - mean) / std
+        mask[k, :n] = True
+    return torch.from_numpy(x), torch.from_numpy(mask)
+
+
+def reconstruction_loss(model: MotionAutoencoder, x: torch.Tensor, mask: torch.Tensor, mean: torch.Tensor,
+                        std: torch.Tensor, cfg: AETrainConfig) -> tuple[torch.Tensor, dict[str, float]]:
+    recon, _, extras = model(x, mask)
+    m = mask[..., None].float()
+    denom = m.sum() * x.shape[-1]
+    feat = (F.smooth_l1_loss(recon, x, reduction="none") * m).sum() / denom
+    nj = 22 if x.shape[-1] == 263 else 21
+    j_pred = features_to_joints(recon * std + mean, nj)
+    j_true = features_to_joints(x * std + mean, nj)
+    joint = (F.smooth_l1_loss(j_pred, j_true, reduction="none") * m[..., None]).sum() / (m.sum() * nj * 3)
+    loss = feat + cfg.lambda_joints * joint
+    parts = {"feature": feat.item(), "joint": joint.item()}
+    if "kl" in extras:
+        loss = loss + cfg.kl_weight * extras["kl"]
+        parts["kl"] = extras["kl"].item()
+    return loss, parts
+
+
+@torch.no_grad()
+def evaluate(model: MotionAutoencoder, records: list[MotionRecord], mean: np.ndarray, std: np.ndarray,
+             batch: int = 64) -> dict[str, float]:
+    """MPJPE (mm; root-aligned and global), feature L1 (normalised) and latent saturation."""
+    model.eval()
+    nj = 22 if mean.shape[0] == 263 else 21
+    mt, st = torch.from_numpy(mean), torch.from_numpy(std)
+    err_rel = err_glob = l1 = 0.0
+    frames = 0
+    sat = total = 0
+    for s in range(0, len(records), batch):
+        idx = np.arange(s, min(s + batch, len(records)))
+        x, mask = collate(records, idx, mean, std, model.cfg.downsample)
+        z, _ = model.encode(x, mask)
+        recon = model.decode(z, mask.sum(1), x.shape[1])
+        jp, jt = features_to_joints(recon * st + mt, nj), features_to_joints(x * st + mt, nj)
+        m = mask.float()
+        d_glob = (jp - jt).norm(dim=-1).mean(-1)
+        d_rel = ((jp - jp[..., :1, :]) - (jt - jt[..., :1, :])).norm(dim=-1)[..., 1:].mean(-1)
+        err_glob += float((d_glob * m).sum())
+        err_rel += float((d_rel * m).sum())
+        l1 += float(((recon - x).abs().mean(-1) * m).sum())
+        frames += int(m.sum())
+        if model.cfg.kind == "quantized":
+            sat += int((z.abs() >= 1.0).sum())
+            total += z.numel()
+    model.train()
+    return {"mpjpe_mm": 1000 * err_rel / frames, "mpjpe_global_mm": 1000 * err_glob / frames,
+            "feature_l1": l1 / frames, "saturated_share": sat / total if total else float("nan")}
+
+
+def lr_at(step: int, cfg: AETrainConfig) -> float:
+    if step < cfg.warmup_steps:
+        return cfg.lr * (step + 1) / cfg.warmup_steps
+    p = min(1.0, (step - cfg.warmup_steps) / max(1, cfg.max_steps - cfg.warmup_steps))
+    return cfg.lr * (0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * p)))
+
+
+def train(run: AERunConfig, out_dir: Path) -> dict:
+    cfg = run.train
+    torch.set_num_threads(cfg.threads)
+    rank, world = init_distributed(cfg.ddp)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    torch.manual_seed(cfg.seed + rank)
+    mean, std = load_stats(run.data)
+    train_recs = load_split(run.data, "train")
+    val_recs = load_split(run.data, "val")
+    mcfg = run.model
+    if mcfg.feature_dim != mean.shape[0]:
+        raise ValueError(f"config feature_dim {mcfg.feature_dim} but corpus {run.data} has {mean.shape[0]}-d "
+                         "features: set model.feature_dim (263 HumanML3D, 251 KIT-ML)")
+    model = MotionAutoencoder(mcfg)
+    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    batcher = Batcher(len(train_recs), cfg.batch_size, cfg.seed, rank, world, [r.length for r in train_recs])
+    step, best, elapsed = 0, math.inf, 0.0
+    last = out_dir / "last.pt"
+    if last.exists():
+        ck = load_checkpoint(last)
+        if ck["config"] != to_dict(run):
+            raise ValueError(f"{last} was written with a different config; use a new --out or delete it")
+        model.load_state_dict(ck["model"])
+        opt.load_state_dict(ck["optimizer"])
+        batcher.load(ck["batcher"])
+        torch.set_rng_state(ck["torch_rng"])
+        step, best, elapsed = ck["step"], ck["best"], ck["elapsed_s"]
+        if rank == 0:
+            print(f"resuming from {last} at step {step}")
+    ddp_model = model
+    if world > 1 or cfg.ddp:
+        ddp_model = torch.nn.parallel.DistributedDataParallel(model)
+    (out_dir / "config.json").write_text(json.dumps(to_dict(run), indent=2))
+    log = CsvLog(out_dir / "log.csv", ["step", "lr", "loss", "feature", "joint", "kl", "val_mpjpe_mm",
+                                       "val_mpjpe_global_mm", "val_feature_l1", "elapsed_s"], step)
+    budget = Budget(cfg.max_minutes, elapsed)
+    mt, st = torch.from_numpy(mean), torch.from_numpy(std)
+
+    def checkpoint() -> None:
+        if rank == 0:
+            save_checkpoint(last, {"model": model.state_dict(), "optimizer": opt.state_dict(), "step": step,
+                                   "batcher": batcher.state(), "torch_rng": torch.get_rng_state(),
+                                   "best": best, "elapsed_s": budget.elapsed, "config": to_dict(run)})
+
+    bar = tqdm(total=cfg.max_steps, initial=step, desc=f"train-ae {run.name}", unit="step", disable=rank > 0)
+    model.train()
+    try:
+        while step < cfg.max_steps and not budget.exhausted():
+            for g in opt.param_groups:
+                g["lr"] = lr_at(step, cfg)
+            x, mask = collate(train_recs, batcher.next(), mean, std, mcfg.downsample)
+            loss, parts = reconstruction_loss(ddp_model, x, mask, mt, st, cfg)
+            check_finite(loss, step)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
+            opt.step()
+            step += 1
+            bar.update(1)
+            if step % cfg.log_every == 0 and rank == 0:
+                bar.set_postfix(loss=f"{loss.item():.4f}")
+                log.write(step=step, lr=lr_at(step, cfg), loss=loss.item(), elapsed_s=round(budget.elapsed, 1),
+                          **parts)
+            if (step % cfg.eval_every == 0 or step == cfg.max_steps) and rank == 0:
+                ev = evaluate(model, val_recs, mean, std)
+                log.write(step=step, val_mpjpe_mm=ev["mpjpe_mm"], val_mpjpe_global_mm=ev["mpjpe_global_mm"],
+                          val_feature_l1=ev["feature_l1"], elapsed_s=round(budget.elapsed, 1))
+                tqdm.write(f"step {step}: val MPJPE {ev['mpjpe_mm']:.1f} mm (global {ev['mpjpe_global_mm']:.1f}),"
+                           f" feature L1 {ev['feature_l1']:.4f}, saturated {ev['saturated_share']:.4f}")
+                if ev["mpjpe_mm"] < best:  # model selection on val only
+                    best = ev["mpjpe_mm"]
+                    save_checkpoint(out_dir / "best.pt", {"model": model.state_dict(), "step": step,
+                                                          "config": to_dict(run), "val": ev})
+            if step % cfg.ckpt_every == 0:
+                checkpoint()
+    except NonFiniteLoss as e:
+        bar.close()
+        print(f"train-ae: {e}")
+        raise SystemExit(3) from None
+    bar.close()
+    checkpoint()
+    if rank == 0:
+        plot_curves(out_dir / "log.csv", out_dir / "loss.png", ["loss", "feature", "val_feature_l1"],
+                    f"autoencoder {run.name}")
+        summary = {"name": run.name, "steps": step, "train_seconds": round(budget.elapsed, 1), "best_val_mpjpe_mm": best}
+        (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    shutdown_distributed()
+    return {"step": step, "best": best}
+
+
+def load_autoencoder(run_dir: Path, which: str = "best") -> tuple[MotionAutoencoder, AERunConfig]:
+    path = run_dir / f"{which}.pt"
+    if not path.exists():
+        raise FileNotFoundError(f"{path} is missing: train it with `mlct train-ae --out {run_dir}`")
+    ck = load_checkpoint(path)
+    from mlct.config import build
+
+    run = build(AERunConfig, ck["config"])
+    model = MotionAutoencoder(run.model)
+    model.load_state_dict(ck["model"])
+    model.eval()
+    return model, run
+
+
+@torch.no_grad()
+def encode_corpus(run_dir: Path, data: str | None, out: Path) -> dict:
+    """Latents of every motion of every split (the encoder is frozen from here on)."""
+    model, run = load_autoencoder(run_dir)
+    data = data or run.data
+    mean, std = load_stats(data)
+    ids, splits, lengths, latents, captions = [], [], [], [], []
+    for split in ("train", "val", "test"):
+        recs = load_split(data, split)
+        for s in tqdm(range(0, len(recs), 128), desc=f"encode {split}", unit="batch"):
+            idx = np.arange(s, min(s + 128, len(recs)))
+            x, mask = collate(recs, idx, mean, std, run.model.downsample)
+            z, _ = model.encode(x, mask)
+            latents.append(z.numpy())
+            for i in idx:
+                ids.append(recs[i].name)
+                splits.append(split)
+                lengths.append(recs[i].length)
+                captions.append("\n".join(recs[i].captions))
+    arr = np.concatenate(latents).astype(np.float32)
+    np.savez(out, ids=np.array(ids), splits=np.array(splits), lengths=np.array(lengths), latents=arr,
+             captions=np.array(captions), kind=run.model.kind, levels=run.model.levels)
+    return {"motions": len(ids), "shape": list(arr.shape), "min": float(arr.min()), "max": float(arr.max())}
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    run = load_config(AERunConfig, args.config, parse_overrides(args.set))
+    out = Path(args.out or f"runs/{run.name}")
+    t = time.time()
+    res = train(run, out)
+    print(f"train-ae: {res['step']} steps in {time.time() - t:.0f} s this session; best val MPJPE "
+          f"{res['best']:.1f} mm; checkpoints in {out}")
+    return 0
+
+
+def _cmd_encode(args: argparse.Namespace) -> int:
+    run_dir = Path(args.run)
+    out = Path(args.out or run_dir / "latents.npz")
+    res = encode_corpus(run_dir, args.data, out)
+    print(f"encode: {res['motions']} motions -> {out} latents {res['shape']} in [{res['min']:.3f}, {res['max']:.3f}]")
+    return 0
+
+
+def add_subcommands(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("train-ae", help="stage 1: train the motion autoencoder (resumes from OUT/last.pt)")
+    p.add_argument("--config", default="ae_cpu", help="a name in configs/ or a YAML path")
+    p.add_argument("--out", help="run folder (default runs/<name>)")
+    p.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="override, e.g. train.max_steps=10")
+    p.set_defaults(func=_cmd_train)
+    p = sub.add_parser("encode", help="write the quantized latents of every clip (for stage 2)")
+    p.add_argument("--run", required=True, help="autoencoder run folder")
+    p.add_argument("--data", help="corpus (default: the run's)")
+    p.add_argument("--out", help="default RUN/latents.npz")
+    p.set_defaults(func=_cmd_encode)

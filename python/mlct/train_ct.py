@@ -1,0 +1,346 @@
+"""Stage 2 training: `mlct train-ct --config ct_cpu` (MLCT Algorithm 1), and the latent
+diffusion baseline (method: diffusion) on the same backbone and latents.
+
+One consistency step:
+  1. x_eps = frozen-encoder latent, c = caption embedding, omega ~ U[omega_min, omega_max]
+  2. adjacent grid times t_i > t_{i-1}; x_ti = alpha x_eps + sigma z
+  3. CFG-format target x_hat = clamp((1 + omega) x_eps - omega S(x_ti, t_i, empty), -1, 1)
+  4. one DPM-Solver++(1) step from t_i to t_{i-1} with x_hat  ->  x_s
+  5. loss = d(S(x_ti, t_i, c), S_ema(x_s, t_{i-1}, c)) / (t_i - t_{i-1}) + d(S(x_ti, t_i, empty), x_eps)
+     with the pseudo-Huber distance d, AdamW, and psi- = EMA(psi).
+Switches: cfg_target off = vanilla consistency training (x_hat = x_eps); cluster_guidance off;
+omega_sampling off = the paper's fixed omega; latents from a KL autoencoder for the ablation.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import math
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from mlct import sampler as S
+from mlct.cluster import ClusterDictionary, build_dictionary
+from mlct.config import load_config, parse_overrides, to_dict
+from mlct.models.denoiser import DenoiserConfig, LatentDenoiser
+from mlct.text import TextEncoder, cached_embeddings
+from mlct.training import (Budget, CsvLog, NonFiniteLoss, check_finite, init_distributed, load_checkpoint,
+                           plot_curves, save_checkpoint, shutdown_distributed)
+
+
+@dataclass(frozen=True)
+class CTTrainConfig:
+    method: str = "consistency"  # "consistency" | "diffusion"
+    batch_size: int = 256
+    lr: float = 1e-4  # the paper's
+    weight_decay: float = 0.0
+    warmup_steps: int = 200
+    max_steps: int = 20000
+    max_minutes: float = 0.0
+    ema: float = 0.995  # the paper's gamma
+    huber_c: float = 0.001  # authors' code
+    cfg_target: bool = True
+    uncond_loss: bool = True
+    omega: float = 4.0  # fixed omega (paper) when omega_sampling is off
+    omega_sampling: bool = True
+    omega_min: float = 0.0
+    omega_max: float = 8.0
+    cluster_k: int = 128
+    cluster_scale: float = 20.0
+    cond_drop: float = 0.1  # diffusion baseline: classifier-free dropout of the caption
+    grad_clip: float = 1.0
+    eval_every: int = 1000
+    ckpt_every: int = 200
+    log_every: int = 50
+    seed: int = 0
+    threads: int = 2
+    ddp: bool = False
+
+    def __post_init__(self) -> None:
+        if self.method not in ("consistency", "diffusion"):
+            raise ValueError(f"train.method must be 'consistency' or 'diffusion', got {self.method!r}")
+        if not self.omega_min <= self.omega <= self.omega_max:
+            raise ValueError(f"train.omega {self.omega} outside [{self.omega_min}, {self.omega_max}]")
+
+
+@dataclass(frozen=True)
+class CTRunConfig:
+    name: str = "ct"
+    ae_run: str = "runs/ae_cpu"
+    latents: str = ""  # default: <ae_run>/latents.npz
+    model: DenoiserConfig = field(default_factory=DenoiserConfig)
+    train: CTTrainConfig = field(default_factory=CTTrainConfig)
+
+
+@dataclass
+class LatentCorpus:
+    """Latents of one split with every caption's embedding."""
+
+    latents: np.ndarray  # (M, n, d)
+    lengths: np.ndarray  # (M,)
+    ids: list[str]
+    caption_index: list[np.ndarray]  # per motion: rows into `embeddings`
+    captions: list[str]  # unique captions
+    embeddings: np.ndarray  # (U, 384)
+
+
+def load_latent_corpus(path: Path, split: str, cache_dir: Path, encoder: TextEncoder | None = None) -> LatentCorpus:
+    if not path.exists():
+        raise FileNotFoundError(f"{path} is missing: run `mlct encode --run <autoencoder run>` first")
+    d = np.load(path)
+    keep = d["splits"] == split
+    caps_per = [str(c).split("\n") for c in d["captions"][keep]]
+    unique = sorted({c for cs in caps_per for c in cs})
+    where = {c: i for i, c in enumerate(unique)}
+    emb = cached_embeddings(unique, cache_dir, encoder)
+    return LatentCorpus(d["latents"][keep].astype(np.float32), d["lengths"][keep], list(d["ids"][keep]),
+                        [np.array([where[c] for c in cs]) for cs in caps_per], unique, emb)
+
+
+def pseudo_huber(a: torch.Tensor, b: torch.Tensor, c: float) -> torch.Tensor:
+    """sqrt((a-b)^2 + c^2) - c, averaged over the latent, per example (B,)."""
+    return (torch.sqrt((a - b) ** 2 + c * c) - c).flatten(1).mean(1)
+
+
+class Trainer:
+    """Holds the networks and the schedule as tensors; one call of `step` is one update."""
+
+    def __init__(self, run: CTRunConfig, empty: np.ndarray, dictionary: ClusterDictionary | None):
+        self.run, self.cfg = run, run.train
+        self.schedule = S.Schedule()
+        self.model = LatentDenoiser(run.model)
+        self.ema = copy.deepcopy(self.model).requires_grad_(False)
+        self.opt = torch.optim.AdamW(self.model.parameters(), lr=self.cfg.lr, weight_decay=self.cfg.weight_decay)
+        self.empty = torch.from_numpy(empty).float()  # (384,)
+        self.dictionary = dictionary
+        grid = np.array(self.schedule.grid)
+        self.grid = torch.tensor(grid, dtype=torch.float32)
+        self.alpha = torch.tensor(S.alpha(self.schedule, grid), dtype=torch.float32)
+        self.sigma = torch.tensor(S.sigma(self.schedule, grid), dtype=torch.float32)
+        self.lam = torch.tensor(S.log_snr(self.schedule, grid), dtype=torch.float32)
+
+    def reference(self, emb: np.ndarray) -> torch.Tensor | None:
+        if self.dictionary is None or not self.run.model.cluster_guidance:
+            return None
+        return torch.from_numpy(self.dictionary.reference(emb))
+
+    def sample_omega(self, b: int, gen: torch.Generator) -> torch.Tensor:
+        if not self.cfg.omega_sampling:
+            return torch.full((b,), self.cfg.omega)
+        return self.cfg.omega_min + (self.cfg.omega_max - self.cfg.omega_min) * torch.rand(b, generator=gen)
+
+    def consistency_loss(self, x0: torch.Tensor, c: torch.Tensor, ref: torch.Tensor | None,
+                         gen: torch.Generator) -> tuple[torch.Tensor, dict[str, float]]:
+        cfg, b = self.cfg, x0.shape[0]
+        i = torch.randint(1, self.schedule.N, (b,), generator=gen)  # t_i > t_{i-1}
+        t, s = self.grid[i], self.grid[i - 1]
+        a_t, s_t = self.alpha[i][:, None, None], self.sigma[i][:, None, None]
+        x_t = a_t * x0 + s_t * torch.randn(x0.shape, generator=gen)
+        omega = self.sample_omega(b, gen)
+        empty = self.empty.expand(b, -1)
+        ref_u = None if ref is None else ref  # the reference stays: it comes from the prompt
+        # conditional and unconditional predictions in one batch
+        both = self.model(torch.cat([x_t, x_t]), torch.cat([t, t]), torch.cat([c, empty]),
+                          torch.cat([omega, omega]), None if ref is None else torch.cat([ref, ref_u]))
+        pred_c, pred_u = both[:b], both[b:]
+        # CFG-format target, built inside training (eq. 8); vanilla CT uses x0 itself
+        w = omega[:, None, None]
+        x_hat = ((1 + w) * x0 - w * pred_u.detach()).clamp(-1, 1) if cfg.cfg_target else x0
+        # one DPM-Solver++(1) step t_i -> t_{i-1} (eq. 12)
+        h = (self.lam[i - 1] - self.lam[i])[:, None, None]
+        x_s = (self.sigma[i - 1][:, None, None] / s_t) * x_t - self.alpha[i - 1][:, None, None] * torch.expm1(-h) * x_hat
+        with torch.no_grad():
+            target = self.ema(x_s, s, c, omega, ref)
+        weight = 1.0 / (t - s)
+        l_cons = (weight * pseudo_huber(pred_c, target, cfg.huber_c)).mean()
+        l_unc = pseudo_huber(pred_u, x0, cfg.huber_c).mean() if cfg.uncond_loss else torch.zeros(())
+        return l_cons + l_unc, {"consistency": l_cons.item(), "unconditional": l_unc.item()}
+
+    def diffusion_loss(self, x0: torch.Tensor, c: torch.Tensor, ref: torch.Tensor | None,
+                       gen: torch.Generator) -> tuple[torch.Tensor, dict[str, float]]:
+        b = x0.shape[0]
+        t = self.schedule.eps + (self.schedule.T - self.schedule.eps) * torch.rand(b, generator=gen)
+        a = torch.exp(-(t**2) * (self.schedule.beta1 - self.schedule.beta0) / 4 - t * self.schedule.beta0 / 2)
+        sg = torch.sqrt(1 - a**2)
+        eps = torch.randn(x0.shape, generator=gen)
+        x_t = a[:, None, None] * x0 + sg[:, None, None] * eps
+        drop = torch.rand(b, generator=gen) < self.cfg.cond_drop
+        c = torch.where(drop[:, None], self.empty.expand(b, -1), c)
+        pred = self.model(x_t, t, c, torch.zeros(b), ref)
+        loss = ((pred - eps) ** 2).mean()
+        return loss, {"mse": loss.item()}
+
+    @torch.no_grad()
+    def update_ema(self) -> None:
+        for pe, p in zip(self.ema.parameters(), self.model.parameters(), strict=True):
+            pe.mul_(self.cfg.ema).add_(p.detach(), alpha=1 - self.cfg.ema)
+
+
+def lr_at(step: int, cfg: CTTrainConfig) -> float:
+    if step < cfg.warmup_steps:
+        return cfg.lr * (step + 1) / cfg.warmup_steps
+    return cfg.lr
+
+
+def prepare_conditioning(run: CTRunConfig, out_dir: Path) -> tuple[LatentCorpus, LatentCorpus, np.ndarray,
+                                                                   ClusterDictionary | None]:
+    latents = Path(run.latents or Path(run.ae_run) / "latents.npz")
+    cache = Path(run.ae_run) / "cache"
+    encoder = TextEncoder()
+    train = load_latent_corpus(latents, "train", cache, encoder)
+    val = load_latent_corpus(latents, "val", cache, encoder)
+    empty = encoder.encode([""])[0]
+    dictionary = None
+    if run.model.cluster_guidance:
+        dict_path = out_dir / "clusters.npz"
+        if dict_path.exists():
+            dictionary = ClusterDictionary.load(dict_path)
+        else:  # pairs of (caption embedding, its motion's latent), train split only
+            rows = np.concatenate(train.caption_index)
+            lat = np.concatenate([np.repeat(train.latents[m][None], len(ix), 0)
+                                  for m, ix in enumerate(train.caption_index)])
+            dictionary = build_dictionary(train.embeddings[rows], lat, run.train.cluster_k,
+                                          run.train.cluster_scale, run.train.seed)
+            dictionary.save(dict_path)
+    np.save(out_dir / "empty_embedding.npy", empty)
+    return train, val, empty, dictionary
+
+
+@torch.no_grad()
+def val_error(tr: Trainer, val: LatentCorpus, nfe: int = 2, omega: float = 4.0, limit: int = 256) -> float:
+    """Mean squared distance between NFE-step samples and the captions' true latents (a cheap
+    progress signal for the log; the evaluator's metrics are the real measure)."""
+    m = min(limit, len(val.latents))
+    emb = val.embeddings[[ix[0] for ix in val.caption_index[:m]]]
+    ref = tr.reference(emb)
+    c = torch.from_numpy(emb)
+    om = torch.full((m,), omega)
+    net = tr.ema
+    shape = val.latents.shape[1:]
+    noise = np.random.default_rng(0).standard_normal((nfe, m, *shape))
+
+    def denoise(x: np.ndarray, t: float) -> np.ndarray:
+        return net(torch.from_numpy(x), torch.full((m,), t), c, om, ref).clamp(-1, 1).numpy()
+
+    if tr.cfg.method == "diffusion":
+        def eps_fn(x: np.ndarray, t: float) -> np.ndarray:
+            xx = torch.from_numpy(x)
+            tt = torch.full((m,), t)
+            e_c = net(xx, tt, c, om, ref)
+            e_u = net(xx, tt, tr.empty.expand(m, -1), om, ref)
+            return ((1 + om[:, None, None]) * e_c - om[:, None, None] * e_u).numpy()
+
+        z = S.ddim_sample(tr.schedule, eps_fn, noise, 10).latent
+    else:
+        z = S.sample(tr.schedule, denoise, noise, nfe).latent
+    return float(((z - val.latents[:m]) ** 2).mean())
+
+
+def train(run: CTRunConfig, out_dir: Path) -> dict:
+    cfg = run.train
+    torch.set_num_threads(cfg.threads)
+    rank, world = init_distributed(cfg.ddp)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    train_c, val_c, empty, dictionary = prepare_conditioning(run, out_dir)
+    n, d = train_c.latents.shape[1:]
+    if (run.model.latent_tokens, run.model.latent_dim) != (n, d):
+        run = replace(run, model=replace(run.model, latent_tokens=int(n), latent_dim=int(d)))
+    tr = Trainer(run, empty, dictionary)
+    gen = torch.Generator().manual_seed(cfg.seed + rank)
+    rng = np.random.default_rng(cfg.seed + rank)
+    step, elapsed = 0, 0.0
+    last = out_dir / "last.pt"
+    if last.exists():
+        ck = load_checkpoint(last)
+        if ck["config"] != to_dict(run):
+            raise ValueError(f"{last} was written with a different config; use a new --out or delete it")
+        tr.model.load_state_dict(ck["model"])
+        tr.ema.load_state_dict(ck["ema"])
+        tr.opt.load_state_dict(ck["optimizer"])
+        gen.set_state(ck["gen"])
+        rng.bit_generator.state = ck["rng"]
+        step, elapsed = ck["step"], ck["elapsed_s"]
+        print(f"resuming from {last} at step {step}")
+    net = tr.model
+    if world > 1 or cfg.ddp:
+        tr.model = torch.nn.parallel.DistributedDataParallel(net)  # type: ignore[assignment]
+    (out_dir / "config.json").write_text(json.dumps(to_dict(run), indent=2))
+    log = CsvLog(out_dir / "log.csv", ["step", "lr", "loss", "consistency", "unconditional", "mse",
+                                       "val_latent_mse", "elapsed_s"], step)
+    budget = Budget(cfg.max_minutes, elapsed)
+
+    def checkpoint() -> None:
+        if rank == 0:
+            save_checkpoint(last, {"model": net.state_dict(), "ema": tr.ema.state_dict(),
+                                   "optimizer": tr.opt.state_dict(), "gen": gen.get_state(),
+                                   "rng": rng.bit_generator.state, "step": step, "elapsed_s": budget.elapsed,
+                                   "config": to_dict(run)})
+
+    loss_fn = tr.consistency_loss if cfg.method == "consistency" else tr.diffusion_loss
+    bar = tqdm(total=cfg.max_steps, initial=step, desc=f"train-ct {run.name}", unit="step", disable=rank > 0)
+    try:
+        while step < cfg.max_steps and not budget.exhausted():
+            for g in tr.opt.param_groups:
+                g["lr"] = lr_at(step, cfg)
+            idx = rng.integers(0, len(train_c.latents), cfg.batch_size)
+            rows = [train_c.caption_index[m][rng.integers(len(train_c.caption_index[m]))] for m in idx]
+            emb = train_c.embeddings[rows]
+            x0 = torch.from_numpy(train_c.latents[idx])
+            loss, parts = loss_fn(x0, torch.from_numpy(emb), tr.reference(emb), gen)
+            check_finite(loss, step)
+            tr.opt.zero_grad(set_to_none=True)
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(net.parameters(), cfg.grad_clip)
+            tr.opt.step()
+            tr.update_ema()
+            step += 1
+            bar.update(1)
+            if step % cfg.log_every == 0 and rank == 0:
+                bar.set_postfix(loss=f"{loss.item():.4f}")
+                log.write(step=step, lr=lr_at(step, cfg), loss=loss.item(), elapsed_s=round(budget.elapsed, 1), **parts)
+            if step % cfg.eval_every == 0 and rank == 0:
+                err = val_error(tr, val_c)
+                log.write(step=step, val_latent_mse=err, elapsed_s=round(budget.elapsed, 1))
+                tqdm.write(f"step {step}: val latent MSE (2-step samples vs. truth) {err:.4f}")
+            if step % cfg.ckpt_every == 0:
+                checkpoint()
+    except NonFiniteLoss as e:
+        bar.close()
+        print(f"train-ct: {e}")
+        raise SystemExit(3) from None
+    bar.close()
+    checkpoint()
+    if rank == 0:
+        keys = ["loss", "consistency", "unconditional"] if cfg.method == "consistency" else ["loss"]
+        plot_curves(out_dir / "log.csv", out_dir / "loss.png", keys, f"stage 2 {run.name}")
+        (out_dir / "summary.json").write_text(json.dumps(
+            {"name": run.name, "method": cfg.method, "steps": step, "train_seconds": round(budget.elapsed, 1)}, indent=2))
+    shutdown_distributed()
+    return {"step": step}
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    run = load_config(CTRunConfig, args.config, parse_overrides(args.set))
+    out = Path(args.out or f"runs/{run.name}")
+    t = time.time()
+    res = train(run, out)
+    print(f"train-ct: {res['step']} steps in {time.time() - t:.0f} s this session; checkpoints in {out}")
+    return 0
+
+
+def add_subcommands(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("train-ct", help="stage 2: consistency training (or the diffusion baseline)")
+    p.add_argument("--config", default="ct_cpu", help="a name in configs/ or a YAML path")
+    p.add_argument("--out", help="run folder (default runs/<name>)")
+    p.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="override, e.g. train.max_steps=10")
+    p.set_defaults(func=_cmd_train)
+
+
+__all__ = ["CTRunConfig", "CTTrainConfig", "Trainer", "train", "math"]

@@ -1,0 +1,20 @@
+import { describe, expect, it } from 'vitest';
+import { readSettings } from '../../web/src/settings';
+
+describe('page settings from the URL', () => {
+  it('defaults to every core up to 4, and automatic backend choice', () => {
+    expect(readSettings('', 2)).toEqual({ threads: 2, backend: 'auto' });
+    expect(readSettings('', 16)).toEqual({ threads: 4, backend: 'auto' });
+    expect(readSettings('', 0)).toEqual({ threads: 1, backend: 'auto' });
+  });
+
+  it('takes ?threads= and ?backend=', () => {
+    expect(readSettings('?threads=1&backend=wasm', 8)).toEqual({ threads: 1, backend: 'wasm' });
+  });
+
+  it('rejects bad values with a message saying what is allowed', () => {
+    expect(() => readSettings('?threads=two', 2)).toThrow('?threads= must be a whole number from 1 to 64, got "two"');
+    expect(() => readSettings('?threads=0', 2)).toThrow(/threads/);
+    expect(() => readSettings('?backend=webgl', 2)).toThrow('?backend= must be auto, wasm or webgpu, got "webgl"');
+  });
+});

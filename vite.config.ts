@@ -1,0 +1,77 @@
+/**
+ * Builds web/ into web/dist/ with public/ (models + manifest) copied beside it.
+ *
+ * onnxruntime-web pitfall (docs/TOOLCHAIN.md): if Vite bundles ORT's threaded
+ * .mjs glue into the app, multi-threaded sessions hang. So the production
+ * build imports ORT's "extern wasm" builds and ships the glue + .wasm files
+ * untouched under ort/ (the worker points env.wasm.wasmPaths there), and the
+ * dev server serves ORT unbundled (optimizeDeps.exclude).
+ */
+import { copyFileSync, mkdirSync, writeFileSync } from 'node:fs';
+import { dirname, join, resolve } from 'node:path';
+import { fileURLToPath } from 'node:url';
+import { defineConfig, type Plugin } from 'vite';
+
+const root = dirname(fileURLToPath(import.meta.url));
+const ortDist = join(root, 'node_modules/onnxruntime-web/dist');
+
+/** Headers that make the page cross-origin isolated, which WASM threads need (SharedArrayBuffer). */
+export const ISOLATION_HEADERS = {
+  'Cross-Origin-Opener-Policy': 'same-origin',
+  'Cross-Origin-Embedder-Policy': 'require-corp',
+} as const;
+
+/** The glue + binaries the two ORT builds load at run time (wasm: plain; webgpu: asyncify). */
+const ORT_RUNTIME_FILES = [
+  'ort-wasm-simd-threaded.mjs',
+  'ort-wasm-simd-threaded.wasm',
+  'ort-wasm-simd-threaded.asyncify.mjs',
+  'ort-wasm-simd-threaded.asyncify.wasm',
+];
+
+/** Copies ORT's runtime files to dist/ort/ and writes a _headers file for static hosts that read one. */
+function shipOrtRuntime(): Plugin {
+  let outDir = '';
+  return {
+    name: 'mlct-ship-ort-runtime',
+    apply: 'build',
+    configResolved(config) {
+      outDir = resolve(config.root, config.build.outDir);
+    },
+    closeBundle() {
+      mkdirSync(join(outDir, 'ort'), { recursive: true });
+      for (const file of ORT_RUNTIME_FILES) copyFileSync(join(ortDist, file), join(outDir, 'ort', file));
+      // Netlify / Cloudflare Pages format; other hosts: see web/README.md.
+      const headers = Object.entries(ISOLATION_HEADERS).map(([k, v]) => `  ${k}: ${v}`).join('\n');
+      writeFileSync(join(outDir, '_headers'), `/*\n${headers}\n`);
+    },
+  };
+}
+
+const port = Number(process.env.PORT ?? 4173);
+/** Folder copied into the site; its models/ holds manifest.json and the ONNX files. MLCT_PUBLIC_DIR serves another export. */
+export const PUBLIC_DIR = resolve(process.env.MLCT_PUBLIC_DIR ?? join(root, 'public'));
+
+export default defineConfig(({ command }) => ({
+  root: join(root, 'web'),
+  // Relative asset URLs, so the site works from any sub-path of a static host.
+  base: './',
+  publicDir: PUBLIC_DIR,
+  build: { outDir: 'dist', emptyOutDir: true, target: 'es2022', chunkSizeWarningLimit: 1024 },
+  worker: { format: 'es' },
+  server: { port, strictPort: true, headers: ISOLATION_HEADERS },
+  preview: { port, strictPort: true, headers: ISOLATION_HEADERS },
+  optimizeDeps: { exclude: ['onnxruntime-web'] },
+  resolve: {
+    alias:
+      command === 'build'
+        ? [
+            { find: /^onnxruntime-web\/wasm$/, replacement: join(ortDist, 'ort.wasm.min.mjs') },
+            { find: /^onnxruntime-web\/webgpu$/, replacement: join(ortDist, 'ort.webgpu.min.mjs') },
+          ]
+        : [],
+  },
+  // Where main.ts points env.wasm.wasmPaths: the folder shipOrtRuntime fills, only in builds.
+  define: { __MLCT_ORT_DIR__: JSON.stringify(command === 'build' ? 'ort/' : '') },
+  plugins: [shipOrtRuntime()],
+}));

@@ -1,0 +1,94 @@
+/**
+ * Page-side handle on the inference worker. Each call gets a fresh generation
+ * id and resolves with its result, or null once a newer call superseded it,
+ * so callers simply ignore nulls and never render stale motion.
+ */
+import type { Manifest } from './manifest';
+import type { GenerateParams, LoadReport, SweepPoint, WorkerRequest, WorkerResponse } from './protocol';
+import type { BackendChoice, RuntimeInfo } from './runtime/session';
+
+export type GenerateResult = Extract<WorkerResponse, { type: 'result' }>;
+
+export interface ClientEvents {
+  onProgress(file: string, loadedBytes: number, totalBytes: number): void;
+  onReady(runtime: RuntimeInfo, load: LoadReport): void;
+  /** A failure not tied to one request: the models could not be loaded. */
+  onLoadError(message: string, file: string | undefined): void;
+}
+
+export class WorkerError extends Error {
+  constructor(message: string, readonly file: string | undefined) {
+    super(message);
+    this.name = 'WorkerError';
+  }
+}
+
+interface Waiter {
+  resolve(value: WorkerResponse | null): void;
+  reject(error: Error): void;
+}
+
+export class MotionClient {
+  private nextId = 1;
+  private readonly waiting = new Map<number, Waiter>();
+
+  constructor(private readonly worker: Worker, private readonly events: ClientEvents) {
+    worker.onmessage = (event: MessageEvent<WorkerResponse>) => this.receive(event.data);
+    worker.onerror = (event) => events.onLoadError(`inference worker failed: ${event.message}`, undefined);
+  }
+
+  init(manifest: Manifest, modelsUrl: string, backend: BackendChoice, threads: number, wasmPaths?: string): void {
+    this.send({ type: 'init', manifest, modelsUrl, backend, threads, ...(wasmPaths ? { wasmPaths } : {}) });
+  }
+
+  async generate(params: GenerateParams): Promise<GenerateResult | null> {
+    const id = this.nextId++;
+    const reply = await this.request(id, { type: 'generate', id, params });
+    return reply?.type === 'result' ? reply : null;
+  }
+
+  async sweep(params: GenerateParams, nfes: readonly number[], repeats: number): Promise<readonly SweepPoint[] | null> {
+    const id = this.nextId++;
+    const reply = await this.request(id, { type: 'sweep', id, params, nfes, repeats });
+    return reply?.type === 'sweep-result' ? reply.points : null;
+  }
+
+  private request(id: number, message: WorkerRequest): Promise<WorkerResponse | null> {
+    return new Promise((resolve, reject) => {
+      this.waiting.set(id, { resolve, reject });
+      this.send(message);
+    });
+  }
+
+  private send(message: WorkerRequest): void {
+    this.worker.postMessage(message);
+  }
+
+  private receive(message: WorkerResponse): void {
+    switch (message.type) {
+      case 'progress':
+        this.events.onProgress(message.file, message.loadedBytes, message.totalBytes);
+        return;
+      case 'ready':
+        this.events.onReady(message.runtime, message.load);
+        return;
+      case 'error':
+        if (message.id === undefined) this.events.onLoadError(message.message, message.file);
+        else this.settle(message.id, (w) => w.reject(new WorkerError(message.message, message.file)));
+        return;
+      case 'superseded':
+        this.settle(message.id, (w) => w.resolve(null));
+        return;
+      case 'result':
+      case 'sweep-result':
+        this.settle(message.id, (w) => w.resolve(message));
+        return;
+    }
+  }
+
+  private settle(id: number, action: (waiter: Waiter) => void): void {
+    const waiter = this.waiting.get(id);
+    this.waiting.delete(id);
+    if (waiter) action(waiter);
+  }
+}

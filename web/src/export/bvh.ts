@@ -1,0 +1,85 @@
+/**
+ * BVH writer: the hierarchy from the motion's bind skeleton (rest directions, the
+ * motion's median bone lengths), root position channels, and per joint Z-X-Y Euler
+ * rotations from the bone solver. Rotation channels apply in the listed order
+ * (R = Rz Rx Ry, intrinsic), the convention of three.js's BVHLoader, Blender and
+ * python/mlct/bvh.py.
+ *
+ * BVH offsets are fixed, so per-frame bone stretch in generated joints is not kept:
+ * joints land within the motion's bone length variation of their generated positions
+ * (exact when bone lengths are constant, as in the training data).
+ */
+import { Euler, Quaternion } from 'three';
+import { bindOffsets } from '../render/bindPose';
+import { solveMotion, type JointArray } from '../render/boneSolver';
+import { checkMotionSpec, type MotionSpec, type SkeletonTopology } from '../render/motionSpec';
+
+export interface BvhOptions {
+  /** Multiplies every length; 1 writes metres (Blender's default import scale), 100 centimetres. */
+  readonly unitScale?: number;
+  /** Decimal places of every number; 6 keeps micrometres and micro-degrees. */
+  readonly decimals?: number;
+}
+
+/** End Site length as a fraction of the leaf's own bone, so tools draw a visible last bone. */
+const END_SITE_FRACTION = 0.5;
+const ROTATION_ORDER = 'ZXY';
+const ROOT_CHANNELS = 'CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation';
+const JOINT_CHANNELS = 'CHANNELS 3 Zrotation Xrotation Yrotation';
+
+/** BVH text of `joints` ((frames, J, 3) flat, metres) at `fps`. */
+export function exportBVH(joints: JointArray, frames: number, fps: number, motionSpec: MotionSpec, options: BvhOptions = {}): string {
+  const scale = options.unitScale ?? 1;
+  const decimals = options.decimals ?? 6;
+  if (!(scale > 0)) throw new Error(`exportBVH: unitScale must be positive, got ${scale}`);
+  const skeleton = checkMotionSpec(motionSpec);
+  const solved = solveMotion(skeleton, joints, frames, fps);
+  const offsets = bindOffsets(skeleton, solved);
+  // toFixed keeps the sign of tiny negatives ("-0.000000"); write those as plain zeros.
+  const num = (v: number) => {
+    const text = v.toFixed(decimals);
+    return /^-0(\.0*)?$/.test(text) ? text.slice(1) : text;
+  };
+  const vec = (o: ArrayLike<number>, i: number) => `${num(o[i] * scale)} ${num(o[i + 1] * scale)} ${num(o[i + 2] * scale)}`;
+
+  const lines = ['HIERARCHY'];
+  const names = bvhNames(skeleton);
+  const writeJoint = (j: number, depth: number) => {
+    const pad = '\t'.repeat(depth);
+    const isRoot = j === skeleton.root;
+    lines.push(`${pad}${isRoot ? 'ROOT' : 'JOINT'} ${names[j]}`, `${pad}{`);
+    // The root's OFFSET is zero: its position channels carry the world position, whichever
+    // way a reader combines the two (BVHLoader adds them, Biovision replaces).
+    lines.push(`${pad}\tOFFSET ${isRoot ? vec([0, 0, 0], 0) : vec(offsets, j * 3)}`);
+    lines.push(`${pad}\t${isRoot ? ROOT_CHANNELS : JOINT_CHANNELS}`);
+    const kids = skeleton.children[j];
+    for (const c of kids) writeJoint(c, depth + 1);
+    if (kids.length === 0) {
+      const end = [0, 1, 2].map((k) => offsets[j * 3 + k] * END_SITE_FRACTION);
+      lines.push(`${pad}\tEnd Site`, `${pad}\t{`, `${pad}\t\tOFFSET ${vec(end, 0)}`, `${pad}\t}`);
+    }
+    lines.push(`${pad}}`);
+  };
+  writeJoint(skeleton.root, 0);
+
+  lines.push('MOTION', `Frames: ${frames}`, `Frame Time: ${(1 / fps).toFixed(8)}`);
+  const n = skeleton.jointCount;
+  const q = new Quaternion();
+  const euler = new Euler();
+  const degrees = 180 / Math.PI;
+  for (let f = 0; f < frames; f++) {
+    const values: string[] = [];
+    for (const j of skeleton.depthFirst) {
+      if (j === skeleton.root) values.push(vec(solved.translations, (f * n + j) * 3));
+      euler.setFromQuaternion(q.fromArray(solved.rotations, (f * n + j) * 4), ROTATION_ORDER);
+      values.push(`${num(euler.z * degrees)} ${num(euler.x * degrees)} ${num(euler.y * degrees)}`);
+    }
+    lines.push(values.join(' '));
+  }
+  return lines.join('\n') + '\n';
+}
+
+/** Joint names with whitespace replaced, since BVH tokens are whitespace-separated. */
+export function bvhNames(skeleton: SkeletonTopology): string[] {
+  return skeleton.spec.jointNames.map((name) => name.trim().replace(/\s+/g, '_'));
+}

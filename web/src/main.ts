@@ -1,0 +1,181 @@
+/**
+ * Page wiring only: manifest -> controls, viewer and worker; results -> viewer,
+ * latency panel and downloads. No model maths and no runtime calls here.
+ */
+import { MotionClient, type GenerateResult } from './client';
+import { ManifestError, validateManifest, type Manifest } from './manifest';
+import type { GenerateParams, LoadReport, SweepPoint } from './protocol';
+import type { RuntimeInfo } from './runtime/session';
+import { readSettings } from './settings';
+import { createControls } from './ui/controls';
+import { el, formatMs } from './ui/dom';
+import { createFooter } from './ui/footer';
+import { createLatencyPanel } from './ui/latencyPanel';
+import { createNotices, type Notices } from './ui/notices';
+import { createViewer, type MotionSpec } from './render';
+import { createDownloads } from './ui/downloads';
+import { createPlaybackBar } from './ui/playbackBar';
+
+/** What the e2e test and `npm run bench:web` read: the same calls the controls make. */
+export interface ReadyInfo {
+  readonly runtime: RuntimeInfo;
+  readonly load: LoadReport;
+}
+
+export interface PageHandle {
+  readonly ready: Promise<ReadyInfo>;
+  readonly manifest: Manifest;
+  generate(params?: Partial<GenerateParams>): Promise<GenerateResult | null>;
+  sweep(nfes: readonly number[], repeats: number): Promise<readonly SweepPoint[] | null>;
+  lastResult(): GenerateResult | null;
+  /** performance.now() (ms since navigation start) when the first motion reached the viewer; null before. */
+  firstMotionMs(): number | null;
+}
+
+declare global {
+  interface Window {
+    mlct?: PageHandle;
+  }
+}
+
+const statusLine = document.getElementById('status') as HTMLElement;
+const app = document.getElementById('app') as HTMLElement;
+
+async function loadManifest(url: URL): Promise<Manifest> {
+  let response: Response;
+  try {
+    response = await fetch(url, { cache: 'no-cache' });
+  } catch (error) {
+    throw new Error(`manifest.json could not be fetched from ${url.href} (${String(error)})`);
+  }
+  if (!response.ok) {
+    throw new Error(`manifest.json: HTTP ${response.status} from ${url.href}. The models are missing: run the export to write public/models/.`);
+  }
+  let json: unknown;
+  try {
+    json = await response.json();
+  } catch {
+    throw new Error('manifest.json is not valid JSON (truncated or hand-edited?): re-run the export.');
+  }
+  return validateManifest(json);
+}
+
+function describeRuntime(info: RuntimeInfo): string {
+  const threads = info.threads === 1 ? '1 thread' : `${info.threads} threads`;
+  return info.backend === 'webgpu' ? `WebGPU (onnxruntime-web ${info.ortVersion})` : `WebAssembly SIMD, ${threads} (onnxruntime-web ${info.ortVersion})`;
+}
+
+function start(manifest: Manifest, notices: Notices): PageHandle {
+  const settings = readSettings(location.search, navigator.hardwareConcurrency);
+  const viewerBox = el('div', { attrs: { id: 'viewer' } });
+  const motionLabel = el('p', { attrs: { id: 'motion-label' } });
+  let latest: GenerateResult | null = null;
+  let firstMotionAt: number | null = null;
+
+  const generate = async (overrides: Partial<GenerateParams> = {}): Promise<GenerateResult | null> => {
+    const params = { ...controls.read(), ...overrides };
+    const sent = performance.now();
+    let result: GenerateResult | null;
+    try {
+      result = await client.generate(params);
+    } catch (error) {
+      notices.set('generate', 'error', `Generation failed: ${error instanceof Error ? error.message : String(error)}`);
+      return null;
+    }
+    if (result === null) return null; // superseded by a newer request: never show stale motion
+    notices.clear('generate');
+    viewer.setMotion(result.joints, result.frames, result.fps);
+    // The viewer starts paused; start it once, later motions keep the user's play/pause choice.
+    if (latest === null) {
+      viewer.play();
+      firstMotionAt = performance.now();
+    }
+    latest = result;
+    downloads.setMotion(result);
+    showLabel(result);
+    // A request sent before the models were ready waited for them: its page time means nothing.
+    latency.show(result.params.prompt.trim(), result.params.nfe, result.timings, sent > readyAt ? performance.now() - sent : null);
+    return result;
+  };
+
+  const showLabel = (r: GenerateResult) => {
+    const p = r.params;
+    const what = r.unconditional ? 'Unconditional motion (empty prompt)' : `“${p.prompt.trim()}”`;
+    motionLabel.textContent = `${what}: ${(r.frames / r.fps).toFixed(1)} s, NFE ${p.nfe}, ω ${p.omega.toFixed(1)}, seed ${p.seed}`;
+    motionLabel.dataset.unconditional = String(r.unconditional);
+    if (r.droppedTokens > 0) {
+      notices.set('truncated', 'warning', `Prompt truncated to ${manifest.text.max_tokens} tokens: the last ${r.droppedTokens} word pieces were ignored.`);
+    } else notices.clear('truncated');
+  };
+
+  const sweep = async (nfes: readonly number[], repeats: number) => {
+    const params = controls.read();
+    const points = await client.sweep(params, nfes, repeats).catch((error: unknown) => {
+      notices.set('generate', 'error', `Measurement failed: ${error instanceof Error ? error.message : String(error)}`);
+      return null;
+    });
+    if (points) latency.showSweep(params.prompt.trim(), points);
+    return points;
+  };
+
+  const controls = createControls(manifest, () => void generate());
+  const { min: nfeMin, max: nfeMax } = manifest.controls.nfe;
+  const allNfes = Array.from({ length: nfeMax - nfeMin + 1 }, (_, i) => nfeMin + i);
+  const latency = createLatencyPanel(nfeMin, nfeMax, () => void sweep(allNfes, 3));
+  // Start the worker first: model download and WASM start-up then overlap building the scene.
+  let readyAt = Infinity;
+  let resolveReady: (value: ReadyInfo) => void = () => undefined;
+  const ready = new Promise<ReadyInfo>((resolve) => (resolveReady = resolve));
+  const worker = new Worker(new URL('./worker.ts', import.meta.url), { type: 'module' });
+  const client = new MotionClient(worker, {
+    onProgress(file, loaded, total) {
+      statusLine.textContent = `Loading ${file}: ${Math.round((100 * loaded) / total)} %`;
+    },
+    onReady(info, load) {
+      const cached = load.files.every((f) => f.fromCache) ? ' from cache' : '';
+      statusLine.textContent = `${describeRuntime(info)}. Models ready in ${formatMs(load.totalMs)}${cached}.`;
+      info.notices.forEach((text, i) => notices.set(`runtime-${i}`, 'warning', text));
+      readyAt = performance.now();
+      resolveReady({ runtime: info, load });
+    },
+    onLoadError(message, file) {
+      statusLine.textContent = 'Models not loaded.';
+      notices.set('load', 'error', file ? `Model file problem: ${message}` : message);
+    },
+  });
+  // Builds ship ORT's runtime files under ort/ (vite.config.ts); the dev server serves them itself.
+  const wasmPaths = __MLCT_ORT_DIR__ ? new URL(__MLCT_ORT_DIR__, document.baseURI).href : undefined;
+  client.init(manifest, new URL('models/', document.baseURI).href, settings.backend, settings.threads, wasmPaths);
+  const stage = el('div', { className: 'stage' }, [viewerBox]);
+  app.replaceChildren(stage, el('div', { className: 'sidebar' }, [controls.root, latency.root]));
+  const { motion } = manifest;
+  const spec: MotionSpec = { jointNames: motion.joint_names, parents: motion.parents, restPose: motion.rest_pose, fps: motion.fps };
+  const viewer = createViewer(viewerBox, spec);
+  const downloads = createDownloads(viewer, spec, (message) => notices.set('download', 'error', message));
+  stage.append(createPlaybackBar(viewer), motionLabel, downloads.root);
+
+  void generate();
+  return { ready, manifest, generate, sweep, lastResult: () => latest, firstMotionMs: () => firstMotionAt };
+}
+
+async function main(): Promise<void> {
+  const notices = createNotices();
+  app.before(notices.root);
+  let manifest: Manifest;
+  try {
+    manifest = await loadManifest(new URL('models/manifest.json', document.baseURI));
+  } catch (error) {
+    statusLine.textContent = 'Models not available.';
+    const text = error instanceof ManifestError ? error.message : error instanceof Error ? error.message : String(error);
+    notices.set('manifest', 'error', text);
+    return;
+  }
+  document.body.append(createFooter(manifest));
+  try {
+    window.mlct = start(manifest, notices);
+  } catch (error) {
+    notices.set('start', 'error', error instanceof Error ? error.message : String(error));
+  }
+}
+
+void main();

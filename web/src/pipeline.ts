@@ -1,0 +1,152 @@
+/**
+ * Text -> latent loop -> joints for one request, on sessions from runtime/session.ts.
+ * Holds no state between calls: the worker owns the loaded models and the
+ * one-entry text cache and passes them in.
+ */
+import type { Manifest } from './manifest';
+import { framesForSeconds } from './manifest';
+import { gaussians } from './noise';
+import { sample, type SamplerStep } from './sampler';
+import type { ModelSession } from './runtime/session';
+import type { PromptTokenizer } from './tokenizer';
+import type { GenerateParams, StageTimings } from './protocol';
+
+export interface LoadedModels {
+  readonly textEncoder: ModelSession;
+  readonly cluster: ModelSession;
+  readonly denoiser: ModelSession;
+  readonly decoder: ModelSession;
+}
+
+export interface PipelineContext {
+  readonly manifest: Manifest;
+  readonly tokenizer: PromptTokenizer;
+  readonly models: LoadedModels;
+  /**
+   * Awaited before every model call. It yields to the event loop so newer
+   * requests can arrive, and throws SupersededError (latestOnly.ts) when one has.
+   */
+  readonly checkpoint: () => Promise<void>;
+}
+
+/** The prompt's encoding: reused while only the sliders change. */
+export interface TextCondition {
+  readonly prompt: string;
+  readonly unconditional: boolean;
+  readonly tokenCount: number;
+  readonly droppedTokens: number;
+  /** (1, 384) L2-normalised sentence embedding. */
+  readonly embedding: Float32Array;
+  /** (1, n, d) cluster reference for the denoiser. */
+  readonly reference: Float32Array;
+  readonly encodeMs: number;
+  readonly clusterMs: number;
+}
+
+export interface Motion {
+  /** (n, d) final z0 of the sampler, float64. */
+  readonly latent: Float64Array;
+  /** (frames, 22, 3) metres, Y up, flat row-major. */
+  readonly joints: Float32Array;
+  readonly frames: number;
+  readonly fps: number;
+  readonly condition: TextCondition;
+  readonly timings: StageTimings;
+}
+
+const now = (): number => performance.now();
+
+/** Runs text encoder and cluster model. An empty prompt becomes the unconditional prompt. */
+export async function encodeText(ctx: PipelineContext, prompt: string): Promise<TextCondition> {
+  const trimmed = prompt.trim();
+  const unconditional = trimmed.length === 0;
+  const tokens = ctx.tokenizer.encode(unconditional ? ctx.manifest.text.unconditional_prompt : trimmed);
+  const length = tokens.ids.length;
+  const ids = BigInt64Array.from(tokens.ids, (id) => BigInt(id));
+  const mask = new BigInt64Array(length).fill(1n);
+  await ctx.checkpoint();
+  const t0 = now();
+  const encoded = await ctx.models.textEncoder.run({
+    input_ids: { data: ids, dims: [1, length] },
+    attention_mask: { data: mask, dims: [1, length] },
+  });
+  const embedding = single(encoded, 'embedding', 'text encoder');
+  const t1 = now();
+  await ctx.checkpoint();
+  const t2 = now();
+  const reference = single(await ctx.models.cluster.run({ embedding: { data: embedding, dims: [1, embedding.length] } }), 'reference', 'cluster');
+  const t3 = now();
+  return {
+    prompt: trimmed,
+    unconditional,
+    tokenCount: length,
+    droppedTokens: tokens.droppedTokens,
+    embedding,
+    reference,
+    encodeMs: t1 - t0,
+    clusterMs: t3 - t2,
+  };
+}
+
+/**
+ * Samples a latent with the consistency sampler and decodes it to joints.
+ * `cached` is reused when it encodes the same prompt (its timings are then reported as cached).
+ */
+export async function generateMotion(ctx: PipelineContext, params: GenerateParams, cached: TextCondition | null): Promise<Motion> {
+  const { manifest } = ctx;
+  const start = now();
+  const reuse = cached !== null && cached.prompt === params.prompt.trim();
+  const condition = reuse ? cached : await encodeText(ctx, params.prompt);
+  const { tokens, dim } = manifest.latent;
+  const latentDims = [1, tokens, dim];
+  const noise = gaussians(params.seed, params.nfe * tokens * dim);
+  const stepsMs: number[] = [];
+  const denoise = async (x: Float32Array, step: SamplerStep): Promise<Float32Array> => {
+    await ctx.checkpoint();
+    const t0 = now();
+    const out = await ctx.models.denoiser.run({
+      sample: { data: x, dims: latentDims },
+      timestep: { data: Float32Array.of(step.t), dims: [1] },
+      embedding: { data: condition.embedding, dims: [1, condition.embedding.length] },
+      omega: { data: Float32Array.of(params.omega), dims: [1] },
+      reference: { data: condition.reference, dims: latentDims },
+    });
+    stepsMs.push(now() - t0);
+    return single(out, 'denoised', 'denoiser');
+  };
+  const z0 = await sample(manifest.sampler, params.nfe, noise, denoise);
+  const frames = framesForSeconds(manifest, params.seconds);
+  await ctx.checkpoint();
+  const t0 = now();
+  const decoded = await ctx.models.decoder.run({
+    latent: { data: Float32Array.from(z0), dims: latentDims },
+    length: { data: BigInt64Array.of(BigInt(frames)), dims: [1] },
+  });
+  const joints = single(decoded, 'joints', 'decoder');
+  const decodeMs = now() - t0;
+  const jointCount = manifest.motion.joint_names.length;
+  if (joints.length !== frames * jointCount * 3) {
+    throw new Error(`decoder returned ${joints.length} values, expected ${frames} frames x ${jointCount} joints x 3`);
+  }
+  return {
+    latent: z0,
+    joints,
+    frames,
+    fps: manifest.motion.fps,
+    condition,
+    timings: {
+      textCached: reuse,
+      encodeMs: reuse ? 0 : condition.encodeMs,
+      clusterMs: reuse ? 0 : condition.clusterMs,
+      stepsMs,
+      decodeMs,
+      totalMs: now() - start,
+    },
+  };
+}
+
+function single(outputs: Record<string, Float32Array>, name: string, model: string): Float32Array {
+  const value = outputs[name];
+  if (!value) throw new Error(`${model} has no output "${name}" (outputs: ${Object.keys(outputs).join(', ')})`);
+  return value;
+}

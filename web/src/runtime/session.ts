@@ -1,0 +1,149 @@
+/**
+ * The only module that touches onnxruntime-web. It picks the execution
+ * provider (WebGPU when an adapter exists, WASM otherwise), sets the thread
+ * count from cross-origin isolation, runs calls one at a time and frees every
+ * tensor it creates. Callers see plain typed arrays, never ORT objects.
+ */
+import type * as Ort from 'onnxruntime-web';
+
+export type BackendChoice = 'auto' | 'wasm' | 'webgpu';
+export type Backend = 'wasm' | 'webgpu';
+
+export interface RuntimeOptions {
+  readonly backend: BackendChoice;
+  /** Wanted WASM threads; the runtime drops to 1 without cross-origin isolation. */
+  readonly threads: number;
+  /**
+   * URL prefix of the ort-wasm-simd-threaded.* files in production builds.
+   * Undefined in the dev server and Node, where ORT finds them beside its own module.
+   */
+  readonly wasmPaths?: string;
+}
+
+export interface RuntimeInfo {
+  readonly backend: Backend;
+  readonly threads: number;
+  readonly crossOriginIsolated: boolean;
+  readonly ortVersion: string;
+  /** Things the user should know, e.g. why only one thread runs. */
+  readonly notices: readonly string[];
+}
+
+/** A tensor as the rest of the app sees it: row-major data and its shape. */
+export interface TensorData {
+  readonly data: Float32Array | BigInt64Array;
+  readonly dims: readonly number[];
+}
+
+export interface ModelSession {
+  readonly inputNames: readonly string[];
+  readonly outputNames: readonly string[];
+  run(feeds: Readonly<Record<string, TensorData>>): Promise<Record<string, Float32Array>>;
+  release(): Promise<void>;
+}
+
+export interface Runtime {
+  readonly info: RuntimeInfo;
+  createSession(name: string, bytes: Uint8Array): Promise<ModelSession>;
+}
+
+/** Imports the ORT build for a backend; only this file names the packages. */
+async function importOrt(backend: Backend): Promise<typeof Ort> {
+  return backend === 'webgpu' ? import('onnxruntime-web/webgpu') : import('onnxruntime-web/wasm');
+}
+
+async function webGpuAvailable(): Promise<boolean> {
+  const gpu = (globalThis.navigator as Navigator & { gpu?: { requestAdapter(): Promise<unknown> } } | undefined)?.gpu;
+  if (!gpu) return false;
+  try {
+    return (await gpu.requestAdapter()) !== null;
+  } catch {
+    return false;
+  }
+}
+
+function threadPlan(wanted: number): { threads: number; isolated: boolean; notices: string[] } {
+  const isolated = globalThis.crossOriginIsolated === true && typeof SharedArrayBuffer !== 'undefined';
+  if (!Number.isInteger(wanted) || wanted < 1) throw new RangeError(`threads must be a positive integer, got ${wanted}`);
+  if (wanted > 1 && !isolated) {
+    return {
+      threads: 1,
+      isolated,
+      notices: [
+        'Running on one thread: this page is not cross-origin isolated, so SharedArrayBuffer is unavailable. ' +
+          'Serve it with "Cross-Origin-Opener-Policy: same-origin" and "Cross-Origin-Embedder-Policy: require-corp" for multi-threaded inference.',
+      ],
+    };
+  }
+  return { threads: wanted, isolated, notices: [] };
+}
+
+/** Loads ORT and fixes its global settings; call once per worker. */
+export async function initRuntime(options: RuntimeOptions): Promise<Runtime> {
+  const plan = threadPlan(options.threads);
+  const notices = [...plan.notices];
+  let backend: Backend = 'wasm';
+  if (options.backend !== 'wasm') {
+    if (await webGpuAvailable()) backend = 'webgpu';
+    else if (options.backend === 'webgpu') notices.push('WebGPU was requested but no adapter is available; using WebAssembly.');
+  }
+  const ort = await importOrt(backend);
+  ort.env.wasm.numThreads = plan.threads;
+  // We already run inside a worker; ORT's own proxy worker would only add a hop.
+  ort.env.wasm.proxy = false;
+  if (options.wasmPaths !== undefined) ort.env.wasm.wasmPaths = options.wasmPaths;
+  ort.env.logLevel = 'error';
+  const info: RuntimeInfo = {
+    backend,
+    threads: plan.threads,
+    crossOriginIsolated: plan.isolated,
+    ortVersion: ort.env.versions.web ?? 'unknown',
+    notices,
+  };
+  return { info, createSession: (name, bytes) => createSession(ort, backend, name, bytes) };
+}
+
+async function createSession(ort: typeof Ort, backend: Backend, name: string, bytes: Uint8Array): Promise<ModelSession> {
+  const providers: Ort.InferenceSession.ExecutionProviderConfig[] = backend === 'webgpu' ? ['webgpu', 'wasm'] : ['wasm'];
+  let session: Ort.InferenceSession;
+  try {
+    session = await ort.InferenceSession.create(bytes, { executionProviders: providers, graphOptimizationLevel: 'all' });
+  } catch (error) {
+    throw new Error(`${name}: onnxruntime could not load the model (${error instanceof Error ? error.message : String(error)})`);
+  }
+  // ORT sessions fail when two runs overlap, so every run waits for the one before it.
+  let queue: Promise<unknown> = Promise.resolve();
+  const runNow = async (feeds: Readonly<Record<string, TensorData>>): Promise<Record<string, Float32Array>> => {
+    const tensors: Record<string, Ort.Tensor> = {};
+    for (const [key, value] of Object.entries(feeds)) {
+      tensors[key] = value.data instanceof Float32Array
+        ? new ort.Tensor('float32', value.data, value.dims)
+        : new ort.Tensor('int64', value.data, value.dims);
+    }
+    let results: Ort.InferenceSession.OnnxValueMapType | undefined;
+    try {
+      results = await session.run(tensors);
+      const out: Record<string, Float32Array> = {};
+      for (const outputName of session.outputNames) {
+        const tensor = results[outputName];
+        if (!tensor || tensor.type !== 'float32') throw new Error(`${name}: output "${outputName}" is not float32`);
+        // getData copies off the GPU when needed; slice() detaches it from ORT's buffers.
+        out[outputName] = (await tensor.getData() as Float32Array).slice();
+      }
+      return out;
+    } finally {
+      for (const tensor of Object.values(tensors)) tensor.dispose();
+      if (results) for (const tensor of Object.values(results)) tensor.dispose();
+    }
+  };
+  return {
+    inputNames: session.inputNames,
+    outputNames: session.outputNames,
+    run(feeds) {
+      const result = queue.then(() => runNow(feeds));
+      queue = result.catch(() => undefined);
+      return result;
+    },
+    release: () => session.release(),
+  };
+}

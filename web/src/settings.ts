@@ -1,0 +1,27 @@
+/**
+ * Runtime settings from the page URL, so a benchmark or a curious user can pin
+ * them: ?threads=2, ?backend=wasm|webgpu|auto. Anything else is rejected loudly.
+ */
+import type { BackendChoice } from './runtime/session';
+
+export interface PageSettings {
+  readonly threads: number;
+  readonly backend: BackendChoice;
+}
+
+/** Past 4 threads these small models gain nothing and the page competes with rendering. */
+const MAX_DEFAULT_THREADS = 4;
+
+export function readSettings(search: string, hardwareConcurrency: number): PageSettings {
+  const params = new URLSearchParams(search);
+  const threadsText = params.get('threads');
+  const threads = threadsText === null ? Math.max(1, Math.min(MAX_DEFAULT_THREADS, hardwareConcurrency || 1)) : Number(threadsText);
+  if (!Number.isInteger(threads) || threads < 1 || threads > 64) {
+    throw new Error(`?threads= must be a whole number from 1 to 64, got "${threadsText}"`);
+  }
+  const backend = params.get('backend') ?? 'auto';
+  if (backend !== 'auto' && backend !== 'wasm' && backend !== 'webgpu') {
+    throw new Error(`?backend= must be auto, wasm or webgpu, got "${backend}"`);
+  }
+  return { threads, backend };
+}

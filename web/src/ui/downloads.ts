@@ -1,0 +1,68 @@
+/**
+ * GLB / BVH / JSON download buttons for the motion on screen. The files are
+ * written by web/src/export/; this module only names them and hands them to the browser.
+ */
+import { exportBVH, exportGLB, exportJointsJSON } from '../export';
+import type { MotionSpec, Viewer } from '../render';
+import type { GenerateParams } from '../protocol';
+import { el } from './dom';
+
+export interface ShownMotion {
+  readonly joints: Float32Array;
+  readonly frames: number;
+  readonly fps: number;
+  readonly params: GenerateParams;
+  readonly unconditional: boolean;
+}
+
+export interface Downloads {
+  readonly root: HTMLElement;
+  /** Enables the buttons for `motion` (what the viewer shows now). */
+  setMotion(motion: ShownMotion): void;
+}
+
+/** "A person walks, then sits!" -> "a-person-walks-then-sits", at most 40 characters. */
+export function fileStem(motion: ShownMotion): string {
+  const words = motion.unconditional ? 'unconditional' : motion.params.prompt.toLowerCase().replace(/[^a-z0-9]+/g, '-').replace(/^-|-$/g, '').slice(0, 40).replace(/-$/, '');
+  return `mlct-${words || 'motion'}-seed${motion.params.seed}`;
+}
+
+function save(blob: Blob, name: string): void {
+  const url = URL.createObjectURL(blob);
+  const link = el('a', { attrs: { href: url, download: name } });
+  document.body.append(link);
+  link.click();
+  link.remove();
+  // Revoke after the click has been handled; revoking at once can cancel the download.
+  setTimeout(() => URL.revokeObjectURL(url), 10_000);
+}
+
+export function createDownloads(viewer: Viewer, spec: MotionSpec, onError: (message: string) => void): Downloads {
+  let current: ShownMotion | null = null;
+  const make = (id: string, label: string, build: (m: ShownMotion) => Promise<{ blob: Blob; ext: string }>) => {
+    const button = el('button', { text: label, attrs: { id, type: 'button', disabled: '' } });
+    button.addEventListener('click', () => {
+      const motion = current;
+      if (!motion) return;
+      build(motion)
+        .then(({ blob, ext }) => save(blob, `${fileStem(motion)}.${ext}`))
+        .catch((error: unknown) => onError(`${label} failed: ${error instanceof Error ? error.message : String(error)}`));
+    });
+    return button;
+  };
+  const buttons = [
+    make('download-glb', 'Download GLB', async () => ({ blob: new Blob([await exportGLB(viewer)], { type: 'model/gltf-binary' }), ext: 'glb' })),
+    make('download-bvh', 'Download BVH', async (m) => ({ blob: new Blob([exportBVH(m.joints, m.frames, m.fps, spec)], { type: 'text/plain' }), ext: 'bvh' })),
+    make('download-json', 'Download JSON', async (m) => ({
+      blob: new Blob([exportJointsJSON(m.joints, m.frames, m.fps, spec, { ...m.params, unconditional: m.unconditional })], { type: 'application/json' }),
+      ext: 'json',
+    })),
+  ];
+  return {
+    root: el('div', { className: 'downloads', attrs: { id: 'downloads' } }, buttons),
+    setMotion(motion) {
+      current = motion;
+      for (const button of buttons) button.disabled = false;
+    },
+  };
+}

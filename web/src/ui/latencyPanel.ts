@@ -1,0 +1,76 @@
+/**
+ * Latency of the last generation by stage, plus the latency-vs-NFE chart for
+ * the current prompt. Every number shown was measured in this browser.
+ */
+import type { StageTimings, SweepPoint } from '../protocol';
+import { el, formatMs } from './dom';
+import { renderLatencyChart } from './latencyChart';
+
+export interface LatencyPanel {
+  readonly root: HTMLElement;
+  /** Shows one generation; `roundTripMs` is measured on the page, messaging included (null: not meaningful). */
+  show(prompt: string, nfe: number, timings: StageTimings, roundTripMs: number | null): void;
+  showSweep(prompt: string, points: readonly SweepPoint[]): void;
+}
+
+export function samplingMs(t: StageTimings): number {
+  return t.stepsMs.reduce((sum, ms) => sum + ms, 0) + t.decodeMs;
+}
+
+export function createLatencyPanel(nfeMin: number, nfeMax: number, onMeasure: () => void): LatencyPanel {
+  const table = el('table', { className: 'latency', attrs: { id: 'latency-table' } });
+  const chart = document.createElementNS('http://www.w3.org/2000/svg', 'svg');
+  chart.id = 'latency-chart';
+  chart.setAttribute('role', 'img');
+  chart.setAttribute('aria-label', 'Latency against NFE');
+  const measure = el('button', { text: `Measure NFE ${nfeMin}–${nfeMax}`, attrs: { id: 'measure', type: 'button' } });
+  measure.addEventListener('click', onMeasure);
+  const root = el('section', { className: 'latency-panel', attrs: { 'aria-label': 'Latency' } }, [
+    el('h2', { text: 'Latency' }),
+    table,
+    el('h3', { text: 'Sampling + decoding vs NFE (this prompt)' }),
+    chart,
+    measure,
+  ]);
+
+  let chartPrompt: string | null = null;
+  const sampling = new Map<number, number>();
+  let textMs: number | null = null;
+  const forPrompt = (prompt: string) => {
+    if (prompt === chartPrompt) return;
+    chartPrompt = prompt;
+    sampling.clear();
+    textMs = null;
+  };
+  const redraw = () => renderLatencyChart(chart, { nfeMin, nfeMax, sampling, textMs });
+  redraw();
+
+  const row = (stage: string, label: string, value: string) =>
+    el('tr', { attrs: { 'data-stage': stage } }, [el('th', { text: label }), el('td', { text: value })]);
+
+  return {
+    root,
+    show(prompt, nfe, t, roundTripMs) {
+      const cached = t.textCached ? 'cached' : null;
+      table.replaceChildren(
+        row('encode', 'Text encoding', cached ?? formatMs(t.encodeMs)),
+        row('cluster', 'Clustering', cached ?? formatMs(t.clusterMs)),
+        ...t.stepsMs.map((ms, k) => row(`step-${k + 1}`, `Denoiser step ${k + 1}`, formatMs(ms))),
+        row('decode', 'Decoding', formatMs(t.decodeMs)),
+        row('total', 'Total (worker)', formatMs(t.totalMs)),
+        row('round-trip', 'Total (page, with messaging)', roundTripMs === null ? 'n/a (sent while loading)' : formatMs(roundTripMs)),
+      );
+      forPrompt(prompt);
+      sampling.set(nfe, samplingMs(t));
+      if (!t.textCached) textMs = t.encodeMs + t.clusterMs;
+      redraw();
+    },
+    showSweep(prompt, points) {
+      forPrompt(prompt);
+      for (const p of points) sampling.set(p.nfe, samplingMs(p.timings));
+      const last = points[points.length - 1];
+      if (last) textMs = last.timings.encodeMs + last.timings.clusterMs;
+      redraw();
+    },
+  };
+}

@@ -1,0 +1,56 @@
+/**
+ * Play/pause, scrub, speed, loop, strobe and follow-camera controls for the
+ * viewer. The viewer owns playback state; this bar only forwards input and
+ * mirrors the viewer's onFrame reports.
+ */
+import type { Viewer } from '../render';
+import { el } from './dom';
+
+const SPEEDS = [0.25, 0.5, 1, 1.5, 2] as const;
+
+function toggle(id: string, label: string, checked: boolean, onChange: (on: boolean) => void): HTMLElement {
+  const input = el('input', { attrs: { id, type: 'checkbox' } });
+  input.checked = checked;
+  input.addEventListener('change', () => onChange(input.checked));
+  return el('label', { className: 'toggle' }, [input, document.createTextNode(` ${label}`)]);
+}
+
+export function createPlaybackBar(viewer: Viewer): HTMLElement {
+  const playButton = el('button', { text: 'Pause', attrs: { id: 'play', type: 'button' } });
+  const scrub = el('input', { attrs: { id: 'scrub', type: 'range', min: '0', max: '1', step: '0.001', value: '0', 'aria-label': 'Time' } });
+  const clock = el('output', { attrs: { id: 'clock', for: 'scrub' }, text: '0.00 s' });
+  const speed = el('select', { attrs: { id: 'speed', 'aria-label': 'Playback speed' } },
+    SPEEDS.map((s) => {
+      const option = el('option', { text: `${s}×`, attrs: { value: String(s) } });
+      option.selected = s === 1;
+      return option;
+    }));
+  let scrubbing = false;
+  let playing = true;
+
+  playButton.addEventListener('click', () => (playing ? viewer.pause() : viewer.play()));
+  scrub.addEventListener('pointerdown', () => (scrubbing = true));
+  scrub.addEventListener('pointerup', () => (scrubbing = false));
+  scrub.addEventListener('input', () => viewer.setTime(Number(scrub.value)));
+  speed.addEventListener('change', () => viewer.setSpeed(Number(speed.value)));
+
+  viewer.onFrame((info) => {
+    if (info.playing !== playing) {
+      playing = info.playing;
+      playButton.textContent = playing ? 'Pause' : 'Play';
+    }
+    scrub.max = String(Math.max(info.duration_s, 0.001));
+    if (!scrubbing) scrub.value = String(info.time_s);
+    clock.textContent = `${info.time_s.toFixed(2)} s`;
+  });
+
+  return el('div', { className: 'playback', attrs: { 'aria-label': 'Playback' } }, [
+    playButton,
+    scrub,
+    clock,
+    speed,
+    toggle('loop', 'Loop', true, (on) => viewer.setLoop(on)),
+    toggle('strobe', 'Strobe', false, (on) => viewer.setStrobe(on)),
+    toggle('follow', 'Follow', false, (on) => viewer.setFollowRoot(on)),
+  ]);
+}

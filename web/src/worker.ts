@@ -1,0 +1,170 @@
+/**
+ * Inference worker: loads the models named in the manifest, then answers
+ * generate/sweep requests. Only the newest request runs to completion: a
+ * request that arrives mid-run makes the running one stop at its next step.
+ */
+/// <reference lib="webworker" />
+import { AssetError, loadAsset, openModelCache, type AssetSpec } from './assets';
+import type { Manifest, ModelKey } from './manifest';
+import { createLatestOnlyQueue } from './latestOnly';
+import { encodeText, generateMotion, type LoadedModels, type PipelineContext, type TextCondition } from './pipeline';
+import type { GenerateParams, LoadReport, StageTimings, SweepPoint, WorkerRequest, WorkerResponse } from './protocol';
+import { initRuntime, type ModelSession } from './runtime/session';
+import { PromptTokenizer } from './tokenizer';
+
+declare const self: DedicatedWorkerGlobalScope;
+
+type Job = Extract<WorkerRequest, { id: number }>;
+
+interface Loaded {
+  readonly manifest: Manifest;
+  readonly tokenizer: PromptTokenizer;
+  readonly models: LoadedModels;
+}
+
+let loading: Promise<Loaded> | null = null;
+/** The last prompt's encoding; sliders other than the prompt reuse it. */
+let textCache: TextCondition | null = null;
+
+const post = (message: WorkerResponse, transfer: Transferable[] = []): void => self.postMessage(message, transfer);
+
+const queue = createLatestOnlyQueue<Job>(
+  async (job, checkpoint) => {
+    if (!loading) throw new Error('the worker got a request before "init"');
+    const loaded = await loading.catch(() => {
+      throw new Error('the models failed to load (see the message above); fix the file and reload the page');
+    });
+    const ctx: PipelineContext = { ...loaded, checkpoint };
+    if (job.type === 'generate') await runGenerate(ctx, job.id, job.params);
+    else post({ type: 'sweep-result', id: job.id, prompt: job.params.prompt, points: await runSweep(ctx, job.params, job.nfes, job.repeats) });
+  },
+  (job) => post({ type: 'superseded', id: job.id }),
+  (job, error) => post(errorResponse(error, job.id)),
+);
+
+self.onmessage = (event: MessageEvent<WorkerRequest>) => {
+  const request = event.data;
+  if (request.type === 'init') {
+    loading = load(request);
+    loading.catch((error: unknown) => post(errorResponse(error)));
+    return;
+  }
+  queue.submit(request);
+};
+
+async function runGenerate(ctx: PipelineContext, id: number, params: GenerateParams): Promise<void> {
+  const motion = await generateMotion(ctx, params, textCache);
+  textCache = motion.condition;
+  post(
+    {
+      type: 'result',
+      id,
+      joints: motion.joints,
+      frames: motion.frames,
+      fps: motion.fps,
+      params,
+      unconditional: motion.condition.unconditional,
+      tokenCount: motion.condition.tokenCount,
+      droppedTokens: motion.condition.droppedTokens,
+      timings: motion.timings,
+    },
+    [motion.joints.buffer],
+  );
+}
+
+/** Times full generations (text encoding included, never cached) at each NFE; reports medians. */
+async function runSweep(ctx: PipelineContext, params: GenerateParams, nfes: readonly number[], repeats: number): Promise<SweepPoint[]> {
+  const points: SweepPoint[] = [];
+  for (const nfe of nfes) {
+    const runs: StageTimings[] = [];
+    for (let r = 0; r < repeats; r++) runs.push((await generateMotion(ctx, { ...params, nfe }, null)).timings);
+    points.push({ nfe, timings: medianTimings(runs) });
+  }
+  // Leave the cache holding this prompt so the next slider move stays fast.
+  textCache = await encodeText(ctx, params.prompt);
+  return points;
+}
+
+function median(values: readonly number[]): number {
+  const sorted = [...values].sort((a, b) => a - b);
+  const mid = sorted.length >> 1;
+  return sorted.length % 2 ? (sorted[mid] as number) : ((sorted[mid - 1] as number) + (sorted[mid] as number)) / 2;
+}
+
+function medianTimings(runs: readonly StageTimings[]): StageTimings {
+  const first = runs[0];
+  if (!first) throw new Error('sweep needs at least one repeat');
+  return {
+    textCached: false,
+    encodeMs: median(runs.map((r) => r.encodeMs)),
+    clusterMs: median(runs.map((r) => r.clusterMs)),
+    stepsMs: first.stepsMs.map((_, k) => median(runs.map((r) => r.stepsMs[k] ?? 0))),
+    decodeMs: median(runs.map((r) => r.decodeMs)),
+    totalMs: median(runs.map((r) => r.totalMs)),
+  };
+}
+
+const SESSION_KEYS: readonly [ModelKey, keyof LoadedModels][] = [
+  ['text_encoder', 'textEncoder'],
+  ['cluster', 'cluster'],
+  ['denoiser', 'denoiser'],
+  ['decoder', 'decoder'],
+];
+
+async function load(request: Extract<WorkerRequest, { type: 'init' }>): Promise<Loaded> {
+  const start = performance.now();
+  const { manifest, modelsUrl } = request;
+  const runtimeOptions = { backend: request.backend, threads: request.threads, ...(request.wasmPaths ? { wasmPaths: request.wasmPaths } : {}) };
+  // Runtime, tokenizer and model downloads all start now and overlap.
+  const runtimeReady = initRuntime(runtimeOptions).then((runtime) => ({ runtime, runtimeMs: performance.now() - start }));
+  const tokenizerReady = loadTokenizer(manifest, modelsUrl);
+  const cacheReady = openModelCache();
+  for (const p of [runtimeReady, tokenizerReady]) p.catch(() => undefined);
+  const onProgress = (file: string, loadedBytes: number, totalBytes: number) => post({ type: 'progress', file, loadedBytes, totalBytes });
+  // All four downloads start at once; each session is built as soon as its file is in and the
+  // previous session is done (ORT initialises serially), so WASM start-up overlaps the downloads.
+  const downloads = SESSION_KEYS.map(async ([key]) => {
+    const t0 = performance.now();
+    const spec: AssetSpec = manifest.models[key];
+    const asset = await loadAsset(modelsUrl, spec, await cacheReady, onProgress);
+    return { spec, asset, fetchMs: performance.now() - t0 };
+  });
+  // Settle every download even when one fails, so no rejection goes unobserved.
+  downloads.forEach((d) => d.catch(() => undefined));
+  const files: LoadReport['files'][number][] = [];
+  const models: Partial<Record<keyof LoadedModels, ModelSession>> = {};
+  const { runtime, runtimeMs } = await runtimeReady;
+  for (const [index, [, field]] of SESSION_KEYS.entries()) {
+    const { spec, asset, fetchMs } = await (downloads[index] as (typeof downloads)[number]);
+    const t0 = performance.now();
+    models[field] = await runtime.createSession(spec.file, asset.bytes);
+    files.push({ file: spec.file, fromCache: asset.fromCache, fetchMs, sessionMs: performance.now() - t0 });
+  }
+  const tokenizer = await tokenizerReady;
+  const loadReport: LoadReport = { totalMs: performance.now() - start, runtimeMs, files };
+  post({ type: 'ready', runtime: runtime.info, load: loadReport });
+  return { manifest, tokenizer, models: models as LoadedModels };
+}
+
+async function loadTokenizer(manifest: Manifest, modelsUrl: string): Promise<PromptTokenizer> {
+  const fetchJson = async (file: string): Promise<object> => {
+    const url = new URL(file, modelsUrl);
+    const response = await fetch(url, { cache: 'no-cache' }).catch((error: unknown) => {
+      throw new AssetError(file, 'network', `could not be fetched from ${url.href} (${String(error)})`);
+    });
+    if (!response.ok) throw new AssetError(file, response.status === 404 ? 'missing' : 'network', `HTTP ${response.status} from ${url.href}`);
+    try {
+      return (await response.json()) as object;
+    } catch {
+      throw new AssetError(file, 'truncated', 'is not valid JSON (truncated or corrupted download?)');
+    }
+  };
+  const [json, config] = await Promise.all([fetchJson(manifest.text.tokenizer), fetchJson(manifest.text.tokenizer_config)]);
+  return new PromptTokenizer(json, config, manifest.text.max_tokens);
+}
+
+function errorResponse(error: unknown, id?: number): WorkerResponse {
+  const message = error instanceof Error ? error.message : String(error);
+  const file = error instanceof AssetError ? error.file : undefined;
+  return { type: 'error', message, ...(id !== undefined ? { id } : {}), ...(file !== undefined ? { file } : {}) };
+}
