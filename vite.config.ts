@@ -57,7 +57,14 @@ export default defineConfig(({ command }) => ({
   // Relative asset URLs, so the site works from any sub-path of a static host.
   base: './',
   publicDir: PUBLIC_DIR,
-  build: { outDir: 'dist', emptyOutDir: true, target: 'es2022', chunkSizeWarningLimit: 1024 },
+  build: {
+    outDir: 'dist',
+    emptyOutDir: true,
+    target: 'es2022',
+    chunkSizeWarningLimit: 1024,
+    // bench.html: the worker without the scene, for `npm run bench:web`.
+    rolldownOptions: { input: { index: join(root, 'web/index.html'), bench: join(root, 'web/bench.html') } },
+  },
   worker: { format: 'es' },
   server: { port, strictPort: true, headers: ISOLATION_HEADERS },
   preview: { port, strictPort: true, headers: ISOLATION_HEADERS },

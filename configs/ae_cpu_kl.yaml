@@ -4,4 +4,4 @@ model:
   kind: kl
 train:
   max_steps: 1500
-  max_minutes: 8
+  max_minutes: 20

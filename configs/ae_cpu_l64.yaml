@@ -4,4 +4,4 @@ model:
   levels: 64
 train:
   max_steps: 1500
-  max_minutes: 8
+  max_minutes: 20

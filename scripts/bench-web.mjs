@@ -25,6 +25,8 @@ function option(name, fallback) {
 }
 const repeats = Number(option('repeats', '10'));
 const outDir = resolve(REPO, option('out', 'bench'));
+/** Untimed generations per NFE before timing (WASM tier-up), per page. */
+const WARM_UP = Number(option('warm-up', '5'));
 if (!Number.isInteger(repeats) || repeats < 1) throw new Error(`--repeats must be a positive integer, got ${option('repeats')}`);
 
 const median = (values) => {
@@ -41,17 +43,49 @@ async function openUntilMotion(context, url) {
   return page;
 }
 
+/** bench.html: the same worker without the scene, so rendering does not share the CPU. */
+async function measureInferenceOnly(context, baseUrl, threads) {
+  const page = await context.newPage();
+  try {
+    await page.goto(new URL(`bench.html?threads=${threads}&backend=wasm`, baseUrl).href);
+    await page.waitForFunction(() => window.mlctBench !== undefined, null, { timeout: 120_000 });
+    return await page.evaluate(async ([nfes, n, warmUp]) => {
+      const bench = window.mlctBench;
+      if ('error' in bench) throw new Error(bench.error);
+      await bench.ready;
+      const c = bench.manifest.controls;
+      const params = { prompt: bench.manifest.examples[0] ?? '', nfe: 1, omega: c.omega.default, seconds: c.seconds.default, seed: 0 };
+      // Untimed passes first: V8 tiers the WASM up from baseline code during the first runs
+      // (on a starved CPU that takes dozens of them); the tables report the steady state.
+      await bench.sweep(params, nfes, warmUp);
+      const points = await bench.sweep(params, nfes, n);
+      return Object.fromEntries(points.map((p) => [p.nfe, p.timings]));
+    }, [NFES, repeats, WARM_UP]);
+  } finally {
+    await page.close();
+  }
+}
+
 async function measureThreads(browser, baseUrl, threads) {
   const context = await browser.newContext({ viewport: { width: 1280, height: 800 } });
   try {
     const url = `${baseUrl}?threads=${threads}&backend=wasm`;
     let page = await openUntilMotion(context, url);
-    const cold = await page.evaluate(async () => ({ firstMotionMs: window.mlct.firstMotionMs(), ...(await window.mlct.ready) }));
+    const cold = await page.evaluate(async () => ({
+      firstMotionMs: window.mlct.firstMotionMs(),
+      // The first generation after load runs partly in V8's baseline WASM code.
+      firstTimings: window.mlct.lastResult()?.timings,
+      ...(await window.mlct.ready),
+    }));
     await page.close();
     // Same context: Cache Storage now holds the verified models.
     page = await openUntilMotion(context, url);
     const warm = await page.evaluate(async () => ({ firstMotionMs: window.mlct.firstMotionMs(), ...(await window.mlct.ready) }));
-    const sweep = await page.evaluate(([nfes, n]) => window.mlct.sweep(nfes, n), [NFES, repeats]);
+    // One untimed pass per NFE first, as on bench.html (WASM tier-up).
+    const sweep = await page.evaluate(async ([nfes, n, warmUp]) => {
+      await window.mlct.sweep(nfes, warmUp);
+      return window.mlct.sweep(nfes, n);
+    }, [NFES, repeats, WARM_UP]);
     const roundTrip = await page.evaluate(async ([nfes, n]) => {
       const out = {};
       for (const nfe of nfes) {
@@ -75,10 +109,13 @@ async function measureThreads(browser, baseUrl, threads) {
       };
       requestAnimationFrame(tick);
     }));
+    await page.close();
+    const inference = await measureInferenceOnly(context, baseUrl, threads);
     return {
       threads,
       runtime: cold.runtime,
-      coldStart: { firstMotionMs: cold.firstMotionMs, load: cold.load },
+      inferenceOnly: inference,
+      coldStart: { firstMotionMs: cold.firstMotionMs, firstGenerationTimings: cold.firstTimings, load: cold.load },
       warmStart: { firstMotionMs: warm.firstMotionMs, load: warm.load },
       stages: Object.fromEntries(sweep.map((p) => [p.nfe, p.timings])),
       pageRoundTripMs: Object.fromEntries(Object.entries(roundTrip).map(([nfe, t]) => [nfe, median(t)])),
@@ -105,17 +142,28 @@ function markdown(report) {
   lines.push('# Web benchmark (`npm run bench:web`)', '');
   lines.push(`${report.date}, git ${report.git}. ${report.machine.cpus} x ${report.machine.cpu}, load average ${report.machine.loadavg.map((l) => l.toFixed(2)).join(' ')} at start.`);
   lines.push(`Chromium ${report.chromium} headless (SwiftShader WebGL, no GPU), onnxruntime-web ${report.browser[0]?.runtime.ortVersion}, backend ${report.browser[0]?.runtime.backend}; onnxruntime Python ${report.python.onnxruntime ?? 'n/a'}.`);
-  lines.push(`Prompt "${report.prompt}", ${report.seconds} s of motion, ${report.repeats} repeats per point, medians. Models: ${report.models.map((m) => `${m.file} (${m.precision}, ${(m.bytes / 1e6).toFixed(1)} MB)`).join(', ')}.`, '');
+  lines.push(`Prompt "${report.prompt}", ${report.seconds} s of motion, ${report.repeats} timed repeats per point after ${report.warmUp} untimed ones, medians. Models: ${report.models.map((m) => `${m.file} (${m.precision}, ${(m.bytes / 1e6).toFixed(1)} MB)`).join(', ')}.`, '');
   lines.push('## Targets', '', '| target | measured | met |', '| --- | --- | --- |');
   for (const t of report.targets) lines.push(`| ${t.name} | ${t.measured} | ${t.met ? 'yes' : '**no**'} |`);
-  lines.push('', '## Start-up (page load to first motion on screen)', '', '| threads | cold (network) ms | warm (Cache Storage) ms | of which models ready ms (cold) |', '| --- | --- | --- | --- |');
-  for (const b of report.browser) lines.push(`| ${b.threads} | ${fmt(b.coldStart.firstMotionMs)} | ${fmt(b.warmStart.firstMotionMs)} | ${fmt(b.coldStart.load.totalMs)} |`);
+  lines.push('', '## Start-up (page load to first motion on screen)', '');
+  lines.push('| threads | cold (network) ms | warm (Cache Storage) ms | models ready (cold) ms | of which ORT WASM start-up ms | first generation (NFE ' + report.defaultNfe + ') ms |', '| --- | --- | --- | --- | --- | --- |');
+  for (const b of report.browser) {
+    lines.push(`| ${b.threads} | ${fmt(b.coldStart.firstMotionMs)} | ${fmt(b.warmStart.firstMotionMs)} | ${fmt(b.coldStart.load.totalMs)} | ${fmt(b.coldStart.load.runtimeMs)} | ${fmt(b.coldStart.firstGenerationTimings?.totalMs)} |`);
+  }
+  lines.push('', 'Per file (cold, 2 threads): ' + (report.browser.at(-1)?.coldStart.load.files ?? []).map((f) => `${f.file} fetch+sha256 ${fmt(f.fetchMs)} ms, session ${fmt(f.sessionMs)} ms`).join('; ') + '.');
   lines.push('', '## Per-stage latency, ms (worker-side medians; text encoding never cached here)', '');
+  lines.push('"browser, worker alone" is bench.html (the same worker, no scene); "browser, demo page" is the demo while it plays the motion, with WebGL rendered on the CPU (SwiftShader) on this machine. Python ran after the browser had closed.', '');
   lines.push('| side | threads | NFE | text enc. | cluster | denoiser steps (sum) | decode | total | page round trip* |', '| --- | --- | --- | --- | --- | --- | --- | --- | --- |');
   for (const b of report.browser) {
     for (const nfe of NFES) {
+      const s = b.inferenceOnly[nfe];
+      lines.push(`| browser, worker alone | ${b.threads} | ${nfe} | ${fmt(s.encodeMs)} | ${fmt(s.clusterMs)} | ${fmt(sum(s.stepsMs))} (${s.stepsMs.map(fmt).join(', ')}) | ${fmt(s.decodeMs)} | ${fmt(s.totalMs)} | |`);
+    }
+  }
+  for (const b of report.browser) {
+    for (const nfe of NFES) {
       const s = b.stages[nfe];
-      lines.push(`| browser | ${b.threads} | ${nfe} | ${fmt(s.encodeMs)} | ${fmt(s.clusterMs)} | ${fmt(sum(s.stepsMs))} (${s.stepsMs.map(fmt).join(', ')}) | ${fmt(s.decodeMs)} | ${fmt(s.totalMs)} | ${fmt(b.pageRoundTripMs[nfe])} |`);
+      lines.push(`| browser, demo page | ${b.threads} | ${nfe} | ${fmt(s.encodeMs)} | ${fmt(s.clusterMs)} | ${fmt(sum(s.stepsMs))} (${s.stepsMs.map(fmt).join(', ')}) | ${fmt(s.decodeMs)} | ${fmt(s.totalMs)} | ${fmt(b.pageRoundTripMs[nfe])} |`);
     }
   }
   for (const r of report.python.results ?? []) {
@@ -131,18 +179,20 @@ function markdown(report) {
 }
 
 function targets(report) {
-  const two = report.browser.find((b) => b.threads === 2);
-  const py2 = (nfe) => report.python.results?.find((r) => r.threads === 2 && r.nfe === nfe)?.median.total_ms;
   const out = [];
-  if (two) {
-    out.push({ name: `NFE 1 end to end <= ${TARGETS.nfe1TotalMs} ms (2 threads)`, measured: `${fmt(two.stages[1].totalMs)} ms`, met: two.stages[1].totalMs <= TARGETS.nfe1TotalMs });
-    out.push({ name: `NFE 4 end to end <= ${TARGETS.nfe4TotalMs} ms (2 threads)`, measured: `${fmt(two.stages[4].totalMs)} ms`, met: two.stages[4].totalMs <= TARGETS.nfe4TotalMs });
-    out.push({ name: `cold start < ${TARGETS.coldStartMs} ms from localhost (2 threads)`, measured: `${fmt(two.coldStart.firstMotionMs)} ms`, met: two.coldStart.firstMotionMs < TARGETS.coldStartMs });
+  const py = (threads, nfe) => report.python.results?.find((r) => r.threads === threads && r.nfe === nfe)?.median.total_ms;
+  for (const b of report.browser) {
+    const where = `${b.threads} thread${b.threads > 1 ? 's' : ''}`;
+    for (const [label, stages] of [['worker alone', b.inferenceOnly], ['demo page', b.stages]]) {
+      out.push({ name: `NFE 1 end to end <= ${TARGETS.nfe1TotalMs} ms (${label}, ${where})`, measured: `${fmt(stages[1].totalMs)} ms`, met: stages[1].totalMs <= TARGETS.nfe1TotalMs });
+      out.push({ name: `NFE 4 end to end <= ${TARGETS.nfe4TotalMs} ms (${label}, ${where})`, measured: `${fmt(stages[4].totalMs)} ms`, met: stages[4].totalMs <= TARGETS.nfe4TotalMs });
+    }
+    out.push({ name: `cold start < ${TARGETS.coldStartMs} ms from localhost (${where})`, measured: `${fmt(b.coldStart.firstMotionMs)} ms`, met: b.coldStart.firstMotionMs < TARGETS.coldStartMs });
     for (const nfe of NFES) {
-      const py = py2(nfe);
-      if (py === undefined) continue;
-      const ratio = two.stages[nfe].totalMs / py;
-      out.push({ name: `browser within ${TARGETS.pythonRatio}x of onnxruntime Python, NFE ${nfe} (2 threads)`, measured: `${ratio.toFixed(2)}x (${fmt(two.stages[nfe].totalMs)} vs ${fmt(py)} ms)`, met: ratio <= TARGETS.pythonRatio });
+      const p = py(b.threads, nfe);
+      if (p === undefined) continue;
+      const ratio = b.inferenceOnly[nfe].totalMs / p;
+      out.push({ name: `worker alone within ${TARGETS.pythonRatio}x of onnxruntime Python, NFE ${nfe} (${where})`, measured: `${ratio.toFixed(2)}x (${fmt(b.inferenceOnly[nfe].totalMs)} vs ${fmt(p)} ms)`, met: ratio <= TARGETS.pythonRatio });
     }
   }
   return out;
@@ -183,6 +233,8 @@ async function main() {
     prompt,
     seconds,
     repeats,
+    warmUp: WARM_UP,
+    defaultNfe: manifest.controls.nfe.default,
     models: Object.values(manifest.models).map((m) => ({ file: m.file, bytes: m.bytes, precision: m.precision, sha256: m.sha256 })),
     browser: results,
     python,

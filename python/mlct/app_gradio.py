@@ -125,7 +125,7 @@ def make_handler(pipeline: OnnxPipeline, files: RequestFiles) -> Callable[..., t
         try:
             nfe, omega, seconds, seed = pipeline.check_controls(nfe, omega, seconds, seed)
         except ControlError as e:  # gr.Error renders HTML, and the message quotes the user's value
-            raise _user_error(html.escape(str(e))) from None
+            raise _user_error(html.escape(str(e), quote=False)) from None
         result = pipeline.generate(prompt, nfe, omega, seconds, seed)
 
         start = time.perf_counter()
@@ -189,7 +189,11 @@ def build_app(
                 run = gr.Button("Generate", variant="primary")
             with gr.Column(scale=3):
                 preview = gr.Model3D(
-                    label="Preview (animated GLB)", height=420, clear_color=(0.93, 0.94, 0.96, 1.0)
+                    label="Preview (animated GLB)",
+                    height=420,
+                    clear_color=(0.93, 0.94, 0.96, 1.0),
+                    # alpha, beta in degrees, radius in metres: close enough that the body fills the view
+                    camera_position=(90, 75, 3.5),
                 )
                 summary = gr.Markdown()
                 downloads = gr.File(
@@ -219,6 +223,9 @@ def main(
     from mlct.onnx_pipeline import OnnxPipeline
 
     pipeline = OnnxPipeline(models_dir, threads=threads)
+    c = pipeline.controls
+    # one throwaway run: onnxruntime's first call allocates, and the first user should not pay for it
+    pipeline.generate("", c["nfe"]["min"], c["omega"]["default"], c["seconds"]["min"], c["seed"]["default"])
     demo = build_app(pipeline)
     demo.launch(server_name=host, server_port=port, ssr_mode=False, show_error=True)
 

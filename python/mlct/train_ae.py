@@ -24,8 +24,8 @@ from mlct.config import load_config, parse_overrides, to_dict
 from mlct.data import MotionRecord, load_split, load_stats
 from mlct.models.autoencoder import AutoencoderConfig, MotionAutoencoder
 from mlct.models.motion_ops import features_to_joints
-from mlct.training import (Budget, CsvLog, NonFiniteLoss, check_finite, init_distributed, load_checkpoint,
-                           plot_curves, save_checkpoint, shutdown_distributed)
+from mlct.training import (BUDGET_KEYS, Budget, CsvLog, NonFiniteLoss, check_finite, init_distributed, load_checkpoint,
+                           plot_curves, same_run, save_checkpoint, shutdown_distributed)
 
 
 @dataclass(frozen=True)
@@ -190,8 +190,9 @@ def train(run: AERunConfig, out_dir: Path) -> dict:
     last = out_dir / "last.pt"
     if last.exists():
         ck = load_checkpoint(last)
-        if ck["config"] != to_dict(run):
-            raise ValueError(f"{last} was written with a different config; use a new --out or delete it")
+        if not same_run(ck["config"], to_dict(run)):
+            raise ValueError(f"{last} was written with a different config; use a new --out or delete it "
+                             f"(only {', '.join(BUDGET_KEYS)} may change when resuming)")
         model.load_state_dict(ck["model"])
         opt.load_state_dict(ck["optimizer"])
         batcher.load(ck["batcher"])
@@ -251,6 +252,17 @@ def train(run: AERunConfig, out_dir: Path) -> dict:
         raise SystemExit(3) from None
     bar.close()
     checkpoint()
+    evaluated_last = step % cfg.eval_every == 0 or step == cfg.max_steps
+    if rank == 0 and (not evaluated_last or not (out_dir / "best.pt").exists()):
+        # stopped by the time budget between evaluations: evaluate the final weights too
+        ev = evaluate(model, val_recs, mean, std)
+        log.write(step=step, val_mpjpe_mm=ev["mpjpe_mm"], val_mpjpe_global_mm=ev["mpjpe_global_mm"],
+                  val_feature_l1=ev["feature_l1"], elapsed_s=round(budget.elapsed, 1))
+        if ev["mpjpe_mm"] < best:
+            best = ev["mpjpe_mm"]
+            save_checkpoint(out_dir / "best.pt", {"model": model.state_dict(), "step": step,
+                                                  "config": to_dict(run), "val": ev})
+        checkpoint()
     if rank == 0:
         plot_curves(out_dir / "log.csv", out_dir / "loss.png", ["loss", "feature", "val_feature_l1"],
                     f"autoencoder {run.name}")

@@ -31,8 +31,8 @@ from mlct.cluster import ClusterDictionary, build_dictionary
 from mlct.config import load_config, parse_overrides, to_dict
 from mlct.models.denoiser import DenoiserConfig, LatentDenoiser
 from mlct.text import TextEncoder, cached_embeddings
-from mlct.training import (Budget, CsvLog, NonFiniteLoss, check_finite, init_distributed, load_checkpoint,
-                           plot_curves, save_checkpoint, shutdown_distributed)
+from mlct.training import (BUDGET_KEYS, Budget, CsvLog, NonFiniteLoss, check_finite, init_distributed, load_checkpoint,
+                           plot_curves, same_run, save_checkpoint, shutdown_distributed)
 
 
 @dataclass(frozen=True)
@@ -259,8 +259,9 @@ def train(run: CTRunConfig, out_dir: Path) -> dict:
     last = out_dir / "last.pt"
     if last.exists():
         ck = load_checkpoint(last)
-        if ck["config"] != to_dict(run):
-            raise ValueError(f"{last} was written with a different config; use a new --out or delete it")
+        if not same_run(ck["config"], to_dict(run)):
+            raise ValueError(f"{last} was written with a different config; use a new --out or delete it "
+                             f"(only {', '.join(BUDGET_KEYS)} may change when resuming)")
         tr.model.load_state_dict(ck["model"])
         tr.ema.load_state_dict(ck["ema"])
         tr.opt.load_state_dict(ck["optimizer"])

@@ -13,6 +13,18 @@ from typing import Any
 import torch
 
 
+# Fields that only say how long to train: a run may be resumed with larger values (extended).
+BUDGET_KEYS = ("max_steps", "max_minutes", "eval_every", "ckpt_every", "log_every")
+
+
+def same_run(saved: dict[str, Any], current: dict[str, Any]) -> bool:
+    """True when two run configs differ at most in their training budget."""
+    def strip(cfg: dict[str, Any]) -> dict[str, Any]:
+        return cfg | {"train": {k: v for k, v in cfg["train"].items() if k not in BUDGET_KEYS}}
+
+    return strip(saved) == strip(current)
+
+
 class NonFiniteLoss(RuntimeError):
     pass
 

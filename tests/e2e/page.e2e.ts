@@ -53,7 +53,8 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
     await buildSite();
     server = await startPreview();
     browser = await launchChromium();
-    page = await openPage();
+    // Two threads explicitly: the default on a 2-core machine is one (web/src/settings.ts).
+    page = await openPage('?threads=2');
   });
 
   afterAll(async () => {
@@ -115,6 +116,33 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
     expect(gltf.animations[0].channels.length).toBeGreaterThanOrEqual(22);
   });
 
+  it('measures latency at every NFE for the current prompt on request', async () => {
+    const points = await page.locator('#latency-chart circle.point').count();
+    await page.locator('#measure').click();
+    await page.waitForFunction(() => document.querySelectorAll('#latency-chart circle.point').length === 8, null, { timeout: 120_000 });
+    expect(points).toBeLessThan(8);
+    const ms = await page.locator('#latency-chart circle.point').evaluateAll((dots) => dots.map((d) => Number(d.getAttribute('data-ms'))));
+    expect(ms.every((v) => v > 0)).toBe(true);
+  });
+
+  it('loads the models from Cache Storage on the next visit', async () => {
+    const again = await page.context().newPage();
+    await again.goto(new URL('?threads=2', server.url).href);
+    await again.waitForFunction(() => window.mlct !== undefined, null, { timeout: 60_000 });
+    const load = await again.evaluate(async () => (await window.mlct!.ready).load);
+    expect(load.files.map((f) => f.fromCache)).toEqual([true, true, true, true]);
+    expect(await again.locator('#status').innerText()).toMatch(/from cache/);
+    await again.close();
+  });
+
+  it('generates an example prompt picked from the manifest list', async () => {
+    const example = await page.locator('#examples option').nth(2).getAttribute('value');
+    expect(example).toBeTruthy();
+    await page.locator('#examples').selectOption(example!);
+    await page.waitForFunction((text) => window.mlct?.lastResult()?.params.prompt === text, example, { timeout: 60_000 });
+    expect(await page.locator('#prompt').inputValue()).toBe(example);
+  });
+
   it('labels an empty prompt as unconditional motion', async () => {
     await page.locator('#prompt').fill('');
     await page.locator('#prompt').press('Control+Enter');
@@ -148,22 +176,26 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
     expect(await page.locator('#motion-label').innerText()).toContain('seed 110');
   });
 
-  it('names a tampered model file and keeps the page usable', async () => {
+  it.each([
+    ['tampered', 'denoiser', /denoiser[^ ]*\.onnx: sha256 [0-9a-f]{64} does not match/],
+    ['truncated', 'text_encoder', /text_encoder[^ ]*\.onnx: truncated: \d+ of \d+ bytes/],
+    ['missing', 'decoder', /decoder[^ ]*\.onnx: not found at .*\(HTTP 404\)/],
+  ] as const)('names a %s model file (%s) and keeps the page usable', async (fault, model, expected) => {
     const context = await browser.newContext();
     const broken = await context.newPage();
     broken.on('pageerror', (error) => pageErrors.push(error.message));
     await broken.route('**/models/*.onnx', async (route) => {
+      if (!route.request().url().includes(model)) return route.fallback();
+      if (fault === 'missing') return route.fulfill({ status: 404, body: 'not found' });
       const response = await route.fetch();
-      const body = await response.body();
-      if (!route.request().url().includes('denoiser')) return route.fulfill({ response, body });
-      const tampered = Buffer.from(body);
-      tampered[tampered.length >> 1] ^= 0xff;
-      return route.fulfill({ response, body: tampered });
+      const body = Buffer.from(await response.body());
+      if (fault === 'truncated') return route.fulfill({ response, body: body.subarray(0, body.length >> 1) });
+      body[body.length >> 1] ^= 0xff;
+      return route.fulfill({ response, body });
     });
     await broken.goto(server.url);
     await broken.waitForSelector('[data-notice="load"]', { timeout: 60_000 });
-    const message = await broken.locator('[data-notice="load"]').innerText();
-    expect(message).toMatch(/denoiser[^ ]*\.onnx: sha256 [0-9a-f]{64} does not match/);
+    expect(await broken.locator('[data-notice="load"]').innerText()).toMatch(expected);
     await broken.locator('#prompt').fill('still typing works');
     await broken.locator('#generate').click();
     await broken.waitForSelector('[data-notice="generate"]');
@@ -181,7 +213,7 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
       delete headers['cross-origin-embedder-policy'];
       return route.fulfill({ response, headers });
     });
-    await plain.goto(server.url);
+    await plain.goto(new URL('?threads=2', server.url).href);
     await plain.waitForFunction(() => /Models ready/.test(document.getElementById('status')?.textContent ?? ''), null, { timeout: 60_000 });
     expect(await plain.evaluate(() => crossOriginIsolated)).toBe(false);
     expect(await plain.locator('#status').innerText()).toMatch(/1 thread\b/);

@@ -113,6 +113,8 @@ def test_empty_prompt_is_reported_as_unconditional(client: Client) -> None:
         ({"omega": 8.5}, "omega must be a number from 0 to 8"),
         ({"seconds": 0.5}, "seconds must be a number from 1 to 9.8"),
         ({"seed": -1}, "seed must be an integer from 0 to 4294967295"),
+        ({"seed": 7.5}, "seed must be an integer from 0 to 4294967295, got 7.5"),
+        ({"omega": "<b>4</b>"}, "omega must be a number from 0 to 8, got '&lt;b&gt;4&lt;/b&gt;'"),  # escaped
         ({"prompt": "walk and turn " * 60}, "at most 128 are allowed"),
         ({"prompt": "x" * (MAX_PROMPT_CHARS + 1)}, f"at most {MAX_PROMPT_CHARS} are allowed"),
     ],

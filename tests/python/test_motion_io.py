@@ -65,6 +65,20 @@ def test_fit_uses_the_rest_pose_directions_and_median_lengths() -> None:
     np.testing.assert_allclose(fit.offsets[4] / np.linalg.norm(fit.offsets[4]), SMPL22_TPOSE[4], atol=1e-12)
 
 
+def test_fit_keeps_the_motions_angles_between_sibling_bones() -> None:
+    """Real hips sit below the pelvis, not level with it as in the T-pose table: still exact."""
+    rng = np.random.default_rng(5)
+    directions = np.asarray(SMPL22_TPOSE, dtype=np.float64)
+    directions[[1, 2]] = [[0.6, -0.8, 0.05], [-0.6, -0.8, 0.05]]  # l_hip, r_hip
+    directions[[13, 14]] = [[0.8, 0.5, -0.3], [-0.8, 0.5, -0.3]]  # collars rise and lean back
+    offsets = directions / np.linalg.norm(directions, axis=1, keepdims=True).clip(1e-9) * 0.15
+    rotations = Rotation.from_rotvec(rng.normal(0, 0.7, (30 * 22, 3))).as_matrix().reshape(30, 22, 3, 3)
+    joints = forward_kinematics(PARENTS, offsets, rotations, rng.normal(0, 1, (30, 3)))
+    fit = fit_skeleton(joints, NAMES, PARENTS)
+    assert np.abs(fit.positions() - joints).max() < 1e-5
+    assert np.linalg.norm(fit.offsets[16] / np.linalg.norm(fit.offsets[16]) - SMPL22_TPOSE[16]) < 1e-9
+
+
 def test_fit_of_a_nonrigid_motion_keeps_single_child_directions() -> None:
     rng = np.random.default_rng(3)
     joints = rigid_motion() + rng.normal(0, 0.01, (40, 22, 3)).astype(np.float32)  # bones stretch by ~1 cm
@@ -264,3 +278,17 @@ def test_motion_json_is_flat_row_major() -> None:
     data = json.loads(motion_json(joints, FPS, NAMES, PARENTS))
     assert data["frames"] == 3 and data["joint_names"] == NAMES and data["parents"] == PARENTS
     np.testing.assert_allclose(np.reshape(data["joints"], (3, 22, 3)), joints, atol=1e-6)
+
+
+def test_bvh_of_real_model_output_stays_close(tmp_path: Path) -> None:
+    """Generated bones stretch a little from frame to frame, which BVH cannot store; the error stays small."""
+    from test_onnx_pipeline import _real_pipeline
+
+    real = _real_pipeline()
+    result = real.generate(
+        real.examples[0], nfe=2, omega=float(real.controls["omega"]["default"]), seconds=4.0, seed=0
+    )
+    write_bvh(tmp_path / "real.bvh", result.joints, real.fps, real.joint_names, real.parents, real.rest_pose)
+    positions, names, _ = read_bvh_positions(tmp_path / "real.bvh")
+    error = np.linalg.norm(_in_smpl_order(positions, names) - result.joints, axis=-1)
+    assert np.median(error) < 5 * MM

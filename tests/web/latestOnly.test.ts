@@ -90,3 +90,35 @@ describe('latest-only queue (rapid slider moves)', () => {
     expect(log).toEqual(['1:boom', '2:done']);
   });
 });
+
+describe('latest-only queue with a shared latest-id (cross-origin isolated pages)', () => {
+  it('stops a stale job at its next step without yielding, then runs the newest', async () => {
+    const latest = new Int32Array(new SharedArrayBuffer(4));
+    const log: string[] = [];
+    let finished: () => void = () => undefined;
+    const idle = new Promise<void>((resolve) => (finished = resolve));
+    const queue = createLatestOnlyQueue<number>(
+      async (job, checkpoint) => {
+        for (let step = 0; step < 5; step++) {
+          await checkpoint();
+          log.push(`${job}:step${step}`);
+          if (job === 1 && step === 1) {
+            // The page stores the newer id first, then posts the request (client.ts).
+            Atomics.store(latest, 0, 2);
+            queueMicrotask(() => queue.submit(2));
+          }
+        }
+        log.push(`${job}:done`);
+        if (job === 2) finished();
+      },
+      (job) => log.push(`${job}:superseded`),
+      (job, error) => log.push(`${job}:error:${String(error)}`),
+      (job) => Atomics.load(latest, 0) !== job,
+    );
+    Atomics.store(latest, 0, 1);
+    queue.submit(1);
+    await idle;
+    expect(log.filter((l) => l.startsWith('1:'))).toEqual(['1:step0', '1:step1', '1:superseded']);
+    expect(log.at(-1)).toBe('2:done');
+  });
+});

@@ -8,7 +8,7 @@ import { join } from 'node:path';
 import { beforeAll, describe, expect, it } from 'vitest';
 import { MODEL_KEYS, validateManifest, type Manifest } from '../../web/src/manifest';
 import { verifyAsset } from '../../web/src/assets';
-import { generateMotion, type LoadedModels, type PipelineContext } from '../../web/src/pipeline';
+import { generateMotion, type LoadedModels, type PipelineContext, type TextCondition } from '../../web/src/pipeline';
 import { initRuntime, type ModelSession } from '../../web/src/runtime/session';
 import { PromptTokenizer } from '../../web/src/tokenizer';
 import { MODELS_DIR, missingReason, modelsPresent, readJson, vectorCases, vectorsPresent } from './helpers/files';
@@ -26,13 +26,14 @@ interface TraceCase {
 }
 
 /**
- * WASM kernels and Python's native CPU kernels round differently (and int8 kernels
- * differ more); the sampler feeds each step's output back, so allow float32 drift
- * well below anything visible: 1e-3 in latent units, 2 mm on joints.
+ * fp32 graphs (cluster, denoiser, decoder here) agree with Python's native CPU kernels
+ * to float32 rounding. int8 graphs do not: onnxruntime's dynamic-quantisation kernels
+ * differ between WASM and native x86 (measured: embedding cosine 0.99915 on one trace
+ * prompt, 1.0 on the others), and the sampler carries that into the motion.
  */
-const EMBEDDING_TOLERANCE = 1e-4;
-const LATENT_TOLERANCE = 1e-3;
-const JOINT_TOLERANCE_M = 2e-3;
+const EXACT = { embedding: 1e-4, latent: 1e-4, jointsM: 1e-4 };
+/** Text encoder int8: embedding cosine to Python's, and the end-to-end drift it causes (measured 4e-3 / 14 mm). */
+const INT8_TEXT = { cosine: 0.998, latent: 1e-2, jointsM: 0.03 };
 
 const have = modelsPresent() && vectorsPresent('sampler_trace.json');
 const note = have ? '' : ` (skipped: ${missingReason(modelsPresent() ? 'tests/vectors/sampler_trace.json' : 'public/models/manifest.json')})`;
@@ -79,24 +80,46 @@ describe.skipIf(!have)(`ONNX pipeline in Node (onnxruntime-web)${note}`, () => {
     expect([...ctx.models.decoder.outputNames]).toEqual(['joints']);
   });
 
-  it("reproduces the trace's final latent and joints", async () => {
-    const cases = vectorCases<TraceCase>('sampler_trace.json');
-    for (const trace of cases) {
-      const label = `"${trace.prompt}" nfe=${trace.nfe} omega=${trace.omega} seed=${trace.seed}`;
-      const motion = await generateMotion(ctx, {
-        prompt: trace.prompt,
-        nfe: trace.nfe,
-        omega: trace.omega,
-        seed: trace.seed,
-        seconds: trace.frames / manifest.motion.fps,
-      }, null);
+  const paramsOf = (trace: TraceCase) => ({
+    prompt: trace.prompt,
+    nfe: trace.nfe,
+    omega: trace.omega,
+    seed: trace.seed,
+    seconds: trace.frames / manifest.motion.fps,
+  });
+  const labelOf = (t: TraceCase) => `"${t.prompt}" nfe=${t.nfe} omega=${t.omega} seed=${t.seed}`;
+
+  it("from Python's embedding, reproduces the trace's latent and joints (cluster, sampler, denoiser, decoder)", async () => {
+    for (const trace of vectorCases<TraceCase>('sampler_trace.json')) {
+      if (!trace.embedding) throw new Error('sampler_trace.json has no "embedding": re-run python -m export.make_vectors');
+      const embedding = Float32Array.from(trace.embedding);
+      const { reference } = await ctx.models.cluster.run({ embedding: { data: embedding, dims: [1, embedding.length] } });
+      const condition: TextCondition = {
+        prompt: trace.prompt.trim(), unconditional: trace.prompt.trim() === '', tokenCount: 0, droppedTokens: 0,
+        embedding, reference: reference!, encodeMs: 0, clusterMs: 0,
+      };
+      const motion = await generateMotion(ctx, paramsOf(trace), condition);
+      const label = labelOf(trace);
       expect(motion.frames, `${label} frames`).toBe(trace.frames);
       expect(motion.timings.stepsMs, `${label} denoiser calls`).toHaveLength(trace.nfe);
+      expect(maxAbsDiff(motion.latent, trace.latent), `${label} latent max abs error`).toBeLessThanOrEqual(EXACT.latent);
+      expect(maxAbsDiff(motion.joints, trace.joints), `${label} joints max abs error (m)`).toBeLessThanOrEqual(EXACT.jointsM);
+    }
+  });
+
+  it('from the prompt, matches the trace end to end (text encoder included)', async () => {
+    const int8 = manifest.models.text_encoder.precision === 'int8';
+    for (const trace of vectorCases<TraceCase>('sampler_trace.json')) {
+      const label = labelOf(trace);
+      const motion = await generateMotion(ctx, paramsOf(trace), null);
       if (trace.embedding) {
-        expect(maxAbsDiff(motion.condition.embedding, trace.embedding), `${label} embedding max abs error`).toBeLessThanOrEqual(EMBEDDING_TOLERANCE);
+        const e = motion.condition.embedding;
+        if (int8) expect(e.reduce((dot, v, i) => dot + v * (trace.embedding![i] as number), 0), `${label} embedding cosine`).toBeGreaterThanOrEqual(INT8_TEXT.cosine);
+        else expect(maxAbsDiff(e, trace.embedding), `${label} embedding max abs error`).toBeLessThanOrEqual(EXACT.embedding);
       }
-      expect(maxAbsDiff(motion.latent, trace.latent), `${label} latent max abs error`).toBeLessThanOrEqual(LATENT_TOLERANCE);
-      expect(maxAbsDiff(motion.joints, trace.joints), `${label} joints max abs error (m)`).toBeLessThanOrEqual(JOINT_TOLERANCE_M);
+      const tolerance = int8 ? INT8_TEXT : EXACT;
+      expect(maxAbsDiff(motion.latent, trace.latent), `${label} latent max abs error`).toBeLessThanOrEqual(tolerance.latent);
+      expect(maxAbsDiff(motion.joints, trace.joints), `${label} joints max abs error (m)`).toBeLessThanOrEqual(tolerance.jointsM);
     }
   });
 

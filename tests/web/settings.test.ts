@@ -2,8 +2,9 @@ import { describe, expect, it } from 'vitest';
 import { readSettings } from '../../web/src/settings';
 
 describe('page settings from the URL', () => {
-  it('defaults to every core up to 4, and automatic backend choice', () => {
-    expect(readSettings('', 2)).toEqual({ threads: 2, backend: 'auto' });
+  it('defaults to all cores but one (1 to 4 threads), and automatic backend choice', () => {
+    expect(readSettings('', 2)).toEqual({ threads: 1, backend: 'auto' });
+    expect(readSettings('', 4)).toEqual({ threads: 3, backend: 'auto' });
     expect(readSettings('', 16)).toEqual({ threads: 4, backend: 'auto' });
     expect(readSettings('', 0)).toEqual({ threads: 1, backend: 'auto' });
   });

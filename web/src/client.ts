@@ -31,6 +31,9 @@ interface Waiter {
 export class MotionClient {
   private nextId = 1;
   private readonly waiting = new Map<number, Waiter>();
+  /** Newest generation id, shared with the worker where SharedArrayBuffer exists. */
+  private readonly latestId: Int32Array | null =
+    globalThis.crossOriginIsolated === true && typeof SharedArrayBuffer !== 'undefined' ? new Int32Array(new SharedArrayBuffer(4)) : null;
 
   constructor(private readonly worker: Worker, private readonly events: ClientEvents) {
     worker.onmessage = (event: MessageEvent<WorkerResponse>) => this.receive(event.data);
@@ -38,7 +41,8 @@ export class MotionClient {
   }
 
   init(manifest: Manifest, modelsUrl: string, backend: BackendChoice, threads: number, wasmPaths?: string): void {
-    this.send({ type: 'init', manifest, modelsUrl, backend, threads, ...(wasmPaths ? { wasmPaths } : {}) });
+    const shared = this.latestId ? { latestId: this.latestId.buffer as SharedArrayBuffer } : {};
+    this.send({ type: 'init', manifest, modelsUrl, backend, threads, ...(wasmPaths ? { wasmPaths } : {}), ...shared });
   }
 
   async generate(params: GenerateParams): Promise<GenerateResult | null> {
@@ -56,6 +60,8 @@ export class MotionClient {
   private request(id: number, message: WorkerRequest): Promise<WorkerResponse | null> {
     return new Promise((resolve, reject) => {
       this.waiting.set(id, { resolve, reject });
+      // Mark older work stale before this request is even delivered.
+      if (this.latestId) Atomics.store(this.latestId, 0, id);
       this.send(message);
     });
   }

@@ -31,16 +31,27 @@ export function yieldToEventLoop(): Promise<void> {
 
 /**
  * `run` does the work and must await `checkpoint` between steps; a checkpoint
- * throws SupersededError once a newer job is waiting. Other errors go to `onError`.
+ * throws SupersededError once a newer job exists. Other errors go to `onError`.
+ *
+ * Without `isStale` a checkpoint yields to the event loop so that newer
+ * requests can arrive (about 0.1-2 ms each on a loaded machine). With it (a
+ * read of shared memory the sender updates, see client.ts) a checkpoint costs
+ * nothing and newer requests are picked up when the stale job has stopped.
  */
 export function createLatestOnlyQueue<J>(
   run: (job: J, checkpoint: Checkpoint) => Promise<void>,
   onSuperseded: (job: J) => void,
   onError: (job: J, error: unknown) => void,
+  isStale?: (job: J) => boolean,
 ): LatestOnlyQueue<J> {
   let pending: J | null = null;
   let draining = false;
+  let current: J | null = null;
   const checkpoint: Checkpoint = async () => {
+    if (isStale && current !== null) {
+      if (isStale(current)) throw new SupersededError();
+      return;
+    }
     await yieldToEventLoop();
     if (pending !== null) throw new SupersededError();
   };
@@ -49,6 +60,7 @@ export function createLatestOnlyQueue<J>(
     while (pending !== null) {
       const job: J = pending;
       pending = null;
+      current = job;
       try {
         await run(job, checkpoint);
       } catch (error) {
@@ -56,6 +68,7 @@ export function createLatestOnlyQueue<J>(
         else onError(job, error);
       }
     }
+    current = null;
     draining = false;
   };
   return {

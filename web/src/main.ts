@@ -3,7 +3,8 @@
  * latency panel and downloads. No model maths and no runtime calls here.
  */
 import { MotionClient, type GenerateResult } from './client';
-import { ManifestError, validateManifest, type Manifest } from './manifest';
+import { ManifestError, type Manifest } from './manifest';
+import { loadManifest } from './loadManifest';
 import type { GenerateParams, LoadReport, SweepPoint } from './protocol';
 import type { RuntimeInfo } from './runtime/session';
 import { readSettings } from './settings';
@@ -40,25 +41,6 @@ declare global {
 
 const statusLine = document.getElementById('status') as HTMLElement;
 const app = document.getElementById('app') as HTMLElement;
-
-async function loadManifest(url: URL): Promise<Manifest> {
-  let response: Response;
-  try {
-    response = await fetch(url, { cache: 'no-cache' });
-  } catch (error) {
-    throw new Error(`manifest.json could not be fetched from ${url.href} (${String(error)})`);
-  }
-  if (!response.ok) {
-    throw new Error(`manifest.json: HTTP ${response.status} from ${url.href}. The models are missing: run the export to write public/models/.`);
-  }
-  let json: unknown;
-  try {
-    json = await response.json();
-  } catch {
-    throw new Error('manifest.json is not valid JSON (truncated or hand-edited?): re-run the export.');
-  }
-  return validateManifest(json);
-}
 
 function describeRuntime(info: RuntimeInfo): string {
   const threads = info.threads === 1 ? '1 thread' : `${info.threads} threads`;

@@ -47,6 +47,12 @@ export type WorkerRequest =
       readonly backend: BackendChoice;
       readonly threads: number;
       readonly wasmPaths?: string;
+      /**
+       * Int32 slot holding the newest generation id, written by the page before each
+       * request (cross-origin isolated pages only), so the worker can drop stale work
+       * between steps without yielding to its event loop.
+       */
+      readonly latestId?: SharedArrayBuffer;
     }
   | { readonly type: 'generate'; readonly id: number; readonly params: GenerateParams }
   | {

@@ -1,6 +1,6 @@
 /**
  * Runtime settings from the page URL, so a benchmark or a curious user can pin
- * them: ?threads=2, ?backend=wasm|webgpu|auto. Anything else is rejected loudly.
+ * them: ?threads=2, ?backend=wasm|webgpu|auto. Default threads: cores - 1, from 1 to 4. Anything else is rejected loudly.
  */
 import type { BackendChoice } from './runtime/session';
 
@@ -11,11 +11,19 @@ export interface PageSettings {
 
 /** Past 4 threads these small models gain nothing and the page competes with rendering. */
 const MAX_DEFAULT_THREADS = 4;
+/**
+ * Cores left to the page's main thread (rendering, input). Measured on a 2-core machine
+ * (bench/web.md): 2 ORT threads were slower than 1 at every NFE, in the browser and in
+ * Python alike, because the threads then fight the renderer for the cores.
+ */
+const CORES_FOR_THE_PAGE = 1;
 
 export function readSettings(search: string, hardwareConcurrency: number): PageSettings {
   const params = new URLSearchParams(search);
   const threadsText = params.get('threads');
-  const threads = threadsText === null ? Math.max(1, Math.min(MAX_DEFAULT_THREADS, hardwareConcurrency || 1)) : Number(threadsText);
+  const threads = threadsText === null
+    ? Math.max(1, Math.min(MAX_DEFAULT_THREADS, (hardwareConcurrency || 1) - CORES_FOR_THE_PAGE))
+    : Number(threadsText);
   if (!Number.isInteger(threads) || threads < 1 || threads > 64) {
     throw new Error(`?threads= must be a whole number from 1 to 64, got "${threadsText}"`);
   }

@@ -6,7 +6,7 @@
 /// <reference lib="webworker" />
 import { AssetError, loadAsset, openModelCache, type AssetSpec } from './assets';
 import type { Manifest, ModelKey } from './manifest';
-import { createLatestOnlyQueue } from './latestOnly';
+import { createLatestOnlyQueue, type LatestOnlyQueue } from './latestOnly';
 import { encodeText, generateMotion, type LoadedModels, type PipelineContext, type TextCondition } from './pipeline';
 import type { GenerateParams, LoadReport, StageTimings, SweepPoint, WorkerRequest, WorkerResponse } from './protocol';
 import { initRuntime, type ModelSession } from './runtime/session';
@@ -28,27 +28,35 @@ let textCache: TextCondition | null = null;
 
 const post = (message: WorkerResponse, transfer: Transferable[] = []): void => self.postMessage(message, transfer);
 
-const queue = createLatestOnlyQueue<Job>(
-  async (job, checkpoint) => {
-    if (!loading) throw new Error('the worker got a request before "init"');
-    const loaded = await loading.catch(() => {
-      throw new Error('the models failed to load (see the message above); fix the file and reload the page');
-    });
-    const ctx: PipelineContext = { ...loaded, checkpoint };
-    if (job.type === 'generate') await runGenerate(ctx, job.id, job.params);
-    else post({ type: 'sweep-result', id: job.id, prompt: job.params.prompt, points: await runSweep(ctx, job.params, job.nfes, job.repeats) });
-  },
-  (job) => post({ type: 'superseded', id: job.id }),
-  (job, error) => post(errorResponse(error, job.id)),
-);
+/** Built at "init", when it is known whether the page shares the newest generation id. */
+let queue: LatestOnlyQueue<Job> | null = null;
+
+function createQueue(latestId: Int32Array | null): LatestOnlyQueue<Job> {
+  return createLatestOnlyQueue<Job>(
+    async (job, checkpoint) => {
+      if (!loading) throw new Error('the worker got a request before "init"');
+      const loaded = await loading.catch(() => {
+        throw new Error('the models failed to load (see the message above); fix the file and reload the page');
+      });
+      const ctx: PipelineContext = { ...loaded, checkpoint };
+      if (job.type === 'generate') await runGenerate(ctx, job.id, job.params);
+      else post({ type: 'sweep-result', id: job.id, prompt: job.params.prompt, points: await runSweep(ctx, job.params, job.nfes, job.repeats) });
+    },
+    (job) => post({ type: 'superseded', id: job.id }),
+    (job, error) => post(errorResponse(error, job.id)),
+    latestId ? (job) => Atomics.load(latestId, 0) !== job.id : undefined,
+  );
+}
 
 self.onmessage = (event: MessageEvent<WorkerRequest>) => {
   const request = event.data;
   if (request.type === 'init') {
+    queue = createQueue(request.latestId ? new Int32Array(request.latestId) : null);
     loading = load(request);
     loading.catch((error: unknown) => post(errorResponse(error)));
     return;
   }
+  if (!queue) return post(errorResponse(new Error('the worker got a request before "init"'), request.id));
   queue.submit(request);
 };
 
@@ -120,22 +128,20 @@ async function load(request: Extract<WorkerRequest, { type: 'init' }>): Promise<
   const tokenizerReady = loadTokenizer(manifest, modelsUrl);
   const cacheReady = openModelCache();
   for (const p of [runtimeReady, tokenizerReady]) p.catch(() => undefined);
-  const onProgress = (file: string, loadedBytes: number, totalBytes: number) => post({ type: 'progress', file, loadedBytes, totalBytes });
-  // All four downloads start at once; each session is built as soon as its file is in and the
-  // previous session is done (ORT initialises serially), so WASM start-up overlaps the downloads.
-  const downloads = SESSION_KEYS.map(async ([key]) => {
+  const onProgress = throttledProgress();
+  // Download and verify everything first, then build sessions. Building a session blocks
+  // this thread (ORT's graph optimisation runs synchronously), so interleaving it with the
+  // downloads only stalls them. ORT's WASM start-up (initRuntime) does overlap them.
+  const fetched = await Promise.all(SESSION_KEYS.map(async ([key, field]) => {
     const t0 = performance.now();
     const spec: AssetSpec = manifest.models[key];
     const asset = await loadAsset(modelsUrl, spec, await cacheReady, onProgress);
-    return { spec, asset, fetchMs: performance.now() - t0 };
-  });
-  // Settle every download even when one fails, so no rejection goes unobserved.
-  downloads.forEach((d) => d.catch(() => undefined));
-  const files: LoadReport['files'][number][] = [];
-  const models: Partial<Record<keyof LoadedModels, ModelSession>> = {};
+    return { field, spec, asset, fetchMs: performance.now() - t0 };
+  }));
   const { runtime, runtimeMs } = await runtimeReady;
-  for (const [index, [, field]] of SESSION_KEYS.entries()) {
-    const { spec, asset, fetchMs } = await (downloads[index] as (typeof downloads)[number]);
+  const models: Partial<Record<keyof LoadedModels, ModelSession>> = {};
+  const files: LoadReport['files'][number][] = [];
+  for (const { field, spec, asset, fetchMs } of fetched) {
     const t0 = performance.now();
     models[field] = await runtime.createSession(spec.file, asset.bytes);
     files.push({ file: spec.file, fromCache: asset.fromCache, fetchMs, sessionMs: performance.now() - t0 });
@@ -144,6 +150,17 @@ async function load(request: Extract<WorkerRequest, { type: 'init' }>): Promise<
   const loadReport: LoadReport = { totalMs: performance.now() - start, runtimeMs, files };
   post({ type: 'ready', runtime: runtime.info, load: loadReport });
   return { manifest, tokenizer, models: models as LoadedModels };
+}
+
+/** Progress at most every 2 % of a file (and at its end): the page only shows a percentage. */
+function throttledProgress(): (file: string, loadedBytes: number, totalBytes: number) => void {
+  const lastSent = new Map<string, number>();
+  return (file, loadedBytes, totalBytes) => {
+    const last = lastSent.get(file) ?? 0;
+    if (loadedBytes < totalBytes && loadedBytes - last < totalBytes / 50) return;
+    lastSent.set(file, loadedBytes);
+    post({ type: 'progress', file, loadedBytes, totalBytes });
+  };
 }
 
 async function loadTokenizer(manifest: Manifest, modelsUrl: string): Promise<PromptTokenizer> {

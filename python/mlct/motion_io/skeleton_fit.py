@@ -118,15 +118,33 @@ def shortest_arc(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def kabsch(rest: np.ndarray, target: np.ndarray) -> np.ndarray:
     """(T, 3, 3) rotations R minimising sum_k |R rest_k - target_tk|^2.
 
-    rest: (K, 3) unit vectors; target: (T, K, 3) unit vectors, K >= 2 and not all collinear.
+    rest: (K, 3) or (T, K, 3) and target: (T, K, 3) (or (1, K, 3)), K >= 2 vectors, not all collinear.
     """
-    h = np.einsum("ki,tkj->tij", rest, target)  # (T, 3, 3) cross-covariance
+    rest = rest[None] if rest.ndim == 2 else rest
+    h = np.einsum("tki,tkj->tij", *np.broadcast_arrays(rest, target))  # (T, 3, 3) cross-covariance
     u, _, vt = np.linalg.svd(h)
     d = np.sign(np.linalg.det(vt.transpose(0, 2, 1) @ u.transpose(0, 2, 1)))
     d[d == 0] = 1.0
     fix = np.broadcast_to(np.eye(3), h.shape).copy()
     fix[:, 2, 2] = d  # keep a proper rotation (det +1), never a reflection
     return vt.transpose(0, 2, 1) @ fix @ u.transpose(0, 2, 1)
+
+
+def sibling_directions(observed: np.ndarray, tpose: np.ndarray, iterations: int = 2) -> np.ndarray:
+    """(K, 3) rest directions for the K >= 2 children of one joint: the motion's own (rigid) layout
+    of those bones, turned as a whole to match the T-pose directions as well as it can.
+
+    A table's T-pose (hips along +-X, say) rarely has the angles between sibling bones that the
+    motion has (hips a little below the pelvis); fitting one rotation to mismatched siblings
+    would leave centimetres of error at every descendant.
+    observed: (T, K, 3) unit bone vectors; tpose: (K, 3) unit directions.
+    """
+    template = observed[0]
+    for _ in range(iterations):  # Procrustes mean: align every frame to the estimate, average
+        aligned = np.einsum("tab,tkb->tka", kabsch(observed, template[None]), observed)
+        template = _unit(aligned.mean(axis=0), tpose)
+    turn = kabsch(template, tpose[None])[0]
+    return template @ turn.T
 
 
 def quaternion_to_matrix(q: np.ndarray) -> np.ndarray:
@@ -157,7 +175,8 @@ def fit_skeleton(
     """Solve offsets and local rotations so that forward kinematics reproduces `joints`.
 
     1. Bone lengths: the median over frames, so one bad frame cannot stretch a bone.
-    2. Offsets: T-pose direction x length.
+    2. Offsets: T-pose direction x length; the children of one joint keep the motion's angles
+       between them (sibling_directions), so that one rotation can fit them all.
     3. Rotations, parents first: a joint with one child takes the shortest arc, in its
        parent's frame, from the rest to the observed bone direction (positions are then exact up
        to bone length, whatever the twist); a joint with several children (pelvis, spine3)
@@ -168,6 +187,11 @@ def fit_skeleton(
     parents = tuple(int(p) for p in parents)
     frames, num_joints = pos.shape[:2]
     directions = rest_directions(joint_names, parents, rest_pose)
+    for j in range(num_joints):  # several children: keep their angles to each other from the motion
+        kids = [c for c in range(num_joints) if parents[c] == j]
+        if len(kids) > 1:
+            observed = _unit(pos[:, kids] - pos[:, j : j + 1], directions[kids])
+            directions[kids] = sibling_directions(observed, directions[kids])
 
     # 1-2. offsets from median bone lengths
     offsets = np.zeros((num_joints, 3))

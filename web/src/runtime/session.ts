@@ -47,6 +47,17 @@ export interface Runtime {
   createSession(name: string, bytes: Uint8Array): Promise<ModelSession>;
 }
 
+/**
+ * A one-node ONNX graph (Identity, float32 [1], opset 17, 76 bytes). ORT starts its WASM
+ * runtime (compile, thread pool) only when the first session is created; creating this
+ * one at once lets that start-up overlap the model downloads.
+ */
+const WARM_UP_MODEL_BASE64 = 'CAgSBG1sY3Q6PAoQCgF4EgF5IghJZGVudGl0eRIGd2FybXVwWg8KAXgSCgoICAESBAoCCAFiDwoBeRIKCggIARIECgIIAUIECgAQEQ==';
+
+function providersFor(backend: Backend): Ort.InferenceSession.ExecutionProviderConfig[] {
+  return backend === 'webgpu' ? ['webgpu', 'wasm'] : ['wasm'];
+}
+
 /** Imports the ORT build for a backend; only this file names the packages. */
 async function importOrt(backend: Backend): Promise<typeof Ort> {
   return backend === 'webgpu' ? import('onnxruntime-web/webgpu') : import('onnxruntime-web/wasm');
@@ -78,7 +89,7 @@ function threadPlan(wanted: number): { threads: number; isolated: boolean; notic
   return { threads: wanted, isolated, notices: [] };
 }
 
-/** Loads ORT and fixes its global settings; call once per worker. */
+/** Loads ORT, fixes its global settings and starts its WASM runtime; call once per worker. */
 export async function initRuntime(options: RuntimeOptions): Promise<Runtime> {
   const plan = threadPlan(options.threads);
   const notices = [...plan.notices];
@@ -93,6 +104,8 @@ export async function initRuntime(options: RuntimeOptions): Promise<Runtime> {
   ort.env.wasm.proxy = false;
   if (options.wasmPaths !== undefined) ort.env.wasm.wasmPaths = options.wasmPaths;
   ort.env.logLevel = 'error';
+  const warmUpModel = Uint8Array.from(atob(WARM_UP_MODEL_BASE64), (c) => c.charCodeAt(0));
+  await (await ort.InferenceSession.create(warmUpModel, { executionProviders: providersFor(backend) })).release();
   const info: RuntimeInfo = {
     backend,
     threads: plan.threads,
@@ -104,7 +117,7 @@ export async function initRuntime(options: RuntimeOptions): Promise<Runtime> {
 }
 
 async function createSession(ort: typeof Ort, backend: Backend, name: string, bytes: Uint8Array): Promise<ModelSession> {
-  const providers: Ort.InferenceSession.ExecutionProviderConfig[] = backend === 'webgpu' ? ['webgpu', 'wasm'] : ['wasm'];
+  const providers = providersFor(backend);
   let session: Ort.InferenceSession;
   try {
     session = await ort.InferenceSession.create(bytes, { executionProviders: providers, graphOptimizationLevel: 'all' });

@@ -54,15 +54,17 @@ export function createControls(manifest: Manifest, onGenerate: () => void): Cont
       onGenerate();
     }
   });
-  const examples = el('div', { className: 'examples', attrs: { id: 'examples' } },
-    manifest.examples.map((text) => {
-      const button = el('button', { text, attrs: { type: 'button', class: 'example' } });
-      button.addEventListener('click', () => {
-        prompt.value = text;
-        onGenerate();
-      });
-      return button;
-    }));
+  // A menu keeps long example lists from pushing the sliders off screen.
+  const examples = el('select', { attrs: { id: 'examples', 'aria-label': 'Example prompts' } }, [
+    el('option', { text: `Examples (${manifest.examples.length})…`, attrs: { value: '' } }),
+    ...manifest.examples.map((text) => el('option', { text, attrs: { value: text } })),
+  ]);
+  examples.addEventListener('change', () => {
+    if (examples.value === '') return;
+    prompt.value = examples.value;
+    examples.value = '';
+    onGenerate();
+  });
 
   const nfe = slider('nfe', 'Steps (NFE)', c.nfe, 1, (v) => String(v));
   const omega = slider('omega', 'Guidance ω', c.omega, c.omega.step ?? 0.5, (v) => v.toFixed(1));

@@ -1,0 +1,159 @@
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import torch
+
+from mlct.config import build
+from mlct.models.autoencoder import AutoencoderConfig, MotionAutoencoder, quantize
+from mlct.models.motion_ops import features_to_joints as f2j_torch
+from mlct.features import features_to_joints as f2j_numpy
+from mlct.train_ae import AERunConfig, evaluate, train
+from mlct.data import load_split, load_stats
+from mlct.training import load_checkpoint
+
+TINY = {"feature_dim": 263, "max_frames": 196, "latent_tokens": 2, "latent_dim": 16, "width": 32, "layers": 1,
+        "heads": 2, "ff": 64, "dropout": 0.0, "downsample": 4, "levels": 256}
+
+
+@pytest.mark.parametrize("levels", [4, 64, 256])
+def test_quantizer_lies_on_the_grid_with_identity_gradient(levels):
+    x = torch.linspace(-4, 4, 1001, requires_grad=True)
+    z = quantize(x, levels)
+    assert z.abs().max() <= 1.0
+    grid = z.detach() * levels
+    np.testing.assert_allclose(grid, grid.round(), atol=1e-4)  # on the 2l+1 points k/l
+    assert len(torch.unique(grid.round())) <= 2 * levels + 1
+    # straight-through: dz/dx is d tanh/dx, i.e. the round counts as identity
+    y = torch.tanh(x)
+    y.retain_grad()
+    zq = y + (torch.round(y * levels) / levels - y).detach()
+    zq.sum().backward()
+    np.testing.assert_allclose(y.grad, np.ones(1001))
+    x2 = x.detach().clone().requires_grad_(True)
+    quantize(x2, levels).sum().backward()
+    np.testing.assert_allclose(x2.grad, 1 - torch.tanh(x2.detach()) ** 2, rtol=1e-4, atol=1e-7)
+
+
+@pytest.mark.parametrize("kind", ["quantized", "kl"])
+def test_shapes_for_several_lengths(kind):
+    m = MotionAutoencoder(AutoencoderConfig(**TINY | {"kind": kind})).eval()
+    for t in (20, 57, 196):
+        x = torch.randn(3, t, 263)
+        mask = torch.zeros(3, t, dtype=torch.bool)
+        mask[0, :t], mask[1, : t // 2], mask[2, :20] = True, True, True
+        z, _ = m.encode(x, mask)
+        assert z.shape == (3, 2, 16)
+        out = m.decode(z, mask.sum(1), t)
+        assert out.shape[0] == 3 and out.shape[1] >= t and out.shape[2] == 263
+        assert m.decode(z, mask.sum(1)).shape[1] == 196
+        if kind == "quantized":
+            assert z.abs().max() <= 1
+
+
+def test_padding_does_not_change_the_latent():
+    m = MotionAutoencoder(AutoencoderConfig(**TINY | {"downsample": 1})).eval()
+    x = torch.randn(1, 40, 263)
+    z1, _ = m.encode(x, torch.ones(1, 40, dtype=torch.bool))
+    xp = torch.cat([x, torch.randn(1, 24, 263)], 1)
+    mask = torch.zeros(1, 64, dtype=torch.bool)
+    mask[:, :40] = True
+    z2, _ = m.encode(xp, mask)
+    torch.testing.assert_close(z1, z2, atol=1e-5, rtol=0)
+
+
+def test_torch_and_numpy_feature_to_joint_transforms_agree(tiny_corpus):
+    f = np.load(next((tiny_corpus / "new_joint_vecs").glob("*.npy")))
+    np.testing.assert_allclose(f2j_torch(torch.from_numpy(f)[None])[0].numpy(), f2j_numpy(f), atol=1e-5)
+
+
+def _run_config(corpus, out_steps: int, **train) -> AERunConfig:
+    return build(AERunConfig, {"name": "t", "data": str(corpus), "model": TINY,
+                               "train": {"batch_size": 4, "lr": 3e-3, "warmup_steps": 5, "max_steps": out_steps,
+                                         "eval_every": 10**6, "ckpt_every": 10, "log_every": 5, "threads": 1} | train})
+
+
+def test_overfit_a_handful_of_clips(tiny_corpus, tmp_path):
+    run = build(AERunConfig, {"name": "overfit", "data": str(tiny_corpus),
+                              "model": TINY | {"latent_tokens": 4, "latent_dim": 32, "width": 64, "layers": 2, "ff": 256},
+                              "train": {"batch_size": 6, "lr": 1e-3, "warmup_steps": 10, "max_steps": 400,
+                                        "eval_every": 400, "ckpt_every": 400, "log_every": 50, "threads": 1}})
+    train(run, tmp_path / "run")
+    ck = load_checkpoint(tmp_path / "run" / "best.pt")
+    m = MotionAutoencoder(run.model)
+    m.load_state_dict(ck["model"])
+    mean, std = load_stats(tiny_corpus)
+    ev = evaluate(m, load_split(tiny_corpus, "train"), mean, std)
+    assert ev["feature_l1"] < 0.3 and ev["mpjpe_mm"] < 35, ev  # from ~0.8 and ~150 mm at initialisation
+    assert (tmp_path / "run" / "loss.png").exists() and (tmp_path / "run" / "log.csv").exists()
+
+
+def test_resume_continues_at_the_saved_step_with_the_same_optimizer(tiny_corpus, tmp_path, monkeypatch):
+    import mlct.train_ae as T
+
+    real_check = T.check_finite
+
+    def interrupt_at_20(loss, step):  # dies right after the step-20 checkpoint, as a kill would
+        if step == 20:
+            raise KeyboardInterrupt
+        real_check(loss, step)
+
+    out = tmp_path / "run"
+    monkeypatch.setattr(T, "check_finite", interrupt_at_20)
+    with pytest.raises(KeyboardInterrupt):
+        train(_run_config(tiny_corpus, 30), out)
+    monkeypatch.setattr(T, "check_finite", real_check)
+    assert load_checkpoint(out / "last.pt")["step"] == 20
+    train(_run_config(tiny_corpus, 30), out)
+    resumed = load_checkpoint(out / "last.pt")
+    train(_run_config(tiny_corpus, 30), tmp_path / "straight")
+    straight = load_checkpoint(tmp_path / "straight" / "last.pt")
+    assert resumed["step"] == straight["step"] == 30
+    for k in straight["model"]:
+        torch.testing.assert_close(resumed["model"][k], straight["model"][k], atol=1e-6, rtol=1e-5)
+    for k, st in straight["optimizer"]["state"].items():
+        torch.testing.assert_close(resumed["optimizer"]["state"][k]["exp_avg"], st["exp_avg"], atol=1e-7, rtol=1e-5)
+        assert resumed["optimizer"]["state"][k]["step"] == st["step"] == 30
+
+
+def test_kill_9_resumes_from_the_last_checkpoint(tiny_corpus, tmp_path):
+    """`mlct train-ae` killed with SIGKILL mid-run; the same command continues from last.pt."""
+    import yaml
+
+    cfg = tmp_path / "tiny.yaml"
+    run = _run_config(tiny_corpus, 100000)
+    cfg.write_text(yaml.safe_dump(json.loads(json.dumps(__import__("dataclasses").asdict(run)))))
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "mlct.cli", "train-ae", "--config", str(cfg), "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 180
+    while time.time() < deadline and not (out / "last.pt").exists():
+        time.sleep(0.2)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    saved = load_checkpoint(out / "last.pt")["step"]
+    assert saved >= 10 and saved % 10 == 0
+    res = subprocess.run(cmd + ["--set", f"train.max_steps={saved + 10}"], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert f"resuming from {out / 'last.pt'} at step {saved}" in res.stdout
+    assert load_checkpoint(out / "last.pt")["step"] == saved + 10
+
+
+def test_nan_loss_stops_with_the_step_number(tiny_corpus, tmp_path, capsys):
+    run = _run_config(tiny_corpus, 50, lr=1e30)
+    with pytest.raises(SystemExit) as e:
+        train(run, tmp_path / "nan")
+    assert e.value.code == 3
+    assert "loss became" in capsys.readouterr().out
+
+
+def test_one_process_gloo_ddp_run(tiny_corpus, tmp_path):
+    res = train(_run_config(tiny_corpus, 5, ddp=True), tmp_path / "ddp")
+    assert res["step"] == 5

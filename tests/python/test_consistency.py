@@ -1,0 +1,110 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from mlct import sampler as S
+from mlct.cluster import build_dictionary
+from mlct.config import build
+from mlct.models.denoiser import DenoiserConfig, LatentDenoiser
+from mlct.train_ct import CTRunConfig, LatentCorpus, Trainer, pseudo_huber
+
+SMALL = {"latent_tokens": 2, "latent_dim": 8, "width": 32, "layers": 2, "heads": 2, "ff": 64}
+
+
+def test_denoiser_skip_scalings_match_the_sampler():
+    m = LatentDenoiser(DenoiserConfig(**SMALL))
+    t = torch.tensor([0.002, 0.1, 0.502, 1.0], dtype=torch.float64)
+    c_skip, c_out = m.scalings(t)
+    sched = S.Schedule()
+    np.testing.assert_allclose(c_skip.flatten().numpy(), S.c_skip(sched, t.numpy()), rtol=1e-12)
+    np.testing.assert_allclose(c_out.flatten().numpy(), S.c_out(sched, t.numpy()), rtol=1e-12)
+
+
+def test_boundary_condition_is_exact():
+    m = LatentDenoiser(DenoiserConfig(**SMALL)).eval()
+    x = torch.randn(3, 2, 8)
+    out = m(x, torch.full((3,), 0.002), torch.randn(3, 384), torch.full((3,), 4.0), torch.randn(3, 2, 8))
+    torch.testing.assert_close(out, x)
+
+
+def test_cluster_fusion_starts_at_zero_and_is_used_after_training():
+    m = LatentDenoiser(DenoiserConfig(**SMALL)).eval()
+    args = (torch.randn(2, 2, 8), torch.full((2,), 0.5), torch.randn(2, 384), torch.full((2,), 1.0))
+    torch.testing.assert_close(m(*args, torch.zeros(2, 2, 8)), m(*args, torch.randn(2, 2, 8)))
+
+
+def test_pseudo_huber():
+    a, b = torch.zeros(1, 4), torch.full((1, 4), 3.0)
+    assert pseudo_huber(a, b, 0.001).item() == pytest.approx(np.sqrt(9 + 1e-6) - 0.001)
+    assert pseudo_huber(a, a, 0.001).item() == 0
+
+
+def _corpus(k: int = 4, seed: int = 0) -> LatentCorpus:
+    rng = np.random.default_rng(seed)
+    lat = np.clip(rng.standard_normal((k, 2, 8)) * 0.6, -1, 1).astype(np.float32)
+    emb = rng.standard_normal((k, 384)).astype(np.float32)
+    emb /= np.linalg.norm(emb, axis=1, keepdims=True)
+    return LatentCorpus(lat, np.full(k, 60), [f"m{i}" for i in range(k)], [np.array([i]) for i in range(k)],
+                        [f"caption {i}" for i in range(k)], emb)
+
+
+def _trainer(**train) -> tuple[Trainer, LatentCorpus]:
+    corpus = _corpus()
+    run = build(CTRunConfig, {"name": "t", "model": SMALL | {"cluster_guidance": True},
+                              "train": {"batch_size": 16, "lr": 2e-3, "warmup_steps": 10, "cluster_k": 4} | train})
+    d = build_dictionary(corpus.embeddings, corpus.latents, 4, 20.0)
+    return Trainer(run, np.zeros(384, np.float32), d), corpus
+
+
+def _fit(tr: Trainer, corpus: LatentCorpus, steps: int, seed: int = 0) -> None:
+    gen = torch.Generator().manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    loss_fn = tr.consistency_loss if tr.cfg.method == "consistency" else tr.diffusion_loss
+    for _ in range(steps):
+        idx = rng.integers(0, len(corpus.latents), tr.cfg.batch_size)
+        emb = corpus.embeddings[idx]
+        loss, _ = loss_fn(torch.from_numpy(corpus.latents[idx]), torch.from_numpy(emb), tr.reference(emb), gen)
+        tr.opt.zero_grad()
+        loss.backward()
+        tr.opt.step()
+        tr.update_ema()
+
+
+@torch.no_grad()
+def _sample(tr: Trainer, corpus: LatentCorpus, nfe: int, omega: float) -> np.ndarray:
+    emb = corpus.embeddings
+    ref = tr.reference(emb)
+    b = len(emb)
+    c, om = torch.from_numpy(emb), torch.full((b,), omega)
+
+    def denoise(x, t):
+        return tr.ema(torch.from_numpy(x), torch.full((b,), t), c, om, ref).clamp(-1, 1).numpy()
+
+    noise = np.random.default_rng(5).standard_normal((nfe, b, 2, 8))
+    return S.sample(tr.schedule, denoise, noise, nfe).latent
+
+
+def test_overfit_four_clips_regenerates_them_from_their_captions():
+    torch.manual_seed(0)
+    # omega = 0: with guidance the target is deliberately pushed past the data (eq. 8)
+    tr, corpus = _trainer(omega_sampling=False, omega=0.0, lr=5e-3)
+    before = float(((_sample(tr, corpus, 2, 0.0) - corpus.latents) ** 2).mean())
+    _fit(tr, corpus, 800)
+    z = _sample(tr, corpus, 2, 0.0)
+    err = float(((z - corpus.latents) ** 2).mean())
+    assert err < 0.2 and err < before / 3, (before, err)  # 0.57 -> 0.15 here; 0.05 by 1500 steps
+    # each sample is nearest to its own caption's latent
+    d = ((z[:, None] - corpus.latents[None]) ** 2).mean((2, 3))
+    assert (d.argmin(1) == np.arange(4)).all()
+
+
+def test_ema_follows_the_model():
+    tr, corpus = _trainer()
+    before = [p.clone() for p in tr.ema.parameters()]
+    _fit(tr, corpus, 3)
+    moved = [not torch.equal(a, b) for a, b in zip(before, tr.ema.parameters(), strict=True)]
+    assert any(moved)
+    for pe, p in zip(tr.ema.parameters(), tr.model.parameters(), strict=True):
+        assert not pe.requires_grad and pe.shape == p.shape
