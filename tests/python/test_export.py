@@ -1,0 +1,86 @@
+"""The shipped models in public/models: graphs, manifest, hashes, and agreement with PyTorch."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import onnx
+import pytest
+
+from mlct import sampler as S
+from mlct.onnx_pipeline import ModelFileError, OnnxPipeline
+
+ROOT = Path(__file__).resolve().parents[2]
+MODELS = ROOT / "public" / "models"
+VECTORS = ROOT / "tests" / "vectors"
+MANIFEST = json.loads((MODELS / "manifest.json").read_text())
+
+
+@pytest.mark.parametrize("key", ["text_encoder", "cluster", "denoiser", "decoder"])
+def test_shipped_graphs_pass_the_checker_and_match_the_contract(key):
+    entry = MANIFEST["models"][key]
+    model = onnx.load(str(MODELS / entry["file"]))
+    onnx.checker.check_model(model)
+    assert any(o.domain in ("", "ai.onnx") and o.version == 17 for o in model.opset_import)
+    init = {i.name for i in model.graph.initializer}
+    names = [i.name for i in model.graph.input if i.name not in init]
+    assert names == [i["name"] for i in entry["inputs"]]
+    assert [o.name for o in model.graph.output] == [o["name"] for o in entry["outputs"]]
+
+
+def test_manifest_hashes_and_sizes_match_the_files():
+    import hashlib
+
+    total = 0
+    for entry in MANIFEST["models"].values():
+        data = (MODELS / entry["file"]).read_bytes()
+        assert len(data) == entry["bytes"]
+        assert hashlib.sha256(data).hexdigest() == entry["sha256"]
+        total += len(data)
+    assert total < 40e6  # the shipped budget
+
+
+def test_manifest_constants_are_the_samplers():
+    sched = S.Schedule()
+    m = MANIFEST["sampler"]
+    np.testing.assert_allclose(m["grid"], sched.grid, rtol=1e-15)
+    assert {k: m[k] for k in ("beta0", "beta1", "eps", "T", "N", "rho", "eta", "time_scale")} == {
+        k: getattr(sched, k) for k in ("beta0", "beta1", "eps", "T", "N", "rho", "eta", "time_scale")}
+    assert MANIFEST["motion"]["joint_names"][0] == "pelvis" and len(MANIFEST["motion"]["parents"]) == 22
+    assert "CC BY-NC 4.0" in MANIFEST["licence"]["models"]
+
+
+@pytest.mark.parametrize("damage", ["truncate", "flip", "delete"])
+def test_a_damaged_model_file_is_named(tmp_path, damage):
+    copy = tmp_path / "models"
+    shutil.copytree(MODELS, copy)
+    target = copy / MANIFEST["models"]["decoder"]["file"]
+    data = target.read_bytes()
+    if damage == "truncate":
+        target.write_bytes(data[: len(data) // 2])
+    elif damage == "flip":
+        target.write_bytes(data[:100] + bytes([data[100] ^ 0xFF]) + data[101:])
+    else:
+        target.unlink()
+    with pytest.raises(ModelFileError, match=MANIFEST["models"]["decoder"]["file"].replace(".", r"\.")):
+        OnnxPipeline(copy)
+
+
+def test_onnxruntime_pipeline_reproduces_pytorch_on_the_vectors():
+    """tests/vectors/sampler_trace.json carries the PyTorch sampler's joints for the same prompt and
+    noise; the shipped (partly int8) ONNX pipeline must land close to them."""
+    trace = json.loads((VECTORS / "sampler_trace.json").read_text())
+    cases = [c for c in trace["cases"] if "torch_joints" in c]
+    if not cases:
+        pytest.skip("vectors were written without a PyTorch checkpoint (mlct export --run ...)")
+    pipe = OnnxPipeline(MODELS)
+    fps = MANIFEST["motion"]["fps"]
+    for case in cases:
+        res = pipe.generate(case["prompt"], case["nfe"], case["omega"], case["frames"] / fps, case["seed"])
+        torch_joints = np.array(case["torch_joints"]).reshape(-1, 22, 3)
+        err_mm = 1000 * np.linalg.norm(res.joints - torch_joints, axis=-1).mean()
+        assert err_mm < 15, (case["prompt"], case["nfe"], err_mm)  # int8 text encoder: bench/export.md
+        np.testing.assert_allclose(res.latent.ravel(), case["latent"], atol=1e-4)
