@@ -48,6 +48,27 @@ function shipOrtRuntime(): Plugin {
   };
 }
 
+/**
+ * `vite preview` gzips every response on the fly, the .wasm included, and the .onnx files
+ * too (sirv sends them without a Content-Type, which the compressor reads as text). The
+ * weights barely compress (int8 23.0 -> 17.6 MB) and the cost is CPU on both ends: about 2 s
+ * of server gzip per cold load plus the browser's inflate, measured on a 2-core machine
+ * (uncompressed: 0.09 s for all files). So the local server sends these two kinds as they
+ * are; a real static host compresses or precompresses the .wasm itself (web/README.md).
+ */
+function servePlainBinaries(): Plugin {
+  return {
+    name: 'mlct-serve-plain-binaries',
+    configurePreviewServer(server) {
+      // Registered here (not in a returned hook) so it runs before the compression middleware.
+      server.middlewares.use((req, _res, next) => {
+        if (/\.(onnx|wasm)(\?|$)/.test(req.url ?? '')) delete req.headers['accept-encoding'];
+        next();
+      });
+    },
+  };
+}
+
 const port = Number(process.env.PORT ?? 4173);
 /** Folder copied into the site; its models/ holds manifest.json and the ONNX files. MLCT_PUBLIC_DIR serves another export. */
 export const PUBLIC_DIR = resolve(process.env.MLCT_PUBLIC_DIR ?? join(root, 'public'));
@@ -80,5 +101,5 @@ export default defineConfig(({ command }) => ({
   },
   // Where main.ts points env.wasm.wasmPaths: the folder shipOrtRuntime fills, only in builds.
   define: { __MLCT_ORT_DIR__: JSON.stringify(command === 'build' ? 'ort/' : '') },
-  plugins: [shipOrtRuntime()],
+  plugins: [shipOrtRuntime(), servePlainBinaries()],
 }));

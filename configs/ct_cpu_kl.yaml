@@ -4,4 +4,4 @@ name: ct_cpu_kl
 ae_run: runs/ae_cpu_kl
 train:
   max_steps: 1500
-  max_minutes: 12
+  max_minutes: 25

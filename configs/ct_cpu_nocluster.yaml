@@ -5,4 +5,4 @@ model:
   cluster_guidance: false
 train:
   max_steps: 1500
-  max_minutes: 12
+  max_minutes: 25

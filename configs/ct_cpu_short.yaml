@@ -3,4 +3,4 @@ base: ct_cpu.yaml
 name: ct_cpu_short
 train:
   max_steps: 1500
-  max_minutes: 12
+  max_minutes: 25

@@ -4,4 +4,4 @@ name: ct_cpu_vanilla
 train:
   cfg_target: false
   max_steps: 1500
-  max_minutes: 12
+  max_minutes: 25

@@ -8,5 +8,5 @@ train:
   method: diffusion
   omega_sampling: false
   omega: 4.0
-  max_steps: 3500
-  max_minutes: 35
+  max_steps: 2500
+  max_minutes: 30

@@ -21,13 +21,21 @@ from mlct import sampler as S
 
 SEED = 0
 TOKENIZER_TEXTS = [
-    "a person waves the right hand in a tired way", "", "A PERSON walks forward.", "someone runs, then stops!",
-    "an elderly person walks and turns left", "naïve café-goer waves 👋", "x" * 40,
+    "a person waves the right hand in a tired way",
+    "",
+    "A PERSON walks forward.",
+    "someone runs, then stops!",
+    "an elderly person walks and turns left",
+    "naïve café-goer waves 👋",
+    "x" * 40,
     " ".join(["walk"] * 200),  # over the limit: truncated
 ]
-TRACE_CASES = [("a person waves the right hand in a tired way", 1, 4.0, 0),
-               ("a person waves the right hand in a tired way", 2, 4.0, 0),
-               ("a person walks forward", 4, 2.0, 7), ("", 2, 4.0, 3)]
+TRACE_CASES = [
+    ("a person waves the right hand in a tired way", 1, 4.0, 0),
+    ("a person waves the right hand in a tired way", 2, 4.0, 0),
+    ("a person walks forward", 4, 2.0, 7),
+    ("", 2, 4.0, 3),
+]
 
 
 def _meta(generator: str, commit: str) -> dict:
@@ -53,27 +61,48 @@ def write_vectors(models: Path, out: Path, torch_run: Path | None = None) -> lis
         full = tok.encode(text).ids
         tok.enable_truncation(max_tokens)
         enc = tok.encode(text)
-        rows.append({"text": text, "input_ids": enc.ids, "attention_mask": enc.attention_mask,
-                     "truncated": len(full) > max_tokens})
-    written.append(_dump(out / "tokenizer.json", {"meta": _meta("export.make_vectors", commit), "cases": rows}))
+        rows.append(
+            {
+                "text": text,
+                "input_ids": enc.ids,
+                "attention_mask": enc.attention_mask,
+                "truncated": len(full) > max_tokens,
+            }
+        )
+    written.append(
+        _dump(out / "tokenizer.json", {"meta": _meta("export.make_vectors", commit), "cases": rows})
+    )
 
     # noise
-    cases = [{"seed": s, "count": c, "values": round_list(N.gaussians(s, c), 12)}
-             for s, c in ((0, 8), (1, 7), (4294967295, 16), (123456789, 1024))]
+    cases = [
+        {"seed": s, "count": c, "values": round_list(N.gaussians(s, c), 12)}
+        for s, c in ((0, 8), (1, 7), (4294967295, 16), (123456789, 1024))
+    ]
     written.append(_dump(out / "noise.json", {"meta": _meta("mlct.noise", commit), "cases": cases}))
 
     # schedule
     sched = S.Schedule(**{k: v for k, v in manifest["sampler"].items() if k != "grid"})
     grid = np.array(sched.grid)
-    written.append(_dump(out / "schedule.json", {
-        "meta": _meta("mlct.sampler", commit), "t": round_list(grid, 15),
-        "alpha": round_list(S.alpha(sched, grid), 15), "sigma": round_list(S.sigma(sched, grid), 15),
-        "c_skip": round_list(S.c_skip(sched, grid), 15), "c_out": round_list(S.c_out(sched, grid), 15),
-        "indices": {str(k): S.step_indices(sched, k) for k in range(1, 9)}}))
+    written.append(
+        _dump(
+            out / "schedule.json",
+            {
+                "meta": _meta("mlct.sampler", commit),
+                "t": round_list(grid, 15),
+                "alpha": round_list(S.alpha(sched, grid), 15),
+                "sigma": round_list(S.sigma(sched, grid), 15),
+                "c_skip": round_list(S.c_skip(sched, grid), 15),
+                "c_out": round_list(S.c_out(sched, grid), 15),
+                "indices": {str(k): S.step_indices(sched, k) for k in range(1, 9)},
+            },
+        )
+    )
 
     # sampler trace through the shipped ONNX models
-    sess = {k: ort.InferenceSession(str(models / v["file"]), providers=["CPUExecutionProvider"])
-            for k, v in manifest["models"].items()}
+    sess = {
+        k: ort.InferenceSession(str(models / v["file"]), providers=["CPUExecutionProvider"])
+        for k, v in manifest["models"].items()
+    }
     n, d = manifest["latent"]["tokens"], manifest["latent"]["dim"]
     torch_gen = None
     if torch_run is not None and (torch_run / "last.pt").exists():
@@ -92,27 +121,59 @@ def write_vectors(models: Path, out: Path, torch_run: Path | None = None) -> lis
         om = np.array([omega], np.float32)
 
         def denoise(x: np.ndarray, t: float, emb=emb, ref=ref, om=om) -> np.ndarray:
-            return sess["denoiser"].run(None, {"sample": x, "timestep": np.array([t], np.float32),
-                                               "embedding": emb, "omega": om, "reference": ref})[0]
+            return sess["denoiser"].run(
+                None,
+                {
+                    "sample": x,
+                    "timestep": np.array([t], np.float32),
+                    "embedding": emb,
+                    "omega": om,
+                    "reference": ref,
+                },
+            )[0]
 
         tr = S.sample(sched, denoise, noise, nfe)
         frames = 2 * fps
-        joints = sess["decoder"].run(None, {"latent": tr.latent.astype(np.float32),
-                                            "length": np.array([frames], np.int64)})[0][0]
-        case = {"prompt": prompt, "nfe": nfe, "omega": omega, "seed": seed, "frames": frames,
-                "embedding": round_list(emb), "noise": round_list(noise, 10),
-                "steps": [{"index": i, "t": float(t), "alpha": float(S.alpha(sched, t)), "sigma": float(S.sigma(sched, t)),
-                           "model_input": round_list(x), "model_output": round_list(y)}
-                          for i, t, x, y in zip(tr.indices, tr.times, tr.model_inputs, tr.model_outputs, strict=True)],
-                "latent": round_list(tr.latent), "joints": round_list(joints, 6)}
+        joints = sess["decoder"].run(
+            None, {"latent": tr.latent.astype(np.float32), "length": np.array([frames], np.int64)}
+        )[0][0]
+        case = {
+            "prompt": prompt,
+            "nfe": nfe,
+            "omega": omega,
+            "seed": seed,
+            "frames": frames,
+            "embedding": round_list(emb),
+            "noise": round_list(noise, 10),
+            "steps": [
+                {
+                    "index": i,
+                    "t": float(t),
+                    "alpha": float(S.alpha(sched, t)),
+                    "sigma": float(S.sigma(sched, t)),
+                    "model_input": round_list(x),
+                    "model_output": round_list(y),
+                }
+                for i, t, x, y in zip(tr.indices, tr.times, tr.model_inputs, tr.model_outputs, strict=True)
+            ],
+            "latent": round_list(tr.latent),
+            "joints": round_list(joints, 6),
+        }
         if torch_gen is not None:
             g = torch_gen.generate([prompt], [frames], nfe, omega, seed)
             case["torch_latent"] = round_list(g.latents[0])
             case["torch_joints"] = round_list(g.joints[0], 6)
         traces.append(case)
-    written.append(_dump(out / "sampler_trace.json", {"meta": _meta("export.make_vectors", commit) |
-                                                      {"models": {k: v["sha256"] for k, v in manifest["models"].items()}},
-                                                      "cases": traces}))
+    written.append(
+        _dump(
+            out / "sampler_trace.json",
+            {
+                "meta": _meta("export.make_vectors", commit)
+                | {"models": {k: v["sha256"] for k, v in manifest["models"].items()}},
+                "cases": traces,
+            },
+        )
+    )
     return written
 
 

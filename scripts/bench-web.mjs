@@ -150,9 +150,10 @@ function markdown(report) {
   for (const b of report.browser) {
     lines.push(`| ${b.threads} | ${fmt(b.coldStart.firstMotionMs)} | ${fmt(b.warmStart.firstMotionMs)} | ${fmt(b.coldStart.load.totalMs)} | ${fmt(b.coldStart.load.runtimeMs)} | ${fmt(b.coldStart.firstGenerationTimings?.totalMs)} |`);
   }
-  lines.push('', 'Per file (cold, 2 threads): ' + (report.browser.at(-1)?.coldStart.load.files ?? []).map((f) => `${f.file} fetch+sha256 ${fmt(f.fetchMs)} ms, session ${fmt(f.sessionMs)} ms`).join('; ') + '.');
+  lines.push('', 'Per file (cold, 2 threads): ' + (report.browser.at(-1)?.coldStart.load.files ?? []).map((f) => `${f.file} fetch+sha256 ${fmt(f.fetchMs)} ms (sha256 alone ${fmt(f.hashMs)} ms), session ${fmt(f.sessionMs)} ms`).join('; ') + '.'
+    + ' Downloads, hashing and ORT start-up overlap; sessions are built one at a time in the order listed, each once its file is verified.');
   lines.push('', '## Per-stage latency, ms (worker-side medians; text encoding never cached here)', '');
-  lines.push('"browser, worker alone" is bench.html (the same worker, no scene); "browser, demo page" is the demo while it plays the motion, with WebGL rendered on the CPU (SwiftShader) on this machine. Python ran after the browser had closed.', '');
+  lines.push('"browser, worker alone" is bench.html (the same worker, no scene); "browser, demo page" is the demo while it plays the motion, with WebGL rendered on the CPU (SwiftShader) on this machine; the viewer draws on demand and holds its playback frames while a worker request is in flight (web/src/main.ts). Python ran after the browser had closed.', '');
   lines.push('| side | threads | NFE | text enc. | cluster | denoiser steps (sum) | decode | total | page round trip* |', '| --- | --- | --- | --- | --- | --- | --- | --- | --- |');
   for (const b of report.browser) {
     for (const nfe of NFES) {

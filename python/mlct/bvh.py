@@ -170,7 +170,9 @@ def local_transforms(clip: BVHClip) -> tuple[np.ndarray, np.ndarray]:
     return quats, trans
 
 
-def resample(quats: np.ndarray, trans: np.ndarray, src_fps: float, dst_fps: float) -> tuple[np.ndarray, np.ndarray]:
+def resample(
+    quats: np.ndarray, trans: np.ndarray, src_fps: float, dst_fps: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Resample local transforms: slerp for rotations, linear for translations."""
     f = quats.shape[0]
     src_t = np.arange(f) / src_fps
@@ -219,8 +221,12 @@ class SkeletonMap:
         if not path.suffix:
             path = SKELETON_DIR / f"{name_or_path}.json"
         d = json.loads(path.read_text())
-        return cls(name=d["name"], unit_to_metres=float(d["unit_to_metres"]), up_axis=d["up_axis"],
-                   joints=d["joints"])
+        return cls(
+            name=d["name"],
+            unit_to_metres=float(d["unit_to_metres"]),
+            up_axis=d["up_axis"],
+            joints=d["joints"],
+        )
 
     def source_names(self) -> set[str]:
         names: set[str] = set()
@@ -245,8 +251,9 @@ def detect_map(clip: BVHClip, maps: list[SkeletonMap] | None = None) -> Skeleton
     raise BVHError(f"unknown skeleton (joints {names}, ...): add a mapping file under {SKELETON_DIR}")
 
 
-def retarget(clip: BVHClip, positions: np.ndarray, smap: SkeletonMap,
-             layout: SkeletonLayout = SMPL22) -> np.ndarray:
+def retarget(
+    clip: BVHClip, positions: np.ndarray, smap: SkeletonMap, layout: SkeletonLayout = SMPL22
+) -> np.ndarray:
     """Map source global positions (F, Jsrc, 3) onto the layout's joints, in metres, Y up."""
     out = np.empty((positions.shape[0], layout.num_joints, 3))
     for j, name in enumerate(layout.joint_names):
@@ -266,8 +273,9 @@ def retarget(clip: BVHClip, positions: np.ndarray, smap: SkeletonMap,
     return out
 
 
-def bvh_to_joints(path: str | Path, fps: float = 20.0, smap: SkeletonMap | None = None,
-                  layout: SkeletonLayout = SMPL22) -> np.ndarray:
+def bvh_to_joints(
+    path: str | Path, fps: float = 20.0, smap: SkeletonMap | None = None, layout: SkeletonLayout = SMPL22
+) -> np.ndarray:
     """Read a BVH file and return (F, J, 3) joint positions in metres, Y up, resampled to `fps`."""
     clip = read_bvh(path)
     smap = smap or detect_map(clip)

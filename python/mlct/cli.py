@@ -15,13 +15,22 @@ DEFAULT_DATA = Path("data/bandai-hml")
 def _prepare_data(args: argparse.Namespace) -> int:
     from mlct.prepare import prepare
 
-    report = prepare(Path(args.source), Path(args.out), Path(args.labels) if args.labels else None,
-                     seed=args.seed, mirror=not args.no_mirror, caption_count=args.captions,
-                     workers=args.workers, limit=args.limit)
-    print(f"clips: {report['clips_converted']} converted, {report['clips_skipped']} skipped "
-          f"(of {report['clips_found']}); windows: {report['windows']} "
-          f"({report['windows_with_mirrors']} with mirrors); frames: {report['frames']}; "
-          f"hours: {report['hours']}")
+    report = prepare(
+        Path(args.source),
+        Path(args.out),
+        Path(args.labels) if args.labels else None,
+        seed=args.seed,
+        mirror=not args.no_mirror,
+        caption_count=args.captions,
+        workers=args.workers,
+        limit=args.limit,
+    )
+    print(
+        f"clips: {report['clips_converted']} converted, {report['clips_skipped']} skipped "
+        f"(of {report['clips_found']}); windows: {report['windows']} "
+        f"({report['windows_with_mirrors']} with mirrors); frames: {report['frames']}; "
+        f"hours: {report['hours']}"
+    )
     print("splits (clips):", report["split_clips"], " (windows):", report["split_windows"])
     print("per action:", report["per_action"])
     print("per style:", report["per_style"])
@@ -34,8 +43,9 @@ def _prepare_data(args: argparse.Namespace) -> int:
 def _render(args: argparse.Namespace) -> int:
     from mlct.render import render_file
 
-    for out in render_file(Path(args.input), Path(args.out), fps=args.fps, strip=not args.no_strip,
-                           title=args.title):
+    for out in render_file(
+        Path(args.input), Path(args.out), fps=args.fps, strip=not args.no_strip, title=args.title
+    ):
         print(f"wrote {out}")
     return 0
 
@@ -54,7 +64,9 @@ def _add_prepare(sub: argparse._SubParsersAction) -> None:
 
 
 def _add_render(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("render", help="stick-figure GIF/MP4 (+ PNG strip) of a joints .npy, features .npy or BVH")
+    p = sub.add_parser(
+        "render", help="stick-figure GIF/MP4 (+ PNG strip) of a joints .npy, features .npy or BVH"
+    )
     p.add_argument("input", help="new_joints .npy (T,22,3), new_joint_vecs .npy (T,263) or .bvh")
     p.add_argument("--out", required=True, help="output .gif or .mp4 (a .png strip is written beside it)")
     p.add_argument("--fps", type=float, default=20.0)
@@ -66,8 +78,10 @@ def _add_render(sub: argparse._SubParsersAction) -> None:
 # Subcommands from other modules register here: (module, function that adds its parsers).
 EXTERNAL: list[tuple[str, str]] = [
     ("mlct.train_ae", "add_subcommands"),
+    ("mlct.bench_ae", "add_subcommands"),
     ("mlct.train_ct", "add_subcommands"),
     ("mlct.generate", "add_subcommands"),
+    ("mlct.gallery", "add_subcommands"),
     ("mlct.eval.cli", "add_subcommands"),
     ("export.export_onnx", "add_subcommands"),
     ("mlct.app_gradio", "add_subcommands"),
@@ -78,7 +92,9 @@ BUILTIN: list[Callable[[argparse._SubParsersAction], None]] = [_add_prepare, _ad
 def build_parser() -> argparse.ArgumentParser:
     import importlib
 
-    parser = argparse.ArgumentParser(prog="mlct", description="MLCT text-to-motion: data, training, export, apps")
+    parser = argparse.ArgumentParser(
+        prog="mlct", description="MLCT text-to-motion: data, training, export, apps"
+    )
     sub = parser.add_subparsers(dest="command", required=True)
     for add in BUILTIN:
         add(sub)

@@ -41,7 +41,9 @@ class ClusterDictionary:
         return cls(d["keys"], d["values"], float(d["scale"]), d["counts"])
 
 
-def build_dictionary(embeddings: np.ndarray, latents: np.ndarray, k: int, scale: float, seed: int = 0) -> ClusterDictionary:
+def build_dictionary(
+    embeddings: np.ndarray, latents: np.ndarray, k: int, scale: float, seed: int = 0
+) -> ClusterDictionary:
     """embeddings (P, 384) and latents (P, n, d) of training (caption, motion) pairs."""
     from sklearn.cluster import KMeans
 

@@ -30,8 +30,15 @@ FOOT_VELOCITY_THRESHOLD = 0.002  # HumanML3D: squared displacement per frame (m^
 def qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     aw, ax, ay, az = np.moveaxis(a, -1, 0)
     bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw], -1)
+    return np.stack(
+        [
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ],
+        -1,
+    )
 
 
 def qinv(q: np.ndarray) -> np.ndarray:
@@ -55,11 +62,14 @@ def qbetween(u: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     w, x, y, z = np.moveaxis(q, -1, 0)
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
-    ], -2)
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+            np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+            np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        -2,
+    )
 
 
 def yaw_quat(angle: np.ndarray) -> np.ndarray:
@@ -68,8 +78,9 @@ def yaw_quat(angle: np.ndarray) -> np.ndarray:
 
 
 # ---------------------------------------------------------------- heading and canonical frame
-def heading_forward(joints: np.ndarray, layout: SkeletonLayout = SMPL22,
-                    smooth: float = HEADING_SMOOTH_FRAMES) -> np.ndarray:
+def heading_forward(
+    joints: np.ndarray, layout: SkeletonLayout = SMPL22, smooth: float = HEADING_SMOOTH_FRAMES
+) -> np.ndarray:
     """(T, 3) unit forward direction on the floor plane, smoothed over time."""
     r_hip, l_hip, r_sh, l_sh = layout.face_joints
     across = (joints[:, r_hip] - joints[:, l_hip]) + (joints[:, r_sh] - joints[:, l_sh])
@@ -97,7 +108,9 @@ def canonicalize(joints: np.ndarray, layout: SkeletonLayout = SMPL22) -> np.ndar
 
 
 # ---------------------------------------------------------------- features
-def inverse_kinematics(joints: np.ndarray, root_quat: np.ndarray, layout: SkeletonLayout = SMPL22) -> np.ndarray:
+def inverse_kinematics(
+    joints: np.ndarray, root_quat: np.ndarray, layout: SkeletonLayout = SMPL22
+) -> np.ndarray:
     """(T, J, 4) local rotations whose FK with the layout's unit rest offsets points each bone
     at the observed child (HumanML3D's Skeleton.inverse_kinematics_np, one child per joint)."""
     t, n = joints.shape[:2]
@@ -117,8 +130,9 @@ def inverse_kinematics(joints: np.ndarray, root_quat: np.ndarray, layout: Skelet
     return quats
 
 
-def foot_contacts(joints: np.ndarray, layout: SkeletonLayout = SMPL22,
-                  threshold: float = FOOT_VELOCITY_THRESHOLD) -> tuple[np.ndarray, np.ndarray]:
+def foot_contacts(
+    joints: np.ndarray, layout: SkeletonLayout = SMPL22, threshold: float = FOOT_VELOCITY_THRESHOLD
+) -> tuple[np.ndarray, np.ndarray]:
     def contact(ids: tuple[int, int]) -> np.ndarray:
         disp = joints[1:, list(ids)] - joints[:-1, list(ids)]
         return (np.sum(disp**2, axis=-1) < threshold).astype(np.float64)
@@ -158,13 +172,19 @@ def joints_to_features(joints: np.ndarray, layout: SkeletonLayout = SMPL22) -> n
     local_vel = qrot(r_rot_j[:-1], j[1:] - j[:-1])
     feet_l, feet_r = foot_contacts(j, layout)
 
-    return np.concatenate([
-        r_velocity, l_velocity, root_y,
-        ric[:-1, 1:].reshape(t - 1, -1),
-        cont6d[:-1, 1:].reshape(t - 1, -1),
-        local_vel.reshape(t - 1, -1),
-        feet_l, feet_r,
-    ], axis=-1).astype(np.float32)
+    return np.concatenate(
+        [
+            r_velocity,
+            l_velocity,
+            root_y,
+            ric[:-1, 1:].reshape(t - 1, -1),
+            cont6d[:-1, 1:].reshape(t - 1, -1),
+            local_vel.reshape(t - 1, -1),
+            feet_l,
+            feet_r,
+        ],
+        axis=-1,
+    ).astype(np.float32)
 
 
 def features_to_joints(features: np.ndarray, num_joints: int = 22) -> np.ndarray:
@@ -194,7 +214,16 @@ def features_to_joints(features: np.ndarray, num_joints: int = 22) -> np.ndarray
 def feature_groups(num_joints: int) -> list[slice]:
     """Index ranges whose std HumanML3D averages, so no single dimension gets a tiny scale."""
     n = num_joints
-    edges = [0, 1, 3, 4, 4 + (n - 1) * 3, 4 + (n - 1) * 9, 4 + (n - 1) * 9 + n * 3, 4 + (n - 1) * 9 + n * 3 + 4]
+    edges = [
+        0,
+        1,
+        3,
+        4,
+        4 + (n - 1) * 3,
+        4 + (n - 1) * 9,
+        4 + (n - 1) * 9 + n * 3,
+        4 + (n - 1) * 9 + n * 3 + 4,
+    ]
     return [slice(a, b) for a, b in zip(edges[:-1], edges[1:], strict=True)]
 
 

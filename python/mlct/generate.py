@@ -70,12 +70,30 @@ class Generator:
         self.ae, ae_run = load_autoencoder(Path(self.run.ae_run))
         self.mean, self.std = load_stats(ae_run.data)
         self.schedule = S.Schedule()
-        self.dictionary = (ClusterDictionary.load(self.run_dir / "clusters.npz")
-                           if self.run.model.cluster_guidance else None)
+        self.dictionary = (
+            ClusterDictionary.load(self.run_dir / "clusters.npz") if self.run.model.cluster_guidance else None
+        )
         self.empty = np.load(self.run_dir / "empty_embedding.npy")
         self.text = TextEncoder()
         self.method = self.run.train.method
         self.omega_range = (self.run.train.omega_min, self.run.train.omega_max)
+        self._emb_cache: dict[str, tuple[np.ndarray, bool]] = {}
+
+    def embed(self, texts: list[str], cache: bool = False) -> tuple[np.ndarray, list[bool]]:
+        """Caption embeddings; with cache, memoised (benchmarks ask for the same captions often)."""
+        if not cache:
+            enc, cut = self.text.tokenize(texts)
+            return self.text.model(enc["input_ids"], enc["attention_mask"]).numpy(), cut
+        todo = sorted({t for t in texts if t not in self._emb_cache})
+        if todo:
+            enc, cut = self.text.tokenize(todo)
+            out = self.text.model(enc["input_ids"], enc["attention_mask"]).numpy()
+            for t, e, c in zip(todo, out, cut, strict=True):
+                self._emb_cache[t] = (e, c)
+        return (
+            np.stack([self._emb_cache[t][0] for t in texts]).astype(np.float32),
+            [self._emb_cache[t][1] for t in texts],
+        )
 
     @property
     def nfe_range(self) -> tuple[int, int]:
@@ -90,15 +108,23 @@ class Generator:
             raise ValueError(f"omega must be in [{olo}, {ohi}], got {omega!r}")
 
     @torch.no_grad()
-    def generate(self, texts: list[str], lengths: list[int], nfe: int = 2, omega: float = 4.0,
-                 seed: int = 0) -> Generation:
+    def generate(
+        self,
+        texts: list[str],
+        lengths: list[int],
+        nfe: int = 2,
+        omega: float = 4.0,
+        seed: int = 0,
+        cache_text: bool = False,
+    ) -> Generation:
+        """cache_text memoises caption embeddings (for benchmarks over repeated captions; leave it
+        off when timing, so that text_ms measures the encoder)."""
         self.check_controls(nfe, omega)
         b = len(texts)
         timings: dict[str, float] = {}
         t0 = time.perf_counter()
         uncond = [not t.strip() for t in texts]
-        enc, truncated = self.text.tokenize([t.strip() for t in texts])
-        emb = self.text.model(enc["input_ids"], enc["attention_mask"]).numpy()
+        emb, truncated = self.embed([t.strip() for t in texts], cache_text)
         emb[np.array(uncond)] = self.empty
         timings["text_ms"] = 1000 * (time.perf_counter() - t0)
 
@@ -119,6 +145,7 @@ class Generator:
                 out = fn(x, t)
                 step_ms.append(1000 * (time.perf_counter() - s))
                 return out
+
             return wrapper
 
         @timed
@@ -191,10 +218,12 @@ def _cmd_generate(args: argparse.Namespace) -> int:
         print("empty prompt: generating an unconditional motion")
     write_motion(out, res.joints[0], title=args.prompt or "(unconditional)")
     t = res.timings_ms
-    print(f"wrote {out}: {frames} frames ({frames / FPS:.1f} s) in {t['total_ms']:.1f} ms "
-          f"(text {t['text_ms']:.1f}, cluster {t['cluster_ms']:.2f}, "
-          f"denoiser {sum(v for k, v in t.items() if k.startswith('step')):.1f} over {args.nfe} steps, "
-          f"decode {t['decode_ms']:.1f})")
+    print(
+        f"wrote {out}: {frames} frames ({frames / FPS:.1f} s) in {t['total_ms']:.1f} ms "
+        f"(text {t['text_ms']:.1f}, cluster {t['cluster_ms']:.2f}, "
+        f"denoiser {sum(v for k, v in t.items() if k.startswith('step')):.1f} over {args.nfe} steps, "
+        f"decode {t['decode_ms']:.1f})"
+    )
     return 0
 
 
@@ -202,9 +231,13 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("generate", help="text -> motion as .bvh, .npy (new_joints layout), .gif or .mp4")
     p.add_argument("prompt", help='e.g. "a person waves the right hand" ("" = unconditional)')
     p.add_argument("--run", default="runs/ct_cpu", help="stage-2 run folder")
-    p.add_argument("--nfe", type=int, default=2, help="network evaluations, 1 to 8 (DDIM steps for diffusion)")
+    p.add_argument(
+        "--nfe", type=int, default=2, help="network evaluations, 1 to 8 (DDIM steps for diffusion)"
+    )
     p.add_argument("--omega", type=float, default=4.0, help="guidance scale, within the run's trained range")
-    p.add_argument("--seconds", type=float, default=4.0, help=f"duration, {SECONDS_RANGE[0]} to {SECONDS_RANGE[1]}")
+    p.add_argument(
+        "--seconds", type=float, default=4.0, help=f"duration, {SECONDS_RANGE[0]} to {SECONDS_RANGE[1]}"
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", required=True, help="output file: .bvh, .npy, .gif or .mp4")
     p.set_defaults(func=_cmd_generate)

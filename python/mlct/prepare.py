@@ -66,8 +66,13 @@ def csv_labels(folder: Path, label_file: Path) -> list[ClipLabel]:
             path = folder / row["file"]
             prev = rows.get(row["file"])
             caps = (prev.captions if prev else ()) + ((row["caption"],) if row.get("caption") else ())
-            rows[row["file"]] = ClipLabel(str(path), Path(row["file"]).stem, row.get("action", "unknown"),
-                                          row.get("style", "normal"), caps)
+            rows[row["file"]] = ClipLabel(
+                str(path),
+                Path(row["file"]).stem,
+                row.get("action", "unknown"),
+                row.get("style", "normal"),
+                caps,
+            )
     return list(rows.values())
 
 
@@ -87,8 +92,10 @@ def find_clips(source: Path, work: Path, label_file: Path | None) -> list[ClipLa
     files = sorted(source.rglob("*.bvh"))
     labels = bandai_labels(files)
     if not labels:
-        raise FileNotFoundError(f"{source}: no BVH files named like dataset-N_action_style_id.bvh; "
-                                "pass --labels labels.csv (columns file,action,style[,caption])")
+        raise FileNotFoundError(
+            f"{source}: no BVH files named like dataset-N_action_style_id.bvh; "
+            "pass --labels labels.csv (columns file,action,style[,caption])"
+        )
     return labels
 
 
@@ -133,24 +140,49 @@ def process_clip(lab: ClipLabel, mirror: bool, caption_count: int, seed: int) ->
         return {"clip": lab.clip_id, "error": str(e).splitlines()[0] if str(e) else type(e).__name__}
     wins = _windows(joints)
     if not wins:
-        return {"clip": lab.clip_id, "error": f"too short: {len(joints) - 1} frames at {FPS} fps "
-                                              f"(< {MIN_FRAMES}, 1 s)"}
+        return {
+            "clip": lab.clip_id,
+            "error": f"too short: {len(joints) - 1} frames at {FPS} fps (< {MIN_FRAMES}, 1 s)",
+        }
     items = []
-    variants = [(False, lab.action)] + ([(True, MIRROR_ACTIONS.get(lab.action, lab.action))] if mirror else [])
+    variants = [(False, lab.action)] + (
+        [(True, MIRROR_ACTIONS.get(lab.action, lab.action))] if mirror else []
+    )
     for w_idx, w in enumerate(wins):
         for mirrored, action in variants:
             j = canonicalize(_mirror(w) if mirrored else w)
             feats = joints_to_features(j)
             mid = ("M" if mirrored else "") + f"{lab.clip_id}_{w_idx:02d}"
-            caps = list(lab.captions) if lab.captions and not mirrored else \
-                captions_for(mid, action, lab.style, caption_count, seed)
-            items.append({"id": mid, "joints": j.astype(np.float32), "features": feats, "captions": caps,
-                          "action": action, "style": lab.style, "mirrored": mirrored, "window": w_idx})
+            caps = (
+                list(lab.captions)
+                if lab.captions and not mirrored
+                else captions_for(mid, action, lab.style, caption_count, seed)
+            )
+            items.append(
+                {
+                    "id": mid,
+                    "joints": j.astype(np.float32),
+                    "features": feats,
+                    "captions": caps,
+                    "action": action,
+                    "style": lab.style,
+                    "mirrored": mirrored,
+                    "window": w_idx,
+                }
+            )
     return {"clip": lab.clip_id, "items": items}
 
 
-def prepare(source: Path, out: Path, label_file: Path | None = None, seed: int = 0, mirror: bool = True,
-            caption_count: int = 3, workers: int = 2, limit: int | None = None) -> dict:
+def prepare(
+    source: Path,
+    out: Path,
+    label_file: Path | None = None,
+    seed: int = 0,
+    mirror: bool = True,
+    caption_count: int = 3,
+    workers: int = 2,
+    limit: int | None = None,
+) -> dict:
     out = out.resolve()
     out.parent.mkdir(parents=True, exist_ok=True)
     work = Path(tempfile.mkdtemp(prefix=f".{out.name}.building-", dir=out.parent))
@@ -163,8 +195,14 @@ def prepare(source: Path, out: Path, label_file: Path | None = None, seed: int =
             (work / sub).mkdir()
         skipped, records = [], []
         with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = pool.map(process_clip, labels, [mirror] * len(labels), [caption_count] * len(labels),
-                               [seed] * len(labels), chunksize=8)
+            futures = pool.map(
+                process_clip,
+                labels,
+                [mirror] * len(labels),
+                [caption_count] * len(labels),
+                [seed] * len(labels),
+                chunksize=8,
+            )
             for res in tqdm(futures, total=len(labels), desc="convert", unit="clip"):
                 if "error" in res:
                     skipped.append({"clip": res["clip"], "reason": res["error"]})
@@ -175,26 +213,40 @@ def prepare(source: Path, out: Path, label_file: Path | None = None, seed: int =
                     np.save(work / "new_joint_vecs" / f"{it['id']}.npy", it["features"])
                     lines = [f"{c}#{pos_tokens(c)}#0.0#0.0" for c in it["captions"]]
                     (work / "texts" / f"{it['id']}.txt").write_text("\n".join(lines) + "\n")
-                    records.append({k: it[k] for k in ("id", "action", "style", "mirrored", "window")}
-                                   | {"clip": res["clip"], "split": splits[res["clip"]],
-                                      "frames": int(len(it["features"]))})
+                    records.append(
+                        {k: it[k] for k in ("id", "action", "style", "mirrored", "window")}
+                        | {
+                            "clip": res["clip"],
+                            "split": splits[res["clip"]],
+                            "frames": int(len(it["features"])),
+                        }
+                    )
         records.sort(key=lambda r: r["id"])
         for split in ("train", "val", "test"):
             ids = [r["id"] for r in records if r["split"] == split]
             (work / f"{split}.txt").write_text("\n".join(ids) + "\n")
         (work / "all.txt").write_text("\n".join(r["id"] for r in records) + "\n")
-        train_feats = np.concatenate([np.load(work / "new_joint_vecs" / f"{r['id']}.npy")
-                                      for r in records if r["split"] == "train"])
+        train_feats = np.concatenate(
+            [np.load(work / "new_joint_vecs" / f"{r['id']}.npy") for r in records if r["split"] == "train"]
+        )
         mean, std = mean_std(train_feats)  # train split only: test never informs anything
         np.save(work / "Mean.npy", mean)
         np.save(work / "Std.npy", std)
         originals = [r for r in records if not r["mirrored"]]
         frames = sum(r["frames"] for r in originals)
         report = {
-            "source": str(source), "seed": seed, "mirror": mirror, "fps": FPS, "max_frames": MAX_FRAMES,
-            "min_frames": MIN_FRAMES, "clips_found": len(labels),
-            "clips_converted": len({r["clip"] for r in records}), "clips_skipped": len(skipped),
-            "windows": len(originals), "windows_with_mirrors": len(records), "frames": frames,
+            "source": str(source),
+            "seed": seed,
+            "mirror": mirror,
+            "fps": FPS,
+            "max_frames": MAX_FRAMES,
+            "min_frames": MIN_FRAMES,
+            "clips_found": len(labels),
+            "clips_converted": len({r["clip"] for r in records}),
+            "clips_skipped": len(skipped),
+            "windows": len(originals),
+            "windows_with_mirrors": len(records),
+            "frames": frames,
             "hours": round(frames / FPS / 3600, 3),
             "split_clips": dict(Counter(splits[c] for c in {r["clip"] for r in records})),
             "split_windows": dict(Counter(r["split"] for r in records)),

@@ -43,16 +43,21 @@ def _draw(ax, joints: np.ndarray, frame: int, bounds: tuple, alpha: float = 1.0,
     ax.set_xlim(x0, x1)
     ax.set_ylim(z0, z1)
     ax.set_zlim(y0, y1)
-    xx, zz = np.meshgrid(np.linspace(x0, x1, 2), np.linspace(z0, z1, 2))
-    ax.plot_surface(xx, zz, np.zeros_like(xx), color="#ddd", alpha=0.3)
+    if not ax.collections:  # one floor per axes, also when several poses are drawn on it
+        xx, zz = np.meshgrid(np.linspace(x0, x1, 2), np.linspace(z0, z1, 2))
+        ax.plot_surface(xx, zz, np.zeros_like(xx), color="#ddd", alpha=0.3)
     ax.set_axis_off()
     ax.view_init(elev=15, azim=-60)
 
 
-def _bounds(joints: np.ndarray) -> tuple:
+def _bounds(joints: np.ndarray, min_half: float = 1.0) -> tuple:
     lo, hi = joints.reshape(-1, 3).min(0), joints.reshape(-1, 3).max(0)
-    centre, half = (lo + hi) / 2, max(float((hi - lo)[[0, 2]].max()) / 2, 1.0)
-    return ((centre[0] - half, centre[0] + half), (centre[2] - half, centre[2] + half), (0, max(2 * half, 2.0)))
+    centre, half = (lo + hi) / 2, max(float((hi - lo)[[0, 2]].max()) / 2, min_half)
+    return (
+        (centre[0] - half, centre[0] + half),
+        (centre[2] - half, centre[2] + half),
+        (0, max(2 * half, 2.0)),
+    )
 
 
 def render_frames(joints: np.ndarray, size: int = 320, title: str = "", every: int = 1) -> list[np.ndarray]:

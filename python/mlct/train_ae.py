@@ -24,8 +24,19 @@ from mlct.config import load_config, parse_overrides, to_dict
 from mlct.data import MotionRecord, load_split, load_stats
 from mlct.models.autoencoder import AutoencoderConfig, MotionAutoencoder
 from mlct.models.motion_ops import features_to_joints
-from mlct.training import (BUDGET_KEYS, Budget, CsvLog, NonFiniteLoss, check_finite, init_distributed, load_checkpoint,
-                           plot_curves, same_run, save_checkpoint, shutdown_distributed)
+from mlct.training import (
+    BUDGET_KEYS,
+    Budget,
+    CsvLog,
+    NonFiniteLoss,
+    check_finite,
+    init_distributed,
+    load_checkpoint,
+    plot_curves,
+    same_run,
+    save_checkpoint,
+    shutdown_distributed,
+)
 
 
 @dataclass(frozen=True)
@@ -60,8 +71,16 @@ class Batcher:
     transformer's cost follows the longest motion in the batch). Its state (epoch, cursor) is
     part of the checkpoint, so a resumed run sees the same batches."""
 
-    def __init__(self, n: int, batch: int, seed: int, rank: int = 0, world: int = 1,
-                 lengths: list[int] | None = None, bucket: int = 32):
+    def __init__(
+        self,
+        n: int,
+        batch: int,
+        seed: int,
+        rank: int = 0,
+        world: int = 1,
+        lengths: list[int] | None = None,
+        bucket: int = 32,
+    ):
         self.n, self.batch, self.seed, self.rank, self.world = n, batch, seed, rank, world
         self.lengths = np.asarray(lengths) if lengths is not None else None
         self.bucket = bucket
@@ -100,8 +119,9 @@ class Batcher:
         self._perm = self._permutation()
 
 
-def collate(records: list[MotionRecord], idx: np.ndarray, mean: np.ndarray, std: np.ndarray,
-            multiple: int) -> tuple[torch.Tensor, torch.Tensor]:
+def collate(
+    records: list[MotionRecord], idx: np.ndarray, mean: np.ndarray, std: np.ndarray, multiple: int
+) -> tuple[torch.Tensor, torch.Tensor]:
     """(B, T, F) normalised features padded to the batch's longest (rounded up to `multiple`)."""
     lengths = [records[i].length for i in idx]
     t = int(math.ceil(max(lengths) / multiple) * multiple)
@@ -114,8 +134,14 @@ def collate(records: list[MotionRecord], idx: np.ndarray, mean: np.ndarray, std:
     return torch.from_numpy(x), torch.from_numpy(mask)
 
 
-def reconstruction_loss(model: MotionAutoencoder, x: torch.Tensor, mask: torch.Tensor, mean: torch.Tensor,
-                        std: torch.Tensor, cfg: AETrainConfig) -> tuple[torch.Tensor, dict[str, float]]:
+def reconstruction_loss(
+    model: MotionAutoencoder,
+    x: torch.Tensor,
+    mask: torch.Tensor,
+    mean: torch.Tensor,
+    std: torch.Tensor,
+    cfg: AETrainConfig,
+) -> tuple[torch.Tensor, dict[str, float]]:
     recon, _, extras = model(x, mask)
     m = mask[..., None].float()
     denom = m.sum() * x.shape[-1]
@@ -133,8 +159,9 @@ def reconstruction_loss(model: MotionAutoencoder, x: torch.Tensor, mask: torch.T
 
 
 @torch.no_grad()
-def evaluate(model: MotionAutoencoder, records: list[MotionRecord], mean: np.ndarray, std: np.ndarray,
-             batch: int = 64) -> dict[str, float]:
+def evaluate(
+    model: MotionAutoencoder, records: list[MotionRecord], mean: np.ndarray, std: np.ndarray, batch: int = 64
+) -> dict[str, float]:
     """MPJPE (mm; root-aligned and global), feature L1 (normalised) and latent saturation."""
     model.eval()
     nj = 22 if mean.shape[0] == 263 else 21
@@ -159,8 +186,12 @@ def evaluate(model: MotionAutoencoder, records: list[MotionRecord], mean: np.nda
             sat += int((z.abs() >= 1.0).sum())
             total += z.numel()
     model.train()
-    return {"mpjpe_mm": 1000 * err_rel / frames, "mpjpe_global_mm": 1000 * err_glob / frames,
-            "feature_l1": l1 / frames, "saturated_share": sat / total if total else float("nan")}
+    return {
+        "mpjpe_mm": 1000 * err_rel / frames,
+        "mpjpe_global_mm": 1000 * err_glob / frames,
+        "feature_l1": l1 / frames,
+        "saturated_share": sat / total if total else float("nan"),
+    }
 
 
 def lr_at(step: int, cfg: AETrainConfig) -> float:
@@ -181,8 +212,10 @@ def train(run: AERunConfig, out_dir: Path) -> dict:
     val_recs = load_split(run.data, "val")
     mcfg = run.model
     if mcfg.feature_dim != mean.shape[0]:
-        raise ValueError(f"config feature_dim {mcfg.feature_dim} but corpus {run.data} has {mean.shape[0]}-d "
-                         "features: set model.feature_dim (263 HumanML3D, 251 KIT-ML)")
+        raise ValueError(
+            f"config feature_dim {mcfg.feature_dim} but corpus {run.data} has {mean.shape[0]}-d "
+            "features: set model.feature_dim (263 HumanML3D, 251 KIT-ML)"
+        )
     model = MotionAutoencoder(mcfg)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     batcher = Batcher(len(train_recs), cfg.batch_size, cfg.seed, rank, world, [r.length for r in train_recs])
@@ -191,8 +224,10 @@ def train(run: AERunConfig, out_dir: Path) -> dict:
     if last.exists():
         ck = load_checkpoint(last)
         if not same_run(ck["config"], to_dict(run)):
-            raise ValueError(f"{last} was written with a different config; use a new --out or delete it "
-                             f"(only {', '.join(BUDGET_KEYS)} may change when resuming)")
+            raise ValueError(
+                f"{last} was written with a different config; use a new --out or delete it "
+                f"(only {', '.join(BUDGET_KEYS)} may change when resuming)"
+            )
         model.load_state_dict(ck["model"])
         opt.load_state_dict(ck["optimizer"])
         batcher.load(ck["batcher"])
@@ -204,16 +239,40 @@ def train(run: AERunConfig, out_dir: Path) -> dict:
     if world > 1 or cfg.ddp:
         ddp_model = torch.nn.parallel.DistributedDataParallel(model)
     (out_dir / "config.json").write_text(json.dumps(to_dict(run), indent=2))
-    log = CsvLog(out_dir / "log.csv", ["step", "lr", "loss", "feature", "joint", "kl", "val_mpjpe_mm",
-                                       "val_mpjpe_global_mm", "val_feature_l1", "elapsed_s"], step)
+    log = CsvLog(
+        out_dir / "log.csv",
+        [
+            "step",
+            "lr",
+            "loss",
+            "feature",
+            "joint",
+            "kl",
+            "val_mpjpe_mm",
+            "val_mpjpe_global_mm",
+            "val_feature_l1",
+            "elapsed_s",
+        ],
+        step,
+    )
     budget = Budget(cfg.max_minutes, elapsed)
     mt, st = torch.from_numpy(mean), torch.from_numpy(std)
 
     def checkpoint() -> None:
         if rank == 0:
-            save_checkpoint(last, {"model": model.state_dict(), "optimizer": opt.state_dict(), "step": step,
-                                   "batcher": batcher.state(), "torch_rng": torch.get_rng_state(),
-                                   "best": best, "elapsed_s": budget.elapsed, "config": to_dict(run)})
+            save_checkpoint(
+                last,
+                {
+                    "model": model.state_dict(),
+                    "optimizer": opt.state_dict(),
+                    "step": step,
+                    "batcher": batcher.state(),
+                    "torch_rng": torch.get_rng_state(),
+                    "best": best,
+                    "elapsed_s": budget.elapsed,
+                    "config": to_dict(run),
+                },
+            )
 
     bar = tqdm(total=cfg.max_steps, initial=step, desc=f"train-ae {run.name}", unit="step", disable=rank > 0)
     model.train()
@@ -232,18 +291,32 @@ def train(run: AERunConfig, out_dir: Path) -> dict:
             bar.update(1)
             if step % cfg.log_every == 0 and rank == 0:
                 bar.set_postfix(loss=f"{loss.item():.4f}")
-                log.write(step=step, lr=lr_at(step, cfg), loss=loss.item(), elapsed_s=round(budget.elapsed, 1),
-                          **parts)
+                log.write(
+                    step=step,
+                    lr=lr_at(step, cfg),
+                    loss=loss.item(),
+                    elapsed_s=round(budget.elapsed, 1),
+                    **parts,
+                )
             if (step % cfg.eval_every == 0 or step == cfg.max_steps) and rank == 0:
                 ev = evaluate(model, val_recs, mean, std)
-                log.write(step=step, val_mpjpe_mm=ev["mpjpe_mm"], val_mpjpe_global_mm=ev["mpjpe_global_mm"],
-                          val_feature_l1=ev["feature_l1"], elapsed_s=round(budget.elapsed, 1))
-                tqdm.write(f"step {step}: val MPJPE {ev['mpjpe_mm']:.1f} mm (global {ev['mpjpe_global_mm']:.1f}),"
-                           f" feature L1 {ev['feature_l1']:.4f}, saturated {ev['saturated_share']:.4f}")
+                log.write(
+                    step=step,
+                    val_mpjpe_mm=ev["mpjpe_mm"],
+                    val_mpjpe_global_mm=ev["mpjpe_global_mm"],
+                    val_feature_l1=ev["feature_l1"],
+                    elapsed_s=round(budget.elapsed, 1),
+                )
+                tqdm.write(
+                    f"step {step}: val MPJPE {ev['mpjpe_mm']:.1f} mm (global {ev['mpjpe_global_mm']:.1f}),"
+                    f" feature L1 {ev['feature_l1']:.4f}, saturated {ev['saturated_share']:.4f}"
+                )
                 if ev["mpjpe_mm"] < best:  # model selection on val only
                     best = ev["mpjpe_mm"]
-                    save_checkpoint(out_dir / "best.pt", {"model": model.state_dict(), "step": step,
-                                                          "config": to_dict(run), "val": ev})
+                    save_checkpoint(
+                        out_dir / "best.pt",
+                        {"model": model.state_dict(), "step": step, "config": to_dict(run), "val": ev},
+                    )
             if step % cfg.ckpt_every == 0:
                 checkpoint()
     except NonFiniteLoss as e:
@@ -256,17 +329,33 @@ def train(run: AERunConfig, out_dir: Path) -> dict:
     if rank == 0 and (not evaluated_last or not (out_dir / "best.pt").exists()):
         # stopped by the time budget between evaluations: evaluate the final weights too
         ev = evaluate(model, val_recs, mean, std)
-        log.write(step=step, val_mpjpe_mm=ev["mpjpe_mm"], val_mpjpe_global_mm=ev["mpjpe_global_mm"],
-                  val_feature_l1=ev["feature_l1"], elapsed_s=round(budget.elapsed, 1))
+        log.write(
+            step=step,
+            val_mpjpe_mm=ev["mpjpe_mm"],
+            val_mpjpe_global_mm=ev["mpjpe_global_mm"],
+            val_feature_l1=ev["feature_l1"],
+            elapsed_s=round(budget.elapsed, 1),
+        )
         if ev["mpjpe_mm"] < best:
             best = ev["mpjpe_mm"]
-            save_checkpoint(out_dir / "best.pt", {"model": model.state_dict(), "step": step,
-                                                  "config": to_dict(run), "val": ev})
+            save_checkpoint(
+                out_dir / "best.pt",
+                {"model": model.state_dict(), "step": step, "config": to_dict(run), "val": ev},
+            )
         checkpoint()
     if rank == 0:
-        plot_curves(out_dir / "log.csv", out_dir / "loss.png", ["loss", "feature", "val_feature_l1"],
-                    f"autoencoder {run.name}")
-        summary = {"name": run.name, "steps": step, "train_seconds": round(budget.elapsed, 1), "best_val_mpjpe_mm": best}
+        plot_curves(
+            out_dir / "log.csv",
+            out_dir / "loss.png",
+            ["loss", "feature", "val_feature_l1"],
+            f"autoencoder {run.name}",
+        )
+        summary = {
+            "name": run.name,
+            "steps": step,
+            "train_seconds": round(budget.elapsed, 1),
+            "best_val_mpjpe_mm": best,
+        }
         (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
     shutdown_distributed()
     return {"step": step, "best": best}
@@ -306,8 +395,16 @@ def encode_corpus(run_dir: Path, data: str | None, out: Path) -> dict:
                 lengths.append(recs[i].length)
                 captions.append("\n".join(recs[i].captions))
     arr = np.concatenate(latents).astype(np.float32)
-    np.savez(out, ids=np.array(ids), splits=np.array(splits), lengths=np.array(lengths), latents=arr,
-             captions=np.array(captions), kind=run.model.kind, levels=run.model.levels)
+    np.savez(
+        out,
+        ids=np.array(ids),
+        splits=np.array(splits),
+        lengths=np.array(lengths),
+        latents=arr,
+        captions=np.array(captions),
+        kind=run.model.kind,
+        levels=run.model.levels,
+    )
     return {"motions": len(ids), "shape": list(arr.shape), "min": float(arr.min()), "max": float(arr.max())}
 
 
@@ -316,8 +413,10 @@ def _cmd_train(args: argparse.Namespace) -> int:
     out = Path(args.out or f"runs/{run.name}")
     t = time.time()
     res = train(run, out)
-    print(f"train-ae: {res['step']} steps in {time.time() - t:.0f} s this session; best val MPJPE "
-          f"{res['best']:.1f} mm; checkpoints in {out}")
+    print(
+        f"train-ae: {res['step']} steps in {time.time() - t:.0f} s this session; best val MPJPE "
+        f"{res['best']:.1f} mm; checkpoints in {out}"
+    )
     return 0
 
 
@@ -325,7 +424,9 @@ def _cmd_encode(args: argparse.Namespace) -> int:
     run_dir = Path(args.run)
     out = Path(args.out or run_dir / "latents.npz")
     res = encode_corpus(run_dir, args.data, out)
-    print(f"encode: {res['motions']} motions -> {out} latents {res['shape']} in [{res['min']:.3f}, {res['max']:.3f}]")
+    print(
+        f"encode: {res['motions']} motions -> {out} latents {res['shape']} in [{res['min']:.3f}, {res['max']:.3f}]"  # noqa: E501
+    )
     return 0
 
 
@@ -333,7 +434,9 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("train-ae", help="stage 1: train the motion autoencoder (resumes from OUT/last.pt)")
     p.add_argument("--config", default="ae_cpu", help="a name in configs/ or a YAML path")
     p.add_argument("--out", help="run folder (default runs/<name>)")
-    p.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="override, e.g. train.max_steps=10")
+    p.add_argument(
+        "--set", nargs="*", default=[], metavar="KEY=VALUE", help="override, e.g. train.max_steps=10"
+    )
     p.set_defaults(func=_cmd_train)
     p = sub.add_parser("encode", help="write the quantized latents of every clip (for stage 2)")
     p.add_argument("--run", required=True, help="autoencoder run folder")

@@ -31,8 +31,19 @@ from mlct.cluster import ClusterDictionary, build_dictionary
 from mlct.config import load_config, parse_overrides, to_dict
 from mlct.models.denoiser import DenoiserConfig, LatentDenoiser
 from mlct.text import TextEncoder, cached_embeddings
-from mlct.training import (BUDGET_KEYS, Budget, CsvLog, NonFiniteLoss, check_finite, init_distributed, load_checkpoint,
-                           plot_curves, same_run, save_checkpoint, shutdown_distributed)
+from mlct.training import (
+    BUDGET_KEYS,
+    Budget,
+    CsvLog,
+    NonFiniteLoss,
+    check_finite,
+    init_distributed,
+    load_checkpoint,
+    plot_curves,
+    same_run,
+    save_checkpoint,
+    shutdown_distributed,
+)
 
 
 @dataclass(frozen=True)
@@ -91,7 +102,9 @@ class LatentCorpus:
     embeddings: np.ndarray  # (U, 384)
 
 
-def load_latent_corpus(path: Path, split: str, cache_dir: Path, encoder: TextEncoder | None = None) -> LatentCorpus:
+def load_latent_corpus(
+    path: Path, split: str, cache_dir: Path, encoder: TextEncoder | None = None
+) -> LatentCorpus:
     if not path.exists():
         raise FileNotFoundError(f"{path} is missing: run `mlct encode --run <autoencoder run>` first")
     d = np.load(path)
@@ -100,8 +113,14 @@ def load_latent_corpus(path: Path, split: str, cache_dir: Path, encoder: TextEnc
     unique = sorted({c for cs in caps_per for c in cs})
     where = {c: i for i, c in enumerate(unique)}
     emb = cached_embeddings(unique, cache_dir, encoder)
-    return LatentCorpus(d["latents"][keep].astype(np.float32), d["lengths"][keep], list(d["ids"][keep]),
-                        [np.array([where[c] for c in cs]) for cs in caps_per], unique, emb)
+    return LatentCorpus(
+        d["latents"][keep].astype(np.float32),
+        d["lengths"][keep],
+        list(d["ids"][keep]),
+        [np.array([where[c] for c in cs]) for cs in caps_per],
+        unique,
+        emb,
+    )
 
 
 def pseudo_huber(a: torch.Tensor, b: torch.Tensor, c: float) -> torch.Tensor:
@@ -117,7 +136,9 @@ class Trainer:
         self.schedule = S.Schedule()
         self.model = LatentDenoiser(run.model)
         self.ema = copy.deepcopy(self.model).requires_grad_(False)
-        self.opt = torch.optim.AdamW(self.model.parameters(), lr=self.cfg.lr, weight_decay=self.cfg.weight_decay)
+        self.opt = torch.optim.AdamW(
+            self.model.parameters(), lr=self.cfg.lr, weight_decay=self.cfg.weight_decay
+        )
         self.empty = torch.from_numpy(empty).float()  # (384,)
         self.dictionary = dictionary
         grid = np.array(self.schedule.grid)
@@ -136,8 +157,9 @@ class Trainer:
             return torch.full((b,), self.cfg.omega)
         return self.cfg.omega_min + (self.cfg.omega_max - self.cfg.omega_min) * torch.rand(b, generator=gen)
 
-    def consistency_loss(self, x0: torch.Tensor, c: torch.Tensor, ref: torch.Tensor | None,
-                         gen: torch.Generator) -> tuple[torch.Tensor, dict[str, float]]:
+    def consistency_loss(
+        self, x0: torch.Tensor, c: torch.Tensor, ref: torch.Tensor | None, gen: torch.Generator
+    ) -> tuple[torch.Tensor, dict[str, float]]:
         cfg, b = self.cfg, x0.shape[0]
         i = torch.randint(1, self.schedule.N, (b,), generator=gen)  # t_i > t_{i-1}
         t, s = self.grid[i], self.grid[i - 1]
@@ -147,15 +169,22 @@ class Trainer:
         empty = self.empty.expand(b, -1)
         ref_u = None if ref is None else ref  # the reference stays: it comes from the prompt
         # conditional and unconditional predictions in one batch
-        both = self.model(torch.cat([x_t, x_t]), torch.cat([t, t]), torch.cat([c, empty]),
-                          torch.cat([omega, omega]), None if ref is None else torch.cat([ref, ref_u]))
+        both = self.model(
+            torch.cat([x_t, x_t]),
+            torch.cat([t, t]),
+            torch.cat([c, empty]),
+            torch.cat([omega, omega]),
+            None if ref is None else torch.cat([ref, ref_u]),
+        )
         pred_c, pred_u = both[:b], both[b:]
         # CFG-format target, built inside training (eq. 8); vanilla CT uses x0 itself
         w = omega[:, None, None]
         x_hat = ((1 + w) * x0 - w * pred_u.detach()).clamp(-1, 1) if cfg.cfg_target else x0
         # one DPM-Solver++(1) step t_i -> t_{i-1} (eq. 12)
         h = (self.lam[i - 1] - self.lam[i])[:, None, None]
-        x_s = (self.sigma[i - 1][:, None, None] / s_t) * x_t - self.alpha[i - 1][:, None, None] * torch.expm1(-h) * x_hat
+        x_s = (self.sigma[i - 1][:, None, None] / s_t) * x_t - self.alpha[i - 1][:, None, None] * torch.expm1(
+            -h
+        ) * x_hat
         with torch.no_grad():
             target = self.ema(x_s, s, c, omega, ref)
         weight = 1.0 / (t - s)
@@ -163,8 +192,9 @@ class Trainer:
         l_unc = pseudo_huber(pred_u, x0, cfg.huber_c).mean() if cfg.uncond_loss else torch.zeros(())
         return l_cons + l_unc, {"consistency": l_cons.item(), "unconditional": l_unc.item()}
 
-    def diffusion_loss(self, x0: torch.Tensor, c: torch.Tensor, ref: torch.Tensor | None,
-                       gen: torch.Generator) -> tuple[torch.Tensor, dict[str, float]]:
+    def diffusion_loss(
+        self, x0: torch.Tensor, c: torch.Tensor, ref: torch.Tensor | None, gen: torch.Generator
+    ) -> tuple[torch.Tensor, dict[str, float]]:
         b = x0.shape[0]
         t = self.schedule.eps + (self.schedule.T - self.schedule.eps) * torch.rand(b, generator=gen)
         a = torch.exp(-(t**2) * (self.schedule.beta1 - self.schedule.beta0) / 4 - t * self.schedule.beta0 / 2)
@@ -189,8 +219,9 @@ def lr_at(step: int, cfg: CTTrainConfig) -> float:
     return cfg.lr
 
 
-def prepare_conditioning(run: CTRunConfig, out_dir: Path) -> tuple[LatentCorpus, LatentCorpus, np.ndarray,
-                                                                   ClusterDictionary | None]:
+def prepare_conditioning(
+    run: CTRunConfig, out_dir: Path
+) -> tuple[LatentCorpus, LatentCorpus, np.ndarray, ClusterDictionary | None]:
     latents = Path(run.latents or Path(run.ae_run) / "latents.npz")
     cache = Path(run.ae_run) / "cache"
     encoder = TextEncoder()
@@ -204,10 +235,12 @@ def prepare_conditioning(run: CTRunConfig, out_dir: Path) -> tuple[LatentCorpus,
             dictionary = ClusterDictionary.load(dict_path)
         else:  # pairs of (caption embedding, its motion's latent), train split only
             rows = np.concatenate(train.caption_index)
-            lat = np.concatenate([np.repeat(train.latents[m][None], len(ix), 0)
-                                  for m, ix in enumerate(train.caption_index)])
-            dictionary = build_dictionary(train.embeddings[rows], lat, run.train.cluster_k,
-                                          run.train.cluster_scale, run.train.seed)
+            lat = np.concatenate(
+                [np.repeat(train.latents[m][None], len(ix), 0) for m, ix in enumerate(train.caption_index)]
+            )
+            dictionary = build_dictionary(
+                train.embeddings[rows], lat, run.train.cluster_k, run.train.cluster_scale, run.train.seed
+            )
             dictionary.save(dict_path)
     np.save(out_dir / "empty_embedding.npy", empty)
     return train, val, empty, dictionary
@@ -230,6 +263,7 @@ def val_error(tr: Trainer, val: LatentCorpus, nfe: int = 2, omega: float = 4.0, 
         return net(torch.from_numpy(x), torch.full((m,), t), c, om, ref).clamp(-1, 1).numpy()
 
     if tr.cfg.method == "diffusion":
+
         def eps_fn(x: np.ndarray, t: float) -> np.ndarray:
             xx = torch.from_numpy(x)
             tt = torch.full((m,), t)
@@ -260,8 +294,10 @@ def train(run: CTRunConfig, out_dir: Path) -> dict:
     if last.exists():
         ck = load_checkpoint(last)
         if not same_run(ck["config"], to_dict(run)):
-            raise ValueError(f"{last} was written with a different config; use a new --out or delete it "
-                             f"(only {', '.join(BUDGET_KEYS)} may change when resuming)")
+            raise ValueError(
+                f"{last} was written with a different config; use a new --out or delete it "
+                f"(only {', '.join(BUDGET_KEYS)} may change when resuming)"
+            )
         tr.model.load_state_dict(ck["model"])
         tr.ema.load_state_dict(ck["ema"])
         tr.opt.load_state_dict(ck["optimizer"])
@@ -273,16 +309,28 @@ def train(run: CTRunConfig, out_dir: Path) -> dict:
     if world > 1 or cfg.ddp:
         tr.model = torch.nn.parallel.DistributedDataParallel(net)  # type: ignore[assignment]
     (out_dir / "config.json").write_text(json.dumps(to_dict(run), indent=2))
-    log = CsvLog(out_dir / "log.csv", ["step", "lr", "loss", "consistency", "unconditional", "mse",
-                                       "val_latent_mse", "elapsed_s"], step)
+    log = CsvLog(
+        out_dir / "log.csv",
+        ["step", "lr", "loss", "consistency", "unconditional", "mse", "val_latent_mse", "elapsed_s"],
+        step,
+    )
     budget = Budget(cfg.max_minutes, elapsed)
 
     def checkpoint() -> None:
         if rank == 0:
-            save_checkpoint(last, {"model": net.state_dict(), "ema": tr.ema.state_dict(),
-                                   "optimizer": tr.opt.state_dict(), "gen": gen.get_state(),
-                                   "rng": rng.bit_generator.state, "step": step, "elapsed_s": budget.elapsed,
-                                   "config": to_dict(run)})
+            save_checkpoint(
+                last,
+                {
+                    "model": net.state_dict(),
+                    "ema": tr.ema.state_dict(),
+                    "optimizer": tr.opt.state_dict(),
+                    "gen": gen.get_state(),
+                    "rng": rng.bit_generator.state,
+                    "step": step,
+                    "elapsed_s": budget.elapsed,
+                    "config": to_dict(run),
+                },
+            )
 
     loss_fn = tr.consistency_loss if cfg.method == "consistency" else tr.diffusion_loss
     bar = tqdm(total=cfg.max_steps, initial=step, desc=f"train-ct {run.name}", unit="step", disable=rank > 0)
@@ -305,7 +353,13 @@ def train(run: CTRunConfig, out_dir: Path) -> dict:
             bar.update(1)
             if step % cfg.log_every == 0 and rank == 0:
                 bar.set_postfix(loss=f"{loss.item():.4f}")
-                log.write(step=step, lr=lr_at(step, cfg), loss=loss.item(), elapsed_s=round(budget.elapsed, 1), **parts)
+                log.write(
+                    step=step,
+                    lr=lr_at(step, cfg),
+                    loss=loss.item(),
+                    elapsed_s=round(budget.elapsed, 1),
+                    **parts,
+                )
             if step % cfg.eval_every == 0 and rank == 0:
                 err = val_error(tr, val_c)
                 log.write(step=step, val_latent_mse=err, elapsed_s=round(budget.elapsed, 1))
@@ -321,8 +375,17 @@ def train(run: CTRunConfig, out_dir: Path) -> dict:
     if rank == 0:
         keys = ["loss", "consistency", "unconditional"] if cfg.method == "consistency" else ["loss"]
         plot_curves(out_dir / "log.csv", out_dir / "loss.png", keys, f"stage 2 {run.name}")
-        (out_dir / "summary.json").write_text(json.dumps(
-            {"name": run.name, "method": cfg.method, "steps": step, "train_seconds": round(budget.elapsed, 1)}, indent=2))
+        (out_dir / "summary.json").write_text(
+            json.dumps(
+                {
+                    "name": run.name,
+                    "method": cfg.method,
+                    "steps": step,
+                    "train_seconds": round(budget.elapsed, 1),
+                },
+                indent=2,
+            )
+        )
     shutdown_distributed()
     return {"step": step}
 
@@ -340,7 +403,9 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("train-ct", help="stage 2: consistency training (or the diffusion baseline)")
     p.add_argument("--config", default="ct_cpu", help="a name in configs/ or a YAML path")
     p.add_argument("--out", help="run folder (default runs/<name>)")
-    p.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="override, e.g. train.max_steps=10")
+    p.add_argument(
+        "--set", nargs="*", default=[], metavar="KEY=VALUE", help="override, e.g. train.max_steps=10"
+    )
     p.set_defaults(func=_cmd_train)
 
 

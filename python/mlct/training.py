@@ -12,7 +12,6 @@ from typing import Any
 
 import torch
 
-
 # Fields that only say how long to train: a run may be resumed with larger values (extended).
 BUDGET_KEYS = ("max_steps", "max_minutes", "eval_every", "ckpt_every", "log_every")
 

@@ -29,8 +29,9 @@ def tiny_corpus(tmp_path_factory) -> Path:
 
     out = tmp_path_factory.mktemp("corpus") / "hml"
     labels = out.parent / "labels.csv"
-    rows = ["file,action,style"] + [f"{p.name},{p.stem.split('_')[1]},{p.stem.split('_')[2]}"
-                                    for p in sorted(BVH_DIR.glob("*.bvh"))]
+    rows = ["file,action,style"] + [
+        f"{p.name},{p.stem.split('_')[1]},{p.stem.split('_')[2]}" for p in sorted(BVH_DIR.glob("*.bvh"))
+    ]
     labels.write_text("\n".join(rows) + "\n")
     prepare(BVH_DIR, out, labels, seed=0, workers=1)
     # three clips all fall into train (the split deals 8 of every 10 to train); the tests that
@@ -48,10 +49,16 @@ def write_hml_fixture(root: Path, num_joints: int, feature_dim: int, n: int = 6,
     ids = [f"{k:06d}" for k in range(n)]
     for k, mid in enumerate(ids):
         t = 40 + 10 * k
-        np.save(root / "new_joint_vecs" / f"{mid}.npy", rng.standard_normal((t, feature_dim)).astype(np.float32))
-        np.save(root / "new_joints" / f"{mid}.npy", rng.standard_normal((t + 1, num_joints, 3)).astype(np.float32))
-        lines = [f"a person walks number {k}#a/DET person/NOUN walks/VERB#0.0#0.0",
-                 f"someone turns {k}#someone/PRON turns/VERB#0.0#0.0"]
+        np.save(
+            root / "new_joint_vecs" / f"{mid}.npy", rng.standard_normal((t, feature_dim)).astype(np.float32)
+        )
+        np.save(
+            root / "new_joints" / f"{mid}.npy", rng.standard_normal((t + 1, num_joints, 3)).astype(np.float32)
+        )
+        lines = [
+            f"a person walks number {k}#a/DET person/NOUN walks/VERB#0.0#0.0",
+            f"someone turns {k}#someone/PRON turns/VERB#0.0#0.0",
+        ]
         if k == 0:
             lines.append("only the start#only/ADV the/DET start/NOUN#0.0#1.5")
         (root / "texts" / f"{mid}.txt").write_text("\n".join(lines) + "\n")

@@ -11,15 +11,26 @@ import pytest
 import torch
 
 from mlct.config import build
+from mlct.data import load_split, load_stats
+from mlct.features import features_to_joints as f2j_numpy
 from mlct.models.autoencoder import AutoencoderConfig, MotionAutoencoder, quantize
 from mlct.models.motion_ops import features_to_joints as f2j_torch
-from mlct.features import features_to_joints as f2j_numpy
 from mlct.train_ae import AERunConfig, evaluate, train
-from mlct.data import load_split, load_stats
 from mlct.training import load_checkpoint
 
-TINY = {"feature_dim": 263, "max_frames": 196, "latent_tokens": 2, "latent_dim": 16, "width": 32, "layers": 1,
-        "heads": 2, "ff": 64, "dropout": 0.0, "downsample": 4, "levels": 256}
+TINY = {
+    "feature_dim": 263,
+    "max_frames": 196,
+    "latent_tokens": 2,
+    "latent_dim": 16,
+    "width": 32,
+    "layers": 1,
+    "heads": 2,
+    "ff": 64,
+    "dropout": 0.0,
+    "downsample": 4,
+    "levels": 256,
+}
 
 
 @pytest.mark.parametrize("levels", [4, 64, 256])
@@ -74,16 +85,46 @@ def test_torch_and_numpy_feature_to_joint_transforms_agree(tiny_corpus):
 
 
 def _run_config(corpus, out_steps: int, **train) -> AERunConfig:
-    return build(AERunConfig, {"name": "t", "data": str(corpus), "model": TINY,
-                               "train": {"batch_size": 4, "lr": 3e-3, "warmup_steps": 5, "max_steps": out_steps,
-                                         "eval_every": 10**6, "ckpt_every": 10, "log_every": 5, "threads": 1} | train})
+    return build(
+        AERunConfig,
+        {
+            "name": "t",
+            "data": str(corpus),
+            "model": TINY,
+            "train": {
+                "batch_size": 4,
+                "lr": 3e-3,
+                "warmup_steps": 5,
+                "max_steps": out_steps,
+                "eval_every": 10**6,
+                "ckpt_every": 10,
+                "log_every": 5,
+                "threads": 1,
+            }
+            | train,
+        },
+    )
 
 
 def test_overfit_a_handful_of_clips(tiny_corpus, tmp_path):
-    run = build(AERunConfig, {"name": "overfit", "data": str(tiny_corpus),
-                              "model": TINY | {"latent_tokens": 4, "latent_dim": 32, "width": 64, "layers": 2, "ff": 256},
-                              "train": {"batch_size": 6, "lr": 1e-3, "warmup_steps": 10, "max_steps": 400,
-                                        "eval_every": 400, "ckpt_every": 400, "log_every": 50, "threads": 1}})
+    run = build(
+        AERunConfig,
+        {
+            "name": "overfit",
+            "data": str(tiny_corpus),
+            "model": TINY | {"latent_tokens": 4, "latent_dim": 32, "width": 64, "layers": 2, "ff": 256},
+            "train": {
+                "batch_size": 6,
+                "lr": 1e-3,
+                "warmup_steps": 10,
+                "max_steps": 400,
+                "eval_every": 400,
+                "ckpt_every": 400,
+                "log_every": 50,
+                "threads": 1,
+            },
+        },
+    )
     train(run, tmp_path / "run")
     ck = load_checkpoint(tmp_path / "run" / "best.pt")
     m = MotionAutoencoder(run.model)
@@ -118,7 +159,9 @@ def test_resume_continues_at_the_saved_step_with_the_same_optimizer(tiny_corpus,
     for k in straight["model"]:
         torch.testing.assert_close(resumed["model"][k], straight["model"][k], atol=1e-6, rtol=1e-5)
     for k, st in straight["optimizer"]["state"].items():
-        torch.testing.assert_close(resumed["optimizer"]["state"][k]["exp_avg"], st["exp_avg"], atol=1e-7, rtol=1e-5)
+        torch.testing.assert_close(
+            resumed["optimizer"]["state"][k]["exp_avg"], st["exp_avg"], atol=1e-7, rtol=1e-5
+        )
         assert resumed["optimizer"]["state"][k]["step"] == st["step"] == 30
 
 
@@ -140,7 +183,9 @@ def test_kill_9_resumes_from_the_last_checkpoint(tiny_corpus, tmp_path):
     proc.wait()
     saved = load_checkpoint(out / "last.pt")["step"]
     assert saved >= 10 and saved % 10 == 0
-    res = subprocess.run(cmd + ["--set", f"train.max_steps={saved + 10}"], capture_output=True, text=True, timeout=300)
+    res = subprocess.run(
+        cmd + ["--set", f"train.max_steps={saved + 10}"], capture_output=True, text=True, timeout=300
+    )
     assert res.returncode == 0, res.stderr[-2000:]
     assert f"resuming from {out / 'last.pt'} at step {saved}" in res.stdout
     assert load_checkpoint(out / "last.pt")["step"] == saved + 10

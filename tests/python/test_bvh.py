@@ -3,8 +3,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mlct.bvh import (BVHError, bvh_to_joints, detect_map, forward_kinematics, local_transforms, parse_bvh,
-                      read_bvh, resample)
+from mlct.bvh import (
+    BVHError,
+    bvh_to_joints,
+    detect_map,
+    forward_kinematics,
+    local_transforms,
+    parse_bvh,
+    read_bvh,
+    resample,
+)
 from mlct.skeleton import SMPL22
 
 TWO_JOINTS = """HIERARCHY

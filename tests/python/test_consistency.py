@@ -46,14 +46,26 @@ def _corpus(k: int = 4, seed: int = 0) -> LatentCorpus:
     lat = np.clip(rng.standard_normal((k, 2, 8)) * 0.6, -1, 1).astype(np.float32)
     emb = rng.standard_normal((k, 384)).astype(np.float32)
     emb /= np.linalg.norm(emb, axis=1, keepdims=True)
-    return LatentCorpus(lat, np.full(k, 60), [f"m{i}" for i in range(k)], [np.array([i]) for i in range(k)],
-                        [f"caption {i}" for i in range(k)], emb)
+    return LatentCorpus(
+        lat,
+        np.full(k, 60),
+        [f"m{i}" for i in range(k)],
+        [np.array([i]) for i in range(k)],
+        [f"caption {i}" for i in range(k)],
+        emb,
+    )
 
 
 def _trainer(**train) -> tuple[Trainer, LatentCorpus]:
     corpus = _corpus()
-    run = build(CTRunConfig, {"name": "t", "model": SMALL | {"cluster_guidance": True},
-                              "train": {"batch_size": 16, "lr": 2e-3, "warmup_steps": 10, "cluster_k": 4} | train})
+    run = build(
+        CTRunConfig,
+        {
+            "name": "t",
+            "model": SMALL | {"cluster_guidance": True},
+            "train": {"batch_size": 16, "lr": 2e-3, "warmup_steps": 10, "cluster_k": 4} | train,
+        },
+    )
     d = build_dictionary(corpus.embeddings, corpus.latents, 4, 20.0)
     return Trainer(run, np.zeros(384, np.float32), d), corpus
 
@@ -65,7 +77,9 @@ def _fit(tr: Trainer, corpus: LatentCorpus, steps: int, seed: int = 0) -> None:
     for _ in range(steps):
         idx = rng.integers(0, len(corpus.latents), tr.cfg.batch_size)
         emb = corpus.embeddings[idx]
-        loss, _ = loss_fn(torch.from_numpy(corpus.latents[idx]), torch.from_numpy(emb), tr.reference(emb), gen)
+        loss, _ = loss_fn(
+            torch.from_numpy(corpus.latents[idx]), torch.from_numpy(emb), tr.reference(emb), gen
+        )
         tr.opt.zero_grad()
         loss.backward()
         tr.opt.step()

@@ -2,8 +2,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from conftest import write_hml_fixture
+
 from mlct.data import MotionTextDataset, corpus_layout, load_split, load_stats, pad_batch
 
 

@@ -84,3 +84,34 @@ def test_onnxruntime_pipeline_reproduces_pytorch_on_the_vectors():
         err_mm = 1000 * np.linalg.norm(res.joints - torch_joints, axis=-1).mean()
         assert err_mm < 15, (case["prompt"], case["nfe"], err_mm)  # int8 text encoder: bench/export.md
         np.testing.assert_allclose(res.latent.ravel(), case["latent"], atol=1e-4)
+
+
+def test_text_encoder_int8_is_weight_only_and_close_to_fp32(tmp_path):
+    """quantize_int8 on a graph fed `input_ids` stores int8 weights (embedding table per row,
+    MatMul weights blockwise) and keeps fp32 activations, using only standard ONNX ops."""
+    import onnxruntime as ort
+    from onnx import TensorProto, helper, numpy_helper
+
+    from export.export_onnx import quantize_int8
+
+    rng = np.random.default_rng(0)
+    table = rng.standard_normal((500, 64)).astype(np.float32)
+    w = (rng.standard_normal((64, 96)) * np.linspace(0.1, 3, 64)[:, None]).astype(np.float32)
+    graph = helper.make_graph(
+        [helper.make_node("Gather", ["table", "input_ids"], ["h"], axis=0),
+         helper.make_node("MatMul", ["h", "w"], ["embedding"])], "tiny",
+        [helper.make_tensor_value_info("input_ids", TensorProto.INT64, ["b", "t"])],
+        [helper.make_tensor_value_info("embedding", TensorProto.FLOAT, ["b", "t", 96])],
+        [numpy_helper.from_array(table, "table"), numpy_helper.from_array(w, "w")])
+    src, dst = tmp_path / "text.fp32.onnx", tmp_path / "text.int8.onnx"
+    onnx.save(helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)]), str(src))
+    quantize_int8(src, dst)
+    model = onnx.load(str(dst))
+    assert {n.op_type for n in model.graph.node} <= {"Gather", "Cast", "Mul", "Reshape", "MatMul"}
+    assert all(o.domain in ("", "ai.onnx") for o in model.opset_import)
+    assert dst.stat().st_size < 0.3 * src.stat().st_size
+    ids = rng.integers(0, 500, (2, 7))
+    ref = table[ids] @ w
+    out = ort.InferenceSession(str(dst), providers=["CPUExecutionProvider"]).run(None, {"input_ids": ids})[0]
+    cos = (out * ref).sum(-1) / np.linalg.norm(out, axis=-1) / np.linalg.norm(ref, axis=-1)
+    assert cos.min() > 0.999

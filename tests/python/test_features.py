@@ -3,8 +3,14 @@ from __future__ import annotations
 import numpy as np
 
 from mlct.bvh import bvh_to_joints
-from mlct.features import (canonicalize, feature_groups, features_to_joints, heading_forward, joints_to_features,
-                           mean_std)
+from mlct.features import (
+    canonicalize,
+    feature_groups,
+    features_to_joints,
+    heading_forward,
+    joints_to_features,
+    mean_std,
+)
 from mlct.skeleton import SMPL22, SMPL22_TPOSE
 
 

@@ -8,13 +8,15 @@ import numpy as np
 import pytest
 
 from mlct.data import load_split, load_stats
-from mlct.prepare import prepare, split_clips
-from mlct.prepare import ClipLabel
+from mlct.prepare import ClipLabel, prepare, split_clips
 
 
 def _digest(folder) -> dict[str, str]:
-    return {p.relative_to(folder).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(folder.rglob("*")) if p.is_file() and p.name != "report.json"}
+    return {
+        p.relative_to(folder).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file() and p.name != "report.json"
+    }
 
 
 def _bad_folder(tmp_path, real_bvh_files):
@@ -27,7 +29,9 @@ def _bad_folder(tmp_path, real_bvh_files):
     lines = good.splitlines()
     k = next(i for i, ln in enumerate(lines) if ln.startswith("Frame Time")) + 3
     (src / "channels.bvh").write_text("\n".join(lines[:k] + [lines[k] + " 1.0"] + lines[k + 1 :]))
-    (src / "nan.bvh").write_text("\n".join(lines[:k] + [lines[k].replace(lines[k].split()[3], "nan", 1)] + lines[k + 1 :]))
+    (src / "nan.bvh").write_text(
+        "\n".join(lines[:k] + [lines[k].replace(lines[k].split()[3], "nan", 1)] + lines[k + 1 :])
+    )
     (src / "empty.bvh").write_text(good[: good.index("Frames:")] + "Frames: 0\nFrame Time: 0.0333333\n")
     (src / "alien.bvh").write_text(good.replace("UpperLeg_L", "LeftThigh"))
     rows = ["file,action,style"] + [f"{p.name},walk,normal" for p in sorted(src.glob("*.bvh"))]
@@ -83,8 +87,12 @@ def test_corpus_layout_and_mirrors(tiny_corpus):
 
 
 def test_splits_are_by_clip_and_stratified():
-    labels = [ClipLabel(f"{a}_{s}_{k}.bvh", f"{a}_{s}_{k}", a, s) for a in ("walk", "run") for s in ("x", "y")
-              for k in range(20)]
+    labels = [
+        ClipLabel(f"{a}_{s}_{k}.bvh", f"{a}_{s}_{k}", a, s)
+        for a in ("walk", "run")
+        for s in ("x", "y")
+        for k in range(20)
+    ]
     splits = split_clips(labels, seed=0)
     for a in ("walk", "run"):
         for s in ("x", "y"):

@@ -19,7 +19,11 @@ def test_schedule_against_hand_computed_values():
     assert S.alpha(SCHED, 0.5) == pytest.approx(a, rel=1e-12)
     assert S.log_snr(SCHED, 0.5) == pytest.approx(math.log(a / math.sqrt(1 - a * a)), rel=1e-12)
     # Karras grid, rho = 7, 25 points from 0.002 to 1
-    assert len(SCHED.grid) == 25 and SCHED.grid[0] == pytest.approx(0.002) and SCHED.grid[-1] == pytest.approx(1.0)
+    assert (
+        len(SCHED.grid) == 25
+        and SCHED.grid[0] == pytest.approx(0.002)
+        and SCHED.grid[-1] == pytest.approx(1.0)
+    )
     mid = (0.002 ** (1 / 7) + 12 / 24 * (1 - 0.002 ** (1 / 7))) ** 7
     assert SCHED.grid[12] == pytest.approx(mid, rel=1e-12)
     assert all(b > a for a, b in zip(SCHED.grid, SCHED.grid[1:], strict=False))

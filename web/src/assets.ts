@@ -49,6 +49,8 @@ export async function verifyAsset(spec: AssetSpec, bytes: Uint8Array): Promise<v
 export interface LoadedAsset {
   readonly bytes: Uint8Array;
   readonly fromCache: boolean;
+  /** Time spent in the sha256 check, ms (0 from the cache, which holds verified bytes only). */
+  readonly hashMs: number;
 }
 
 export type ProgressListener = (file: string, loadedBytes: number, totalBytes: number) => void;
@@ -71,17 +73,21 @@ export async function loadAsset(
   if (cached) {
     const bytes = new Uint8Array(await cached.arrayBuffer());
     // Stored only after a full check; the size test catches a half-written entry.
-    if (bytes.length === spec.bytes) return { bytes, fromCache: true };
+    if (bytes.length === spec.bytes) return { bytes, fromCache: true, hashMs: 0 };
     await cache?.delete(key);
   }
   const bytes = await download(url, spec, onProgress);
+  const hashStart = performance.now();
   await verifyAsset(spec, bytes);
+  const hashMs = performance.now() - hashStart;
   if (cache) {
-    await cache.put(key, new Response(bytes as Uint8Array<ArrayBuffer>, { headers: { 'Content-Type': 'application/octet-stream' } })).catch(() => {
+    // Not awaited: writing 35 MB to disk only helps the next visit, so it must not delay this
+    // one. The Response takes its own copy of the bytes now, so the caller may hand them on.
+    cache.put(key, new Response(bytes as Uint8Array<ArrayBuffer>, { headers: { 'Content-Type': 'application/octet-stream' } })).catch(() => {
       // A full disk or a private window refuses storage; the page still works uncached.
     });
   }
-  return { bytes, fromCache: false };
+  return { bytes, fromCache: false, hashMs };
 }
 
 async function download(url: URL, spec: AssetSpec, onProgress?: ProgressListener): Promise<Uint8Array> {

@@ -26,7 +26,6 @@ declare global {
 const status = document.getElementById('status') as HTMLElement;
 
 async function main(): Promise<void> {
-  const manifest = await loadManifest(new URL('models/manifest.json', document.baseURI));
   const settings = readSettings(location.search, navigator.hardwareConcurrency);
   let resolveReady: (value: { runtime: RuntimeInfo; load: LoadReport }) => void = () => undefined;
   let rejectReady: (error: Error) => void = () => undefined;
@@ -46,6 +45,9 @@ async function main(): Promise<void> {
     },
   });
   const wasmPaths = __MLCT_ORT_DIR__ ? new URL(__MLCT_ORT_DIR__, document.baseURI).href : undefined;
+  // As on the demo page (main.ts): ORT starts while the manifest is on its way.
+  client.startRuntime(settings.backend, settings.threads, wasmPaths);
+  const manifest = await loadManifest(new URL('models/manifest.json', document.baseURI));
   client.init(manifest, new URL('models/', document.baseURI).href, settings.backend, settings.threads, wasmPaths);
   window.mlctBench = {
     manifest,

@@ -40,6 +40,14 @@ export class MotionClient {
     worker.onerror = (event) => events.onLoadError(`inference worker failed: ${event.message}`, undefined);
   }
 
+  /**
+   * Optional, before init(): starts onnxruntime's WASM start-up now, e.g. while the page
+   * still fetches the manifest. init() must then pass the same settings.
+   */
+  startRuntime(backend: BackendChoice, threads: number, wasmPaths?: string): void {
+    this.send({ type: 'runtime', backend, threads, ...(wasmPaths ? { wasmPaths } : {}) });
+  }
+
   init(manifest: Manifest, modelsUrl: string, backend: BackendChoice, threads: number, wasmPaths?: string): void {
     const shared = this.latestId ? { latestId: this.latestId.buffer as SharedArrayBuffer } : {};
     this.send({ type: 'init', manifest, modelsUrl, backend, threads, ...(wasmPaths ? { wasmPaths } : {}), ...shared });

@@ -7,13 +7,13 @@ import { ManifestError, type Manifest } from './manifest';
 import { loadManifest } from './loadManifest';
 import type { GenerateParams, LoadReport, SweepPoint } from './protocol';
 import type { RuntimeInfo } from './runtime/session';
-import { readSettings } from './settings';
+import { readSettings, type PageSettings } from './settings';
 import { createControls } from './ui/controls';
 import { el, formatMs } from './ui/dom';
 import { createFooter } from './ui/footer';
 import { createLatencyPanel } from './ui/latencyPanel';
 import { createNotices, type Notices } from './ui/notices';
-import { createViewer, type MotionSpec } from './render';
+import { createViewer, type MotionSpec, type Viewer } from './render';
 import { createDownloads } from './ui/downloads';
 import { createPlaybackBar } from './ui/playbackBar';
 
@@ -47,64 +47,22 @@ function describeRuntime(info: RuntimeInfo): string {
   return info.backend === 'webgpu' ? `WebGPU (onnxruntime-web ${info.ortVersion})` : `WebAssembly SIMD, ${threads} (onnxruntime-web ${info.ortVersion})`;
 }
 
-function start(manifest: Manifest, notices: Notices): PageHandle {
+/** The inference worker and its load state, started before the manifest arrives. */
+interface Boot {
+  readonly client: MotionClient;
+  readonly settings: PageSettings;
+  readonly wasmPaths: string | undefined;
+  readonly ready: Promise<ReadyInfo>;
+  /** performance.now() when the models were ready; Infinity before. */
+  readyAt(): number;
+}
+
+/**
+ * Starts the worker and ORT's WASM start-up at once: both then overlap the manifest request,
+ * the page's own script and the scene set-up instead of waiting for them.
+ */
+function boot(notices: Notices): Boot {
   const settings = readSettings(location.search, navigator.hardwareConcurrency);
-  const viewerBox = el('div', { attrs: { id: 'viewer' } });
-  const motionLabel = el('p', { attrs: { id: 'motion-label' } });
-  let latest: GenerateResult | null = null;
-  let firstMotionAt: number | null = null;
-
-  const generate = async (overrides: Partial<GenerateParams> = {}): Promise<GenerateResult | null> => {
-    const params = { ...controls.read(), ...overrides };
-    const sent = performance.now();
-    let result: GenerateResult | null;
-    try {
-      result = await client.generate(params);
-    } catch (error) {
-      notices.set('generate', 'error', `Generation failed: ${error instanceof Error ? error.message : String(error)}`);
-      return null;
-    }
-    if (result === null) return null; // superseded by a newer request: never show stale motion
-    notices.clear('generate');
-    viewer.setMotion(result.joints, result.frames, result.fps);
-    // The viewer starts paused; start it once, later motions keep the user's play/pause choice.
-    if (latest === null) {
-      viewer.play();
-      firstMotionAt = performance.now();
-    }
-    latest = result;
-    downloads.setMotion(result);
-    showLabel(result);
-    // A request sent before the models were ready waited for them: its page time means nothing.
-    latency.show(result.params.prompt.trim(), result.params.nfe, result.timings, sent > readyAt ? performance.now() - sent : null);
-    return result;
-  };
-
-  const showLabel = (r: GenerateResult) => {
-    const p = r.params;
-    const what = r.unconditional ? 'Unconditional motion (empty prompt)' : `“${p.prompt.trim()}”`;
-    motionLabel.textContent = `${what}: ${(r.frames / r.fps).toFixed(1)} s, NFE ${p.nfe}, ω ${p.omega.toFixed(1)}, seed ${p.seed}`;
-    motionLabel.dataset.unconditional = String(r.unconditional);
-    if (r.droppedTokens > 0) {
-      notices.set('truncated', 'warning', `Prompt truncated to ${manifest.text.max_tokens} tokens: the last ${r.droppedTokens} word pieces were ignored.`);
-    } else notices.clear('truncated');
-  };
-
-  const sweep = async (nfes: readonly number[], repeats: number) => {
-    const params = controls.read();
-    const points = await client.sweep(params, nfes, repeats).catch((error: unknown) => {
-      notices.set('generate', 'error', `Measurement failed: ${error instanceof Error ? error.message : String(error)}`);
-      return null;
-    });
-    if (points) latency.showSweep(params.prompt.trim(), points);
-    return points;
-  };
-
-  const controls = createControls(manifest, () => void generate());
-  const { min: nfeMin, max: nfeMax } = manifest.controls.nfe;
-  const allNfes = Array.from({ length: nfeMax - nfeMin + 1 }, (_, i) => nfeMin + i);
-  const latency = createLatencyPanel(nfeMin, nfeMax, () => void sweep(allNfes, 3));
-  // Start the worker first: model download and WASM start-up then overlap building the scene.
   let readyAt = Infinity;
   let resolveReady: (value: ReadyInfo) => void = () => undefined;
   const ready = new Promise<ReadyInfo>((resolve) => (resolveReady = resolve));
@@ -127,12 +85,74 @@ function start(manifest: Manifest, notices: Notices): PageHandle {
   });
   // Builds ship ORT's runtime files under ort/ (vite.config.ts); the dev server serves them itself.
   const wasmPaths = __MLCT_ORT_DIR__ ? new URL(__MLCT_ORT_DIR__, document.baseURI).href : undefined;
-  client.init(manifest, new URL('models/', document.baseURI).href, settings.backend, settings.threads, wasmPaths);
+  client.startRuntime(settings.backend, settings.threads, wasmPaths);
+  return { client, settings, wasmPaths, ready, readyAt: () => readyAt };
+}
+
+function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
+  const { client, settings, ready } = booted;
+  const viewerBox = el('div', { attrs: { id: 'viewer' } });
+  const motionLabel = el('p', { attrs: { id: 'motion-label' } });
+  let latest: GenerateResult | null = null;
+  let firstMotionAt: number | null = null;
+
+  const generate = async (overrides: Partial<GenerateParams> = {}): Promise<GenerateResult | null> => {
+    const params = { ...controls.read(), ...overrides };
+    const sent = performance.now();
+    let result: GenerateResult | null;
+    try {
+      result = await busy.during(client.generate(params));
+    } catch (error) {
+      notices.set('generate', 'error', `Generation failed: ${error instanceof Error ? error.message : String(error)}`);
+      return null;
+    }
+    if (result === null) return null; // superseded by a newer request: never show stale motion
+    notices.clear('generate');
+    viewer.setMotion(result.joints, result.frames, result.fps);
+    // The viewer starts paused; start it once, later motions keep the user's play/pause choice.
+    if (latest === null) {
+      viewer.play();
+      firstMotionAt = performance.now();
+    }
+    latest = result;
+    downloads.setMotion(result);
+    showLabel(result);
+    // A request sent before the models were ready waited for them: its page time means nothing.
+    latency.show(result.params.prompt.trim(), result.params.nfe, result.timings, sent > booted.readyAt() ? performance.now() - sent : null);
+    return result;
+  };
+
+  const showLabel = (r: GenerateResult) => {
+    const p = r.params;
+    const what = r.unconditional ? 'Unconditional motion (empty prompt)' : `“${p.prompt.trim()}”`;
+    motionLabel.textContent = `${what}: ${(r.frames / r.fps).toFixed(1)} s, NFE ${p.nfe}, ω ${p.omega.toFixed(1)}, seed ${p.seed}`;
+    motionLabel.dataset.unconditional = String(r.unconditional);
+    if (r.droppedTokens > 0) {
+      notices.set('truncated', 'warning', `Prompt truncated to ${manifest.text.max_tokens} tokens: the last ${r.droppedTokens} word pieces were ignored.`);
+    } else notices.clear('truncated');
+  };
+
+  const sweep = async (nfes: readonly number[], repeats: number) => {
+    const params = controls.read();
+    const points = await busy.during(client.sweep(params, nfes, repeats)).catch((error: unknown) => {
+      notices.set('generate', 'error', `Measurement failed: ${error instanceof Error ? error.message : String(error)}`);
+      return null;
+    });
+    if (points) latency.showSweep(params.prompt.trim(), points);
+    return points;
+  };
+
+  const controls = createControls(manifest, () => void generate());
+  const { min: nfeMin, max: nfeMax } = manifest.controls.nfe;
+  const allNfes = Array.from({ length: nfeMax - nfeMin + 1 }, (_, i) => nfeMin + i);
+  const latency = createLatencyPanel(nfeMin, nfeMax, () => void sweep(allNfes, 3));
+  client.init(manifest, new URL('models/', document.baseURI).href, settings.backend, settings.threads, booted.wasmPaths);
   const stage = el('div', { className: 'stage' }, [viewerBox]);
   app.replaceChildren(stage, el('div', { className: 'sidebar' }, [controls.root, latency.root]));
   const { motion } = manifest;
   const spec: MotionSpec = { jointNames: motion.joint_names, parents: motion.parents, restPose: motion.rest_pose, fps: motion.fps };
   const viewer = createViewer(viewerBox, spec);
+  const busy = holdWhileComputing(viewer);
   const downloads = createDownloads(viewer, spec, (message) => notices.set('download', 'error', message));
   stage.append(createPlaybackBar(viewer), motionLabel, downloads.root);
 
@@ -140,9 +160,36 @@ function start(manifest: Manifest, notices: Notices): PageHandle {
   return { ready, manifest, generate, sweep, lastResult: () => latest, firstMotionMs: () => firstMotionAt };
 }
 
+/**
+ * Holds the viewer's playback frames while any worker request is in flight: on a machine
+ * without a GPU (SwiftShader) each frame costs as much CPU as a model call, so drawing
+ * during inference only slows it down. The motion resumes from where it was.
+ */
+function holdWhileComputing(viewer: Viewer): { during<T>(work: Promise<T>): Promise<T> } {
+  let inFlight = 0;
+  return {
+    async during(work) {
+      if (inFlight++ === 0) viewer.setHold(true);
+      try {
+        return await work;
+      } finally {
+        if (--inFlight === 0) viewer.setHold(false);
+      }
+    },
+  };
+}
+
 async function main(): Promise<void> {
   const notices = createNotices();
   app.before(notices.root);
+  let booted: Boot;
+  try {
+    booted = boot(notices);
+  } catch (error) {
+    statusLine.textContent = 'Not started.';
+    notices.set('start', 'error', error instanceof Error ? error.message : String(error));
+    return;
+  }
   let manifest: Manifest;
   try {
     manifest = await loadManifest(new URL('models/manifest.json', document.baseURI));
@@ -154,7 +201,7 @@ async function main(): Promise<void> {
   }
   document.body.append(createFooter(manifest));
   try {
-    window.mlct = start(manifest, notices);
+    window.mlct = start(manifest, notices, booted);
   } catch (error) {
     notices.set('start', 'error', error instanceof Error ? error.message : String(error));
   }

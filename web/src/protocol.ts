@@ -38,22 +38,31 @@ export interface SweepPoint {
   readonly timings: StageTimings;
 }
 
+/** Where and how onnxruntime-web runs; known from the page URL before the manifest arrives. */
+export interface RuntimeRequest {
+  readonly backend: BackendChoice;
+  readonly threads: number;
+  readonly wasmPaths?: string;
+}
+
 export type WorkerRequest =
-  | {
+  /**
+   * Optional, before "init": starts ORT's WASM start-up (download, compile, thread pool)
+   * while the page still fetches the manifest. "init" with the same settings reuses it.
+   */
+  | ({ readonly type: 'runtime' } & RuntimeRequest)
+  | ({
       readonly type: 'init';
       readonly manifest: Manifest;
       /** Absolute URL of the folder holding manifest.json and the model files. */
       readonly modelsUrl: string;
-      readonly backend: BackendChoice;
-      readonly threads: number;
-      readonly wasmPaths?: string;
       /**
        * Int32 slot holding the newest generation id, written by the page before each
        * request (cross-origin isolated pages only), so the worker can drop stale work
        * between steps without yielding to its event loop.
        */
       readonly latestId?: SharedArrayBuffer;
-    }
+    } & RuntimeRequest)
   | { readonly type: 'generate'; readonly id: number; readonly params: GenerateParams }
   | {
       readonly type: 'sweep';
@@ -63,12 +72,27 @@ export type WorkerRequest =
       readonly repeats: number;
     };
 
+/**
+ * Worker-side load times, ms. Downloads, hashing and ORT's start-up overlap, so the parts
+ * do not add up to the total.
+ */
 export interface LoadReport {
+  /** From the worker's first request ("runtime" or "init") to every session built. */
   readonly totalMs: number;
-  /** Importing onnxruntime-web and picking the backend. */
+  /** ORT start-up: import, WASM download and compile, thread pool, a one-node session. */
   readonly runtimeMs: number;
-  /** Per file: from Cache Storage or not, fetch + sha256 time, and session creation time (the first one includes WASM start-up). */
-  readonly files: readonly { readonly file: string; readonly fromCache: boolean; readonly fetchMs: number; readonly sessionMs: number }[];
+  /**
+   * Per file, in the order the sessions were built: from Cache Storage or not; fetch + size
+   * and sha256 check (hashMs: the sha256 alone); session creation (the wait for the runtime
+   * and for the session before it not included).
+   */
+  readonly files: readonly {
+    readonly file: string;
+    readonly fromCache: boolean;
+    readonly fetchMs: number;
+    readonly hashMs: number;
+    readonly sessionMs: number;
+  }[];
 }
 
 export type WorkerResponse =

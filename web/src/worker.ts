@@ -4,12 +4,12 @@
  * request that arrives mid-run makes the running one stop at its next step.
  */
 /// <reference lib="webworker" />
-import { AssetError, loadAsset, openModelCache, type AssetSpec } from './assets';
-import type { Manifest, ModelKey } from './manifest';
+import { AssetError, loadAsset, openModelCache, type LoadedAsset } from './assets';
+import type { Manifest, ModelEntry, ModelKey } from './manifest';
 import { createLatestOnlyQueue, type LatestOnlyQueue } from './latestOnly';
 import { encodeText, generateMotion, type LoadedModels, type PipelineContext, type TextCondition } from './pipeline';
-import type { GenerateParams, LoadReport, StageTimings, SweepPoint, WorkerRequest, WorkerResponse } from './protocol';
-import { initRuntime, type ModelSession } from './runtime/session';
+import type { GenerateParams, LoadReport, RuntimeRequest, StageTimings, SweepPoint, WorkerRequest, WorkerResponse } from './protocol';
+import { initRuntime, type ModelSession, type Runtime } from './runtime/session';
 import { PromptTokenizer } from './tokenizer';
 
 declare const self: DedicatedWorkerGlobalScope;
@@ -50,6 +50,10 @@ function createQueue(latestId: Int32Array | null): LatestOnlyQueue<Job> {
 
 self.onmessage = (event: MessageEvent<WorkerRequest>) => {
   const request = event.data;
+  if (request.type === 'runtime') {
+    startRuntime(request).catch(() => undefined); // reported by "init", which awaits it
+    return;
+  }
   if (request.type === 'init') {
     queue = createQueue(request.latestId ? new Int32Array(request.latestId) : null);
     loading = load(request);
@@ -112,6 +116,7 @@ function medianTimings(runs: readonly StageTimings[]): StageTimings {
   };
 }
 
+/** Session build order among the files already verified: the text encoder first, as a first generation needs it first. */
 const SESSION_KEYS: readonly [ModelKey, keyof LoadedModels][] = [
   ['text_encoder', 'textEncoder'],
   ['cluster', 'cluster'],
@@ -119,37 +124,83 @@ const SESSION_KEYS: readonly [ModelKey, keyof LoadedModels][] = [
   ['decoder', 'decoder'],
 ];
 
+/** performance.now() at the worker's first request: the load report's zero. */
+let loadStart: number | null = null;
+let runtimeStarted: { readonly key: string; readonly ready: Promise<{ runtime: Runtime; runtimeMs: number }> } | null = null;
+
+/** Starts ORT once; a later request must ask for the same settings (ORT's settings are global). */
+function startRuntime(request: RuntimeRequest): Promise<{ runtime: Runtime; runtimeMs: number }> {
+  const key = JSON.stringify([request.backend, request.threads, request.wasmPaths ?? null]);
+  if (runtimeStarted) {
+    if (runtimeStarted.key !== key) return Promise.reject(new Error(`"init" asks for runtime ${key}, but ${runtimeStarted.key} was started`));
+    return runtimeStarted.ready;
+  }
+  const t0 = performance.now();
+  loadStart ??= t0;
+  const options = { backend: request.backend, threads: request.threads, ...(request.wasmPaths ? { wasmPaths: request.wasmPaths } : {}) };
+  const ready = initRuntime(options).then((runtime) => ({ runtime, runtimeMs: performance.now() - t0 }));
+  runtimeStarted = { key, ready };
+  return ready;
+}
+
+interface Fetched {
+  readonly field: keyof LoadedModels;
+  readonly spec: ModelEntry;
+  readonly asset: LoadedAsset;
+  readonly fetchMs: number;
+}
+
 async function load(request: Extract<WorkerRequest, { type: 'init' }>): Promise<Loaded> {
-  const start = performance.now();
+  loadStart ??= performance.now();
   const { manifest, modelsUrl } = request;
-  const runtimeOptions = { backend: request.backend, threads: request.threads, ...(request.wasmPaths ? { wasmPaths: request.wasmPaths } : {}) };
-  // Runtime, tokenizer and model downloads all start now and overlap.
-  const runtimeReady = initRuntime(runtimeOptions).then((runtime) => ({ runtime, runtimeMs: performance.now() - start }));
+  // Runtime (possibly started already by a "runtime" request), tokenizer and all model downloads overlap.
+  const runtimeReady = startRuntime(request);
   const tokenizerReady = loadTokenizer(manifest, modelsUrl);
   const cacheReady = openModelCache();
-  for (const p of [runtimeReady, tokenizerReady]) p.catch(() => undefined);
   const onProgress = throttledProgress();
-  // Download and verify everything first, then build sessions. Building a session blocks
-  // this thread (ORT's graph optimisation runs synchronously), so interleaving it with the
-  // downloads only stalls them. ORT's WASM start-up (initRuntime) does overlap them.
-  const fetched = await Promise.all(SESSION_KEYS.map(async ([key, field]) => {
+  const downloads = SESSION_KEYS.map(async ([key, field]): Promise<Fetched> => {
     const t0 = performance.now();
-    const spec: AssetSpec = manifest.models[key];
+    const spec = manifest.models[key];
     const asset = await loadAsset(modelsUrl, spec, await cacheReady, onProgress);
     return { field, spec, asset, fetchMs: performance.now() - t0 };
-  }));
+  });
+  for (const p of [runtimeReady, tokenizerReady, ...downloads]) p.catch(() => undefined);
   const { runtime, runtimeMs } = await runtimeReady;
   const models: Partial<Record<keyof LoadedModels, ModelSession>> = {};
   const files: LoadReport['files'][number][] = [];
-  for (const { field, spec, asset, fetchMs } of fetched) {
+  // Building a session blocks this thread (ORT parses and optimises the graph synchronously),
+  // so they are built one at a time, each as soon as its file is verified: of the files
+  // ready, the first in SESSION_KEYS order, else whichever arrives next.
+  const verified = new Map<number, Fetched>();
+  downloads.forEach((p, i) => void p.then((f) => verified.set(i, f), () => undefined));
+  const left = new Set(downloads.keys());
+  while (left.size > 0) {
+    const next = [...left].find((i) => verified.has(i));
+    if (next === undefined) {
+      // Resolves after the .then above has filled `verified` (callbacks run in order); rejects on a bad file.
+      await Promise.race([...left].map((i) => downloads[i]));
+      continue;
+    }
+    left.delete(next);
+    const f = verified.get(next) as Fetched;
     const t0 = performance.now();
-    models[field] = await runtime.createSession(spec.file, asset.bytes);
-    files.push({ file: spec.file, fromCache: asset.fromCache, fetchMs, sessionMs: performance.now() - t0 });
+    models[f.field] = await runtime.createSession(f.spec.file, f.asset.bytes, batchOfOne(f.spec));
+    files.push({ file: f.spec.file, fromCache: f.asset.fromCache, fetchMs: f.fetchMs, hashMs: f.asset.hashMs, sessionMs: performance.now() - t0 });
   }
   const tokenizer = await tokenizerReady;
-  const loadReport: LoadReport = { totalMs: performance.now() - start, runtimeMs, files };
+  const loadReport: LoadReport = { totalMs: performance.now() - loadStart, runtimeMs, files };
   post({ type: 'ready', runtime: runtime.info, load: loadReport });
   return { manifest, tokenizer, models: models as LoadedModels };
+}
+
+/** The pipeline feeds one sequence at a time: every input's leading symbolic dimension (manifest: "batch") is 1. */
+function batchOfOne(spec: ModelEntry): Record<string, number> {
+  const fixed: Record<string, number> = {};
+  for (const input of spec.inputs) {
+    const lead = input.shape[0];
+    if (typeof lead === 'string') fixed[lead] = 1;
+  }
+  return fixed;
 }
 
 /** Progress at most every 2 % of a file (and at its end): the page only shows a percentage. */

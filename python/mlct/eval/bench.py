@@ -16,6 +16,7 @@ import numpy as np
 import torch
 
 from mlct.data import load_split
+from mlct.eval import metrics
 from mlct.eval.aits import time_onnx, time_pytorch
 from mlct.eval.evaluator import load_evaluator
 from mlct.eval.plot import plot_quality_vs_aits
@@ -23,6 +24,7 @@ from mlct.eval.protocol import ProtocolConfig, evaluate
 from mlct.eval.quality_report import write_quality_markdown
 from mlct.eval.report import provenance, write_json
 from mlct.eval.rows import BenchRow, default_rows
+from mlct.eval.train import random_crop
 from mlct.skeleton import MAX_FRAMES
 
 TIMING_WARMUP = 3
@@ -96,7 +98,7 @@ def _measure_row(row: BenchRow, config: BenchConfig, evaluator, test, protocol: 
         return entry | {"status": "not available", "reason": str(e)}
 
     def generate(captions: list[str], lengths: list[int], seed: int) -> list[np.ndarray]:
-        return generator.generate(captions, lengths, row.nfe, row.omega, seed).features
+        return generator.generate(captions, lengths, row.nfe, row.omega, seed, cache_text=True).features
 
     summary, sizes = evaluate(evaluator, test, generate, protocol, row.key)
     prompt = test[0].captions[0]
@@ -123,6 +125,19 @@ def _previous_rows(path: Path) -> dict[str, dict]:
     if not path.exists():
         return {}
     return {row["key"]: row for row in json.loads(path.read_text(encoding="utf-8"))["rows"]}
+
+
+def train_test_fid(evaluator, data: Path, test, replications: int, seed: int = 0) -> dict:
+    """FID between real train motions and real test motions (the evaluator's sanity check: small)."""
+    train = load_split(data, "train")
+    values = []
+    for r in range(replications):
+        rng = np.random.default_rng([seed, r, 7])
+        pick = rng.choice(len(train), min(len(test), len(train)), replace=False)
+        a = evaluator.embed_motions([random_crop(train[i].features, rng) for i in pick])
+        b = evaluator.embed_motions([random_crop(rec.features, rng) for rec in test])
+        values.append(metrics.fid(a, b))
+    return asdict(metrics.mean_interval(values))
 
 
 def run_bench(config: BenchConfig) -> list[Path]:
@@ -164,6 +179,7 @@ def run_bench(config: BenchConfig) -> list[Path]:
         entries.append(measured[same])
 
     payload = {
+        "real_train_vs_test_fid": train_test_fid(evaluator, config.data, test, config.replications),
         "meta": provenance()
         | {
             "data": str(config.data),

@@ -64,6 +64,9 @@ def write_quality_markdown(payload: dict, path: Path) -> Path:
         else "no row measured"
     )
     breakdown = _breakdown_lines(rows)
+    tt = payload.get("real_train_vs_test_fid")
+    sanity = ([f"FID between real train and real test motions (the evaluator's sanity check): "
+               f"{interval_text(tt, 5)}.", ""] if tt else [])
     text = "\n".join(
         [
             "# Quality and inference time",
@@ -85,6 +88,7 @@ def write_quality_markdown(payload: dict, path: Path) -> Path:
             "",
             markdown_table(header, table),
             "",
+            *sanity,
             "## AITS per component",
             "",
             *(breakdown or ["No row has a per-component breakdown yet."]),

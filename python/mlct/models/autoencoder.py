@@ -39,7 +39,9 @@ class AutoencoderConfig:
         if self.downsample not in (1, 2, 4):
             raise ValueError(f"downsample must be 1, 2 or 4, got {self.downsample}")
         if self.max_frames % self.downsample:
-            raise ValueError(f"max_frames {self.max_frames} must be divisible by downsample {self.downsample}")
+            raise ValueError(
+                f"max_frames {self.max_frames} must be divisible by downsample {self.downsample}"
+            )
 
 
 def quantize(x: torch.Tensor, levels: int) -> torch.Tensor:
@@ -59,8 +61,9 @@ def sinusoid(length: int, dim: int) -> torch.Tensor:
 
 
 def _transformer(cfg: AutoencoderConfig) -> nn.TransformerEncoder:
-    layer = nn.TransformerEncoderLayer(cfg.width, cfg.heads, cfg.ff, cfg.dropout, activation="gelu",
-                                       batch_first=True, norm_first=True)
+    layer = nn.TransformerEncoderLayer(
+        cfg.width, cfg.heads, cfg.ff, cfg.dropout, activation="gelu", batch_first=True, norm_first=True
+    )
     return nn.TransformerEncoder(layer, cfg.layers, enable_nested_tensor=False)
 
 
@@ -109,7 +112,9 @@ class MotionDecoder(nn.Module):
         for _ in range(int(math.log2(cfg.downsample))):
             ups += [nn.ConvTranspose1d(cfg.width, cfg.width, 4, stride=2, padding=1), nn.GELU()]
         self.up = nn.Sequential(*ups)
-        self.head = nn.Sequential(nn.Linear(cfg.width, cfg.width), nn.GELU(), nn.Linear(cfg.width, cfg.feature_dim))
+        self.head = nn.Sequential(
+            nn.Linear(cfg.width, cfg.width), nn.GELU(), nn.Linear(cfg.width, cfg.feature_dim)
+        )
 
     def forward(self, z: torch.Tensor, lengths: torch.Tensor, frames: int | None = None) -> torch.Tensor:
         """z (B, n, d), lengths (B,) frames -> (B, frames, F) normalised features (frames defaults
@@ -120,7 +125,9 @@ class MotionDecoder(nn.Module):
         lat = self.latent_in(z) + self.latent_pos
         seq = torch.cat([lat, self.queries[:q].expand(b, -1, -1)], dim=1)
         valid = torch.arange(q, device=z.device)[None] * ds < lengths[:, None]
-        pad = torch.cat([torch.zeros(b, self.cfg.latent_tokens, dtype=torch.bool, device=z.device), ~valid], 1)
+        pad = torch.cat(
+            [torch.zeros(b, self.cfg.latent_tokens, dtype=torch.bool, device=z.device), ~valid], 1
+        )
         h = self.norm(self.body(seq, src_key_padding_mask=pad)[:, self.cfg.latent_tokens :])
         if ds > 1:
             h = self.up(h.transpose(1, 2)).transpose(1, 2)

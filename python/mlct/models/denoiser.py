@@ -37,7 +37,9 @@ class DenoiserConfig:
 
     def __post_init__(self) -> None:
         if self.parameterization not in ("consistency", "eps"):
-            raise ValueError(f"parameterization must be 'consistency' or 'eps', got {self.parameterization!r}")
+            raise ValueError(
+                f"parameterization must be 'consistency' or 'eps', got {self.parameterization!r}"
+            )
 
 
 def timestep_embedding(x: torch.Tensor, dim: int, max_period: float = 10000.0) -> torch.Tensor:
@@ -69,7 +71,9 @@ class LatentDenoiser(nn.Module):
         w = cfg.width
         self.time_mlp = nn.Sequential(nn.Linear(w, w), nn.SiLU(), nn.Linear(w, w))
         self.text_mlp = nn.Sequential(nn.Linear(cfg.text_dim, w), nn.SiLU(), nn.Linear(w, w))
-        self.omega_mlp = nn.Sequential(nn.Linear(w, w), nn.SiLU(), nn.Linear(w, w)) if cfg.omega_input else None
+        self.omega_mlp = (
+            nn.Sequential(nn.Linear(w, w), nn.SiLU(), nn.Linear(w, w)) if cfg.omega_input else None
+        )
         self.latent_in = nn.Linear(cfg.latent_dim, w)
         n_cond = 3 if cfg.omega_input else 2
         self.pos = nn.Parameter(torch.randn(n_cond + cfg.latent_tokens, w) * 0.02)
@@ -83,13 +87,16 @@ class LatentDenoiser(nn.Module):
         self.out = nn.Linear(w, cfg.latent_dim)
         self.n_cond = n_cond
 
-    def network(self, x: torch.Tensor, t: torch.Tensor, c: torch.Tensor, omega: torch.Tensor,
-                ref: torch.Tensor | None) -> torch.Tensor:
+    def network(
+        self, x: torch.Tensor, t: torch.Tensor, c: torch.Tensor, omega: torch.Tensor, ref: torch.Tensor | None
+    ) -> torch.Tensor:
         """F(x_t, t, c, omega, I): x (B, n, d), t (B,), c (B, 384), omega (B,), ref (B, n, d)."""
         w = self.cfg.width
         tokens = [self.time_mlp(timestep_embedding(t * 1000.0, w))[:, None], self.text_mlp(c)[:, None]]
         if self.omega_mlp is not None:
-            tokens.append(self.omega_mlp(timestep_embedding(omega * (1000.0 / self.cfg.omega_max), w))[:, None])
+            tokens.append(
+                self.omega_mlp(timestep_embedding(omega * (1000.0 / self.cfg.omega_max), w))[:, None]
+            )
         tokens.append(self.latent_in(x))
         h = torch.cat(tokens, dim=1) + self.pos
         n = self.n_cond
@@ -106,8 +113,14 @@ class LatentDenoiser(nn.Module):
         e2 = self.cfg.eta**2
         return (e2 / (st**2 + e2))[:, None, None], (st / torch.sqrt(st**2 + e2))[:, None, None]
 
-    def forward(self, x: torch.Tensor, t: torch.Tensor, c: torch.Tensor, omega: torch.Tensor,
-                ref: torch.Tensor | None = None) -> torch.Tensor:
+    def forward(
+        self,
+        x: torch.Tensor,
+        t: torch.Tensor,
+        c: torch.Tensor,
+        omega: torch.Tensor,
+        ref: torch.Tensor | None = None,
+    ) -> torch.Tensor:
         f = self.network(x, t, c, omega, ref)
         if self.cfg.parameterization == "eps":
             return f

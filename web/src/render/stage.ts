@@ -22,7 +22,28 @@ const BACKGROUND = 0xeef0f3;
 const MAX_PIXEL_RATIO = 2;
 /** Sun direction (from the target towards the light), scaled by the shadow radius. */
 const SUN_DIRECTION = [0.45, 1, 0.6] as const;
-const SHADOW_MAP_SIZE = 2048;
+/**
+ * Shadow map texels per side. The box spans the motion plus 1 m (3-6 m), so 1024 gives
+ * 3-6 mm texels, finer than PCF's blur shows; 2048 quadrupled the shadow pass for nothing.
+ */
+const SHADOW_MAP_SIZE = 1024;
+
+/**
+ * Without a GPU, WebGL runs on the CPU (SwiftShader, llvmpipe), where every pixel costs CPU
+ * time that inference and input need. There the stage drops MSAA, renders 1 pixel per CSS
+ * pixel and halves the shadow map: the picture stays readable and a frame costs far less.
+ */
+const SOFTWARE = { pixelRatio: 1, shadowMapSize: 512 } as const;
+const SOFTWARE_RENDERER = /swiftshader|llvmpipe|softpipe|software|basic render/i;
+
+/** The renderer string of this browser's WebGL, from a throwaway context (antialias is fixed at creation). */
+export function usesSoftwareWebGL(): boolean {
+  const gl = document.createElement('canvas').getContext('webgl2');
+  if (!gl) return false;
+  const name = String(gl.getParameter(gl.RENDERER));
+  gl.getExtension('WEBGL_lose_context')?.loseContext();
+  return SOFTWARE_RENDERER.test(name);
+}
 
 export interface Stage {
   readonly renderer: WebGLRenderer;
@@ -30,14 +51,18 @@ export interface Stage {
   readonly camera: PerspectiveCamera;
   readonly controls: OrbitControls;
   readonly sun: DirectionalLight;
+  /** True on a CPU rasteriser (cheaper settings, see SOFTWARE). */
+  readonly software: boolean;
   /** Renders with the container's current size. */
   render(): void;
   dispose(): void;
 }
 
-export function createStage(container: HTMLElement): Stage {
-  const renderer = new WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
-  renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, MAX_PIXEL_RATIO));
+/** `onResize` runs after the canvas follows its container: resizing clears the canvas, so the caller redraws. */
+export function createStage(container: HTMLElement, onResize: () => void): Stage {
+  const software = usesSoftwareWebGL();
+  const renderer = new WebGLRenderer({ antialias: !software, preserveDrawingBuffer: true });
+  renderer.setPixelRatio(software ? SOFTWARE.pixelRatio : Math.min(window.devicePixelRatio || 1, MAX_PIXEL_RATIO));
   renderer.shadowMap.enabled = true;
   renderer.shadowMap.type = PCFShadowMap;
   renderer.toneMapping = ACESFilmicToneMapping;
@@ -60,7 +85,8 @@ export function createStage(container: HTMLElement): Stage {
   scene.add(new HemisphereLight(0xffffff, 0x8d8a85, 1.6));
   const sun = new DirectionalLight(0xffffff, 2.4);
   sun.castShadow = true;
-  sun.shadow.mapSize.set(SHADOW_MAP_SIZE, SHADOW_MAP_SIZE);
+  const shadowMapSize = software ? SOFTWARE.shadowMapSize : SHADOW_MAP_SIZE;
+  sun.shadow.mapSize.set(shadowMapSize, shadowMapSize);
   sun.shadow.bias = -0.0005;
   sun.shadow.normalBias = 0.02;
   scene.add(sun, sun.target);
@@ -84,11 +110,14 @@ export function createStage(container: HTMLElement): Stage {
     camera.updateProjectionMatrix();
   };
   resize();
-  const observer = new ResizeObserver(resize);
+  const observer = new ResizeObserver(() => {
+    resize();
+    onResize();
+  });
   observer.observe(container);
 
   return {
-    renderer, scene, camera, controls, sun,
+    renderer, scene, camera, controls, sun, software,
     render: () => renderer.render(scene, camera),
     dispose: () => {
       observer.disconnect();

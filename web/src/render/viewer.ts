@@ -1,10 +1,12 @@
 /**
  * The motion viewer: a skinned humanoid on a lit floor, driven by generated joints.
- * One animate() loop (renderer.setAnimationLoop) reads the Timer's delta, advances the
- * playback state, poses the bones between motion frames and renders.
+ * One animate() step per display frame advances the playback state, poses the bones
+ * between motion frames and renders, but frames are drawn on demand only: while playing,
+ * while the camera moves, and once after any change. Without a GPU (SwiftShader renders on
+ * the CPU) every frame costs about as much as a model call, so an idle scene must cost nothing.
  * Never imports the inference runtime: it only receives joint arrays.
  */
-import { Timer, Vector3, type AnimationClip, type Group, type SkinnedMesh } from 'three';
+import { Vector3, type AnimationClip, type Group, type SkinnedMesh } from 'three';
 import { buildAnimationClip } from './animationClip';
 import { bindOffsets, standOnFloor } from './bindPose';
 import { solveMotion, type SolvedMotion } from './boneSolver';
@@ -17,8 +19,8 @@ import { createStage, fitShadow, type Stage } from './stage';
 import { buildStrobe, disposeStrobe } from './strobe';
 
 /**
- * A longer gap between frames (main thread blocked, e.g. by model loading) is played as
- * this much instead of jumping ahead. Hidden tabs are handled by Timer.connect(document).
+ * A longer gap between frames (main thread blocked, tab hidden) is played as this much
+ * instead of jumping ahead.
  */
 const MAX_FRAME_DELTA_S = 0.25;
 
@@ -50,6 +52,12 @@ export interface Viewer {
   setLoop(loop: boolean): void;
   setStrobe(enabled: boolean): void;
   setFollowRoot(enabled: boolean): void;
+  /**
+   * While held, playback stops advancing and no playback frames are drawn (camera moves and
+   * changes still are), so the CPU goes to other work, e.g. inference; on release the motion
+   * carries on from the same time. The page holds the viewer while the worker computes.
+   */
+  setHold(held: boolean): void;
   /** Calls `listener` after every rendered frame; returns the function that unsubscribes it. */
   onFrame(listener: (info: FrameInfo) => void): () => void;
   getPlayback(): playback.PlaybackState;
@@ -71,20 +79,41 @@ interface Loaded {
 
 export function createViewer(container: HTMLElement, motionSpec: MotionSpec): Viewer {
   const skeleton = checkMotionSpec(motionSpec);
-  const stage = createStage(container);
+  let frameRequested = false;
+  /** Something changed since the last drawn frame. */
+  let dirty = true;
+  let disposed = false;
+  const requestFrame = () => {
+    if (disposed || frameRequested) return;
+    frameRequested = true;
+    requestAnimationFrame(animate);
+  };
+  const invalidate = () => {
+    dirty = true;
+    requestFrame();
+  };
+  const stage = createStage(container, invalidate);
   let humanoid = addHumanoid(stage, skeleton, standOnFloor(skeleton, restOffsets(skeleton)));
   let loaded: Loaded | null = null;
   let state = playback.initialPlayback(0);
   let strobeOn = false;
   let followOn = false;
-  let disposed = false;
+  let held = false;
+  /** rAF time of the last frame that advanced playback; null after a pause or hold, so time resumes without a jump. */
+  let lastAdvance: number | null = null;
   const listeners = new Set<(info: FrameInfo) => void>();
-  const timer = new Timer();
-  timer.connect(document);
+  // Orbit input (and its damping) moves the camera between our frames.
+  stage.controls.addEventListener('change', invalidate);
 
-  const animate = (timestamp: number) => {
-    timer.update(timestamp);
-    state = playback.advance(state, Math.min(timer.getDelta(), MAX_FRAME_DELTA_S));
+  function animate(timestamp: number): void {
+    frameRequested = false;
+    if (disposed) return;
+    const advancing = state.playing && !held;
+    if (advancing) {
+      const delta_s = lastAdvance === null ? 0 : Math.min((timestamp - lastAdvance) / 1000, MAX_FRAME_DELTA_S);
+      lastAdvance = timestamp;
+      state = playback.advance(state, delta_s);
+    } else lastAdvance = null;
     if (loaded) {
       applyPose(loaded.solved, state.time_s, humanoid.bones);
       if (followOn) {
@@ -92,13 +121,18 @@ export function createViewer(container: HTMLElement, motionSpec: MotionSpec): Vi
         followRoot(stage.camera, stage.controls.target, root.x, root.z);
       }
     }
-    stage.controls.update();
+    // True while damping still carries the camera; its 'change' event then asks for the next frame.
+    const cameraMoved = stage.controls.update();
+    if (!advancing && !dirty && !cameraMoved) return;
+    dirty = false;
     stage.render();
     const fps = loaded ? loaded.motion.fps : motionSpec.fps;
     const info: FrameInfo = { time_s: state.time_s, duration_s: state.duration_s, frame: state.time_s * fps, playing: state.playing };
     listeners.forEach((listener) => listener(info));
-  };
-  stage.renderer.setAnimationLoop(animate);
+    // A motion that just ended (no loop) still needs this last frame drawn, which it was.
+    if (state.playing && !held) requestFrame();
+  }
+  requestFrame();
 
   const alive = () => {
     if (disposed) throw new Error('viewer: used after dispose()');
@@ -124,18 +158,25 @@ export function createViewer(container: HTMLElement, motionSpec: MotionSpec): Vi
       // One metre of margin so shadows of limbs reaching past the joints' box stay inside.
       fitShadow(stage.sun, centre.x, centre.z, bounds.getSize(new Vector3()).length() / 2 + 1);
       if (!followOn) frameBounds(stage.camera, stage.controls.target, bounds);
+      invalidate();
     },
-    play() { alive(); state = playback.play(state); },
-    pause() { alive(); state = playback.pause(state); },
-    setTime(time_s) { alive(); state = playback.seek(state, time_s); },
-    setSpeed(speed) { alive(); state = playback.setSpeed(state, speed); },
-    setLoop(loop) { alive(); state = playback.setLoop(state, loop); },
+    play() { alive(); state = playback.play(state); invalidate(); },
+    pause() { alive(); state = playback.pause(state); invalidate(); },
+    setTime(time_s) { alive(); state = playback.seek(state, time_s); invalidate(); },
+    setSpeed(speed) { alive(); state = playback.setSpeed(state, speed); invalidate(); },
+    setLoop(loop) { alive(); state = playback.setLoop(state, loop); invalidate(); },
     setStrobe(enabled) {
       alive();
       strobeOn = enabled;
       if (loaded) loaded.strobe.visible = enabled;
+      invalidate();
     },
-    setFollowRoot(enabled) { alive(); followOn = enabled; },
+    setFollowRoot(enabled) { alive(); followOn = enabled; invalidate(); },
+    setHold(on) {
+      alive();
+      held = on;
+      if (!on) requestFrame();
+    },
     onFrame(listener) {
       alive();
       listeners.add(listener);
@@ -149,9 +190,8 @@ export function createViewer(container: HTMLElement, motionSpec: MotionSpec): Vi
     dispose() {
       if (disposed) return;
       disposed = true;
-      stage.renderer.setAnimationLoop(null);
+      stage.controls.removeEventListener('change', invalidate);
       listeners.clear();
-      timer.dispose();
       disposeHumanoid(humanoid);
       if (loaded) disposeStrobe(loaded.strobe);
       stage.dispose();

@@ -44,7 +44,11 @@ export interface ModelSession {
 
 export interface Runtime {
   readonly info: RuntimeInfo;
-  createSession(name: string, bytes: Uint8Array): Promise<ModelSession>;
+  /**
+   * `fixedDimensions` pins symbolic input dimensions (e.g. `{ batch: 1 }`), so ORT plans
+   * shapes and memory once for them instead of at every run. Runs must then use those sizes.
+   */
+  createSession(name: string, bytes: Uint8Array, fixedDimensions?: Readonly<Record<string, number>>): Promise<ModelSession>;
 }
 
 /**
@@ -113,14 +117,24 @@ export async function initRuntime(options: RuntimeOptions): Promise<Runtime> {
     ortVersion: ort.env.versions.web ?? 'unknown',
     notices,
   };
-  return { info, createSession: (name, bytes) => createSession(ort, backend, name, bytes) };
+  return { info, createSession: (name, bytes, fixedDimensions = {}) => createSession(ort, backend, name, bytes, fixedDimensions) };
 }
 
-async function createSession(ort: typeof Ort, backend: Backend, name: string, bytes: Uint8Array): Promise<ModelSession> {
+async function createSession(
+  ort: typeof Ort,
+  backend: Backend,
+  name: string,
+  bytes: Uint8Array,
+  fixedDimensions: Readonly<Record<string, number>>,
+): Promise<ModelSession> {
   const providers = providersFor(backend);
   let session: Ort.InferenceSession;
   try {
-    session = await ort.InferenceSession.create(bytes, { executionProviders: providers, graphOptimizationLevel: 'all' });
+    session = await ort.InferenceSession.create(bytes, {
+      executionProviders: providers,
+      graphOptimizationLevel: 'all',
+      freeDimensionOverrides: { ...fixedDimensions },
+    });
   } catch (error) {
     throw new Error(`${name}: onnxruntime could not load the model (${error instanceof Error ? error.message : String(error)})`);
   }
