@@ -408,7 +408,9 @@ def export(
             "text_cosine_min": min(cos),
             "text_cosine_mean": float(np.mean(cos)),
             "joint_error_mm_mean": float(np.mean(err)),
+            "joint_error_mm_median": float(np.median(err)),
             "joint_error_mm_max": float(np.max(err)),
+            "worst_prompt": PARITY_PROMPTS[int(np.argmax(err))],
         }
 
     variants = {
@@ -601,13 +603,16 @@ def write_report(report: dict, bench_dir: Path) -> None:
         "",
         f"Shipped total: {report['shipped_total_bytes'] / 1e6:.1f} MB (models + tokenizer).",
         "",
-        "| pipeline variant | text cosine min | text cosine mean | joint error mean (mm) | joint error max (mm) |",  # noqa: E501
-        "|---|---|---|---|---|",
+        "| pipeline variant | text cosine min | text cosine mean | joint error mean (mm) | median (mm) "
+        "| max (mm) | worst prompt |",
+        "|---|---|---|---|---|---|---|",
     ]
     for name, p in report["pipeline"].items():
         lines.append(
             f"| {name} | {p['text_cosine_min']:.4f} | {p['text_cosine_mean']:.4f} | "
-            f"{p['joint_error_mm_mean']:.2f} | {p['joint_error_mm_max']:.2f} |"
+            f"{p['joint_error_mm_mean']:.2f} | {p['joint_error_mm_median']:.2f} "
+            f"| {p['joint_error_mm_max']:.2f} "
+            f"| {p['worst_prompt']!r} |"
         )
     lines += [
         "",

@@ -30,7 +30,7 @@ class NoiseGenerator:
         if not 0.0 <= omega <= 8.0:
             raise ValueError(f"omega must be in [0.0, 8.0], got {omega}")
 
-    def generate(self, texts, lengths, nfe=1, omega=0.0, seed=0):
+    def generate(self, texts, lengths, nfe=1, omega=0.0, seed=0, cache_text=False):
         """The shape of mlct.generate.Generation: features plus per-stage timings."""
         self.calls.append((list(texts), list(lengths), seed))
         rng = np.random.default_rng(seed)
