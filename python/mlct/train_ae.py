@@ -274,6 +274,19 @@ def train(run: AERunConfig, out_dir: Path) -> dict:
                 },
             )
 
+    def validate(best: float) -> float:
+        """Validate, log, and keep best.pt (model selection on the val split only)."""
+        ev = evaluate(model, val_recs, mean, std)
+        log.write(step=step, val_mpjpe_mm=ev["mpjpe_mm"], val_mpjpe_global_mm=ev["mpjpe_global_mm"],
+                  val_feature_l1=ev["feature_l1"], elapsed_s=round(budget.elapsed, 1))
+        tqdm.write(f"step {step}: val MPJPE {ev['mpjpe_mm']:.1f} mm (global {ev['mpjpe_global_mm']:.1f}),"
+                   f" feature L1 {ev['feature_l1']:.4f}, saturated {ev['saturated_share']:.4f}")
+        if ev["mpjpe_mm"] < best:
+            best = ev["mpjpe_mm"]
+            save_checkpoint(out_dir / "best.pt", {"model": model.state_dict(), "step": step,
+                                                  "config": to_dict(run), "val": ev})
+        return best
+
     bar = tqdm(total=cfg.max_steps, initial=step, desc=f"train-ae {run.name}", unit="step", disable=rank > 0)
     model.train()
     try:
@@ -299,24 +312,7 @@ def train(run: AERunConfig, out_dir: Path) -> dict:
                     **parts,
                 )
             if (step % cfg.eval_every == 0 or step == cfg.max_steps) and rank == 0:
-                ev = evaluate(model, val_recs, mean, std)
-                log.write(
-                    step=step,
-                    val_mpjpe_mm=ev["mpjpe_mm"],
-                    val_mpjpe_global_mm=ev["mpjpe_global_mm"],
-                    val_feature_l1=ev["feature_l1"],
-                    elapsed_s=round(budget.elapsed, 1),
-                )
-                tqdm.write(
-                    f"step {step}: val MPJPE {ev['mpjpe_mm']:.1f} mm (global {ev['mpjpe_global_mm']:.1f}),"
-                    f" feature L1 {ev['feature_l1']:.4f}, saturated {ev['saturated_share']:.4f}"
-                )
-                if ev["mpjpe_mm"] < best:  # model selection on val only
-                    best = ev["mpjpe_mm"]
-                    save_checkpoint(
-                        out_dir / "best.pt",
-                        {"model": model.state_dict(), "step": step, "config": to_dict(run), "val": ev},
-                    )
+                best = validate(best)
             if step % cfg.ckpt_every == 0:
                 checkpoint()
     except NonFiniteLoss as e:
@@ -327,21 +323,7 @@ def train(run: AERunConfig, out_dir: Path) -> dict:
     checkpoint()
     evaluated_last = step % cfg.eval_every == 0 or step == cfg.max_steps
     if rank == 0 and (not evaluated_last or not (out_dir / "best.pt").exists()):
-        # stopped by the time budget between evaluations: evaluate the final weights too
-        ev = evaluate(model, val_recs, mean, std)
-        log.write(
-            step=step,
-            val_mpjpe_mm=ev["mpjpe_mm"],
-            val_mpjpe_global_mm=ev["mpjpe_global_mm"],
-            val_feature_l1=ev["feature_l1"],
-            elapsed_s=round(budget.elapsed, 1),
-        )
-        if ev["mpjpe_mm"] < best:
-            best = ev["mpjpe_mm"]
-            save_checkpoint(
-                out_dir / "best.pt",
-                {"model": model.state_dict(), "step": step, "config": to_dict(run), "val": ev},
-            )
+        best = validate(best)  # stopped by the time budget between evaluations: the final weights too
         checkpoint()
     if rank == 0:
         plot_curves(
