@@ -25,15 +25,14 @@ from mlct.data import MotionRecord, load_split, load_stats
 from mlct.models.autoencoder import AutoencoderConfig, MotionAutoencoder
 from mlct.models.motion_ops import features_to_joints
 from mlct.training import (
-    BUDGET_KEYS,
     Budget,
     CsvLog,
     NonFiniteLoss,
     check_finite,
     init_distributed,
     load_checkpoint,
+    load_resume_checkpoint,
     plot_curves,
-    same_run,
     save_checkpoint,
     shutdown_distributed,
 )
@@ -221,13 +220,8 @@ def train(run: AERunConfig, out_dir: Path) -> dict:
     batcher = Batcher(len(train_recs), cfg.batch_size, cfg.seed, rank, world, [r.length for r in train_recs])
     step, best, elapsed = 0, math.inf, 0.0
     last = out_dir / "last.pt"
-    if last.exists():
-        ck = load_checkpoint(last)
-        if not same_run(ck["config"], to_dict(run)):
-            raise ValueError(
-                f"{last} was written with a different config; use a new --out or delete it "
-                f"(only {', '.join(BUDGET_KEYS)} may change when resuming)"
-            )
+    ck = load_resume_checkpoint(last, to_dict(run))
+    if ck is not None:
         model.load_state_dict(ck["model"])
         opt.load_state_dict(ck["optimizer"])
         batcher.load(ck["batcher"])

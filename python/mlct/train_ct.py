@@ -32,15 +32,13 @@ from mlct.config import load_config, parse_overrides, to_dict
 from mlct.models.denoiser import DenoiserConfig, LatentDenoiser
 from mlct.text import TextEncoder, cached_embeddings
 from mlct.training import (
-    BUDGET_KEYS,
     Budget,
     CsvLog,
     NonFiniteLoss,
     check_finite,
     init_distributed,
-    load_checkpoint,
+    load_resume_checkpoint,
     plot_curves,
-    same_run,
     save_checkpoint,
     shutdown_distributed,
 )
@@ -291,13 +289,8 @@ def train(run: CTRunConfig, out_dir: Path) -> dict:
     rng = np.random.default_rng(cfg.seed + rank)
     step, elapsed = 0, 0.0
     last = out_dir / "last.pt"
-    if last.exists():
-        ck = load_checkpoint(last)
-        if not same_run(ck["config"], to_dict(run)):
-            raise ValueError(
-                f"{last} was written with a different config; use a new --out or delete it "
-                f"(only {', '.join(BUDGET_KEYS)} may change when resuming)"
-            )
+    ck = load_resume_checkpoint(last, to_dict(run))
+    if ck is not None:
         tr.model.load_state_dict(ck["model"])
         tr.ema.load_state_dict(ck["ema"])
         tr.opt.load_state_dict(ck["optimizer"])

@@ -24,6 +24,18 @@ def same_run(saved: dict[str, Any], current: dict[str, Any]) -> bool:
     return strip(saved) == strip(current)
 
 
+def load_resume_checkpoint(path: Path, config: dict[str, Any]) -> dict[str, Any] | None:
+    """The checkpoint to resume from (None if there is none), refused when its run config differs
+    from `config` in anything but the training budget."""
+    if not path.exists():
+        return None
+    ck = load_checkpoint(path)
+    if not same_run(ck["config"], config):
+        raise ValueError(f"{path} was written with a different config; use a new --out or delete it "
+                         f"(only {', '.join(BUDGET_KEYS)} may change when resuming)")
+    return ck
+
+
 class NonFiniteLoss(RuntimeError):
     pass
 
