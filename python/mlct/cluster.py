@@ -55,3 +55,21 @@ def build_dictionary(
     for c in range(k):
         values[c] = latents[labels == c].mean(0)
     return ClusterDictionary(km.cluster_centers_.astype(np.float32), values, float(scale), counts)
+
+
+def balance_weights(
+    caption_index: list[np.ndarray],
+    embeddings: np.ndarray,
+    keys: np.ndarray,
+    counts: np.ndarray,
+    power: float,
+) -> np.ndarray:
+    """Sampling probability per motion that flattens the caption clusters: each caption counts
+    its cluster's size to the power -`power` (0 = uniform, 1 = every cluster equally often),
+    a motion takes the mean over its captions. Rare actions (Bandai's dataset-1 gestures have
+    ~15 clips against ~400 for the hand raises) are then seen often enough to be learned; the
+    rule needs no labels, so it works unchanged on HumanML3D or KIT captions."""
+    nearest = np.argmax(embeddings @ keys.T, axis=1)
+    per_caption = np.maximum(counts[nearest], 1).astype(np.float64) ** -power
+    w = np.array([per_caption[ix].mean() for ix in caption_index])
+    return w / w.sum()

@@ -27,7 +27,7 @@ import torch
 from tqdm import tqdm
 
 from mlct import sampler as S
-from mlct.cluster import ClusterDictionary, build_dictionary
+from mlct.cluster import ClusterDictionary, balance_weights, build_dictionary
 from mlct.config import load_config, parse_overrides, to_dict
 from mlct.models.denoiser import DenoiserConfig, LatentDenoiser
 from mlct.text import TextEncoder, cached_embeddings
@@ -63,6 +63,8 @@ class CTTrainConfig:
     omega_max: float = 8.0
     cluster_k: int = 128
     cluster_scale: float = 20.0
+    balance: float = 0.0  # sample motions by group size ** -balance (0 = uniform)
+    balance_by: str = "cluster"  # groups: caption clusters, or a field of the corpus's labels.json
     cond_drop: float = 0.1  # diffusion baseline: classifier-free dropout of the caption
     grad_clip: float = 1.0
     eval_every: int = 1000
@@ -77,6 +79,8 @@ class CTTrainConfig:
             raise ValueError(f"train.method must be 'consistency' or 'diffusion', got {self.method!r}")
         if not self.omega_min <= self.omega <= self.omega_max:
             raise ValueError(f"train.omega {self.omega} outside [{self.omega_min}, {self.omega_max}]")
+        if not 0.0 <= self.balance <= 1.0:
+            raise ValueError(f"train.balance must lie in [0, 1], got {self.balance}")
 
 
 @dataclass(frozen=True)
@@ -244,6 +248,63 @@ def prepare_conditioning(
     return train, val, empty, dictionary
 
 
+def ae_data_dir(run: CTRunConfig) -> Path | None:
+    """The corpus the autoencoder run was trained on (its config.json), if known."""
+    cfg = Path(run.ae_run) / "config.json"
+    return Path(json.loads(cfg.read_text())["data"]) if cfg.exists() else None
+
+
+def label_groups(data_dir: Path, ids: list[str], field: str) -> np.ndarray:
+    """Group index per motion from `mlct prepare-data`'s labels.json (e.g. field = "action")."""
+    path = Path(data_dir) / "labels.json"
+    if not path.exists():
+        raise FileNotFoundError(
+            f"train.balance_by={field!r} needs {path} (written by `mlct prepare-data`); "
+            "HumanML3D and KIT have no labels: use balance_by: cluster"
+        )
+    labels = {r["id"]: r.get(field) for r in json.loads(path.read_text())}
+    missing = [i for i in ids if labels.get(i) is None]
+    if missing:
+        raise ValueError(f"{len(missing)} motions have no {field!r} in {path}, e.g. {missing[0]}")
+    names = sorted({labels[i] for i in ids})
+    where = {n: k for k, n in enumerate(names)}
+    return np.array([where[labels[i]] for i in ids])
+
+
+def sampling_weights(
+    run: CTRunConfig, train: LatentCorpus, dictionary: ClusterDictionary | None, data_dir: Path | None = None
+) -> np.ndarray | None:
+    """None (uniform) unless train.balance > 0. Groups: the guidance dictionary's caption clusters
+    (the same k-means built for balancing alone when clustering guidance is off), or a label
+    field of the corpus (balance_by: action), which flattens the action counts directly."""
+    if run.train.balance <= 0:
+        return None
+    if run.train.balance_by != "cluster":
+        if data_dir is None:
+            raise ValueError("balance_by a label needs the corpus directory")
+        group = label_groups(data_dir, train.ids, run.train.balance_by)
+        w = np.bincount(group)[group].astype(np.float64) ** -run.train.balance
+        w /= w.sum()
+        print(
+            f"train-ct: balanced sampling by {run.train.balance_by} (power {run.train.balance}): "
+            f"the rarest {run.train.balance_by} is drawn {w.max() / w.min():.1f}x as often per motion"
+        )
+        return w
+    if dictionary is None:
+        rows = np.concatenate(train.caption_index)
+        lat = np.zeros((len(rows), 1, 1), dtype=np.float32)
+        dictionary = build_dictionary(train.embeddings[rows], lat, run.train.cluster_k, 1.0, run.train.seed)
+    w = balance_weights(
+        train.caption_index, train.embeddings, dictionary.keys, dictionary.counts, run.train.balance
+    )
+    top = np.sort(w)[::-1]
+    print(
+        f"train-ct: balanced sampling (power {run.train.balance}): a motion of the rarest caption cluster "
+        f"is drawn {top[0] / top[-1]:.1f}x as often as one of the most common"
+    )
+    return w
+
+
 @torch.no_grad()
 def val_error(tr: Trainer, val: LatentCorpus, nfe: int = 2, omega: float = 4.0, limit: int = 256) -> float:
     """Mean squared distance between NFE-step samples and the captions' true latents (a cheap
@@ -285,6 +346,7 @@ def train(run: CTRunConfig, out_dir: Path) -> dict:
     if (run.model.latent_tokens, run.model.latent_dim) != (n, d):
         run = replace(run, model=replace(run.model, latent_tokens=int(n), latent_dim=int(d)))
     tr = Trainer(run, empty, dictionary)
+    weights = sampling_weights(run, train_c, dictionary, ae_data_dir(run))
     gen = torch.Generator().manual_seed(cfg.seed + rank)
     rng = np.random.default_rng(cfg.seed + rank)
     step, elapsed = 0, 0.0
@@ -331,7 +393,10 @@ def train(run: CTRunConfig, out_dir: Path) -> dict:
         while step < cfg.max_steps and not budget.exhausted():
             for g in tr.opt.param_groups:
                 g["lr"] = lr_at(step, cfg)
-            idx = rng.integers(0, len(train_c.latents), cfg.batch_size)
+            if weights is None:
+                idx = rng.integers(0, len(train_c.latents), cfg.batch_size)
+            else:
+                idx = rng.choice(len(train_c.latents), cfg.batch_size, p=weights)
             rows = [train_c.caption_index[m][rng.integers(len(train_c.caption_index[m]))] for m in idx]
             emb = train_c.embeddings[rows]
             x0 = torch.from_numpy(train_c.latents[idx])

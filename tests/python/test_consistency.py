@@ -1,14 +1,16 @@
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 import torch
 
 from mlct import sampler as S
-from mlct.cluster import build_dictionary
+from mlct.cluster import balance_weights, build_dictionary
 from mlct.config import build
 from mlct.models.denoiser import DenoiserConfig, LatentDenoiser
-from mlct.train_ct import CTRunConfig, LatentCorpus, Trainer, pseudo_huber
+from mlct.train_ct import CTRunConfig, LatentCorpus, Trainer, pseudo_huber, sampling_weights
 
 SMALL = {"latent_tokens": 2, "latent_dim": 8, "width": 32, "layers": 2, "heads": 2, "ff": 64}
 
@@ -122,3 +124,48 @@ def test_ema_follows_the_model():
     assert any(moved)
     for pe, p in zip(tr.ema.parameters(), tr.model.parameters(), strict=True):
         assert not pe.requires_grad and pe.shape == p.shape
+
+
+def test_balance_weights_flatten_caption_clusters():
+    # 9 motions in cluster A, 1 in cluster B: power 1 gives each cluster half the draws
+    a, b = np.eye(384, dtype=np.float32)[0], np.eye(384, dtype=np.float32)[1]
+    emb = np.stack([a] * 9 + [b])
+    keys, counts = np.stack([a, b]), np.array([9, 1])
+    index = [np.array([i]) for i in range(10)]
+    w1 = balance_weights(index, emb, keys, counts, 1.0)
+    assert w1.sum() == pytest.approx(1.0)
+    assert w1[:9].sum() == pytest.approx(0.5) and w1[9] == pytest.approx(0.5)
+    w0 = balance_weights(index, emb, keys, counts, 0.0)
+    np.testing.assert_allclose(w0, np.full(10, 0.1))
+    # power 0.5 lies between: the rare motion drawn 3x (= sqrt 9) as often as a common one
+    w = balance_weights(index, emb, keys, counts, 0.5)
+    assert w[9] / w[0] == pytest.approx(3.0)
+
+
+def test_sampling_weights_are_uniform_unless_asked_and_reject_bad_power():
+    corpus = _corpus()
+    d = build_dictionary(corpus.embeddings, corpus.latents, 4, 20.0)
+    run = build(CTRunConfig, {"name": "t", "model": SMALL, "train": {"cluster_k": 2}})
+    assert sampling_weights(run, corpus, d) is None
+    run = build(CTRunConfig, {"name": "t", "model": SMALL, "train": {"cluster_k": 2, "balance": 0.5}})
+    w = sampling_weights(run, corpus, None)  # no guidance dictionary: k-means built for balancing
+    assert w is not None and w.shape == (4,) and w.sum() == pytest.approx(1.0)
+    with pytest.raises(ValueError, match=r"train.balance must lie in \[0, 1\]"):
+        build(CTRunConfig, {"name": "t", "train": {"balance": 2.0}})
+
+
+def test_balance_by_action_uses_the_corpus_labels(tmp_path):
+    corpus = _corpus()  # ids m0..m3
+    labels = [{"id": "m0", "action": "kick"}] + [{"id": f"m{i}", "action": "walk"} for i in (1, 2, 3)]
+    (tmp_path / "labels.json").write_text(json.dumps(labels))
+    run = build(
+        CTRunConfig, {"name": "t", "model": SMALL, "train": {"balance": 1.0, "balance_by": "action"}}
+    )
+    w = sampling_weights(run, corpus, None, tmp_path)
+    assert w is not None
+    np.testing.assert_allclose(w, [0.5, 1 / 6, 1 / 6, 1 / 6])  # each action half the draws
+    (tmp_path / "labels.json").write_text(json.dumps(labels[1:]))
+    with pytest.raises(ValueError, match="1 motions have no 'action'.*m0"):
+        sampling_weights(run, corpus, None, tmp_path)
+    with pytest.raises(FileNotFoundError, match="HumanML3D and KIT have no labels"):
+        sampling_weights(run, corpus, None, tmp_path / "nowhere")
