@@ -115,6 +115,26 @@ def split_clips(labels: list[ClipLabel], seed: int) -> dict[str, str]:
     return out
 
 
+def give_every_action_a_training_clip(clip_action: dict[str, str], splits: dict[str, str]) -> list[str]:
+    """An action whose converted clips all landed in val/test could never be learned (Bandai's
+    only converted kick clip was dealt to val): move one of them to train, from val first so
+    that the test split stays as dealt. Changes `splits` in place; returns the clips moved."""
+    by_action: dict[str, list[str]] = {}
+    for clip, action in sorted(clip_action.items()):
+        by_action.setdefault(action, []).append(clip)
+    moved = []
+    for clips in by_action.values():
+        if any(splits[c] == "train" for c in clips):
+            continue
+        for source in ("val", "test"):
+            pick = [c for c in clips if splits[c] == source]
+            if pick:
+                splits[pick[0]] = "train"
+                moved.append(pick[0])
+                break
+    return moved
+
+
 def _windows(joints: np.ndarray) -> list[np.ndarray]:
     """Cut (T, J, 3) joints into windows of at most MAX_FRAMES+1 joint frames (MAX_FRAMES features)."""
     step = MAX_FRAMES + 1
@@ -221,6 +241,11 @@ def prepare(
                             "frames": int(len(it["features"])),
                         }
                     )
+        moved = give_every_action_a_training_clip({r["clip"]: r["action"] for r in records}, splits)
+        for r in records:
+            r["split"] = splits[r["clip"]]
+        for clip in moved:
+            tqdm.write(f"moved {clip} to train: no other clip of its action is in the train split")
         records.sort(key=lambda r: r["id"])
         for split in ("train", "val", "test"):
             ids = [r["id"] for r in records if r["split"] == split]
@@ -244,6 +269,7 @@ def prepare(
             "clips_found": len(labels),
             "clips_converted": len({r["clip"] for r in records}),
             "clips_skipped": len(skipped),
+            "moved_to_train": moved,
             "windows": len(originals),
             "windows_with_mirrors": len(records),
             "frames": frames,

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from mlct.data import load_split, load_stats
-from mlct.prepare import ClipLabel, prepare, split_clips
+from mlct.prepare import ClipLabel, give_every_action_a_training_clip, prepare, split_clips
 
 
 def _digest(folder) -> dict[str, str]:
@@ -100,6 +100,21 @@ def test_splits_are_by_clip_and_stratified():
             assert got.count("test") == 2 and got.count("val") == 2
     assert split_clips(labels, seed=0) == splits
     assert split_clips(labels, seed=1) != splits
+
+
+def test_every_action_gets_a_training_clip_from_val_first():
+    splits = {"kick_1": "val", "kick_2": "test", "bow_1": "test", "walk_1": "train", "walk_2": "val"}
+    actions = {"kick_1": "kick", "kick_2": "kick", "bow_1": "bow", "walk_1": "walk", "walk_2": "walk"}
+    moved = give_every_action_a_training_clip(actions, splits)
+    assert sorted(moved) == ["bow_1", "kick_1"]
+    assert splits == {
+        "kick_1": "train",
+        "kick_2": "test",
+        "bow_1": "train",
+        "walk_1": "train",
+        "walk_2": "val",
+    }
+    assert give_every_action_a_training_clip(actions, splits) == []  # nothing left to move
 
 
 def test_loader_reads_our_corpus(tiny_corpus):

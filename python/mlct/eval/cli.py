@@ -46,7 +46,7 @@ def _train_evaluator(args: argparse.Namespace) -> int:
 def _run_mapping(item: str) -> tuple[str, Path]:
     name, sep, path = item.partition("=")
     if not sep or not name or not path:
-        raise ValueError(f"--run-dir wants NAME=DIR (e.g. ct_cpu=runs/ct_cpu_v2), got {item!r}")
+        raise ValueError(f"wants NAME=DIR (e.g. ct_cpu=runs/ct_cpu_v2), got {item!r}")
     return name, Path(path)
 
 
@@ -67,6 +67,27 @@ def _bench(args: argparse.Namespace) -> int:
         run_dirs=tuple(_run_mapping(item) for item in args.run_dir or ()),
     )
     for path in run_bench(config):
+        print(f"wrote {path}")
+    return 0
+
+
+def _bench_actions(args: argparse.Namespace) -> int:
+    import torch
+
+    from mlct.eval.actions import ActionBenchConfig, run_action_bench
+
+    torch.set_num_threads(args.threads)
+    config = ActionBenchConfig(
+        runs=tuple(_run_mapping(item) for item in args.run),
+        data=args.data,
+        evaluator=args.evaluator,
+        out=args.out,
+        samples=args.samples,
+        nfe=args.nfe,
+        omega=args.omega,
+        seconds=args.seconds,
+    )
+    for path in run_action_bench(config):
         print(f"wrote {path}")
     return 0
 
@@ -106,3 +127,19 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
         help="where a run of rows.py lives when not at RUNS/NAME, e.g. ct_cpu=runs/ct_cpu_v2",
     )
     p.set_defaults(func=_bench)
+
+    p = sub.add_parser(
+        "bench-actions", help="per action label: is it performed? (kNN and text recognition of samples)"
+    )
+    p.add_argument(
+        "--run", nargs="+", required=True, metavar="NAME=DIR", help="stage-2 runs, e.g. ct_cpu=runs/ct_cpu"
+    )
+    p.add_argument("--data", type=Path, default=DEFAULT_DATA)
+    p.add_argument("--evaluator", type=Path, default=DEFAULT_EVALUATOR)
+    p.add_argument("--out", type=Path, default=Path("bench/actions"), help="writes <out>.json and <out>.md")
+    p.add_argument("--samples", type=int, default=10, help="generated motions per label (seeds 0..N-1)")
+    p.add_argument("--nfe", type=int, default=2)
+    p.add_argument("--omega", type=float, default=4.0)
+    p.add_argument("--seconds", type=float, default=4.0)
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads (the machine is shared)")
+    p.set_defaults(func=_bench_actions)

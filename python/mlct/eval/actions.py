@@ -1,0 +1,198 @@
+"""`mlct bench-actions`: is every action label performed? A per-label recognition table.
+
+The corpus-level metrics (FID, R-precision) are dominated by the frequent labels: Bandai's
+dataset-2 hand raises have ~440 clips, its dataset-1 gestures ~15 (kick and punch 2). This
+benchmark asks the question of the stage-2 issue directly, per label: generate `samples` motions
+from "a person <the label's first phrasing>" (the gallery's prompt) and recognise each with the
+trained evaluator, two ways:
+
+- kNN label: the majority action among the k nearest real training motions in the evaluator's
+  motion space (a motion-to-motion action recogniser; the text side plays no part);
+- text top-3: whether the asking prompt is among the 3 nearest of all labels' prompts.
+
+Real motions of the test split (and of the train split, which holds the only clips of the
+rarest labels) pass through the same recognisers as the reference. A kNN label recognises a real
+training motion with that motion itself left out.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mlct.captions import ACTIONS
+
+
+@dataclass(frozen=True)
+class ActionBenchConfig:
+    runs: tuple[tuple[str, Path], ...]  # (row name, stage-2 run directory)
+    data: Path = Path("data/bandai-hml")
+    evaluator: Path = Path("runs/evaluator")
+    out: Path = Path("bench/actions")  # writes .json and .md
+    samples: int = 10
+    nfe: int = 2
+    omega: float = 4.0
+    seconds: float = 4.0
+    k: int = 5
+
+
+def action_prompt(action: str) -> str:
+    return f"a person {ACTIONS[action][0]}"
+
+
+def knn_labels(
+    query: np.ndarray, bank: np.ndarray, labels: np.ndarray, k: int, exclude_self: bool = False
+) -> np.ndarray:
+    """Majority label of the k nearest rows of `bank` (cosine) for every row of `query`; ties go
+    to the nearest neighbour's label. With exclude_self, query i is bank row i and is skipped."""
+    q = query / np.linalg.norm(query, axis=1, keepdims=True)
+    b = bank / np.linalg.norm(bank, axis=1, keepdims=True)
+    sim = q @ b.T
+    if exclude_self:
+        np.fill_diagonal(sim, -np.inf)
+    near = np.argsort(-sim, axis=1)[:, :k]
+    out = []
+    for row in near:
+        votes = Counter(labels[row].tolist())
+        best = max(votes.values())
+        out.append(next(labels[j] for j in row if votes[labels[j]] == best))
+    return np.array(out)
+
+
+def text_topk_hits(
+    motion_emb: np.ndarray, prompt_emb: np.ndarray, asked: np.ndarray, k: int = 3
+) -> np.ndarray:
+    """Whether prompt `asked[i]` is among the k prompts nearest to motion i (cosine)."""
+    m = motion_emb / np.linalg.norm(motion_emb, axis=1, keepdims=True)
+    p = prompt_emb / np.linalg.norm(prompt_emb, axis=1, keepdims=True)
+    top = np.argsort(-(m @ p.T), axis=1)[:, :k]
+    return (top == asked[:, None]).any(1)
+
+
+def _labels(data: Path) -> dict[str, str]:
+    path = data / "labels.json"
+    if not path.exists():
+        raise FileNotFoundError(
+            f"{path} is missing: bench-actions needs the action labels of `mlct prepare-data`"
+        )
+    return {r["id"]: r["action"] for r in json.loads(path.read_text())}
+
+
+def run_action_bench(config: ActionBenchConfig) -> list[Path]:
+    from tqdm import tqdm
+
+    from mlct.data import load_split
+    from mlct.eval.evaluator import load_evaluator
+    from mlct.generate import Generator, seconds_to_frames
+
+    evaluator = load_evaluator(config.evaluator)
+    label_of = _labels(config.data)
+    real: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for split in ("train", "test"):
+        recs = [r for r in load_split(config.data, split) if r.name in label_of]
+        emb = evaluator.embed_motions(
+            [r.features for r in tqdm(recs, desc=f"embed real {split}", unit="motion")]
+        )
+        real[split] = (emb, np.array([label_of[r.name] for r in recs]))
+    bank, bank_labels = real["train"]
+    actions = sorted(a for a in set(bank_labels.tolist()) if a in ACTIONS)
+    prompt_emb = evaluator.embed_texts([action_prompt(a) for a in actions])
+    index = {a: i for i, a in enumerate(actions)}
+
+    def score(emb: np.ndarray, asked: np.ndarray, exclude_self: bool = False) -> dict[str, dict]:
+        knn = knn_labels(emb, bank, bank_labels, config.k, exclude_self)
+        keep = np.array([a in index for a in asked])
+        hits = np.zeros(len(asked), bool)
+        hits[keep] = text_topk_hits(emb[keep], prompt_emb, np.array([index[a] for a in asked[keep]]))
+        out = {}
+        for a in actions:
+            m = asked == a
+            if m.any():
+                out[a] = {
+                    "n": int(m.sum()),
+                    "knn": float((knn[m] == a).mean()),
+                    "text_top3": float(hits[m].mean()),
+                }
+        return out
+
+    rows = {
+        "real train (leave one out)": score(bank, bank_labels, exclude_self=True),
+        "real test": score(*real["test"]),
+    }
+    frames = seconds_to_frames(config.seconds)
+    prompts = [action_prompt(a) for a in actions]
+    for name, run in config.runs:
+        gen = Generator(run)
+        feats: list[np.ndarray] = []
+        asked: list[str] = []
+        for seed in tqdm(range(config.samples), desc=f"generate {name}", unit="seed"):
+            res = gen.generate(prompts, [frames] * len(prompts), config.nfe, config.omega, seed)
+            feats += res.features
+            asked += actions
+        rows[name] = score(evaluator.embed_motions(feats), np.array(asked))
+    counts = {a: int((bank_labels == a).sum()) for a in actions}
+    result = {
+        "config": {
+            "samples": config.samples,
+            "nfe": config.nfe,
+            "omega": config.omega,
+            "seconds": config.seconds,
+            "k": config.k,
+            "evaluator": str(config.evaluator),
+            "runs": {n: str(p) for n, p in config.runs},
+        },
+        "train_motions": counts,
+        "prompts": dict(zip(actions, prompts, strict=True)),
+        "rows": rows,
+    }
+    config.out.parent.mkdir(parents=True, exist_ok=True)
+    js, md = config.out.with_suffix(".json"), config.out.with_suffix(".md")
+    js.write_text(json.dumps(result, indent=2))
+    md.write_text(render_markdown(result))
+    return [js, md]
+
+
+def render_markdown(result: dict) -> str:
+    cfg, rows, counts = result["config"], result["rows"], result["train_motions"]
+    names = list(rows)
+    lines = [
+        "# Is every action performed? (`mlct bench-actions`)",
+        "",
+        f"Per action label: {cfg['samples']} generated motions from the prompt "
+        f'"a person <label\'s first phrasing>" (NFE {cfg["nfe"]}, omega {cfg["omega"]}, '
+        f"{cfg['seconds']} s, seeds 0-{cfg['samples'] - 1}), recognised with the trained evaluator "
+        f"({cfg['evaluator']}). **kNN**: share whose {cfg['k']} nearest real training motions "
+        "(evaluator motion space) vote for the asked label. **txt3**: share for which the asked "
+        "prompt is among the 3 nearest of all labels' prompts (chance 3/N). Real motions pass "
+        "through the same recognisers (train: leave-one-out). '-' = no motion of that label in the split.",
+        "",
+        "| action | train motions | " + " | ".join(f"{n} kNN | {n} txt3" for n in names) + " |",
+        "|---|---|" + "---|---|" * len(names),
+    ]
+    for a in sorted(counts, key=lambda x: counts[x]):
+        cells = []
+        for n in names:
+            s = rows[n].get(a)
+            cells += [f"{s['knn']:.2f}", f"{s['text_top3']:.2f}"] if s else ["-", "-"]
+        lines.append(f"| {a} | {counts[a]} | " + " | ".join(cells) + " |")
+    means = []
+    for n in names:
+        vals = list(rows[n].values())
+        means += [
+            f"{np.mean([v['knn'] for v in vals]):.2f}",
+            f"{np.mean([v['text_top3'] for v in vals]):.2f}",
+        ]
+    lines.append("| **mean over labels** | | " + " | ".join(f"**{m}**" for m in means) + " |")
+    recognised = {n: sum(1 for v in rows[n].values() if v["knn"] >= 0.5) for n in names}
+    lines += [
+        "",
+        "Labels recognised by kNN in at least half of the motions: "
+        + ", ".join(f"{n} {recognised[n]}/{len(rows[n])}" for n in names)
+        + ".",
+        "",
+    ]
+    return "\n".join(lines)
