@@ -23,8 +23,10 @@ import numpy as np
 import onnx
 import onnxruntime as ort
 import torch
+from tqdm import tqdm
 
 from export.graphs import ClusterGraph, DecoderGraph, DenoiserGraph
+from export.web_optimize import optimize_file
 from mlct import sampler as S
 from mlct.skeleton import FPS, MAX_FRAMES, SMPL22, SMPL22_TPOSE
 
@@ -343,6 +345,12 @@ def export(
         {"latent": {0: "batch"}, "length": {0: "batch"}, "joints": {0: "batch", 1: "frames"}},
     )
 
+    # 1b. onnxruntime's basic graph optimisations, once, here instead of in every browser at
+    # load (export/web_optimize.py: ~12-15 % less session-creation time, outputs unchanged);
+    # everything below, parity included, measures these optimised graphs
+    for p in tqdm(files32.values(), desc="optimise graphs", unit="model"):
+        optimize_file(p, p)
+
     # 2. fp32 parity against PyTorch (max abs error)
     fp32_err: dict[str, float] = {}
     rng = np.random.default_rng(0)
@@ -380,6 +388,7 @@ def export(
     files8 = {k: work / f"{k}.int8.onnx" for k in ("text_encoder", "denoiser", "decoder")}
     for k, p in files8.items():
         quantize_int8(files32[k], p)
+        optimize_file(p, p)  # folds the int8 graph's own shape arithmetic; its weight chains stay int8
 
     # 4. whole pipeline, text -> joints, for 20 prompts with fixed noise, per precision choice
     frames = int(round(seconds * FPS))

@@ -20,7 +20,7 @@ import torch
 import torch.nn.functional as F
 from tqdm import tqdm
 
-from mlct.config import load_config, parse_overrides, to_dict
+from mlct.config import build, load_config, parse_overrides, to_dict
 from mlct.data import MotionRecord, load_split, load_stats
 from mlct.models.autoencoder import AutoencoderConfig, MotionAutoencoder
 from mlct.models.motion_ops import features_to_joints
@@ -220,7 +220,7 @@ def train(run: AERunConfig, out_dir: Path) -> dict:
     batcher = Batcher(len(train_recs), cfg.batch_size, cfg.seed, rank, world, [r.length for r in train_recs])
     step, best, elapsed = 0, math.inf, 0.0
     last = out_dir / "last.pt"
-    ck = load_resume_checkpoint(last, to_dict(run))
+    ck = load_resume_checkpoint(last, to_dict(run), lambda c: to_dict(build(AERunConfig, c)))
     if ck is not None:
         model.load_state_dict(ck["model"])
         opt.load_state_dict(ck["optimizer"])
@@ -342,8 +342,6 @@ def load_autoencoder(run_dir: Path, which: str = "best") -> tuple[MotionAutoenco
     if not path.exists():
         raise FileNotFoundError(f"{path} is missing: train it with `mlct train-ae --out {run_dir}`")
     ck = load_checkpoint(path)
-    from mlct.config import build
-
     run = build(AERunConfig, ck["config"])
     model = MotionAutoencoder(run.model)
     model.load_state_dict(ck["model"])

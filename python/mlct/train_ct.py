@@ -28,7 +28,7 @@ from tqdm import tqdm
 
 from mlct import sampler as S
 from mlct.cluster import ClusterDictionary, balance_weights, build_dictionary
-from mlct.config import load_config, parse_overrides, to_dict
+from mlct.config import build, load_config, parse_overrides, to_dict
 from mlct.models.denoiser import DenoiserConfig, LatentDenoiser
 from mlct.text import TextEncoder, cached_embeddings
 from mlct.training import (
@@ -351,7 +351,7 @@ def train(run: CTRunConfig, out_dir: Path) -> dict:
     rng = np.random.default_rng(cfg.seed + rank)
     step, elapsed = 0, 0.0
     last = out_dir / "last.pt"
-    ck = load_resume_checkpoint(last, to_dict(run))
+    ck = load_resume_checkpoint(last, to_dict(run), lambda c: to_dict(build(CTRunConfig, c)))
     if ck is not None:
         tr.model.load_state_dict(ck["model"])
         tr.ema.load_state_dict(ck["ema"])

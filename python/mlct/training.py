@@ -7,6 +7,7 @@ import csv
 import math
 import os
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -24,13 +25,18 @@ def same_run(saved: dict[str, Any], current: dict[str, Any]) -> bool:
     return strip(saved) == strip(current)
 
 
-def load_resume_checkpoint(path: Path, config: dict[str, Any]) -> dict[str, Any] | None:
+def load_resume_checkpoint(
+    path: Path, config: dict[str, Any], normalise: Callable[[dict[str, Any]], dict[str, Any]] | None = None
+) -> dict[str, Any] | None:
     """The checkpoint to resume from (None if there is none), refused when its run config differs
-    from `config` in anything but the training budget."""
+    from `config` in anything but the training budget. `normalise` rebuilds the saved config
+    through the run's dataclass, so a key added by a later version at its default (which the old
+    run followed without naming it) does not block a resume."""
     if not path.exists():
         return None
     ck = load_checkpoint(path)
-    if not same_run(ck["config"], config):
+    saved = normalise(ck["config"]) if normalise else ck["config"]
+    if not same_run(saved, config):
         raise ValueError(f"{path} was written with a different config; use a new --out or delete it "
                          f"(only {', '.join(BUDGET_KEYS)} may change when resuming)")
     return ck

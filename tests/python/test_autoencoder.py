@@ -202,3 +202,23 @@ def test_nan_loss_stops_with_the_step_number(tiny_corpus, tmp_path, capsys):
 def test_one_process_gloo_ddp_run(tiny_corpus, tmp_path):
     res = train(_run_config(tiny_corpus, 5, ddp=True), tmp_path / "ddp")
     assert res["step"] == 5
+
+
+def test_resume_accepts_a_config_key_added_later_at_its_default(tmp_path):
+    from mlct.config import to_dict
+    from mlct.training import load_resume_checkpoint, save_checkpoint
+
+    run = build(AERunConfig, {"name": "t"})
+    old = to_dict(run)
+    del old["train"]["kl_weight"]  # as if written before the key existed
+    save_checkpoint(tmp_path / "last.pt", {"config": old, "step": 7})
+
+    def normalise(c: dict) -> dict:
+        return to_dict(build(AERunConfig, c))
+
+    assert load_resume_checkpoint(tmp_path / "last.pt", to_dict(run), normalise)["step"] == 7
+    with pytest.raises(ValueError, match="different config"):
+        load_resume_checkpoint(tmp_path / "last.pt", to_dict(run))  # without it, the key differs
+    changed = to_dict(build(AERunConfig, {"name": "t", "train": {"kl_weight": 0.5}}))
+    with pytest.raises(ValueError, match="different config"):
+        load_resume_checkpoint(tmp_path / "last.pt", changed, normalise)
