@@ -17,7 +17,7 @@ import torch
 
 from mlct.data import load_split, load_stats
 
-DEFAULT_RUNS = ["ae_cpu", "ae_cpu_l256_short", "ae_cpu_l64", "ae_cpu_l1024", "ae_cpu_kl"]
+DEFAULT_RUNS = ["ae_cpu_v2", "ae_cpu", "ae_cpu_l256_short", "ae_cpu_l64", "ae_cpu_l1024", "ae_cpu_kl"]
 
 
 def bench_autoencoders(runs: list[Path], data: str | None, out_dir: Path) -> list[dict]:
@@ -43,12 +43,15 @@ def bench_autoencoders(runs: list[Path], data: str | None, out_dir: Path) -> lis
                 "kind": run.model.kind,
                 "levels": run.model.levels if run.model.kind == "quantized" else None,
                 "latent": f"{run.model.latent_tokens}x{run.model.latent_dim}",
+                "lr": run.train.lr,
                 "steps": summary.get("steps"),
                 "best_step": ck.get("step"),
                 "train_seconds": summary.get("train_seconds"),
                 "test_mpjpe_mm": ev["mpjpe_mm"],
                 "test_mpjpe_global_mm": ev["mpjpe_global_mm"],
                 "test_feature_l1": ev["feature_l1"],
+                "test_heading_change_err_deg": ev["heading_change_err_deg"],
+                "root_weight": run.train.root_weight,
                 "saturated_share": None if np.isnan(ev["saturated_share"]) else ev["saturated_share"],
             }
         )
@@ -59,20 +62,24 @@ def bench_autoencoders(runs: list[Path], data: str | None, out_dir: Path) -> lis
         "",
         "Produced by `mlct bench-ae`. MPJPE is the mean per-joint position error of the reconstruction, "
         "root-aligned (pelvis subtracted per frame) and global (after integrating the root). Training time "
-        "is wall clock on this 2-core machine, one thread, while other work shared it.",
+        "is wall clock on this 2-core machine, one thread, while other work shared it. Turn error: mean "
+        "absolute error of each motion's total yaw change (the trajectory's turn), in degrees.",
         "",
-        "| run | latent | l | steps | train time | MPJPE (mm) | global MPJPE (mm) | feature L1 | saturated at ±1 |",  # noqa: E501
-        "|---|---|---|---|---|---|---|---|---|",
+        "| run | latent | l | lr | root weight | steps | train time | MPJPE (mm) | global MPJPE (mm) | "
+        "turn error (deg) | feature L1 | saturated at ±1 |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         if r.get("status"):
-            lines.append(f"| {r['run']} | {r['status']} | | | | | | | |")
+            lines.append(f"| {r['run']} | {r['status']} | | | | | | | | | | |")
             continue
         lv = r["levels"] if r["levels"] else "KL-VAE"
         sat = f"{100 * r['saturated_share']:.2f}%" if r["saturated_share"] is not None else "-"
         lines.append(
-            f"| {r['run']} | {r['latent']} | {lv} | {r['steps']} | {r['train_seconds'] / 60:.1f} min | "
-            f"{r['test_mpjpe_mm']:.1f} | {r['test_mpjpe_global_mm']:.1f} | {r['test_feature_l1']:.3f} | {sat} |"  # noqa: E501
+            f"| {r['run']} | {r['latent']} | {lv} | {r['lr']:g} | {r['root_weight']:g} | {r['steps']} | "
+            f"{r['train_seconds'] / 60:.1f} min | "
+            f"{r['test_mpjpe_mm']:.1f} | {r['test_mpjpe_global_mm']:.1f} | "
+            f"{r['test_heading_change_err_deg']:.1f} | {r['test_feature_l1']:.3f} | {sat} |"
         )
     (out_dir / "ae.md").write_text("\n".join(lines) + "\n")
     return rows

@@ -48,6 +48,9 @@ class AETrainConfig:
     max_minutes: float = 0.0  # wall-clock budget across resumes (0 = none)
     lambda_joints: float = 1e-3  # the paper's lambda_j
     kl_weight: float = 1e-4
+    # weight of the 4 root features (yaw velocity, x/z velocity, height) in the feature loss: each
+    # is 1 of 263 dims, yet it carries the whole trajectory (turns, walking back or sideways)
+    root_weight: float = 1.0
     grad_clip: float = 1.0
     eval_every: int = 250
     ckpt_every: int = 100
@@ -143,8 +146,9 @@ def reconstruction_loss(
 ) -> tuple[torch.Tensor, dict[str, float]]:
     recon, _, extras = model(x, mask)
     m = mask[..., None].float()
-    denom = m.sum() * x.shape[-1]
-    feat = (F.smooth_l1_loss(recon, x, reduction="none") * m).sum() / denom
+    w = torch.ones(x.shape[-1])
+    w[:4] = cfg.root_weight
+    feat = (F.smooth_l1_loss(recon, x, reduction="none") * m * w).sum() / (m.sum() * w.sum())
     nj = 22 if x.shape[-1] == 263 else 21
     j_pred = features_to_joints(recon * std + mean, nj)
     j_true = features_to_joints(x * std + mean, nj)
@@ -165,7 +169,7 @@ def evaluate(
     model.eval()
     nj = 22 if mean.shape[0] == 263 else 21
     mt, st = torch.from_numpy(mean), torch.from_numpy(std)
-    err_rel = err_glob = l1 = 0.0
+    err_rel = err_glob = l1 = heading = 0.0
     frames = 0
     sat = total = 0
     for s in range(0, len(records), batch):
@@ -180,6 +184,10 @@ def evaluate(
         err_glob += float((d_glob * m).sum())
         err_rel += float((d_rel * m).sum())
         l1 += float(((recon - x).abs().mean(-1) * m).sum())
+        # the trajectory's turn: total yaw change (feature 0 is the half-angle yaw velocity)
+        turn_recon = 2 * ((recon[..., 0] * st[0] + mt[0]) * m).sum(1)
+        turn_true = 2 * ((x[..., 0] * st[0] + mt[0]) * m).sum(1)
+        heading += float((turn_recon - turn_true).abs().sum())
         frames += int(m.sum())
         if model.cfg.kind == "quantized":
             sat += int((z.abs() >= 1.0).sum())
@@ -189,6 +197,7 @@ def evaluate(
         "mpjpe_mm": 1000 * err_rel / frames,
         "mpjpe_global_mm": 1000 * err_glob / frames,
         "feature_l1": l1 / frames,
+        "heading_change_err_deg": math.degrees(heading / len(records)),
         "saturated_share": sat / total if total else float("nan"),
     }
 

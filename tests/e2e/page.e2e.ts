@@ -70,6 +70,52 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
     await waitForMotion(page);
   });
 
+  it('builds the text encoder in the session helper worker only when a core is left beside ORT threads', async () => {
+    const { load, cores } = await page.evaluate(async () => ({ load: (await window.mlct!.ready).load, cores: navigator.hardwareConcurrency }));
+    const where = Object.fromEntries(load.files.map((f) => [f.file.split('.')[0], f.builtIn]));
+    if (2 < cores) {
+      // This page asks for 2 threads (worker.ts wantHelper).
+      expect(load.helper?.fallback).toBeNull();
+      expect(load.helper?.runtimeMs).toBeGreaterThan(0);
+      expect(where).toEqual({ text_encoder: 'session helper', cluster: 'inference worker', denoiser: 'inference worker', decoder: 'inference worker' });
+    } else {
+      expect(load.helper).toBeNull();
+      expect(Object.values(where)).toEqual(['inference worker', 'inference worker', 'inference worker', 'inference worker']);
+    }
+  });
+
+  it('with one thread on a multi-core machine, builds the text encoder in the session helper worker', async () => {
+    const context = await browser.newContext();
+    const one = await context.newPage();
+    one.on('pageerror', (error) => pageErrors.push(error.message));
+    await one.goto(new URL('?threads=1', server.url).href);
+    await waitForMotion(one);
+    const load = await one.evaluate(async () => (await window.mlct!.ready).load);
+    expect(load.helper?.fallback).toBeNull();
+    expect(load.helper?.runtimeMs).toBeGreaterThan(0);
+    const where = Object.fromEntries(load.files.map((f) => [f.file.split('.')[0], f.builtIn]));
+    expect(where).toEqual({ text_encoder: 'session helper', cluster: 'inference worker', denoiser: 'inference worker', decoder: 'inference worker' });
+    await context.close();
+  });
+
+  it('falls back to building every session in the inference worker when the helper cannot start', async () => {
+    const context = await browser.newContext();
+    const noHelper = await context.newPage();
+    noHelper.on('pageerror', (error) => pageErrors.push(error.message));
+    // The helper worker's own script is not routable, but its requests are. With ?backend=wasm the
+    // inference worker imports ORT's module before it starts the helper (worker.ts startRuntime),
+    // so the second request for that module is the helper's: failing it makes its ORT start fail.
+    let ortImports = 0;
+    await noHelper.route('**/assets/ort.wasm.min*', (route) => (++ortImports === 2 ? route.fulfill({ status: 404, body: 'not found' }) : route.fallback()));
+    await noHelper.goto(new URL('?backend=wasm&threads=1', server.url).href);
+    await waitForMotion(noHelper);
+    const load = await noHelper.evaluate(async () => (await window.mlct!.ready).load);
+    expect(ortImports).toBe(2);
+    expect(load.helper?.fallback).toMatch(/session helper/);
+    expect(load.files.map((f) => f.builtIn)).toEqual(['inference worker', 'inference worker', 'inference worker', 'inference worker']);
+    await context.close();
+  });
+
   it('generates from a typed prompt after dragging NFE 1 -> 4 and omega, with latency per stage', async () => {
     await page.locator('#prompt').fill('a person walks forward and waves');
     await dragSlider(page, '#nfe', 1, 1);

@@ -17,7 +17,8 @@ export class AssetError extends Error {
   constructor(
     readonly file: string,
     readonly fault: AssetFault,
-    detail: string,
+    /** The message without the file name (so another worker can rebuild this error). */
+    readonly detail: string,
   ) {
     super(`${file}: ${detail}`);
     this.name = 'AssetError';

@@ -82,9 +82,9 @@ export interface LoadReport {
   /** ORT start-up: import, WASM download and compile, thread pool, a one-node session. */
   readonly runtimeMs: number;
   /**
-   * Per file, in the order the sessions were built: from Cache Storage or not; fetch + size
+   * Per file, in the order its session became ready: from Cache Storage or not; fetch + size
    * and sha256 check (hashMs: the sha256 alone); session creation (the wait for the runtime
-   * and for the session before it not included).
+   * and for the session before it not included); the worker that built it.
    */
   readonly files: readonly {
     readonly file: string;
@@ -92,7 +92,15 @@ export interface LoadReport {
     readonly fetchMs: number;
     readonly hashMs: number;
     readonly sessionMs: number;
+    /** "session helper": built in parallel in the helper worker, which also runs it. */
+    readonly builtIn: 'inference worker' | 'session helper';
   }[];
+  /**
+   * The session helper worker, null where none could be started (every session then built
+   * in the inference worker). runtimeMs: its ORT start-up, null if that failed; fallback:
+   * why the inference worker had to build the helper's sessions itself, null if it did not.
+   */
+  readonly helper: { readonly runtimeMs: number | null; readonly fallback: string | null } | null;
 }
 
 export type WorkerResponse =

@@ -10,6 +10,7 @@ import { createLatestOnlyQueue, type LatestOnlyQueue } from './latestOnly';
 import { encodeText, generateMotion, type LoadedModels, type PipelineContext, type TextCondition } from './pipeline';
 import type { GenerateParams, LoadReport, RuntimeRequest, StageTimings, SweepPoint, WorkerRequest, WorkerResponse } from './protocol';
 import { initRuntime, type ModelSession, type Runtime } from './runtime/session';
+import { startSessionHelper, type SessionHelper } from './sessionHelper';
 import { PromptTokenizer } from './tokenizer';
 
 declare const self: DedicatedWorkerGlobalScope;
@@ -124,11 +125,30 @@ const SESSION_KEYS: readonly [ModelKey, keyof LoadedModels][] = [
   ['decoder', 'decoder'],
 ];
 
+/**
+ * Built in the session helper worker (sessionHelper.ts) when there is one: the text encoder's
+ * build is the longest, so it overlaps the other three on the second core.
+ */
+const HELPER_KEYS: ReadonlySet<ModelKey> = new Set<ModelKey>(['text_encoder']);
+
+/**
+ * The helper only pays when a core is left beside ORT's own threads. Measured on 2 cores
+ * (fresh pages, interleaved, under training load): 1 thread + helper reached first motion a
+ * median 281 ms sooner (26 pairs, faster in 18); 2 threads + helper was 526 ms later (6 pairs).
+ */
+function wantHelper(threads: number): boolean {
+  return threads < (globalThis.navigator?.hardwareConcurrency || 1);
+}
+
 /** performance.now() at the worker's first request: the load report's zero. */
 let loadStart: number | null = null;
-let runtimeStarted: { readonly key: string; readonly ready: Promise<{ runtime: Runtime; runtimeMs: number }> } | null = null;
+let runtimeStarted: {
+  readonly key: string;
+  readonly ready: Promise<{ runtime: Runtime; runtimeMs: number }>;
+  readonly helper: SessionHelper | null;
+} | null = null;
 
-/** Starts ORT once; a later request must ask for the same settings (ORT's settings are global). */
+/** Starts ORT once, and the session helper's ORT beside it; a later request must ask for the same settings (ORT's settings are global). */
 function startRuntime(request: RuntimeRequest): Promise<{ runtime: Runtime; runtimeMs: number }> {
   const key = JSON.stringify([request.backend, request.threads, request.wasmPaths ?? null]);
   if (runtimeStarted) {
@@ -139,7 +159,8 @@ function startRuntime(request: RuntimeRequest): Promise<{ runtime: Runtime; runt
   loadStart ??= t0;
   const options = { backend: request.backend, threads: request.threads, ...(request.wasmPaths ? { wasmPaths: request.wasmPaths } : {}) };
   const ready = initRuntime(options).then((runtime) => ({ runtime, runtimeMs: performance.now() - t0 }));
-  runtimeStarted = { key, ready };
+  // Started now so that its ORT start-up, too, overlaps the downloads.
+  runtimeStarted = { key, ready, helper: wantHelper(request.threads) ? startSessionHelper(options) : null };
   return ready;
 }
 
@@ -150,45 +171,85 @@ interface Fetched {
   readonly fetchMs: number;
 }
 
+type FileReport = LoadReport['files'][number];
+
 async function load(request: Extract<WorkerRequest, { type: 'init' }>): Promise<Loaded> {
   loadStart ??= performance.now();
   const { manifest, modelsUrl } = request;
   // Runtime (possibly started already by a "runtime" request), tokenizer and all model downloads overlap.
   const runtimeReady = startRuntime(request);
+  const helper = runtimeStarted?.helper ?? null;
   const tokenizerReady = loadTokenizer(manifest, modelsUrl);
   const cacheReady = openModelCache();
   const onProgress = throttledProgress();
-  const downloads = SESSION_KEYS.map(async ([key, field]): Promise<Fetched> => {
+  const fetchHere = async (i: number): Promise<Fetched> => {
+    const [key, field] = SESSION_KEYS[i] as [ModelKey, keyof LoadedModels];
     const t0 = performance.now();
     const spec = manifest.models[key];
     const asset = await loadAsset(modelsUrl, spec, await cacheReady, onProgress);
     return { field, spec, asset, fetchMs: performance.now() - t0 };
-  });
-  for (const p of [runtimeReady, tokenizerReady, ...downloads]) p.catch(() => undefined);
-  const { runtime, runtimeMs } = await runtimeReady;
+  };
   const models: Partial<Record<keyof LoadedModels, ModelSession>> = {};
-  const files: LoadReport['files'][number][] = [];
-  // Building a session blocks this thread (ORT parses and optimises the graph synchronously),
-  // so they are built one at a time, each as soon as its file is verified: of the files
-  // ready, the first in SESSION_KEYS order, else whichever arrives next.
-  const verified = new Map<number, Fetched>();
-  downloads.forEach((p, i) => void p.then((f) => verified.set(i, f), () => undefined));
-  const left = new Set(downloads.keys());
-  while (left.size > 0) {
-    const next = [...left].find((i) => verified.has(i));
-    if (next === undefined) {
-      // Resolves after the .then above has filled `verified` (callbacks run in order); rejects on a bad file.
-      await Promise.race([...left].map((i) => downloads[i]));
-      continue;
+  // In the order the sessions became ready.
+  const files: FileReport[] = [];
+  let fallback: string | null = null;
+  // The helper's models: downloaded, verified and built there. Each resolves to true when
+  // built, false when the helper failed for a reason other than a bad file (then done here).
+  const remote = helper ? [...SESSION_KEYS.keys()].filter((i) => HELPER_KEYS.has((SESSION_KEYS[i] as [ModelKey, keyof LoadedModels])[0])) : [];
+  const remoteBuilds = remote.map(async (i): Promise<boolean> => {
+    const [key, field] = SESSION_KEYS[i] as [ModelKey, keyof LoadedModels];
+    const spec = manifest.models[key];
+    try {
+      const s = await (helper as SessionHelper).runtime.loadSession(modelsUrl, spec, batchOfOne(spec), onProgress);
+      models[field] = s;
+      files.push({ file: spec.file, fromCache: s.fromCache, fetchMs: s.fetchMs, hashMs: s.hashMs, sessionMs: s.sessionMs, builtIn: 'session helper' });
+      return true;
+    } catch (error) {
+      if (error instanceof AssetError) throw error; // the file is bad: the same error as if fetched here
+      fallback ??= error instanceof Error ? error.message : String(error);
+      return false;
     }
-    left.delete(next);
-    const f = verified.get(next) as Fetched;
+  });
+  const local = [...SESSION_KEYS.keys()].filter((i) => !remote.includes(i));
+  const downloads = new Map(local.map((i) => [i, fetchHere(i)]));
+  for (const p of [runtimeReady, tokenizerReady, ...downloads.values(), ...remoteBuilds]) p.catch(() => undefined);
+  const { runtime, runtimeMs } = await runtimeReady;
+  const buildHere = async (f: Fetched): Promise<void> => {
     const t0 = performance.now();
     models[f.field] = await runtime.createSession(f.spec.file, f.asset.bytes, batchOfOne(f.spec));
-    files.push({ file: f.spec.file, fromCache: f.asset.fromCache, fetchMs: f.fetchMs, hashMs: f.asset.hashMs, sessionMs: performance.now() - t0 });
-  }
+    files.push({ file: f.spec.file, fromCache: f.asset.fromCache, fetchMs: f.fetchMs, hashMs: f.asset.hashMs, sessionMs: performance.now() - t0, builtIn: 'inference worker' });
+  };
+  // Building a session blocks this thread (ORT parses and optimises the graph synchronously),
+  // so the ones built here are built one at a time, each as soon as its file is verified: of
+  // the files ready, the first in SESSION_KEYS order, else whichever arrives next.
+  const buildLocal = async (): Promise<void> => {
+    const verified = new Map<number, Fetched>();
+    downloads.forEach((p, i) => void p.then((f) => verified.set(i, f), () => undefined));
+    const left = new Set(downloads.keys());
+    while (left.size > 0) {
+      const next = [...left].find((i) => verified.has(i));
+      if (next === undefined) {
+        // Resolves after the .then above has filled `verified` (callbacks run in order); rejects on a bad file.
+        await Promise.race([...left].map((i) => downloads.get(i)));
+        continue;
+      }
+      left.delete(next);
+      await buildHere(verified.get(next) as Fetched);
+    }
+  };
+  // A bad file on either side rejects at once, as before.
+  const [, ...built] = await Promise.all([buildLocal(), ...remoteBuilds]);
+  // Fallback: what the helper could not build is fetched and built here, one at a time.
+  for (const [k, i] of remote.entries()) if (!built[k]) await buildHere(await fetchHere(i));
+  if (helper && fallback !== null) helper.terminate();
   const tokenizer = await tokenizerReady;
-  const loadReport: LoadReport = { totalMs: performance.now() - loadStart, runtimeMs, files };
+  const helperRuntimeMs = helper ? await helper.runtime.ready.then((r) => r.runtimeMs, () => null) : null;
+  const loadReport: LoadReport = {
+    totalMs: performance.now() - loadStart,
+    runtimeMs,
+    files,
+    helper: helper ? { runtimeMs: helperRuntimeMs, fallback } : null,
+  };
   post({ type: 'ready', runtime: runtime.info, load: loadReport });
   return { manifest, tokenizer, models: models as LoadedModels };
 }
