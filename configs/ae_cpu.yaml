@@ -1,4 +1,4 @@
-# Stage 1 sized for a 2-core CPU: about 50 minutes on one thread (bench/ae.md says what it reaches).
+# Stage 1 sized for a 2-core CPU: about 60 minutes on one thread (bench/ae.md says what it reaches).
 # lr 2e-4: at 1,000 steps it gave 69.9 mm val MPJPE against 80.3 mm at 4e-4 (session 2 probe).
 # Temporal stride 4 in the conv stem keeps the transformer at <= 49 tokens per motion.
 name: ae_cpu
@@ -21,7 +21,7 @@ train:
   lr: 0.0002
   warmup_steps: 200
   max_steps: 11000
-  max_minutes: 48
+  max_minutes: 60
   lambda_joints: 0.001
   eval_every: 500
   ckpt_every: 100

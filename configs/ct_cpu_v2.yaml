@@ -5,4 +5,4 @@ name: ct_cpu_v2
 ae_run: runs/ae_cpu_v2
 train:
   max_steps: 7500
-  max_minutes: 50
+  max_minutes: 40
