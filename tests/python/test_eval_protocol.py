@@ -95,7 +95,7 @@ def test_generated_row_asks_for_test_lengths_and_measures_multimodality(setup):
 def test_bench_lists_untrained_rows_and_measures_a_stand_in_generator(setup, tmp_path, monkeypatch):
     root, evaluator, _ = setup
     evaluator.save(tmp_path / "evaluator")
-    (tmp_path / "runs" / "ct_cpu").mkdir(parents=True)
+    (tmp_path / "runs" / "ct_cpu_v2").mkdir(parents=True)
     fake = types.ModuleType("mlct.generate")
     (tmp_path / "runs" / "ct_cpu_vanilla").mkdir()  # a run that has not written its checkpoint yet
 

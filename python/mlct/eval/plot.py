@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-GROUP_MARKERS = {"mlct": "o", "baseline": "s", "ablation": "^", "omega": "D", "clusters": "v"}
+GROUP_MARKERS = {"history": "P", "mlct": "o", "baseline": "s", "ablation": "^", "omega": "D", "clusters": "v"}
 BACKENDS = (("pytorch_cpu", "PyTorch CPU", "full"), ("onnxruntime_cpu", "onnxruntime CPU", "none"))
 
 

@@ -11,7 +11,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-MAIN_RUN = "ct_cpu"  # configs/ct_cpu.yaml; the ONNX export in public/models is made from it
+MAIN_RUN = "ct_cpu_v2"  # configs/ct_cpu_v2.yaml; the ONNX export in public/models is made from it
+# Session 1's model (configs/ct_cpu.yaml on the session-1 autoencoder) and the same with
+# action-balanced sampling and K = 512 (configs/ct_cpu_bal.yaml): the ablation and baseline rows
+# below were all trained on that session-1 autoencoder, so they compare with these two.
+SESSION1_RUN = "ct_cpu"
+BALANCED_RUN = "ct_cpu_bal"
 # The ablation runs train on a shorter budget (configs/ct_cpu_{vanilla,kl,nocluster}.yaml: 1,500 steps),
 # so they are compared with ct_cpu_short, the full method on that same budget.
 SHORT_RUN = "ct_cpu_short"
@@ -28,7 +33,7 @@ K_VALUES = (32, 128, 512)
 class BenchRow:
     key: str  # stable id in quality.json
     label: str
-    group: str  # real | mlct | baseline | ablation | omega | clusters
+    group: str  # real | mlct | history | baseline | ablation | omega | clusters
     run: str | None  # run directory name under the runs folder; None for the Real row
     nfe: int | None = None
     omega: float | None = None
@@ -46,6 +51,22 @@ def default_rows() -> list[BenchRow]:
         BenchRow(f"mlct-nfe{k}", f"MLCT, NFE {k}", "mlct", MAIN_RUN, k, w, exported=True) for k in NFE_VALUES
     ]
     rows += [
+        BenchRow(
+            "mlct-s1-nfe2",
+            f"Session-1 model (64 mm autoencoder, uniform sampling, K = 128), NFE {n}",
+            "history",
+            SESSION1_RUN,
+            n,
+            w,
+        ),
+        BenchRow(
+            "mlct-bal-nfe2",
+            f"Session-1 autoencoder + action-balanced sampling, K = 512 (4,710 steps), NFE {n}",
+            "history",
+            BALANCED_RUN,
+            n,
+            w,
+        ),
         BenchRow("ld-10", "Latent diffusion, 10 DDIM steps", "baseline", "ld_cpu", 10, w),
         BenchRow("ld-50", "Latent diffusion, 50 DDIM steps", "baseline", "ld_cpu", 50, w),
         BenchRow(
