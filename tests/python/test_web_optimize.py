@@ -106,7 +106,8 @@ def test_interface_precision_and_size_are_kept(models, key):
     opsets = lambda m: [(o.domain, o.version) for o in m.opset_import]  # noqa: E731
     assert opsets(optimized) == opsets(original)
     assert all(n.domain in ("", "ai.onnx") for n in optimized.graph.node)  # standard ops only
-    assert len(optimized.graph.node) < len(original.graph.node) or len(original.graph.node) < 10
+    # never more nodes (the shipped files are optimised already, so a second pass may keep them all)
+    assert len(optimized.graph.node) <= len(original.graph.node)
     # weight-only int8 stays int8: no fp32 re-bloat of the text encoder
     int8 = lambda m: sum(  # noqa: E731
         int(np.prod(i.dims)) for i in m.graph.initializer if i.data_type == onnx.TensorProto.INT8
@@ -132,3 +133,25 @@ def test_the_caller_model_is_not_modified(models):
     before = original.SerializeToString()
     optimize_for_web(original)
     assert original.SerializeToString() == before
+
+
+def test_constant_subgraphs_are_folded_away():
+    # y = x * (a + b): the Add of two initializers is folded into one constant at export
+    from onnx import TensorProto, helper, numpy_helper
+
+    a = numpy_helper.from_array(np.full((3,), 2.0, np.float32), "a")
+    b = numpy_helper.from_array(np.full((3,), 0.5, np.float32), "b")
+    graph = helper.make_graph(
+        [helper.make_node("Add", ["a", "b"], ["ab"]), helper.make_node("Mul", ["x", "ab"], ["y"])],
+        "fold",
+        [helper.make_tensor_value_info("x", TensorProto.FLOAT, ["batch", 3])],
+        [helper.make_tensor_value_info("y", TensorProto.FLOAT, ["batch", 3])],
+        [a, b],
+    )
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)])
+    out = optimize_for_web(model)
+    assert [n.op_type for n in out.graph.node] == ["Mul"]
+    x = np.arange(6, dtype=np.float32).reshape(2, 3)
+    sess = ort.InferenceSession(out.SerializeToString(), providers=["CPUExecutionProvider"])
+    y = sess.run(None, {"x": x})[0]
+    np.testing.assert_allclose(y, x * 2.5)
