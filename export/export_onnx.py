@@ -28,6 +28,7 @@ from tqdm import tqdm
 from export.graphs import ClusterGraph, DecoderGraph, DenoiserGraph
 from export.web_optimize import optimize_file
 from mlct import sampler as S
+from mlct.onnx_pipeline import denoiser_step
 from mlct.skeleton import FPS, MAX_FRAMES, SMPL22, SMPL22_TPOSE
 
 OPSET = 17
@@ -266,20 +267,7 @@ class OrtRunner:
 
     def generate(self, emb: np.ndarray, noise: np.ndarray, nfe: int, omega: float, frames: int) -> np.ndarray:
         ref = self.s["cluster"].run(None, {"embedding": emb})[0]
-        om = np.array([omega], np.float32)
-
-        def denoise(x: np.ndarray, t: float) -> np.ndarray:
-            return self.s["denoiser"].run(
-                None,
-                {
-                    "sample": x,
-                    "timestep": np.array([t], np.float32),
-                    "embedding": emb,
-                    "omega": om,
-                    "reference": ref,
-                },
-            )[0]
-
+        denoise = denoiser_step(self.s["denoiser"], emb, omega, ref)
         z = S.sample(S.Schedule(), denoise, noise, nfe).latent.astype(np.float32)
         return self.s["decoder"].run(None, {"latent": z, "length": np.array([frames], np.int64)})[0][0]
 

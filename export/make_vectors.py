@@ -18,6 +18,7 @@ from tokenizers import Tokenizer
 
 from mlct import noise as N
 from mlct import sampler as S
+from mlct.onnx_pipeline import denoiser_step
 
 SEED = 0
 TOKENIZER_TEXTS = [
@@ -118,21 +119,7 @@ def write_vectors(models: Path, out: Path, torch_run: Path | None = None) -> lis
         emb = sess["text_encoder"].run(None, {"input_ids": ids, "attention_mask": np.ones_like(ids)})[0]
         ref = sess["cluster"].run(None, {"embedding": emb})[0]
         noise = N.generation_noise(seed, nfe, (1, n, d))
-        om = np.array([omega], np.float32)
-
-        def denoise(x: np.ndarray, t: float, emb=emb, ref=ref, om=om) -> np.ndarray:
-            return sess["denoiser"].run(
-                None,
-                {
-                    "sample": x,
-                    "timestep": np.array([t], np.float32),
-                    "embedding": emb,
-                    "omega": om,
-                    "reference": ref,
-                },
-            )[0]
-
-        tr = S.sample(sched, denoise, noise, nfe)
+        tr = S.sample(sched, denoiser_step(sess["denoiser"], emb, omega, ref), noise, nfe)
         frames = 2 * fps
         joints = sess["decoder"].run(
             None, {"latent": tr.latent.astype(np.float32), "length": np.array([frames], np.int64)}

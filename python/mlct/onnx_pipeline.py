@@ -85,6 +85,26 @@ class Result:
         return int(self.joints.shape[0])
 
 
+def denoiser_step(
+    session: ort.InferenceSession, embedding: np.ndarray, omega: float, reference: np.ndarray
+) -> Callable[[np.ndarray, float], np.ndarray]:
+    """One exported denoiser step as the sampler's denoise(x, t), with the condition (c, omega, I)
+    bound; batch-shaped x in, batch-shaped x0 out."""
+    omega_in = np.asarray([omega], dtype=np.float32)
+
+    def denoise(x: np.ndarray, t: float) -> np.ndarray:
+        feeds = {
+            "sample": x,
+            "timestep": np.asarray([t], dtype=np.float32),
+            "embedding": embedding,
+            "omega": omega_in,
+            "reference": reference,
+        }
+        return session.run(None, feeds)[0]
+
+    return denoise
+
+
 def load_manifest(models_dir: Path) -> dict:
     path = models_dir / "manifest.json"
     if not path.is_file():
