@@ -1,6 +1,14 @@
-# Stage 1 sized for a 2-core CPU: about 60 minutes on one thread (bench/ae.md says what it reaches).
+# Stage 1 sized for a 2-core CPU: 55 minutes on two threads (bench/ae.md says what it reaches).
 # lr 2e-4: at 1,000 steps it gave 69.9 mm val MPJPE against 80.3 mm at 4e-4 (session 2 probe).
 # Temporal stride 4 in the conv stem keeps the transformer at <= 49 tokens per motion.
+# Session 3 (probes at equal steps, val MPJPE at step 1,000: ae_cpu_v2 73.4 mm, +balance 79.3,
+# +balance +positions x4 66.3, +balance +positions x16 62.5):
+# - position_weight 16: the root-relative joint positions, which MPJPE measures, are 84% of the
+#   feature loss instead of 24% (the 6D rotations, half the dims, are never used downstream:
+#   BVH, glTF and the browser fit rotations to positions);
+# - root_weight 20: keeps the trajectory (turns, walking back) from drowning under the positions;
+# - balance 0.5 by action: ae_cpu_v2's reconstructions of the rare gestures (punch, kick, dash,
+#   bye, ...) are not recognised even on training motions; this draws them 20% of the time.
 name: ae_cpu
 data: data/bandai-hml
 model:
@@ -20,9 +28,13 @@ train:
   batch_size: 32
   lr: 0.0002
   warmup_steps: 200
-  max_steps: 11000
-  max_minutes: 60
+  max_steps: 18000
+  max_minutes: 55
   lambda_joints: 0.001
+  root_weight: 20.0
+  position_weight: 16.0
+  balance: 0.5
+  balance_by: action
   eval_every: 500
   ckpt_every: 100
-  threads: 1
+  threads: 2

@@ -1,4 +1,4 @@
-base: ae_cpu.yaml
+base: ae_cpu_v2.yaml
 name: ae_cpu_l1024
 model:
   levels: 1024

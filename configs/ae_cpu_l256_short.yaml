@@ -1,4 +1,4 @@
-base: ae_cpu.yaml
+base: ae_cpu_v2.yaml
 name: ae_cpu_l256_short
 train:
   lr: 0.0004  # the rows in bench/ae.md were trained at session 1's rate

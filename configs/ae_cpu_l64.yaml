@@ -1,4 +1,4 @@
-base: ae_cpu.yaml
+base: ae_cpu_v2.yaml
 name: ae_cpu_l64
 model:
   levels: 64

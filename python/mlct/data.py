@@ -9,6 +9,7 @@ becomes its own sub-motion.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -129,3 +130,27 @@ def pad_batch(items: list[tuple[np.ndarray, str, int]], max_frames: int = MAX_FR
         mask[k, :n] = True
     return (torch.from_numpy(feats), torch.from_numpy(mask), [c for _, c, _ in items],
             torch.tensor([min(n, max_frames) for *_, n in items]))
+
+
+def label_groups(data_dir: str | Path, ids: list[str], field: str, hint: str = "") -> np.ndarray:
+    """Group index per motion from `mlct prepare-data`'s labels.json (e.g. field = "action")."""
+    path = Path(data_dir) / "labels.json"
+    if not path.exists():
+        raise FileNotFoundError(
+            f"train.balance_by={field!r} needs {path} (written by `mlct prepare-data`); "
+            f"HumanML3D and KIT have no labels{': ' + hint if hint else ''}"
+        )
+    labels = {r["id"]: r.get(field) for r in json.loads(path.read_text())}
+    missing = [i for i in ids if labels.get(i) is None]
+    if missing:
+        raise ValueError(f"{len(missing)} motions have no {field!r} in {path}, e.g. {missing[0]}")
+    names = sorted({labels[i] for i in ids})
+    where = {n: k for k, n in enumerate(names)}
+    return np.array([where[labels[i]] for i in ids])
+
+
+def group_balance_weights(group: np.ndarray, power: float) -> np.ndarray:
+    """Sampling probability per motion: its group's size ** -power, normalised (0 = uniform,
+    1 = every group equally often)."""
+    w = np.bincount(group)[group].astype(np.float64) ** -power
+    return w / w.sum()

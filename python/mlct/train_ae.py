@@ -21,7 +21,7 @@ import torch.nn.functional as F
 from tqdm import tqdm
 
 from mlct.config import build, load_config, parse_overrides, to_dict
-from mlct.data import MotionRecord, load_split, load_stats
+from mlct.data import MotionRecord, group_balance_weights, label_groups, load_split, load_stats
 from mlct.models.autoencoder import AutoencoderConfig, MotionAutoencoder
 from mlct.models.motion_ops import features_to_joints
 from mlct.training import (
@@ -51,6 +51,13 @@ class AETrainConfig:
     # weight of the 4 root features (yaw velocity, x/z velocity, height) in the feature loss: each
     # is 1 of 263 dims, yet it carries the whole trajectory (turns, walking back or sideways)
     root_weight: float = 1.0
+    # weight of the root-relative joint positions (the 3(J-1) "ric" features): the pose that MPJPE
+    # measures is a quarter of the 263 dims; the 6D rotations, half of them, never reach MPJPE
+    position_weight: float = 1.0
+    # sample motions by their label group's size ** -balance (0 = uniform). Bandai's rare
+    # gestures (2-26 clips against ~700 hand raises) are otherwise barely reconstructed.
+    balance: float = 0.0
+    balance_by: str = "action"  # a field of the corpus's labels.json (`mlct prepare-data`)
     grad_clip: float = 1.0
     eval_every: int = 250
     ckpt_every: int = 100
@@ -58,6 +65,12 @@ class AETrainConfig:
     seed: int = 0
     threads: int = 2
     ddp: bool = False
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.balance <= 1.0:
+            raise ValueError(f"train.balance must lie in [0, 1], got {self.balance}")
+        if self.root_weight <= 0 or self.position_weight <= 0:
+            raise ValueError("train.root_weight and train.position_weight must be positive")
 
 
 @dataclass(frozen=True)
@@ -71,7 +84,8 @@ class AERunConfig:
 class Batcher:
     """Seeded epoch permutations, bucketed by length so that a batch pads little (on CPU the
     transformer's cost follows the longest motion in the batch). Its state (epoch, cursor) is
-    part of the checkpoint, so a resumed run sees the same batches."""
+    part of the checkpoint, so a resumed run sees the same batches. With `weights`, an epoch is
+    n draws with replacement from those probabilities instead of a permutation."""
 
     def __init__(
         self,
@@ -82,8 +96,10 @@ class Batcher:
         world: int = 1,
         lengths: list[int] | None = None,
         bucket: int = 32,
+        weights: np.ndarray | None = None,
     ):
         self.n, self.batch, self.seed, self.rank, self.world = n, batch, seed, rank, world
+        self.weights = weights
         self.lengths = np.asarray(lengths) if lengths is not None else None
         self.bucket = bucket
         self.epoch, self.cursor = 0, 0
@@ -91,7 +107,7 @@ class Batcher:
 
     def _permutation(self) -> np.ndarray:
         rng = np.random.default_rng(self.seed + self.epoch)
-        perm = rng.permutation(self.n)
+        perm = rng.permutation(self.n) if self.weights is None else rng.choice(self.n, self.n, p=self.weights)
         if self.lengths is None:
             return perm
         span = self.batch * self.world
@@ -146,10 +162,11 @@ def reconstruction_loss(
 ) -> tuple[torch.Tensor, dict[str, float]]:
     recon, _, extras = model(x, mask)
     m = mask[..., None].float()
+    nj = 22 if x.shape[-1] == 263 else 21
     w = torch.ones(x.shape[-1])
     w[:4] = cfg.root_weight
+    w[4 : 4 + 3 * (nj - 1)] = cfg.position_weight
     feat = (F.smooth_l1_loss(recon, x, reduction="none") * m * w).sum() / (m.sum() * w.sum())
-    nj = 22 if x.shape[-1] == 263 else 21
     j_pred = features_to_joints(recon * std + mean, nj)
     j_true = features_to_joints(x * std + mean, nj)
     joint = (F.smooth_l1_loss(j_pred, j_true, reduction="none") * m[..., None]).sum() / (m.sum() * nj * 3)
@@ -202,6 +219,22 @@ def evaluate(
     }
 
 
+@torch.no_grad()
+def reconstruct(
+    model: MotionAutoencoder, records: list[MotionRecord], mean: np.ndarray, std: np.ndarray, batch: int = 64
+) -> list[np.ndarray]:
+    """decode(encode(x)) of every record: (T, F) un-normalised features, each at its own length."""
+    model.eval()
+    out: list[np.ndarray] = []
+    for s in range(0, len(records), batch):
+        idx = np.arange(s, min(s + batch, len(records)))
+        x, mask = collate(records, idx, mean, std, model.cfg.downsample)
+        z, _ = model.encode(x, mask)
+        y = model.decode(z, mask.sum(1), x.shape[1]).numpy() * std + mean
+        out += [y[k, : records[i].length] for k, i in enumerate(idx)]
+    return out
+
+
 def lr_at(step: int, cfg: AETrainConfig) -> float:
     if step < cfg.warmup_steps:
         return cfg.lr * (step + 1) / cfg.warmup_steps
@@ -226,7 +259,17 @@ def train(run: AERunConfig, out_dir: Path) -> dict:
         )
     model = MotionAutoencoder(mcfg)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
-    batcher = Batcher(len(train_recs), cfg.batch_size, cfg.seed, rank, world, [r.length for r in train_recs])
+    weights = None
+    if cfg.balance > 0:
+        group = label_groups(run.data, [r.name for r in train_recs], cfg.balance_by, "set train.balance: 0")
+        weights = group_balance_weights(group, cfg.balance)
+        if rank == 0:
+            print(
+                f"train-ae: balanced sampling by {cfg.balance_by} (power {cfg.balance}): the rarest "
+                f"{cfg.balance_by} is drawn {weights.max() / weights.min():.1f}x as often per motion"
+            )
+    lengths = [r.length for r in train_recs]
+    batcher = Batcher(len(train_recs), cfg.batch_size, cfg.seed, rank, world, lengths, weights=weights)
     step, best, elapsed = 0, math.inf, 0.0
     last = out_dir / "last.pt"
     ck = load_resume_checkpoint(last, to_dict(run), lambda c: to_dict(build(AERunConfig, c)))

@@ -29,6 +29,7 @@ from tqdm import tqdm
 from mlct import sampler as S
 from mlct.cluster import ClusterDictionary, balance_weights, build_dictionary
 from mlct.config import build, load_config, parse_overrides, to_dict
+from mlct.data import group_balance_weights, label_groups
 from mlct.models.denoiser import DenoiserConfig, LatentDenoiser
 from mlct.text import TextEncoder, cached_embeddings
 from mlct.training import (
@@ -254,23 +255,6 @@ def ae_data_dir(run: CTRunConfig) -> Path | None:
     return Path(json.loads(cfg.read_text())["data"]) if cfg.exists() else None
 
 
-def label_groups(data_dir: Path, ids: list[str], field: str) -> np.ndarray:
-    """Group index per motion from `mlct prepare-data`'s labels.json (e.g. field = "action")."""
-    path = Path(data_dir) / "labels.json"
-    if not path.exists():
-        raise FileNotFoundError(
-            f"train.balance_by={field!r} needs {path} (written by `mlct prepare-data`); "
-            "HumanML3D and KIT have no labels: use balance_by: cluster"
-        )
-    labels = {r["id"]: r.get(field) for r in json.loads(path.read_text())}
-    missing = [i for i in ids if labels.get(i) is None]
-    if missing:
-        raise ValueError(f"{len(missing)} motions have no {field!r} in {path}, e.g. {missing[0]}")
-    names = sorted({labels[i] for i in ids})
-    where = {n: k for k, n in enumerate(names)}
-    return np.array([where[labels[i]] for i in ids])
-
-
 def sampling_weights(
     run: CTRunConfig, train: LatentCorpus, dictionary: ClusterDictionary | None, data_dir: Path | None = None
 ) -> np.ndarray | None:
@@ -282,9 +266,8 @@ def sampling_weights(
     if run.train.balance_by != "cluster":
         if data_dir is None:
             raise ValueError("balance_by a label needs the corpus directory")
-        group = label_groups(data_dir, train.ids, run.train.balance_by)
-        w = np.bincount(group)[group].astype(np.float64) ** -run.train.balance
-        w /= w.sum()
+        group = label_groups(data_dir, train.ids, run.train.balance_by, "use balance_by: cluster")
+        w = group_balance_weights(group, run.train.balance)
         print(
             f"train-ct: balanced sampling by {run.train.balance_by} (power {run.train.balance}): "
             f"the rarest {run.train.balance_by} is drawn {w.max() / w.min():.1f}x as often per motion"

@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 import signal
 import subprocess
 import sys
@@ -10,7 +11,7 @@ import numpy as np
 import pytest
 import torch
 
-from mlct.config import build
+from mlct.config import build, to_dict
 from mlct.data import load_split, load_stats
 from mlct.features import features_to_joints as f2j_numpy
 from mlct.models.autoencoder import AutoencoderConfig, MotionAutoencoder, quantize
@@ -222,3 +223,52 @@ def test_resume_accepts_a_config_key_added_later_at_its_default(tmp_path):
     changed = to_dict(build(AERunConfig, {"name": "t", "train": {"kl_weight": 0.5}}))
     with pytest.raises(ValueError, match="different config"):
         load_resume_checkpoint(tmp_path / "last.pt", changed, normalise)
+    # the budget and the thread count may change (a run continued on more cores)
+    faster = to_dict(build(AERunConfig, {"name": "t", "train": {"threads": 8, "max_minutes": 90}}))
+    assert load_resume_checkpoint(tmp_path / "last.pt", faster, normalise)["step"] == 7
+
+
+def test_weighted_batcher_draws_by_the_weights_and_resumes_the_same_batches():
+    from mlct.train_ae import Batcher
+
+    w = np.array([0.7, 0.1, 0.1, 0.1])
+    b = Batcher(4, 2, seed=3, weights=w, lengths=[10, 20, 30, 40])
+    draws = np.concatenate([b.next() for _ in range(2000)])
+    share = np.bincount(draws, minlength=4) / len(draws)
+    np.testing.assert_allclose(share, w, atol=0.02)
+    st = b.state()
+    ahead = [b.next().tolist() for _ in range(5)]
+    b2 = Batcher(4, 2, seed=3, weights=w, lengths=[10, 20, 30, 40])
+    b2.load(st)
+    assert [b2.next().tolist() for _ in range(5)] == ahead
+
+
+def test_root_and_position_weights_select_their_feature_dims():
+    from mlct.train_ae import AETrainConfig, reconstruction_loss
+
+    m = MotionAutoencoder(AutoencoderConfig(**TINY)).eval()
+    x, mask = torch.zeros(1, 20, 263), torch.ones(1, 20, dtype=torch.bool)
+    mean, std = torch.zeros(263), torch.ones(263)
+    with torch.no_grad():
+        recon = m(x, mask)[0]
+    per_dim = torch.nn.functional.smooth_l1_loss(recon, x, reduction="none").mean((0, 1))
+    for root, pos in [(1.0, 1.0), (20.0, 1.0), (1.0, 4.0)]:
+        w = torch.ones(263)
+        w[:4], w[4:67] = root, pos
+        cfg = AETrainConfig(root_weight=root, position_weight=pos)
+        _, parts = reconstruction_loss(m, x, mask, mean, std, cfg)
+        assert parts["feature"] == pytest.approx(float((per_dim * w).sum() / w.sum()), rel=1e-5)
+    with pytest.raises(ValueError, match="balance must lie in"):
+        AETrainConfig(balance=2.0)
+
+
+def test_balanced_training_by_action_uses_the_corpus_labels(tiny_corpus, tmp_path, capsys):
+    res = train(_run_config(tiny_corpus, 4, balance=0.5), tmp_path / "bal")
+    assert res["step"] == 4
+    assert "balanced sampling by action (power 0.5)" in capsys.readouterr().out
+    bad = tmp_path / "nolabels"
+    shutil.copytree(tiny_corpus, bad)
+    (bad / "labels.json").unlink()
+    run = build(AERunConfig, to_dict(_run_config(tiny_corpus, 4, balance=0.5)) | {"data": str(bad)})
+    with pytest.raises(FileNotFoundError, match="set train.balance: 0"):
+        train(run, tmp_path / "bal2")

@@ -13,6 +13,10 @@ trained evaluator, two ways:
 Real motions of the test split (and of the train split, which holds the only clips of the
 rarest labels) pass through the same recognisers as the reference. A kNN label recognises a real
 training motion with that motion itself left out.
+
+Autoencoder rows (`ae_runs`) recognise decode(encode(x)) of every real training motion, with x
+itself left out of the neighbours: a label that its stage-1 reconstructions already lose cannot
+be performed by a stage-2 model on those latents, whatever the denoiser learns.
 """
 
 from __future__ import annotations
@@ -30,6 +34,7 @@ from mlct.captions import ACTIONS
 @dataclass(frozen=True)
 class ActionBenchConfig:
     runs: tuple[tuple[str, Path], ...]  # (row name, stage-2 run directory)
+    ae_runs: tuple[tuple[str, Path], ...] = ()  # (row name, stage-1 run directory)
     data: Path = Path("data/bandai-hml")
     evaluator: Path = Path("runs/evaluator")
     out: Path = Path("bench/actions")  # writes .json and .md
@@ -85,15 +90,16 @@ def _labels(data: Path) -> dict[str, str]:
 def run_action_bench(config: ActionBenchConfig) -> list[Path]:
     from tqdm import tqdm
 
-    from mlct.data import load_split
+    from mlct.data import load_split, load_stats
     from mlct.eval.evaluator import load_evaluator
     from mlct.generate import Generator, seconds_to_frames
 
     evaluator = load_evaluator(config.evaluator)
     label_of = _labels(config.data)
     real: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    records = {}
     for split in ("train", "test"):
-        recs = [r for r in load_split(config.data, split) if r.name in label_of]
+        records[split] = recs = [r for r in load_split(config.data, split) if r.name in label_of]
         emb = evaluator.embed_motions(
             [r.features for r in tqdm(recs, desc=f"embed real {split}", unit="motion")]
         )
@@ -123,6 +129,16 @@ def run_action_bench(config: ActionBenchConfig) -> list[Path]:
         "real train (leave one out)": score(bank, bank_labels, exclude_self=True),
         "real test": score(*real["test"]),
     }
+    if config.ae_runs:
+        from mlct.train_ae import load_autoencoder, reconstruct
+
+        mean, std = load_stats(config.data)
+        for name, ae_dir in config.ae_runs:
+            model, _ = load_autoencoder(ae_dir)
+            recon = reconstruct(model, records["train"], mean, std)
+            rows[f"{name} recon (train, leave one out)"] = score(
+                evaluator.embed_motions(recon), bank_labels, exclude_self=True
+            )
     frames = seconds_to_frames(config.seconds)
     prompts = [action_prompt(a) for a in actions]
     for name, run in config.runs:
@@ -144,6 +160,7 @@ def run_action_bench(config: ActionBenchConfig) -> list[Path]:
             "k": config.k,
             "evaluator": str(config.evaluator),
             "runs": {n: str(p) for n, p in config.runs},
+            "ae_runs": {n: str(p) for n, p in config.ae_runs},
         },
         "train_motions": counts,
         "prompts": dict(zip(actions, prompts, strict=True)),
@@ -168,7 +185,9 @@ def render_markdown(result: dict) -> str:
         f"({cfg['evaluator']}). **kNN**: share whose {cfg['k']} nearest real training motions "
         "(evaluator motion space) vote for the asked label. **txt3**: share for which the asked "
         "prompt is among the 3 nearest of all labels' prompts (chance 3/N). Real motions pass "
-        "through the same recognisers (train: leave-one-out). '-' = no motion of that label in the split.",
+        "through the same recognisers (train: leave-one-out). '-' = no motion of that label in the split. "
+        "**recon** rows: the autoencoder's reconstructions of the real training motions (the motion "
+        "itself left out of the neighbours): what stage 1 keeps of each label.",
         "",
         "| action | train motions | " + " | ".join(f"{n} kNN | {n} txt3" for n in names) + " |",
         "|---|---|" + "---|---|" * len(names),

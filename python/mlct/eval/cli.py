@@ -79,6 +79,7 @@ def _bench_actions(args: argparse.Namespace) -> int:
     torch.set_num_threads(args.threads)
     config = ActionBenchConfig(
         runs=tuple(_run_mapping(item) for item in args.run),
+        ae_runs=tuple(_run_mapping(item) for item in args.ae_run),
         data=args.data,
         evaluator=args.evaluator,
         out=args.out,
@@ -133,6 +134,10 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--run", nargs="+", required=True, metavar="NAME=DIR", help="stage-2 runs, e.g. ct_cpu=runs/ct_cpu"
+    )
+    p.add_argument(
+        "--ae-run", nargs="*", default=[], metavar="NAME=DIR",
+        help="stage-1 runs whose reconstructions of the training motions get a row each",
     )
     p.add_argument("--data", type=Path, default=DEFAULT_DATA)
     p.add_argument("--evaluator", type=Path, default=DEFAULT_EVALUATOR)
