@@ -17,7 +17,23 @@ import torch
 
 from mlct.data import load_split, load_stats
 
-DEFAULT_RUNS = ["ae_cpu_v2", "ae_cpu", "ae_cpu_l256_short", "ae_cpu_l64", "ae_cpu_l1024", "ae_cpu_kl"]
+RARE_BELOW = 100  # an action with fewer training motions than this is "rare" (Bandai: dataset-1's)
+DEFAULT_RUNS = [
+    "ae_cpu_v3", "ae_cpu_v2", "ae_cpu", "ae_cpu_l256_short", "ae_cpu_l64", "ae_cpu_l1024", "ae_cpu_kl"
+]
+
+
+def rare_action_motions(corpus: str | Path, records: list) -> list:
+    """The records whose action label has fewer than RARE_BELOW training motions; [] for corpora
+    without labels.json (HumanML3D, KIT)."""
+    path = Path(corpus) / "labels.json"
+    if not path.exists():
+        return []
+    action = {r["id"]: r.get("action") for r in json.loads(path.read_text())}
+    counts: dict[str, int] = {}
+    for r in load_split(corpus, "train"):
+        counts[action.get(r.name)] = counts.get(action.get(r.name), 0) + 1
+    return [r for r in records if counts.get(action.get(r.name), 0) < RARE_BELOW]
 
 
 def bench_autoencoders(runs: list[Path], data: str | None, out_dir: Path) -> list[dict]:
@@ -32,7 +48,10 @@ def bench_autoencoders(runs: list[Path], data: str | None, out_dir: Path) -> lis
         model, run = load_autoencoder(run_dir)
         corpus = data or run.data
         mean, std = load_stats(corpus)
-        ev = evaluate(model, load_split(corpus, "test"), mean, std)
+        test = load_split(corpus, "test")
+        ev = evaluate(model, test, mean, std)
+        rare = rare_action_motions(corpus, test)
+        ev_rare = evaluate(model, rare, mean, std) if rare else None
         summary = (
             json.loads((run_dir / "summary.json").read_text()) if (run_dir / "summary.json").exists() else {}
         )
@@ -50,8 +69,13 @@ def bench_autoencoders(runs: list[Path], data: str | None, out_dir: Path) -> lis
                 "test_mpjpe_mm": ev["mpjpe_mm"],
                 "test_mpjpe_global_mm": ev["mpjpe_global_mm"],
                 "test_feature_l1": ev["feature_l1"],
+                "test_rare_actions": len(rare),
+                "test_rare_mpjpe_mm": ev_rare["mpjpe_mm"] if ev_rare else None,
                 "test_heading_change_err_deg": ev["heading_change_err_deg"],
                 "root_weight": run.train.root_weight,
+                "position_weight": run.train.position_weight,
+                "balance": run.train.balance,
+                "threads": run.train.threads,
                 "saturated_share": None if np.isnan(ev["saturated_share"]) else ev["saturated_share"],
             }
         )
@@ -62,23 +86,31 @@ def bench_autoencoders(runs: list[Path], data: str | None, out_dir: Path) -> lis
         "",
         "Produced by `mlct bench-ae`. MPJPE is the mean per-joint position error of the reconstruction, "
         "root-aligned (pelvis subtracted per frame) and global (after integrating the root). Training time "
-        "is wall clock on this 2-core machine, one thread, while other work shared it. Turn error: mean "
-        "absolute error of each motion's total yaw change (the trajectory's turn), in degrees.",
+        "is wall clock on this 2-core machine on the row's CPU threads, while other work shared it. Turn "
+        "error: mean absolute error of each motion's total yaw change (the trajectory's turn), in degrees. "
+        "Loss weights: root (the 4 trajectory features) and positions (the root-relative joint positions) "
+        "in the feature loss; balance: the power of action-balanced sampling (0 = uniform). Feature L1 "
+        "covers all 263 dims, so a position-weighted run trades it (the unused 6D rotations) for MPJPE. "
+        f"Rare actions: MPJPE over the test motions whose action has < {RARE_BELOW} training motions "
+        "(Bandai's dataset-1 gestures; '-' without labels.json).",
         "",
-        "| run | latent | l | lr | root weight | steps | train time | MPJPE (mm) | global MPJPE (mm) | "
-        "turn error (deg) | feature L1 | saturated at ±1 |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| run | latent | l | lr | root / position weight | balance | steps | threads | train time | "
+        "MPJPE (mm) | rare actions MPJPE (mm) | global MPJPE (mm) | turn error (deg) | feature L1 | "
+        "saturated at ±1 |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         if r.get("status"):
-            lines.append(f"| {r['run']} | {r['status']} | | | | | | | | | | |")
+            lines.append(f"| {r['run']} | {r['status']} |" + " |" * 13)
             continue
         lv = r["levels"] if r["levels"] else "KL-VAE"
         sat = f"{100 * r['saturated_share']:.2f}%" if r["saturated_share"] is not None else "-"
+        rare = f"{r['test_rare_mpjpe_mm']:.1f}" if r["test_rare_mpjpe_mm"] is not None else "-"
         lines.append(
-            f"| {r['run']} | {r['latent']} | {lv} | {r['lr']:g} | {r['root_weight']:g} | {r['steps']} | "
+            f"| {r['run']} | {r['latent']} | {lv} | {r['lr']:g} | {r['root_weight']:g} / "
+            f"{r['position_weight']:g} | {r['balance']:g} | {r['steps']} | {r['threads']} | "
             f"{r['train_seconds'] / 60:.1f} min | "
-            f"{r['test_mpjpe_mm']:.1f} | {r['test_mpjpe_global_mm']:.1f} | "
+            f"{r['test_mpjpe_mm']:.1f} | {rare} | {r['test_mpjpe_global_mm']:.1f} | "
             f"{r['test_heading_change_err_deg']:.1f} | {r['test_feature_l1']:.3f} | {sat} |"
         )
     (out_dir / "ae.md").write_text("\n".join(lines) + "\n")

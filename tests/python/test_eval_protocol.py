@@ -15,6 +15,7 @@ from mlct.eval.bench import BenchConfig, run_bench
 from mlct.eval.evaluator import Evaluator, motion_view
 from mlct.eval.model import EvaluatorConfig, RetrievalModel
 from mlct.eval.protocol import ProtocolConfig, ProtocolSizes, evaluate
+from mlct.eval.rows import MAIN_RUN
 
 torch.set_num_threads(1)
 SMALL = EvaluatorConfig(movement_dim=16, hidden_dim=16)
@@ -95,7 +96,7 @@ def test_generated_row_asks_for_test_lengths_and_measures_multimodality(setup):
 def test_bench_lists_untrained_rows_and_measures_a_stand_in_generator(setup, tmp_path, monkeypatch):
     root, evaluator, _ = setup
     evaluator.save(tmp_path / "evaluator")
-    (tmp_path / "runs" / "ct_cpu_v2").mkdir(parents=True)
+    (tmp_path / "runs" / MAIN_RUN).mkdir(parents=True)
     fake = types.ModuleType("mlct.generate")
     (tmp_path / "runs" / "ct_cpu_vanilla").mkdir()  # a run that has not written its checkpoint yet
 

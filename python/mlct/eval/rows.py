@@ -11,7 +11,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-MAIN_RUN = "ct_cpu_v2"  # configs/ct_cpu_v2.yaml; the ONNX export in public/models is made from it
+MAIN_RUN = "ct_cpu_v3"  # configs/ct_cpu_v3.yaml; the ONNX export in public/models is made from it
+# Session 2's shipped model: the same stage-2 recipe on the session-2 autoencoder (ae_cpu_v2)
+SESSION2_RUN = "ct_cpu_v2"
 # Session 1's model (configs/ct_cpu.yaml on the session-1 autoencoder) and the same with
 # action-balanced sampling and K = 512 (configs/ct_cpu_bal.yaml): the ablation and baseline rows
 # below were all trained on that session-1 autoencoder, so they compare with these two.
@@ -51,6 +53,14 @@ def default_rows() -> list[BenchRow]:
         BenchRow(f"mlct-nfe{k}", f"MLCT, NFE {k}", "mlct", MAIN_RUN, k, w, exported=True) for k in NFE_VALUES
     ]
     rows += [
+        BenchRow(
+            "mlct-v2-nfe2",
+            f"Session-2 model (50.7 mm autoencoder, uniform stage-1 sampling), NFE {n}",
+            "history",
+            SESSION2_RUN,
+            n,
+            w,
+        ),
         BenchRow(
             "mlct-s1-nfe2",
             f"Session-1 model (64 mm autoencoder, uniform sampling, K = 128), NFE {n}",
