@@ -72,6 +72,7 @@ def bench_autoencoders(runs: list[Path], data: str | None, out_dir: Path) -> lis
                 "test_rare_actions": len(rare),
                 "test_rare_mpjpe_mm": ev_rare["mpjpe_mm"] if ev_rare else None,
                 "test_heading_change_err_deg": ev["heading_change_err_deg"],
+                "test_movement_kept": ev["movement_kept"],
                 "root_weight": run.train.root_weight,
                 "position_weight": run.train.position_weight,
                 "balance": run.train.balance,
@@ -92,16 +93,18 @@ def bench_autoencoders(runs: list[Path], data: str | None, out_dir: Path) -> lis
         "in the feature loss; balance: the power of action-balanced sampling (0 = uniform). Feature L1 "
         "covers all 263 dims, so a position-weighted run trades it (the unused 6D rotations) for MPJPE. "
         f"Rare actions: MPJPE over the test motions whose action has < {RARE_BELOW} training motions "
-        "(Bandai's dataset-1 gestures; '-' without labels.json).",
+        "(Bandai's dataset-1 gestures; '-' without labels.json). Movement kept: temporal std of the "
+        "root-relative joint positions, reconstruction over original (0 = every motion returned as a "
+        "frozen pose, 1 = all its movement).",
         "",
         "| run | latent | l | lr | root / position weight | balance | steps | threads | train time | "
-        "MPJPE (mm) | rare actions MPJPE (mm) | global MPJPE (mm) | turn error (deg) | feature L1 | "
-        "saturated at ±1 |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "MPJPE (mm) | rare actions MPJPE (mm) | global MPJPE (mm) | turn error (deg) | movement kept | "
+        "feature L1 | saturated at ±1 |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         if r.get("status"):
-            lines.append(f"| {r['run']} | {r['status']} |" + " |" * 13)
+            lines.append(f"| {r['run']} | {r['status']} |" + " |" * 14)
             continue
         lv = r["levels"] if r["levels"] else "KL-VAE"
         sat = f"{100 * r['saturated_share']:.2f}%" if r["saturated_share"] is not None else "-"
@@ -111,7 +114,8 @@ def bench_autoencoders(runs: list[Path], data: str | None, out_dir: Path) -> lis
             f"{r['position_weight']:g} | {r['balance']:g} | {r['steps']} | {r['threads']} | "
             f"{r['train_seconds'] / 60:.1f} min | "
             f"{r['test_mpjpe_mm']:.1f} | {rare} | {r['test_mpjpe_global_mm']:.1f} | "
-            f"{r['test_heading_change_err_deg']:.1f} | {r['test_feature_l1']:.3f} | {sat} |"
+            f"{r['test_heading_change_err_deg']:.1f} | {r['test_movement_kept']:.2f} | "
+            f"{r['test_feature_l1']:.3f} | {sat} |"
         )
     (out_dir / "ae.md").write_text("\n".join(lines) + "\n")
     return rows

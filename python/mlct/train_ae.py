@@ -54,6 +54,9 @@ class AETrainConfig:
     # weight of the root-relative joint positions (the 3(J-1) "ric" features): the pose that MPJPE
     # measures is a quarter of the 263 dims; the 6D rotations, half of them, never reach MPJPE
     position_weight: float = 1.0
+    # smooth-L1's beta on normalised features (1 = the paper's smooth-L1; small = close to L1,
+    # which pushes the many small errors, e.g. a walk's limb swing, as hard as the few large ones)
+    feature_beta: float = 1.0
     # sample motions by their label group's size ** -balance (0 = uniform). Bandai's rare
     # gestures (2-26 clips against ~700 hand raises) are otherwise barely reconstructed.
     balance: float = 0.0
@@ -69,6 +72,8 @@ class AETrainConfig:
     def __post_init__(self) -> None:
         if not 0.0 <= self.balance <= 1.0:
             raise ValueError(f"train.balance must lie in [0, 1], got {self.balance}")
+        if self.feature_beta <= 0:
+            raise ValueError(f"train.feature_beta must be positive, got {self.feature_beta}")
         if self.root_weight <= 0 or self.position_weight <= 0:
             raise ValueError("train.root_weight and train.position_weight must be positive")
 
@@ -166,7 +171,8 @@ def reconstruction_loss(
     w = torch.ones(x.shape[-1])
     w[:4] = cfg.root_weight
     w[4 : 4 + 3 * (nj - 1)] = cfg.position_weight
-    feat = (F.smooth_l1_loss(recon, x, reduction="none") * m * w).sum() / (m.sum() * w.sum())
+    feat = F.smooth_l1_loss(recon, x, reduction="none", beta=cfg.feature_beta)
+    feat = (feat * m * w).sum() / (m.sum() * w.sum())
     j_pred = features_to_joints(recon * std + mean, nj)
     j_true = features_to_joints(x * std + mean, nj)
     joint = (F.smooth_l1_loss(j_pred, j_true, reduction="none") * m[..., None]).sum() / (m.sum() * nj * 3)
@@ -182,11 +188,14 @@ def reconstruction_loss(
 def evaluate(
     model: MotionAutoencoder, records: list[MotionRecord], mean: np.ndarray, std: np.ndarray, batch: int = 64
 ) -> dict[str, float]:
-    """MPJPE (mm; root-aligned and global), feature L1 (normalised) and latent saturation."""
+    """MPJPE (mm; root-aligned and global), feature L1 (normalised), latent saturation, the
+    trajectory's turn error, and the share of the pose's movement kept: sum over motions of the
+    temporal std of the root-relative joint positions, reconstruction over original (an
+    autoencoder that returns a walk as one frozen pose sliding along keeps ~0, an exact one 1)."""
     model.eval()
     nj = 22 if mean.shape[0] == 263 else 21
     mt, st = torch.from_numpy(mean), torch.from_numpy(std)
-    err_rel = err_glob = l1 = heading = 0.0
+    err_rel = err_glob = l1 = heading = moved_recon = moved_true = 0.0
     frames = 0
     sat = total = 0
     for s in range(0, len(records), batch):
@@ -205,6 +214,9 @@ def evaluate(
         turn_recon = 2 * ((recon[..., 0] * st[0] + mt[0]) * m).sum(1)
         turn_true = 2 * ((x[..., 0] * st[0] + mt[0]) * m).sum(1)
         heading += float((turn_recon - turn_true).abs().sum())
+        ric = slice(4, 4 + 3 * (nj - 1))
+        moved_recon += float(_temporal_std(recon[..., ric] * st[ric] + mt[ric], m).sum())
+        moved_true += float(_temporal_std(x[..., ric] * st[ric] + mt[ric], m).sum())
         frames += int(m.sum())
         if model.cfg.kind == "quantized":
             sat += int((z.abs() >= 1.0).sum())
@@ -216,7 +228,16 @@ def evaluate(
         "feature_l1": l1 / frames,
         "heading_change_err_deg": math.degrees(heading / len(records)),
         "saturated_share": sat / total if total else float("nan"),
+        "movement_kept": moved_recon / moved_true if moved_true else float("nan"),
     }
+
+
+def _temporal_std(v: torch.Tensor, m: torch.Tensor) -> torch.Tensor:
+    """(B, T, D) values, (B, T) float mask -> (B,) mean over D of each motion's std over its frames."""
+    n = m.sum(1).clamp(min=1)[:, None]
+    mu = (v * m[..., None]).sum(1) / n
+    var = (((v - mu[:, None]) ** 2) * m[..., None]).sum(1) / n
+    return var.sqrt().mean(-1)
 
 
 @torch.no_grad()

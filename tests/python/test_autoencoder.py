@@ -53,9 +53,11 @@ def test_quantizer_lies_on_the_grid_with_identity_gradient(levels):
     np.testing.assert_allclose(x2.grad, 1 - torch.tanh(x2.detach()) ** 2, rtol=1e-4, atol=1e-7)
 
 
-@pytest.mark.parametrize("kind", ["quantized", "kl"])
-def test_shapes_for_several_lengths(kind):
-    m = MotionAutoencoder(AutoencoderConfig(**TINY | {"kind": kind})).eval()
+@pytest.mark.parametrize(
+    "kind, queries", [("quantized", "learned"), ("kl", "learned"), ("quantized", "sinusoid")]
+)
+def test_shapes_for_several_lengths(kind, queries):
+    m = MotionAutoencoder(AutoencoderConfig(**TINY | {"kind": kind, "decoder_queries": queries})).eval()
     for t in (20, 57, 196):
         x = torch.randn(3, t, 263)
         mask = torch.zeros(3, t, dtype=torch.bool)
@@ -67,6 +69,19 @@ def test_shapes_for_several_lengths(kind):
         assert m.decode(z, mask.sum(1)).shape[1] == 196
         if kind == "quantized":
             assert z.abs().max() <= 1
+
+
+def test_sinusoid_decoder_queries_start_from_the_encoders_positions():
+    from mlct.models.autoencoder import sinusoid
+
+    cfg = AutoencoderConfig(**TINY | {"decoder_queries": "sinusoid"})
+    dec = MotionAutoencoder(cfg).decoder
+    torch.testing.assert_close(dec.query_pos, sinusoid(196 // 4, 32))
+    assert "query_pos" not in dec.state_dict()  # rebuilt from the config, never stored
+    learned = MotionAutoencoder(AutoencoderConfig(**TINY)).decoder
+    assert set(learned.state_dict()) == set(dec.state_dict())  # same parameters either way
+    with pytest.raises(ValueError, match="decoder_queries must be"):
+        AutoencoderConfig(**TINY | {"decoder_queries": "fourier"})
 
 
 def test_padding_does_not_change_the_latent():
@@ -272,3 +287,11 @@ def test_balanced_training_by_action_uses_the_corpus_labels(tiny_corpus, tmp_pat
     run = build(AERunConfig, to_dict(_run_config(tiny_corpus, 4, balance=0.5)) | {"data": str(bad)})
     with pytest.raises(FileNotFoundError, match="set train.balance: 0"):
         train(run, tmp_path / "bal2")
+
+
+def test_temporal_std_counts_only_the_valid_frames():
+    from mlct.train_ae import _temporal_std
+
+    v = torch.tensor([[[0.0], [2.0], [100.0]], [[5.0], [5.0], [5.0]]])
+    m = torch.tensor([[1.0, 1.0, 0.0], [1.0, 1.0, 1.0]])
+    torch.testing.assert_close(_temporal_std(v, m), torch.tensor([1.0, 0.0]))

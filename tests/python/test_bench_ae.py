@@ -27,6 +27,7 @@ def test_bench_ae_writes_a_row_per_run_and_marks_untrained_ones(tiny_corpus, tmp
     assert nothing == {"run": "nothing", "status": "not trained"}
     assert (tiny["position_weight"], tiny["balance"], tiny["steps"]) == (4.0, 0.5, 3)
     assert tiny["test_rare_actions"] > 0 and tiny["test_rare_mpjpe_mm"] > 0
+    assert 0 <= tiny["test_movement_kept"] < 10
     assert json.loads((tmp_path / "b" / "ae.json").read_text())["rows"][0]["run"] == "tiny"
     md = (tmp_path / "b" / "ae.md").read_text().splitlines()
     header = next(line for line in md if line.startswith("| run"))

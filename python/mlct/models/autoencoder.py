@@ -29,19 +29,26 @@ class AutoencoderConfig:
     heads: int = 8
     ff: int = 1024
     dropout: float = 0.1
-    downsample: int = 1  # temporal stride of the conv stem (1, 2 or 4)
+    downsample: int = 1  # temporal stride of the conv stem (1, 2, 4, 8 or 16)
     kind: str = "quantized"  # "quantized" | "kl"
     levels: int = 256  # l: 2l+1 states per latent value
+    # the decoder's per-frame queries: "learned" (MLD's, random init) or "sinusoid" (the encoder's
+    # sinusoidal positions plus a learned offset), which hands the decoder a basis of phases from
+    # the first step, so periodic motion (gait, waving) is not averaged into a mean pose
+    decoder_queries: str = "learned"
 
     def __post_init__(self) -> None:
         if self.kind not in ("quantized", "kl"):
             raise ValueError(f"autoencoder kind must be 'quantized' or 'kl', got {self.kind!r}")
-        if self.downsample not in (1, 2, 4):
-            raise ValueError(f"downsample must be 1, 2 or 4, got {self.downsample}")
-        if self.max_frames % self.downsample:
-            raise ValueError(
-                f"max_frames {self.max_frames} must be divisible by downsample {self.downsample}"
-            )
+        if self.decoder_queries not in ("learned", "sinusoid"):
+            raise ValueError(f"decoder_queries must be 'learned' or 'sinusoid', got {self.decoder_queries!r}")
+        if self.downsample not in (1, 2, 4, 8, 16):
+            raise ValueError(f"downsample must be 1, 2, 4, 8 or 16, got {self.downsample}")
+
+    @property
+    def tokens(self) -> int:
+        """Frame tokens after the conv stem for max_frames (inputs are padded to a multiple)."""
+        return -(-self.max_frames // self.downsample)
 
 
 def quantize(x: torch.Tensor, levels: int) -> torch.Tensor:
@@ -78,7 +85,7 @@ class MotionEncoder(nn.Module):
             convs += [nn.Conv1d(cfg.width, cfg.width, 4, stride=2, padding=1), nn.GELU()]
         self.down = nn.Sequential(*convs)
         self.queries = nn.Parameter(torch.randn(cfg.latent_tokens, cfg.width) * 0.02)
-        self.register_buffer("pos", sinusoid(cfg.max_frames // cfg.downsample, cfg.width), persistent=False)
+        self.register_buffer("pos", sinusoid(cfg.tokens, cfg.width), persistent=False)
         self.body = _transformer(cfg)
         self.norm = nn.LayerNorm(cfg.width)
         out = cfg.latent_dim * (2 if cfg.kind == "kl" else 1)
@@ -102,10 +109,12 @@ class MotionDecoder(nn.Module):
     def __init__(self, cfg: AutoencoderConfig):
         super().__init__()
         self.cfg = cfg
-        self.n_queries = cfg.max_frames // cfg.downsample
+        self.n_queries = cfg.tokens
         self.latent_in = nn.Linear(cfg.latent_dim, cfg.width)
         self.latent_pos = nn.Parameter(torch.randn(cfg.latent_tokens, cfg.width) * 0.02)
         self.queries = nn.Parameter(torch.randn(self.n_queries, cfg.width) * 0.02)
+        phase = sinusoid(self.n_queries, cfg.width) if cfg.decoder_queries == "sinusoid" else torch.zeros(1)
+        self.register_buffer("query_pos", phase, persistent=False)
         self.body = _transformer(cfg)
         self.norm = nn.LayerNorm(cfg.width)
         ups = []
@@ -121,9 +130,11 @@ class MotionDecoder(nn.Module):
         to max_frames; outputs past each length are not meaningful)."""
         b = z.shape[0]
         ds = self.cfg.downsample
-        q = min(-(-(frames or self.cfg.max_frames) // ds), self.n_queries)
+        frames = frames or self.cfg.max_frames
+        q = min(-(-frames // ds), self.n_queries)
         lat = self.latent_in(z) + self.latent_pos
-        seq = torch.cat([lat, self.queries[:q].expand(b, -1, -1)], dim=1)
+        queries = self.queries[:q] + (self.query_pos[:q] if self.cfg.decoder_queries == "sinusoid" else 0)
+        seq = torch.cat([lat, queries.expand(b, -1, -1)], dim=1)
         valid = torch.arange(q, device=z.device)[None] * ds < lengths[:, None]
         pad = torch.cat(
             [torch.zeros(b, self.cfg.latent_tokens, dtype=torch.bool, device=z.device), ~valid], 1
@@ -131,7 +142,7 @@ class MotionDecoder(nn.Module):
         h = self.norm(self.body(seq, src_key_padding_mask=pad)[:, self.cfg.latent_tokens :])
         if ds > 1:
             h = self.up(h.transpose(1, 2)).transpose(1, 2)
-        return self.head(h)
+        return self.head(h[:, :frames])
 
 
 class MotionAutoencoder(nn.Module):
