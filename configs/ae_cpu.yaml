@@ -1,4 +1,5 @@
-# Stage 1 sized for a 2-core CPU: 55 minutes on two threads (bench/ae.md says what it reaches).
+# Stage 1 sized for a 2-core CPU: 55 minutes on two threads (bench/ae.md says what it reaches;
+# runs/ae_cpu_v3 ran 1,800 steps under max_steps 18000, then resumed with this one).
 # lr 2e-4: at 1,000 steps it gave 69.9 mm val MPJPE against 80.3 mm at 4e-4 (session 2 probe).
 # Temporal stride 4 in the conv stem keeps the transformer at <= 49 tokens per motion.
 # Session 3 (probes at equal steps, val MPJPE at step 1,000: ae_cpu_v2 73.4 mm, +balance 79.3,
@@ -28,7 +29,7 @@ train:
   batch_size: 32
   lr: 0.0002
   warmup_steps: 200
-  max_steps: 18000
+  max_steps: 24000
   max_minutes: 55
   lambda_joints: 0.001
   root_weight: 20.0

@@ -35,3 +35,18 @@ def test_bench_ae_writes_a_row_per_run_and_marks_untrained_ones(tiny_corpus, tmp
     untrained = next(line for line in md if "not trained" in line)
     assert header.count("|") == row.count("|") == untrained.count("|")
     assert "| 1 / 4 | 0.5 | 3 |" in row
+
+
+def test_probe_table_compares_val_logs_at_equal_steps(tiny_corpus, tmp_path):
+    from mlct.bench_ae import probe_table, val_at_steps
+    from mlct.train_ae import train
+
+    run = tmp_path / "runs" / "p"
+    train(_run_config(tiny_corpus, 6, eval_every=2), run)
+    logged = val_at_steps(run / "log.csv", (2, 4, 8))
+    assert logged[2] is not None and logged[4] is not None and logged[8] is None  # 8 never reached
+    rows = probe_table([run, tmp_path / "runs" / "absent"], (2, 8), tmp_path / "b")
+    assert rows[0]["val_mpjpe_mm"] == {"2": logged[2], "8": None}
+    assert "root/pos 1/1, balance 0" in rows[0]["setting"] and rows[1]["status"] == "not trained"
+    md = (tmp_path / "b" / "ae_probes.md").read_text()
+    assert f"| {logged[2]:.1f} | - |" in md and "| absent | not trained |" in md
