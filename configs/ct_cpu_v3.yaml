@@ -4,6 +4,6 @@ base: ct_cpu_v2.yaml
 name: ct_cpu_v3
 ae_run: runs/ae_cpu_v3
 train:
-  max_steps: 11000
-  max_minutes: 40
+  max_steps: 14000  # constant lr after warm-up: the 38-minute budget decides where it stops
+  max_minutes: 38
   threads: 2

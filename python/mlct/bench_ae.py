@@ -154,7 +154,7 @@ def probe_table(runs: list[Path], steps: tuple[int, ...], out_dir: Path) -> list
                     f"{m.latent_tokens}x{m.latent_dim}, stride {m.downsample}, "
                     f"{m.decoder_queries} queries, "
                     f"root/pos {t.root_weight:g}/{t.position_weight:g}, balance {t.balance:g}, "
-                    f"beta {t.feature_beta:g}, lr {t.lr:g}"
+                    f"beta {t.feature_beta:g}, lr {t.lr:g}, cosine over {t.max_steps} steps"
                 ),
                 "val_mpjpe_mm": {str(k): v for k, v in val_at_steps(log_path, steps).items()},
             }
@@ -166,8 +166,8 @@ def probe_table(runs: list[Path], steps: tuple[int, ...], out_dir: Path) -> list
         "# Stage 1 probes: val MPJPE at equal steps",
         "",
         "Produced by `mlct bench-ae --probes ...`: the val MPJPE (mm, root-aligned) each run logged at "
-        "the same step. Probes are short runs of one change each, stopped early; at equal steps they "
-        "share the schedule, so the columns compare them.",
+        "the same step. Probes are short runs of one change each, stopped early; runs with the same "
+        "cosine length share the learning rate step by step, so their columns compare directly.",
         "",
         "| run | setting | " + " | ".join(f"step {k}" for k in steps) + " |",
         "|---|---|" + "---|" * len(steps),
