@@ -642,7 +642,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("export", help="ONNX + int8 models, manifest and test vectors for the browser")
-    p.add_argument("--run", default="runs/ct_cpu_v2", help="stage-2 run folder (the shipped one)")
+    p.add_argument("--run", default="runs/ct_cpu_v3", help="stage-2 run folder (the shipped one)")
     p.add_argument("--out", default="public/models")
     p.add_argument("--bench", default="bench")
     p.add_argument("--vectors", default="tests/vectors")

@@ -51,7 +51,7 @@ def _cmd(args: argparse.Namespace) -> int:
 
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("gallery", help="a picture of generated key poses for every action label")
-    p.add_argument("--run", default="runs/ct_cpu_v2")
+    p.add_argument("--run", default="runs/ct_cpu_v3")
     p.add_argument("--out", default="docs/samples.png")
     p.add_argument("--nfe", type=int, default=2)
     p.add_argument("--omega", type=float, default=4.0)
