@@ -10,12 +10,13 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from mlct.data import load_split, load_stats
+from mlct.data import load_split, load_stats, read_labels
 
 RARE_BELOW = 100  # an action with fewer training motions than this is "rare" (Bandai: dataset-1's)
 DEFAULT_RUNS = [
@@ -26,13 +27,10 @@ DEFAULT_RUNS = [
 def rare_action_motions(corpus: str | Path, records: list) -> list:
     """The records whose action label has fewer than RARE_BELOW training motions; [] for corpora
     without labels.json (HumanML3D, KIT)."""
-    path = Path(corpus) / "labels.json"
-    if not path.exists():
+    action = read_labels(corpus, "action")
+    if action is None:
         return []
-    action = {r["id"]: r.get("action") for r in json.loads(path.read_text())}
-    counts: dict[str, int] = {}
-    for r in load_split(corpus, "train"):
-        counts[action.get(r.name)] = counts.get(action.get(r.name), 0) + 1
+    counts = Counter(action.get(r.name) for r in load_split(corpus, "train"))
     return [r for r in records if counts.get(action.get(r.name), 0) < RARE_BELOW]
 
 
@@ -41,16 +39,18 @@ def bench_autoencoders(runs: list[Path], data: str | None, out_dir: Path) -> lis
 
     torch.set_num_threads(1)
     rows = []
+    splits: dict[str, tuple] = {}
     for run_dir in runs:
         if not (run_dir / "best.pt").exists():
             rows.append({"run": run_dir.name, "status": "not trained"})
             continue
         model, run = load_autoencoder(run_dir)
         corpus = data or run.data
-        mean, std = load_stats(corpus)
-        test = load_split(corpus, "test")
+        if corpus not in splits:  # the ablations share a corpus: load its test split once
+            test = load_split(corpus, "test")
+            splits[corpus] = (load_stats(corpus), test, rare_action_motions(corpus, test))
+        (mean, std), test, rare = splits[corpus]
         ev = evaluate(model, test, mean, std)
-        rare = rare_action_motions(corpus, test)
         ev_rare = evaluate(model, rare, mean, std) if rare else None
         summary = (
             json.loads((run_dir / "summary.json").read_text()) if (run_dir / "summary.json").exists() else {}

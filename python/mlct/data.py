@@ -132,15 +132,24 @@ def pad_batch(items: list[tuple[np.ndarray, str, int]], max_frames: int = MAX_FR
             torch.tensor([min(n, max_frames) for *_, n in items]))
 
 
+def read_labels(data_dir: str | Path, field: str) -> dict[str, str | None] | None:
+    """motion id -> its `field` (e.g. "action") from `mlct prepare-data`'s labels.json; None for a
+    corpus without one (HumanML3D, KIT)."""
+    path = Path(data_dir) / "labels.json"
+    if not path.exists():
+        return None
+    return {r["id"]: r.get(field) for r in json.loads(path.read_text())}
+
+
 def label_groups(data_dir: str | Path, ids: list[str], field: str, hint: str = "") -> np.ndarray:
     """Group index per motion from `mlct prepare-data`'s labels.json (e.g. field = "action")."""
     path = Path(data_dir) / "labels.json"
-    if not path.exists():
+    labels = read_labels(data_dir, field)
+    if labels is None:
         raise FileNotFoundError(
             f"train.balance_by={field!r} needs {path} (written by `mlct prepare-data`); "
             f"HumanML3D and KIT have no labels{': ' + hint if hint else ''}"
         )
-    labels = {r["id"]: r.get(field) for r in json.loads(path.read_text())}
     missing = [i for i in ids if labels.get(i) is None]
     if missing:
         raise ValueError(f"{len(missing)} motions have no {field!r} in {path}, e.g. {missing[0]}")

@@ -79,12 +79,14 @@ def text_topk_hits(
 
 
 def _labels(data: Path) -> dict[str, str]:
-    path = data / "labels.json"
-    if not path.exists():
+    from mlct.data import read_labels
+
+    labels = read_labels(data, "action")
+    if labels is None:
         raise FileNotFoundError(
-            f"{path} is missing: bench-actions needs the action labels of `mlct prepare-data`"
+            f"{data / 'labels.json'} is missing: bench-actions needs the action labels of `mlct prepare-data`"
         )
-    return {r["id"]: r["action"] for r in json.loads(path.read_text())}
+    return {k: v for k, v in labels.items() if v is not None}
 
 
 def run_action_bench(config: ActionBenchConfig) -> list[Path]:

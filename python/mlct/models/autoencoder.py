@@ -113,7 +113,9 @@ class MotionDecoder(nn.Module):
         self.latent_in = nn.Linear(cfg.latent_dim, cfg.width)
         self.latent_pos = nn.Parameter(torch.randn(cfg.latent_tokens, cfg.width) * 0.02)
         self.queries = nn.Parameter(torch.randn(self.n_queries, cfg.width) * 0.02)
-        phase = sinusoid(self.n_queries, cfg.width) if cfg.decoder_queries == "sinusoid" else torch.zeros(1)
+        phase = sinusoid(self.n_queries, cfg.width)
+        if cfg.decoder_queries == "learned":
+            phase = torch.zeros_like(phase)
         self.register_buffer("query_pos", phase, persistent=False)
         self.body = _transformer(cfg)
         self.norm = nn.LayerNorm(cfg.width)
@@ -133,7 +135,7 @@ class MotionDecoder(nn.Module):
         frames = frames or self.cfg.max_frames
         q = min(-(-frames // ds), self.n_queries)
         lat = self.latent_in(z) + self.latent_pos
-        queries = self.queries[:q] + (self.query_pos[:q] if self.cfg.decoder_queries == "sinusoid" else 0)
+        queries = self.queries[:q] + self.query_pos[:q]
         seq = torch.cat([lat, queries.expand(b, -1, -1)], dim=1)
         valid = torch.arange(q, device=z.device)[None] * ds < lengths[:, None]
         pad = torch.cat(
