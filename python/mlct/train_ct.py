@@ -58,6 +58,15 @@ class CTTrainConfig:
     huber_c: float = 0.001  # authors' code
     cfg_target: bool = True
     uncond_loss: bool = True
+    # the clustering-guidance reference of the unconditional branch S(x_t, t, empty): "prompt"
+    # keeps the caption's own reference (sessions 1-3), "empty" gives the empty prompt's reference,
+    # the input the model sees when asked for "" at inference; with "prompt" the reference carries
+    # the caption into the "unconditional" prediction and the CFG-format target barely guides
+    uncond_reference: str = "prompt"
+    # the network that evaluates the consistency target: "ema" (the paper's EMA target psi-) or
+    # "student" (stop-gradient of the online network, iCT's finding for training without a
+    # teacher); sampling always uses the EMA weights
+    target_network: str = "ema"
     omega: float = 4.0  # fixed omega (paper) when omega_sampling is off
     omega_sampling: bool = True
     omega_min: float = 0.0
@@ -82,6 +91,12 @@ class CTTrainConfig:
             raise ValueError(f"train.omega {self.omega} outside [{self.omega_min}, {self.omega_max}]")
         if not 0.0 <= self.balance <= 1.0:
             raise ValueError(f"train.balance must lie in [0, 1], got {self.balance}")
+        if self.uncond_reference not in ("prompt", "empty"):
+            raise ValueError(
+                f"train.uncond_reference must be 'prompt' or 'empty', got {self.uncond_reference!r}"
+            )
+        if self.target_network not in ("ema", "student"):
+            raise ValueError(f"train.target_network must be 'ema' or 'student', got {self.target_network!r}")
 
 
 @dataclass(frozen=True)
@@ -144,6 +159,7 @@ class Trainer:
         )
         self.empty = torch.from_numpy(empty).float()  # (384,)
         self.dictionary = dictionary
+        self.empty_reference = self.reference(empty[None])  # (1, n, d) or None
         grid = np.array(self.schedule.grid)
         self.grid = torch.tensor(grid, dtype=torch.float32)
         self.alpha = torch.tensor(S.alpha(self.schedule, grid), dtype=torch.float32)
@@ -170,7 +186,9 @@ class Trainer:
         x_t = a_t * x0 + s_t * torch.randn(x0.shape, generator=gen)
         omega = self.sample_omega(b, gen)
         empty = self.empty.expand(b, -1)
-        ref_u = None if ref is None else ref  # the reference stays: it comes from the prompt
+        ref_u = ref
+        if ref is not None and cfg.uncond_reference == "empty":
+            ref_u = self.empty_reference.expand_as(ref)
         # conditional and unconditional predictions in one batch
         both = self.model(
             torch.cat([x_t, x_t]),
@@ -189,7 +207,8 @@ class Trainer:
             -h
         ) * x_hat
         with torch.no_grad():
-            target = self.ema(x_s, s, c, omega, ref)
+            teacher = self.ema if cfg.target_network == "ema" else self.model
+            target = teacher(x_s, s, c, omega, ref)
         weight = 1.0 / (t - s)
         l_cons = (weight * pseudo_huber(pred_c, target, cfg.huber_c)).mean()
         l_unc = pseudo_huber(pred_u, x0, cfg.huber_c).mean() if cfg.uncond_loss else torch.zeros(())

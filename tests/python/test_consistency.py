@@ -169,3 +169,53 @@ def test_balance_by_action_uses_the_corpus_labels(tmp_path):
         sampling_weights(run, corpus, None, tmp_path)
     with pytest.raises(FileNotFoundError, match="HumanML3D and KIT have no labels"):
         sampling_weights(run, corpus, None, tmp_path / "nowhere")
+
+
+class _Spy(torch.nn.Module):
+    """Wraps a denoiser and records the text and reference inputs of every call."""
+
+    def __init__(self, net: torch.nn.Module):
+        super().__init__()
+        self.net, self.calls = net, []
+
+    def forward(self, x, t, c, omega, ref):
+        self.calls.append((c.clone(), None if ref is None else ref.clone()))
+        return self.net(x, t, c, omega, ref)
+
+
+def _loss_inputs(tr: Trainer, corpus: LatentCorpus):
+    emb = corpus.embeddings
+    return torch.from_numpy(corpus.latents), torch.from_numpy(emb), tr.reference(emb), torch.Generator()
+
+
+@pytest.mark.parametrize("mode", ["prompt", "empty"])
+def test_unconditional_branch_reference_follows_the_switch(mode):
+    tr, corpus = _trainer(uncond_reference=mode)  # the empty embedding is zeros here
+    tr.model = _Spy(tr.model)
+    x0, c, ref, gen = _loss_inputs(tr, corpus)
+    tr.consistency_loss(x0, c, ref, gen)
+    c_both, ref_both = tr.model.calls[0]  # [conditional; unconditional] in one batch
+    b = len(x0)
+    assert torch.equal(c_both[b:], torch.zeros(b, 384))
+    torch.testing.assert_close(ref_both[:b], ref)
+    expect = ref if mode == "prompt" else tr.empty_reference.expand_as(ref)
+    torch.testing.assert_close(ref_both[b:], expect)
+    if mode == "empty":  # the captions' references differ from the empty prompt's
+        assert not torch.allclose(ref_both[b:], ref)
+
+
+@pytest.mark.parametrize("mode", ["ema", "student"])
+def test_consistency_target_comes_from_the_chosen_network(mode):
+    tr, corpus = _trainer(target_network=mode)
+    tr.model, tr.ema = _Spy(tr.model), _Spy(tr.ema)
+    tr.consistency_loss(*_loss_inputs(tr, corpus))
+    # the online network always makes the two predictions; the target is one more call
+    assert len(tr.model.calls) == (1 if mode == "ema" else 2)
+    assert len(tr.ema.calls) == (1 if mode == "ema" else 0)
+
+
+def test_bad_stage2_switches_are_named():
+    with pytest.raises(ValueError, match="train.uncond_reference must be 'prompt' or 'empty'"):
+        build(CTRunConfig, {"name": "t", "train": {"uncond_reference": "none"}})
+    with pytest.raises(ValueError, match="train.target_network must be 'ema' or 'student'"):
+        build(CTRunConfig, {"name": "t", "train": {"target_network": "teacher"}})

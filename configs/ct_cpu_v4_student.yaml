@@ -1,0 +1,7 @@
+# ct_cpu_v4 with the consistency target evaluated by the stop-gradient online network instead of
+# the EMA (iCT, Song & Dhariwal 2023: the EMA teacher slows and biases training from data alone).
+# Sampling still uses the EMA weights.
+base: ct_cpu_v4.yaml
+name: ct_cpu_v4_student
+train:
+  target_network: student
