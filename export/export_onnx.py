@@ -27,6 +27,7 @@ from tqdm import tqdm
 
 from export.graphs import ClusterGraph, DecoderGraph, DenoiserGraph
 from export.web_optimize import optimize_file
+from mlct import SHIPPED_RUN_DIR
 from mlct import sampler as S
 from mlct.onnx_pipeline import denoiser_step
 from mlct.skeleton import FPS, MAX_FRAMES, SMPL22, SMPL22_TPOSE
@@ -642,7 +643,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("export", help="ONNX + int8 models, manifest and test vectors for the browser")
-    p.add_argument("--run", default="runs/ct_cpu_v3", help="stage-2 run folder (the shipped one)")
+    p.add_argument("--run", default=SHIPPED_RUN_DIR, help="stage-2 run folder (the shipped one)")
     p.add_argument("--out", default="public/models")
     p.add_argument("--bench", default="bench")
     p.add_argument("--vectors", default="tests/vectors")

@@ -16,6 +16,7 @@ import numpy as np
 import onnxruntime as ort
 from tokenizers import Tokenizer
 
+from mlct import SHIPPED_RUN_DIR
 from mlct import noise as N
 from mlct import sampler as S
 from mlct.onnx_pipeline import denoiser_step
@@ -173,7 +174,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--models", default="public/models")
     ap.add_argument("--out", default="tests/vectors")
-    ap.add_argument("--run", default="runs/ct_cpu_v3", help="stage-2 run, PyTorch reference (optional)")
+    ap.add_argument("--run", default=SHIPPED_RUN_DIR, help="stage-2 run, PyTorch reference (optional)")
     a = ap.parse_args()
     for p in write_vectors(Path(a.models), Path(a.out), Path(a.run)):
         print(f"wrote {p}")

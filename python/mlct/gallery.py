@@ -12,6 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from mlct import SHIPPED_RUN_DIR  # noqa: E402
 from mlct.captions import ACTIONS  # noqa: E402
 from mlct.render import _bounds, _draw  # noqa: E402
 
@@ -51,7 +52,7 @@ def _cmd(args: argparse.Namespace) -> int:
 
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("gallery", help="a picture of generated key poses for every action label")
-    p.add_argument("--run", default="runs/ct_cpu_v3")
+    p.add_argument("--run", default=SHIPPED_RUN_DIR)
     p.add_argument("--out", default="docs/samples.png")
     p.add_argument("--nfe", type=int, default=2)
     p.add_argument("--omega", type=float, default=4.0)

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from mlct import SHIPPED_RUN_DIR
 from mlct import sampler as S
 from mlct.cluster import ClusterDictionary
 from mlct.config import build
@@ -230,7 +231,7 @@ def _cmd_generate(args: argparse.Namespace) -> int:
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("generate", help="text -> motion as .bvh, .npy (new_joints layout), .gif or .mp4")
     p.add_argument("prompt", help='e.g. "a person waves the right hand" ("" = unconditional)')
-    p.add_argument("--run", default="runs/ct_cpu_v3", help="stage-2 run folder (the shipped one)")
+    p.add_argument("--run", default=SHIPPED_RUN_DIR, help="stage-2 run folder (the shipped one)")
     p.add_argument(
         "--nfe", type=int, default=2, help="network evaluations, 1 to 8 (DDIM steps for diffusion)"
     )

@@ -46,7 +46,7 @@ def _train_evaluator(args: argparse.Namespace) -> int:
 def _run_mapping(item: str) -> tuple[str, Path]:
     name, sep, path = item.partition("=")
     if not sep or not name or not path:
-        raise ValueError(f"wants NAME=DIR (e.g. ct_cpu=runs/ct_cpu_v3), got {item!r}")
+        raise ValueError(f"wants NAME=DIR (e.g. ct_cpu=runs/ct_cpu_v4_student), got {item!r}")
     return name, Path(path)
 
 
@@ -125,7 +125,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
         "--run-dir",
         nargs="*",
         metavar="NAME=DIR",
-        help="where a run of rows.py lives when not at RUNS/NAME, e.g. ct_cpu=runs/ct_cpu_v3",
+        help="where a run of rows.py lives when not at RUNS/NAME, e.g. ct_cpu=runs/ct_cpu_v4_student",
     )
     p.set_defaults(func=_bench)
 

@@ -11,7 +11,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-MAIN_RUN = "ct_cpu_v3"  # configs/ct_cpu_v3.yaml; the ONNX export in public/models is made from it
+from mlct import SHIPPED_RUN
+
+MAIN_RUN = SHIPPED_RUN  # the ONNX export in public/models is made from it
+# Session 3's shipped model: the caption's own clustering reference in the unconditional branch
+# and the EMA network as consistency target (configs/ct_cpu_v3.yaml)
+SESSION3_RUN = "ct_cpu_v3"
 # Session 2's shipped model: the same stage-2 recipe on the session-2 autoencoder (ae_cpu_v2)
 SESSION2_RUN = "ct_cpu_v2"
 # Session 1's model (configs/ct_cpu.yaml on the session-1 autoencoder) and the same with
@@ -53,6 +58,31 @@ def default_rows() -> list[BenchRow]:
         BenchRow(f"mlct-nfe{k}", f"MLCT, NFE {k}", "mlct", MAIN_RUN, k, w, exported=True) for k in NFE_VALUES
     ]
     rows += [
+        BenchRow(
+            "mlct-v3-nfe2",
+            f"Session-3 model (caption's reference in the unconditional branch, EMA target), NFE {n}",
+            "history",
+            SESSION3_RUN,
+            n,
+            w,
+        ),
+        # the session-4 switches one at a time, on the shipped recipe's autoencoder and budget
+        BenchRow(
+            "s4-ema-target",
+            f"Empty-prompt reference, EMA target (ct_cpu_v4), NFE {n}",
+            "ablation",
+            "ct_cpu_v4",
+            n,
+            w,
+        ),
+        BenchRow(
+            "s4-no-cluster",
+            f"Shipped recipe without clustering guidance, NFE {n}",
+            "ablation",
+            "ct_cpu_v4_student_nocluster",
+            n,
+            w,
+        ),
         BenchRow(
             "mlct-v2-nfe2",
             f"Session-2 model (50.7 mm autoencoder, uniform stage-1 sampling), NFE {n}",
