@@ -34,6 +34,19 @@ interface TraceCase {
 const EXACT = { embedding: 1e-4, latent: 1e-4, jointsM: 1e-4 };
 /** Text encoder int8: embedding cosine to Python's, and the end-to-end drift it causes (measured 4e-3 / 14 mm). */
 const INT8_TEXT = { cosine: 0.998, latent: 1e-2, jointsM: 0.03 };
+/**
+ * Denoiser int8: WASM's and native x86's int8 MatMul round differently now and then, and the
+ * sampler carries one flipped rounding into the latent (session 4: 1.6e-7 on three trace cases,
+ * 0.015 latent / 5.5 mm joints on the fourth, from the same embedding).
+ */
+const INT8_DENOISER = { latent: 0.04, jointsM: 0.02 };
+
+/** The tolerances of the models' precisions: fp32 agrees exactly, each int8 graph adds its drift. */
+function toleranceOf(manifest: Manifest, textEncoder: boolean): { latent: number; jointsM: number } {
+  const text = textEncoder && manifest.models.text_encoder.precision === 'int8' ? INT8_TEXT : EXACT;
+  const denoiser = manifest.models.denoiser.precision === 'int8' ? INT8_DENOISER : EXACT;
+  return { latent: Math.max(text.latent, denoiser.latent), jointsM: Math.max(text.jointsM, denoiser.jointsM) };
+}
 
 const have = modelsPresent() && vectorsPresent('sampler_trace.json');
 const note = have ? '' : ` (skipped: ${missingReason(modelsPresent() ? 'tests/vectors/sampler_trace.json' : 'public/models/manifest.json')})`;
@@ -102,8 +115,9 @@ describe.skipIf(!have)(`ONNX pipeline in Node (onnxruntime-web)${note}`, () => {
       const label = labelOf(trace);
       expect(motion.frames, `${label} frames`).toBe(trace.frames);
       expect(motion.timings.stepsMs, `${label} denoiser calls`).toHaveLength(trace.nfe);
-      expect(maxAbsDiff(motion.latent, trace.latent), `${label} latent max abs error`).toBeLessThanOrEqual(EXACT.latent);
-      expect(maxAbsDiff(motion.joints, trace.joints), `${label} joints max abs error (m)`).toBeLessThanOrEqual(EXACT.jointsM);
+      const tolerance = toleranceOf(manifest, false);
+      expect(maxAbsDiff(motion.latent, trace.latent), `${label} latent max abs error`).toBeLessThanOrEqual(tolerance.latent);
+      expect(maxAbsDiff(motion.joints, trace.joints), `${label} joints max abs error (m)`).toBeLessThanOrEqual(tolerance.jointsM);
     }
   });
 
@@ -117,7 +131,7 @@ describe.skipIf(!have)(`ONNX pipeline in Node (onnxruntime-web)${note}`, () => {
         if (int8) expect(e.reduce((dot, v, i) => dot + v * (trace.embedding![i] as number), 0), `${label} embedding cosine`).toBeGreaterThanOrEqual(INT8_TEXT.cosine);
         else expect(maxAbsDiff(e, trace.embedding), `${label} embedding max abs error`).toBeLessThanOrEqual(EXACT.embedding);
       }
-      const tolerance = int8 ? INT8_TEXT : EXACT;
+      const tolerance = toleranceOf(manifest, true);
       expect(maxAbsDiff(motion.latent, trace.latent), `${label} latent max abs error`).toBeLessThanOrEqual(tolerance.latent);
       expect(maxAbsDiff(motion.joints, trace.joints), `${label} joints max abs error (m)`).toBeLessThanOrEqual(tolerance.jointsM);
     }
