@@ -58,7 +58,9 @@ class CTTrainConfig:
     huber_c: float = 0.001  # authors' code
     cfg_target: bool = True
     uncond_loss: bool = True
-    # the clustering-guidance reference of the unconditional branch S(x_t, t, empty): "prompt"
+    # Two switches of consistency training only (the diffusion baseline's dropped captions keep
+    # their reference, in training and in its classifier-free guidance at sampling alike).
+    # The clustering-guidance reference of the unconditional branch S(x_t, t, empty): "prompt"
     # keeps the caption's own reference (sessions 1-3), "empty" gives the empty prompt's reference,
     # the input the model sees when asked for "" at inference; with "prompt" the reference carries
     # the caption into the "unconditional" prediction and the CFG-format target barely guides
