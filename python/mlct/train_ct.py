@@ -18,6 +18,7 @@ import argparse
 import copy
 import json
 import math
+import shutil
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -69,6 +70,16 @@ class CTTrainConfig:
     # "student" (stop-gradient of the online network, iCT's finding for training without a
     # teacher); sampling always uses the EMA weights
     target_network: str = "ema"
+    # consistency training on a grid m times finer than the sampler's 25 points (Karras spacing
+    # is linear in t^(1/rho), so every m-th training point is a sampler point exactly): with 25
+    # points, the target of a coarse step is close to the data sample itself, and training drifts
+    # towards the posterior mean E[x_eps | x_t], which averages away a wave's random phase; iCT
+    # (Song & Dhariwal 2023) refines the grid for the same reason
+    grid_refine: int = 1
+    # warm start: a stage-2 checkpoint (last.pt) whose online and EMA weights this run starts
+    # from, with a fresh optimizer and step count (fine-tuning with another recipe); its run's
+    # clusters.npz is reused so the clustering references stay those the weights learned
+    init_from: str = ""
     omega: float = 4.0  # fixed omega (paper) when omega_sampling is off
     omega_sampling: bool = True
     omega_min: float = 0.0
@@ -99,6 +110,21 @@ class CTTrainConfig:
             )
         if self.target_network not in ("ema", "student"):
             raise ValueError(f"train.target_network must be 'ema' or 'student', got {self.target_network!r}")
+        if not (isinstance(self.grid_refine, int) and self.grid_refine >= 1):
+            raise ValueError(f"train.grid_refine must be an integer >= 1, got {self.grid_refine!r}")
+        if self.method == "diffusion":
+            # these only change consistency training; accepting them silently would mislabel a run
+            ct_only = {
+                "uncond_reference": (self.uncond_reference, "prompt"),
+                "target_network": (self.target_network, "ema"),
+                "grid_refine": (self.grid_refine, 1),
+            }
+            bad = [f"train.{k}={v!r}" for k, (v, default) in ct_only.items() if v != default]
+            if bad:
+                raise ValueError(
+                    f"{', '.join(bad)}: consistency-training switches, not used by method: diffusion "
+                    "(remove them or use method: consistency)"
+                )
 
 
 @dataclass(frozen=True)
@@ -162,11 +188,13 @@ class Trainer:
         self.empty = torch.from_numpy(empty).float()  # (384,)
         self.dictionary = dictionary
         self.empty_reference = self.reference(empty[None])  # (1, n, d) or None
-        grid = np.array(self.schedule.grid)
+        # the training grid: the sampler's, or grid_refine times finer (contains the sampler's)
+        self.train_schedule = replace(self.schedule, N=(self.schedule.N - 1) * self.cfg.grid_refine + 1)
+        grid = np.array(self.train_schedule.grid)
         self.grid = torch.tensor(grid, dtype=torch.float32)
-        self.alpha = torch.tensor(S.alpha(self.schedule, grid), dtype=torch.float32)
-        self.sigma = torch.tensor(S.sigma(self.schedule, grid), dtype=torch.float32)
-        self.lam = torch.tensor(S.log_snr(self.schedule, grid), dtype=torch.float32)
+        self.alpha = torch.tensor(S.alpha(self.train_schedule, grid), dtype=torch.float32)
+        self.sigma = torch.tensor(S.sigma(self.train_schedule, grid), dtype=torch.float32)
+        self.lam = torch.tensor(S.log_snr(self.train_schedule, grid), dtype=torch.float32)
 
     def reference(self, emb: np.ndarray) -> torch.Tensor | None:
         if self.dictionary is None or not self.run.model.cluster_guidance:
@@ -182,7 +210,7 @@ class Trainer:
         self, x0: torch.Tensor, c: torch.Tensor, ref: torch.Tensor | None, gen: torch.Generator
     ) -> tuple[torch.Tensor, dict[str, float]]:
         cfg, b = self.cfg, x0.shape[0]
-        i = torch.randint(1, self.schedule.N, (b,), generator=gen)  # t_i > t_{i-1}
+        i = torch.randint(1, self.train_schedule.N, (b,), generator=gen)  # t_i > t_{i-1}
         t, s = self.grid[i], self.grid[i - 1]
         a_t, s_t = self.alpha[i][:, None, None], self.sigma[i][:, None, None]
         x_t = a_t * x0 + s_t * torch.randn(x0.shape, generator=gen)
@@ -270,6 +298,25 @@ def prepare_conditioning(
     return train, val, empty, dictionary
 
 
+def load_warm_start(path: Path, out_dir: Path) -> dict:
+    """The checkpoint named by train.init_from (a run folder or its last.pt). Its run's cluster
+    dictionary is copied into out_dir first, unless out_dir has one already (a resumed run)."""
+    from mlct.training import load_checkpoint
+
+    ck_path = path / "last.pt" if path.is_dir() else path
+    if not ck_path.exists():
+        raise FileNotFoundError(
+            f"train.init_from: {ck_path} is missing (name a stage-2 run folder or its last.pt)"
+        )
+    ck = load_checkpoint(ck_path)
+    if "ema" not in ck or "model" not in ck:
+        raise ValueError(f"train.init_from: {ck_path} is not a stage-2 checkpoint (no model/ema weights)")
+    clusters = ck_path.parent / "clusters.npz"
+    if clusters.exists() and not (out_dir / "clusters.npz").exists():
+        shutil.copyfile(clusters, out_dir / "clusters.npz")
+    return ck
+
+
 def ae_data_dir(run: CTRunConfig) -> Path | None:
     """The corpus the autoencoder run was trained on (its config.json), if known."""
     cfg = Path(run.ae_run) / "config.json"
@@ -345,10 +392,12 @@ def train(run: CTRunConfig, out_dir: Path) -> dict:
     torch.set_num_threads(cfg.threads)
     rank, world = init_distributed(cfg.ddp)
     out_dir.mkdir(parents=True, exist_ok=True)
+    warm = load_warm_start(Path(cfg.init_from), out_dir) if cfg.init_from else None
     train_c, val_c, empty, dictionary = prepare_conditioning(run, out_dir)
     n, d = train_c.latents.shape[1:]
     if (run.model.latent_tokens, run.model.latent_dim) != (n, d):
         run = replace(run, model=replace(run.model, latent_tokens=int(n), latent_dim=int(d)))
+    torch.manual_seed(cfg.seed)  # the initial weights: two runs of one config start alike
     tr = Trainer(run, empty, dictionary)
     weights = sampling_weights(run, train_c, dictionary, ae_data_dir(run))
     gen = torch.Generator().manual_seed(cfg.seed + rank)
@@ -364,6 +413,15 @@ def train(run: CTRunConfig, out_dir: Path) -> dict:
         rng.bit_generator.state = ck["rng"]
         step, elapsed = ck["step"], ck["elapsed_s"]
         print(f"resuming from {last} at step {step}")
+    elif warm is not None:
+        try:
+            tr.model.load_state_dict(warm["model"])
+            tr.ema.load_state_dict(warm["ema"])
+        except RuntimeError as e:
+            raise ValueError(
+                f"train.init_from {cfg.init_from}: its weights do not fit this run's model config ({e})"
+            ) from None
+        print(f"warm start from {cfg.init_from} (its step {warm['step']}); fresh optimizer, step 0")
     net = tr.model
     if world > 1 or cfg.ddp:
         tr.model = torch.nn.parallel.DistributedDataParallel(net)  # type: ignore[assignment]

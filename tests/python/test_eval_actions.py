@@ -2,7 +2,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from mlct.eval.actions import action_prompt, knn_labels, render_markdown, text_topk_hits
+from mlct.eval.actions import (
+    action_prompt,
+    knn_labels,
+    render_markdown,
+    text_topk_hits,
+    wrist_oscillation_cm,
+)
+from mlct.features import canonicalize, joints_to_features
+from mlct.skeleton import SMPL22, SMPL22_TPOSE
 
 
 def test_knn_labels_vote_and_break_ties_by_the_nearest():
@@ -47,3 +55,71 @@ def test_markdown_lists_every_label_rarest_first():
     assert "| kick | 4 | - | - | 0.00 | 1.00 |" in md
     assert "m 1/2" in md and "real test 1/1" in md
     assert action_prompt("walk") == "a person walks forward"
+
+
+def _standing_with_wrist(offset: np.ndarray) -> np.ndarray:
+    """A standing T-pose whose right wrist moves by offset[t] (T, 3): HumanML3D features."""
+    rest = SMPL22.rest_pose(np.full(22, 0.2), SMPL22_TPOSE)
+    rest[:, 1] += 1.0 - rest[:, 1].min()
+    joints = np.repeat(rest[None], len(offset), 0)
+    joints[:, SMPL22.index("r_wrist")] += offset
+    return joints_to_features(canonicalize(joints))
+
+
+def test_wrist_oscillation_measures_a_wave_and_ignores_a_slow_raise():
+    fps, t = 20, np.arange(81) / 20
+    wave = np.zeros((81, 3))
+    wave[:, 0] = 0.10 * np.sin(2 * np.pi * 2.5 * t)  # a 2.5 Hz swing, 10 cm amplitude
+    # a sinusoid's RMS is amplitude / sqrt(2): 7.1 cm (the edges of the 80-frame clip cost a little)
+    assert abs(wrist_oscillation_cm(_standing_with_wrist(wave), fps) - 100 * 0.10 / np.sqrt(2)) < 0.3
+    raise_ = np.zeros((81, 3))
+    raise_[:, 1] = 0.3 * (1 - np.cos(2 * np.pi * 0.25 * t)) / 2  # lifting by 30 cm over 2 s and back
+    assert wrist_oscillation_cm(_standing_with_wrist(raise_), fps) < 1.0
+    assert wrist_oscillation_cm(_standing_with_wrist(np.zeros((81, 3))), fps) < 1e-6
+
+
+def test_markdown_says_where_missed_labels_go_and_the_wrist_motion():
+    diag = {"recognised_as": {"raise-up-both-hands": 0.9, "wave-both-hands": 0.1}, "wrist_hf_cm": 4.25}
+    result = {
+        "config": {"samples": 2, "nfe": 2, "omega": 4.0, "seconds": 4.0, "k": 5, "evaluator": "ev"},
+        "train_motions": {"wave-both-hands": 300, "walk": 400},
+        "rows": {
+            "real test": {"wave-both-hands": {"n": 3, "knn": 1.0, "text_top3": 1.0,
+                                              "recognised_as": {"wave-both-hands": 1.0}, "wrist_hf_cm": 11.0},
+                          "walk": {"n": 3, "knn": 1.0, "text_top3": 1.0,
+                                   "recognised_as": {"walk": 1.0}, "wrist_hf_cm": 2.0}},
+            "m": {"wave-both-hands": {"n": 2, "knn": 0.1, "text_top3": 1.0, **diag},
+                  "walk": {"n": 2, "knn": 1.0, "text_top3": 1.0,
+                           "recognised_as": {"walk": 1.0}, "wrist_hf_cm": 2.5}},
+        },
+    }
+    md = render_markdown(result)
+    assert "- **m**: wave-both-hands -> raise-up-both-hands 0.90, wave-both-hands 0.10" in md
+    assert "- **real test**: none missing" in md
+    assert "| wave-both-hands | 11.0 | 4.2 |" in md
+
+
+def test_typical_lengths_are_the_label_medians_inside_the_generators_range():
+    from types import SimpleNamespace
+
+    from mlct.eval.actions import typical_frames
+
+    recs = [SimpleNamespace(name=f"d{i}", length=n) for i, n in enumerate([40, 50, 60])]
+    recs += [SimpleNamespace(name="tiny", length=5), SimpleNamespace(name="huge", length=900)]
+    label_of = {"d0": "dash", "d1": "dash", "d2": "dash", "tiny": "bow", "huge": "walk"}
+    assert typical_frames(recs, label_of, "dash") == 50
+    assert typical_frames(recs, label_of, "bow") == 20  # 1 s, the shortest a prompt may ask
+    assert typical_frames(recs, label_of, "walk") == 196  # the autoencoder's longest motion
+
+
+def test_markdown_has_a_seconds_column_for_typical_lengths():
+    result = {
+        "config": {"samples": 1, "nfe": 2, "omega": 4.0, "seconds": None, "k": 5, "evaluator": "ev"},
+        "train_motions": {"dash": 20},
+        "generated_seconds": {"dash": 2.5},
+        "rows": {"m": {"dash": {"n": 1, "knn": 1.0, "text_top3": 1.0}}},
+    }
+    md = render_markdown(result)
+    assert "median length of its training motions" in md
+    assert "| dash | 20 | 2.50 | 1.00 | 1.00 |" in md
+    assert "| **mean over labels** | | | **1.00** | **1.00** |" in md

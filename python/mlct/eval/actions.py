@@ -14,6 +14,11 @@ Real motions of the test split (and of the train split, which holds the only cli
 rarest labels) pass through the same recognisers as the reference. A kNN label recognises a real
 training motion with that motion itself left out.
 
+Two diagnostics come with every row: what each label's motions are recognised as instead (the
+kNN labels' shares), and the wrists' motion above 1.3 Hz relative to the pelvis (cm RMS, the
+larger of the two wrists). Bandai's waves swing at about 2.5 Hz; a sample that keeps the raised
+arm but loses that swing is recognised as a hand raise, and this number says so directly.
+
 Autoencoder rows (`ae_runs`) recognise decode(encode(x)) of every real training motion, with x
 itself left out of the neighbours: a label that its stage-1 reconstructions already lose cannot
 be performed by a stage-2 model on those latents, whatever the denoiser learns.
@@ -41,7 +46,7 @@ class ActionBenchConfig:
     samples: int = 10
     nfe: int = 2
     omega: float = 4.0
-    seconds: float = 4.0
+    seconds: float | None = 4.0  # None: each label at the median length of its training motions
     k: int = 5
 
 
@@ -68,6 +73,24 @@ def knn_labels(
     return np.array(out)
 
 
+WRIST_CUTOFF_HZ = 1.3  # below the ~2.5 Hz of a wave, above the ~0.5 Hz of raising an arm
+
+
+def wrist_oscillation_cm(features: np.ndarray, fps: float, cutoff_hz: float = WRIST_CUTOFF_HZ) -> float:
+    """RMS, in cm, of the wrists' position relative to the pelvis above `cutoff_hz`; the larger of
+    the two wrists. (T, F) un-normalised HumanML3D-layout features of the 22-joint skeleton."""
+    from mlct.features import features_to_joints
+    from mlct.skeleton import SMPL22
+
+    joints = features_to_joints(features, SMPL22.num_joints)
+    rel = joints[:, [SMPL22.index("l_wrist"), SMPL22.index("r_wrist")]] - joints[:, None, 0]
+    spec = np.fft.rfft(rel - rel.mean(0), axis=0)
+    freqs = np.fft.rfftfreq(len(rel), 1.0 / fps)
+    spec[freqs < cutoff_hz] = 0
+    high = np.fft.irfft(spec, n=len(rel), axis=0)  # (T, 2, 3)
+    return float(100 * np.sqrt((high**2).sum(-1).mean(0)).max())
+
+
 def text_topk_hits(
     motion_emb: np.ndarray, prompt_emb: np.ndarray, asked: np.ndarray, k: int = 3
 ) -> np.ndarray:
@@ -76,6 +99,16 @@ def text_topk_hits(
     p = prompt_emb / np.linalg.norm(prompt_emb, axis=1, keepdims=True)
     top = np.argsort(-(m @ p.T), axis=1)[:, :k]
     return (top == asked[:, None]).any(1)
+
+
+def typical_frames(records: list, label_of: dict[str, str], action: str) -> int:
+    """The median length of a label's training motions, inside the generator's allowed range."""
+    from mlct.generate import SECONDS_RANGE
+    from mlct.skeleton import FPS
+
+    n = float(np.median([r.length for r in records if label_of[r.name] == action]))
+    lo, hi = (int(np.ceil(SECONDS_RANGE[0] * FPS)), int(SECONDS_RANGE[1] * FPS))
+    return int(np.clip(round(n), lo, hi))
 
 
 def _labels(data: Path) -> dict[str, str]:
@@ -95,6 +128,7 @@ def run_action_bench(config: ActionBenchConfig) -> list[Path]:
     from mlct.data import load_split, load_stats
     from mlct.eval.evaluator import load_evaluator
     from mlct.generate import Generator, seconds_to_frames
+    from mlct.skeleton import FPS
 
     evaluator = load_evaluator(config.evaluator)
     label_of = _labels(config.data)
@@ -111,8 +145,11 @@ def run_action_bench(config: ActionBenchConfig) -> list[Path]:
     prompt_emb = evaluator.embed_texts([action_prompt(a) for a in actions])
     index = {a: i for i, a in enumerate(actions)}
 
-    def score(emb: np.ndarray, asked: np.ndarray, exclude_self: bool = False) -> dict[str, dict]:
+    def score(
+        emb: np.ndarray, asked: np.ndarray, feats: list[np.ndarray], exclude_self: bool = False
+    ) -> dict[str, dict]:
         knn = knn_labels(emb, bank, bank_labels, config.k, exclude_self)
+        wrist = np.array([wrist_oscillation_cm(f, FPS) for f in feats])
         keep = np.array([a in index for a in asked])
         hits = np.zeros(len(asked), bool)
         hits[keep] = text_topk_hits(emb[keep], prompt_emb, np.array([index[a] for a in asked[keep]]))
@@ -120,16 +157,21 @@ def run_action_bench(config: ActionBenchConfig) -> list[Path]:
         for a in actions:
             m = asked == a
             if m.any():
+                seen = Counter(knn[m].tolist()).most_common(3)
                 out[a] = {
                     "n": int(m.sum()),
                     "knn": float((knn[m] == a).mean()),
                     "text_top3": float(hits[m].mean()),
+                    "recognised_as": {b: n / int(m.sum()) for b, n in seen},
+                    "wrist_hf_cm": float(wrist[m].mean()),
                 }
         return out
 
     rows = {
-        "real train (leave one out)": score(bank, bank_labels, exclude_self=True),
-        "real test": score(*real["test"]),
+        "real train (leave one out)": score(
+            bank, bank_labels, [r.features for r in records["train"]], exclude_self=True
+        ),
+        "real test": score(*real["test"], [r.features for r in records["test"]]),
     }
     if config.ae_runs:
         from mlct.train_ae import load_autoencoder, reconstruct
@@ -139,19 +181,21 @@ def run_action_bench(config: ActionBenchConfig) -> list[Path]:
             model, _ = load_autoencoder(ae_dir)
             recon = reconstruct(model, records["train"], mean, std)
             rows[f"{name} recon (train, leave one out)"] = score(
-                evaluator.embed_motions(recon), bank_labels, exclude_self=True
+                evaluator.embed_motions(recon), bank_labels, recon, exclude_self=True
             )
-    frames = seconds_to_frames(config.seconds)
+    lengths = [typical_frames(records["train"], label_of, a) for a in actions]
+    if config.seconds is not None:
+        lengths = [seconds_to_frames(config.seconds)] * len(actions)
     prompts = [action_prompt(a) for a in actions]
     for name, run in config.runs:
         gen = Generator(run)
         feats: list[np.ndarray] = []
         asked: list[str] = []
         for seed in tqdm(range(config.samples), desc=f"generate {name}", unit="seed"):
-            res = gen.generate(prompts, [frames] * len(prompts), config.nfe, config.omega, seed)
+            res = gen.generate(prompts, lengths, config.nfe, config.omega, seed)
             feats += res.features
             asked += actions
-        rows[name] = score(evaluator.embed_motions(feats), np.array(asked))
+        rows[name] = score(evaluator.embed_motions(feats), np.array(asked), feats)
     counts = {a: int((bank_labels == a).sum()) for a in actions}
     result = {
         "config": {
@@ -165,6 +209,7 @@ def run_action_bench(config: ActionBenchConfig) -> list[Path]:
             "ae_runs": {n: str(p) for n, p in config.ae_runs},
         },
         "train_motions": counts,
+        "generated_seconds": {a: n / FPS for a, n in zip(actions, lengths, strict=True)},
         "prompts": dict(zip(actions, prompts, strict=True)),
         "rows": rows,
     }
@@ -178,12 +223,18 @@ def run_action_bench(config: ActionBenchConfig) -> list[Path]:
 def render_markdown(result: dict) -> str:
     cfg, rows, counts = result["config"], result["rows"], result["train_motions"]
     names = list(rows)
+    per_label = cfg["seconds"] is None  # each label generated at its own typical length
+    length = (
+        "each label at the median length of its training motions (the seconds column)"
+        if cfg["seconds"] is None
+        else f"{cfg['seconds']} s"
+    )
     lines = [
         "# Is every action performed? (`mlct bench-actions`)",
         "",
         f"Per action label: {cfg['samples']} generated motions from the prompt "
         f'"a person <label\'s first phrasing>" (NFE {cfg["nfe"]}, omega {cfg["omega"]}, '
-        f"{cfg['seconds']} s, seeds 0-{cfg['samples'] - 1}), recognised with the trained evaluator "
+        f"{length}, seeds 0-{cfg['samples'] - 1}), recognised with the trained evaluator "
         f"({cfg['evaluator']}). **kNN**: share whose {cfg['k']} nearest real training motions "
         "(evaluator motion space) vote for the asked label. **txt3**: share for which the asked "
         "prompt is among the 3 nearest of all labels' prompts (chance 3/N). Real motions pass "
@@ -191,11 +242,12 @@ def render_markdown(result: dict) -> str:
         "**recon** rows: the autoencoder's reconstructions of the real training motions (the motion "
         "itself left out of the neighbours): what stage 1 keeps of each label.",
         "",
-        "| action | train motions | " + " | ".join(f"{n} kNN | {n} txt3" for n in names) + " |",
-        "|---|---|" + "---|---|" * len(names),
+        f"| action | train motions | {'seconds | ' if per_label else ''}"
+        + " | ".join(f"{n} kNN | {n} txt3" for n in names) + " |",
+        "|---|---|" + ("---|" if per_label else "") + "---|---|" * len(names),
     ]
     for a in sorted(counts, key=lambda x: counts[x]):
-        cells = []
+        cells = [f"{result['generated_seconds'][a]:.2f}"] if per_label else []
         for n in names:
             s = rows[n].get(a)
             cells += [f"{s['knn']:.2f}", f"{s['text_top3']:.2f}"] if s else ["-", "-"]
@@ -207,7 +259,8 @@ def render_markdown(result: dict) -> str:
             f"{np.mean([v['knn'] for v in vals]):.2f}",
             f"{np.mean([v['text_top3'] for v in vals]):.2f}",
         ]
-    lines.append("| **mean over labels** | | " + " | ".join(f"**{m}**" for m in means) + " |")
+    lead = "| **mean over labels** | | " + ("| " if per_label else "")
+    lines.append(lead + " | ".join(f"**{m}**" for m in means) + " |")
     recognised = {n: sum(1 for v in rows[n].values() if v["knn"] >= 0.5) for n in names}
     lines += [
         "",
@@ -216,4 +269,39 @@ def render_markdown(result: dict) -> str:
         + ".",
         "",
     ]
+    with_diag = [n for n in names if all("wrist_hf_cm" in v for v in rows[n].values())]
+    if with_diag:  # rows written before the diagnostics existed have neither
+        lines += _diagnostics_markdown(rows, counts, with_diag)
     return "\n".join(lines)
+
+
+def _diagnostics_markdown(rows: dict, counts: dict, names: list[str]) -> list[str]:
+    lines = [
+        "## Where the missing labels go",
+        "",
+        "For every label a row recognises in fewer than half of its motions: the kNN labels "
+        "its motions received, with their shares.",
+        "",
+    ]
+    for n in names:
+        missed = [
+            f"{a} -> " + ", ".join(f"{b} {share:.2f}" for b, share in v["recognised_as"].items())
+            for a, v in sorted(rows[n].items(), key=lambda kv: counts[kv[0]])
+            if v["knn"] < 0.5
+        ]
+        lines.append(f"- **{n}**: " + ("; ".join(missed) if missed else "none missing"))
+    lines += [
+        "",
+        f"## Wrist motion above {WRIST_CUTOFF_HZ} Hz",
+        "",
+        f"RMS (cm) of the wrists' position relative to the pelvis above {WRIST_CUTOFF_HZ} Hz, the "
+        "larger wrist, averaged over a label's motions: a wave's swing, absent from a hand raise.",
+        "",
+        "| action | " + " | ".join(names) + " |",
+        "|---|" + "---|" * len(names),
+    ]
+    for a in sorted(counts, key=lambda x: counts[x]):
+        cells = [f"{rows[n][a]['wrist_hf_cm']:.1f}" if a in rows[n] else "-" for n in names]
+        lines.append(f"| {a} | " + " | ".join(cells) + " |")
+    lines.append("")
+    return lines

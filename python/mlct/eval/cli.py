@@ -71,6 +71,15 @@ def _bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _seconds_or_typical(text: str) -> float | None:
+    if text == "typical":
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seconds or 'typical', got {text!r}") from None
+
+
 def _bench_actions(args: argparse.Namespace) -> int:
     import torch
 
@@ -145,6 +154,9 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--samples", type=int, default=10, help="generated motions per label (seeds 0..N-1)")
     p.add_argument("--nfe", type=int, default=2)
     p.add_argument("--omega", type=float, default=4.0)
-    p.add_argument("--seconds", type=float, default=4.0)
+    p.add_argument(
+        "--seconds", type=_seconds_or_typical, default=4.0,
+        help="length of every generated motion, or 'typical': each label at its training median",
+    )
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads (the machine is shared)")
     p.set_defaults(func=_bench_actions)

@@ -1,0 +1,141 @@
+"""`mlct train-ct` end to end on a tiny latent corpus: resume, warm start and the training grid."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from mlct import sampler as S
+from mlct.config import build
+from mlct.train_ct import CTRunConfig, Trainer, train
+from mlct.training import load_checkpoint
+
+SMALL = {"latent_tokens": 2, "latent_dim": 8, "width": 32, "layers": 2, "heads": 2, "ff": 64}
+
+
+@pytest.fixture(scope="module")
+def ae_run(tmp_path_factory):
+    """An autoencoder run folder holding only what stage 2 reads: latents.npz (8 train, 4 val)."""
+    root = tmp_path_factory.mktemp("ae")
+    rng = np.random.default_rng(0)
+    n = 12
+    np.savez(
+        root / "latents.npz",
+        ids=np.array([f"m{i}" for i in range(n)]),
+        splits=np.array(["train"] * 8 + ["val"] * 4),
+        lengths=np.full(n, 60),
+        latents=np.clip(rng.standard_normal((n, 2, 8)) * 0.5, -1, 1).astype(np.float32),
+        captions=np.array([f"a person waves {i} times\na person moves {i}" for i in range(n)]),
+        kind=np.array("quantized"),
+        levels=np.array(256),
+    )
+    return root
+
+
+def _run(ae_run, **train_overrides) -> CTRunConfig:
+    train_cfg = {
+        "batch_size": 8, "lr": 1e-3, "warmup_steps": 2, "max_steps": 20, "cluster_k": 4,
+        "eval_every": 1000, "ckpt_every": 5, "log_every": 5, "threads": 1,
+    } | train_overrides
+    return build(CTRunConfig, {"name": "tiny", "ae_run": str(ae_run), "model": SMALL, "train": train_cfg})
+
+
+def test_resume_continues_the_ema_and_the_optimizer(ae_run, tmp_path, monkeypatch):
+    import mlct.train_ct as T
+
+    real_check = T.check_finite
+
+    def interrupt_at_10(loss, step):  # dies right after the step-10 checkpoint, as a kill would
+        if step == 10:
+            raise KeyboardInterrupt
+        real_check(loss, step)
+
+    out = tmp_path / "run"
+    monkeypatch.setattr(T, "check_finite", interrupt_at_10)
+    with pytest.raises(KeyboardInterrupt):
+        train(_run(ae_run), out)
+    monkeypatch.setattr(T, "check_finite", real_check)
+    assert load_checkpoint(out / "last.pt")["step"] == 10
+    train(_run(ae_run), out)
+    resumed = load_checkpoint(out / "last.pt")
+    train(_run(ae_run), tmp_path / "straight")
+    straight = load_checkpoint(tmp_path / "straight" / "last.pt")
+    assert resumed["step"] == straight["step"] == 20
+    for part in ("model", "ema"):
+        for k in straight[part]:
+            torch.testing.assert_close(resumed[part][k], straight[part][k], atol=1e-6, rtol=1e-5)
+    for k, st in straight["optimizer"]["state"].items():
+        torch.testing.assert_close(resumed["optimizer"]["state"][k]["exp_avg_sq"], st["exp_avg_sq"])
+        assert resumed["optimizer"]["state"][k]["step"] == st["step"] == 20
+
+
+def test_warm_start_takes_the_weights_and_the_clusters_but_not_the_step(ae_run, tmp_path, capsys):
+    src = tmp_path / "src"
+    train(_run(ae_run, max_steps=10), src)
+    out = tmp_path / "warm"
+    train(_run(ae_run, max_steps=0, init_from=str(src)), out)  # zero steps: exactly the loaded weights
+    assert f"warm start from {src}" in capsys.readouterr().out
+    a, b = load_checkpoint(src / "last.pt"), load_checkpoint(out / "last.pt")
+    assert b["step"] == 0 and b["optimizer"]["state"] == {}
+    for part in ("model", "ema"):
+        for k in a[part]:
+            torch.testing.assert_close(b[part][k], a[part][k], rtol=0, atol=0)
+    assert (out / "clusters.npz").read_bytes() == (src / "clusters.npz").read_bytes()
+    # and it trains on from there
+    train(_run(ae_run, max_steps=3, init_from=str(src)), out)
+    assert load_checkpoint(out / "last.pt")["step"] == 3
+
+
+def test_warm_start_errors_are_named(ae_run, tmp_path):
+    with pytest.raises(FileNotFoundError, match="train.init_from: .*nowhere is missing"):
+        train(_run(ae_run, init_from=str(tmp_path / "nowhere")), tmp_path / "a")
+    src = tmp_path / "src"
+    train(_run(ae_run, max_steps=2), src)
+    wider = build(
+        CTRunConfig,
+        {"name": "w", "ae_run": str(ae_run), "model": SMALL | {"width": 48},
+         "train": {"max_steps": 1, "cluster_k": 4, "init_from": str(src), "threads": 1}},
+    )
+    with pytest.raises(ValueError, match="do not fit this run's model config"):
+        train(wider, tmp_path / "b")
+
+
+def test_refined_grid_contains_the_samplers_and_is_where_training_draws(ae_run):
+    sampler_grid = np.array(S.Schedule().grid)
+    run = _run(ae_run, grid_refine=4)
+    tr = Trainer(run, np.zeros(384, np.float32), None)
+    fine = tr.grid.double().numpy()
+    assert len(fine) == 97
+    np.testing.assert_allclose(fine[::4], sampler_grid, rtol=1e-6)
+    assert np.all(np.diff(fine) > 0)
+
+    seen = []
+
+    class Spy(torch.nn.Module):
+        def __init__(self, net):
+            super().__init__()
+            self.net = net
+
+        def forward(self, x, t, c, omega, ref):
+            seen.append(t.detach().double().numpy())
+            return self.net(x, t, c, omega, ref)
+
+    tr.model = Spy(tr.model)
+    b = 512
+    x0 = torch.zeros(b, 2, 8)
+    c = torch.zeros(b, 384)
+    tr.consistency_loss(x0, c, None, torch.Generator().manual_seed(0))
+    t = seen[0][:b]  # the conditional half's times
+    on_fine = np.abs(t[:, None] - fine[None].astype(np.float32)).min(1) < 1e-6
+    on_sampler = np.abs(t[:, None] - sampler_grid[None].astype(np.float32)).min(1) < 1e-6
+    assert on_fine.all() and not on_sampler.all()  # times between the sampler's points are drawn
+    assert 0.1 < on_sampler.mean() < 0.4  # about 1 in 4
+
+
+def test_consistency_only_switches_are_refused_for_diffusion():
+    for key, value in (("grid_refine", 4), ("target_network", "student"), ("uncond_reference", "empty")):
+        with pytest.raises(ValueError, match=f"train.{key}=.*not used by method: diffusion"):
+            build(CTRunConfig, {"name": "t", "train": {"method": "diffusion", key: value}})
+    with pytest.raises(ValueError, match="train.grid_refine must be an integer >= 1"):
+        build(CTRunConfig, {"name": "t", "train": {"grid_refine": 0}})
