@@ -16,8 +16,13 @@ training motion with that motion itself left out.
 
 Two diagnostics come with every row: what each label's motions are recognised as instead (the
 kNN labels' shares), and the wrists' motion above 1.3 Hz relative to the pelvis (cm RMS, the
-larger of the two wrists). Bandai's waves swing at about 2.5 Hz; a sample that keeps the raised
-arm but loses that swing is recognised as a hand raise, and this number says so directly.
+larger of the two wrists): how much fast detail a row keeps. (In Bandai's real motions it barely
+separates a wave from a hand raise, 6.3 against 5.4 cm, so it measures sharpness, not the label.)
+
+The motions are generated at one length (`seconds`, 4 s by default) or each at its label's
+median training length (`seconds=None`, the CLI's `--seconds typical`): Bandai's lengths depend on
+the label (a hand raise lasts 2.4 s, a wave 6.9 s, a punch 9.4 s), and a model trained on them
+learns the pairing.
 
 Autoencoder rows (`ae_runs`) recognise decode(encode(x)) of every real training motion, with x
 itself left out of the neighbours: a label that its stage-1 reconstructions already lose cannot
@@ -295,7 +300,8 @@ def _diagnostics_markdown(rows: dict, counts: dict, names: list[str]) -> list[st
         f"## Wrist motion above {WRIST_CUTOFF_HZ} Hz",
         "",
         f"RMS (cm) of the wrists' position relative to the pelvis above {WRIST_CUTOFF_HZ} Hz, the "
-        "larger wrist, averaged over a label's motions: a wave's swing, absent from a hand raise.",
+        "larger wrist, averaged over a label's motions: how much fast detail "
+        "a row keeps, next to the real motions' (a measure of sharpness, not of the label).",
         "",
         "| action | " + " | ".join(names) + " |",
         "|---|" + "---|" * len(names),
