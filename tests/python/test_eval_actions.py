@@ -7,7 +7,7 @@ from mlct.eval.actions import (
     knn_labels,
     render_markdown,
     text_topk_hits,
-    wrist_oscillation_cm,
+    wrist_swings,
 )
 from mlct.features import canonicalize, joints_to_features
 from mlct.skeleton import SMPL22, SMPL22_TPOSE
@@ -66,37 +66,37 @@ def _standing_with_wrist(offset: np.ndarray) -> np.ndarray:
     return joints_to_features(canonicalize(joints))
 
 
-def test_wrist_oscillation_measures_a_wave_and_ignores_a_slow_raise():
-    fps, t = 20, np.arange(81) / 20
+def test_wrist_swings_count_a_wave_and_not_a_raise():
+    t = np.arange(81) / 20
     wave = np.zeros((81, 3))
-    wave[:, 0] = 0.10 * np.sin(2 * np.pi * 2.5 * t)  # a 2.5 Hz swing, 10 cm amplitude
-    # a sinusoid's RMS is amplitude / sqrt(2): 7.1 cm (the edges of the 80-frame clip cost a little)
-    assert abs(wrist_oscillation_cm(_standing_with_wrist(wave), fps) - 100 * 0.10 / np.sqrt(2)) < 0.3
+    wave[:, 0] = 0.10 * np.sin(2 * np.pi * 2.5 * t)  # a 2.5 Hz swing of 10 cm for 4 s: 10 peaks
+    assert wrist_swings(_standing_with_wrist(wave)) == 10
     raise_ = np.zeros((81, 3))
-    raise_[:, 1] = 0.3 * (1 - np.cos(2 * np.pi * 0.25 * t)) / 2  # lifting by 30 cm over 2 s and back
-    assert wrist_oscillation_cm(_standing_with_wrist(raise_), fps) < 1.0
-    assert wrist_oscillation_cm(_standing_with_wrist(np.zeros((81, 3))), fps) < 1e-6
+    raise_[:, 1] = 0.3 * (1 - np.cos(2 * np.pi * 0.25 * t)) / 2  # up by 30 cm over 2 s and back
+    assert wrist_swings(_standing_with_wrist(raise_)) == 1
+    small = wave * 0.2  # 2 cm: a tremor, not a swing
+    assert wrist_swings(_standing_with_wrist(small)) == 0
 
 
 def test_markdown_says_where_missed_labels_go_and_the_wrist_motion():
-    diag = {"recognised_as": {"raise-up-both-hands": 0.9, "wave-both-hands": 0.1}, "wrist_hf_cm": 4.25}
+    diag = {"recognised_as": {"raise-up-both-hands": 0.9, "wave-both-hands": 0.1}, "wrist_swings": 1.25}
     result = {
         "config": {"samples": 2, "nfe": 2, "omega": 4.0, "seconds": 4.0, "k": 5, "evaluator": "ev"},
         "train_motions": {"wave-both-hands": 300, "walk": 400},
         "rows": {
             "real test": {"wave-both-hands": {"n": 3, "knn": 1.0, "text_top3": 1.0,
-                                              "recognised_as": {"wave-both-hands": 1.0}, "wrist_hf_cm": 11.0},
+                                              "recognised_as": {"wave-both-hands": 1.0}, "wrist_swings": 7.0},
                           "walk": {"n": 3, "knn": 1.0, "text_top3": 1.0,
-                                   "recognised_as": {"walk": 1.0}, "wrist_hf_cm": 2.0}},
+                                   "recognised_as": {"walk": 1.0}, "wrist_swings": 9.0}},
             "m": {"wave-both-hands": {"n": 2, "knn": 0.1, "text_top3": 1.0, **diag},
                   "walk": {"n": 2, "knn": 1.0, "text_top3": 1.0,
-                           "recognised_as": {"walk": 1.0}, "wrist_hf_cm": 2.5}},
+                           "recognised_as": {"walk": 1.0}, "wrist_swings": 8.5}},
         },
     }
     md = render_markdown(result)
     assert "- **m**: wave-both-hands -> raise-up-both-hands 0.90, wave-both-hands 0.10" in md
     assert "- **real test**: none missing" in md
-    assert "| wave-both-hands | 11.0 | 4.2 |" in md
+    assert "| wave-both-hands | 7.0 | 1.2 |" in md
 
 
 def test_typical_lengths_are_the_label_medians_inside_the_generators_range():

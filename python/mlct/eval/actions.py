@@ -15,9 +15,11 @@ rarest labels) pass through the same recognisers as the reference. A kNN label r
 training motion with that motion itself left out.
 
 Two diagnostics come with every row: what each label's motions are recognised as instead (the
-kNN labels' shares), and the wrists' motion above 1.3 Hz relative to the pelvis (cm RMS, the
-larger of the two wrists): how much fast detail a row keeps. (In Bandai's real motions it barely
-separates a wave from a hand raise, 6.3 against 5.4 cm, so it measures sharpness, not the label.)
+kNN labels' shares), and how many times the wrists swing (peaks of 5 cm or more, relative to the
+pelvis). The swing count is the check that needs no learned recogniser: Bandai's real waves swing
+6-8 times, its hand raises twice. It matters because the evaluator sees a motion's length, and the
+lengths depend on the label (below): a raised hand held for a wave's 6.9 s is recognised as a wave
+by the kNN, but it does not swing.
 
 The motions are generated at one length (`seconds`, 4 s by default) or each at its label's
 median training length (`seconds=None`, the CLI's `--seconds typical`): Bandai's lengths depend on
@@ -78,22 +80,21 @@ def knn_labels(
     return np.array(out)
 
 
-WRIST_CUTOFF_HZ = 1.3  # below the ~2.5 Hz of a wave, above the ~0.5 Hz of raising an arm
+SWING_PROMINENCE_M = 0.05  # a swing: a peak of a wrist coordinate standing 5 cm above its valleys
 
 
-def wrist_oscillation_cm(features: np.ndarray, fps: float, cutoff_hz: float = WRIST_CUTOFF_HZ) -> float:
-    """RMS, in cm, of the wrists' position relative to the pelvis above `cutoff_hz`; the larger of
-    the two wrists. (T, F) un-normalised HumanML3D-layout features of the 22-joint skeleton."""
+def wrist_swings(features: np.ndarray, prominence_m: float = SWING_PROMINENCE_M) -> int:
+    """How many times a wrist swings: peaks (prominence >= 5 cm) of either wrist's x, y or z
+    relative to the pelvis, the largest count of the six. (T, F) un-normalised 22-joint
+    HumanML3D-layout features. Bandai's real waves give 6 or more, its hand raises 2."""
+    from scipy.signal import find_peaks
+
     from mlct.features import features_to_joints
     from mlct.skeleton import SMPL22
 
     joints = features_to_joints(features, SMPL22.num_joints)
     rel = joints[:, [SMPL22.index("l_wrist"), SMPL22.index("r_wrist")]] - joints[:, None, 0]
-    spec = np.fft.rfft(rel - rel.mean(0), axis=0)
-    freqs = np.fft.rfftfreq(len(rel), 1.0 / fps)
-    spec[freqs < cutoff_hz] = 0
-    high = np.fft.irfft(spec, n=len(rel), axis=0)  # (T, 2, 3)
-    return float(100 * np.sqrt((high**2).sum(-1).mean(0)).max())
+    return max(len(find_peaks(rel[:, w, c], prominence=prominence_m)[0]) for w in range(2) for c in range(3))
 
 
 def text_topk_hits(
@@ -154,7 +155,7 @@ def run_action_bench(config: ActionBenchConfig) -> list[Path]:
         emb: np.ndarray, asked: np.ndarray, feats: list[np.ndarray], exclude_self: bool = False
     ) -> dict[str, dict]:
         knn = knn_labels(emb, bank, bank_labels, config.k, exclude_self)
-        wrist = np.array([wrist_oscillation_cm(f, FPS) for f in feats])
+        swings = np.array([wrist_swings(f) for f in feats])
         keep = np.array([a in index for a in asked])
         hits = np.zeros(len(asked), bool)
         hits[keep] = text_topk_hits(emb[keep], prompt_emb, np.array([index[a] for a in asked[keep]]))
@@ -168,7 +169,7 @@ def run_action_bench(config: ActionBenchConfig) -> list[Path]:
                     "knn": float((knn[m] == a).mean()),
                     "text_top3": float(hits[m].mean()),
                     "recognised_as": {b: n / int(m.sum()) for b, n in seen},
-                    "wrist_hf_cm": float(wrist[m].mean()),
+                    "wrist_swings": float(swings[m].mean()),
                 }
         return out
 
@@ -274,7 +275,7 @@ def render_markdown(result: dict) -> str:
         + ".",
         "",
     ]
-    with_diag = [n for n in names if all("wrist_hf_cm" in v for v in rows[n].values())]
+    with_diag = [n for n in names if all("wrist_swings" in v for v in rows[n].values())]
     if with_diag:  # rows written before the diagnostics existed have neither
         lines += _diagnostics_markdown(rows, counts, with_diag)
     return "\n".join(lines)
@@ -297,17 +298,18 @@ def _diagnostics_markdown(rows: dict, counts: dict, names: list[str]) -> list[st
         lines.append(f"- **{n}**: " + ("; ".join(missed) if missed else "none missing"))
     lines += [
         "",
-        f"## Wrist motion above {WRIST_CUTOFF_HZ} Hz",
+        "## Wrist swings",
         "",
-        f"RMS (cm) of the wrists' position relative to the pelvis above {WRIST_CUTOFF_HZ} Hz, the "
-        "larger wrist, averaged over a label's motions: how much fast detail "
-        "a row keeps, next to the real motions' (a measure of sharpness, not of the label).",
+        f"Mean number of swings per motion: peaks of at least {100 * SWING_PROMINENCE_M:.0f} cm in "
+        "either wrist's position relative to the pelvis (the largest count over the two wrists and "
+        "three axes). Real waves swing 6-8 times and real hand raises twice; a generated wave that "
+        "does not swing is a held hand raise, whatever the recogniser above says.",
         "",
         "| action | " + " | ".join(names) + " |",
         "|---|" + "---|" * len(names),
     ]
     for a in sorted(counts, key=lambda x: counts[x]):
-        cells = [f"{rows[n][a]['wrist_hf_cm']:.1f}" if a in rows[n] else "-" for n in names]
+        cells = [f"{rows[n][a]['wrist_swings']:.1f}" if a in rows[n] else "-" for n in names]
         lines.append(f"| {a} | " + " | ".join(cells) + " |")
     lines.append("")
     return lines
