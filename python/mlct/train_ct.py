@@ -76,6 +76,13 @@ class CTTrainConfig:
     # towards the posterior mean E[x_eps | x_t], which averages away a wave's random phase; iCT
     # (Song & Dhariwal 2023) refines the grid for the same reason
     grid_refine: int = 1
+    # guidance interval (Kynkaenniemi et al. 2024): the CFG-format target only where t_i <= this,
+    # the data sample itself (vanilla consistency training) above it. 1.0 = the paper, guided
+    # everywhere. Why: at high noise the unconditional prediction is near the mean latent, so
+    # (1 + omega) x - omega S(x_t, t, empty) leaves [-1, 1] in most coordinates (83% at t = 1,
+    # omega 4, measured on the shipped model) and the clamp keeps only their signs: every seed is
+    # pulled to one sign pattern, and the samples lose their diversity (a wave's phase with it)
+    cfg_t_max: float = 1.0
     # warm start: a stage-2 checkpoint (last.pt) whose online and EMA weights this run starts
     # from, with a fresh optimizer and step count (fine-tuning with another recipe); its run's
     # clusters.npz is reused so the clustering references stay those the weights learned
@@ -110,6 +117,8 @@ class CTTrainConfig:
             )
         if self.target_network not in ("ema", "student"):
             raise ValueError(f"train.target_network must be 'ema' or 'student', got {self.target_network!r}")
+        if not 0.0 < self.cfg_t_max <= 1.0:
+            raise ValueError(f"train.cfg_t_max must lie in (0, 1], got {self.cfg_t_max}")
         if not (isinstance(self.grid_refine, int) and self.grid_refine >= 1):
             raise ValueError(f"train.grid_refine must be an integer >= 1, got {self.grid_refine!r}")
         if self.method == "diffusion":
@@ -118,6 +127,7 @@ class CTTrainConfig:
                 "uncond_reference": (self.uncond_reference, "prompt"),
                 "target_network": (self.target_network, "ema"),
                 "grid_refine": (self.grid_refine, 1),
+                "cfg_t_max": (self.cfg_t_max, 1.0),
             }
             bad = [f"train.{k}={v!r}" for k, (v, default) in ct_only.items() if v != default]
             if bad:
@@ -231,6 +241,8 @@ class Trainer:
         # CFG-format target, built inside training (eq. 8); vanilla CT uses x0 itself
         w = omega[:, None, None]
         x_hat = ((1 + w) * x0 - w * pred_u.detach()).clamp(-1, 1) if cfg.cfg_target else x0
+        if cfg.cfg_target and cfg.cfg_t_max < 1.0:  # guidance interval: vanilla target above it
+            x_hat = torch.where((t <= cfg.cfg_t_max)[:, None, None], x_hat, x0)
         # one DPM-Solver++(1) step t_i -> t_{i-1} (eq. 12)
         h = (self.lam[i - 1] - self.lam[i])[:, None, None]
         x_s = (self.sigma[i - 1][:, None, None] / s_t) * x_t - self.alpha[i - 1][:, None, None] * torch.expm1(

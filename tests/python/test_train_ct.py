@@ -134,8 +134,47 @@ def test_refined_grid_contains_the_samplers_and_is_where_training_draws(ae_run):
 
 
 def test_consistency_only_switches_are_refused_for_diffusion():
-    for key, value in (("grid_refine", 4), ("target_network", "student"), ("uncond_reference", "empty")):
+    switches = (
+        ("grid_refine", 4), ("target_network", "student"), ("uncond_reference", "empty"), ("cfg_t_max", 0.5)
+    )
+    for key, value in switches:
         with pytest.raises(ValueError, match=f"train.{key}=.*not used by method: diffusion"):
             build(CTRunConfig, {"name": "t", "train": {"method": "diffusion", key: value}})
     with pytest.raises(ValueError, match="train.grid_refine must be an integer >= 1"):
         build(CTRunConfig, {"name": "t", "train": {"grid_refine": 0}})
+    with pytest.raises(ValueError, match=r"train.cfg_t_max must lie in \(0, 1\]"):
+        build(CTRunConfig, {"name": "t", "train": {"cfg_t_max": 0.0}})
+
+
+@pytest.mark.parametrize("t_max", [1.0, 0.3])
+def test_guidance_interval_keeps_the_data_target_above_it(ae_run, t_max):
+    """The target network sees x_s, the DPM-Solver step taken with x_hat: with omega > 0, x_hat
+    differs from x_eps exactly where t_i <= cfg_t_max."""
+    run = _run(ae_run, cfg_t_max=t_max, omega_sampling=False, omega=4.0, target_network="student")
+    tr = Trainer(run, np.zeros(384, np.float32), None)
+    seen = []
+
+    class Spy(torch.nn.Module):
+        def __init__(self, net):
+            super().__init__()
+            self.net = net
+
+        def forward(self, x, t, c, omega, ref):
+            seen.append((x.detach().clone(), t.detach().clone()))
+            return self.net(x, t, c, omega, ref)
+
+    tr.model = Spy(tr.model)  # student target: the same network evaluates the target
+    b = 256
+    x0 = torch.full((b, 2, 8), 0.5)
+    gen = torch.Generator().manual_seed(1)
+    tr.consistency_loss(x0, torch.zeros(b, 384), None, gen)
+    (x_both, t_both), (x_s, s) = seen
+    t, x_t = t_both[:b], x_both[:b]
+    # the same step taken with x_hat = x_eps: where they agree, the target was not guided
+    i = torch.searchsorted(tr.grid, t)
+    h = (tr.lam[i - 1] - tr.lam[i])[:, None, None]
+    ratio = (tr.sigma[i - 1] / tr.sigma[i])[:, None, None]
+    plain = ratio * x_t - tr.alpha[i - 1][:, None, None] * torch.expm1(-h) * x0
+    guided = (x_s - plain).flatten(1).abs().max(1).values > 1e-5
+    assert torch.equal(guided, t <= t_max)
+    assert guided.any() and (t_max == 1.0 or (~guided).any())
