@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from mlct.eval.actions import (
     action_prompt,
@@ -123,3 +124,17 @@ def test_markdown_has_a_seconds_column_for_typical_lengths():
     assert "median length of its training motions" in md
     assert "| dash | 20 | 2.50 | 1.00 | 1.00 |" in md
     assert "| **mean over labels** | | | **1.00** | **1.00** |" in md
+
+
+def test_plot_wrists_draws_a_real_wave_and_names_unknown_labels(tiny_corpus, tmp_path):
+    from mlct.data import load_split
+    from mlct.eval.wrists import plot_wrists, wrist_heights
+
+    out = plot_wrists("wave-right-hand", [], [], tmp_path / "w.png", data=tiny_corpus, motions=1)
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    wave = next(r for r in load_split(tiny_corpus, "train") if "wave-right-hand" in r.name)
+    h = wrist_heights(wave.features)
+    assert h.shape == (wave.length, 2) and h.max() > 0.3  # a hand is raised to wave (or its mirror)
+    assert wrist_swings(wave.features) >= 3
+    with pytest.raises(ValueError, match="no training motion is labelled 'fly'; labels: .*bow"):
+        plot_wrists("fly", [], [], tmp_path / "x.png", data=tiny_corpus)

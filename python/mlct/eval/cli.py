@@ -102,6 +102,26 @@ def _bench_actions(args: argparse.Namespace) -> int:
     return 0
 
 
+def _plot_wrists(args: argparse.Namespace) -> int:
+    import torch
+
+    from mlct.eval.wrists import plot_wrists
+
+    torch.set_num_threads(args.threads)
+    path = plot_wrists(
+        args.action,
+        [_run_mapping(item) for item in args.run],
+        [_run_mapping(item) for item in args.ae_run],
+        args.out,
+        data=args.data,
+        motions=args.motions,
+        nfe=args.nfe,
+        omega=args.omega,
+    )
+    print(f"wrote {path}")
+    return 0
+
+
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "train-evaluator", help="train the text-motion retrieval evaluator (train split; val stops)"
@@ -160,3 +180,19 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads (the machine is shared)")
     p.set_defaults(func=_bench_actions)
+
+    p = sub.add_parser(
+        "plot-wrists", help="one label's wrist heights over time: real, reconstructed, generated"
+    )
+    p.add_argument("action", help="an action label, e.g. wave-both-hands")
+    p.add_argument("--run", nargs="*", default=[], metavar="NAME=DIR", help="stage-2 runs to sample")
+    p.add_argument(
+        "--ae-run", nargs="*", default=[], metavar="NAME=DIR", help="autoencoders to reconstruct with"
+    )
+    p.add_argument("--data", type=Path, default=DEFAULT_DATA)
+    p.add_argument("--out", type=Path, default=Path("bench/wrists.png"))
+    p.add_argument("--motions", type=int, default=3, help="real motions and samples per panel")
+    p.add_argument("--nfe", type=int, default=2)
+    p.add_argument("--omega", type=float, default=4.0)
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads (the machine is shared)")
+    p.set_defaults(func=_plot_wrists)

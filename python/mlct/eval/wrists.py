@@ -1,0 +1,82 @@
+"""`mlct plot-wrists`: one label's wrist trajectories, real against reconstructed and generated.
+
+The recognisers of `mlct bench-actions` see a motion's length, and Bandai's lengths depend on the
+label, so a held hand raise of a wave's length can pass as a wave. This figure shows what the
+wrists do: one panel per source (real training motions, each autoencoder's reconstructions of
+them, each stage-2 run's samples at the label's median length), the height of both wrists above
+the pelvis against time.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+
+def wrist_heights(features: np.ndarray) -> np.ndarray:
+    """(T, 2): the left and right wrist's height above the pelvis, metres."""
+    from mlct.features import features_to_joints
+    from mlct.skeleton import SMPL22
+
+    joints = features_to_joints(features, SMPL22.num_joints)
+    wrists = [SMPL22.index("l_wrist"), SMPL22.index("r_wrist")]
+    return joints[:, wrists, 1] - joints[:, None, 0, 1]
+
+
+def plot_wrists(
+    action: str,
+    runs: list[tuple[str, Path]],
+    ae_runs: list[tuple[str, Path]],
+    out: Path,
+    data: Path = Path("data/bandai-hml"),
+    motions: int = 3,
+    nfe: int = 2,
+    omega: float = 4.0,
+) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")  # files only, no display
+    import matplotlib.pyplot as plt
+
+    from mlct.data import load_split, load_stats
+    from mlct.eval.actions import _labels, action_prompt, typical_frames, wrist_swings
+    from mlct.generate import Generator
+    from mlct.skeleton import FPS
+
+    label_of = _labels(data)
+    train = [r for r in load_split(data, "train") if r.name in label_of]
+    labels = sorted(set(label_of.values()))
+    if action not in labels:
+        raise ValueError(f"no training motion is labelled {action!r}; labels: {', '.join(labels)}")
+    real = [r for r in train if label_of[r.name] == action][:motions]
+    panels: list[tuple[str, list[np.ndarray]]] = [("real training motions", [r.features for r in real])]
+    if ae_runs:
+        from mlct.train_ae import load_autoencoder, reconstruct
+
+        mean, std = load_stats(data)
+        for name, ae_dir in ae_runs:
+            model, _ = load_autoencoder(ae_dir)
+            panels.append((f"{name}: their reconstructions", reconstruct(model, real, mean, std)))
+    frames = typical_frames(train, label_of, action)
+    prompt = action_prompt(action)
+    for name, run in runs:
+        res = Generator(run).generate([prompt] * motions, [frames] * motions, nfe, omega, seed=0)
+        panels.append((f"{name}: '{prompt}', NFE {nfe}, omega {omega}", res.features))
+    fig, axes = plt.subplots(len(panels), 1, figsize=(9, 1.9 * len(panels)), sharex=True, squeeze=False)
+    for ax, (title, feats) in zip(axes[:, 0], panels, strict=True):
+        for k, f in enumerate(feats):
+            h = wrist_heights(f)
+            t = np.arange(len(h)) / FPS
+            ax.plot(t, h[:, 0], color=f"C{k}", lw=1)
+            ax.plot(t, h[:, 1], color=f"C{k}", lw=1, ls="--")
+        swings = np.mean([wrist_swings(f) for f in feats])
+        ax.set_title(f"{title} (mean swings {swings:.1f})", fontsize=8)
+        ax.set_ylabel("m above pelvis", fontsize=7)
+        ax.tick_params(labelsize=7)
+    axes[-1, 0].set_xlabel("seconds (solid: left wrist, dashed: right; one colour per motion)", fontsize=7)
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=80)
+    plt.close(fig)
+    return out
