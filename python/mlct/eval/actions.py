@@ -55,6 +55,7 @@ class ActionBenchConfig:
     omega: float = 4.0
     seconds: float | None = 4.0  # None: each label at the median length of its training motions
     k: int = 5
+    diffusion_steps: int = 50  # DDIM steps for latent-diffusion runs (nfe is consistency steps)
 
 
 def action_prompt(action: str) -> str:
@@ -195,10 +196,11 @@ def run_action_bench(config: ActionBenchConfig) -> list[Path]:
     prompts = [action_prompt(a) for a in actions]
     for name, run in config.runs:
         gen = Generator(run)
+        steps = config.nfe if gen.method == "consistency" else config.diffusion_steps
         feats: list[np.ndarray] = []
         asked: list[str] = []
         for seed in tqdm(range(config.samples), desc=f"generate {name}", unit="seed"):
-            res = gen.generate(prompts, lengths, config.nfe, config.omega, seed)
+            res = gen.generate(prompts, lengths, steps, config.omega, seed)
             feats += res.features
             asked += actions
         rows[name] = score(evaluator.embed_motions(feats), np.array(asked), feats)
@@ -210,6 +212,7 @@ def run_action_bench(config: ActionBenchConfig) -> list[Path]:
             "omega": config.omega,
             "seconds": config.seconds,
             "k": config.k,
+            "diffusion_steps": config.diffusion_steps,
             "evaluator": str(config.evaluator),
             "runs": {n: str(p) for n, p in config.runs},
             "ae_runs": {n: str(p) for n, p in config.ae_runs},
@@ -239,7 +242,8 @@ def render_markdown(result: dict) -> str:
         "# Is every action performed? (`mlct bench-actions`)",
         "",
         f"Per action label: {cfg['samples']} generated motions from the prompt "
-        f'"a person <label\'s first phrasing>" (NFE {cfg["nfe"]}, omega {cfg["omega"]}, '
+        f'"a person <label\'s first phrasing>" (NFE {cfg["nfe"]}; latent-diffusion runs '
+        f'{cfg.get("diffusion_steps", 50)} DDIM steps; omega {cfg["omega"]}, '
         f"{length}, seeds 0-{cfg['samples'] - 1}), recognised with the trained evaluator "
         f"({cfg['evaluator']}). **kNN**: share whose {cfg['k']} nearest real training motions "
         "(evaluator motion space) vote for the asked label. **txt3**: share for which the asked "

@@ -96,6 +96,7 @@ def _bench_actions(args: argparse.Namespace) -> int:
         nfe=args.nfe,
         omega=args.omega,
         seconds=args.seconds,
+        diffusion_steps=args.diffusion_steps,
     )
     for path in run_action_bench(config):
         print(f"wrote {path}")
@@ -117,6 +118,7 @@ def _plot_wrists(args: argparse.Namespace) -> int:
         motions=args.motions,
         nfe=args.nfe,
         omega=args.omega,
+        diffusion_steps=args.diffusion_steps,
     )
     print(f"wrote {path}")
     return 0
@@ -178,6 +180,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
         "--seconds", type=_seconds_or_typical, default=4.0,
         help="length of every generated motion, or 'typical': each label at its training median",
     )
+    p.add_argument("--diffusion-steps", type=int, default=50, help="DDIM steps for latent-diffusion runs")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads (the machine is shared)")
     p.set_defaults(func=_bench_actions)
 
@@ -193,6 +196,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, default=Path("bench/wrists.png"))
     p.add_argument("--motions", type=int, default=3, help="real motions and samples per panel")
     p.add_argument("--nfe", type=int, default=2)
+    p.add_argument("--diffusion-steps", type=int, default=50, help="DDIM steps for latent-diffusion runs")
     p.add_argument("--omega", type=float, default=4.0)
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads (the machine is shared)")
     p.set_defaults(func=_plot_wrists)

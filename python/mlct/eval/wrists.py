@@ -33,6 +33,7 @@ def plot_wrists(
     motions: int = 3,
     nfe: int = 2,
     omega: float = 4.0,
+    diffusion_steps: int = 50,
 ) -> Path:
     import matplotlib
 
@@ -61,8 +62,10 @@ def plot_wrists(
     frames = typical_frames(train, label_of, action)
     prompt = action_prompt(action)
     for name, run in runs:
-        res = Generator(run).generate([prompt] * motions, [frames] * motions, nfe, omega, seed=0)
-        panels.append((f"{name}: '{prompt}', NFE {nfe}, omega {omega}", res.features))
+        gen = Generator(run)
+        steps, what = (nfe, "NFE") if gen.method == "consistency" else (diffusion_steps, "DDIM steps")
+        res = gen.generate([prompt] * motions, [frames] * motions, steps, omega, seed=0)
+        panels.append((f"{name}: '{prompt}', {what} {steps}, omega {omega}", res.features))
     fig, axes = plt.subplots(len(panels), 1, figsize=(9, 1.9 * len(panels)), sharex=True, squeeze=False)
     for ax, (title, feats) in zip(axes[:, 0], panels, strict=True):
         for k, f in enumerate(feats):
