@@ -83,6 +83,15 @@ def default_rows() -> list[BenchRow]:
             n,
             w,
         ),
+        # session 5: a guidance interval on the shipped recipe and latents (configs/ct_cpu_v5_gi.yaml)
+        BenchRow(
+            "s5-gi",
+            f"Guidance interval (CFG-format target only for t <= 0.6, ct_cpu_v5_gi), NFE {n}",
+            "ablation",
+            "ct_cpu_v5_gi",
+            n,
+            w,
+        ),
         BenchRow(
             "mlct-v2-nfe2",
             f"Session-2 model (50.7 mm autoencoder, uniform stage-1 sampling), NFE {n}",
@@ -107,6 +116,9 @@ def default_rows() -> list[BenchRow]:
             n,
             w,
         ),
+        # the baseline on the session-5 latents, dictionary, balancing and budget (configs/ld_cpu_v5.yaml)
+        BenchRow("ld5-10", "Latent diffusion (ld_cpu_v5), 10 DDIM steps", "baseline", "ld_cpu_v5", 10, w),
+        BenchRow("ld5-50", "Latent diffusion (ld_cpu_v5), 50 DDIM steps", "baseline", "ld_cpu_v5", 50, w),
         BenchRow("ld-10", "Latent diffusion, 10 DDIM steps", "baseline", "ld_cpu", 10, w),
         BenchRow("ld-50", "Latent diffusion, 50 DDIM steps", "baseline", "ld_cpu", 50, w),
         BenchRow(
