@@ -10,6 +10,12 @@
 # - root_weight 20: keeps the trajectory (turns, walking back) from drowning under the positions;
 # - balance 0.5 by action: ae_cpu_v2's reconstructions of the rare gestures (punch, kick, dash,
 #   bye, ...) are not recognised even on training motions; this draws them 20% of the time.
+# Session 5: runs/ae_cpu_v4 is runs/ae_cpu_v3 trained on for 55 more minutes on one thread
+# (28.0 mm test MPJPE against 31.2; its reconstructed waves keep swinging past the first 1.5 s):
+#   cp -r runs/ae_cpu_v3 runs/ae_cpu_v4 && rm runs/ae_cpu_v4/latents.npz
+#   mlct train-ae --config ae_cpu --out runs/ae_cpu_v4 \
+#     --set train.max_steps=40000 train.max_minutes=110 train.threads=1
+# (the cosine schedule is stretched to 40,000 steps, so the learning rate jumps from 2.1e-5 back to 9.1e-5.)
 name: ae_cpu
 data: data/bandai-hml
 model:
