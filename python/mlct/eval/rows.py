@@ -93,6 +93,14 @@ def default_rows() -> list[BenchRow]:
             w,
         ),
         BenchRow(
+            "s5-ae-v4",
+            f"Shipped recipe on the longer-trained autoencoder (ae_cpu_v4 latents, ct_cpu_v5), NFE {n}",
+            "ablation",
+            "ct_cpu_v5",
+            n,
+            w,
+        ),
+        BenchRow(
             "mlct-v2-nfe2",
             f"Session-2 model (50.7 mm autoencoder, uniform stage-1 sampling), NFE {n}",
             "history",
