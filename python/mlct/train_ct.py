@@ -71,17 +71,17 @@ class CTTrainConfig:
     # teacher); sampling always uses the EMA weights
     target_network: str = "ema"
     # consistency training on a grid m times finer than the sampler's 25 points (Karras spacing
-    # is linear in t^(1/rho), so every m-th training point is a sampler point exactly): with 25
-    # points, the target of a coarse step is close to the data sample itself, and training drifts
-    # towards the posterior mean E[x_eps | x_t], which averages away a wave's random phase; iCT
-    # (Song & Dhariwal 2023) refines the grid for the same reason
+    # is linear in t^(1/rho), so every m-th training point is a sampler point exactly). Why try
+    # it: with 25 points the target of a coarse step is close to the data sample itself, which
+    # pulls training towards the posterior mean E[x_eps | x_t]; iCT (Song & Dhariwal 2023) refines
+    # its grid for this reason. Session 5 only ran it briefly (configs/ct_cpu_v5_fine4_warm.yaml)
     grid_refine: int = 1
     # guidance interval (Kynkaenniemi et al. 2024): the CFG-format target only where t_i <= this,
     # the data sample itself (vanilla consistency training) above it. 1.0 = the paper, guided
-    # everywhere. Why: at high noise the unconditional prediction is near the mean latent, so
-    # (1 + omega) x - omega S(x_t, t, empty) leaves [-1, 1] in most coordinates (83% at t = 1,
-    # omega 4, measured on the shipped model) and the clamp keeps only their signs: every seed is
-    # pulled to one sign pattern, and the samples lose their diversity (a wave's phase with it)
+    # everywhere. Why try it: at high noise the unconditional prediction is near the mean latent,
+    # so (1 + omega) x - omega S(x_t, t, empty) leaves [-1, 1] in most coordinates (83% at t = 1,
+    # omega 4, measured on the shipped model) and the clamp keeps only their signs. Session 5's
+    # ct_cpu_v5_gi (t <= 0.6) did not bring back the samples' variety (bench/quality.md)
     cfg_t_max: float = 1.0
     # warm start: a stage-2 checkpoint (last.pt) whose online and EMA weights this run starts
     # from, with a fresh optimizer and step count (fine-tuning with another recipe); its run's
