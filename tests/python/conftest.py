@@ -68,3 +68,17 @@ def write_hml_fixture(root: Path, num_joints: int, feature_dim: int, n: int = 6,
     (root / "val.txt").write_text(ids[4] + "\n")
     (root / "test.txt").write_text(ids[5] + "\nmissing_id\n")
     return ids
+
+
+def interrupt_training_at(monkeypatch, module, step: int):
+    """Make `module`'s training loop die right after its step-`step` checkpoint, as a kill would
+    (its check_finite raises KeyboardInterrupt there); returns the function that undoes it."""
+    real = module.check_finite
+
+    def check(loss, at):
+        if at == step:
+            raise KeyboardInterrupt
+        real(loss, at)
+
+    monkeypatch.setattr(module, "check_finite", check)
+    return lambda: monkeypatch.setattr(module, "check_finite", real)

@@ -10,6 +10,7 @@ import time
 import numpy as np
 import pytest
 import torch
+from conftest import interrupt_training_at
 
 from mlct.config import build, to_dict
 from mlct.data import load_split, load_stats
@@ -154,18 +155,11 @@ def test_overfit_a_handful_of_clips(tiny_corpus, tmp_path):
 def test_resume_continues_at_the_saved_step_with_the_same_optimizer(tiny_corpus, tmp_path, monkeypatch):
     import mlct.train_ae as T
 
-    real_check = T.check_finite
-
-    def interrupt_at_20(loss, step):  # dies right after the step-20 checkpoint, as a kill would
-        if step == 20:
-            raise KeyboardInterrupt
-        real_check(loss, step)
-
     out = tmp_path / "run"
-    monkeypatch.setattr(T, "check_finite", interrupt_at_20)
+    undo = interrupt_training_at(monkeypatch, T, 20)
     with pytest.raises(KeyboardInterrupt):
         train(_run_config(tiny_corpus, 30), out)
-    monkeypatch.setattr(T, "check_finite", real_check)
+    undo()
     assert load_checkpoint(out / "last.pt")["step"] == 20
     train(_run_config(tiny_corpus, 30), out)
     resumed = load_checkpoint(out / "last.pt")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from conftest import interrupt_training_at
 
 from mlct import sampler as S
 from mlct.config import build
@@ -33,6 +34,18 @@ def ae_run(tmp_path_factory):
     return root
 
 
+class _Recorder(torch.nn.Module):
+    """Wraps a denoiser and records the noisy input and the time of every call."""
+
+    def __init__(self, net: torch.nn.Module):
+        super().__init__()
+        self.net, self.calls = net, []
+
+    def forward(self, x, t, c, omega, ref):
+        self.calls.append((x.detach().clone(), t.detach().clone()))
+        return self.net(x, t, c, omega, ref)
+
+
 def _run(ae_run, **train_overrides) -> CTRunConfig:
     train_cfg = {
         "batch_size": 8, "lr": 1e-3, "warmup_steps": 2, "max_steps": 20, "cluster_k": 4,
@@ -44,18 +57,11 @@ def _run(ae_run, **train_overrides) -> CTRunConfig:
 def test_resume_continues_the_ema_and_the_optimizer(ae_run, tmp_path, monkeypatch):
     import mlct.train_ct as T
 
-    real_check = T.check_finite
-
-    def interrupt_at_10(loss, step):  # dies right after the step-10 checkpoint, as a kill would
-        if step == 10:
-            raise KeyboardInterrupt
-        real_check(loss, step)
-
     out = tmp_path / "run"
-    monkeypatch.setattr(T, "check_finite", interrupt_at_10)
+    undo = interrupt_training_at(monkeypatch, T, 10)
     with pytest.raises(KeyboardInterrupt):
         train(_run(ae_run), out)
-    monkeypatch.setattr(T, "check_finite", real_check)
+    undo()
     assert load_checkpoint(out / "last.pt")["step"] == 10
     train(_run(ae_run), out)
     resumed = load_checkpoint(out / "last.pt")
@@ -110,23 +116,12 @@ def test_refined_grid_contains_the_samplers_and_is_where_training_draws(ae_run):
     np.testing.assert_allclose(fine[::4], sampler_grid, rtol=1e-6)
     assert np.all(np.diff(fine) > 0)
 
-    seen = []
-
-    class Spy(torch.nn.Module):
-        def __init__(self, net):
-            super().__init__()
-            self.net = net
-
-        def forward(self, x, t, c, omega, ref):
-            seen.append(t.detach().double().numpy())
-            return self.net(x, t, c, omega, ref)
-
-    tr.model = Spy(tr.model)
+    tr.model = spy = _Recorder(tr.model)
     b = 512
     x0 = torch.zeros(b, 2, 8)
     c = torch.zeros(b, 384)
     tr.consistency_loss(x0, c, None, torch.Generator().manual_seed(0))
-    t = seen[0][:b]  # the conditional half's times
+    t = spy.calls[0][1][:b].double().numpy()  # the conditional half's times
     on_fine = np.abs(t[:, None] - fine[None].astype(np.float32)).min(1) < 1e-6
     on_sampler = np.abs(t[:, None] - sampler_grid[None].astype(np.float32)).min(1) < 1e-6
     assert on_fine.all() and not on_sampler.all()  # times between the sampler's points are drawn
@@ -152,23 +147,12 @@ def test_guidance_interval_keeps_the_data_target_above_it(ae_run, t_max):
     differs from x_eps exactly where t_i <= cfg_t_max."""
     run = _run(ae_run, cfg_t_max=t_max, omega_sampling=False, omega=4.0, target_network="student")
     tr = Trainer(run, np.zeros(384, np.float32), None)
-    seen = []
-
-    class Spy(torch.nn.Module):
-        def __init__(self, net):
-            super().__init__()
-            self.net = net
-
-        def forward(self, x, t, c, omega, ref):
-            seen.append((x.detach().clone(), t.detach().clone()))
-            return self.net(x, t, c, omega, ref)
-
-    tr.model = Spy(tr.model)  # student target: the same network evaluates the target
+    tr.model = spy = _Recorder(tr.model)  # student target: the same network evaluates the target
     b = 256
     x0 = torch.full((b, 2, 8), 0.5)
     gen = torch.Generator().manual_seed(1)
     tr.consistency_loss(x0, torch.zeros(b, 384), None, gen)
-    (x_both, t_both), (x_s, s) = seen
+    (x_both, t_both), (x_s, s) = spy.calls
     t, x_t = t_both[:b], x_both[:b]
     # the same step taken with x_hat = x_eps: where they agree, the target was not guided
     i = torch.searchsorted(tr.grid, t)

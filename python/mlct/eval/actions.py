@@ -84,17 +84,23 @@ def knn_labels(
 SWING_PROMINENCE_M = 0.05  # a swing: a peak of a wrist coordinate standing 5 cm above its valleys
 
 
-def wrist_swings(features: np.ndarray, prominence_m: float = SWING_PROMINENCE_M) -> int:
-    """How many times a wrist swings: peaks (prominence >= 5 cm) of either wrist's x, y or z
-    relative to the pelvis, the largest count of the six. (T, F) un-normalised 22-joint
-    HumanML3D-layout features. Bandai's real waves give 6 or more, its hand raises 2."""
-    from scipy.signal import find_peaks
-
+def wrist_positions(features: np.ndarray) -> np.ndarray:
+    """(T, 2, 3): the left and right wrist relative to the pelvis, metres, from (T, F)
+    un-normalised 22-joint HumanML3D-layout features."""
     from mlct.features import features_to_joints
     from mlct.skeleton import SMPL22
 
     joints = features_to_joints(features, SMPL22.num_joints)
-    rel = joints[:, [SMPL22.index("l_wrist"), SMPL22.index("r_wrist")]] - joints[:, None, 0]
+    return joints[:, [SMPL22.index("l_wrist"), SMPL22.index("r_wrist")]] - joints[:, None, 0]
+
+
+def wrist_swings(features: np.ndarray, prominence_m: float = SWING_PROMINENCE_M) -> int:
+    """How many times a wrist swings: peaks (prominence >= 5 cm) of either wrist's x, y or z
+    relative to the pelvis, the largest count of the six. Bandai's real waves give 6 or more,
+    its hand raises 2."""
+    from scipy.signal import find_peaks
+
+    rel = wrist_positions(features)
     return max(len(find_peaks(rel[:, w, c], prominence=prominence_m)[0]) for w in range(2) for c in range(3))
 
 
@@ -118,7 +124,7 @@ def typical_frames(records: list, label_of: dict[str, str], action: str) -> int:
     return int(np.clip(round(n), lo, hi))
 
 
-def _labels(data: Path) -> dict[str, str]:
+def action_labels(data: Path) -> dict[str, str]:
     from mlct.data import read_labels
 
     labels = read_labels(data, "action")
@@ -138,7 +144,7 @@ def run_action_bench(config: ActionBenchConfig) -> list[Path]:
     from mlct.skeleton import FPS
 
     evaluator = load_evaluator(config.evaluator)
-    label_of = _labels(config.data)
+    label_of = action_labels(config.data)
     real: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     records = {}
     for split in ("train", "test"):

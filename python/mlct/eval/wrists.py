@@ -16,12 +16,9 @@ import numpy as np
 
 def wrist_heights(features: np.ndarray) -> np.ndarray:
     """(T, 2): the left and right wrist's height above the pelvis, metres."""
-    from mlct.features import features_to_joints
-    from mlct.skeleton import SMPL22
+    from mlct.eval.actions import wrist_positions
 
-    joints = features_to_joints(features, SMPL22.num_joints)
-    wrists = [SMPL22.index("l_wrist"), SMPL22.index("r_wrist")]
-    return joints[:, wrists, 1] - joints[:, None, 0, 1]
+    return wrist_positions(features)[..., 1]
 
 
 def plot_wrists(
@@ -41,11 +38,11 @@ def plot_wrists(
     import matplotlib.pyplot as plt
 
     from mlct.data import load_split, load_stats
-    from mlct.eval.actions import _labels, action_prompt, typical_frames, wrist_swings
+    from mlct.eval.actions import action_labels, action_prompt, typical_frames, wrist_swings
     from mlct.generate import Generator
     from mlct.skeleton import FPS
 
-    label_of = _labels(data)
+    label_of = action_labels(data)
     train = [r for r in load_split(data, "train") if r.name in label_of]
     labels = sorted(set(label_of.values()))
     if action not in labels:
