@@ -54,6 +54,11 @@ class AETrainConfig:
     # weight of the root-relative joint positions (the 3(J-1) "ric" features): the pose that MPJPE
     # measures is a quarter of the 263 dims; the 6D rotations, half of them, never reach MPJPE
     position_weight: float = 1.0
+    # weight of the root-relative joint velocities (the 3J "local velocity" features). Session 6:
+    # ae_cpu_v4 reconstructs Bandai's "normal" waves (a 0.22 m swing, 10 swings in 7 s) as a hand
+    # held up (2.7 swings); a small fast oscillation costs little in positions but all of its
+    # velocity, so weighting the velocities is what makes the autoencoder keep it
+    velocity_weight: float = 1.0
     # smooth-L1's beta on normalised features (1 = the paper's smooth-L1; small = close to L1,
     # which pushes the many small errors, e.g. a walk's limb swing, as hard as the few large ones)
     feature_beta: float = 1.0
@@ -61,6 +66,9 @@ class AETrainConfig:
     # gestures (2-26 clips against ~700 hand raises) are otherwise barely reconstructed.
     balance: float = 0.0
     balance_by: str = "action"  # a field of the corpus's labels.json (`mlct prepare-data`)
+    # warm start: a stage-1 run folder (or checkpoint) whose weights this run starts from, with a
+    # fresh optimizer, schedule and step count (fine-tuning with another loss)
+    init_from: str = ""
     grad_clip: float = 1.0
     eval_every: int = 250
     ckpt_every: int = 100
@@ -74,8 +82,10 @@ class AETrainConfig:
             raise ValueError(f"train.balance must lie in [0, 1], got {self.balance}")
         if self.feature_beta <= 0:
             raise ValueError(f"train.feature_beta must be positive, got {self.feature_beta}")
-        if self.root_weight <= 0 or self.position_weight <= 0:
-            raise ValueError("train.root_weight and train.position_weight must be positive")
+        if self.root_weight <= 0 or self.position_weight <= 0 or self.velocity_weight <= 0:
+            raise ValueError(
+                "train.root_weight, train.position_weight and train.velocity_weight must be positive"
+            )
 
 
 @dataclass(frozen=True)
@@ -171,6 +181,8 @@ def reconstruction_loss(
     w = torch.ones(x.shape[-1])
     w[:4] = cfg.root_weight
     w[4 : 4 + 3 * (nj - 1)] = cfg.position_weight
+    vel = 4 + 3 * (nj - 1) + 6 * (nj - 1)  # after root, positions and 6D rotations (HumanML3D layout)
+    w[vel : vel + 3 * nj] = cfg.velocity_weight
     feat = F.smooth_l1_loss(recon, x, reduction="none", beta=cfg.feature_beta)
     feat = (feat * m * w).sum() / (m.sum() * w.sum())
     j_pred = features_to_joints(recon * std + mean, nj)
@@ -256,6 +268,20 @@ def reconstruct(
     return out
 
 
+def load_warm_start(path: Path) -> dict:
+    """The checkpoint named by train.init_from: a stage-1 run folder (its best.pt, the weights
+    its latents come from) or a checkpoint file."""
+    ck_path = path / "best.pt" if path.is_dir() else path
+    if not ck_path.exists():
+        raise FileNotFoundError(
+            f"train.init_from: {ck_path} is missing (name a stage-1 run folder or a checkpoint)"
+        )
+    ck = load_checkpoint(ck_path)
+    if "model" not in ck or "ema" in ck:
+        raise ValueError(f"train.init_from: {ck_path} is not a stage-1 checkpoint")
+    return ck
+
+
 def lr_at(step: int, cfg: AETrainConfig) -> float:
     if step < cfg.warmup_steps:
         return cfg.lr * (step + 1) / cfg.warmup_steps
@@ -302,6 +328,16 @@ def train(run: AERunConfig, out_dir: Path) -> dict:
         step, best, elapsed = ck["step"], ck["best"], ck["elapsed_s"]
         if rank == 0:
             print(f"resuming from {last} at step {step}")
+    elif cfg.init_from:
+        warm = load_warm_start(Path(cfg.init_from))
+        try:
+            model.load_state_dict(warm["model"])
+        except RuntimeError as e:
+            raise ValueError(
+                f"train.init_from {cfg.init_from}: its weights do not fit this run's model config ({e})"
+            ) from None
+        if rank == 0:
+            print(f"warm start from {cfg.init_from} (its step {warm['step']}); fresh optimizer, step 0")
     ddp_model = model
     if world > 1 or cfg.ddp:
         ddp_model = torch.nn.parallel.DistributedDataParallel(model)

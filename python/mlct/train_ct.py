@@ -310,9 +310,12 @@ def prepare_conditioning(
     return train, val, empty, dictionary
 
 
-def load_warm_start(path: Path, out_dir: Path) -> dict:
+def load_warm_start(path: Path, out_dir: Path, run: CTRunConfig) -> dict:
     """The checkpoint named by train.init_from (a run folder or its last.pt). Its run's cluster
-    dictionary is copied into out_dir first, unless out_dir has one already (a resumed run)."""
+    dictionary is copied into out_dir first, unless out_dir has one already (a resumed run) or
+    the two runs' latents differ (another autoencoder): then the dictionary is rebuilt, and as
+    k-means runs on the same caption embeddings with the same seed, only its values (the mean
+    latents) change."""
     from mlct.training import load_checkpoint
 
     ck_path = path / "last.pt" if path.is_dir() else path
@@ -324,7 +327,14 @@ def load_warm_start(path: Path, out_dir: Path) -> dict:
     if "ema" not in ck or "model" not in ck:
         raise ValueError(f"train.init_from: {ck_path} is not a stage-2 checkpoint (no model/ema weights)")
     clusters = ck_path.parent / "clusters.npz"
-    if clusters.exists() and not (out_dir / "clusters.npz").exists():
+    theirs = build(CTRunConfig, ck["config"])
+    same_latents = (theirs.ae_run, theirs.latents) == (run.ae_run, run.latents)
+    if not same_latents:
+        print(
+            f"warm start: {path} was trained on {theirs.latents or theirs.ae_run}; "
+            "the cluster values are rebuilt"
+        )
+    if same_latents and clusters.exists() and not (out_dir / "clusters.npz").exists():
         shutil.copyfile(clusters, out_dir / "clusters.npz")
     return ck
 
@@ -404,7 +414,7 @@ def train(run: CTRunConfig, out_dir: Path) -> dict:
     torch.set_num_threads(cfg.threads)
     rank, world = init_distributed(cfg.ddp)
     out_dir.mkdir(parents=True, exist_ok=True)
-    warm = load_warm_start(Path(cfg.init_from), out_dir) if cfg.init_from else None
+    warm = load_warm_start(Path(cfg.init_from), out_dir, run) if cfg.init_from else None
     train_c, val_c, empty, dictionary = prepare_conditioning(run, out_dir)
     n, d = train_c.latents.shape[1:]
     if (run.model.latent_tokens, run.model.latent_dim) != (n, d):

@@ -252,7 +252,7 @@ def test_weighted_batcher_draws_by_the_weights_and_resumes_the_same_batches():
     assert [b2.next().tolist() for _ in range(5)] == ahead
 
 
-def test_root_and_position_weights_select_their_feature_dims():
+def test_root_position_and_velocity_weights_select_their_feature_dims():
     from mlct.train_ae import AETrainConfig, reconstruction_loss
 
     m = MotionAutoencoder(AutoencoderConfig(**TINY)).eval()
@@ -261,14 +261,40 @@ def test_root_and_position_weights_select_their_feature_dims():
     with torch.no_grad():
         recon = m(x, mask)[0]
     per_dim = torch.nn.functional.smooth_l1_loss(recon, x, reduction="none").mean((0, 1))
-    for root, pos in [(1.0, 1.0), (20.0, 1.0), (1.0, 4.0)]:
+    for root, pos, vel in [(1.0, 1.0, 1.0), (20.0, 1.0, 1.0), (1.0, 4.0, 1.0), (1.0, 1.0, 8.0)]:
         w = torch.ones(263)
-        w[:4], w[4:67] = root, pos
-        cfg = AETrainConfig(root_weight=root, position_weight=pos)
+        # HumanML3D: 4 root, 63 positions, 126 rotations, 66 velocities (193:259), 4 contacts
+        w[:4], w[4:67], w[193:259] = root, pos, vel
+        cfg = AETrainConfig(root_weight=root, position_weight=pos, velocity_weight=vel)
         _, parts = reconstruction_loss(m, x, mask, mean, std, cfg)
         assert parts["feature"] == pytest.approx(float((per_dim * w).sum() / w.sum()), rel=1e-5)
     with pytest.raises(ValueError, match="balance must lie in"):
         AETrainConfig(balance=2.0)
+    with pytest.raises(ValueError, match="velocity_weight must be positive"):
+        AETrainConfig(velocity_weight=0.0)
+
+
+def test_warm_start_takes_the_weights_with_a_fresh_optimizer(tiny_corpus, tmp_path, capsys):
+    train(_run_config(tiny_corpus, 20), tmp_path / "base")
+    base = load_checkpoint(tmp_path / "base" / "best.pt")
+    warm = _run_config(tiny_corpus, 0, init_from=str(tmp_path / "base"), velocity_weight=8.0, max_steps=1)
+    # max_steps 1 with lr 0: the weights after the first step are the warm start's
+    warm = build(AERunConfig, to_dict(warm) | {"train": to_dict(warm)["train"] | {"lr": 0.0}})
+    train(warm, tmp_path / "warm")
+    assert "warm start from" in capsys.readouterr().out
+    ck = load_checkpoint(tmp_path / "warm" / "last.pt")
+    assert ck["step"] == 1 and all(s["step"] == 1 for s in ck["optimizer"]["state"].values())
+    for k, v in base["model"].items():
+        torch.testing.assert_close(ck["model"][k], v)
+    # a resumed warm run continues from its own last.pt, not from the warm start again
+    resumed = build(AERunConfig, to_dict(warm) | {"train": to_dict(warm)["train"] | {"max_steps": 2}})
+    train(resumed, tmp_path / "warm")
+    assert "resuming from" in capsys.readouterr().out
+    with pytest.raises(FileNotFoundError, match="name a stage-1 run folder"):
+        train(_run_config(tiny_corpus, 1, init_from=str(tmp_path / "nothing")), tmp_path / "bad")
+    other = build(AERunConfig, to_dict(warm) | {"model": TINY | {"latent_dim": TINY["latent_dim"] * 2}})
+    with pytest.raises(ValueError, match="do not fit this run's model config"):
+        train(other, tmp_path / "bad2")
 
 
 def test_balanced_training_by_action_uses_the_corpus_labels(tiny_corpus, tmp_path, capsys):

@@ -138,3 +138,22 @@ def test_plot_wrists_draws_a_real_wave_and_names_unknown_labels(tiny_corpus, tmp
     assert wrist_swings(wave.features) >= 3
     with pytest.raises(ValueError, match="no training motion is labelled 'fly'; labels: .*bow"):
         plot_wrists("fly", [], [], tmp_path / "x.png", data=tiny_corpus)
+
+
+def test_bench_styles_counts_real_swings_per_style_and_names_unknown_labels(tiny_corpus, tmp_path):
+    import json
+
+    from mlct.eval.styles import StyleBenchConfig, run_style_bench, style_prompt
+
+    assert style_prompt("wave-both-hands", "normal") == "a person waves both hands normally"
+    assert style_prompt("wave-right-hand", "active") == "a person waves the right hand actively"
+    cfg = StyleBenchConfig(runs=(), actions=("wave-right-hand",), data=tiny_corpus, out=tmp_path / "s")
+    js, md = run_style_bench(cfg)
+    rows = json.loads(js.read_text())["actions"]["wave-right-hand"]["styles"]
+    assert list(rows) == ["exhausted"]  # the fixture's one wave (its mirror is a left-hand wave)
+    assert rows["exhausted"]["clips"] == 1 and rows["exhausted"]["real"] >= 3
+    assert rows["exhausted"]["prompts"] == {"styled": "a person waves the right hand in an exhausted way"}
+    text = md.read_text()
+    assert "## wave-right-hand (" in text and "| exhausted | 1 |" in text
+    with pytest.raises(ValueError, match=r"unknown action label\(s\) \['fly'\]"):
+        run_style_bench(StyleBenchConfig(runs=(), actions=("fly",), data=tiny_corpus, out=tmp_path / "x"))

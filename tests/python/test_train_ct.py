@@ -93,6 +93,28 @@ def test_warm_start_takes_the_weights_and_the_clusters_but_not_the_step(ae_run, 
     assert load_checkpoint(out / "last.pt")["step"] == 3
 
 
+def test_warm_start_onto_another_autoencoders_latents_rebuilds_the_cluster_values(ae_run, tmp_path, capsys):
+    import shutil
+
+    from mlct.cluster import ClusterDictionary
+
+    src = tmp_path / "src"
+    train(_run(ae_run, max_steps=2), src)
+    other_ae = tmp_path / "ae2"
+    other_ae.mkdir()
+    z = dict(np.load(ae_run / "latents.npz"))
+    z["latents"] = z["latents"] * 0.5  # a fine-tuned autoencoder: the same clips, other latents
+    np.savez(other_ae / "latents.npz", **z)
+    if (ae_run / "cache").exists():
+        shutil.copytree(ae_run / "cache", other_ae / "cache")
+    out = tmp_path / "warm"
+    train(_run(other_ae, max_steps=0, init_from=str(src)), out)
+    assert "the cluster values are rebuilt" in capsys.readouterr().out
+    theirs, ours = ClusterDictionary.load(src / "clusters.npz"), ClusterDictionary.load(out / "clusters.npz")
+    np.testing.assert_allclose(ours.keys, theirs.keys, atol=1e-6)  # same captions, same seed
+    np.testing.assert_allclose(ours.values, 0.5 * theirs.values, atol=1e-6)
+
+
 def test_warm_start_errors_are_named(ae_run, tmp_path):
     with pytest.raises(FileNotFoundError, match="train.init_from: .*nowhere is missing"):
         train(_run(ae_run, init_from=str(tmp_path / "nowhere")), tmp_path / "a")

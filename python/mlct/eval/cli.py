@@ -103,6 +103,28 @@ def _bench_actions(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bench_styles(args: argparse.Namespace) -> int:
+    import torch
+
+    from mlct.eval.styles import StyleBenchConfig, run_style_bench
+
+    torch.set_num_threads(args.threads)
+    config = StyleBenchConfig(
+        runs=tuple(_run_mapping(item) for item in args.run),
+        ae_runs=tuple(_run_mapping(item) for item in args.ae_run),
+        actions=tuple(args.action),
+        data=args.data,
+        out=args.out,
+        samples=args.samples,
+        nfe=args.nfe,
+        omega=args.omega,
+        diffusion_steps=args.diffusion_steps,
+    )
+    for path in run_style_bench(config):
+        print(f"wrote {path}")
+    return 0
+
+
 def _plot_wrists(args: argparse.Namespace) -> int:
     import torch
 
@@ -125,6 +147,8 @@ def _plot_wrists(args: argparse.Namespace) -> int:
 
 
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
+    from mlct.eval.styles import WAVES
+
     p = sub.add_parser(
         "train-evaluator", help="train the text-motion retrieval evaluator (train split; val stops)"
     )
@@ -183,6 +207,25 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--diffusion-steps", type=int, default=50, help="DDIM steps for latent-diffusion runs")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads (the machine is shared)")
     p.set_defaults(func=_bench_actions)
+
+    p = sub.add_parser(
+        "bench-styles", help="one label's wrist swings style by style: real, reconstructed, generated"
+    )
+    p.add_argument(
+        "--action", nargs="+", default=list(WAVES), help="action labels (default: the three waves)"
+    )
+    p.add_argument("--run", nargs="*", default=[], metavar="NAME=DIR", help="stage-2 runs to sample")
+    p.add_argument(
+        "--ae-run", nargs="*", default=[], metavar="NAME=DIR", help="autoencoders to reconstruct with"
+    )
+    p.add_argument("--data", type=Path, default=DEFAULT_DATA)
+    p.add_argument("--out", type=Path, default=Path("bench/styles"), help="writes <out>.json and <out>.md")
+    p.add_argument("--samples", type=int, default=8, help="samples per prompt (seeds 0..N-1)")
+    p.add_argument("--nfe", type=int, default=2)
+    p.add_argument("--omega", type=float, default=4.0)
+    p.add_argument("--diffusion-steps", type=int, default=50, help="DDIM steps for latent-diffusion runs")
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads (the machine is shared)")
+    p.set_defaults(func=_bench_styles)
 
     p = sub.add_parser(
         "plot-wrists", help="one label's wrist heights over time: real, reconstructed, generated"

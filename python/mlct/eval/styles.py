@@ -1,0 +1,154 @@
+"""`mlct bench-styles`: wrist swings of one action label, style by style.
+
+Session 6 found why no stage-2 model waved for "a person waves both hands": that prompt is
+Bandai's *normal* style (the captions phrase it without a style word), and its normal waves are
+small (a 0.22 m swing of the wrist) and fast, which the autoencoder reconstructed as a hand held
+up. Styles with big swings (active, youthful, masculine) were waved all along. This table shows
+that per style, for every stage of the chain:
+
+- real: the training motions of that (label, style);
+- recon: each autoencoder's decode(encode(x)) of the same motions (what stage 2 can reach);
+- generated: each stage-2 run's samples for "a person <label's phrasing> <the style's phrasing>"
+  at the label's median length; the normal style also gets the style-less prompt.
+
+The swing count is `mlct.eval.actions.wrist_swings` (peaks of 5 cm or more).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mlct.captions import ACTIONS, STYLES
+from mlct.eval.actions import action_labels, action_prompt, typical_frames, wrist_swings
+
+WAVES = ("wave-both-hands", "wave-left-hand", "wave-right-hand")
+
+
+@dataclass(frozen=True)
+class StyleBenchConfig:
+    runs: tuple[tuple[str, Path], ...]  # (column name, stage-2 run directory)
+    ae_runs: tuple[tuple[str, Path], ...] = ()  # (column name, stage-1 run directory)
+    actions: tuple[str, ...] = WAVES
+    data: Path = Path("data/bandai-hml")
+    out: Path = Path("bench/styles")  # writes .json and .md
+    samples: int = 8
+    nfe: int = 2
+    omega: float = 4.0
+    diffusion_steps: int = 50
+
+
+def style_prompt(action: str, style: str) -> str:
+    """'a person waves both hands in an active way': the label's first phrasing and the style's
+    first non-empty manner phrase ('normally' for the normal style)."""
+    how = next(h for h in STYLES[style]["how"] if h)
+    return f"{action_prompt(action)} {how}"
+
+
+def run_style_bench(config: StyleBenchConfig) -> list[Path]:
+    from tqdm import tqdm
+
+    from mlct.data import load_split, load_stats, read_labels
+    from mlct.generate import Generator
+    from mlct.skeleton import FPS
+
+    label_of = action_labels(config.data)
+    style_of = read_labels(config.data, "style")
+    if style_of is None:
+        raise FileNotFoundError(f"{config.data / 'labels.json'} has no style labels: bench-styles needs them")
+    unknown = [a for a in config.actions if a not in ACTIONS]
+    if unknown:
+        raise ValueError(f"unknown action label(s) {unknown}; known: {', '.join(sorted(ACTIONS))}")
+    records = [r for r in load_split(config.data, "train") if r.name in label_of]
+    generators = {name: Generator(run) for name, run in config.runs}
+    autoencoders = {}
+    if config.ae_runs:
+        from mlct.train_ae import load_autoencoder
+
+        autoencoders = {name: load_autoencoder(run) for name, run in config.ae_runs}
+    result: dict = {"config": _config_dict(config), "actions": {}}
+    for action in config.actions:
+        frames = typical_frames(records, label_of, action)
+        groups: dict[str, list] = {}
+        for r in records:
+            if label_of[r.name] == action:
+                groups.setdefault(style_of[r.name] or "none", []).append(r)
+        rows = {}
+        for style, recs in tqdm(sorted(groups.items()), desc=f"styles of {action}", unit="style"):
+            row: dict = {"clips": len(recs), "real": _mean_swings([r.features for r in recs]), "recon": {}}
+            for name, (model, ae_cfg) in autoencoders.items():
+                from mlct.train_ae import reconstruct
+
+                mean, std = load_stats(ae_cfg.data)
+                row["recon"][name] = _mean_swings(reconstruct(model, recs, mean, std))
+            prompts = {"styled": style_prompt(action, style)} if style in STYLES else {}
+            if style == "normal":
+                prompts["plain"] = action_prompt(action)
+            row["prompts"] = prompts
+            row["generated"] = {}
+            for name, gen in generators.items():
+                steps = config.nfe if gen.method == "consistency" else config.diffusion_steps
+                for kind, prompt in prompts.items():
+                    feats = [
+                        gen.generate([prompt], [frames], steps, config.omega, seed, True).features[0]
+                        for seed in range(config.samples)
+                    ]
+                    row["generated"][f"{name} {kind}"] = _mean_swings(feats)
+            rows[style] = row
+        result["actions"][action] = {"seconds": frames / FPS, "styles": rows}
+    config.out.parent.mkdir(parents=True, exist_ok=True)
+    js, md = config.out.with_suffix(".json"), config.out.with_suffix(".md")
+    js.write_text(json.dumps(result, indent=2))
+    md.write_text(render_markdown(result))
+    return [js, md]
+
+
+def _mean_swings(features: list[np.ndarray]) -> float:
+    return float(np.mean([wrist_swings(f) for f in features]))
+
+
+def _config_dict(config: StyleBenchConfig) -> dict:
+    return {
+        "runs": {n: str(p) for n, p in config.runs},
+        "ae_runs": {n: str(p) for n, p in config.ae_runs},
+        "actions": list(config.actions),
+        "samples": config.samples,
+        "nfe": config.nfe,
+        "omega": config.omega,
+        "diffusion_steps": config.diffusion_steps,
+    }
+
+
+def render_markdown(result: dict) -> str:
+    cfg = result["config"]
+    lines = [
+        "# Wrist swings style by style (`mlct bench-styles`)",
+        "",
+        "Mean swings per motion (peaks of 5 cm or more of a wrist relative to the pelvis). **real**: "
+        "the training motions of the label and style; **recon**: an autoencoder's reconstructions of "
+        f"them; the other columns: {cfg['samples']} samples (NFE {cfg['nfe']}, omega {cfg['omega']}, "
+        "the label's median length) for \"a person <label> <style>\" (*styled*), and for the normal "
+        "style also the style-less prompt (*plain*; Bandai's normal style is captioned without a "
+        "style word). A style whose real motions barely swing (feminine: the hand waves, the wrist "
+        "stays) cannot be judged by this count.",
+        "",
+    ]
+    for action, block in result["actions"].items():
+        styles = block["styles"]
+        recon = list(next(iter(styles.values()))["recon"])
+        gen = sorted({k for s in styles.values() for k in s["generated"]})
+        lines += [
+            f"## {action} ({block['seconds']:.2f} s)",
+            "",
+            "| style | clips | real | " + " | ".join([f"{n} recon" for n in recon] + gen) + " |",
+            "|---|---|---|" + "---|" * (len(recon) + len(gen)),
+        ]
+        for style, s in styles.items():
+            cells = [f"{s['recon'][n]:.1f}" for n in recon]
+            cells += [f"{s['generated'][g]:.1f}" if g in s["generated"] else "-" for g in gen]
+            lines.append(f"| {style} | {s['clips']} | {s['real']:.1f} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)
