@@ -158,6 +158,42 @@ def label_groups(data_dir: str | Path, ids: list[str], field: str, hint: str = "
     return np.array([where[labels[i]] for i in ids])
 
 
+def label_filter(data_dir: str | Path, ids: list[str], conditions: tuple[str, ...]) -> np.ndarray:
+    """Which motions match `conditions`, "field=pattern" strings over labels.json (fnmatch
+    patterns, e.g. "action=wave-*"): the conditions on one field are alternatives, those on
+    different fields must all hold. ("action=wave-*", "style=normal", "style=elderly") is a
+    normal or elderly wave."""
+    from fnmatch import fnmatchcase
+
+    by_field: dict[str, list[str]] = {}
+    for c in conditions:
+        field, sep, pattern = c.partition("=")
+        if not sep or not field or not pattern:
+            raise ValueError(f"train.oversample: {c!r} is not field=pattern, e.g. action=wave-*")
+        by_field.setdefault(field, []).append(pattern)
+    keep = np.ones(len(ids), bool)
+    for field, patterns in by_field.items():
+        labels = read_labels(data_dir, field)
+        if labels is None:
+            raise FileNotFoundError(
+                f"train.oversample needs {Path(data_dir) / 'labels.json'} (written by `mlct prepare-data`)"
+            )
+        keep &= np.array([any(fnmatchcase(labels.get(i) or "", p) for p in patterns) for i in ids])
+    if not keep.any():
+        raise ValueError(f"train.oversample: no training motion matches {list(conditions)}")
+    return keep
+
+
+def oversampled_weights(base: np.ndarray | None, chosen: np.ndarray, share: float) -> np.ndarray:
+    """Sampling probabilities in which the `chosen` motions get `share` of all draws together
+    (each in proportion to its `base` weight, uniform when None) and the rest 1 - share."""
+    w = np.full(len(chosen), 1.0 / len(chosen)) if base is None else np.asarray(base, np.float64)
+    out = np.where(chosen, share * w / w[chosen].sum(), 0.0)
+    if (~chosen).any():
+        out = np.where(chosen, out, (1 - share) * w / w[~chosen].sum())
+    return out / out.sum()
+
+
 def group_balance_weights(group: np.ndarray, power: float) -> np.ndarray:
     """Sampling probability per motion: its group's size ** -power, normalised (0 = uniform,
     1 = every group equally often)."""

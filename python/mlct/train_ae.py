@@ -21,8 +21,16 @@ import torch.nn.functional as F
 from tqdm import tqdm
 
 from mlct.config import build, load_config, parse_overrides, to_dict
-from mlct.data import MotionRecord, group_balance_weights, label_groups, load_split, load_stats
-from mlct.models.autoencoder import AutoencoderConfig, MotionAutoencoder
+from mlct.data import (
+    MotionRecord,
+    group_balance_weights,
+    label_filter,
+    label_groups,
+    load_split,
+    load_stats,
+    oversampled_weights,
+)
+from mlct.models.autoencoder import AutoencoderConfig, MotionAutoencoder, load_growing_decoder
 from mlct.models.motion_ops import features_to_joints
 from mlct.training import (
     Budget,
@@ -66,6 +74,14 @@ class AETrainConfig:
     # gestures (2-26 clips against ~700 hand raises) are otherwise barely reconstructed.
     balance: float = 0.0
     balance_by: str = "action"  # a field of the corpus's labels.json (`mlct prepare-data`)
+    # a share of every epoch's draws given to the motions matching these labels.json conditions
+    # ("field=pattern"; alternatives on one field, all fields must hold), e.g. the small fast waves
+    # a capacity-limited autoencoder smooths away (configs/ae_cpu_v5.yaml)
+    oversample: tuple[str, ...] = ()
+    oversample_share: float = 0.25
+    # train the decoder only: the latents stay bit-identical to the init_from run's, so a stage-2
+    # model trained on them keeps working with the new decoder
+    freeze_encoder: bool = False
     # warm start: a stage-1 run folder (or checkpoint) whose weights this run starts from, with a
     # fresh optimizer, schedule and step count (fine-tuning with another loss)
     init_from: str = ""
@@ -80,6 +96,8 @@ class AETrainConfig:
     def __post_init__(self) -> None:
         if not 0.0 <= self.balance <= 1.0:
             raise ValueError(f"train.balance must lie in [0, 1], got {self.balance}")
+        if not 0.0 < self.oversample_share < 1.0:
+            raise ValueError(f"train.oversample_share must lie in (0, 1), got {self.oversample_share}")
         if self.feature_beta <= 0:
             raise ValueError(f"train.feature_beta must be positive, got {self.feature_beta}")
         if self.root_weight <= 0 or self.position_weight <= 0 or self.velocity_weight <= 0:
@@ -305,7 +323,10 @@ def train(run: AERunConfig, out_dir: Path) -> dict:
             "features: set model.feature_dim (263 HumanML3D, 251 KIT-ML)"
         )
     model = MotionAutoencoder(mcfg)
-    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    if cfg.freeze_encoder:
+        model.encoder.requires_grad_(False)
+    trained = [p for p in model.parameters() if p.requires_grad]
+    opt = torch.optim.AdamW(trained, lr=cfg.lr, weight_decay=cfg.weight_decay)
     weights = None
     if cfg.balance > 0:
         group = label_groups(run.data, [r.name for r in train_recs], cfg.balance_by, "set train.balance: 0")
@@ -314,6 +335,15 @@ def train(run: AERunConfig, out_dir: Path) -> dict:
             print(
                 f"train-ae: balanced sampling by {cfg.balance_by} (power {cfg.balance}): the rarest "
                 f"{cfg.balance_by} is drawn {weights.max() / weights.min():.1f}x as often per motion"
+            )
+    if cfg.oversample:
+        chosen = label_filter(run.data, [r.name for r in train_recs], cfg.oversample)
+        before = float(chosen.mean()) if weights is None else float(weights[chosen].sum())
+        weights = oversampled_weights(weights, chosen, cfg.oversample_share)
+        if rank == 0:
+            print(
+                f"train-ae: {int(chosen.sum())} motions match {list(cfg.oversample)}; they get "
+                f"{cfg.oversample_share:.0%} of the draws (were {before:.1%})"
             )
     lengths = [r.length for r in train_recs]
     batcher = Batcher(len(train_recs), cfg.batch_size, cfg.seed, rank, world, lengths, weights=weights)
@@ -331,13 +361,15 @@ def train(run: AERunConfig, out_dir: Path) -> dict:
     elif cfg.init_from:
         warm = load_warm_start(Path(cfg.init_from))
         try:
-            model.load_state_dict(warm["model"])
+            grown = load_growing_decoder(model, warm["model"])
         except RuntimeError as e:
             raise ValueError(
                 f"train.init_from {cfg.init_from}: its weights do not fit this run's model config ({e})"
             ) from None
         if rank == 0:
             print(f"warm start from {cfg.init_from} (its step {warm['step']}); fresh optimizer, step 0")
+            if grown:
+                print(f"train-ae: decoder grown by {len(grown)} layers (identity at the start)")
     ddp_model = model
     if world > 1 or cfg.ddp:
         ddp_model = torch.nn.parallel.DistributedDataParallel(model)
@@ -396,6 +428,8 @@ def train(run: AERunConfig, out_dir: Path) -> dict:
         while step < cfg.max_steps and not budget.exhausted():
             for g in opt.param_groups:
                 g["lr"] = lr_at(step, cfg)
+            if cfg.freeze_encoder:  # evaluation mode (no dropout): its latents stay the warm start's
+                model.encoder.eval()
             x, mask = collate(train_recs, batcher.next(), mean, std, mcfg.downsample)
             loss, parts = reconstruction_loss(ddp_model, x, mask, mt, st, cfg)
             check_finite(loss, step)

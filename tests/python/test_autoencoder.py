@@ -315,3 +315,56 @@ def test_temporal_std_counts_only_the_valid_frames():
     v = torch.tensor([[[0.0], [2.0], [100.0]], [[5.0], [5.0], [5.0]]])
     m = torch.tensor([[1.0, 1.0, 0.0], [1.0, 1.0, 1.0]])
     torch.testing.assert_close(_temporal_std(v, m), torch.tensor([1.0, 0.0]))
+
+
+def test_oversampling_says_what_it_matched_and_refuses_bad_shares(tiny_corpus, tmp_path, capsys):
+    cfg = _run_config(tiny_corpus, 2, oversample=("action=wave-*",), oversample_share=0.5)
+    assert train(cfg, tmp_path / "o")["step"] == 2
+    out = capsys.readouterr().out
+    assert "2 motions match ['action=wave-*']; they get 50% of the draws (were 33.3%)" in out
+    with pytest.raises(ValueError, match=r"oversample_share must lie in \(0, 1\)"):
+        _run_config(tiny_corpus, 2, oversample=("action=wave-*",), oversample_share=1.0)
+
+
+def test_a_grown_decoder_decodes_as_the_old_one_until_it_trains():
+    from mlct.models.autoencoder import load_growing_decoder
+
+    torch.manual_seed(0)
+    old = MotionAutoencoder(AutoencoderConfig(**TINY)).eval()
+    new = MotionAutoencoder(AutoencoderConfig(**TINY | {"decoder_layers": TINY["layers"] + 2})).eval()
+    grown = load_growing_decoder(new, old.state_dict())
+    assert grown == [TINY["layers"], TINY["layers"] + 1]
+    z = torch.rand(3, TINY["latent_tokens"], TINY["latent_dim"]) * 2 - 1
+    lengths = torch.tensor([40, 80, 196])
+    with torch.no_grad():
+        torch.testing.assert_close(new.decode(z, lengths), old.decode(z, lengths), atol=1e-6, rtol=1e-5)
+    with pytest.raises(RuntimeError, match="does not fit"):
+        load_growing_decoder(old, new.state_dict())  # shrinking is not growing
+    with pytest.raises(ValueError, match="decoder_layers must be >= 0"):
+        AutoencoderConfig(**TINY | {"decoder_layers": -1})
+
+
+def test_a_frozen_encoder_keeps_the_warm_starts_latents(tiny_corpus, tmp_path, capsys):
+    from mlct.train_ae import collate, load_autoencoder
+
+    train(_run_config(tiny_corpus, 10), tmp_path / "base")
+    cfg = build(
+        AERunConfig,
+        to_dict(_run_config(tiny_corpus, 10, init_from=str(tmp_path / "base"), freeze_encoder=True))
+        | {"model": TINY | {"decoder_layers": TINY["layers"] + 1}},
+    )
+    train(cfg, tmp_path / "grown")
+    assert "decoder grown by 1 layers" in capsys.readouterr().out
+    base, _ = load_autoencoder(tmp_path / "base", "last")
+    grown, _ = load_autoencoder(tmp_path / "grown", "last")
+    recs = load_split(tiny_corpus, "train")
+    mean, std = load_stats(tiny_corpus)
+    x, mask = collate(recs, np.arange(len(recs)), mean, std, TINY["downsample"])
+    with torch.no_grad():
+        torch.testing.assert_close(grown.encode(x, mask)[0], base.encode(x, mask)[0], rtol=0, atol=0)
+        assert not torch.allclose(grown.decode(*_z_and_lengths(grown, x, mask)),
+                                  base.decode(*_z_and_lengths(base, x, mask)))  # the decoder trained
+
+
+def _z_and_lengths(model, x, mask):
+    return model.encode(x, mask)[0], mask.sum(1)

@@ -37,3 +37,30 @@ def test_missing_corpus_says_how_to_build_one(tmp_path):
         load_stats(tmp_path)
     with pytest.raises(ValueError, match="split must be one of"):
         load_split(tmp_path, "dev")
+
+
+def test_label_filter_ors_within_a_field_and_ands_across_fields(tiny_corpus):
+    from mlct.data import label_filter
+
+    ids = [r.name for r in load_split(tiny_corpus, "train")]
+    waves = label_filter(tiny_corpus, ids, ("action=wave-*",))
+    assert sorted(np.array(ids)[waves]) == sorted(i for i in ids if "wave-" in i)  # the clip and its mirror
+    both = label_filter(tiny_corpus, ids, ("action=wave-*", "action=bow", "style=exhausted"))
+    assert both.tolist() == waves.tolist()  # the bow is active, not exhausted
+    with pytest.raises(ValueError, match="no training motion matches"):
+        label_filter(tiny_corpus, ids, ("action=wave-*", "style=normal"))
+    with pytest.raises(ValueError, match="'action' is not field=pattern"):
+        label_filter(tiny_corpus, ids, ("action",))
+
+
+def test_oversampled_weights_give_the_chosen_their_share_in_proportion_to_the_base():
+    from mlct.data import oversampled_weights
+
+    chosen = np.array([True, False, False, True])
+    w = oversampled_weights(None, chosen, 0.25)
+    np.testing.assert_allclose(w, [0.125, 0.375, 0.375, 0.125])
+    w = oversampled_weights(np.array([0.1, 0.2, 0.3, 0.4]), chosen, 0.5)
+    np.testing.assert_allclose(w, [0.1, 0.2, 0.3, 0.4])  # they had half already
+    w = oversampled_weights(np.array([0.3, 0.2, 0.3, 0.2]), chosen, 0.8)
+    np.testing.assert_allclose(w, [0.48, 0.08, 0.12, 0.32])
+    np.testing.assert_allclose(oversampled_weights(None, np.ones(3, bool), 0.25), [1 / 3] * 3)

@@ -100,6 +100,24 @@ def default_rows() -> list[BenchRow]:
             n,
             w,
         ),
+        # session 6: ct_cpu_v5's weights decoded by ae_cpu_v5_half (the frozen ae_cpu_v4 encoder, a
+        # 6-layer decoder that keeps the normal-style waves), as they are and trained on 40 minutes
+        BenchRow(
+            "s6-dec6",
+            f"ct_cpu_v5 decoded by the grown decoder (ae_cpu_v5_half, ct_cpu_v5_dec6), NFE {n}",
+            "ablation",
+            "ct_cpu_v5_dec6",
+            n,
+            w,
+        ),
+        BenchRow(
+            "s6-v6",
+            f"ct_cpu_v5 trained on 40 min for the grown decoder (ct_cpu_v6), NFE {n}",
+            "ablation",
+            "ct_cpu_v6",
+            n,
+            w,
+        ),
         BenchRow(
             "mlct-v2-nfe2",
             f"Session-2 model (50.7 mm autoencoder, uniform stage-1 sampling), NFE {n}",

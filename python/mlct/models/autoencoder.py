@@ -26,6 +26,10 @@ class AutoencoderConfig:
     latent_dim: int = 256  # d
     width: int = 256
     layers: int = 7  # per side
+    # the decoder's transformer layers when it needs more than the encoder (0 = `layers`).
+    # Session 6: ae_cpu_v4's latents hold the small fast waves, but its 3-layer decoder cannot
+    # decode them next to everything else (alone, fine-tuned on them, it can)
+    decoder_layers: int = 0
     heads: int = 8
     ff: int = 1024
     dropout: float = 0.1
@@ -42,6 +46,8 @@ class AutoencoderConfig:
             raise ValueError(f"autoencoder kind must be 'quantized' or 'kl', got {self.kind!r}")
         if self.decoder_queries not in ("learned", "sinusoid"):
             raise ValueError(f"decoder_queries must be 'learned' or 'sinusoid', got {self.decoder_queries!r}")
+        if self.decoder_layers < 0:
+            raise ValueError(f"decoder_layers must be >= 0 (0: as many as layers), got {self.decoder_layers}")
         if self.downsample not in (1, 2, 4, 8, 16):
             raise ValueError(f"downsample must be 1, 2, 4, 8 or 16, got {self.downsample}")
 
@@ -67,11 +73,11 @@ def sinusoid(length: int, dim: int) -> torch.Tensor:
     return pe
 
 
-def _transformer(cfg: AutoencoderConfig) -> nn.TransformerEncoder:
+def _transformer(cfg: AutoencoderConfig, layers: int = 0) -> nn.TransformerEncoder:
     layer = nn.TransformerEncoderLayer(
         cfg.width, cfg.heads, cfg.ff, cfg.dropout, activation="gelu", batch_first=True, norm_first=True
     )
-    return nn.TransformerEncoder(layer, cfg.layers, enable_nested_tensor=False)
+    return nn.TransformerEncoder(layer, layers or cfg.layers, enable_nested_tensor=False)
 
 
 class MotionEncoder(nn.Module):
@@ -117,7 +123,7 @@ class MotionDecoder(nn.Module):
         if cfg.decoder_queries == "learned":
             phase = torch.zeros_like(phase)
         self.register_buffer("query_pos", phase, persistent=False)
-        self.body = _transformer(cfg)
+        self.body = _transformer(cfg, cfg.decoder_layers)
         self.norm = nn.LayerNorm(cfg.width)
         ups = []
         for _ in range(int(math.log2(cfg.downsample))):
@@ -172,3 +178,28 @@ class MotionAutoencoder(nn.Module):
         z, extras = self.encode(x, mask, sample=self.training)
         lengths = mask.sum(1)
         return self.decode(z, lengths, x.shape[1]), z, extras
+
+
+def load_growing_decoder(model: MotionAutoencoder, state: dict[str, torch.Tensor]) -> list[int]:
+    """Load `state` into `model` whose decoder may have more transformer layers than the one that
+    wrote it. The extra layers start as the identity (pre-norm layers with zero output projections
+    add nothing to the residual stream), so the grown model decodes exactly as the old one did
+    before it trains. Returns the indices of the new layers; anything else that does not fit is
+    an error (RuntimeError, as from load_state_dict)."""
+    missing, unexpected = model.load_state_dict(state, strict=False)
+    prefix = "decoder.body.layers."
+
+    def layer_of(key: str) -> int | None:
+        return int(key[len(prefix) :].split(".")[0]) if key.startswith(prefix) else None
+
+    kept = {layer_of(k) for k in state if layer_of(k) is not None}
+    grown = sorted({i for k in missing if (i := layer_of(k)) is not None and i not in kept})
+    other = [k for k in missing if layer_of(k) not in grown]
+    if unexpected or other or (grown and min(grown) != len(kept)):
+        raise RuntimeError(f"state does not fit: missing {other or missing[:4]}, unexpected {unexpected[:4]}")
+    for i in grown:
+        layer = model.decoder.body.layers[i]
+        for lin in (layer.self_attn.out_proj, layer.linear2):
+            nn.init.zeros_(lin.weight)
+            nn.init.zeros_(lin.bias)
+    return grown
