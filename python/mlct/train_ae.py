@@ -62,10 +62,10 @@ class AETrainConfig:
     # weight of the root-relative joint positions (the 3(J-1) "ric" features): the pose that MPJPE
     # measures is a quarter of the 263 dims; the 6D rotations, half of them, never reach MPJPE
     position_weight: float = 1.0
-    # weight of the root-relative joint velocities (the 3J "local velocity" features). Session 6:
-    # ae_cpu_v4 reconstructs Bandai's "normal" waves (a 0.22 m swing, 10 swings in 7 s) as a hand
-    # held up (2.7 swings); a small fast oscillation costs little in positions but all of its
-    # velocity, so weighting the velocities is what makes the autoencoder keep it
+    # weight of the root-relative joint velocities (the 3J "local velocity" features): a small fast
+    # oscillation (Bandai's normal-style waves, 12 cm twice a second) costs little in positions but
+    # all of its velocity. Alone it did not bring those waves back (configs/ae_cpu_v5.yaml); with
+    # oversampling and a deeper decoder it is part of the recipe that did
     velocity_weight: float = 1.0
     # smooth-L1's beta on normalised features (1 = the paper's smooth-L1; small = close to L1,
     # which pushes the many small errors, e.g. a walk's limb swing, as hard as the few large ones)
