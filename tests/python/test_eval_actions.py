@@ -138,6 +138,13 @@ def test_plot_wrists_draws_a_real_wave_and_names_unknown_labels(tiny_corpus, tmp
     assert wrist_swings(wave.features) >= 3
     with pytest.raises(ValueError, match="no training motion is labelled 'fly'; labels: .*bow"):
         plot_wrists("fly", [], [], tmp_path / "x.png", data=tiny_corpus)
+    out = plot_wrists("wave-right-hand", [], [], tmp_path / "s.png", data=tiny_corpus, style="exhausted",
+                      axis="x")
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    with pytest.raises(ValueError, match="no wave-right-hand motion has style 'normal'; its styles: exh"):
+        plot_wrists("wave-right-hand", [], [], tmp_path / "n.png", data=tiny_corpus, style="normal")
+    with pytest.raises(ValueError, match="axis must be x, y or z"):
+        plot_wrists("wave-right-hand", [], [], tmp_path / "a.png", data=tiny_corpus, axis="w")
 
 
 def test_bench_styles_counts_real_swings_per_style_and_names_unknown_labels(tiny_corpus, tmp_path):

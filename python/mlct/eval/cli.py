@@ -141,6 +141,8 @@ def _plot_wrists(args: argparse.Namespace) -> int:
         nfe=args.nfe,
         omega=args.omega,
         diffusion_steps=args.diffusion_steps,
+        style=args.style,
+        axis=args.axis,
     )
     print(f"wrote {path}")
     return 0
@@ -242,4 +244,8 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--diffusion-steps", type=int, default=50, help="DDIM steps for latent-diffusion runs")
     p.add_argument("--omega", type=float, default=4.0)
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads (the machine is shared)")
+    p.add_argument(
+        "--style", help="one style's real motions, and the runs asked for it (normal: no style word)"
+    )
+    p.add_argument("--axis", choices=["x", "y", "z"], default="y", help="wrist coordinate (y: height)")
     p.set_defaults(func=_plot_wrists)

@@ -4,7 +4,9 @@ The recognisers of `mlct bench-actions` see a motion's length, and Bandai's leng
 label, so a held hand raise of a wave's length can pass as a wave. This figure shows what the
 wrists do: one panel per source (real training motions, each autoencoder's reconstructions of
 them, each stage-2 run's samples at the label's median length), the height of both wrists above
-the pelvis against time.
+the pelvis against time. `style` restricts the real motions to one style and asks the runs for it
+(the normal style with the style-less prompt); `axis` plots another coordinate than the height:
+Bandai's normal-style waves swing sideways (x), which the height hardly shows.
 """
 
 from __future__ import annotations
@@ -31,23 +33,38 @@ def plot_wrists(
     nfe: int = 2,
     omega: float = 4.0,
     diffusion_steps: int = 50,
+    style: str | None = None,
+    axis: str = "y",
 ) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")  # files only, no display
     import matplotlib.pyplot as plt
 
-    from mlct.data import load_split, load_stats
-    from mlct.eval.actions import action_labels, action_prompt, typical_frames, wrist_swings
+    from mlct.data import load_split, load_stats, read_labels
+    from mlct.eval.actions import action_labels, action_prompt, typical_frames, wrist_positions, wrist_swings
+    from mlct.eval.styles import style_prompt
     from mlct.generate import Generator
     from mlct.skeleton import FPS
+
+    if axis not in ("x", "y", "z"):
+        raise ValueError(f"axis must be x, y or z, got {axis!r}")
 
     label_of = action_labels(data)
     train = [r for r in load_split(data, "train") if r.name in label_of]
     labels = sorted(set(label_of.values()))
     if action not in labels:
         raise ValueError(f"no training motion is labelled {action!r}; labels: {', '.join(labels)}")
-    real = [r for r in train if label_of[r.name] == action][:motions]
+    real = [r for r in train if label_of[r.name] == action]
+    prompt = action_prompt(action)
+    if style is not None:
+        style_of = read_labels(data, "style") or {}
+        real = [r for r in real if style_of.get(r.name) == style]
+        if not real:
+            styles = sorted({style_of.get(r.name) or "-" for r in train if label_of[r.name] == action})
+            raise ValueError(f"no {action} motion has style {style!r}; its styles: {', '.join(styles)}")
+        prompt = prompt if style == "normal" else style_prompt(action, style)
+    real = real[:motions]
     panels: list[tuple[str, list[np.ndarray]]] = [("real training motions", [r.features for r in real])]
     if ae_runs:
         from mlct.train_ae import load_autoencoder, reconstruct
@@ -57,7 +74,6 @@ def plot_wrists(
             model, _ = load_autoencoder(ae_dir)
             panels.append((f"{name}: their reconstructions", reconstruct(model, real, mean, std)))
     frames = typical_frames(train, label_of, action)
-    prompt = action_prompt(action)
     for name, run in runs:
         gen = Generator(run)
         steps, what = (nfe, "NFE") if gen.method == "consistency" else (diffusion_steps, "DDIM steps")
@@ -66,13 +82,13 @@ def plot_wrists(
     fig, axes = plt.subplots(len(panels), 1, figsize=(9, 1.9 * len(panels)), sharex=True, squeeze=False)
     for ax, (title, feats) in zip(axes[:, 0], panels, strict=True):
         for k, f in enumerate(feats):
-            h = wrist_heights(f)
+            h = wrist_positions(f)[..., "xyz".index(axis)]
             t = np.arange(len(h)) / FPS
             ax.plot(t, h[:, 0], color=f"C{k}", lw=1)
             ax.plot(t, h[:, 1], color=f"C{k}", lw=1, ls="--")
         swings = np.mean([wrist_swings(f) for f in feats])
         ax.set_title(f"{title} (mean swings {swings:.1f})", fontsize=8)
-        ax.set_ylabel("m above pelvis", fontsize=7)
+        ax.set_ylabel("m above pelvis" if axis == "y" else f"m, {axis} from pelvis", fontsize=7)
         ax.tick_params(labelsize=7)
     axes[-1, 0].set_xlabel("seconds (solid: left wrist, dashed: right; one colour per motion)", fontsize=7)
     fig.tight_layout()
