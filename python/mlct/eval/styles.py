@@ -64,11 +64,12 @@ def run_style_bench(config: StyleBenchConfig) -> list[Path]:
         raise ValueError(f"unknown action label(s) {unknown}; known: {', '.join(sorted(ACTIONS))}")
     records = [r for r in load_split(config.data, "train") if r.name in label_of]
     generators = {name: Generator(run) for name, run in config.runs}
-    autoencoders = {}
-    if config.ae_runs:
-        from mlct.train_ae import load_autoencoder
+    from mlct.train_ae import load_autoencoder, reconstruct
 
-        autoencoders = {name: load_autoencoder(run) for name, run in config.ae_runs}
+    autoencoders = {}  # name -> (model, feature mean, feature std), loaded once
+    for name, run in config.ae_runs:
+        model, ae_cfg = load_autoencoder(run)
+        autoencoders[name] = (model, *load_stats(ae_cfg.data))
     result: dict = {"config": _config_dict(config), "actions": {}}
     for action in config.actions:
         frames = typical_frames(records, label_of, action)
@@ -79,10 +80,7 @@ def run_style_bench(config: StyleBenchConfig) -> list[Path]:
         rows = {}
         for style, recs in tqdm(sorted(groups.items()), desc=f"styles of {action}", unit="style"):
             row: dict = {"clips": len(recs), "real": _mean_swings([r.features for r in recs]), "recon": {}}
-            for name, (model, ae_cfg) in autoencoders.items():
-                from mlct.train_ae import reconstruct
-
-                mean, std = load_stats(ae_cfg.data)
+            for name, (model, mean, std) in autoencoders.items():
                 row["recon"][name] = _mean_swings(reconstruct(model, recs, mean, std))
             prompts = {"styled": style_prompt(action, style)} if style in STYLES else {}
             if style == "normal":

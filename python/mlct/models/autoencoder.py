@@ -192,7 +192,7 @@ def load_growing_decoder(model: MotionAutoencoder, state: dict[str, torch.Tensor
     def layer_of(key: str) -> int | None:
         return int(key[len(prefix) :].split(".")[0]) if key.startswith(prefix) else None
 
-    kept = {layer_of(k) for k in state if layer_of(k) is not None}
+    kept = {i for k in state if (i := layer_of(k)) is not None}
     grown = sorted({i for k in missing if (i := layer_of(k)) is not None and i not in kept})
     other = [k for k in missing if layer_of(k) not in grown]
     if unexpected or other or (grown and min(grown) != len(kept)):
