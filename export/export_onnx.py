@@ -209,18 +209,14 @@ def quantize_weights_int8(model: onnx.ModelProto, block: int = WEIGHT_BLOCK) -> 
 
 
 def quantize_int8(src: Path, dst: Path) -> None:
-    """The int8 candidate of one fp32 graph. The text encoder (the graph fed `input_ids`) gets
-    weight-only blockwise int8 (`quantize_weights_int8`): dynamic quantization's activation
-    rounding cost it 0.023 cosine at worst, which the motion model turns into ~16 mm of joint error.
-    The other graphs keep per-channel dynamic int8."""
-    from onnxruntime.quantization import QuantType, quantize_dynamic
-
+    """The int8 candidate of one fp32 graph: weight-only blockwise int8 (`quantize_weights_int8`)
+    for every graph. Dynamic quantization's activation rounding cost the text encoder 0.023 cosine
+    at worst, which the motion model turns into ~16 mm of joint error, and on `ct_cpu_v6` it cost
+    the denoiser 13.2 mm of pipeline joint error (per-channel QInt8) where weight-only costs
+    (bench/export.md) next to nothing; the price is that onnxruntime computes in fp32, so int8
+    shrinks the download, not the latency."""
     model = onnx.load(str(src))
-    if any(i.name == "input_ids" for i in model.graph.input):
-        onnx.save(quantize_weights_int8(model), str(dst))
-    else:
-        # per-tensor QInt8 costs the text encoder 0.04-0.06 cosine; per-channel keeps it (TOOLCHAIN.md)
-        quantize_dynamic(str(src), str(dst), weight_type=QuantType.QInt8, per_channel=True)
+    onnx.save(quantize_weights_int8(model), str(dst))
     onnx.checker.check_model(onnx.load(str(dst)))
 
 
