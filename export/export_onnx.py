@@ -1,8 +1,8 @@
 """`mlct export --run runs/ct_cpu --out public/models/`: ONNX (opset 17) for the text encoder,
-the cluster reference, the denoiser step and the decoder; int8 dynamic quantization per model
-where the parity numbers allow it; the manifest; a parity and size report under bench/.
+the cluster reference, the denoiser step and the decoder; weight-only int8 per model where the
+parity numbers allow it; the manifest; a parity and size report under bench/.
 
-Per-model precision rule: int8 (per-channel dynamic) is kept when the end-to-end check passes:
+Per-model precision rule: int8 (weight-only, blockwise) is kept when the end-to-end check passes:
 text embedding cosine >= 0.98 for the text encoder, and mean joint error <= 10 mm over the
 parity prompts for the denoiser and decoder; otherwise the fp32 graph ships.
 """
@@ -211,10 +211,11 @@ def quantize_weights_int8(model: onnx.ModelProto, block: int = WEIGHT_BLOCK) -> 
 def quantize_int8(src: Path, dst: Path) -> None:
     """The int8 candidate of one fp32 graph: weight-only blockwise int8 (`quantize_weights_int8`)
     for every graph. Dynamic quantization's activation rounding cost the text encoder 0.023 cosine
-    at worst, which the motion model turns into ~16 mm of joint error, and on `ct_cpu_v6` it cost
-    the denoiser 13.2 mm of pipeline joint error (per-channel QInt8) where weight-only costs
-    (bench/export.md) next to nothing; the price is that onnxruntime computes in fp32, so int8
-    shrinks the download, not the latency."""
+    at worst, which the motion model turns into ~16 mm of joint error; on `ct_cpu_v6`, int8 text
+    encoder + per-channel dynamic int8 denoiser gave 13.2 mm of pipeline joint error, + weight-only
+    int8 denoiser 8.6 mm (int8 text encoder alone: 7.3 mm). The price: onnxruntime folds the
+    weights back to fp32 at load and computes in fp32, so int8 shrinks the download, not the
+    latency."""
     model = onnx.load(str(src))
     onnx.save(quantize_weights_int8(model), str(dst))
     onnx.checker.check_model(onnx.load(str(dst)))

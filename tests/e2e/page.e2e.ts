@@ -141,7 +141,9 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
     expect(first.equals(second)).toBe(false);
     await page.locator('#strobe').check();
     await page.locator('#follow').check();
-    await page.screenshot({ path: join(REPO, 'docs/screenshot.png') });
+    // The README's screenshot, only on request (MLCT_SCREENSHOT=1 npm run test:e2e): its latency
+    // table shows this machine's load at the time, so a routine test run must not rewrite it.
+    if (process.env.MLCT_SCREENSHOT === '1') await page.screenshot({ path: join(REPO, 'docs/screenshot.png') });
     await page.locator('#strobe').uncheck();
   });
 

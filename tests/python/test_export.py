@@ -118,3 +118,35 @@ def test_text_encoder_int8_is_weight_only_and_close_to_fp32(tmp_path):
     out = ort.InferenceSession(str(dst), providers=["CPUExecutionProvider"]).run(None, {"input_ids": ids})[0]
     cos = (out * ref).sum(-1) / np.linalg.norm(out, axis=-1) / np.linalg.norm(ref, axis=-1)
     assert cos.min() > 0.999
+
+
+def test_denoiser_int8_is_weight_only_too(tmp_path):
+    """Every graph's int8 candidate is weight-only: a MatMul graph not fed `input_ids` (the
+    denoiser, the decoder) gets no dynamic activation quantization, so its output stays within
+    the weights' blockwise rounding of fp32."""
+    import onnxruntime as ort
+    from onnx import TensorProto, helper, numpy_helper
+
+    from export.export_onnx import quantize_int8
+
+    rng = np.random.default_rng(1)
+    w1 = rng.standard_normal((64, 128)).astype(np.float32) / 8
+    w2 = rng.standard_normal((128, 64)).astype(np.float32) / 11
+    graph = helper.make_graph(
+        [helper.make_node("MatMul", ["sample", "w1"], ["h"]),
+         helper.make_node("Tanh", ["h"], ["a"]),
+         helper.make_node("MatMul", ["a", "w2"], ["denoised"])], "tiny",
+        [helper.make_tensor_value_info("sample", TensorProto.FLOAT, ["b", 16, 64])],
+        [helper.make_tensor_value_info("denoised", TensorProto.FLOAT, ["b", 16, 64])],
+        [numpy_helper.from_array(w1, "w1"), numpy_helper.from_array(w2, "w2")])
+    src, dst = tmp_path / "denoiser.fp32.onnx", tmp_path / "denoiser.int8.onnx"
+    onnx.save(helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)]), str(src))
+    quantize_int8(src, dst)
+    ops = {n.op_type for n in onnx.load(str(dst)).graph.node}
+    assert ops <= {"Cast", "Mul", "Reshape", "MatMul", "Tanh"}, ops
+    assert dst.stat().st_size < 0.35 * src.stat().st_size
+    x = rng.standard_normal((3, 16, 64)).astype(np.float32)
+    ref = np.tanh(x @ w1) @ w2
+    out = ort.InferenceSession(str(dst), providers=["CPUExecutionProvider"]).run(None, {"sample": x})[0]
+    assert np.abs(out - ref).max() < 0.02 * np.abs(ref).max()
+    assert np.abs(out - ref).max() > 0  # the weights really were rounded

@@ -1,0 +1,11 @@
+# Session 7: ct_cpu_v6 trained on for 40 more minutes (one thread), a warm start as ct_cpu_v6 was
+# from ct_cpu_v5: its weights, a fresh optimizer, the cluster values of the same latents
+# (ae_cpu_v4's frozen encoder, bit for bit, in every autoencoder since). Session 6's 40 minutes
+# took FID 0.0052 -> 0.0049 and the labels recognised at their lengths 21 -> 22 of 24.
+base: ct_cpu_v6.yaml
+name: ct_cpu_v7
+ae_run: runs/ae_cpu_v5_half
+train:
+  init_from: runs/ct_cpu_v6
+  max_minutes: 40
+  threads: 1
