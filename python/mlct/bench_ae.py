@@ -20,8 +20,8 @@ from mlct.data import load_split, load_stats, read_labels
 
 RARE_BELOW = 100  # an action with fewer training motions than this is "rare" (Bandai: dataset-1's)
 DEFAULT_RUNS = [
-    "ae_cpu_v5_half", "ae_cpu_v4", "ae_cpu_v3", "ae_cpu_v2", "ae_cpu", "ae_cpu_l256_short", "ae_cpu_l64",
-    "ae_cpu_l1024", "ae_cpu_kl",
+    "ae_cpu_v6", "ae_cpu_v5_half", "ae_cpu_v4", "ae_cpu_v3", "ae_cpu_v2", "ae_cpu", "ae_cpu_l256_short",
+    "ae_cpu_l64", "ae_cpu_l1024", "ae_cpu_kl",
 ]
 
 

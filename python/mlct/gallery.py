@@ -37,8 +37,9 @@ def gallery(run: Path, out: Path, nfe: int = 2, omega: float = 4.0, seconds: flo
             _draw(ax, joints, int(f), bounds, alpha=0.25 + 0.75 * k / (poses - 1), trail=k == poses - 1)
         ax.set_title(prompt.replace("a person ", ""), fontsize=8)
     fig.suptitle(f"{run.name}: NFE {nfe}, omega {omega}, {seconds} s, seed {seed} "
-                 f"(prompt: 'a person ...')", fontsize=9)
-    fig.subplots_adjust(left=0.0, right=1.0, top=0.95, bottom=0.0, wspace=0.0, hspace=0.1)
+                 f"(prompt: 'a person ...')", fontsize=9, y=0.995)
+    # leave the title its own band: at top=0.95 it overprinted the first row's captions
+    fig.subplots_adjust(left=0.0, right=1.0, top=0.93, bottom=0.0, wspace=0.0, hspace=0.1)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out)
     plt.close(fig)

@@ -164,3 +164,45 @@ def test_bench_styles_counts_real_swings_per_style_and_names_unknown_labels(tiny
     assert "## wave-right-hand (" in text and "| exhausted | 1 |" in text
     with pytest.raises(ValueError, match=r"unknown action label\(s\) \['fly'\]"):
         run_style_bench(StyleBenchConfig(runs=(), actions=("fly",), data=tiny_corpus, out=tmp_path / "x"))
+
+
+def _result(rows: dict, runs: dict, samples: int = 20) -> dict:
+    return {
+        "config": {"samples": samples, "nfe": 2, "omega": 4.0, "seconds": 4.0, "k": 5,
+                   "diffusion_steps": 50, "evaluator": "runs/evaluator", "runs": runs, "ae_runs": {}},
+        "rows": rows,
+    }
+
+
+def test_add_keeps_other_runs_rows_and_replaces_a_remeasured_one_in_place(tmp_path):
+    import json
+
+    from mlct.eval.actions import ActionBenchConfig, merge_results, previous_result
+
+    out = tmp_path / "actions"
+    prev = _result({"real test": {"bow": 1}, "a": {"bow": 0.1}, "b": {"bow": 0.2}},
+                   {"a": "runs/a", "b": "runs/b"})
+    out.with_suffix(".json").write_text(json.dumps(prev))
+    config = ActionBenchConfig(runs=(("b", tmp_path),), out=out, samples=20, add=True)
+    assert previous_result(config) == prev
+    new = _result({"real test": {"bow": 0.9}, "b": {"bow": 0.5}, "c": {"bow": 0.7}},
+                  {"b": "runs/b2", "c": "runs/c"})
+    merged = merge_results(prev, new)
+    assert list(merged["rows"]) == ["real test", "a", "b", "c"]
+    assert merged["rows"]["a"] == {"bow": 0.1}  # kept
+    assert merged["rows"]["b"] == {"bow": 0.5} and merged["rows"]["real test"] == {"bow": 0.9}
+    assert merged["config"]["runs"] == {"a": "runs/a", "b": "runs/b2", "c": "runs/c"}
+    # without --add, or with nothing to add to, there is no previous result
+    assert previous_result(ActionBenchConfig(runs=(), out=out)) is None
+    assert previous_result(ActionBenchConfig(runs=(), out=tmp_path / "none", add=True)) is None
+
+
+def test_add_refuses_a_table_measured_with_other_settings(tmp_path):
+    import json
+
+    from mlct.eval.actions import ActionBenchConfig, previous_result
+
+    out = tmp_path / "actions"
+    out.with_suffix(".json").write_text(json.dumps(_result({}, {}, samples=20)))
+    with pytest.raises(ValueError, match=r"samples: 20 there, 10 now"):
+        previous_result(ActionBenchConfig(runs=(), out=out, samples=10, add=True))

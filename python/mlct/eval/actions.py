@@ -56,6 +56,40 @@ class ActionBenchConfig:
     seconds: float | None = 4.0  # None: each label at the median length of its training motions
     k: int = 5
     diffusion_steps: int = 50  # DDIM steps for latent-diffusion runs (nfe is consistency steps)
+    add: bool = False  # keep <out>.json's rows of the runs not named here (settings must match)
+
+
+# the settings under which two bench-actions results can share one table
+_COMPARABLE = ("samples", "nfe", "omega", "seconds", "k", "diffusion_steps", "evaluator")
+
+
+def previous_result(config: ActionBenchConfig) -> dict | None:
+    """With `add`, the existing <out>.json that this run's rows join; a clear error when it was
+    measured under other settings (its numbers would not compare with the new rows)."""
+    js = config.out.with_suffix(".json")
+    if not config.add or not js.exists():
+        return None
+    prev = json.loads(js.read_text(encoding="utf-8"))
+    now = {"samples": config.samples, "nfe": config.nfe, "omega": config.omega,
+           "seconds": config.seconds, "k": config.k, "diffusion_steps": config.diffusion_steps,
+           "evaluator": str(config.evaluator)}
+    differ = [f"{k}: {prev['config'].get(k)!r} there, {now[k]!r} now" for k in _COMPARABLE
+              if prev["config"].get(k) != now[k]]
+    if differ:
+        raise ValueError(f"--add: {js} was measured with other settings ({'; '.join(differ)}); "
+                         "rerun every row without --add, or match them")
+    return prev
+
+
+def merge_results(prev: dict, new: dict) -> dict:
+    """`new` with `prev`'s rows (and run names) for the runs it did not measure; a run measured
+    again keeps its place in the table."""
+    rows = {n: new["rows"].get(n, r) for n, r in prev["rows"].items()}
+    rows |= {n: r for n, r in new["rows"].items() if n not in rows}
+    config = dict(new["config"])
+    for key in ("runs", "ae_runs"):
+        config[key] = prev["config"].get(key, {}) | new["config"][key]
+    return new | {"config": config, "rows": rows}
 
 
 def action_prompt(action: str) -> str:
@@ -143,6 +177,7 @@ def run_action_bench(config: ActionBenchConfig) -> list[Path]:
     from mlct.generate import Generator, seconds_to_frames
     from mlct.skeleton import FPS
 
+    prev = previous_result(config)  # before any work: a settings mismatch fails fast
     evaluator = load_evaluator(config.evaluator)
     label_of = action_labels(config.data)
     real: dict[str, tuple[np.ndarray, np.ndarray]] = {}
@@ -228,6 +263,8 @@ def run_action_bench(config: ActionBenchConfig) -> list[Path]:
         "prompts": dict(zip(actions, prompts, strict=True)),
         "rows": rows,
     }
+    if prev is not None:
+        result = merge_results(prev, result)
     config.out.parent.mkdir(parents=True, exist_ok=True)
     js, md = config.out.with_suffix(".json"), config.out.with_suffix(".md")
     js.write_text(json.dumps(result, indent=2))

@@ -97,6 +97,7 @@ def _bench_actions(args: argparse.Namespace) -> int:
         omega=args.omega,
         seconds=args.seconds,
         diffusion_steps=args.diffusion_steps,
+        add=args.add,
     )
     for path in run_action_bench(config):
         print(f"wrote {path}")
@@ -208,6 +209,10 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--diffusion-steps", type=int, default=50, help="DDIM steps for latent-diffusion runs")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads (the machine is shared)")
+    p.add_argument(
+        "--add", action="store_true",
+        help="keep the rows of <out>.json for the runs not named here (its settings must match)",
+    )
     p.set_defaults(func=_bench_actions)
 
     p = sub.add_parser(

@@ -118,6 +118,25 @@ def default_rows() -> list[BenchRow]:
             n,
             w,
         ),
+        # session 7: ct_cpu_v6 trained on 40 more minutes, still decoded by ae_cpu_v5_half; the
+        # shipped ct_cpu_v7_ae6 is these weights decoded by ae_cpu_v6
+        BenchRow(
+            "s7-v7",
+            f"ct_cpu_v6 trained on 40 min (ct_cpu_v7), decoded by ae_cpu_v5_half, NFE {n}",
+            "ablation",
+            "ct_cpu_v7",
+            n,
+            w,
+        ),
+        # the model shipped in sessions 4-6 (configs/ct_cpu_v4_student.yaml on ae_cpu_v3's latents)
+        BenchRow(
+            "s4-student",
+            f"Sessions 4-6 shipped model (ct_cpu_v4_student, ae_cpu_v3 latents), NFE {n}",
+            "history",
+            "ct_cpu_v4_student",
+            n,
+            w,
+        ),
         BenchRow(
             "mlct-v2-nfe2",
             f"Session-2 model (50.7 mm autoencoder, uniform stage-1 sampling), NFE {n}",
