@@ -59,8 +59,18 @@ class ActionBenchConfig:
     add: bool = False  # keep <out>.json's rows of the runs not named here (settings must match)
 
 
-# the settings under which two bench-actions results can share one table
-_COMPARABLE = ("samples", "nfe", "omega", "seconds", "k", "diffusion_steps", "evaluator")
+def comparable_settings(config: ActionBenchConfig) -> dict:
+    """The settings under which two bench-actions results can share one table (the result's
+    "config" is these plus the run names)."""
+    return {
+        "samples": config.samples,
+        "nfe": config.nfe,
+        "omega": config.omega,
+        "seconds": config.seconds,
+        "k": config.k,
+        "diffusion_steps": config.diffusion_steps,
+        "evaluator": str(config.evaluator),
+    }
 
 
 def previous_result(config: ActionBenchConfig) -> dict | None:
@@ -70,11 +80,9 @@ def previous_result(config: ActionBenchConfig) -> dict | None:
     if not config.add or not js.exists():
         return None
     prev = json.loads(js.read_text(encoding="utf-8"))
-    now = {"samples": config.samples, "nfe": config.nfe, "omega": config.omega,
-           "seconds": config.seconds, "k": config.k, "diffusion_steps": config.diffusion_steps,
-           "evaluator": str(config.evaluator)}
-    differ = [f"{k}: {prev['config'].get(k)!r} there, {now[k]!r} now" for k in _COMPARABLE
-              if prev["config"].get(k) != now[k]]
+    now = comparable_settings(config)
+    differ = [f"{k}: {prev['config'].get(k)!r} there, {v!r} now" for k, v in now.items()
+              if prev["config"].get(k) != v]
     if differ:
         raise ValueError(f"--add: {js} was measured with other settings ({'; '.join(differ)}); "
                          "rerun every row without --add, or match them")
@@ -247,14 +255,8 @@ def run_action_bench(config: ActionBenchConfig) -> list[Path]:
         rows[name] = score(evaluator.embed_motions(feats), np.array(asked), feats)
     counts = {a: int((bank_labels == a).sum()) for a in actions}
     result = {
-        "config": {
-            "samples": config.samples,
-            "nfe": config.nfe,
-            "omega": config.omega,
-            "seconds": config.seconds,
-            "k": config.k,
-            "diffusion_steps": config.diffusion_steps,
-            "evaluator": str(config.evaluator),
+        "config": comparable_settings(config)
+        | {
             "runs": {n: str(p) for n, p in config.runs},
             "ae_runs": {n: str(p) for n, p in config.ae_runs},
         },
