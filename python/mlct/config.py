@@ -1,6 +1,8 @@
 """Typed configuration files: YAML -> frozen dataclasses, unknown keys are errors.
 
-Configs live in configs/*.yaml; a file may name a `base:` file whose values it overrides.
+Configs live under configs/ (the ones a user runs at the top, the shipped chain in shipped/, ablations
+and history in their folders) and are found by name; a file may name a `base:` config whose values
+it overrides.
 Imports nothing from the project beyond the dataclasses it is given.
 """
 
@@ -18,15 +20,30 @@ CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
 T = TypeVar("T")
 
 
+def config_files() -> dict[str, Path]:
+    """Every configuration under configs/ (its sub-folders included) by name; names are unique."""
+    found: dict[str, Path] = {}
+    for path in sorted(CONFIG_DIR.rglob("*.yaml")):
+        if path.stem in found:
+            raise ValueError(f"two configs are named {path.stem!r}: {found[path.stem]} and {path}; "
+                             "rename one")
+        found[path.stem] = path
+    return found
+
+
 def resolve_config_path(name_or_path: str | Path) -> Path:
+    """A YAML path, or a config name found anywhere under configs/ (`ae_cpu`, `ct_cpu_v7_ae6`)."""
     p = Path(name_or_path)
     if p.exists():
         return p
-    cand = CONFIG_DIR / (p.name if p.suffix else f"{p}.yaml")
-    if cand.exists():
-        return cand
-    known = ", ".join(sorted(q.stem for q in CONFIG_DIR.glob("*.yaml")))
-    raise FileNotFoundError(f"config {name_or_path!r} not found (known in {CONFIG_DIR}: {known})")
+    known = config_files()
+    stem = p.stem if p.suffix in (".yaml", ".yml") else p.name
+    if stem in known:
+        return known[stem]
+    raise FileNotFoundError(
+        f"config {str(name_or_path)!r} not found: give a YAML path or one of the names under {CONFIG_DIR} "
+        f"({', '.join(sorted(known))})"
+    )
 
 
 def read_yaml(path: Path) -> dict[str, Any]:

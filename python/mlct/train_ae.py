@@ -46,6 +46,11 @@ from mlct.training import (
 )
 
 
+def stop_step(cfg: AETrainConfig) -> int:
+    """The step a run ends at: max_steps, or stop_at_step when it is set and earlier."""
+    return min(cfg.max_steps, cfg.stop_at_step) if cfg.stop_at_step > 0 else cfg.max_steps
+
+
 @dataclass(frozen=True)
 class AETrainConfig:
     batch_size: int = 64
@@ -54,6 +59,10 @@ class AETrainConfig:
     warmup_steps: int = 200
     max_steps: int = 4000
     max_minutes: float = 0.0  # wall-clock budget across resumes (0 = none)
+    # stop here without touching the schedule (0 = at max_steps): the cosine learning rate is laid
+    # out over max_steps, so a run that a time budget once stopped early is rebuilt step for step
+    # by its max_steps and the step it reached (configs/shipped/chain.yaml)
+    stop_at_step: int = 0
     lambda_joints: float = 1e-3  # the paper's lambda_j
     kl_weight: float = 1e-4
     # weight of the 4 root features (yaw velocity, x/z velocity, height) in the feature loss: each
@@ -422,10 +431,10 @@ def train(run: AERunConfig, out_dir: Path) -> dict:
                                                   "config": to_dict(run), "val": ev})
         return best
 
-    bar = tqdm(total=cfg.max_steps, initial=step, desc=f"train-ae {run.name}", unit="step", disable=rank > 0)
+    bar = tqdm(total=stop_step(cfg), initial=step, desc=f"train-ae {run.name}", unit="step", disable=rank > 0)
     model.train()
     try:
-        while step < cfg.max_steps and not budget.exhausted():
+        while step < stop_step(cfg) and not budget.exhausted():
             for g in opt.param_groups:
                 g["lr"] = lr_at(step, cfg)
             if cfg.freeze_encoder:  # evaluation mode (no dropout): its latents stay the warm start's
@@ -448,7 +457,7 @@ def train(run: AERunConfig, out_dir: Path) -> dict:
                     elapsed_s=round(budget.elapsed, 1),
                     **parts,
                 )
-            if (step % cfg.eval_every == 0 or step == cfg.max_steps) and rank == 0:
+            if (step % cfg.eval_every == 0 or step == stop_step(cfg)) and rank == 0:
                 best = validate(best)
             if step % cfg.ckpt_every == 0:
                 checkpoint()
@@ -458,7 +467,7 @@ def train(run: AERunConfig, out_dir: Path) -> dict:
         raise SystemExit(3) from None
     bar.close()
     checkpoint()
-    evaluated_last = step % cfg.eval_every == 0 or step == cfg.max_steps
+    evaluated_last = step % cfg.eval_every == 0 or step == stop_step(cfg)
     if rank == 0 and (not evaluated_last or not (out_dir / "best.pt").exists()):
         best = validate(best)  # stopped by the time budget between evaluations: the final weights too
         checkpoint()

@@ -16,7 +16,7 @@ import torch
 # Fields that only say how long to train: a run may be resumed with larger values (extended).
 # what a resume may change: the budget, and the CPU threads (speed only; float reductions may
 # differ in the last bits)
-BUDGET_KEYS = ("max_steps", "max_minutes", "eval_every", "ckpt_every", "log_every", "threads")
+BUDGET_KEYS = ("max_steps", "stop_at_step", "max_minutes", "eval_every", "ckpt_every", "log_every", "threads")
 
 
 def same_run(saved: dict[str, Any], current: dict[str, Any]) -> bool:

@@ -7,11 +7,11 @@ from pathlib import Path
 
 import pytest
 
-from mlct.config import CONFIG_DIR, load_config
+from mlct.config import CONFIG_DIR, load_config, resolve_config_path
 from mlct.train_ae import AERunConfig
 from mlct.train_ct import CTRunConfig
 
-CONFIGS = sorted(Path(CONFIG_DIR).glob("*.yaml"))
+CONFIGS = sorted(p for p in Path(CONFIG_DIR).rglob("*.yaml") if p.name != "chain.yaml")
 
 
 @pytest.mark.parametrize("path", CONFIGS, ids=[p.stem for p in CONFIGS])
@@ -27,3 +27,28 @@ def test_the_cpu_autoencoder_recipes():
     assert load_config(AERunConfig, "ae_cpu_l64").train.position_weight == 1.0  # ablations on v2
     cpu = load_config(AERunConfig, "ae_cpu").train
     assert (cpu.root_weight, cpu.position_weight, cpu.balance, cpu.balance_by) == (20.0, 16.0, 0.5, "action")
+
+
+def test_configs_are_found_by_name_in_their_folders():
+    assert resolve_config_path("ct_cpu_v7_ae6") == CONFIG_DIR / "shipped" / "ct_cpu_v7_ae6.yaml"
+    assert resolve_config_path("ct_cpu_vanilla.yaml") == CONFIG_DIR / "ablations" / "ct_cpu_vanilla.yaml"
+    # a base in another folder: shipped/ct_cpu_v5 -> ct_cpu_v4_student (top) -> history/ct_cpu_v4
+    run = load_config(CTRunConfig, "ct_cpu_v5")
+    assert (run.ae_run, run.train.target_network, run.train.uncond_reference) == (
+        "runs/ae_cpu_v4", "student", "empty")
+
+
+def test_an_unknown_config_names_the_known_ones():
+    with pytest.raises(FileNotFoundError, match=r"config 'nope' not found: .*ae_cpu, ae_cpu_bal"):
+        resolve_config_path("nope")
+
+
+def test_stop_at_step_ends_a_run_without_moving_its_schedule():
+    from mlct.train_ae import lr_at, stop_step
+
+    full = load_config(AERunConfig, "ae_cpu", {"train.max_steps": 24000}).train
+    stopped = load_config(
+        AERunConfig, "ae_cpu", {"train.max_steps": 24000, "train.stop_at_step": 22781}
+    ).train
+    assert (stop_step(full), stop_step(stopped)) == (24000, 22781)
+    assert lr_at(20000, stopped) == lr_at(20000, full)
