@@ -1,8 +1,9 @@
 # Stage 1 sized for a 2-core CPU: 55 minutes on two threads (bench/ae.md says what it reaches;
-# runs/ae_cpu_v3 ran 1,800 steps under max_steps 18000, then resumed with this one).
-# lr 2e-4: at 1,000 steps it gave 69.9 mm val MPJPE against 80.3 mm at 4e-4 (session 2 probe).
+# runs/ae_cpu_v3 ran 1,800 steps under max_steps 18000, then resumed with this one;
+# configs/shipped/chain.yaml rebuilds it that way).
+# lr 2e-4: at 1,000 steps it gave 69.9 mm val MPJPE against 80.3 mm at 4e-4 (a probe of the v2 models).
 # Temporal stride 4 in the conv stem keeps the transformer at <= 49 tokens per motion.
-# Session 3 (probes at equal steps, val MPJPE at step 1,000: ae_cpu_v2 73.4 mm, +balance 79.3,
+# Why the v3 recipe (probes at equal steps, val MPJPE at step 1,000: ae_cpu_v2 73.4 mm, +balance 79.3,
 # +balance +positions x4 66.3, +balance +positions x16 62.5):
 # - position_weight 16: the root-relative joint positions, which MPJPE measures, are 84% of the
 #   feature loss instead of 24% (the 6D rotations, half the dims, are never used downstream:
@@ -10,7 +11,7 @@
 # - root_weight 20: keeps the trajectory (turns, walking back) from drowning under the positions;
 # - balance 0.5 by action: ae_cpu_v2's reconstructions of the rare gestures (punch, kick, dash,
 #   bye, ...) are not recognised even on training motions; this draws them 20% of the time.
-# Session 5: runs/ae_cpu_v4 is runs/ae_cpu_v3 trained on for 55 more minutes on one thread
+# ae_cpu_v4 (the shipped encoder since v5): runs/ae_cpu_v3 trained on for 55 more minutes on one thread
 # (28.0 mm test MPJPE against 31.2; its reconstructed waves keep swinging past the first 1.5 s):
 #   cp -r runs/ae_cpu_v3 runs/ae_cpu_v4 && rm runs/ae_cpu_v4/latents.npz
 #   mlct train-ae --config ae_cpu --out runs/ae_cpu_v4 \

@@ -3,6 +3,6 @@ name: ae_cpu_l1024
 model:
   levels: 1024
 train:
-  lr: 0.0004  # the rows in bench/ae.md were trained at session 1's rate
+  lr: 0.0004  # the rows in bench/ae.md were trained at the v1 rate
   max_steps: 1500
   max_minutes: 20

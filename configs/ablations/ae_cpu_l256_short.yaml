@@ -1,6 +1,6 @@
 base: ae_cpu_v2.yaml
 name: ae_cpu_l256_short
 train:
-  lr: 0.0004  # the rows in bench/ae.md were trained at session 1's rate
+  lr: 0.0004  # the rows in bench/ae.md were trained at the v1 rate
   max_steps: 1500
   max_minutes: 20

@@ -1,4 +1,4 @@
-# Session 2's cpu recipe, kept so that its rows (bench/ae.md: ae_cpu_v2) and the ablations based
+# The v2 cpu recipe, kept so that its rows (bench/ae.md: ae_cpu_v2) and the ablations based
 # on it stay reproducible after ae_cpu.yaml moved on: uniform sampling, unweighted feature loss.
 base: ae_cpu.yaml
 name: ae_cpu  # as in runs/ae_cpu_v2/config.json, so that run resumes under this file

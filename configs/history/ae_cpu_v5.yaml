@@ -1,4 +1,4 @@
-# Session 6: ae_cpu_v4's encoder, frozen, with a decoder grown from 3 to 6 layers so that it keeps
+# v6: ae_cpu_v4's encoder, frozen, with a decoder grown from 3 to 6 layers so that it keeps
 # the small fast waves. ae_cpu_v4 reconstructs Bandai's normal-style waves (a 12 cm side-to-side
 # swing of the wrists, 2 per second) as hands held up: 2.7 swings against the real 10.3 on the
 # test split (`mlct bench-styles`), elderly waves 1.3 against 4.7. The style-less prompt "a person
@@ -9,7 +9,7 @@
 # batch normal or elderly waves (1,500 steps: 2.7), half of every batch normal waves (1,850: 2.9).
 # Fine-tuned on the normal waves alone it swings 4.5 times after 300 steps; its decoder alone,
 # on the frozen encoder's latents, 4.6 after 300 and 6.1 after 600. So the latents hold the waves
-# but the decoder learns them beside the rest of the corpus only slowly, as session 2's decoder
+# but the decoder learns them beside the rest of the corpus only slowly, as the v2 decoder
 # learned walks only after 14,500 steps (decoder alone, half normal waves and half normal raises:
 # 5.8 after 600 steps; half normal waves and half anything: 2.9 after 600, 3.4 after 1,200).
 # The grown layers start as the identity; the frozen encoder keeps the latents bit-identical, so

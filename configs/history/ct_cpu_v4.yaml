@@ -1,4 +1,4 @@
-# Session 4: ct_cpu_v3's recipe with a truly unconditional branch. S(x_t, t, empty) gets the
+# v4: ct_cpu_v3's recipe with a truly unconditional branch. S(x_t, t, empty) gets the
 # empty prompt's clustering-guidance reference (what "" sees at inference) instead of the
 # caption's own, so the CFG-format target (1 + omega) x - omega S(x_t, t, empty) pushes away from
 # the unconditional prediction rather than from a near-copy of the conditional one.

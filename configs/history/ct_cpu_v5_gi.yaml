@@ -1,4 +1,4 @@
-# Session 5: the shipped recipe (ct_cpu_v4_student, same autoencoder latents) with a guidance
+# v5: the shipped recipe (ct_cpu_v4_student, same autoencoder latents) with a guidance
 # interval: the CFG-format target only for t_i <= 0.6, vanilla consistency training above.
 # Kynkaenniemi et al. 2024 guide in sigma_EDM (0.28, 5.42]; here t = 0.6 is sigma_EDM ~ 5.
 # Measured on the shipped model: at t = 1 and omega 4 the clamp cuts 83% of the target's

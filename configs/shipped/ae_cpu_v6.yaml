@@ -1,4 +1,4 @@
-# Session 7: ae_cpu_v5_half's decoder trained on with half of every batch normal- or elderly-style
+# ae_cpu_v6 (2026-12-13): ae_cpu_v5_half's decoder trained on with half of every batch normal- or elderly-style
 # waves. ae_cpu_v5_half brought the normal waves back but still reconstructs elderly waves as
 # hands held up (1.5 swings against the real 5.2 for wave-both-hands, `mlct bench-styles`). The
 # encoder stays frozen (ae_cpu_v4's, bit-identical latents), so ct_cpu_v6 samples for this
