@@ -80,8 +80,8 @@ def write_quality_markdown(payload: dict, path: Path) -> Path:
             f"AITS: seconds per sentence at batch 1 for the longest motion ({meta['timing_frames']} frames), "
             f"mean of {meta['timing_repeats']} runs after {meta['timing_warmup']} warm-up runs, "
             f"{meta['threads']} CPU thread(s), {meta['processor']} x{meta['cpu_count']}, 1-minute load "
-            f"average {meta['load_average_1m']:.2f} at the start (the machine is shared with training, so "
-            "timings are upper bounds).",
+            f"average {meta['load_average_1m']:.2f} at the start (other work may run beside the "
+            "bench, so timings are upper bounds).",
             "",
             f"Written by `mlct bench` at commit {commit_text(meta)}, {meta['created']}. Regenerate: "
             "`mlct bench --data data/bandai-hml --evaluator runs/evaluator`.",

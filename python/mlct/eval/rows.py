@@ -14,18 +14,19 @@ from dataclasses import dataclass
 from mlct import SHIPPED_RUN
 
 MAIN_RUN = SHIPPED_RUN  # the ONNX export in public/models is made from it
-# Session 3's shipped model: the caption's own clustering reference in the unconditional branch
-# and the EMA network as consistency target (configs/ct_cpu_v3.yaml)
-SESSION3_RUN = "ct_cpu_v3"
-# Session 2's shipped model: the same stage-2 recipe on the session-2 autoencoder (ae_cpu_v2)
-SESSION2_RUN = "ct_cpu_v2"
-# Session 1's model (configs/ct_cpu.yaml on the session-1 autoencoder) and the same with
-# action-balanced sampling and K = 512 (configs/ct_cpu_bal.yaml): the ablation and baseline rows
-# below were all trained on that session-1 autoencoder, so they compare with these two.
-SESSION1_RUN = "ct_cpu"
+# The v3 model, shipped from 2026-12-13 until ct_cpu_v4_student: the caption's own clustering
+# reference in the unconditional branch and the EMA network as consistency target
+# (configs/history/ct_cpu_v3.yaml)
+V3_RUN = "ct_cpu_v3"
+# The v2 model: the same stage-2 recipe on the v2 autoencoder (ae_cpu_v2)
+V2_RUN = "ct_cpu_v2"
+# The v1 model (configs/ablations/ct_cpu.yaml on the v1 autoencoder, ae_cpu) and the same with
+# action-balanced sampling and K = 512 (configs/history/ct_cpu_bal.yaml): the ablation and baseline
+# rows below were all trained on the v1 autoencoder, so they compare with these two.
+V1_RUN = "ct_cpu"
 BALANCED_RUN = "ct_cpu_bal"
-# The ablation runs train on a shorter budget (configs/ct_cpu_{vanilla,kl,nocluster}.yaml: 1,500 steps),
-# so they are compared with ct_cpu_short, the full method on that same budget.
+# The ablation runs train on a shorter budget (configs/ablations/ct_cpu_{vanilla,kl,nocluster}.yaml:
+# 1,500 steps), so they are compared with ct_cpu_short, the full method on that same budget.
 SHORT_RUN = "ct_cpu_short"
 DEFAULT_OMEGA = 4.0
 DEFAULT_NFE = 2
@@ -60,15 +61,15 @@ def default_rows() -> list[BenchRow]:
     rows += [
         BenchRow(
             "mlct-v3-nfe2",
-            f"Session-3 model (caption's reference in the unconditional branch, EMA target), NFE {n}",
+            f"v3 model (ct_cpu_v3: caption's reference in the unconditional branch, EMA target), NFE {n}",
             "history",
-            SESSION3_RUN,
+            V3_RUN,
             n,
             w,
         ),
-        # the session-4 switches one at a time, on the shipped recipe's autoencoder and budget
+        # the two stage-2 switches of v4 one at a time, on the shipped recipe's autoencoder and budget
         BenchRow(
-            "s4-ema-target",
+            "v4-ema-target",
             f"Empty-prompt reference, EMA target (ct_cpu_v4), NFE {n}",
             "ablation",
             "ct_cpu_v4",
@@ -76,16 +77,16 @@ def default_rows() -> list[BenchRow]:
             w,
         ),
         BenchRow(
-            "s4-no-cluster",
+            "v4-no-cluster",
             f"Shipped recipe without clustering guidance, NFE {n}",
             "ablation",
             "ct_cpu_v4_student_nocluster",
             n,
             w,
         ),
-        # session 5: a guidance interval on the shipped recipe and latents (configs/ct_cpu_v5_gi.yaml)
+        # v5: a guidance interval on the shipped recipe and latents (configs/history/ct_cpu_v5_gi.yaml)
         BenchRow(
-            "s5-gi",
+            "v5-gi",
             f"Guidance interval (CFG-format target only for t <= 0.6, ct_cpu_v5_gi), NFE {n}",
             "ablation",
             "ct_cpu_v5_gi",
@@ -93,17 +94,17 @@ def default_rows() -> list[BenchRow]:
             w,
         ),
         BenchRow(
-            "s5-ae-v4",
+            "v5-ae-v4",
             f"Shipped recipe on the longer-trained autoencoder (ae_cpu_v4 latents, ct_cpu_v5), NFE {n}",
             "ablation",
             "ct_cpu_v5",
             n,
             w,
         ),
-        # session 6: ct_cpu_v5's weights decoded by ae_cpu_v5_half (the frozen ae_cpu_v4 encoder, a
-        # 6-layer decoder that keeps the normal-style waves), as they are and trained on 40 minutes
+        # v6: ct_cpu_v5's weights decoded by ae_cpu_v5_half (the frozen ae_cpu_v4 encoder, a 6-layer
+        # decoder that keeps the normal-style waves), as they are and trained on 40 minutes
         BenchRow(
-            "s6-dec6",
+            "v5-dec6",
             f"ct_cpu_v5 decoded by the grown decoder (ae_cpu_v5_half, ct_cpu_v5_dec6), NFE {n}",
             "ablation",
             "ct_cpu_v5_dec6",
@@ -111,27 +112,28 @@ def default_rows() -> list[BenchRow]:
             w,
         ),
         BenchRow(
-            "s6-v6",
+            "v6",
             f"ct_cpu_v5 trained on 40 min for the grown decoder (ct_cpu_v6), NFE {n}",
             "ablation",
             "ct_cpu_v6",
             n,
             w,
         ),
-        # session 7: ct_cpu_v6 trained on 40 more minutes, still decoded by ae_cpu_v5_half; the
-        # shipped ct_cpu_v7_ae6 is these weights decoded by ae_cpu_v6
+        # v7: ct_cpu_v6 trained on 40 more minutes, still decoded by ae_cpu_v5_half; the shipped
+        # ct_cpu_v7_ae6 is these weights decoded by ae_cpu_v6
         BenchRow(
-            "s7-v7",
+            "v7",
             f"ct_cpu_v6 trained on 40 min (ct_cpu_v7), decoded by ae_cpu_v5_half, NFE {n}",
             "ablation",
             "ct_cpu_v7",
             n,
             w,
         ),
-        # the model shipped in sessions 4-6 (configs/ct_cpu_v4_student.yaml on ae_cpu_v3's latents)
+        # ct_cpu_v4_student, shipped from 2026-12-13 until ct_cpu_v6 (configs/ct_cpu_v4_student.yaml
+        # on ae_cpu_v3's latents)
         BenchRow(
-            "s4-student",
-            f"Sessions 4-6 shipped model (ct_cpu_v4_student, ae_cpu_v3 latents), NFE {n}",
+            "v4-student",
+            f"v4 model (ct_cpu_v4_student, ae_cpu_v3 latents; shipped until ct_cpu_v6), NFE {n}",
             "history",
             "ct_cpu_v4_student",
             n,
@@ -139,29 +141,30 @@ def default_rows() -> list[BenchRow]:
         ),
         BenchRow(
             "mlct-v2-nfe2",
-            f"Session-2 model (50.7 mm autoencoder, uniform stage-1 sampling), NFE {n}",
+            f"v2 model (ct_cpu_v2: 50.7 mm autoencoder, uniform stage-1 sampling), NFE {n}",
             "history",
-            SESSION2_RUN,
+            V2_RUN,
             n,
             w,
         ),
         BenchRow(
-            "mlct-s1-nfe2",
-            f"Session-1 model (64 mm autoencoder, uniform sampling, K = 128), NFE {n}",
+            "mlct-v1-nfe2",
+            f"v1 model (ct_cpu: 64 mm autoencoder, uniform sampling, K = 128), NFE {n}",
             "history",
-            SESSION1_RUN,
+            V1_RUN,
             n,
             w,
         ),
         BenchRow(
             "mlct-bal-nfe2",
-            f"Session-1 autoencoder + action-balanced sampling, K = 512 (4,710 steps), NFE {n}",
+            f"v1 autoencoder + action-balanced sampling, K = 512 (ct_cpu_bal, 4,710 steps), NFE {n}",
             "history",
             BALANCED_RUN,
             n,
             w,
         ),
-        # the baseline on the session-5 latents, dictionary, balancing and budget (configs/ld_cpu_v5.yaml)
+        # the baseline on the latents, dictionary, balancing and budget of v5
+        # (configs/ablations/ld_cpu_v5.yaml)
         BenchRow("ld5-10", "Latent diffusion (ld_cpu_v5), 10 DDIM steps", "baseline", "ld_cpu_v5", 10, w),
         BenchRow("ld5-50", "Latent diffusion (ld_cpu_v5), 50 DDIM steps", "baseline", "ld_cpu_v5", 50, w),
         BenchRow("ld-10", "Latent diffusion, 10 DDIM steps", "baseline", "ld_cpu", 10, w),
@@ -169,8 +172,8 @@ def default_rows() -> list[BenchRow]:
         BenchRow(
             "mlct-short", f"MLCT, short budget (ablation reference), NFE {n}", "ablation", SHORT_RUN, n, w
         ),
-        # configs/ct_cpu_vanilla.yaml: vanilla consistency training is MLCT with the CFG-format target off,
-        # so one run serves both the "vanilla CT" row and the "CFG-format target off" ablation.
+        # configs/ablations/ct_cpu_vanilla.yaml: vanilla consistency training is MLCT with the CFG-format
+        # target off, so one run serves both the "vanilla CT" row and the "CFG-format target off" ablation.
         BenchRow(
             "vanilla-ct", f"Vanilla CT (CFG-format target off), NFE {n}", "ablation", "ct_cpu_vanilla", n, w
         ),
