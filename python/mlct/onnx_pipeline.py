@@ -12,6 +12,7 @@ import json
 import math
 import numbers
 import time
+import unicodedata
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,6 +33,14 @@ MODEL_INPUTS = {  # docs/CONTRACT.md, "ONNX models"
 FORMAT_VERSION = 1
 GRID_TOLERANCE = 1e-9  # the manifest's grid is float64 JSON; anything looser means other constants
 HASH_CHUNK_BYTES = 1 << 20
+
+
+def is_blank(prompt: str) -> bool:
+    """True when the prompt has nothing the text encoder reads: only whitespace, control characters
+    (NUL, ...) and invisible format characters (zero-width spaces and joiners, BOM). The tokenizer
+    drops them all, so such a prompt already embeds as the empty string; saying so keeps the label
+    honest."""
+    return all(ch.isspace() or unicodedata.category(ch) in ("Cc", "Cf") for ch in prompt)
 
 
 class ModelFileError(ValueError):
@@ -260,7 +269,7 @@ class OnnxPipeline:
         """Algorithm 2 on the ONNX models: prompt -> (T, J, 3) joints, T = seconds x fps."""
         start = time.perf_counter()
         nfe, omega, seconds, seed = self.check_controls(nfe, omega, seconds, seed)
-        unconditional = isinstance(prompt, str) and not prompt.strip()
+        unconditional = isinstance(prompt, str) and is_blank(prompt)
         tokens = self.tokenize(self.unconditional_prompt if unconditional else prompt)
         # 1. text -> c (1, 384)
         (embedding,), text_ms = _timed(

@@ -310,11 +310,18 @@ def test_concurrent_generations_match_serial_ones(pipe: OnnxPipeline) -> None:
 
 
 # ---------------------------------------------------------------------------- text
-@pytest.mark.parametrize("prompt", ["", "   \n"])
+@pytest.mark.parametrize("prompt", ["", "   \n", "\x00", "\u200b\u200d\ufeff", " \x00\u2060\t"])
 def test_empty_prompt_is_unconditional(pipe: OnnxPipeline, prompt: str) -> None:
     result = pipe.generate(prompt, nfe=1, omega=4.0, seconds=1.0, seed=0)
     assert result.unconditional
     assert pipe.tokenize(pipe.unconditional_prompt).input_ids.tolist() == [[101, 102]]  # [CLS] [SEP]
+    empty = pipe.generate("", nfe=1, omega=4.0, seconds=1.0, seed=0)
+    np.testing.assert_array_equal(result.joints, empty.joints)
+
+
+@pytest.mark.parametrize("prompt", ["a", "\x00a person walks", "a\u200bperson"])
+def test_prompt_with_visible_text_is_conditional(pipe: OnnxPipeline, prompt: str) -> None:
+    assert not pipe.generate(prompt, nfe=1, omega=4.0, seconds=1.0, seed=0).unconditional
 
 
 def test_long_prompt_is_truncated_and_reported(pipe: OnnxPipeline) -> None:
