@@ -1,12 +1,12 @@
 #!/usr/bin/env node
 /**
- * `npm start`: build the site and serve it locally with the COOP/COEP headers
- * that enable multi-threaded WASM. Port: `PORT=8080 npm start` or `npm start -- --port 8080`.
+ * `npm start`: install the npm packages when they are missing or stale (the demo needs no Python),
+ * build the site and serve it locally with the COOP/COEP headers that enable multi-threaded WASM.
+ * Port: `PORT=8080 npm start` or `npm start -- --port 8080`.
  */
 import { spawnSync, spawn } from 'node:child_process';
-import { existsSync } from 'node:fs';
 import { join } from 'node:path';
-import { modelsProblem, REPO } from './lib/harness.mjs';
+import { ensureNodeModules, modelsProblem, REPO } from './lib/harness.mjs';
 
 const args = process.argv.slice(2);
 const flag = args.indexOf('--port');
@@ -15,8 +15,9 @@ if (!/^\d+$/.test(port ?? '')) {
   console.error(`port must be a number, got "${port}" (use --port 8080 or PORT=8080)`);
   process.exit(2);
 }
-if (!existsSync(join(REPO, 'node_modules/vite'))) {
-  console.error('node_modules is missing: run `ONNXRUNTIME_NODE_INSTALL=skip npm ci` first');
+const setupProblem = ensureNodeModules();
+if (setupProblem) {
+  console.error(`npm start: error: ${setupProblem}`);
   process.exit(1);
 }
 const missing = modelsProblem();

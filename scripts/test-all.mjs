@@ -1,18 +1,30 @@
 #!/usr/bin/env node
 /**
- * `npm test`: every test of every language, in order, then one summary line
- * "N passed, N failed, N skipped". Exits non-zero if any part fails or cannot run.
+ * `npm test`: set up what is missing, then every test of every language, in order, then one
+ * summary line "N passed, N failed, N skipped". Exits non-zero if any part fails or cannot run.
+ *   0. set-up, each step announced and timed: node_modules/ (npm ci), .venv/ (Python 3.11+,
+ *      pip install -e .[dev], again when pyproject.toml changes), Chromium (apt-get, as root),
+ *      .venv-blender/ (Python 3.11, bpy)
  *   1. pytest (tests/python) with .venv/bin/python
  *   2. TypeScript type check (strict), web and test configs
  *   3. Vitest unit tests (tests/web)
  *   4. Browser end-to-end test (tests/e2e): vite build + Chromium
- * Missing pieces are set up (npm ci) or named with the command that fixes them.
+ *   5. Blender import test (tests/blender) with .venv-blender/bin/python
+ * A set-up step that cannot be done fails the parts that need it, with the command that fixes it.
  */
 import { spawnSync } from 'node:child_process';
 import { existsSync, mkdtempSync, readFileSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
-import { chromiumProblem, REPO } from './lib/harness.mjs';
+import {
+  BLENDER_ENV,
+  ensureChromium,
+  ensureNodeModules,
+  ensurePythonEnv,
+  formatDuration,
+  PYTHON_ENV,
+  REPO,
+} from './lib/harness.mjs';
 
 const totals = { passed: 0, failed: 0, skipped: 0 };
 const problems = [];
@@ -36,25 +48,10 @@ function section(title) {
   console.log(`\n=== ${title} ===`);
 }
 
-function ensureNodeModules() {
-  if (existsSync(join(REPO, 'node_modules/vitest')) && existsSync(join(REPO, 'node_modules/vite'))) return true;
-  section('npm ci (first run)');
-  // onnxruntime-node's install step tries to fetch GPU add-ons; its CPU binaries ship in the package.
-  const result = run('npm', ['ci'], { ONNXRUNTIME_NODE_INSTALL: 'skip' });
-  if (result.status !== 0) {
-    fail('setup', 'npm ci failed: run `ONNXRUNTIME_NODE_INSTALL=skip npm ci` and fix what it reports');
-    return false;
-  }
-  return true;
-}
-
-function pytest() {
+function pytest(setupProblem) {
   section('pytest (tests/python)');
-  const python = join(REPO, '.venv/bin/python');
-  if (!existsSync(python)) {
-    fail('pytest', 'no Python environment at .venv/: python3 -m venv .venv && .venv/bin/pip install -e .[dev]');
-    return;
-  }
+  if (setupProblem) return fail('pytest', setupProblem);
+  const python = join(REPO, PYTHON_ENV.dir, 'bin/python');
   const junit = join(scratch, 'pytest.xml');
   const result = run(python, ['-m', 'pytest', `--junitxml=${junit}`]);
   if (result.status === 5) return console.log('pytest collected no tests');
@@ -85,10 +82,10 @@ function typecheck() {
   }
 }
 
-function vitest(part, configArgs) {
+function vitest(part, configArgs, env = {}) {
   const report = join(scratch, `${part}.json`);
   const vitestBin = join(REPO, 'node_modules/vitest/vitest.mjs');
-  const result = run(process.execPath, [nodeCompat, vitestBin, 'run', ...configArgs, '--reporter=default', '--reporter=json', `--outputFile.json=${report}`]);
+  const result = run(process.execPath, [nodeCompat, vitestBin, 'run', ...configArgs, '--reporter=default', '--reporter=json', `--outputFile.json=${report}`], env);
   if (!existsSync(report)) {
     fail(part, `vitest did not produce a report (exit ${result.status})`);
     return;
@@ -102,22 +99,46 @@ function vitest(part, configArgs) {
   if (result.status !== 0 && json.numFailedTests === 0) fail(part, `vitest exited ${result.status} (a test file failed to load?)`);
 }
 
-function e2e() {
+function e2e(setupProblem) {
   section('browser end-to-end (tests/e2e)');
-  const problem = chromiumProblem();
-  if (problem) return fail('e2e', problem);
+  if (setupProblem) return fail('e2e', setupProblem);
   vitest('e2e', ['--config', 'tests/e2e/vitest.config.ts']);
 }
 
+function blender(setupProblem) {
+  section('Blender import (tests/blender)');
+  const config = 'tests/blender/vitest.config.ts';
+  if (!existsSync(join(REPO, config))) return fail('blender', `${config} is missing: the Blender import test has no config to run`);
+  if (setupProblem) return fail('blender', setupProblem);
+  vitest('blender', ['--config', config], { MLCT_BLENDER_PYTHON: join(REPO, BLENDER_ENV.dir, 'bin/python') });
+}
+
+/** Each step's problem or null; the later steps run even when one fails, so one run names every fix. */
+function setUp() {
+  section('set-up');
+  const start = performance.now();
+  const problems = {
+    node: ensureNodeModules(),
+    python: ensurePythonEnv(PYTHON_ENV),
+    chromium: ensureChromium(),
+    blender: ensurePythonEnv(BLENDER_ENV),
+  };
+  const took = formatDuration(performance.now() - start);
+  console.log(`set-up checked in ${took}${Object.values(problems).some(Boolean) ? ', with problems (named in their parts)' : ''}`);
+  return problems;
+}
+
 try {
-  if (ensureNodeModules()) {
-    pytest();
+  const setup = setUp();
+  pytest(setup.python);
+  if (setup.node) {
+    fail('setup', setup.node);
+  } else {
     typecheck();
     section('Vitest (tests/web)');
     vitest('vitest', ['--config', 'vitest.config.ts']);
-    e2e();
-  } else {
-    pytest();
+    e2e(setup.chromium);
+    blender(setup.blender);
   }
 } finally {
   rmSync(scratch, { recursive: true, force: true });
