@@ -108,7 +108,7 @@ function e2e(setupProblem) {
 function blender(setupProblem) {
   section('Blender import (tests/blender)');
   const config = 'tests/blender/vitest.config.ts';
-  if (!existsSync(join(REPO, config))) return fail('blender', `${config} is missing: the Blender import test has no config to run`);
+  if (!existsSync(join(REPO, config))) return fail('blender', `${config} is missing: the Blender import test cannot run without it (git checkout -- tests/blender)`);
   if (setupProblem) return fail('blender', setupProblem);
   vitest('blender', ['--config', config], { MLCT_BLENDER_PYTHON: join(REPO, BLENDER_ENV.dir, 'bin/python') });
 }
