@@ -16,8 +16,8 @@ double the text encoder's download (24 MB -> 55 MB). The chains are detached bef
 optimisation (their outputs become placeholder graph inputs) and put back unchanged after it, so
 the int8 weights ship as they are and are still folded to fp32 by the browser at load.
 
-Why, measured (headless Chromium 156, onnxruntime-web 1.31.1 wasm, 1 thread, worker, on the
-2-core machine shared with two training jobs; fresh page per trial, configurations interleaved,
+Why, measured (headless Chromium 156, onnxruntime-web 1.31.1 wasm, 1 thread, worker, on a
+2-core CPU with two training jobs running; fresh page per trial, configurations interleaved,
 sessions built in the worker's order text -> cluster -> denoiser -> decoder after ORT's warm-up):
   - serial session creation, median of 8 fresh pages: 2323 ms unoptimised -> 1981 ms with this
     function (-15 %; text encoder 1421 -> 1270, denoiser 482 -> 419, decoder 413 -> 302). An earlier,

@@ -178,7 +178,7 @@ function markdown(report) {
   lines.push('', '*Page round trip: `mlct.generate()` on the page, i.e. message to the worker, inference with the prompt\'s text encoding cached (sliders moved, prompt unchanged), joints back, and `viewer.setMotion` (bone solve). The main thread also renders WebGL on the CPU (SwiftShader) here, which slows message handling.', '');
   lines.push('## Playback', '', '| threads | requestAnimationFrame rate while playing (fps) |', '| --- | --- |');
   for (const b of report.browser) lines.push(`| ${b.threads} | ${b.playbackFps.toFixed(1)} |`);
-  lines.push('', 'Shared 2-core machine (a training job may run beside it): numbers vary between runs; compare rows of the same run only.', '');
+  lines.push('', 'Measured on a 2-core CPU, other work (a training job) possibly running: numbers vary between runs; compare rows of the same run only.', '');
   return lines.join('\n');
 }
 

@@ -88,7 +88,7 @@ def bench_autoencoders(runs: list[Path], data: str | None, out_dir: Path) -> lis
         "",
         "Produced by `mlct bench-ae`. MPJPE is the mean per-joint position error of the reconstruction, "
         "root-aligned (pelvis subtracted per frame) and global (after integrating the root). Training time "
-        "is wall clock on this 2-core machine on the row's CPU threads, while other work shared it. Turn "
+        "is wall clock on a 2-core CPU on the row's CPU threads, other work running. Turn "
         "error: mean absolute error of each motion's total yaw change (the trajectory's turn), in degrees. "
         "Loss weights: root (the 4 trajectory features) and positions (the root-relative joint positions) "
         "in the feature loss; balance: the power of action-balanced sampling (0 = uniform). Feature L1 "

@@ -36,8 +36,9 @@ const EXACT = { embedding: 1e-4, latent: 1e-4, jointsM: 1e-4 };
 const INT8_TEXT = { cosine: 0.998, latent: 1e-2, jointsM: 0.03 };
 /**
  * Denoiser int8: WASM's and native x86's int8 MatMul round differently now and then, and the
- * sampler carries one flipped rounding into the latent (session 4: 1.6e-7 on three trace cases,
- * 0.015 latent / 5.5 mm joints on the fourth, from the same embedding).
+ * sampler carries one flipped rounding into the latent (measured on the ct_cpu_v4_student export of
+ * 2026-12-13: 1.6e-7 on three trace cases, 0.015 latent / 5.5 mm joints on the fourth, from the
+ * same embedding).
  */
 const INT8_DENOISER = { latent: 0.04, jointsM: 0.02 };
 

@@ -160,7 +160,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--epochs", type=int, help="most epochs (default: TrainConfig's)")
     p.add_argument("--patience", type=int, help="epochs without val improvement before stopping")
     p.add_argument("--seed", type=int)
-    p.add_argument("--threads", type=int, default=1, help="torch CPU threads (the machine is shared)")
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads (1 leaves the other cores free)")
     p.add_argument("--report", default="bench/evaluator", help="write <report>.json/.md; '' to skip")
     p.set_defaults(func=_train_evaluator)
 
@@ -208,7 +208,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
         help="length of every generated motion, or 'typical': each label at its training median",
     )
     p.add_argument("--diffusion-steps", type=int, default=50, help="DDIM steps for latent-diffusion runs")
-    p.add_argument("--threads", type=int, default=1, help="torch CPU threads (the machine is shared)")
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads (1 leaves the other cores free)")
     p.add_argument(
         "--add", action="store_true",
         help="keep the rows of <out>.json for the runs not named here (its settings must match)",
@@ -231,7 +231,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--nfe", type=int, default=2)
     p.add_argument("--omega", type=float, default=4.0)
     p.add_argument("--diffusion-steps", type=int, default=50, help="DDIM steps for latent-diffusion runs")
-    p.add_argument("--threads", type=int, default=1, help="torch CPU threads (the machine is shared)")
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads (1 leaves the other cores free)")
     p.set_defaults(func=_bench_styles)
 
     p = sub.add_parser(
@@ -248,7 +248,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--nfe", type=int, default=2)
     p.add_argument("--diffusion-steps", type=int, default=50, help="DDIM steps for latent-diffusion runs")
     p.add_argument("--omega", type=float, default=4.0)
-    p.add_argument("--threads", type=int, default=1, help="torch CPU threads (the machine is shared)")
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads (1 leaves the other cores free)")
     p.add_argument(
         "--style", help="one style's real motions, and the runs asked for it (normal: no style word)"
     )

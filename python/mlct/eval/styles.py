@@ -1,10 +1,10 @@
 """`mlct bench-styles`: wrist swings of one action label, style by style.
 
-Session 6 found why no stage-2 model waved for "a person waves both hands": that prompt is
-Bandai's *normal* style (the captions phrase it without a style word), and its normal waves are
-small (a 0.22 m swing of the wrist) and fast, which the autoencoder reconstructed as a hand held
-up. Styles with big swings (active, youthful, masculine) were waved all along. This table shows
-that per style, for every stage of the chain:
+It showed why no stage-2 model up to v5 waved for "a person waves both hands" (found with the v6
+models, 2026-12-13): that prompt is Bandai's *normal* style (the captions phrase it without a style
+word), and its normal waves are small (a 0.22 m swing of the wrist) and fast, which the autoencoder
+reconstructed as a hand held up. Styles with big swings (active, youthful, masculine) were waved
+all along. This table shows that per style, for every stage of the chain:
 
 - real: the training motions of that (label, style);
 - recon: each autoencoder's decode(encode(x)) of the same motions (what stage 2 can reach);

@@ -27,8 +27,8 @@ class AutoencoderConfig:
     width: int = 256
     layers: int = 7  # per side
     # the decoder's transformer layers when it needs more than the encoder (0 = `layers`).
-    # Session 6: ae_cpu_v4's latents hold the small fast waves, but its 3-layer decoder cannot
-    # decode them next to everything else (alone, fine-tuned on them, it can)
+    # ae_cpu_v4's latents hold the small fast waves, but its 3-layer decoder cannot decode them
+    # next to everything else (alone, fine-tuned on them, it can): ae_cpu_v5_half grew it to 6
     decoder_layers: int = 0
     heads: int = 8
     ff: int = 1024
