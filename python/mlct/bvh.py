@@ -8,7 +8,9 @@ use: their position channels repeat the offsets).
 
 from __future__ import annotations
 
+import functools
 import json
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -55,27 +57,30 @@ class BVHClip:
         raise KeyError(name)
 
 
-def parse_bvh(text: str) -> BVHClip:
-    """Parse BVH text; raises BVHError with a one-line reason."""
-    head, sep, motion_text = text.partition("MOTION")
-    if not sep:
-        raise BVHError("no MOTION section")
-    tokens = head.split()
-    if not tokens or tokens[0] != "HIERARCHY":
+def _hierarchy_tokens(lines: list[str]) -> list[tuple[str, int]]:
+    """(token, 1-based line number) for every token of the HIERARCHY lines."""
+    return [(tok, n) for n, line in enumerate(lines, 1) for tok in line.split()]
+
+
+def _parse_hierarchy(lines: list[str]) -> list[BVHJoint]:
+    tokens = _hierarchy_tokens(lines)
+    if not tokens or tokens[0][0] != "HIERARCHY":
         raise BVHError("does not start with HIERARCHY")
     joints: list[BVHJoint] = []
     stack: list[int] = []
     n_channels = 0
     i = 1
     pending_end_site = False
-    try:
-        while i < len(tokens):
-            tok = tokens[i]
+    while i < len(tokens):
+        tok, line = tokens[i]
+        try:
             if tok in ("ROOT", "JOINT"):
-                parent = stack[-1] if stack else -1
                 if tok == "ROOT" and joints:
-                    raise BVHError("more than one ROOT")
-                joints.append(BVHJoint(name=tokens[i + 1], parent=parent, offset=np.zeros(3)))
+                    raise BVHError(f"line {line}: more than one ROOT")
+                if tok == "JOINT" and not stack:
+                    raise BVHError(f"line {line}: JOINT outside the ROOT's braces")
+                parent = stack[-1] if stack else -1
+                joints.append(BVHJoint(name=tokens[i + 1][0], parent=parent, offset=np.zeros(3)))
                 i += 2
             elif tok == "End":
                 pending_end_site = True
@@ -85,59 +90,111 @@ def parse_bvh(text: str) -> BVHClip:
                 pending_end_site = False
                 i += 1
             elif tok == "}":
+                if not stack:
+                    raise BVHError(f"line {line}: unbalanced braces in HIERARCHY (a '}}' too many)")
                 stack.pop()
                 i += 1
             elif tok == "OFFSET":
-                off = np.array([float(v) for v in tokens[i + 1 : i + 4]])
+                off = np.array([float(v) for v, _ in tokens[i + 1 : i + 4]])
+                if off.shape != (3,) or not np.all(np.isfinite(off)):
+                    raise ValueError("OFFSET needs 3 finite numbers")
                 if stack and stack[-1] >= 0:
                     joints[stack[-1]].offset = off
                 i += 4
             elif tok == "CHANNELS":
-                count = int(tokens[i + 1])
-                names = tokens[i + 2 : i + 2 + count]
-                if len(names) != count or any(n[1:] not in ("position", "rotation") for n in names):
-                    raise BVHError(f"bad CHANNELS line for joint {joints[-1].name}")
+                if not joints:
+                    raise BVHError(f"line {line}: CHANNELS before any joint")
+                count = int(tokens[i + 1][0])
+                names = [t for t, _ in tokens[i + 2 : i + 2 + count]]
+                if len(names) != count or any(
+                    n[1:] not in ("position", "rotation") or n[0] not in "XYZxyz" for n in names
+                ):
+                    raise BVHError(f"line {line}: bad CHANNELS line for joint {joints[-1].name}")
                 joints[-1].channels = names
                 joints[-1].channel_start = n_channels
                 n_channels += count
                 i += 2 + count
             else:
-                raise BVHError(f"unexpected token {tok!r} in HIERARCHY")
-    except (IndexError, ValueError) as e:
-        if isinstance(e, BVHError):
-            raise
-        raise BVHError(f"malformed HIERARCHY ({e})") from None
+                raise BVHError(f"line {line}: unexpected token {tok!r} in HIERARCHY")
+        except (IndexError, ValueError) as e:
+            if isinstance(e, BVHError):
+                raise
+            raise BVHError(f"line {line}: malformed HIERARCHY ({e})") from None
     if stack:
-        raise BVHError("unbalanced braces in HIERARCHY")
+        raise BVHError(
+            f"unbalanced braces in HIERARCHY ({len(stack)} still open at MOTION, line {len(lines) + 1})"
+        )
     if not joints:
         raise BVHError("no joints")
+    return joints
 
-    lines = motion_text.strip().splitlines()
-    if len(lines) < 2 or not lines[0].startswith("Frames:") or not lines[1].startswith("Frame Time:"):
-        raise BVHError("MOTION section lacks 'Frames:' / 'Frame Time:'")
+
+def _parse_motion(lines: list[str], first_line: int, n_channels: int) -> tuple[float, np.ndarray]:
+    """(frame time, (frames, channels) values) from the lines after MOTION; line numbers in
+    errors count from `first_line`, the line of the first of `lines`."""
+    numbered = [(first_line + k, ln) for k, ln in enumerate(lines) if ln.strip()]
+    if (
+        len(numbered) < 2
+        or not numbered[0][1].strip().startswith("Frames:")
+        or not numbered[1][1].strip().startswith("Frame Time:")
+    ):
+        raise BVHError(f"line {first_line - 1}: MOTION section lacks 'Frames:' / 'Frame Time:'")
     try:
-        n_frames = int(lines[0].split(":")[1])
-        frame_time = float(lines[1].split(":")[1])
+        n_frames = int(numbered[0][1].split(":")[1])
+        frame_time = float(numbered[1][1].split(":")[1])
     except ValueError:
-        raise BVHError("unreadable frame count or frame time") from None
+        raise BVHError(f"line {numbered[0][0]}: unreadable frame count or frame time") from None
     if n_frames <= 0:
-        raise BVHError("zero-length clip (Frames: 0)")
+        raise BVHError(f"line {numbered[0][0]}: zero-length clip (Frames: {n_frames})")
     if not np.isfinite(frame_time) or frame_time <= 0:
-        raise BVHError(f"bad frame time {frame_time}")
-    rows = [ln for ln in lines[2:] if ln.strip()]
+        raise BVHError(f"line {numbered[1][0]}: bad frame time {frame_time}")
+    rows = numbered[2 : 2 + n_frames]
     if len(rows) < n_frames:
-        raise BVHError(f"truncated: header says {n_frames} frames, file has {len(rows)}")
+        end = numbered[-1][0]
+        raise BVHError(f"truncated: header says {n_frames} frames, file has {len(rows)} (ends at line {end})")
     try:
-        values = np.array(" ".join(rows[:n_frames]).split(), dtype=np.float64)
+        values = np.array(" ".join(r for _, r in rows).split(), dtype=np.float64)
     except ValueError:
-        raise BVHError("non-numeric value in MOTION data") from None
+        bad = next(n for n, r in rows if not _numeric(r))
+        raise BVHError(f"line {bad}: non-numeric value in MOTION data") from None
     if values.size != n_frames * n_channels:
-        bad = next((k for k, r in enumerate(rows[:n_frames]) if len(r.split()) != n_channels), -1)
-        raise BVHError(f"wrong channel count: expected {n_channels} values per frame (first bad frame {bad})")
+        k, (n, r) = next((k, nr) for k, nr in enumerate(rows) if len(nr[1].split()) != n_channels)
+        raise BVHError(
+            f"line {n}: wrong channel count: expected {n_channels} values per frame, got "
+            f"{len(r.split())} (first bad frame {k})"
+        )
     motion = values.reshape(n_frames, n_channels)
     if not np.all(np.isfinite(motion)):
-        raise BVHError("NaN or infinite values in MOTION data")
+        k = int(np.flatnonzero(~np.all(np.isfinite(motion), axis=1))[0])
+        raise BVHError(f"line {rows[k][0]}: NaN or infinite values in MOTION data (frame {k})")
+    return frame_time, motion
+
+
+def _numeric(row: str) -> bool:
+    try:
+        np.array(row.split(), dtype=np.float64)
+    except ValueError:
+        return False
+    return True
+
+
+_MOTION_LINE = re.compile(r"^[ \t]*MOTION[ \t]*\r?$", re.MULTILINE)
+
+
+def parse_bvh(text: str) -> BVHClip:
+    """Parse BVH text; raises BVHError with a one-line reason that names the line where it can."""
+    m = _MOTION_LINE.search(text)
+    if not m:
+        raise BVHError("no MOTION section")
+    head = text[: m.start()].splitlines()
+    joints = _parse_hierarchy(head)
+    n_channels = sum(len(j.channels) for j in joints)
+    motion_line = len(head) + 1
+    frame_time, motion = _parse_motion(text[m.end() :].splitlines()[1:], motion_line + 1, n_channels)
     return BVHClip(joints=joints, frame_time=frame_time, motion=motion)
+
+
+LFS_POINTER = "version https://git-lfs.github.com/spec/"
 
 
 def read_bvh(path: str | Path) -> BVHClip:
@@ -145,6 +202,10 @@ def read_bvh(path: str | Path) -> BVHClip:
         text = Path(path).read_text(encoding="utf-8", errors="strict")
     except UnicodeDecodeError:
         raise BVHError("not a text file") from None
+    if text.startswith(LFS_POINTER):
+        raise BVHError("a Git LFS pointer, not BVH data: run `git lfs pull` in the repository it came from")
+    if not text.strip():
+        raise BVHError("empty file")
     return parse_bvh(text)
 
 
@@ -206,27 +267,63 @@ def forward_kinematics(parents: list[int], quats: np.ndarray, trans: np.ndarray)
     return pos
 
 
+UNMAPPED = "?"  # a mapping template's mark for a joint the user still has to name
+
+
 @dataclass(frozen=True)
 class SkeletonMap:
-    """How one source skeleton maps onto a target layout: data, not code (skeletons/*.json)."""
+    """How one source skeleton maps onto a target layout: data, not code (skeletons/*.json).
+
+    File format: {"name", "unit_to_metres", "up_axis": "y" | "z", "joints": {SMPL joint: BVH
+    joint name, or {"lerp": [BVH joint a, BVH joint b, weight of b]} for a joint the rig lacks}};
+    other keys (description, bvh_joints, help) are notes for people."""
 
     name: str
     unit_to_metres: float
     up_axis: str
     joints: dict[str, str | dict]
+    path: str = ""
 
     @classmethod
-    def load(cls, name_or_path: str | Path) -> SkeletonMap:
+    def load(cls, name_or_path: str | Path, layout: SkeletonLayout = SMPL22) -> SkeletonMap:
+        """A mapping file, or the name of a shipped one; raises a one-line ValueError."""
         path = Path(name_or_path)
-        if not path.suffix:
+        if not path.suffix and not path.exists():
             path = SKELETON_DIR / f"{name_or_path}.json"
-        d = json.loads(path.read_text())
-        return cls(
-            name=d["name"],
-            unit_to_metres=float(d["unit_to_metres"]),
-            up_axis=d["up_axis"],
-            joints=d["joints"],
-        )
+        if not path.is_file():
+            raise FileNotFoundError(
+                f"{name_or_path}: no such mapping file (shipped mappings: {', '.join(shipped_names())})"
+            )
+        try:
+            d = json.loads(path.read_text(encoding="utf-8"))
+        except json.JSONDecodeError as e:
+            raise ValueError(f"{path}: not valid JSON (line {e.lineno}: {e.msg})") from None
+        except UnicodeDecodeError:
+            raise ValueError(f"{path}: not UTF-8 text") from None
+        return cls.from_dict(d, str(path), layout)
+
+    @classmethod
+    def from_dict(cls, d: object, where: str, layout: SkeletonLayout = SMPL22) -> SkeletonMap:
+        if not isinstance(d, dict):
+            raise ValueError(f"{where}: a mapping must be a JSON object")
+        missing = [k for k in ("unit_to_metres", "up_axis", "joints") if k not in d]
+        if missing:
+            raise ValueError(f"{where}: missing key(s) {', '.join(missing)}")
+        try:
+            unit = float(d["unit_to_metres"])
+        except (TypeError, ValueError):
+            unit = float("nan")
+        if not (np.isfinite(unit) and unit > 0):
+            raise ValueError(f"{where}: unit_to_metres must be a positive number (0.01 for centimetres)")
+        up = str(d["up_axis"]).lower()
+        if up not in ("y", "z"):
+            raise ValueError(f"{where}: up_axis must be \"y\" or \"z\", not {d['up_axis']!r}")
+        joints = d["joints"]
+        if not isinstance(joints, dict):
+            raise ValueError(f"{where}: joints must map each SMPL joint to a BVH joint name")
+        _check_joint_specs(joints, where, layout)
+        name = str(d.get("name") or Path(where).stem)
+        return cls(name=name, unit_to_metres=unit, up_axis=up, joints=joints, path=where)
 
     def source_names(self) -> set[str]:
         names: set[str] = set()
@@ -234,21 +331,93 @@ class SkeletonMap:
             names.update([spec] if isinstance(spec, str) else spec["lerp"][:2])
         return names
 
-    def matches(self, clip: BVHClip) -> bool:
+    def unmatched(self, clip: BVHClip) -> list[str]:
+        """The target joints whose source joints the clip lacks, in layout order."""
         have = {j.name for j in clip.joints}
-        return self.source_names() <= have
+        return [
+            target
+            for target, spec in self.joints.items()
+            if not ({spec} if isinstance(spec, str) else set(spec["lerp"][:2])) <= have
+        ]
+
+    def matches(self, clip: BVHClip) -> bool:
+        return not self.unmatched(clip)
+
+    def describe(self) -> str:
+        shipped = not self.path or Path(self.path).parent == SKELETON_DIR
+        return self.name if shipped else f"{self.name} ({self.path})"
+
+
+def _check_joint_specs(joints: dict, where: str, layout: SkeletonLayout) -> None:
+    unknown = [k for k in joints if k not in layout.joint_names]
+    if unknown:
+        raise ValueError(
+            f"{where}: unknown {layout.name} joint name(s) {', '.join(unknown)}; "
+            f"the names are {', '.join(layout.joint_names)}"
+        )
+    absent = [k for k in layout.joint_names if k not in joints]
+    if absent:
+        raise ValueError(f"{where}: no entry for {layout.name} joint(s) {', '.join(absent)}")
+    todo = [k for k in layout.joint_names if joints[k] == UNMAPPED]
+    if todo:
+        raise ValueError(
+            f"{where}: {', '.join(todo)} still marked {UNMAPPED!r}: set each to a BVH joint name "
+            "(the file's bvh_joints lists them)"
+        )
+    for k in layout.joint_names:
+        spec = joints[k]
+        if isinstance(spec, str) and spec:
+            continue
+        lerp = spec.get("lerp") if isinstance(spec, dict) else None
+        if not (
+            isinstance(lerp, list)
+            and len(lerp) == 3
+            and all(isinstance(n, str) and n for n in lerp[:2])
+            and isinstance(lerp[2], int | float)
+            and 0 <= lerp[2] <= 1
+        ):
+            raise ValueError(
+                f"{where}: joints.{k} must be a BVH joint name or "
+                '{"lerp": [joint a, joint b, weight 0-1]}'
+            )
+
+
+def shipped_names() -> list[str]:
+    return [p.stem for p in sorted(SKELETON_DIR.glob("*.json"))]
+
+
+@functools.cache
+def _shipped_maps() -> tuple[SkeletonMap, ...]:
+    return tuple(SkeletonMap.load(p) for p in sorted(SKELETON_DIR.glob("*.json")))
 
 
 def available_maps() -> list[SkeletonMap]:
-    return [SkeletonMap.load(p) for p in sorted(SKELETON_DIR.glob("*.json"))]
+    return list(_shipped_maps())
 
 
 def detect_map(clip: BVHClip, maps: list[SkeletonMap] | None = None) -> SkeletonMap:
-    for m in maps or available_maps():
+    """The first shipped mapping whose joints the clip has; else one line naming the closest."""
+    maps = maps or available_maps()
+    for m in maps:
         if m.matches(clip):
             return m
-    names = ", ".join(j.name for j in clip.joints[:6])
-    raise BVHError(f"unknown skeleton (joints {names}, ...): add a mapping file under {SKELETON_DIR}")
+    closest = min(maps, key=lambda m: len(m.unmatched(clip)))
+    raise BVHError(
+        f"unknown skeleton: the closest shipped mapping, {closest.name}, finds no joint for "
+        f"{', '.join(closest.unmatched(clip))}; write a mapping with `mlct skeleton-template "
+        "CLIP.bvh --out my_rig.json` and pass --skeleton my_rig.json"
+    )
+
+
+def check_fits(clip: BVHClip, smap: SkeletonMap) -> None:
+    """A chosen mapping must name joints the clip has."""
+    missing = smap.unmatched(clip)
+    if missing:
+        names = sorted(smap.source_names() - {j.name for j in clip.joints})
+        raise BVHError(
+            f"mapping {smap.describe()} names joint(s) the file lacks: {', '.join(names)} "
+            f"(for {', '.join(missing)})"
+        )
 
 
 def retarget(
@@ -257,9 +426,7 @@ def retarget(
     """Map source global positions (F, Jsrc, 3) onto the layout's joints, in metres, Y up."""
     out = np.empty((positions.shape[0], layout.num_joints, 3))
     for j, name in enumerate(layout.joint_names):
-        spec = smap.joints.get(name)
-        if spec is None:
-            raise BVHError(f"mapping {smap.name} lacks target joint {name}")
+        spec = smap.joints[name]
         if isinstance(spec, str):
             out[:, j] = positions[:, clip.index(spec)]
         else:
@@ -277,15 +444,27 @@ def bvh_to_joints(
     path: str | Path, fps: float = 20.0, smap: SkeletonMap | None = None, layout: SkeletonLayout = SMPL22
 ) -> np.ndarray:
     """Read a BVH file and return (F, J, 3) joint positions in metres, Y up, resampled to `fps`."""
+    return convert_bvh(path, fps, smap, layout)[0]
+
+
+def convert_bvh(
+    path: str | Path, fps: float = 20.0, smap: SkeletonMap | None = None, layout: SkeletonLayout = SMPL22
+) -> tuple[np.ndarray, SkeletonMap]:
+    """bvh_to_joints, and the mapping it used (`smap`, or the shipped one the file matched).
+    Forward kinematics runs over every joint of the file, so the rotations of joints no mapping
+    names (twist bones between a shoulder and an elbow, say) still move the joints below them."""
     clip = read_bvh(path)
-    smap = smap or detect_map(clip)
+    if smap is None:
+        smap = detect_map(clip)
+    else:
+        check_fits(clip, smap)
     quats, trans = local_transforms(clip)
     quats, trans = resample(quats, trans, clip.fps, fps)
     parents = [j.parent for j in clip.joints]
     joints = retarget(clip, forward_kinematics(parents, quats, trans), smap, layout)
     if not np.all(np.isfinite(joints)):
         raise BVHError("non-finite joint positions after forward kinematics")
-    return joints.astype(np.float32)
+    return joints.astype(np.float32), smap
 
 
 def read_bvh_positions(path: str | Path) -> tuple[np.ndarray, list[str], float]:

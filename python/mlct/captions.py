@@ -3,250 +3,159 @@
 Each action has several phrasings of what the body does and each style several phrasings of
 how; a caption joins a subject, an action phrase and a style phrase in one of a few sentence
 shapes. Captions are deterministic for a (clip id, seed) pair.
+
+The phrasings are data: the built-in ones, for the Bandai Namco labels, are `phrasings.json`
+beside this module; a user file (`mlct prepare-data --phrasings FILE`, JSON or YAML) adds more
+and may reword built-in ones (an entry replaces the built-in entry of the same name):
+
+    actions:                  # action label -> what the body does, said after the subject
+      forward-jumps: [jumps forward, leaps ahead with both feet, hops forward]
+      sit-down: [sits down, takes a seat]
+    styles:                   # style label -> manner words, said after the action or before it
+      sleepy: [sleepily, drowsily, as if half asleep]
+      heavy:                  # or both kinds the built-in styles have:
+        how: [heavily, with heavy steps]   #   manner words
+        who: [heavy, big]                  #   adjectives for the subject ("a heavy person ...")
+
+Every phrasing is a string without '#' (the HumanML3D text format's separator); "" in a style's
+list means "say no manner word" and is one of the choices. A clip whose label file gives
+captions uses those and needs no phrasings.
 """
 
 from __future__ import annotations
 
 import hashlib
+import json
 import random
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
 
-ACTIONS: dict[str, list[str]] = {
-    "walk": [
-        "walks forward",
-        "walks straight ahead",
-        "takes a walk forward",
-        "is walking forward",
-        "strolls forward",
-        "walks a few steps forward",
-    ],
-    "run": [
-        "runs forward",
-        "jogs forward",
-        "is running straight ahead",
-        "runs ahead at a steady pace",
-        "runs a few strides forward",
-    ],
-    "dash": [
-        "dashes forward",
-        "sprints forward",
-        "runs forward as fast as possible",
-        "bursts into a sprint",
-        "races ahead at full speed",
-    ],
-    "walk-back": [
-        "walks backwards",
-        "steps backwards",
-        "walks back without turning around",
-        "moves backwards step by step",
-        "retreats walking backwards",
-    ],
-    "walk-left": [
-        "walks to the left",
-        "steps sideways to the left",
-        "moves to the left side",
-        "walks sideways toward the left",
-        "sidesteps to the left",
-    ],
-    "walk-right": [
-        "walks to the right",
-        "steps sideways to the right",
-        "moves to the right side",
-        "walks sideways toward the right",
-        "sidesteps to the right",
-    ],
-    "walk-turn-left": [
-        "walks and turns left",
-        "walks forward then turns to the left",
-        "walks in a left turn",
-        "walks while turning left",
-        "makes a left turn while walking",
-    ],
-    "walk-turn-right": [
-        "walks and turns right",
-        "walks forward then turns to the right",
-        "walks in a right turn",
-        "walks while turning right",
-        "makes a right turn while walking",
-    ],
-    "bow": ["bows", "bows forward politely", "bends forward in a bow", "takes a bow", "bows the upper body"],
-    "bye": [
-        "waves goodbye",
-        "waves a hand to say bye",
-        "says goodbye with a wave",
-        "waves farewell",
-        "lifts a hand and waves bye",
-    ],
-    "byebye": [
-        "waves goodbye with big motions",
-        "waves bye bye",
-        "waves both arms to say goodbye",
-        "waves farewell energetically",
-        "says bye bye with waving",
-    ],
-    "guide": [
-        "gestures to guide someone",
-        "points the way with an arm",
-        "shows the way with a hand",
-        "guides someone with a sweeping arm",
-        "directs someone with a gesture",
-    ],
-    "respond": [
-        "responds with a gesture",
-        "answers with a nod and a gesture",
-        "reacts and responds",
-        "acknowledges someone with a gesture",
-        "replies with a small gesture",
-    ],
-    "call": [
-        "calls someone over",
-        "beckons someone to come",
-        "waves someone over",
-        "calls out and gestures to come",
-        "signals someone to come closer",
-    ],
-    "punch": [
-        "throws a punch",
-        "punches forward",
-        "strikes with a fist",
-        "jabs forward with a fist",
-        "throws punches",
-    ],
-    "kick": [
-        "kicks",
-        "kicks forward with a leg",
-        "throws a kick",
-        "kicks out with one leg",
-        "delivers a kick",
-    ],
-    "slash": [
-        "slashes with a sword",
-        "swings an imaginary sword",
-        "makes a slashing motion",
-        "cuts through the air with a blade",
-        "slashes diagonally",
-    ],
-    "dance-short": [
-        "dances",
-        "does a short dance",
-        "dances for a moment",
-        "performs a short dance",
-        "moves to a rhythm",
-    ],
-    "dance-long": [
-        "dances",
-        "performs a long dance",
-        "dances for a while",
-        "keeps dancing",
-        "dances a full routine",
-    ],
-    "wave-both-hands": [
-        "waves both hands",
-        "waves with both arms",
-        "raises both hands and waves",
-        "waves both hands in the air",
-        "greets by waving both hands",
-    ],
-    "wave-left-hand": [
-        "waves the left hand",
-        "waves with the left arm",
-        "raises the left hand and waves",
-        "waves hello with the left hand",
-        "greets by waving the left hand",
-    ],
-    "wave-right-hand": [
-        "waves the right hand",
-        "waves with the right arm",
-        "raises the right hand and waves",
-        "waves hello with the right hand",
-        "greets by waving the right hand",
-    ],
-    "raise-up-both-hands": [
-        "raises both hands",
-        "lifts both arms up",
-        "puts both hands up in the air",
-        "raises both arms overhead",
-        "holds both hands up",
-    ],
-    "raise-up-left-hand": [
-        "raises the left hand",
-        "lifts the left arm up",
-        "puts the left hand up",
-        "raises the left arm overhead",
-        "holds the left hand up",
-    ],
-    "raise-up-right-hand": [
-        "raises the right hand",
-        "lifts the right arm up",
-        "puts the right hand up",
-        "raises the right arm overhead",
-        "holds the right hand up",
-    ],
-}
+import yaml
 
-# "how": adverbial phrases; "who": adjectives for the subject ("" = plain subject)
-STYLES: dict[str, dict[str, list[str]]] = {
-    "normal": {"how": ["", "normally", "in a normal way", "casually"], "who": ["", "calm"]},
-    "happy": {"how": ["happily", "in a happy way", "cheerfully", "joyfully"], "who": ["happy", "cheerful"]},
-    "sad": {"how": ["sadly", "in a sad way", "gloomily", "with a heavy heart"], "who": ["sad", "gloomy"]},
-    "angry": {"how": ["angrily", "in an angry way", "furiously", "with anger"], "who": ["angry", "furious"]},
-    "proud": {"how": ["proudly", "in a proud way", "with pride", "with the chest out"], "who": ["proud"]},
-    "not-confident": {
-        "how": ["timidly", "without confidence", "hesitantly", "in an unsure way"],
-        "who": ["timid", "shy", "unsure"],
-    },
-    "masculinity": {"how": ["in a masculine way", "manly", "with a masculine swagger"], "who": ["masculine"]},
-    "masculine": {"how": ["in a masculine way", "manly", "with a masculine swagger"], "who": ["masculine"]},
-    "feminine": {"how": ["in a feminine way", "gracefully", "elegantly"], "who": ["feminine", "graceful"]},
-    "childish": {
-        "how": ["childishly", "like a child", "in a childish way", "playfully"],
-        "who": ["childish", "playful"],
-    },
-    "youthful": {
-        "how": ["youthfully", "in a youthful way", "energetically like a young person"],
-        "who": ["young", "youthful"],
-    },
-    "old": {
-        "how": ["like an old person", "slowly like an elderly person", "in an old way"],
-        "who": ["old", "elderly"],
-    },
-    "elderly": {
-        "how": ["like an elderly person", "slowly like an old person", "in an elderly way"],
-        "who": ["elderly", "old"],
-    },
-    "tired": {"how": ["tiredly", "in a tired way", "wearily", "as if tired"], "who": ["tired", "weary"]},
-    "exhausted": {
-        "how": ["in an exhausted way", "wearily", "as if exhausted", "with exhaustion"],
-        "who": ["exhausted", "worn out"],
-    },
-    "active": {
-        "how": ["actively", "energetically", "in an active way", "with lots of energy"],
-        "who": ["energetic", "active"],
-    },
-    "musical": {
-        "how": ["like in a musical", "theatrically", "in a musical way", "with theatrical flair"],
-        "who": ["theatrical"],
-    },
-    "giant": {
-        "how": ["like a giant", "heavily like a giant", "in a giant's way", "with big heavy movements"],
-        "who": ["giant", "huge"],
-    },
-    "chimpira": {
-        "how": ["like a thug", "in a thuggish way", "with a delinquent swagger", "like a street punk"],
-        "who": ["thuggish", "delinquent"],
-    },
-}
+BUILTIN_FILE = Path(__file__).with_name("phrasings.json")
+USER_KEYS = ("actions", "styles")
 
-SUBJECTS = ["a person", "someone", "the person", "a man", "a woman", "a figure"]
-MIRROR_ACTIONS = {
-    "walk-left": "walk-right",
-    "walk-right": "walk-left",
-    "walk-turn-left": "walk-turn-right",
-    "walk-turn-right": "walk-turn-left",
-    "wave-left-hand": "wave-right-hand",
-    "wave-right-hand": "wave-left-hand",
-    "raise-up-left-hand": "raise-up-right-hand",
-    "raise-up-right-hand": "raise-up-left-hand",
-}
+
+@dataclass(frozen=True)
+class Phrasings:
+    """Who (subjects), what (actions) and how (styles: 'how' manner words, 'who' adjectives)."""
+
+    subjects: tuple[str, ...]
+    actions: dict[str, list[str]] = field(default_factory=dict)
+    styles: dict[str, dict[str, list[str]]] = field(default_factory=dict)
+    source: str = "built-in"
+
+    def merged(self, other: Phrasings) -> Phrasings:
+        return Phrasings(
+            self.subjects,
+            {**self.actions, **other.actions},
+            {**self.styles, **other.styles},
+            f"{self.source} + {other.source}",
+        )
+
+
+class MissingPhrasings(ValueError):
+    """A label that needs generated captions has no phrasings."""
+
+
+def _strings(value: object, where: str, path: Path, allow_empty: bool = False) -> list[str]:
+    if not isinstance(value, list) or not value or not all(isinstance(v, str) for v in value):
+        raise ValueError(f"{path}: {where} must be a non-empty list of strings")
+    for v in value:
+        if "#" in v or "\n" in v:
+            raise ValueError(f"{path}: {where} has {v!r}: phrasings cannot contain '#' or a line break")
+        if not v.strip() and not allow_empty:
+            raise ValueError(f"{path}: {where} has an empty phrasing")
+    return [v.strip() for v in value]
+
+
+def _style(value: object, name: str, path: Path) -> dict[str, list[str]]:
+    if isinstance(value, list):
+        return {"how": _strings(value, f"styles.{name}", path, allow_empty=True), "who": [""]}
+    if not isinstance(value, dict) or set(value) - {"how", "who"} or "how" not in value:
+        raise ValueError(
+            f"{path}: styles.{name} must be a list of manner words or {{how: [...], who: [...]}}"
+        )
+    return {
+        "how": _strings(value["how"], f"styles.{name}.how", path, allow_empty=True),
+        "who": _strings(value.get("who", [""]), f"styles.{name}.who", path, allow_empty=True),
+    }
+
+
+def _read_mapping(path: Path) -> dict:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise FileNotFoundError(f"{path}: no such phrasings file") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not UTF-8 text") from None
+    try:
+        data = json.loads(text) if path.suffix.lower() == ".json" else yaml.safe_load(text)
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{path}: not valid JSON (line {e.lineno}: {e.msg})") from None
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        at = f"line {mark.line + 1}: " if mark else ""
+        raise ValueError(f"{path}: not valid YAML ({at}{getattr(e, 'problem', None) or e})") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: expected a mapping with keys {' and '.join(USER_KEYS)}")
+    return data
+
+
+def read_phrasings(path: Path) -> Phrasings:
+    """A user phrasings file (format in the module docstring); raises a one-line ValueError."""
+    path = Path(path)
+    if path.suffix.lower() not in (".json", ".yaml", ".yml"):
+        raise ValueError(f"{path}: phrasings must be a .json, .yaml or .yml file")
+    data = _read_mapping(path)
+    unknown = sorted(set(data) - set(USER_KEYS) - {"about"})
+    if unknown:
+        raise ValueError(f"{path}: unknown key(s) {', '.join(unknown)}; the keys are {', '.join(USER_KEYS)}")
+    actions, styles = data.get("actions") or {}, data.get("styles") or {}
+    if not isinstance(actions, dict) or not isinstance(styles, dict):
+        raise ValueError(f"{path}: actions and styles must each map a label to its phrasings")
+    return Phrasings(
+        subjects=(),
+        actions={str(a): _strings(v, f"actions.{a}", path) for a, v in actions.items()},
+        styles={str(s): _style(v, str(s), path) for s, v in styles.items()},
+        source=str(path),
+    )
+
+
+def _builtin() -> Phrasings:
+    d = json.loads(BUILTIN_FILE.read_text(encoding="utf-8"))
+    return Phrasings(tuple(d["subjects"]), d["actions"], d["styles"])
+
+
+BUILTIN = _builtin()
+# the built-in tables, for the benches and the gallery that name Bandai labels
+ACTIONS = BUILTIN.actions
+STYLES = BUILTIN.styles
+SUBJECTS = list(BUILTIN.subjects)
+
+
+def load_phrasings(path: Path | None) -> Phrasings:
+    """The built-in phrasings, with a user file's on top when one is given."""
+    return BUILTIN.merged(read_phrasings(path)) if path else BUILTIN
+
+
+_SIDE = re.compile(r"(?<![A-Za-z])(left|right)(?![A-Za-z])", re.IGNORECASE)
+
+
+def swap_left_right(text: str) -> str:
+    """'waves the Left hand' -> 'waves the Right hand': what a mirrored motion's words become
+    (HumanML3D swaps them the same way); works on labels too ('walk-turn-left')."""
+
+    def swap(m: re.Match) -> str:
+        word = "right" if m.group(0).lower() == "left" else "left"
+        return word.capitalize() if m.group(0)[0].isupper() else word
+
+    return _SIDE.sub(swap, text)
+
+
+def mirror_action(action: str) -> str:
+    return swap_left_right(action)
 
 
 def _article(subject: str, adjective: str) -> str:
@@ -255,16 +164,17 @@ def _article(subject: str, adjective: str) -> str:
     return f"{art} {adjective} {noun}" if subject != "someone" else f"{art} {adjective} person"
 
 
-def caption(action: str, style: str, rng: random.Random) -> str:
+def caption(action: str, style: str, rng: random.Random, phrasings: Phrasings = BUILTIN) -> str:
     """One sentence for (action, style), e.g. 'a tired person waves the right hand slowly.'"""
-    if action not in ACTIONS:
-        raise KeyError(f"no phrasings for action {action!r}: add them to mlct/captions.py")
-    if style not in STYLES:
-        raise KeyError(f"no phrasings for style {style!r}: add them to mlct/captions.py")
-    subject = rng.choice(SUBJECTS)
-    act = rng.choice(ACTIONS[action])
-    how = rng.choice(STYLES[style]["how"])
-    who = rng.choice(STYLES[style]["who"])
+    if action not in phrasings.actions:
+        raise MissingPhrasings(f"no phrasings for action {action!r} ({phrasings.source})")
+    if style not in phrasings.styles:
+        raise MissingPhrasings(f"no phrasings for style {style!r} ({phrasings.source})")
+    # the order of the draws is part of every caption: keep it
+    subject = rng.choice(phrasings.subjects)
+    act = rng.choice(phrasings.actions[action])
+    how = rng.choice(phrasings.styles[style]["how"])
+    who = rng.choice(phrasings.styles[style]["who"])
     shape = rng.randrange(3)
     if shape == 0 or (shape == 1 and not who):
         text = f"{subject} {act} {how}".strip()
@@ -275,13 +185,15 @@ def caption(action: str, style: str, rng: random.Random) -> str:
     return text[0].upper() + text[1:] + "."
 
 
-def captions_for(clip_id: str, action: str, style: str, count: int, seed: int) -> list[str]:
+def captions_for(
+    clip_id: str, action: str, style: str, count: int, seed: int, phrasings: Phrasings = BUILTIN
+) -> list[str]:
     """`count` distinct-where-possible captions, deterministic for (clip_id, seed)."""
     digest = hashlib.sha256(f"{seed}:{clip_id}".encode()).digest()
     rng = random.Random(int.from_bytes(digest[:8], "little"))
     out: list[str] = []
     for _ in range(count * 10):
-        c = caption(action, style, rng)
+        c = caption(action, style, rng, phrasings)
         if c not in out:
             out.append(c)
         if len(out) == count:

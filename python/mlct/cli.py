@@ -8,7 +8,6 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-DEFAULT_ARCHIVE = Path(__file__).resolve().parents[3] / "shared" / "data" / "bandai-namco-motion-bvh.tar.xz"
 DEFAULT_DATA = Path("data/bandai-hml")
 
 
@@ -16,7 +15,7 @@ def _prepare_data(args: argparse.Namespace) -> int:
     from mlct.prepare import prepare
 
     report = prepare(
-        Path(args.source),
+        Path(args.source) if args.source else None,
         Path(args.out),
         Path(args.labels) if args.labels else None,
         seed=args.seed,
@@ -24,6 +23,8 @@ def _prepare_data(args: argparse.Namespace) -> int:
         caption_count=args.captions,
         workers=args.workers,
         limit=args.limit,
+        skeleton=args.skeleton,
+        phrasings_file=Path(args.phrasings) if args.phrasings else None,
     )
     print(
         f"clips: {report['clips_converted']} converted, {report['clips_skipped']} skipped "
@@ -34,8 +35,11 @@ def _prepare_data(args: argparse.Namespace) -> int:
     print("splits (clips):", report["split_clips"], " (windows):", report["split_windows"])
     print("per action:", report["per_action"])
     print("per style:", report["per_style"])
+    print("skeletons:", report["skeletons"])
     for s in report["skipped"]:
-        print(f"  skipped {s['clip']}: {s['reason']}")
+        print(f"  skipped {s['file']}: {s['reason']}")
+    if report["left_out"]:
+        print(f"  left out {len(report['left_out'])} unlabelled BVH file(s); report.json lists them")
     print(f"wrote {args.out} (report: {Path(args.out) / 'report.json'})")
     return 0
 
@@ -51,12 +55,30 @@ def _render(args: argparse.Namespace) -> int:
 
 
 def _add_prepare(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("prepare-data", help="BVH clips -> HumanML3D-layout corpus")
-    p.add_argument("--source", default=str(DEFAULT_ARCHIVE), help="a .tar.xz of BVH files or a folder")
-    p.add_argument("--out", default=str(DEFAULT_DATA))
+    p = sub.add_parser(
+        "prepare-data", help="BVH clips -> HumanML3D-layout corpus", description="See docs/OWN_DATA.md."
+    )
+    p.add_argument(
+        "--source",
+        help="a folder of BVH files (searched recursively), a .tar.xz/.tar.gz/.zip of them, or a clone of "
+        "Bandai's repository (default: data/Bandai-Namco-Research-Motiondataset or "
+        "data/bandai-namco-motion-bvh.tar.xz)",
+    )
+    p.add_argument(
+        "--out",
+        default=str(DEFAULT_DATA),
+        help="the corpus folder; an existing one is replaced only if prepare-data made it",
+    )
     p.add_argument("--labels", help="CSV with columns file,action,style[,caption] (default: Bandai names)")
+    p.add_argument(
+        "--skeleton",
+        help="a mapping .json for every clip (see mlct skeleton-template; default: detect a shipped one)",
+    )
+    p.add_argument("--phrasings", help="a .json/.yaml of caption phrasings for new actions and styles")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--captions", type=int, default=3, help="captions per clip")
+    p.add_argument(
+        "--captions", type=int, default=3, help="captions per clip from phrasings (given ones: all kept)"
+    )
     p.add_argument("--no-mirror", action="store_true", help="skip left/right mirror augmentation")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--limit", type=int, help="convert only the first N clips (for a quick look)")
@@ -86,7 +108,30 @@ EXTERNAL: list[tuple[str, str]] = [
     ("export.export_onnx", "add_subcommands"),
     ("mlct.app_gradio", "add_subcommands"),
 ]
-BUILTIN: list[Callable[[argparse._SubParsersAction], None]] = [_add_prepare, _add_render]
+def _skeleton_template(args: argparse.Namespace) -> int:
+    from mlct.skeleton_template import run
+
+    return run(Path(args.bvh), Path(args.out), force=args.force)
+
+
+def _add_skeleton_template(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "skeleton-template",
+        help="guess a skeleton mapping file (for prepare-data --skeleton) from a BVH's joints",
+        description="Guesses Mixamo, Reallusion CC/iClone, CMU, Unreal mannequin and similar rigs; joints "
+        "it cannot place are written as '?' for you to fill in. See docs/OWN_DATA.md.",
+    )
+    p.add_argument("bvh", help="a BVH file of the rig")
+    p.add_argument("--out", required=True, help="the mapping file to write (.json)")
+    p.add_argument("--force", action="store_true", help="overwrite --out if it exists")
+    p.set_defaults(func=_skeleton_template)
+
+
+BUILTIN: list[Callable[[argparse._SubParsersAction], None]] = [
+    _add_prepare,
+    _add_render,
+    _add_skeleton_template,
+]
 
 
 def build_parser() -> argparse.ArgumentParser:
