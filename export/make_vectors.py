@@ -1,9 +1,11 @@
 """Test vectors for the TypeScript side (and the Python ONNX pipeline), from the shipped models.
 
 `python -m export.make_vectors` (also run by `mlct export`) writes tests/vectors/{tokenizer,
-noise,schedule,sampler_trace}.json as docs/CONTRACT.md lays out. The sampler trace records
-every denoiser input and output of the ONNX pipeline, and the PyTorch pipeline's joints for the
-same noise when a checkpoint is given.
+noise,schedule,sampler_trace,motion_export}.json as docs/CONTRACT.md lays out. The sampler trace
+records every denoiser input and output of the ONNX pipeline, and the PyTorch pipeline's joints for
+the same noise when a checkpoint is given. motion_export holds a generated motion with the BVH
+channels and glTF node transforms that mlct.motion_io writes for it, which the browser's exporters
+must match (tests/web/export/vectors.test.ts).
 """
 
 from __future__ import annotations
@@ -162,7 +164,32 @@ def write_vectors(models: Path, out: Path, torch_run: Path | None = None) -> lis
             },
         )
     )
+    written.append(write_motion_export_vector(models, out, commit))
     return written
+
+
+EXPORT_CASE = ("a person walks forward", 2.0, 0)  # prompt, seconds, seed
+
+
+def write_motion_export_vector(models: Path, out: Path, commit: str = "unknown") -> Path:
+    """tests/vectors/motion_export.json: joints in, BVH channels and glTF node transforms out."""
+    from mlct.motion_io.vectors import export_vector
+    from mlct.onnx_pipeline import OnnxPipeline
+
+    pipeline = OnnxPipeline(models)
+    prompt, seconds, seed = EXPORT_CASE
+    nfe, omega = (pipeline.controls[k]["default"] for k in ("nfe", "omega"))
+    result = pipeline.generate(prompt, nfe=int(nfe), omega=float(omega), seconds=seconds, seed=seed)
+    vector = export_vector(
+        result.joints, pipeline.fps, pipeline.joint_names, pipeline.parents, pipeline.rest_pose
+    )
+    meta = _meta("mlct.motion_io", commit) | {
+        "prompt": prompt,
+        "seconds": seconds,
+        "nfe": nfe,
+        "omega": omega,
+    }
+    return _dump(out / "motion_export.json", {"meta": meta | {"seed": seed}, **vector})
 
 
 def _dump(path: Path, obj: dict) -> Path:

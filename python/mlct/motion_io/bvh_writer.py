@@ -1,8 +1,13 @@
-"""Write joint positions as a Biovision BVH file (hierarchy + per-frame Euler rotations).
+"""Write joint positions as a Biovision BVH file: hierarchy, then per frame every joint's position
+and rotation channels.
 
-Units are the contract's: metres, Y up, facing +Z (Blender's BVH import at scale 1.0 keeps
-metres). Rotation channels are intrinsic in the order listed, so "Zrotation Xrotation
-Yrotation" means R = Rz @ Rx @ Ry, the convention mlct.bvh reads.
+Units are the contract's: metres, Y up, facing +Z (Blender's BVH import at scale 1.0 keeps metres
+and its default axes turn Y up into Blender's Z up). Rotation channels are intrinsic in the order
+listed, so "Zrotation Xrotation Yrotation" means R = Rz @ Rx @ Ry, the convention mlct.bvh reads.
+Every joint has position channels, which replace its OFFSET (Biovision's convention, Blender's
+and mlct.bvh's; three.js's BVHLoader adds them instead, see docs/EXPORTS.md): they carry the
+generated bone lengths, which change from frame to frame, so the file reproduces the joints exactly.
+The OFFSETs are the bind pose, for readers that ignore position channels below the root.
 """
 
 from __future__ import annotations
@@ -18,10 +23,8 @@ from scipy.spatial.transform import Rotation
 
 from mlct.motion_io.skeleton_fit import SkeletonFit, fit_skeleton
 
-END_SITE_FRACTION = (
-    0.25  # a leaf's end-site bone, as a fraction of its incoming bone (Blender drops 0-length bones)
-)
-MIN_END_SITE_M = 0.01
+END_SITE_FRACTION = 0.5  # a leaf's end site continues its incoming bone by this fraction of its length
+MIN_END_SITE_M = 0.01  # and never less (Blender drops bones shorter than a millimetre)
 
 
 def write_bvh(
@@ -35,9 +38,8 @@ def write_bvh(
 ) -> None:
     """Write a (T, J, 3) motion in metres as BVH.
 
-    The hierarchy's offsets are the T-pose bone directions (rest_pose, else the skeleton in
-    mlct.skeleton with these joint names) times the median bone lengths; the rotations come
-    from mlct.motion_io.skeleton_fit.
+    The rotations aim each bone from its rest direction (rest_pose, else the skeleton in
+    mlct.skeleton with these joint names) at the generated one (mlct.motion_io.skeleton_fit).
     """
     if not (isinstance(fps, int | float) and np.isfinite(fps) and fps > 0):
         raise ValueError(f"fps must be a positive number, got {fps!r}")
@@ -52,16 +54,16 @@ def write_bvh(
         path_or_file.write(text)
 
 
-def bvh_text(fit: SkeletonFit, joint_names: list[str], fps: float, order: str) -> str:
+def bvh_text(fit: SkeletonFit, joint_names: list[str], fps: float, order: str = "ZXY") -> str:
     out = io.StringIO()
     out.write("HIERARCHY\n")
     _write_joint(out, fit, joint_names, 0, 0, order)
     frames = fit.local_rotations.shape[0]
     out.write(f"MOTION\nFrames: {frames}\nFrame Time: {1.0 / fps:.8f}\n")
-    euler = _euler_degrees(fit.local_rotations, order)  # (T, J, 3)
+    rows = np.concatenate([fit.translations, bvh_euler_degrees(fit.local_rotations, order)], axis=2)
     # MOTION columns follow the hierarchy as written (depth first), not the joint index order
-    euler = euler[:, _depth_first(fit, 0)]
-    rows = np.concatenate([fit.root_positions, euler.reshape(frames, -1)], axis=1)
+    rows = rows[:, depth_first(fit.parents)].reshape(frames, -1)
+    rows[np.abs(rows) < 5e-7] = 0.0  # no "-0.000000"
     np.savetxt(out, rows, fmt="%.6f")
     return out.getvalue()
 
@@ -71,35 +73,35 @@ def _write_joint(
 ) -> None:
     pad = "  " * depth
     rotations = " ".join(f"{axis}rotation" for axis in order)
-    if j == 0:
-        out.write(f"ROOT {names[j]}\n{pad}{{\n")
-        channels = f"6 Xposition Yposition Zposition {rotations}"
-    else:
-        out.write(f"{pad}JOINT {names[j]}\n{pad}{{\n")
-        channels = f"3 {rotations}"
-    out.write(f"{pad}  OFFSET {_vec(fit.offsets[j])}\n{pad}  CHANNELS {channels}\n")
+    # the root's OFFSET is zero: its position channels hold its world position either way
+    offset = np.zeros(3) if j == 0 else fit.offsets[j]
+    out.write(f"{pad}{'ROOT' if j == 0 else 'JOINT'} {names[j]}\n{pad}{{\n")
+    out.write(f"{pad}  OFFSET {_vec(offset)}\n{pad}  CHANNELS 6 Xposition Yposition Zposition {rotations}\n")
     kids = fit.children(j)
     for c in kids:
         _write_joint(out, fit, names, c, depth + 1, order)
     if not kids:
-        out.write(f"{pad}  End Site\n{pad}  {{\n{pad}    OFFSET {_vec(_end_site(fit, j))}\n{pad}  }}\n")
+        out.write(
+            f"{pad}  End Site\n{pad}  {{\n{pad}    OFFSET {_vec(end_site(fit.offsets[j]))}\n{pad}  }}\n"
+        )
     out.write(f"{pad}}}\n")
 
 
-def _depth_first(fit: SkeletonFit, j: int) -> list[int]:
-    return [j] + [k for c in fit.children(j) for k in _depth_first(fit, c)]
+def depth_first(parents: Sequence[int], j: int = 0) -> list[int]:
+    """Joints in the order BVH lists them: depth first from `j`, children in joint order."""
+    return [j] + [k for c, p in enumerate(parents) if p == j for k in depth_first(parents, c)]
 
 
-def _end_site(fit: SkeletonFit, j: int) -> np.ndarray:
-    """Continue a leaf along its incoming bone, so importers draw a bone for it."""
-    incoming = fit.offsets[j]
+def end_site(incoming: np.ndarray) -> np.ndarray:
+    """A leaf's End Site: continues its incoming bone, so importers draw a bone for it."""
     length = np.linalg.norm(incoming)
-    if length == 0.0:
+    if length < 1e-6:
         return np.array([0.0, MIN_END_SITE_M, 0.0])
     return incoming / length * max(END_SITE_FRACTION * length, MIN_END_SITE_M)
 
 
-def _euler_degrees(rotations: np.ndarray, order: str) -> np.ndarray:
+def bvh_euler_degrees(rotations: np.ndarray, order: str = "ZXY") -> np.ndarray:
+    """(T, J, 3) intrinsic Euler angles in degrees, in the order the channels list them."""
     frames, num_joints = rotations.shape[:2]
     with warnings.catch_warnings():
         # at gimbal lock scipy warns and sets the last angle to 0; the rotation is still exact
@@ -109,4 +111,4 @@ def _euler_degrees(rotations: np.ndarray, order: str) -> np.ndarray:
 
 
 def _vec(v: np.ndarray) -> str:
-    return " ".join(f"{x:.6f}" for x in v)
+    return " ".join(f"{0.0 if abs(x) < 5e-7 else x:.6f}" for x in v)

@@ -2,21 +2,26 @@
 
 One node per joint (node index = joint index), a skin over them, a mesh of one box per bone
 plus a small cube per joint (each box weighted 1.0 to one joint, so no blending is needed),
-and one animation with a rotation channel per joint that has children and a translation
-channel on the root. glTF is Y up, metres, +Z forward: the contract's frame, so no axis swap.
-Spec: https://registry.khronos.org/glTF/specs/2.0/glTF-2.0.html
+and one animation with a rotation and a translation channel on every joint node: the
+translations carry the generated bone lengths, which change from frame to frame, so the file
+reproduces the joints exactly. In the rest pose each node's +Y axis points along its bone
+(mlct.motion_io.skeleton_fit.bone_frames), the bone axis of Blender's glTF importer, so its
+default import shows each bone pointing at its child. The browser's exportGLB writes the same
+node transforms (tests/vectors/motion_export.json). glTF is Y up, metres, +Z forward: the
+contract's frame, so no axis swap. Spec: https://registry.khronos.org/glTF/specs/2.0/glTF-2.0.html
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pygltflib as gltf
 from scipy.spatial.transform import Rotation
 
-from mlct.motion_io.skeleton_fit import SkeletonFit, fit_skeleton
+from mlct.motion_io.skeleton_fit import SkeletonFit, bone_directions, bone_frames, fit_skeleton
 
 BONE_WIDTH_M = 0.035
 BONE_WIDTH_FRACTION = 0.3  # short bones (collars, feet) get thinner boxes
@@ -76,29 +81,74 @@ def write_glb(
     document.save_binary(str(path))
 
 
+@dataclass(frozen=True)
+class NodeTransforms:
+    """The joint nodes' glTF transforms: rest (J, ...) and per frame (T, J, ...).
+
+    Rotations are unit quaternions (x, y, z, w), the per-frame ones sign-continuous over time.
+    world_rest: (J, 4, 4) the nodes' rest world matrices, whose inverses are the skin's
+    inverse bind matrices.
+    """
+
+    rest_translation: np.ndarray
+    rest_rotation: np.ndarray
+    translation: np.ndarray
+    rotation: np.ndarray
+    world_rest: np.ndarray
+
+
+def node_transforms(fit: SkeletonFit) -> NodeTransforms:
+    """Re-express the fit in nodes whose rest frames are the bone frames C_j.
+
+    A joint's world transform becomes W_j C_j, so its local one is C_p^T L_j C_j with
+    translation C_p^T t_j (C of the root's parent: the identity); world joint positions do not change.
+    """
+    bind = fit.bind_positions()
+    frames_c = bone_frames(bone_directions(fit.parents, bind))  # (J, 3, 3)
+    parent_c = np.stack([frames_c[p] if p >= 0 else np.eye(3) for p in fit.parents])
+    parent_inv = parent_c.transpose(0, 2, 1)
+    rest_rot = parent_inv @ frames_c
+    rest_trans = np.einsum("jab,jb->ja", parent_inv, fit.offsets)
+    rotation = parent_inv[None] @ fit.local_rotations @ frames_c[None]
+    translation = np.einsum("jab,tjb->tja", parent_inv, fit.translations)
+    world = np.tile(np.eye(4), (len(fit.parents), 1, 1))
+    world[:, :3, :3] = frames_c
+    world[:, :3, 3] = bind
+    frames, num_joints = rotation.shape[:2]
+    quats = Rotation.from_matrix(rotation.reshape(-1, 3, 3)).as_quat().reshape(frames, num_joints, 4)
+    return NodeTransforms(
+        rest_translation=rest_trans,
+        rest_rotation=_canonical(Rotation.from_matrix(rest_rot).as_quat()),
+        translation=translation,
+        rotation=np.stack([_continuous(_canonical(quats[:, j])) for j in range(num_joints)], axis=1),
+        world_rest=world,
+    )
+
+
 def build_gltf(fit: SkeletonFit, joint_names: list[str], fps: float) -> gltf.GLTF2:
     num_joints = len(joint_names)
-    bind_positions = _bind_positions(fit)
+    transforms = node_transforms(fit)
     buffers = _BufferBuilder()
 
-    # 1. joint nodes in the bind pose: identity rotations, parent-relative offsets
-    nodes = []
-    for j in range(num_joints):
-        translation = fit.root_positions[0] if j == 0 else fit.offsets[j]
-        nodes.append(
-            gltf.Node(
-                name=joint_names[j], translation=[float(v) for v in translation], children=fit.children(j)
-            )
+    # 1. joint nodes in the bind pose, each turned so that its +Y axis runs along its bone
+    nodes = [
+        gltf.Node(
+            name=joint_names[j],
+            translation=[float(v) for v in transforms.rest_translation[j]],
+            rotation=[float(v) for v in transforms.rest_rotation[j]],
+            children=fit.children(j),
         )
+        for j in range(num_joints)
+    ]
 
-    # 2. skin: the inverse bind matrix of a joint with identity rotation is a pure translation
-    inverse_bind = np.tile(np.eye(4, dtype=np.float32), (num_joints, 1, 1))
-    inverse_bind[:, :3, 3] = -bind_positions
+    # 2. skin: inverse bind matrices invert the nodes' rest world matrices
+    inverse_bind = np.linalg.inv(transforms.world_rest).astype(np.float32)
+    inverse_bind[:, 3] = (0.0, 0.0, 0.0, 1.0)  # exactly affine, as the spec requires
     ibm = buffers.add(inverse_bind.transpose(0, 2, 1).copy(), "MAT4")  # glTF matrices are column-major
     skin = gltf.Skin(name="skeleton", joints=list(range(num_joints)), skeleton=0, inverseBindMatrices=ibm)
 
     # 3. mesh in bind-pose world coordinates
-    positions, normals, joint_ids, indices = _stick_figure(fit, bind_positions)
+    positions, normals, joint_ids, indices = _stick_figure(fit, fit.bind_positions().astype(np.float32))
     weights = np.zeros((len(positions), 4), dtype=np.float32)
     weights[:, 0] = 1.0
     attributes = gltf.Attributes(
@@ -114,7 +164,7 @@ def build_gltf(fit: SkeletonFit, joint_names: list[str], fps: float) -> gltf.GLT
     nodes.append(gltf.Node(name="body", mesh=0, skin=0))  # skinned meshes ignore their node's transform
 
     # 4. animation
-    animation = _animation(fit, fps, buffers)
+    animation = _animation(transforms, fps, buffers)
 
     blob = buffers.blob()
     document = gltf.GLTF2(
@@ -141,46 +191,32 @@ def build_gltf(fit: SkeletonFit, joint_names: list[str], fps: float) -> gltf.GLT
     return document
 
 
-def _bind_positions(fit: SkeletonFit) -> np.ndarray:
-    """(J, 3) float32 world positions of the joints in the bind (rest) pose."""
-    bind = np.zeros((len(fit.parents), 3))
-    bind[0] = fit.root_positions[0]
-    for j in range(1, len(fit.parents)):
-        bind[j] = bind[fit.parents[j]] + fit.offsets[j]
-    return bind.astype(np.float32)
-
-
-def _animation(fit: SkeletonFit, fps: float, buffers: _BufferBuilder) -> gltf.Animation:
-    frames, num_joints = fit.local_rotations.shape[:2]
+def _animation(transforms: NodeTransforms, fps: float, buffers: _BufferBuilder) -> gltf.Animation:
+    frames, num_joints = transforms.rotation.shape[:2]
     times = (np.arange(frames) / fps).astype(np.float32)
     time_accessor = buffers.add(times, "SCALAR", with_bounds=True)
-    samplers = [
-        gltf.AnimationSampler(
-            input=time_accessor,
-            output=buffers.add(fit.root_positions.astype(np.float32), "VEC3"),
-            interpolation=gltf.ANIM_LINEAR,
-        )
-    ]
-    channels = [
-        gltf.AnimationChannel(sampler=0, target=gltf.AnimationChannelTarget(node=0, path="translation"))
-    ]
+    samplers, channels = [], []
     for j in range(num_joints):
-        if not fit.children(j):
-            continue  # a leaf's rotation is the identity in every frame: nothing to animate
-        quats = _continuous(Rotation.from_matrix(fit.local_rotations[:, j]).as_quat())  # (x, y, z, w) as glTF
-        samplers.append(
-            gltf.AnimationSampler(
-                input=time_accessor,
-                output=buffers.add(quats.astype(np.float32), "VEC4"),
-                interpolation=gltf.ANIM_LINEAR,
+        for path, values, kind in (
+            ("translation", transforms.translation[:, j], "VEC3"),
+            ("rotation", transforms.rotation[:, j], "VEC4"),
+        ):
+            output = buffers.add(values.astype(np.float32), kind)
+            samplers.append(
+                gltf.AnimationSampler(input=time_accessor, output=output, interpolation=gltf.ANIM_LINEAR)
             )
-        )
-        channels.append(
-            gltf.AnimationChannel(
-                sampler=len(samplers) - 1, target=gltf.AnimationChannelTarget(node=j, path="rotation")
+            channels.append(
+                gltf.AnimationChannel(
+                    sampler=len(samplers) - 1, target=gltf.AnimationChannelTarget(node=j, path=path)
+                )
             )
-        )
     return gltf.Animation(name="motion", samplers=samplers, channels=channels)
+
+
+def _canonical(quats: np.ndarray) -> np.ndarray:
+    """Unit quaternions with w >= 0 (q and -q are one rotation)."""
+    quats = quats / np.linalg.norm(quats, axis=-1, keepdims=True)
+    return np.where(quats[..., 3:] < 0, -quats, quats)
 
 
 def _continuous(quats: np.ndarray) -> np.ndarray:

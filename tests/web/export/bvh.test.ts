@@ -1,14 +1,15 @@
 import { describe, expect, it } from 'vitest';
 import { BVHLoader } from 'three/examples/jsm/loaders/BVHLoader.js';
 import { exportBVH } from '../../../web/src/export/bvh';
+import { loadBVH, parseBVHNumbers } from './bvhReadBack';
 import {
   armsDownSpec, boneScales, FPS, jitter, jointsFromTrack, maxJointError, randomTrack, SMPL_NAMES, tPoseSpec, walkTrack,
 } from '../render/helpers/syntheticMotion';
 import { sampleClipPositions } from '../render/helpers/sampleClip';
 
-/** Reads BVH text with three.js's BVHLoader and samples joint world positions per frame. */
-function readBack(text: string, frames: number, fps: number): Float64Array {
-  const { skeleton, clip } = new BVHLoader().parse(text);
+/** Reads BVH text with three.js's BVHLoader (corrected as docs/EXPORTS.md says) and samples joint world positions per frame. */
+function readBack(text: string, frames: number, fps: number, load = loadBVH): Float64Array {
+  const { skeleton, clip } = load(text);
   const byName = new Map(skeleton.bones.map((b) => [b.name, b]));
   const joints = SMPL_NAMES.map((name) => {
     const bone = byName.get(name);
@@ -38,10 +39,11 @@ describe('exportBVH', () => {
     expect(lines[1]).toBe('ROOT pelvis');
     const motion = lines.indexOf('MOTION');
     expect(lines.slice(motion + 1, motion + 3)).toEqual(['Frames: 5', 'Frame Time: 0.05000000']);
-    // 6 root channels + 3 per other joint, one line per frame.
+    // 6 channels per joint (position, then rotation), one line per frame.
     const rows = lines.slice(motion + 3).filter((l) => l.length > 0);
     expect(rows).toHaveLength(5);
-    rows.forEach((row) => expect(row.split(' ')).toHaveLength(6 + 3 * 21));
+    rows.forEach((row) => expect(row.split(' ')).toHaveLength(6 * 22));
+    expect(lines.filter((l) => l.trim() === 'CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation')).toHaveLength(22);
     expect(lines.filter((l) => l.trim() === 'End Site')).toHaveLength(5); // head, 2 wrists, 2 toes
   });
 
@@ -52,13 +54,34 @@ describe('exportBVH', () => {
     expect(maxJointError(metres, joints)).toBeLessThan(1e-3);
   });
 
-  it('on stretching generated bones, stays within the stretch (fixed BVH offsets)', () => {
-    const amplitude = 0.005;
-    const joints = jitter(jointsFromTrack(walkTrack(40), boneScales(2)), amplitude, 9);
-    const error = maxJointError(readBack(exportBVH(joints, 40, FPS, tPoseSpec()), 40, FPS), joints);
-    // Each joint's error sums its chain's length changes: bounded by a few jitter widths.
-    expect(error).toBeGreaterThan(1e-4);
-    expect(error).toBeLessThan(0.1);
+  it('reproduces stretching generated bones within 1 mm (position channels on every joint)', () => {
+    const joints = jitter(jointsFromTrack(walkTrack(40), boneScales(2)), 0.02, 9);
+    const text = exportBVH(joints, 40, FPS, tPoseSpec());
+    expect(maxJointError(readBack(text, 40, FPS), joints)).toBeLessThan(1e-3);
+    // BVHLoader as it is adds each OFFSET to the position channels: docs/EXPORTS.md's correction is needed.
+    expect(maxJointError(readBack(text, 40, FPS, (t) => new BVHLoader().parse(t)), joints)).toBeGreaterThan(0.05);
+  });
+
+  it('writes the bind pose as OFFSETs: bone directions of the rest pose, End Sites continuing the leaves', () => {
+    const joints = jointsFromTrack(walkTrack(20), boneScales(3));
+    const spec = tPoseSpec();
+    const bvh = parseBVHNumbers(exportBVH(joints, 20, FPS, spec));
+    expect(bvh.offsets.get('pelvis')).toEqual([0, 0, 0]);
+    const rest = (j: number) => spec.restPose[j].map((v, k) => v - spec.restPose[spec.parents[j]][k]);
+    const cosine = (a: number[], b: number[]) =>
+      (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) / Math.hypot(...a) / Math.hypot(...b);
+    // A joint whose parent has one child sits along the parent's rest bone direction.
+    SMPL_NAMES.forEach((name, j) => {
+      const p = spec.parents[j];
+      if (p <= 0 || spec.parents.filter((q) => q === p).length > 1) return;
+      expect(cosine(bvh.offsets.get(name)!, rest(j))).toBeGreaterThan(1 - 1e-9);
+    });
+    expect([...bvh.endSites.keys()].sort()).toEqual(['head', 'l_foot', 'l_wrist', 'r_foot', 'r_wrist']);
+    for (const [name, end] of bvh.endSites) {
+      const incoming = bvh.offsets.get(name)!;
+      expect(cosine(end, incoming)).toBeGreaterThan(1 - 1e-9);
+      expect(Math.hypot(...end)).toBeCloseTo(Math.max(Math.hypot(...incoming) / 2, 0.01), 5);
+    }
   });
 });
 

@@ -1,5 +1,5 @@
 import { beforeAll, describe, expect, it } from 'vitest';
-import type { Object3D, SkinnedMesh } from 'three';
+import { Matrix4, Quaternion, Vector3, type Bone, type Object3D, type SkinnedMesh } from 'three';
 import { GLTFLoader } from 'three/examples/jsm/loaders/GLTFLoader.js';
 import { exportGLB } from '../../../web/src/export/glb';
 import { buildAnimationClip } from '../../../web/src/render/animationClip';
@@ -8,33 +8,27 @@ import { solveMotion } from '../../../web/src/render/boneSolver';
 import { boneNames, buildHumanoid } from '../../../web/src/render/humanoid';
 import { checkMotionSpec } from '../../../web/src/render/motionSpec';
 import { applyPose } from '../../../web/src/render/poseSampler';
-import { boneScales, FPS, jitter, jointsFromTrack, maxJointError, SMPL_NAMES, tPoseSpec, walkTrack } from '../render/helpers/syntheticMotion';
+import { boneScales, FPS, jitter, jointsFromTrack, maxJointError, SMPL_NAMES, SMPL_PARENTS, tPoseSpec, walkTrack } from '../render/helpers/syntheticMotion';
 import { sampleClipPositions } from '../render/helpers/sampleClip';
+import { installFileReader } from './nodeFileReader';
 
-/**
- * GLTFExporter reads its merged Blob back with FileReader, which Node lacks (Blob it has).
- * This is the minimal stand-in for readAsArrayBuffer + onloadend; the browser has the real one.
- */
-beforeAll(() => {
-  if ('FileReader' in globalThis) return;
-  class NodeFileReader {
-    result: ArrayBuffer | null = null;
-    onloadend: (() => void) | null = null;
-    readAsArrayBuffer(blob: Blob): void {
-      void blob.arrayBuffer().then((buffer) => {
-        this.result = buffer;
-        this.onloadend?.();
-      });
-    }
-  }
-  Object.assign(globalThis, { FileReader: NodeFileReader });
-});
+async function loadedSkin(buffer: ArrayBuffer): Promise<{ mesh: SkinnedMesh; bones: Bone[]; scene: Object3D; animations: import('three').AnimationClip[] }> {
+  const gltf = await new GLTFLoader().parseAsync(buffer, '');
+  let mesh: SkinnedMesh | undefined;
+  gltf.scene.traverse((o: Object3D) => { if ((o as SkinnedMesh).isSkinnedMesh) mesh = o as SkinnedMesh; });
+  if (!mesh) throw new Error('GLB has no skinned mesh');
+  const bones = SMPL_NAMES.map((name) => mesh!.skeleton.getBoneByName(name)!);
+  gltf.scene.updateMatrixWorld(true);
+  return { mesh, bones, scene: gltf.scene, animations: gltf.animations };
+}
+
+beforeAll(installFileReader);
 
 const FRAMES = 40;
 
 function exportedWalk() {
   const skeleton = checkMotionSpec(tPoseSpec());
-  const joints = jitter(jointsFromTrack(walkTrack(FRAMES), boneScales(21)), 0.005, 22);
+  const joints = jitter(jointsFromTrack(walkTrack(FRAMES), boneScales(21)), 0.02, 22);
   const solved = solveMotion(skeleton, joints, FRAMES, FPS);
   const humanoid = buildHumanoid(skeleton, bindOffsets(skeleton, solved));
   const clip = buildAnimationClip(solved, boneNames(skeleton));
@@ -73,27 +67,47 @@ describe('exportGLB', () => {
     expect(channels.filter((c) => c.target.path === 'translation')).toHaveLength(22);
   });
 
-  it('parses back with GLTFLoader and its animation puts the bones on the joints within 1 mm', async () => {
+  it('parses back with GLTFLoader and its animation puts the bones on the stretching joints within 1 mm', async () => {
     const { joints, humanoid, clip } = exportedWalk();
-    const buffer = await exportGLB({ getSkinnedMesh: () => humanoid.mesh, getAnimationClip: () => clip });
-    const gltf = await new GLTFLoader().parseAsync(buffer, '');
-    let mesh: SkinnedMesh | undefined;
-    gltf.scene.traverse((o: Object3D) => { if ((o as SkinnedMesh).isSkinnedMesh) mesh = o as SkinnedMesh; });
-    expect(mesh).toBeDefined();
-    const bones = SMPL_NAMES.map((name) => mesh!.skeleton.getBoneByName(name)!);
-    expect(gltf.animations).toHaveLength(1);
-    const sampled = sampleClipPositions(gltf.scene, gltf.animations[0], bones, FRAMES, FPS);
+    const { scene, bones, animations } = await loadedSkin(
+      await exportGLB({ getSkinnedMesh: () => humanoid.mesh, getAnimationClip: () => clip }));
+    expect(animations).toHaveLength(1);
+    const sampled = sampleClipPositions(scene, animations[0], bones, FRAMES, FPS);
     expect(maxJointError(sampled, joints)).toBeLessThan(1e-3);
   });
 
-  it('exports the bind pose as the rest transforms and gives the live pose back', async () => {
+  it('rests each bone with its +Y axis along the bone (at its child, the children\'s mean, or along the leaf)', async () => {
+    const { humanoid, clip } = exportedWalk();
+    const { bones } = await loadedSkin(await exportGLB({ getSkinnedMesh: () => humanoid.mesh, getAnimationClip: () => clip }));
+    const at = bones.map((b) => b.getWorldPosition(new Vector3()));
+    const axes = bones.map((b) => new Vector3(0, 1, 0).applyQuaternion(b.getWorldQuaternion(new Quaternion())));
+    SMPL_PARENTS.forEach((p, j) => {
+      const kids = SMPL_PARENTS.flatMap((q, c) => (q === j ? [c] : []));
+      const want = kids.length > 0
+        ? kids.reduce((sum, c) => sum.add(at[c]), new Vector3()).divideScalar(kids.length).sub(at[j])
+        : at[j].clone().sub(at[p]);
+      expect(axes[j].dot(want.normalize())).toBeGreaterThan(1 - 1e-6);
+    });
+    expect(axes.filter((a) => a.y > 0.99).length).toBeLessThan(10); // not every bone straight up
+  });
+
+  it('writes inverse bind matrices that invert the rest pose and keep the body where the viewer binds it', async () => {
+    const { humanoid, clip } = exportedWalk();
+    const { mesh, bones } = await loadedSkin(await exportGLB({ getSkinnedMesh: () => humanoid.mesh, getAnimationClip: () => clip }));
+    bones.forEach((bone, j) => {
+      const product = new Matrix4().multiplyMatrices(mesh.skeleton.boneInverses[j], bone.matrixWorld);
+      product.elements.forEach((v, k) => expect(v).toBeCloseTo(new Matrix4().elements[k], 5));
+      // The viewer's bones rest with identity rotations at the same joint positions.
+      expect(bone.getWorldPosition(new Vector3()).distanceTo(new Vector3().setFromMatrixPosition(humanoid.mesh.skeleton.boneInverses[j].clone().invert()))).toBeLessThan(1e-6);
+    });
+    const vertices = mesh.geometry.getAttribute('position');
+    expect(vertices.count).toBe(humanoid.mesh.geometry.getAttribute('position').count);
+  });
+
+  it('gives the live pose back', async () => {
     const { humanoid, clip } = exportedWalk();
     const before = humanoid.bones.map((b) => b.quaternion.clone());
-    const gltf = await new GLTFLoader().parseAsync(
-      await exportGLB({ getSkinnedMesh: () => humanoid.mesh, getAnimationClip: () => clip }), '');
-    gltf.scene.traverse((o: Object3D) => {
-      if ((o as { isBone?: boolean }).isBone) expect(Math.abs(o.quaternion.w)).toBeCloseTo(1, 6);
-    });
+    await exportGLB({ getSkinnedMesh: () => humanoid.mesh, getAnimationClip: () => clip });
     humanoid.bones.forEach((b, j) => expect(b.quaternion.equals(before[j])).toBe(true));
   });
 

@@ -6,8 +6,8 @@ import { existsSync, readdirSync, readFileSync } from 'node:fs';
 import { dirname, join } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { describe, expect, it } from 'vitest';
-import { BVHLoader } from 'three/examples/jsm/loaders/BVHLoader.js';
 import { exportBVH } from '../../../web/src/export/bvh';
+import { loadBVH } from '../export/bvhReadBack';
 import { forwardKinematics, solveMotion } from '../../../web/src/render/boneSolver';
 import { checkMotionSpec, type MotionSpec } from '../../../web/src/render/motionSpec';
 import { armsDownSpec, maxJointError, SMPL_NAMES, tPoseSpec } from './helpers/syntheticMotion';
@@ -23,7 +23,7 @@ const CORPUS = join(HERE, '../../../data/bandai-hml/new_joints');
 const CORPUS_SAMPLE = 12;
 
 function bvhRoundTrip(joints: Float32Array, frames: number, fps: number, spec: MotionSpec): number {
-  const { skeleton, clip } = new BVHLoader().parse(exportBVH(joints, frames, fps, spec));
+  const { skeleton, clip } = loadBVH(exportBVH(joints, frames, fps, spec));
   const bones = SMPL_NAMES.map((name) => skeleton.bones.find((b) => b.name === name)!);
   return maxJointError(sampleClipPositions(skeleton.bones[0], clip, bones, frames, fps), joints);
 }

@@ -1,13 +1,16 @@
 /**
  * BVH writer: the hierarchy from the motion's bind skeleton (rest directions, the
- * motion's median bone lengths), root position channels, and per joint Z-X-Y Euler
- * rotations from the bone solver. Rotation channels apply in the listed order
- * (R = Rz Rx Ry, intrinsic), the convention of three.js's BVHLoader, Blender and
+ * motion's median bone lengths), then per frame every joint's position channels and
+ * Z-X-Y Euler rotations from the bone solver. Rotation channels apply in the listed
+ * order (R = Rz Rx Ry, intrinsic), the convention of three.js's BVHLoader, Blender and
  * python/mlct/bvh.py.
  *
- * BVH offsets are fixed, so per-frame bone stretch in generated joints is not kept:
- * joints land within the motion's bone length variation of their generated positions
- * (exact when bone lengths are constant, as in the training data).
+ * Generated bones stretch by centimetres from frame to frame, which fixed offsets cannot
+ * follow, so every joint's position channels carry its solved translation: they replace
+ * the joint's OFFSET (Biovision's convention, Blender's and python/mlct/bvh.py's), and
+ * the file reproduces the joints exactly. three.js's BVHLoader adds them to the OFFSET
+ * instead; docs/EXPORTS.md shows the correction. `mlct generate --out x.bvh` writes the
+ * same numbers (tests/vectors/motion_export.json).
  */
 import { Euler, Quaternion } from 'three';
 import { bindOffsets } from '../render/bindPose';
@@ -21,11 +24,12 @@ export interface BvhOptions {
   readonly decimals?: number;
 }
 
-/** End Site length as a fraction of the leaf's own bone, so tools draw a visible last bone. */
+/** End Site length as a fraction of the leaf's own bone, so tools draw a visible last bone... */
 const END_SITE_FRACTION = 0.5;
+/** ...and never shorter (metres): Blender drops bones under a millimetre. */
+const MIN_END_SITE_M = 0.01;
 const ROTATION_ORDER = 'ZXY';
-const ROOT_CHANNELS = 'CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation';
-const JOINT_CHANNELS = 'CHANNELS 3 Zrotation Xrotation Yrotation';
+const CHANNELS = 'CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation';
 
 /** BVH text of `joints` ((frames, J, 3) flat, metres) at `fps`. */
 export function exportBVH(joints: JointArray, frames: number, fps: number, motionSpec: MotionSpec, options: BvhOptions = {}): string {
@@ -51,12 +55,11 @@ export function exportBVH(joints: JointArray, frames: number, fps: number, motio
     // The root's OFFSET is zero: its position channels carry the world position, whichever
     // way a reader combines the two (BVHLoader adds them, Biovision replaces).
     lines.push(`${pad}\tOFFSET ${isRoot ? vec([0, 0, 0], 0) : vec(offsets, j * 3)}`);
-    lines.push(`${pad}\t${isRoot ? ROOT_CHANNELS : JOINT_CHANNELS}`);
+    lines.push(`${pad}\t${CHANNELS}`);
     const kids = skeleton.children[j];
     for (const c of kids) writeJoint(c, depth + 1);
     if (kids.length === 0) {
-      const end = [0, 1, 2].map((k) => offsets[j * 3 + k] * END_SITE_FRACTION);
-      lines.push(`${pad}\tEnd Site`, `${pad}\t{`, `${pad}\t\tOFFSET ${vec(end, 0)}`, `${pad}\t}`);
+      lines.push(`${pad}\tEnd Site`, `${pad}\t{`, `${pad}\t\tOFFSET ${vec(endSite(offsets, j), 0)}`, `${pad}\t}`);
     }
     lines.push(`${pad}}`);
   };
@@ -70,13 +73,22 @@ export function exportBVH(joints: JointArray, frames: number, fps: number, motio
   for (let f = 0; f < frames; f++) {
     const values: string[] = [];
     for (const j of skeleton.depthFirst) {
-      if (j === skeleton.root) values.push(vec(solved.translations, (f * n + j) * 3));
+      values.push(vec(solved.translations, (f * n + j) * 3));
       euler.setFromQuaternion(q.fromArray(solved.rotations, (f * n + j) * 4), ROTATION_ORDER);
       values.push(`${num(euler.z * degrees)} ${num(euler.x * degrees)} ${num(euler.y * degrees)}`);
     }
     lines.push(values.join(' '));
   }
   return lines.join('\n') + '\n';
+}
+
+/** A leaf's End Site: continues its incoming bone, so importers draw a bone for it. */
+function endSite(offsets: Float64Array, j: number): number[] {
+  const incoming = [offsets[j * 3], offsets[j * 3 + 1], offsets[j * 3 + 2]];
+  const length = Math.hypot(...incoming);
+  if (length < 1e-6) return [0, MIN_END_SITE_M, 0];
+  const scale = Math.max(END_SITE_FRACTION * length, MIN_END_SITE_M) / length;
+  return incoming.map((v) => v * scale);
 }
 
 /** Joint names with whitespace replaced, since BVH tokens are whitespace-separated. */

@@ -1,0 +1,61 @@
+"""The export test vector: joints in, the BVH channels and glTF node transforms that the writers
+derive from them out. export/make_vectors.py writes it to tests/vectors/motion_export.json; the
+browser's exporters replay it (tests/web/export/vectors.test.ts), so that Python and the web page
+write the same motion into the same numbers."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from mlct.motion_io.bvh_writer import bvh_euler_degrees, depth_first, end_site
+from mlct.motion_io.glb_writer import node_transforms
+from mlct.motion_io.skeleton_fit import fit_skeleton
+
+JOINT_DECIMALS = 6  # the input as the vector stores it: the expected values are computed from exactly these
+VALUE_DECIMALS = 7
+
+
+def _flat(a: np.ndarray, digits: int = VALUE_DECIMALS) -> list[float]:
+    return [float(v) for v in np.round(np.asarray(a, dtype=np.float64).ravel(), digits)]
+
+
+def export_vector(
+    joints: np.ndarray,
+    fps: float,
+    joint_names: Sequence[str],
+    parents: Sequence[int],
+    rest_pose: np.ndarray,
+) -> dict:
+    """The vector's fields (JSON-ready); arrays are flat, frame-major, joint order unless named."""
+    rounded = np.round(np.asarray(joints, dtype=np.float64), JOINT_DECIMALS)
+    fit = fit_skeleton(rounded, joint_names, parents, rest_pose)
+    frames, num_joints = rounded.shape[:2]
+    order = depth_first(fit.parents)
+    channels = np.concatenate([fit.translations, bvh_euler_degrees(fit.local_rotations, "ZXY")], axis=2)
+    leaves = [j for j in range(num_joints) if not fit.children(j)]
+    nodes = node_transforms(fit)
+    return {
+        "fps": fps,
+        "frames": frames,
+        "joint_names": list(joint_names),
+        "parents": [int(p) for p in parents],
+        "rest_pose": _flat(rest_pose),
+        "joints": _flat(rounded, JOINT_DECIMALS),
+        "bvh": {
+            "order": [list(joint_names)[j] for j in order],
+            "offsets": _flat(fit.offsets * (np.arange(num_joints) > 0)[:, None]),
+            "end_sites": {joint_names[j]: _flat(end_site(fit.offsets[j])) for j in leaves},
+            "channels": "Xposition Yposition Zposition Zrotation Xrotation Yrotation",
+            # (frames, J, 6) in file order: each joint's position, then its Z, X, Y rotation in degrees
+            "motion": _flat(channels[:, order]),
+        },
+        "gltf": {
+            "rest_translation": _flat(nodes.rest_translation),
+            "rest_rotation": _flat(nodes.rest_rotation),
+            "translation": _flat(nodes.translation),
+            "rotation": _flat(nodes.rotation),
+            "inverse_bind": _flat(np.linalg.inv(nodes.world_rest)),  # (J, 4, 4) row-major
+        },
+    }
