@@ -540,7 +540,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
     t = time.time()
     res = train(run, out)
     print(
-        f"train-ae: {res['step']} steps in {time.time() - t:.0f} s this session; best val MPJPE "
+        f"train-ae: {res['step']} steps in {time.time() - t:.0f} s in this run; best val MPJPE "
         f"{res['best']:.1f} mm; checkpoints in {out}"
     )
     return 0

@@ -62,7 +62,7 @@ class CTTrainConfig:
     # Two switches of consistency training only (the diffusion baseline's dropped captions keep
     # their reference, in training and in its classifier-free guidance at sampling alike).
     # The clustering-guidance reference of the unconditional branch S(x_t, t, empty): "prompt"
-    # keeps the caption's own reference (sessions 1-3), "empty" gives the empty prompt's reference,
+    # keeps the caption's own reference (the v1-v3 models), "empty" gives the empty prompt's reference,
     # the input the model sees when asked for "" at inference; with "prompt" the reference carries
     # the caption into the "unconditional" prediction and the CFG-format target barely guides
     uncond_reference: str = "prompt"
@@ -74,13 +74,13 @@ class CTTrainConfig:
     # is linear in t^(1/rho), so every m-th training point is a sampler point exactly). Why try
     # it: with 25 points the target of a coarse step is close to the data sample itself, which
     # pulls training towards the posterior mean E[x_eps | x_t]; iCT (Song & Dhariwal 2023) refines
-    # its grid for this reason. Session 5 only ran it briefly (configs/ct_cpu_v5_fine4_warm.yaml)
+    # its grid for this reason. It was only run briefly (configs/history/ct_cpu_v5_fine4_warm.yaml)
     grid_refine: int = 1
     # guidance interval (Kynkaenniemi et al. 2024): the CFG-format target only where t_i <= this,
     # the data sample itself (vanilla consistency training) above it. 1.0 = the paper, guided
     # everywhere. Why try it: at high noise the unconditional prediction is near the mean latent,
     # so (1 + omega) x - omega S(x_t, t, empty) leaves [-1, 1] in most coordinates (83% at t = 1,
-    # omega 4, measured on the shipped model) and the clamp keeps only their signs. Session 5's
+    # omega 4, measured on the shipped model) and the clamp keeps only their signs.
     # ct_cpu_v5_gi (t <= 0.6) did not bring back the samples' variety (bench/quality.md)
     cfg_t_max: float = 1.0
     # warm start: a stage-2 checkpoint (last.pt) whose online and EMA weights this run starts
@@ -537,7 +537,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
     out = Path(args.out or f"runs/{run.name}")
     t = time.time()
     res = train(run, out)
-    print(f"train-ct: {res['step']} steps in {time.time() - t:.0f} s this session; checkpoints in {out}")
+    print(f"train-ct: {res['step']} steps in {time.time() - t:.0f} s in this run; checkpoints in {out}")
     return 0
 
 
