@@ -34,6 +34,7 @@ TOE_WORDS = {"toe", "toes", "toebase", "ball"}
 LEFT, RIGHT = {"l", "left"}, {"r", "right"}
 UNITS = {1.0: "metres", 0.01: "centimetres", 0.001: "millimetres", 0.0254: "inches"}
 ADULT_LEG_M = 0.85  # hip to ankle, for telling the units apart
+LEG_RANGE_M = (0.4, 1.3)  # a child's to a tall adult's: outside it, no unit is guessed
 
 
 def name_tokens(name: str) -> list[str]:
@@ -190,10 +191,11 @@ def _leg_length(clip: BVHClip, joints: dict[str, str | dict]) -> float | None:
 
 
 def guess_unit(leg_length: float | None) -> float | None:
-    """The unit in which the legs are nearest an adult's."""
+    """The unit in which the legs are nearest an adult's; None when no unit gives human legs."""
     if not leg_length:
         return None
-    return min(UNITS, key=lambda u: abs(np.log(leg_length * u / ADULT_LEG_M)))
+    unit = min(UNITS, key=lambda u: abs(np.log(leg_length * u / ADULT_LEG_M)))
+    return unit if LEG_RANGE_M[0] <= leg_length * unit <= LEG_RANGE_M[1] else None
 
 
 def guess_up_axis(clip: BVHClip, joints: dict[str, str | dict]) -> str | None:
@@ -255,7 +257,8 @@ def run(bvh: Path, out: Path, force: bool = False) -> int:
     """`mlct skeleton-template`: write the template and say what it mapped and what it did not."""
     g = write_template(bvh, out, force)
     mapped = [k for k in SMPL22.joint_names if k not in g.unmapped]
-    unit = f"not guessed: set unit_to_metres in {out}"
+    legs = f" (legs measure {g.leg_length:.4g} in the file's units)" if g.leg_length else ""
+    unit = f"not guessed{legs}: set unit_to_metres in {out}"
     if g.unit_to_metres and g.leg_length:
         legs = g.leg_length * g.unit_to_metres
         unit = f"{UNITS[g.unit_to_metres]} (unit_to_metres {g.unit_to_metres}; legs {legs:.2f} m)"
