@@ -108,13 +108,21 @@ def _extract(source: Path, dest: Path) -> None:
                 for m in tqdm(members, desc="extract", unit="file"):
                     zf.extract(m, dest)  # zipfile drops absolute and '..' parts of member names
             return
-        with tarfile.open(source) as tar:
+        with tarfile.open(source, _tar_mode(source.name)) as tar:
             members = [m for m in tar.getmembers() if m.name.lower().endswith(".bvh") and m.isfile()]
             for m in tqdm(members, desc="extract", unit="file"):
                 tar.extract(m, dest, filter="data")
     except (tarfile.TarError, zipfile.BadZipFile, EOFError, lzma.LZMAError, zlib.error, OSError) as e:
-        raise ValueError(f"{source}: cannot read the archive ({e}); check the download or unpack it and "
-                         "pass the folder") from None
+        why = str(e).splitlines()[0].rstrip(":") if str(e) else type(e).__name__
+        raise ValueError(
+            f"{source}: cannot read the archive ({why}); check the download, or unpack it and pass the folder"
+        ) from None
+
+
+def _tar_mode(name: str) -> str:
+    """By the name, so that a damaged archive gets its own compressor's error."""
+    name = name.lower()
+    return "r:xz" if name.endswith(".xz") else "r:gz" if name.endswith((".gz", ".tgz")) else "r:"
 
 
 def open_source(source: Path, work: Path) -> Path:
@@ -127,7 +135,10 @@ def open_source(source: Path, work: Path) -> Path:
     if source.is_dir():
         return source
     if not source.name.lower().endswith(ARCHIVES):
-        raise ValueError(f"{source}: not a folder or an archive ({', '.join(ARCHIVES)}); pass its folder")
+        raise ValueError(
+            f"{source}: not a folder or an archive ({', '.join(ARCHIVES)}); pass a folder of BVH files or an "
+            "archive of them"
+        )
     dest = work / "extracted"
     _extract(source, dest)
     return dest
