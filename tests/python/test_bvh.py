@@ -1,10 +1,14 @@
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
 from mlct.bvh import (
+    SKELETON_DIR,
     BVHError,
+    SkeletonMap,
     bvh_to_joints,
     detect_map,
     forward_kinematics,
@@ -70,22 +74,77 @@ def test_position_channels_on_a_child_replace_its_offset():
 
 
 @pytest.mark.parametrize("mutate, reason", [
-    (lambda s: s[: s.index("0 0 0 90")], "truncated"),
-    (lambda s: s.replace("0 0 0 90 0 0 0 0 0", "0 0 0 90 0 0 0 0"), "wrong channel count"),
-    (lambda s: s.replace("0 0 0 90 0 0 0 0 0", "0 0 0 nan 0 0 0 0 0"), "NaN"),
-    (lambda s: s.replace("Frames: 2", "Frames: 0"), "zero-length"),
-    (lambda s: s.replace("MOTION", "MOTON"), "no MOTION"),
-    (lambda s: s.replace("  }\n}\nMOTION", "  }\nMOTION"), "unbalanced"),
+    (lambda s: s[: s.index("0 0 0 90")], "truncated: header says 2 frames, file has 1 (ends at line 19)"),
+    (lambda s: s.replace("0 0 0 90 0 0 0 0 0", "0 0 0 90 0 0 0 0"),
+     "line 20: wrong channel count: expected 9 values per frame, got 8 (first bad frame 1)"),
+    (lambda s: s.replace("0 0 0 90 0 0 0 0 0", "0 0 0 nan 0 0 0 0 0"),
+     "line 20: NaN or infinite values in MOTION data (frame 1)"),
+    (lambda s: s.replace("0 0 0 90 0 0 0 0 0", "0 0 0 ninety 0 0 0 0 0"),
+     "line 20: non-numeric value in MOTION data"),
+    (lambda s: s.replace("Frames: 2", "Frames: 0"), "line 17: zero-length clip (Frames: 0)"),
+    (lambda s: s.replace("Frame Time: 0.5", "Frame Time: -1"), "line 18: bad frame time -1.0"),
+    (lambda s: s.replace("MOTION", "MOTON"), "no MOTION section"),
+    (lambda s: s.replace("  }\n}\nMOTION", "  }\nMOTION"),
+     "unbalanced braces in HIERARCHY (1 still open at MOTION, line 15)"),
+    (lambda s: s.replace("JOINT knee", "JOINTT knee"), "line 6: unexpected token 'JOINTT' in HIERARCHY"),
+    (lambda s: s.replace("OFFSET 0 -10 0\n    CHANNELS", "OFFSET 0 -ten 0\n    CHANNELS"),
+     "line 8: malformed HIERARCHY (could not convert string to float: '-ten')"),
+    (lambda s: s.replace("CHANNELS 3 Zrotation", "CHANNELS 3 Wrotation"),
+     "line 9: bad CHANNELS line for joint knee"),
+    (lambda s: s.replace("HIERARCHY", "HIERARCHIE"), "does not start with HIERARCHY"),
 ])
-def test_malformed_files_give_a_one_line_reason(mutate, reason):
-    with pytest.raises(BVHError, match=reason) as e:
+def test_malformed_files_give_a_one_line_reason_with_the_line(mutate, reason):
+    with pytest.raises(BVHError) as e:
         parse_bvh(mutate(TWO_JOINTS))
-    assert "\n" not in str(e.value)
+    assert str(e.value) == reason
 
 
-def test_unknown_skeleton_is_named():
-    with pytest.raises(BVHError, match="unknown skeleton"):
+def test_unknown_skeleton_names_the_closest_mapping_and_what_it_lacks(real_bvh_files):
+    text = real_bvh_files[0].read_text().replace("UpperLeg_L", "LeftThigh").replace("Hand_R", "RightWrist")
+    with pytest.raises(BVHError) as e:
+        detect_map(parse_bvh(text))
+    assert str(e.value) == (
+        "unknown skeleton: the closest shipped mapping, bandai, finds no joint for l_hip, r_wrist; write a "
+        "mapping with `mlct skeleton-template CLIP.bvh --out my_rig.json` and pass --skeleton my_rig.json"
+    )
+    with pytest.raises(BVHError, match="closest shipped mapping, bandai, finds no joint for pelvis, l_hip"):
         detect_map(parse_bvh(TWO_JOINTS))
+
+
+def test_a_git_lfs_pointer_is_named(tmp_path):
+    p = tmp_path / "clip.bvh"
+    p.write_text("version https://git-lfs.github.com/spec/v1\noid sha256:abc\nsize 12\n")
+    with pytest.raises(BVHError, match=r"^a Git LFS pointer, not BVH data: run `git lfs pull` in the"):
+        read_bvh(p)
+
+
+def test_a_mapping_file_loads_from_anywhere_and_by_shipped_name(tmp_path):
+    doc = json.loads((SKELETON_DIR / "bandai.json").read_text()) | {"name": "my_rig"}
+    (tmp_path / "rig.json").write_text(json.dumps(doc))
+    mine = SkeletonMap.load(tmp_path / "rig.json")
+    assert mine.joints == SkeletonMap.load("bandai").joints
+    assert mine.describe() == f"my_rig ({tmp_path / 'rig.json'})"
+    assert SkeletonMap.load("bandai").describe() == "bandai"
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"unit_to_metres": "cm"}, "unit_to_metres must be a positive number (0.01 for centimetres)"),
+    ({"up_axis": "x"}, 'up_axis must be "y" or "z", not \'x\''),
+    ({"joints": ["Hips"]}, "joints must map each SMPL joint to a BVH joint name"),
+    ({"joints": {"pelvis": {"lerp": ["a", "b", 2]}}},
+     'joints.pelvis must be a BVH joint name or {"lerp": [joint a, joint b, weight 0-1]}'),
+])
+def test_bad_mapping_files_give_one_line(tmp_path, change, message):
+    doc = json.loads((SKELETON_DIR / "bandai.json").read_text())
+    if "joints" in change and isinstance(change["joints"], dict):
+        doc["joints"] |= change["joints"]
+    else:
+        doc |= change
+    p = tmp_path / "rig.json"
+    p.write_text(json.dumps(doc))
+    with pytest.raises(ValueError) as e:
+        SkeletonMap.load(p)
+    assert str(e.value) == f"{p}: {message}"
 
 
 def test_resample_keeps_endpoints_and_slerps():
