@@ -405,6 +405,10 @@ def _window_captions(
     return [swap_left_right(c) for c in captions_for(mid, lab.action, lab.style, count, seed, phrasings)]
 
 
+def _first_line(e: Exception) -> str:
+    return str(e).splitlines()[0] if str(e) else type(e).__name__
+
+
 def process_clip(
     lab: ClipLabel,
     mirror: bool,
@@ -417,7 +421,9 @@ def process_clip(
     try:
         joints, used = convert_bvh(lab.path, FPS, smap)
     except (BVHError, OSError) as e:
-        reason = str(e).splitlines()[0] if str(e) else type(e).__name__
+        return {"clip": lab.clip_id, "file": lab.file, "error": _first_line(e)}
+    except Exception as e:  # a file no check foresaw must not end the whole run
+        reason = f"cannot convert ({type(e).__name__}: {_first_line(e)})"
         return {"clip": lab.clip_id, "file": lab.file, "error": reason}
     wins = _windows(joints)
     if not wins:
