@@ -174,9 +174,10 @@ def _read_label_rows(label_file: Path) -> list[tuple[int, dict[str, str]]]:
         cols = [c.strip().lower() for c in header]
         missing = [c for c in LABEL_COLUMNS if c not in cols]
         if missing:
+            semicolons = "; save it comma-separated" if len(header) == 1 and ";" in header[0] else ""
             raise ValueError(
                 f"{label_file}: missing column(s) {', '.join(missing)}; the header must be {HEADER} "
-                f"(it is {','.join(header)})"
+                f"(it is {','.join(header)}){semicolons}"
             )
         unknown = [c for c in cols if c not in (*LABEL_COLUMNS, "caption")]
         repeated = sorted({c for c in cols if cols.count(c) > 1})

@@ -204,6 +204,14 @@ def test_label_file_missing_columns(bvh_folder, tmp_path):
     )
 
 
+def test_label_file_from_a_spreadsheet_that_separates_with_semicolons(bvh_folder, tmp_path):
+    p = _csv(tmp_path, "file;action;style\ndataset-1_bow_active_001.bvh;bow;active\n")
+    assert _fails(ValueError, bvh_folder, tmp_path / "c", p) == (
+        f"{p}: missing column(s) file, action, style; the header must be file,action,style[,caption] "
+        "(it is file;action;style); save it comma-separated"
+    )
+
+
 def test_label_file_unknown_column(bvh_folder, tmp_path):
     p = _csv(tmp_path, "file,action,style,captions\n")
     assert _fails(ValueError, bvh_folder, tmp_path / "c", p) == (
