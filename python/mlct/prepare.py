@@ -27,6 +27,7 @@ import io
 import json
 import lzma
 import random
+import re
 import shutil
 import tarfile
 import tempfile
@@ -151,7 +152,7 @@ def bandai_labels(files: list[Path], root: Path) -> tuple[list[ClipLabel], list[
     for f in files:
         rel = f.relative_to(root).as_posix()
         parts = f.stem.split("_")
-        if len(parts) != 4 or not all(parts):
+        if len(parts) != 4 or not all(parts) or not re.fullmatch(r"dataset-\d+", parts[0]):
             other.append(rel)
             continue
         out.append(ClipLabel(str(f), f.stem, parts[1], parts[2], file=rel))

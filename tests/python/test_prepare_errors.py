@@ -163,6 +163,7 @@ def test_files_not_named_like_bandais_need_a_label_file(tmp_path, real_bvh_files
     src = tmp_path / "mine"
     src.mkdir()
     shutil.copy(real_bvh_files[0], src / "jump.bvh")
+    shutil.copy(real_bvh_files[0], src / "walk_fast_take_01.bvh")  # four parts, but not Bandai's
     assert _fails(FileNotFoundError, src, tmp_path / "c") == (
         f"{src}: no BVH files named like dataset-N_action_style_id.bvh; pass --labels labels.csv (columns "
         "file,action,style[,caption])"
