@@ -402,10 +402,12 @@ def detect_map(clip: BVHClip, maps: list[SkeletonMap] | None = None) -> Skeleton
         if m.matches(clip):
             return m
     closest = min(maps, key=lambda m: len(m.unmatched(clip)))
+    lacks = closest.unmatched(clip)
+    which = f"any of the {len(lacks)} SMPL joints" if len(lacks) == len(closest.joints) else ", ".join(lacks)
     raise BVHError(
-        f"unknown skeleton: the closest shipped mapping, {closest.name}, finds no joint for "
-        f"{', '.join(closest.unmatched(clip))}; write a mapping with `mlct skeleton-template "
-        "CLIP.bvh --out my_rig.json` and pass --skeleton my_rig.json"
+        f"unknown skeleton: the closest shipped mapping, {closest.name}, finds no joint for {which}; "
+        "write a mapping with `mlct skeleton-template CLIP.bvh --out my_rig.json` and pass --skeleton "
+        "my_rig.json"
     )
 
 

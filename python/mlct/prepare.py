@@ -464,9 +464,17 @@ def _write_item(work: Path, it: dict) -> None:
 
 
 def _nothing_converted(skipped: list[dict], found: int) -> ValueError:
-    shown = "; ".join(f"{s['file']}: {s['reason']}" for s in skipped[:SHOWN_REASONS])
-    more = f" (and {len(skipped) - SHOWN_REASONS} more, listed above)" if len(skipped) > SHOWN_REASONS else ""
-    return ValueError(f"0 of {found} clips converted: {shown}{more}")
+    """One line: the first few distinct reasons, each with the first file it stopped."""
+    files_by_reason: dict[str, list[str]] = {}
+    for s in skipped:
+        files_by_reason.setdefault(s["reason"], []).append(s["file"])
+    shown = []
+    for reason, files in list(files_by_reason.items())[:SHOWN_REASONS]:
+        more = f" and {len(files) - 1} more" if len(files) > 1 else ""
+        shown.append(f"{files[0]}{more}: {reason}")
+    rest = len(files_by_reason) - SHOWN_REASONS
+    tail = f" (and {rest} more reason{'s' if rest > 1 else ''}, listed above)" if rest > 0 else ""
+    return ValueError(f"0 of {found} clips converted: {'; '.join(shown)}{tail}")
 
 
 def _swap_into_place(work: Path, out: Path) -> None:

@@ -107,7 +107,7 @@ def test_unknown_skeleton_names_the_closest_mapping_and_what_it_lacks(real_bvh_f
         "unknown skeleton: the closest shipped mapping, bandai, finds no joint for l_hip, r_wrist; write a "
         "mapping with `mlct skeleton-template CLIP.bvh --out my_rig.json` and pass --skeleton my_rig.json"
     )
-    with pytest.raises(BVHError, match="closest shipped mapping, bandai, finds no joint for pelvis, l_hip"):
+    with pytest.raises(BVHError, match="closest shipped mapping, bandai, finds no joint for any of the 22"):
         detect_map(parse_bvh(TWO_JOINTS))
 
 

@@ -22,7 +22,6 @@ from mlct.bvh import (
 )
 from mlct.cli import main
 from mlct.prepare import prepare
-from mlct.skeleton import SMPL22
 
 # CC file (under the source folder) <- Bandai fixture clip
 CLIPS = {
@@ -154,13 +153,10 @@ def test_without_a_mapping_the_rig_is_named_unknown(cc_data, tmp_path):
     with pytest.raises(ValueError) as e:
         prepare(cc_data / "my_bvh", tmp_path / "c", cc_data / "labels.csv", workers=1,
                 phrasings_file=cc_data / "phrasings.yaml")
-    unmatched = ", ".join(SMPL22.joint_names)  # every one: no CC name is a Bandai name
     reason = (
-        f"unknown skeleton: the closest shipped mapping, bandai, finds no joint for {unmatched}; write a "
-        "mapping with `mlct skeleton-template CLIP.bvh --out my_rig.json` and pass --skeleton my_rig.json"
+        "unknown skeleton: the closest shipped mapping, bandai, finds no joint for any of the 22 SMPL "
+        "joints; write a mapping with `mlct skeleton-template CLIP.bvh --out my_rig.json` and pass "
+        "--skeleton my_rig.json"
     )
-    assert str(e.value) == (
-        f"0 of 3 clips converted: takes/bow_deep_01.bvh: {reason}; takes/turn_left_01.bvh: {reason}; "
-        f"takes/more/hail_01.bvh: {reason}"
-    )
+    assert str(e.value) == f"0 of 3 clips converted: takes/bow_deep_01.bvh and 2 more: {reason}"
     assert not (tmp_path / "c").exists()

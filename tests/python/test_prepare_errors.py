@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 import shutil
 import tarfile
 import zipfile
@@ -317,9 +318,7 @@ def test_a_skeleton_that_does_not_fit_a_clip_skips_it_with_the_joints_it_lacks(b
     lacks = ", ".join(sorted(SkeletonMap.load("mixamo").source_names()))  # every one: Bandai names differ
     reason = f"mapping mixamo names joint(s) the file lacks: {lacks} (for {', '.join(SMPL22.joint_names)})"
     assert _fails(ValueError, bvh_folder, tmp_path / "c", skeleton="mixamo") == (
-        f"0 of 3 clips converted: dataset-1_bow_active_001.bvh: {reason}; "
-        f"dataset-2_walk-turn-left_normal_001.bvh: {reason}; "
-        f"dataset-2_wave-right-hand_exhausted_009.bvh: {reason}"
+        f"0 of 3 clips converted: dataset-1_bow_active_001.bvh and 2 more: {reason}"
     )
 
 
@@ -342,13 +341,22 @@ def test_nothing_converted_shows_the_first_reasons(tmp_path, real_bvh_files):
     src = tmp_path / "mine"
     src.mkdir()
     good = real_bvh_files[0].read_text()
-    for k in range(5):
-        (src / f"dataset-1_bow_active_00{k}.bvh").write_text(good.replace("MOTION", "MOTON"))
-    (src / "dataset-1_bow_active_009.bvh").write_text(LFS_POINTER)
+    frames_line = next(k for k, ln in enumerate(good.splitlines(), 1) if ln.startswith("Frames:"))
+    bad = {
+        0: good.replace("MOTION", "MOTON"),
+        1: good.replace("MOTION", "MOTON"),
+        2: re.sub(r"Frames:\s+\d+", "Frames: 0", good),
+        3: LFS_POINTER,
+        4: "",
+        5: "\udcff",
+    }
+    for k, text in bad.items():
+        (src / f"dataset-1_bow_active_00{k}.bvh").write_text(text, errors="surrogateescape")
     assert _fails(ValueError, src, tmp_path / "c") == (
-        "0 of 6 clips converted: dataset-1_bow_active_000.bvh: no MOTION section; "
-        "dataset-1_bow_active_001.bvh: no MOTION section; dataset-1_bow_active_002.bvh: no MOTION section "
-        "(and 3 more, listed above)"
+        "0 of 6 clips converted: dataset-1_bow_active_000.bvh and 1 more: no MOTION section; "
+        f"dataset-1_bow_active_002.bvh: line {frames_line}: zero-length clip (Frames: 0); "
+        "dataset-1_bow_active_003.bvh: a Git LFS pointer, not BVH data: run `git lfs pull` in the repository "
+        "it came from (and 2 more reasons, listed above)"
     )
 
 
