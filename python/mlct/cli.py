@@ -107,6 +107,7 @@ EXTERNAL: list[tuple[str, str]] = [
     ("mlct.eval.cli", "add_subcommands"),
     ("export.export_onnx", "add_subcommands"),
     ("mlct.app_gradio", "add_subcommands"),
+    ("mlct.rebuild", "add_subcommands"),
 ]
 def _skeleton_template(args: argparse.Namespace) -> int:
     from mlct.skeleton_template import run
@@ -143,16 +144,10 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     for add in BUILTIN:
         add(sub)
+    # every subcommand module is part of the product: one that fails to import is an error, not a
+    # subcommand that quietly disappears from `mlct --help`
     for module, fn in EXTERNAL:
-        try:
-            mod = importlib.import_module(module)
-        except ModuleNotFoundError as e:
-            if e.name and (e.name == module or module.startswith(e.name + ".")):
-                continue  # that part is not built in this checkout
-            raise
-        add = getattr(mod, fn, None)
-        if add is not None:  # a module still being written may not register yet
-            add(sub)
+        getattr(importlib.import_module(module), fn)(sub)
     return parser
 
 
@@ -160,8 +155,12 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (FileNotFoundError, ValueError) as e:
+    except ValueError as e:
         print(f"mlct {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:  # missing files, permissions, a full disk: one line, no traceback
+        where = f": {e.filename}" if e.filename and str(e.filename) not in str(e) else ""
+        print(f"mlct {args.command}: error: {e}{where}", file=sys.stderr)
         return 2
 
 
