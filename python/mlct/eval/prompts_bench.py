@@ -1,0 +1,537 @@
+"""`mlct bench-prompts`: does the model perform what people type? The share of a frozen prompt set
+(mlct.eval.prompt_sets) whose generated motions are recognised as the asked action label.
+
+Every prompt is generated with several seeds (0..seeds-1) through the exported ONNX models
+(mlct.onnx_pipeline, the path the product ships; `--models` for a candidate export) or a stage-2
+PyTorch run (`--run`), each at its label's typical length (the median length of the label's
+training motions, as `mlct bench-actions --seconds typical`). Each motion is recognised with the
+bench-actions recogniser: the majority action among the k nearest real training motions in the
+trained evaluator's motion space (mlct.eval.actions.knn_labels). The text side of the evaluator
+plays no part, so a prompt's wording cannot help its own score.
+
+A row reports the share recognised overall, per asked label and per asked style, which label each
+miss went to, and the same for the canonical prompts (bench-actions' "a person <label's first
+phrasing>", one per label) as the reference of what the model does on its own phrasings. The
+recogniser's own accuracy on the real test motions comes with the result, as its ceiling.
+
+The ONNX decoder returns joints, the evaluator reads features: joints go back to features with
+mlct.features.joints_to_features, which gives one frame fewer (features are frame differences).
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import shlex
+import sys
+from collections import Counter
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mlct import SHIPPED_MODELS_DIR
+
+DEFAULT_OUT = Path("bench/prompts")
+HELDOUT_SET = "heldout"
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """One generated motion: what was asked and what the recogniser saw."""
+
+    prompt_id: str
+    action: str
+    style: str
+    seed: int
+    recognised: str
+
+
+@dataclass(frozen=True)
+class PromptBenchConfig:
+    prompt_set: str = "selection"  # a set name in tests/prompts or a .jsonl path
+    models: Path = SHIPPED_MODELS_DIR
+    run: Path | None = None  # a stage-2 PyTorch run instead of the ONNX models
+    name: str | None = None  # the row's name (default: the models folder or run, and the set)
+    data: Path = Path("data/bandai-hml")
+    evaluator: Path = Path("runs/evaluator")
+    out: Path = DEFAULT_OUT  # writes <out>.json and <out>.md
+    seeds: int = 5
+    nfe: int = 2
+    omega: float = 4.0
+    k: int = 5
+    threads: int = 1
+    add: bool = False  # keep <out>.json's other rows
+    command: str = ""  # the command line, for the report
+
+    def row_name(self) -> str:
+        if self.name:
+            return self.name
+        source = f"run {self.run}" if self.run else f"onnx {display_path(self.models)}"
+        return f"{source} / {Path(self.prompt_set).stem}"
+
+
+def display_path(path: Path) -> str:
+    """A path relative to the working directory when it lies inside it (reports name no machine)."""
+    try:
+        return str(Path(path).resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
+# ---------------------------------------------------------------- the report's arithmetic
+def share_table(outcomes: Sequence[Outcome], key: Callable[[Outcome], str]) -> dict[str, dict]:
+    """Per group (key of the outcome): how many motions and the share recognised as asked."""
+    groups: dict[str, list[bool]] = {}
+    for o in outcomes:
+        groups.setdefault(key(o), []).append(o.recognised == o.action)
+    return {g: {"n": len(hits), "share": sum(hits) / len(hits)} for g, hits in sorted(groups.items())}
+
+
+def confusions(outcomes: Sequence[Outcome]) -> dict[str, dict[str, int]]:
+    """For each asked label with misses: which labels its missed motions were recognised as, most
+    frequent first."""
+    out: dict[str, Counter] = {}
+    for o in outcomes:
+        if o.recognised != o.action:
+            out.setdefault(o.action, Counter())[o.recognised] += 1
+    return {a: dict(c.most_common()) for a, c in sorted(out.items())}
+
+
+def summarise(outcomes: Sequence[Outcome]) -> dict:
+    """Overall share, per label, per style, the confusions and every prompt's recognised labels."""
+    if not outcomes:
+        raise ValueError("no generated motions to summarise")
+    per_prompt: dict[str, list[str]] = {}
+    for o in outcomes:
+        per_prompt.setdefault(o.prompt_id, []).append(o.recognised)
+    return {
+        "n": len(outcomes),
+        "share": float(np.mean([o.recognised == o.action for o in outcomes])),
+        "per_label": share_table(outcomes, lambda o: o.action),
+        "per_style": share_table(outcomes, lambda o: o.style),
+        "confusions": confusions(outcomes),
+        "per_prompt": per_prompt,
+    }
+
+
+def labels_at_least(summary: dict, threshold: float) -> int:
+    return sum(1 for v in summary["per_label"].values() if v["share"] >= threshold)
+
+
+# ---------------------------------------------------------------- recognition
+class Recogniser:
+    """bench-actions' kNN recogniser: evaluator motion embeddings against the real training motions."""
+
+    def __init__(self, evaluator, bank: np.ndarray, bank_labels: np.ndarray, k: int) -> None:
+        self.evaluator = evaluator
+        self.bank = bank
+        self.bank_labels = bank_labels
+        self.k = k
+
+    def __call__(self, features: Sequence[np.ndarray]) -> list[str]:
+        from mlct.eval.actions import knn_labels
+
+        emb = self.evaluator.embed_motions(list(features))
+        return knn_labels(emb, self.bank, self.bank_labels, self.k).tolist()
+
+
+@dataclass(frozen=True)
+class Corpus:
+    """What the benchmark needs of the prepared corpus: the labelled train and test motions."""
+
+    train: list
+    test: list
+    action_of: dict[str, str]
+    style_of: dict[str, str]
+
+    def typical_seconds(self, action: str, fps: float) -> float:
+        """The label's median training length (bench-actions' typical_frames), in seconds."""
+        from mlct.eval.actions import typical_frames
+
+        return typical_frames(self.train, self.action_of, action) / fps
+
+
+def load_corpus(data: Path) -> Corpus:
+    from mlct.data import load_split, read_labels
+    from mlct.eval.actions import action_labels
+
+    action_of = action_labels(data)
+    style_of = {k: v for k, v in (read_labels(data, "style") or {}).items() if v is not None}
+    train, test = ([r for r in load_split(data, s) if r.name in action_of] for s in ("train", "test"))
+    if not train:
+        raise ValueError(f"{data}: no labelled training motions; prepare it with `mlct prepare-data`")
+    return Corpus(train=train, test=test, action_of=action_of, style_of=style_of)
+
+
+def build_recogniser(evaluator_dir: Path, corpus: Corpus, k: int) -> Recogniser:
+    from mlct.eval.evaluator import load_evaluator
+
+    evaluator = load_evaluator(evaluator_dir)
+    bank = evaluator.embed_motions([r.features for r in corpus.train])
+    labels = np.array([corpus.action_of[r.name] for r in corpus.train])
+    return Recogniser(evaluator, bank, labels, k)
+
+
+def real_test_summary(recognise: Recogniser, corpus: Corpus) -> dict | None:
+    """The recogniser on the real test motions: the ceiling a generated motion is measured against."""
+    if not corpus.test:
+        return None
+    seen = recognise([r.features for r in corpus.test])
+    outcomes = [
+        Outcome(r.name, corpus.action_of[r.name], corpus.style_of.get(r.name, "normal"), 0, s)
+        for r, s in zip(corpus.test, seen, strict=True)
+    ]
+    return {k: v for k, v in summarise(outcomes).items() if k != "per_prompt"}
+
+
+# ---------------------------------------------------------------- generation
+Generate = Callable[[str, float, int], np.ndarray]  # (prompt, seconds, seed) -> (T, F) features
+
+
+def onnx_generator(models: Path, nfe: int, omega: float, threads: int) -> tuple[Generate, float]:
+    """generate(prompt, seconds, seed) -> features through the exported models, and their fps."""
+    from mlct.features import joints_to_features
+    from mlct.onnx_pipeline import OnnxPipeline
+
+    pipeline = OnnxPipeline(models, threads=threads)
+
+    def generate(prompt: str, seconds: float, seed: int) -> np.ndarray:
+        joints = pipeline.generate(prompt, nfe, omega, seconds, seed).joints
+        return joints_to_features(joints)
+
+    return generate, pipeline.fps
+
+
+def torch_generator(run: Path, nfe: int, omega: float, threads: int) -> tuple[Generate, float]:
+    """The same through a stage-2 PyTorch run (mlct.generate.Generator)."""
+    from mlct.generate import Generator
+    from mlct.skeleton import FPS
+
+    gen = Generator(run, threads=threads)
+    gen.check_controls(nfe, omega)
+
+    def generate(prompt: str, seconds: float, seed: int) -> np.ndarray:
+        frames = int(round(seconds * FPS))
+        return gen.generate([prompt], [frames], nfe, omega, seed, cache_text=True).features[0]
+
+    return generate, float(FPS)
+
+
+def run_cases(
+    cases: Iterable,
+    seconds_of: Callable[[str], float],
+    generate: Generate,
+    recognise: Callable[[Sequence[np.ndarray]], list[str]],
+    seeds: int,
+    progress: str = "",
+) -> list[Outcome]:
+    """Generate every case (id, prompt, action, style) with seeds 0..seeds-1 and recognise each motion."""
+    from tqdm import tqdm
+
+    cases = list(cases)
+    feats, asked = [], []
+    for case in tqdm(cases, desc=progress or "generate", unit="prompt", disable=not progress):
+        for seed in range(seeds):
+            feats.append(generate(case.prompt, seconds_of(case.action), seed))
+            asked.append((case, seed))
+    seen = recognise(feats)
+    return [Outcome(c.id, c.action, c.style, seed, s) for (c, seed), s in zip(asked, seen, strict=True)]
+
+
+@dataclass(frozen=True)
+class CanonicalCase:
+    id: str
+    prompt: str
+    action: str
+    style: str = "normal"
+
+
+def canonical_cases(actions: Iterable[str]) -> list[CanonicalCase]:
+    """bench-actions' prompt for every label the corpus has."""
+    from mlct.eval.actions import action_prompt
+
+    return [CanonicalCase(f"canonical-{a}", action_prompt(a), a) for a in sorted(actions)]
+
+
+def file_sha256(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def measure_row(config: PromptBenchConfig, corpus: Corpus, recognise: Recogniser) -> dict:
+    from mlct.eval.prompt_sets import load_prompt_set, prompt_set_path, prompt_set_sha256
+    from mlct.eval.report import provenance
+
+    cases = load_prompt_set(config.prompt_set)
+    known = set(recognise.bank_labels.tolist())
+    unknown = sorted({c.action for c in cases} - known)
+    if unknown:
+        raise ValueError(
+            f"{config.data}: no training motions of {', '.join(unknown)} asked by {config.prompt_set}; "
+            "the recogniser cannot recognise them (prepare the full corpus)"
+        )
+    if config.run:
+        generate, fps = torch_generator(config.run, config.nfe, config.omega, config.threads)
+    else:
+        generate, fps = onnx_generator(config.models, config.nfe, config.omega, config.threads)
+    seconds = {a: corpus.typical_seconds(a, fps) for a in known}
+    prompts = run_cases(cases, seconds.__getitem__, generate, recognise, config.seeds, "prompts")
+    canon = run_cases(
+        canonical_cases(known), seconds.__getitem__, generate, recognise, config.seeds, "canonical"
+    )
+    source = (
+        {"run": display_path(config.run)}
+        if config.run
+        else {
+            "models": display_path(config.models),
+            "models_manifest_sha256": file_sha256(config.models / "manifest.json"),
+        }
+    )
+    return {
+        "command": config.command,
+        "measured": provenance(),
+        **source,
+        "set": Path(config.prompt_set).stem,
+        "set_file": display_path(prompt_set_path(config.prompt_set)),
+        "set_sha256": prompt_set_sha256(config.prompt_set),
+        "seeds": config.seeds,
+        "nfe": config.nfe,
+        "omega": config.omega,
+        "k": config.k,
+        "evaluator": str(config.evaluator),
+        "evaluator_sha256": file_sha256(config.evaluator / "evaluator.pt"),
+        "seconds": {a: round(s, 2) for a, s in sorted(seconds.items())},
+        "prompts": summarise(prompts),
+        "canonical": summarise(canon),
+    }
+
+
+def previous_rows(config: PromptBenchConfig) -> dict[str, dict]:
+    js = config.out.with_suffix(".json")
+    if not config.add or not js.exists():
+        return {}
+    try:
+        return dict(json.loads(js.read_text(encoding="utf-8"))["rows"])
+    except (json.JSONDecodeError, KeyError, TypeError):
+        raise ValueError(f"--add: {js} is not a bench-prompts result; rerun without --add") from None
+
+
+def run_prompt_bench(config: PromptBenchConfig) -> list[Path]:
+    if config.seeds < 1:
+        raise ValueError(f"--seeds must be at least 1, got {config.seeds}")
+    rows = previous_rows(config)  # before any work: a broken file fails fast
+    corpus = load_corpus(config.data)
+    recognise = build_recogniser(config.evaluator, corpus, config.k)
+    row = measure_row(config, corpus, recognise)
+    rows[config.row_name()] = row
+    result = {"real_test": real_test_summary(recognise, corpus), "rows": rows}
+    return write_result(result, config.out)
+
+
+def write_result(result: dict, out: Path) -> list[Path]:
+    """<out>.json and <out>.md; an existing <out>.md keeps whatever follows the bench's own part
+    (the sections other tools add, such as the text-encoder comparison)."""
+    from mlct.eval.report import write_json
+
+    js, md = out.with_suffix(".json"), out.with_suffix(".md")
+    write_json(js, result)
+    tail = ""
+    if md.exists():
+        text = md.read_text(encoding="utf-8")
+        at = text.find(APPENDIX_MARK)
+        tail = text[at:] if at >= 0 else ""
+    md.write_text(render_markdown(result) + ("\n" + tail if tail else ""), encoding="utf-8")
+    return [js, md]
+
+
+# ---------------------------------------------------------------- Markdown
+APPENDIX_MARK = "<!-- sections below are written by other tools -->"
+
+
+def _fmt(summary: dict | None, key: str) -> str:
+    if summary is None or key not in summary:
+        return "-"
+    return f"{summary[key]['share']:.2f}"
+
+
+def render_markdown(result: dict) -> str:
+    rows = result["rows"]
+    names = list(rows)
+    lines = [
+        "# Does the model perform what people type? (`mlct bench-prompts`)",
+        "",
+        "Every prompt of a frozen prompt set (tests/prompts, written blind from the label definitions) "
+        "is generated with several seeds at its label's typical length (the median length of the "
+        "label's training motions) and recognised by `mlct bench-actions`' recogniser: the majority "
+        "action among the k nearest real training motions in the evaluator's motion space. **share** = "
+        "motions recognised as the asked action. **canonical**: bench-actions' prompt of each label "
+        "(\"a person <label's first phrasing>\"), the model's own phrasing, for comparison. "
+        "The selection set is for choosing among candidates; the held-out set is for reporting only "
+        "and is never used to choose anything (its row is the final measurement of a model, not a "
+        "guide to the next one).",
+        "",
+        "| row | set | prompts x seeds | share | labels >= 0.6 | canonical share | canonical labels >= 0.5 |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for n in names:
+        r = rows[n]
+        p, c = r["prompts"], r["canonical"]
+        lines.append(
+            f"| {n} | {r['set']} | {p['n'] // r['seeds']} x {r['seeds']} | **{p['share']:.3f}** | "
+            f"{labels_at_least(p, 0.6)}/{len(p['per_label'])} | {c['share']:.3f} | "
+            f"{labels_at_least(c, 0.5)}/{len(c['per_label'])} |"
+        )
+    lines += ["", "## Settings and provenance", ""]
+    for n in names:
+        r = rows[n]
+        what = (
+            f"models {r['models']} (manifest sha256 {r['models_manifest_sha256'][:12]})"
+            if "models" in r
+            else f"run {r['run']}"
+        )
+        lines.append(
+            f"- **{n}**: `{r['command']}`; commit {r['measured']['git_commit'][:12]}"
+            f"{' (+ uncommitted changes)' if r['measured'].get('git_dirty') else ''}; {what}; set "
+            f"{r['set_file']} (sha256 {r['set_sha256'][:12]}); seeds 0-{r['seeds'] - 1}; NFE {r['nfe']}; "
+            f"omega {r['omega']}; kNN k {r['k']}; evaluator {r['evaluator']} "
+            f"(sha256 {r['evaluator_sha256'][:12]}); measured {r['measured']['created']}."
+        )
+    lines += _label_table(result, names) + _style_table(rows, names) + _confusion_lines(rows, names)
+    lines += ["", APPENDIX_MARK, ""]
+    return "\n".join(lines)
+
+
+def _label_table(result: dict, names: list[str]) -> list[str]:
+    rows, real = result["rows"], result.get("real_test")
+    labels = sorted(
+        {a for n in names for a in rows[n]["prompts"]["per_label"]}
+        | set(rows[names[0]]["canonical"]["per_label"] if names else [])
+    )
+    lines = [
+        "",
+        "## Per action label",
+        "",
+        "Share recognised as the asked label: the set's prompts, the canonical prompt, and the real test "
+        "motions of the label (the recogniser's ceiling; '-': no test motion).",
+        "",
+        "| action | seconds | " + " | ".join(f"{n} | {n} canonical" for n in names) + " | real test |",
+        "|---|---|" + "---|---|" * len(names) + "---|",
+    ]
+    for a in labels:
+        secs = next((rows[n]["seconds"][a] for n in names if a in rows[n]["seconds"]), None)
+        cells = [f"{secs:.2f}" if secs is not None else "-"]
+        for n in names:
+            cells += [_fmt(rows[n]["prompts"]["per_label"], a), _fmt(rows[n]["canonical"]["per_label"], a)]
+        cells.append(_fmt(real["per_label"], a) if real else "-")
+        lines.append(f"| {a} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def _style_table(rows: dict, names: list[str]) -> list[str]:
+    styles = sorted({s for n in names for s in rows[n]["prompts"]["per_style"]})
+    lines = [
+        "",
+        "## Per asked style",
+        "",
+        "Share of the prompts asking for a style (normal: no style word) recognised as their action "
+        "(n = prompts x seeds).",
+        "",
+        "| style | " + " | ".join(names) + " |",
+        "|---|" + "---|" * len(names),
+    ]
+    for s in styles:
+        cells = []
+        for n in names:
+            v = rows[n]["prompts"]["per_style"].get(s)
+            cells.append(f"{v['share']:.2f} (n {v['n']})" if v else "-")
+        lines.append(f"| {s} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def _confusion_lines(rows: dict, names: list[str]) -> list[str]:
+    lines = [
+        "",
+        "## Where the misses go",
+        "",
+        "Per asked label: the labels its missed motions were "
+        "recognised as, with counts (of prompts x seeds).",
+        "",
+    ]
+    for n in names:
+        c = rows[n]["prompts"]["confusions"]
+        text = "; ".join(f"{a} -> " + ", ".join(f"{b} {k}" for b, k in v.items()) for a, v in c.items())
+        lines.append(f"- **{n}**: {text or 'none missed'}")
+    return lines
+
+
+# ---------------------------------------------------------------- command line
+def _bench_prompts(args: argparse.Namespace) -> int:
+    import torch
+
+    torch.set_num_threads(args.threads)
+    config = PromptBenchConfig(
+        prompt_set=args.set,
+        models=args.models,
+        run=args.run,
+        name=args.name,
+        data=args.data,
+        evaluator=args.evaluator,
+        out=args.out,
+        seeds=args.seeds,
+        nfe=args.nfe,
+        omega=args.omega,
+        k=args.k,
+        threads=args.threads,
+        add=args.add,
+        command=command_line(),
+    )
+    for path in run_prompt_bench(config):
+        print(f"wrote {path}")
+    return 0
+
+
+def command_line() -> str:
+    """The command as typed, with the program shown as `mlct`."""
+    args = sys.argv[1:]
+    if args and args[0] != "bench-prompts":
+        args = ["bench-prompts", *args]
+    return shlex.join(["mlct", *args])
+
+
+def add_subcommands(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "bench-prompts",
+        help="share of a frozen prompt set whose generated motions are recognised as the asked label",
+        description="See python/mlct/eval/prompts_bench.py and bench/prompts.md.",
+    )
+    p.add_argument("--set", default="selection", help="prompt set: selection, heldout or a .jsonl path")
+    p.add_argument("--models", type=Path, default=SHIPPED_MODELS_DIR, help="an exported models folder")
+    p.add_argument("--run", type=Path, help="a stage-2 PyTorch run instead of the ONNX models")
+    p.add_argument("--name", help="the row's name in the report (default: models or run, and the set)")
+    p.add_argument("--data", type=Path, default=Path("data/bandai-hml"))
+    p.add_argument("--evaluator", type=Path, default=Path("runs/evaluator"))
+    p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="writes <out>.json and <out>.md")
+    p.add_argument("--seeds", type=int, default=5, help="seeds 0..N-1 per prompt")
+    p.add_argument("--nfe", type=int, default=2)
+    p.add_argument("--omega", type=float, default=4.0)
+    p.add_argument("--k", type=int, default=5, help="neighbours of the kNN recogniser")
+    p.add_argument("--threads", type=int, default=1, help="CPU threads for onnxruntime and torch")
+    p.add_argument("--add", action="store_true", help="keep the other rows of <out>.json")
+    p.set_defaults(func=_bench_prompts)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="mlct")
+    add_subcommands(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(["bench-prompts", *(sys.argv[1:] if argv is None else argv)])
+    try:
+        return int(args.func(args) or 0)
+    except (ValueError, OSError) as e:
+        print(f"mlct bench-prompts: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
