@@ -2,7 +2,7 @@
 (mlct.eval.prompt_sets) whose generated motions are recognised as the asked action label.
 
 Every prompt is generated with several seeds (0..seeds-1) through the exported ONNX models
-(mlct.onnx_pipeline, the path the product ships; `--models` for a candidate export) or a stage-2
+(mlct.inference.onnx_pipeline, the path the product ships; `--models` for a candidate export) or a stage-2
 PyTorch run (`--run`), each at its label's typical length (the median length of the label's
 training motions, as `mlct bench-actions --seconds typical`). Each motion is recognised with the
 bench-actions recogniser: the majority action among the k nearest real training motions in the
@@ -15,7 +15,7 @@ phrasing>", one per label) as the reference of what the model does on its own ph
 recogniser's own accuracy on the real test motions comes with the result, as its ceiling.
 
 The ONNX decoder returns joints, the evaluator reads features: joints go back to features with
-mlct.features.joints_to_features, which gives one frame fewer (features are frame differences).
+mlct.data.features.joints_to_features, which gives one frame fewer (features are frame differences).
 """
 
 from __future__ import annotations
@@ -155,7 +155,7 @@ class Corpus:
 
 
 def load_corpus(data: Path) -> Corpus:
-    from mlct.data import load_split, read_labels
+    from mlct.data.corpus import load_split, read_labels
     from mlct.eval.actions import action_labels
 
     action_of = action_labels(data)
@@ -193,8 +193,8 @@ Generate = Callable[[str, float, int], np.ndarray]  # (prompt, seconds, seed) ->
 
 def onnx_generator(models: Path, nfe: int, omega: float, threads: int) -> tuple[Generate, float]:
     """generate(prompt, seconds, seed) -> features through the exported models, and their fps."""
-    from mlct.features import joints_to_features
-    from mlct.onnx_pipeline import OnnxPipeline
+    from mlct.data.features import joints_to_features
+    from mlct.inference.onnx_pipeline import OnnxPipeline
 
     pipeline = OnnxPipeline(models, threads=threads)
 
@@ -206,9 +206,9 @@ def onnx_generator(models: Path, nfe: int, omega: float, threads: int) -> tuple[
 
 
 def torch_generator(run: Path, nfe: int, omega: float, threads: int) -> tuple[Generate, float]:
-    """The same through a stage-2 PyTorch run (mlct.generate.Generator)."""
-    from mlct.generate import Generator
-    from mlct.skeleton import FPS
+    """The same through a stage-2 PyTorch run (mlct.inference.generate.Generator)."""
+    from mlct.data.skeleton import FPS
+    from mlct.inference.generate import Generator
 
     gen = Generator(run, threads=threads)
     gen.check_controls(nfe, omega)
@@ -327,7 +327,19 @@ def run_prompt_bench(config: PromptBenchConfig) -> list[Path]:
     row = measure_row(config, corpus, recognise)
     rows[config.row_name()] = row
     result = {"real_test": real_test_summary(recognise, corpus), "rows": rows}
-    return write_result(result, config.out)
+    return write_result(result | other_sections(config.out), config.out)
+
+
+def other_sections(out: Path) -> dict:
+    """The parts of <out>.json that other tools write (the text-encoder comparison), kept as they are."""
+    js = out.with_suffix(".json")
+    if not js.exists():
+        return {}
+    try:
+        payload = json.loads(js.read_text(encoding="utf-8"))
+    except json.JSONDecodeError:
+        return {}
+    return {k: v for k, v in payload.items() if k not in ("rows", "real_test")}
 
 
 def write_result(result: dict, out: Path) -> list[Path]:
