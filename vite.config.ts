@@ -7,7 +7,7 @@
  * untouched under ort/ (the worker points env.wasm.wasmPaths there), and the
  * dev server serves ORT unbundled (optimizeDeps.exclude).
  */
-import { copyFileSync, mkdirSync, writeFileSync } from 'node:fs';
+import { copyFileSync, existsSync, mkdirSync, readFileSync, writeFileSync } from 'node:fs';
 import { dirname, join, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { defineConfig, type Plugin } from 'vite';
@@ -28,6 +28,38 @@ const ORT_RUNTIME_FILES = [
   'ort-wasm-simd-threaded.asyncify.mjs',
   'ort-wasm-simd-threaded.asyncify.wasm',
 ];
+
+/** The ORT build every browser can fall back to: kept by the service worker at install. */
+const ORT_PLAIN_FILES = ORT_RUNTIME_FILES.filter((file) => !file.includes('.asyncify.'));
+
+/**
+ * Fills the service worker's file list (web/src/sw.ts, PRECACHE) with this build's output:
+ * the page, its hashed scripts and styles, ORT's plain build and the manifest and tokenizer
+ * files (not the .onnx models, which the inference worker keeps itself). bench.html stays out.
+ */
+function precacheList(): Plugin {
+  return {
+    name: 'mlct-precache-list',
+    apply: 'build',
+    generateBundle(_options, bundle) {
+      const sw = bundle['sw.js'];
+      if (!sw || sw.type !== 'chunk') return;
+      const own = Object.keys(bundle).filter((name) => name !== 'sw.js' && !name.endsWith('.map') && !/(^|\/)bench[.-]/.test(name));
+      const list = ['./', ...own, ...ORT_PLAIN_FILES.map((file) => `ort/${file}`), ...modelJsonFiles()];
+      const code = sw.code.replace(/([`'"])__MLCT_PRECACHE__\1/, JSON.stringify(JSON.stringify(list)));
+      if (code === sw.code) throw new Error('sw.js: the __MLCT_PRECACHE__ placeholder was not found');
+      sw.code = code;
+    },
+  };
+}
+
+/** models/manifest.json and the tokenizer files it names, when the export is there. */
+function modelJsonFiles(): string[] {
+  const manifestPath = join(PUBLIC_DIR, 'models/manifest.json');
+  if (!existsSync(manifestPath)) return [];
+  const text = (JSON.parse(readFileSync(manifestPath, 'utf8')) as { text?: { tokenizer?: string; tokenizer_config?: string } }).text ?? {};
+  return ['models/manifest.json', ...[text.tokenizer, text.tokenizer_config].filter((f): f is string => typeof f === 'string').map((f) => `models/${f}`)];
+}
 
 /** Copies ORT's runtime files to dist/ort/ and writes a _headers file for static hosts that read one. */
 function shipOrtRuntime(): Plugin {
@@ -84,7 +116,11 @@ export default defineConfig(({ command }) => ({
     target: 'es2022',
     chunkSizeWarningLimit: 1024,
     // bench.html: the worker without the scene, for `npm run bench:web`.
-    rolldownOptions: { input: { index: join(root, 'web/index.html'), bench: join(root, 'web/bench.html') } },
+    // sw: the service worker, at the site root under a fixed name (its scope is the folder it is in).
+    rolldownOptions: {
+      input: { index: join(root, 'web/index.html'), bench: join(root, 'web/bench.html'), sw: join(root, 'web/src/sw.ts') },
+      output: { entryFileNames: (chunk) => (chunk.name === 'sw' ? 'sw.js' : 'assets/[name]-[hash].js') },
+    },
   },
   worker: { format: 'es' },
   server: { port, strictPort: true, headers: ISOLATION_HEADERS },
@@ -100,6 +136,7 @@ export default defineConfig(({ command }) => ({
         : [],
   },
   // Where main.ts points env.wasm.wasmPaths: the folder shipOrtRuntime fills, only in builds.
-  define: { __MLCT_ORT_DIR__: JSON.stringify(command === 'build' ? 'ort/' : '') },
-  plugins: [shipOrtRuntime(), servePlainBinaries()],
+  // __MLCT_SERVICE_WORKER__: builds ship sw.js (web/src/offline.ts registers it).
+  define: { __MLCT_ORT_DIR__: JSON.stringify(command === 'build' ? 'ort/' : ''), __MLCT_SERVICE_WORKER__: JSON.stringify(command === 'build') },
+  plugins: [shipOrtRuntime(), servePlainBinaries(), precacheList()],
 }));

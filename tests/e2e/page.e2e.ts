@@ -1,13 +1,19 @@
 /**
  * The built page in headless Chromium, served with COOP/COEP like `npm start`:
  * prompt, sliders, generation, moving skeleton, latency numbers, GLB download,
- * and the fault paths (bad input, broken model file, no cross-origin isolation).
+ * and the page under real conditions: stalled and damaged downloads, hostile input,
+ * keyboard only, a screen reader's view (axe-core), a phone, no network.
  */
 import { readFileSync } from 'node:fs';
+import { createRequire } from 'node:module';
 import { join } from 'node:path';
-import type { Browser, Page } from 'playwright-core';
+import type { Browser, BrowserContextOptions, Page } from 'playwright-core';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import { buildSite, chromiumProblem, launchChromium, modelsProblem, REPO, startPreview } from '../../scripts/lib/harness.mjs';
+import { displayPrompt, isBlankPrompt } from '../../web/src/prompt';
+import { startStallProxy } from './proxy';
+
+const require = createRequire(import.meta.url);
 
 const skipReason = chromiumProblem() ?? modelsProblem();
 
@@ -15,13 +21,38 @@ let browser: Browser;
 let server: { url: string; close: () => Promise<void> };
 const pageErrors: string[] = [];
 
-async function openPage(path = ''): Promise<Page> {
+const dialogs: string[] = [];
+
+async function openPage(path = '', options: BrowserContextOptions = {}, base = server.url): Promise<Page> {
   // A fresh context per page: empty Cache Storage, so every page really downloads and checks the models.
-  const context = await browser.newContext({ viewport: { width: 1280, height: 800 }, acceptDownloads: true });
+  const context = await browser.newContext({ viewport: { width: 1280, height: 800 }, acceptDownloads: true, ...options });
   const page = await context.newPage();
   page.on('pageerror', (error) => pageErrors.push(error.message));
-  await page.goto(new URL(path, server.url).href);
+  page.on('dialog', (dialog) => {
+    dialogs.push(dialog.message());
+    void dialog.dismiss();
+  });
+  await page.goto(new URL(path, base).href);
   return page;
+}
+
+async function waitReady(page: Page, timeout = 90_000): Promise<void> {
+  await page.waitForFunction(() => /Models ready/.test(document.getElementById('status')?.textContent ?? ''), null, { timeout });
+}
+
+/** The caption the controls on screen must produce (main.ts showLabel), computed here from the controls alone. */
+async function expectedCaption(page: Page): Promise<string> {
+  const c = await page.evaluate(() => {
+    const value = (id: string) => (document.getElementById(id) as HTMLInputElement | HTMLTextAreaElement).value;
+    return { prompt: value('prompt'), nfe: Number(value('nfe')), omega: Number(value('omega')), seconds: Number(value('seconds')), seed: value('seed') };
+  });
+  const details = `${c.seconds.toFixed(1)} s, NFE ${c.nfe}, ω ${c.omega.toFixed(1)}, seed ${Number(c.seed)}`;
+  return isBlankPrompt(c.prompt) ? `Empty prompt: unconditional motion. ${details}` : `“${displayPrompt(c.prompt)}”: ${details}`;
+}
+
+/** Elements that parse HTML into the page would add: none may appear, whatever is typed. */
+function activeContentCount(page: Page): Promise<number> {
+  return page.evaluate(() => document.querySelectorAll('script, img, iframe, object, embed, [onerror], [onload], [id^="pwn"]').length);
 }
 
 async function waitForMotion(page: Page, previous = 0): Promise<void> {
@@ -149,8 +180,12 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
 
   it('downloads a GLB that parses as glTF 2.0 with a skin and an animation', async () => {
     const [download] = await Promise.all([page.waitForEvent('download'), page.locator('#download-glb').click()]);
-    expect(download.suggestedFilename()).toMatch(/^mlct-a-person-walks-forward-and-waves-seed\d+\.glb$/);
+    expect(download.suggestedFilename()).toMatch(/^mlct-a-person-walks-forward-and-waves-seed\d+-nfe4-w\d\.\d-\d\.\ds\.glb$/);
     const glb = readFileSync(await download.path());
+    const validator = require('gltf-validator') as { validateBytes(data: Uint8Array): Promise<{ issues: { numErrors: number; numWarnings: number; messages: unknown[] } }> };
+    const report = await validator.validateBytes(new Uint8Array(glb));
+    expect(report.issues.messages).toEqual([]);
+    expect([report.issues.numErrors, report.issues.numWarnings]).toEqual([0, 0]);
     expect(glb.readUInt32LE(0)).toBe(0x46546c67); // "glTF"
     expect(glb.readUInt32LE(4)).toBe(2);
     expect(glb.readUInt32LE(8)).toBe(glb.length);
@@ -173,29 +208,77 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
     expect(ms.every((v) => v > 0)).toBe(true);
   });
 
-  it('loads the models from Cache Storage on the next visit', async () => {
+  it('loads the models from Cache Storage on the next visit, and removes an older export\'s files from it', async () => {
+    const modelsUrl = new URL('models/', server.url).href;
+    // What an older export and an older cache layout would have left; another folder's entry must stay.
+    const stale = [`${modelsUrl}decoder.fp32.onnx?sha256=${'0'.repeat(64)}`, `${modelsUrl}old_denoiser.onnx?sha256=${'1'.repeat(64)}`];
+    const elsewhere = new URL(`other/models/decoder.fp32.onnx?sha256=${'2'.repeat(64)}`, server.url).href;
+    await page.evaluate(async ([urls, other]) => {
+      const cache = await caches.open('mlct-models-v1');
+      for (const url of [...urls, other]) await cache.put(url, new Response(new Uint8Array(1_800_000)));
+      await (await caches.open('mlct-models-v0')).put(urls[0], new Response('old layout'));
+    }, [stale, elsewhere] as const);
     const again = await page.context().newPage();
     await again.goto(new URL('?threads=2', server.url).href);
     await again.waitForFunction(() => window.mlct !== undefined, null, { timeout: 60_000 });
     const load = await again.evaluate(async () => (await window.mlct!.ready).load);
     expect(load.files.map((f) => f.fromCache)).toEqual([true, true, true, true]);
     expect(await again.locator('#status').innerText()).toMatch(/from cache/);
+    const manifest = JSON.parse(readFileSync(join(REPO, 'public/models/manifest.json'), 'utf8')) as { models: Record<string, { file: string; sha256: string }> };
+    const current = Object.values(manifest.models).map((m) => `${modelsUrl}${m.file}?sha256=${m.sha256}`).sort();
+    const storedCount = () => again.evaluate(async () => (await (await caches.open('mlct-models-v1')).keys()).length);
+    for (let i = 0; i < 50 && (await storedCount()) !== current.length + 1; i++) await again.waitForTimeout(200);
+    const stored = await again.evaluate(async () => ({
+      names: (await caches.keys()).filter((name) => name.startsWith('mlct-models-')),
+      keys: (await (await caches.open('mlct-models-v1')).keys()).map((r) => r.url).sort(),
+    }));
+    expect(stored.names).toEqual(['mlct-models-v1']);
+    expect(stored.keys).toEqual([...current, elsewhere].sort());
     await again.close();
   });
 
-  it('generates an example prompt picked from the manifest list', async () => {
-    const example = await page.locator('#examples option').nth(2).getAttribute('value');
-    expect(example).toBeTruthy();
-    await page.locator('#examples').selectOption(example!);
-    await page.waitForFunction((text) => window.mlct?.lastResult()?.params.prompt === text, example, { timeout: 60_000 });
-    expect(await page.locator('#prompt').inputValue()).toBe(example);
+  it('generates an example with the keyboard alone: the first Tab reaches the prompt, arrows never pick an example', async () => {
+    const examples = await page.evaluate(() => window.mlct!.manifest.examples);
+    await page.locator('#prompt').fill('a person sits down');
+    await page.locator('#prompt').press('Control+Enter');
+    await page.waitForFunction(() => window.mlct?.lastResult()?.params.prompt === 'a person sits down', null, { timeout: 60_000 });
+    const activeId = () => page.evaluate(() => document.activeElement?.id || document.activeElement?.tagName || '');
+    // A click on the heading moves the keyboard's starting point to the top of the page.
+    await page.locator('header h1').click();
+    await page.keyboard.press('Tab');
+    expect(await activeId()).toBe('prompt');
+    await page.keyboard.press('Tab');
+    expect(await activeId()).toBe('SUMMARY');
+    // On the closed control, arrows must not change the prompt or start anything.
+    for (const key of ['ArrowDown', 'ArrowDown', 'ArrowUp']) await page.keyboard.press(key);
+    expect(await page.locator('#prompt').inputValue()).toBe('a person sits down');
+    expect(await page.locator('#examples').evaluate((d: HTMLDetailsElement) => d.open)).toBe(false);
+    await page.keyboard.press('Enter');
+    expect(await page.locator('#examples').evaluate((d: HTMLDetailsElement) => d.open)).toBe(true);
+    await page.keyboard.press('Tab');
+    await page.keyboard.press('Tab');
+    expect(await page.evaluate(() => document.activeElement?.textContent)).toBe(examples[1]);
+    await page.keyboard.press('Enter');
+    await page.waitForFunction((text) => window.mlct?.lastResult()?.params.prompt === text, examples[1], { timeout: 60_000 });
+    expect(await page.locator('#prompt').inputValue()).toBe(examples[1]);
+    expect(await page.locator('#examples').evaluate((d: HTMLDetailsElement) => d.open)).toBe(false);
+    expect(await activeId()).toBe('SUMMARY');
+    expect(await page.locator('#motion-label').innerText()).toBe(await expectedCaption(page));
   });
 
-  it('labels an empty prompt as unconditional motion', async () => {
-    await page.locator('#prompt').fill('');
-    await page.locator('#prompt').press('Control+Enter');
-    await page.waitForFunction(() => window.mlct?.lastResult()?.unconditional === true, null, { timeout: 60_000 });
-    expect(await page.locator('#motion-label').innerText()).toMatch(/^Unconditional motion/);
+  it.each([
+    ['empty', ''],
+    ['NUL-only', '\u0000\u0000\u0000'],
+    ['zero-width-only', '\u200b\u200c\ufeff \u2060'],
+  ])('runs an %s prompt as unconditional motion, worded as the Python side words it', async (_name, prompt) => {
+    await page.evaluate((text) => {
+      (document.getElementById('prompt') as HTMLTextAreaElement).value = text;
+      document.getElementById('generate')?.click();
+    }, prompt);
+    await page.waitForFunction((text) => window.mlct?.lastResult()?.params.prompt === text, prompt, { timeout: 60_000 });
+    expect(await page.evaluate(() => window.mlct?.lastResult()?.unconditional)).toBe(true);
+    expect(await page.locator('#motion-label').innerText()).toMatch(/^Empty prompt: unconditional motion\. \d+\.\d s, NFE/);
+    expect(await page.locator('#motion-label').innerText()).toBe(await expectedCaption(page));
   });
 
   it('truncates an over-long prompt with a notice, and never renders the prompt as HTML', async () => {
@@ -229,7 +312,7 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
     ['truncated', 'text_encoder', /text_encoder[^ ]*\.onnx: truncated: \d+ of \d+ bytes/],
     ['missing', 'decoder', /decoder[^ ]*\.onnx: not found at .*\(HTTP 404\)/],
   ] as const)('names a %s model file (%s) and keeps the page usable', async (fault, model, expected) => {
-    const context = await browser.newContext();
+    const context = await browser.newContext({ serviceWorkers: 'block' });
     const broken = await context.newPage();
     broken.on('pageerror', (error) => pageErrors.push(error.message));
     await broken.route('**/models/*.onnx', async (route) => {
@@ -243,7 +326,8 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
     });
     await broken.goto(server.url);
     await broken.waitForSelector('[data-notice="load"]', { timeout: 60_000 });
-    expect(await broken.locator('[data-notice="load"]').innerText()).toMatch(expected);
+    expect(await broken.locator('[data-notice="load"] p').innerText()).toMatch(expected);
+    expect(await broken.locator('[data-notice="load"] button').innerText()).toBe('Retry');
     await broken.locator('#prompt').fill('still typing works');
     await broken.locator('#generate').click();
     await broken.waitForSelector('[data-notice="generate"]');
@@ -251,9 +335,11 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
     await context.close();
   });
 
-  it('falls back to one thread with a notice when the page is not cross-origin isolated', async () => {
-    const context = await browser.newContext();
+  it('without COOP/COEP, says why it runs on one thread, also when one thread is the default', async () => {
+    // No service worker: it would fetch the page past the route that drops the headers.
+    const context = await browser.newContext({ serviceWorkers: 'block' });
     const plain = await context.newPage();
+    plain.on('pageerror', (error) => pageErrors.push(error.message));
     await plain.route((url) => url.pathname === '/' || url.pathname.endsWith('/index.html'), async (route) => {
       const response = await route.fetch();
       const headers = { ...response.headers() };
@@ -261,16 +347,323 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
       delete headers['cross-origin-embedder-policy'];
       return route.fulfill({ response, headers });
     });
-    await plain.goto(new URL('?threads=2', server.url).href);
-    await plain.waitForFunction(() => /Models ready/.test(document.getElementById('status')?.textContent ?? ''), null, { timeout: 60_000 });
-    expect(await plain.evaluate(() => crossOriginIsolated)).toBe(false);
-    expect(await plain.locator('#status').innerText()).toMatch(/1 thread\b/);
-    expect(await plain.locator('#notices').innerText()).toMatch(/Running on one thread/);
+    for (const path of ['', '?threads=2']) {
+      await plain.goto(new URL(path, server.url).href);
+      await waitReady(plain);
+      expect(await plain.evaluate(() => crossOriginIsolated)).toBe(false);
+      expect(await plain.locator('#status').innerText()).toMatch(/1 thread\b/);
+      expect(await plain.locator('[data-notice^="runtime-"]').innerText()).toMatch(/^Running on one thread.*not cross-origin isolated.*Cross-Origin-Opener-Policy/);
+    }
     await waitForMotion(plain);
     await context.close();
   });
 
-  it('raised no uncaught page errors', () => {
+  it('names every damaged file of one load together (a truncated decoder and a byte-flipped denoiser), with Retry', async () => {
+    const context = await browser.newContext({ serviceWorkers: 'block' });
+    const broken = await context.newPage();
+    broken.on('pageerror', (error) => pageErrors.push(error.message));
+    await broken.route('**/models/*.onnx', async (route) => {
+      const url = route.request().url();
+      if (!url.includes('decoder') && !url.includes('denoiser')) return route.fallback();
+      const response = await route.fetch();
+      const body = Buffer.from(await response.body());
+      if (url.includes('decoder')) return route.fulfill({ response, body: body.subarray(0, body.length - 1000) });
+      body[body.length >> 1] ^= 0xff;
+      return route.fulfill({ response, body });
+    });
+    await broken.goto(server.url);
+    await broken.waitForSelector('[data-notice="load"]', { timeout: 60_000 });
+    const notice = broken.locator('[data-notice="load"]');
+    expect(await notice.locator('p').innerText()).toBe('2 problems stopped the models from loading; fix them all, then press Retry:');
+    const items = (await notice.locator('li').allInnerTexts()).sort();
+    expect(items).toHaveLength(2);
+    expect(items[0]).toMatch(/^decoder[^ ]*\.onnx: truncated: \d+ of \d+ bytes/);
+    expect(items[1]).toMatch(/^denoiser[^ ]*\.onnx: sha256 [0-9a-f]{64} does not match/);
+    expect(await notice.locator('button').innerText()).toBe('Retry');
+    expect(await broken.locator('#load-files li[data-stage="failed"]').count()).toBe(2);
+    await context.close();
+  });
+
+  it.each([
+    ['a missing onnxruntime .wasm', '**/ort/ort-wasm-simd-threaded.wasm', 404, /^ort-wasm-simd-threaded\.wasm: not found at http:\/\/\S+\/ort\/ort-wasm-simd-threaded\.wasm \(HTTP 404\): onnxruntime cannot start without it/],
+    ['a .wasm the server answers with a 503', '**/ort/ort-wasm-simd-threaded.wasm', 503, /^ort-wasm-simd-threaded\.wasm: HTTP 503 from http:\/\/\S+\/ort\/ort-wasm-simd-threaded\.wasm: onnxruntime cannot start/],
+    ['a tokenizer.json without its "decoder" part', '**/models/tokenizer.json', 200, /^tokenizer\.json: is not a tokenizer this page can read \(Tokenizer must contain a "decoder" property\): re-run the export to rewrite it$/],
+  ] as const)('names %s and what to do, never only the raw runtime error', async (_name, pattern, status, expected) => {
+    const context = await browser.newContext({ serviceWorkers: 'block' });
+    const broken = await context.newPage();
+    broken.on('pageerror', (error) => pageErrors.push(error.message));
+    const tokenizer = JSON.parse(readFileSync(join(REPO, 'public/models/tokenizer.json'), 'utf8')) as Record<string, unknown>;
+    delete tokenizer.decoder;
+    await broken.route(pattern, (route) =>
+      status === 200
+        ? route.fulfill({ status, contentType: 'application/json', body: JSON.stringify(tokenizer) })
+        : route.fulfill({ status, body: 'no such file' }),
+    );
+    await broken.goto(new URL('?backend=wasm', server.url).href);
+    await broken.waitForSelector('[data-notice="load"]', { timeout: 60_000 });
+    expect(await broken.locator('[data-notice="load"] p').innerText()).toMatch(expected);
+    await context.close();
+  });
+
+  it('retries a stalled download, says so, and after the last try names the file with Retry; Retry resumes the rest', async () => {
+    const proxy = await startStallProxy(server.url);
+    let starving = true;
+    // The text encoder: a third of it at 6 MB/s, then silence, on every try while `starving`.
+    proxy.plan = (path) => (starving && path.includes('text_encoder') ? { share: 1 / 3, bytesPerSecond: 6e6 } : null);
+    const stalled = await openPage('?stall=3', {}, proxy.url);
+    try {
+      const row = stalled.locator('#load-files li[data-file^="text_encoder"]');
+      await stalled.waitForFunction(() => /MB\/s\), (about \d+ s|under a second) left\.$/.test(document.getElementById('load-summary')?.textContent ?? ''), null, { timeout: 30_000 });
+      await row.locator('.file-state', { hasText: 'try 2 of 3 (no data for 3 s)' }).waitFor({ timeout: 30_000 });
+      // The page stays usable meanwhile, and Generate says it waits.
+      await stalled.locator('#prompt').fill('a person waits patiently');
+      await stalled.locator('#generate').click();
+      expect(await stalled.locator('#generate').innerText()).toBe('Waiting for the models…');
+      await stalled.waitForSelector('[data-notice="load"]', { timeout: 60_000 });
+      expect(await stalled.locator('[data-notice="load"] p').innerText()).toMatch(
+        /^text_encoder[^ ]*\.onnx: download failed after 3 tries \(no data for 3 s; [\d.]+ of [\d.]+ MB received\): check the connection, then press Retry$/,
+      );
+      await stalled.waitForSelector('[data-notice="generate"]');
+      expect(await stalled.locator('#status').innerText()).toBe('Models not loaded.');
+      const encoderTries = proxy.requests.filter((r) => r.path.includes('text_encoder'));
+      expect(encoderTries).toHaveLength(3);
+      expect(encoderTries[0]?.range).toBeUndefined();
+      expect(encoderTries[1]?.range).toMatch(/^bytes=\d+-$/); // resumed, not started over
+      expect(await stalled.locator('#load-files li[data-stage="ready"]').count()).toBe(3);
+      starving = false;
+      const before = proxy.requests.length;
+      await stalled.locator('[data-notice="load"] button').click();
+      await waitReady(stalled);
+      await waitForMotion(stalled);
+      // Only the stalled file went over the network again: the three sessions built were kept.
+      expect(proxy.requests.slice(before).filter((r) => r.path.endsWith('.onnx')).map((r) => r.path.split('/').pop()?.split('.')[0])).toEqual(['text_encoder']);
+      expect(await stalled.locator('[data-notice="load"]').count()).toBe(0);
+      expect(await stalled.locator('#load-progress').count()).toBe(0);
+    } finally {
+      await stalled.context().close();
+      await proxy.close();
+    }
+  });
+
+  it('keeps the page width with a 10,000-character prompt: the caption is clamped with an ellipsis', async () => {
+    const long = `a person walks ${'x'.repeat(10_000)}`;
+    await page.evaluate((text) => {
+      (document.getElementById('prompt') as HTMLTextAreaElement).value = text;
+      document.getElementById('generate')?.click();
+    }, long);
+    await page.waitForFunction((n) => window.mlct?.lastResult()?.params.prompt.length === n, long.length, { timeout: 60_000 });
+    const box = await page.evaluate(() => ({
+      width: document.documentElement.scrollWidth,
+      viewport: window.innerWidth,
+      captionHeight: document.getElementById('motion-label')?.getBoundingClientRect().height ?? 0,
+    }));
+    expect(box.width).toBeLessThanOrEqual(box.viewport);
+    expect(box.captionHeight).toBeLessThan(100);
+    const caption = await page.locator('#motion-label').innerText();
+    expect(caption).toMatch(/^“a person walks x+…”: /);
+    expect(caption).toBe(await expectedCaption(page));
+  });
+
+  it('refuses invalid seeds ("abc", "-5", "1e20", ...) with a message, keeps what was typed and generates nothing', async () => {
+    await page.locator('#seed').fill('7');
+    await page.locator('#seed').blur(); // "change"
+    await page.waitForFunction(() => window.mlct?.lastResult()?.params.seed === 7, null, { timeout: 60_000 });
+    await page.evaluate(() => ((window as unknown as { __before: unknown }).__before = window.mlct?.lastResult()));
+    for (const typed of ['abc', '-5', '1e20', '4294967296', '12.5', '0x10', '']) {
+      await page.locator('#seed').fill(typed);
+      await page.locator('#seed').blur();
+      await page.locator('#generate').click();
+      await page.waitForSelector('[data-notice="input"]');
+      expect(await page.locator('[data-notice="input"]').innerText()).toBe(
+        `Seed must be a whole number from 0 to 4294967295; "${typed}" is not. Type one, or press the dice for a random seed.`,
+      );
+      expect(await page.locator('#seed').inputValue()).toBe(typed);
+      expect(await page.locator('#seed').getAttribute('aria-invalid')).toBe('true');
+    }
+    await page.waitForTimeout(300);
+    // The same result object: nothing ran.
+    expect(await page.evaluate(() => window.mlct?.lastResult() === (window as unknown as { __before: unknown }).__before)).toBe(true);
+    await page.locator('#seed').fill('8');
+    await page.locator('#seed').blur();
+    await page.waitForFunction(() => window.mlct?.lastResult()?.params.seed === 8, null, { timeout: 60_000 });
+    expect(await page.locator('[data-notice="input"]').count()).toBe(0);
+    expect(await page.locator('#seed').getAttribute('aria-invalid')).toBe('false');
+  });
+
+  it('marks Generate busy while a generation runs, and idle after it', async () => {
+    await page.locator('#prompt').fill('a person stretches both arms');
+    const during = await page.evaluate(() => {
+      const button = document.getElementById('generate') as HTMLButtonElement;
+      button.click();
+      return { text: button.textContent, busy: button.getAttribute('aria-busy'), stage: document.querySelector('.stage')?.getAttribute('aria-busy') };
+    });
+    expect(during).toEqual({ text: 'Generating…', busy: 'true', stage: 'true' });
+    await page.waitForFunction(() => window.mlct?.lastResult()?.params.prompt === 'a person stretches both arms', null, { timeout: 60_000 });
+    await page.waitForFunction(() => document.getElementById('generate')?.getAttribute('aria-busy') === 'false');
+    expect(await page.locator('#generate').innerText()).toBe('Generate');
+  });
+
+  it('says why a measurement stopped when a slider moves during it, and charts what it measured', async () => {
+    await page.locator('#prompt').fill('a person turns around');
+    await page.locator('#prompt').press('Control+Enter');
+    await page.waitForFunction(() => window.mlct?.lastResult()?.params.prompt === 'a person turns around', null, { timeout: 60_000 });
+    await page.locator('#measure').click();
+    expect(await page.locator('#measure').innerText()).toBe('Measuring…');
+    await page.waitForFunction(() => document.querySelectorAll('#latency-chart circle.point').length >= 1, null, { timeout: 60_000 });
+    await page.waitForTimeout(400);
+    await page.evaluate(() => {
+      const omega = document.getElementById('omega') as HTMLInputElement;
+      omega.value = '3';
+      omega.dispatchEvent(new Event('input'));
+      omega.dispatchEvent(new Event('change'));
+    });
+    await page.waitForSelector('[data-notice="measure"]', { timeout: 60_000 });
+    const text = await page.locator('[data-notice="measure"]').innerText();
+    expect(text).toMatch(/^Measurement stopped: a newer request \(a control changed\) stopped it after (\d) of 8 NFE values\. The chart shows the NFE values measured; press Measure to measure all 8\.$/);
+    expect(await page.locator('#measure').innerText()).toBe('Measure NFE 1–8');
+    await page.waitForFunction(() => window.mlct?.lastResult()?.params.omega === 3, null, { timeout: 60_000 });
+  });
+
+  it('survives 52 hostile prompts: no page error, no dialog, nothing injected, the caption always the controls', async () => {
+    const hostile = [
+      '', ' ', '\t\n\r', '\u0000', '\u0000a person walks\u0000', '\u200b\u200b', '\u200d', '\ufeff', '\u202e a person walks', '\u2066rtl\u2069',
+      'a'.repeat(1_000_000), 'walk '.repeat(2_000), '😀'.repeat(500), '👨‍👩‍👧‍👦 walks', '🏳️‍🌈 dances', 'e\u0301'.repeat(300),
+      '一个人向前走', '人が歩いてから座る', '사람이 걷는다', 'شخص يمشي إلى الأمام', 'אדם הולך קדימה', 'a person walks שלום and waves',
+      'Ꙭ꙰꙰꙰ ṫ̵̢̻̖̿h̸e̶ ̵z̷a̷l̶g̴o̷', '<img src=x id=pwn1 onerror="window.__pwned=1">', '</textarea><script id=pwn2>window.__pwned=2</script>',
+      '<svg id=pwn3 onload=window.__pwned=3>', '"><iframe id=pwn4 src="javascript:window.__pwned=4"></iframe>', "'); window.__pwned=5; ('",
+      '${window.__pwned=6}', '{{constructor.constructor("window.__pwned=7")()}}', 'javascript:window.__pwned=8', '<b>bold</b> walks',
+      '&lt;script&gt;', '%3Cscript%3E', '\\u003cscript\\u003e', '__proto__', 'constructor', 'toString', 'null', 'undefined', 'NaN', '-1',
+      '1e309', 'true', '[object Object]', '\uD800', '\uDFFF lone surrogate', '\u0007\u0008\u001b[31m', 'a\r\nperson\r\nwalks',
+      'A PERSON WALKS FORWARD!!!', '   a person walks   ', '[CLS] [SEP] [MASK] [PAD] [UNK]',
+    ];
+    expect(hostile.length).toBeGreaterThanOrEqual(50);
+    const errorsBefore = pageErrors.length;
+    const activeBefore = await activeContentCount(page);
+    for (const [i, typed] of hostile.entries()) {
+      // What the box holds: a textarea turns "\r\n" and "\r" into "\n".
+      const prompt = await page.evaluate((text) => {
+        const box = document.getElementById('prompt') as HTMLTextAreaElement;
+        box.value = text;
+        document.getElementById('generate')?.click();
+        return box.value;
+      }, typed);
+      await page.waitForFunction((text) => window.mlct?.lastResult()?.params.prompt === text, prompt, { timeout: 60_000 }).catch((error: unknown) => {
+        throw new Error(`hostile prompt #${i} ${JSON.stringify(prompt.slice(0, 40))}: ${String(error)}`);
+      });
+      expect(await page.locator('#motion-label').innerText()).toBe(await expectedCaption(page));
+      expect(await page.locator('[data-notice="generate"]').count()).toBe(0);
+    }
+    expect(await activeContentCount(page)).toBe(activeBefore);
+    expect(await page.evaluate(() => (window as unknown as { __pwned?: number }).__pwned)).toBeUndefined();
+    expect(await page.evaluate(() => document.documentElement.scrollWidth <= window.innerWidth)).toBe(true);
+    expect(pageErrors.slice(errorsBefore)).toEqual([]);
+    expect(dialogs).toEqual([]);
+  });
+
+  it('survives a storm of 1,000 random slider changes and 50 Generate clicks: the last controls win', async () => {
+    await page.locator('#prompt').fill('a person jumps and spins');
+    const errorsBefore = pageErrors.length;
+    const heapBefore = await page.evaluate(() => (performance as unknown as { memory?: { usedJSHeapSize: number } }).memory?.usedJSHeapSize ?? 0);
+    const changes = await page.evaluate(() => {
+      let state = 12345;
+      const random = () => (state = (Math.imul(state, 1103515245) + 12345) >>> 0) / 2 ** 32;
+      const ids = ['nfe', 'omega', 'seconds', 'seed'];
+      let count = 0;
+      for (let i = 0; i < 1000; i++) {
+        const input = document.getElementById(ids[Math.floor(random() * ids.length)] as string) as HTMLInputElement;
+        if (input.id === 'seed') input.value = String(Math.floor(random() * 1e6));
+        else {
+          const min = Number(input.min);
+          const max = Number(input.max);
+          const step = Number(input.step);
+          input.value = String(min + Math.round((random() * (max - min)) / step) * step);
+          input.dispatchEvent(new Event('input'));
+        }
+        input.dispatchEvent(new Event('change'));
+        count++;
+        if (i % 20 === 0) document.getElementById('generate')?.click();
+      }
+      return count;
+    });
+    expect(changes).toBe(1000);
+    const final = await page.evaluate(() => {
+      const value = (id: string) => Number((document.getElementById(id) as HTMLInputElement).value);
+      return { nfe: value('nfe'), omega: value('omega'), seconds: value('seconds'), seed: value('seed') };
+    });
+    await page.waitForFunction((f) => {
+      const p = window.mlct?.lastResult()?.params;
+      return p !== undefined && p.nfe === f.nfe && p.omega === f.omega && p.seconds === f.seconds && p.seed === f.seed;
+    }, final, { timeout: 120_000 });
+    await page.waitForFunction(() => document.getElementById('generate')?.getAttribute('aria-busy') === 'false', null, { timeout: 60_000 });
+    expect(await page.evaluate(() => window.mlct?.lastResult()?.params)).toMatchObject(final);
+    expect(await page.locator('#motion-label').innerText()).toBe(await expectedCaption(page));
+    const heapAfter = await page.evaluate(() => (performance as unknown as { memory?: { usedJSHeapSize: number } }).memory?.usedJSHeapSize ?? 0);
+    expect(heapAfter - heapBefore).toBeLessThan(50e6);
+    expect(pageErrors.slice(errorsBefore)).toEqual([]);
+    expect(dialogs).toEqual([]);
+  });
+
+  it('has no axe-core violation of moderate impact or above, and the 3D view has a name', async () => {
+    await page.addScriptTag({ path: require.resolve('axe-core/axe.min.js') });
+    const violations = await page.evaluate(async () => {
+      const axe = (window as unknown as { axe: { run(context: Document): Promise<{ violations: { id: string; impact: string | null; nodes: { target: string[] }[] }[] }> } }).axe;
+      const result = await axe.run(document);
+      return result.violations.map((v) => ({ id: v.id, impact: v.impact, targets: v.nodes.map((n) => n.target.join(' ')) }));
+    });
+    expect(violations.filter((v) => ['moderate', 'serious', 'critical'].includes(v.impact ?? ''))).toEqual([]);
+    expect(await page.locator('#viewer canvas').getAttribute('role')).toBe('img');
+    expect(await page.locator('#viewer canvas').getAttribute('aria-label')).toMatch(/^Skeleton performing the generated motion\. /);
+  });
+
+  it('on a 390x844 phone: the prompt shows without scrolling, every target is at least 24 px, no keyboard hint', async () => {
+    const phone = await openPage('', { viewport: { width: 390, height: 844 }, isMobile: true, hasTouch: true });
+    try {
+      await waitReady(phone);
+      await waitForMotion(phone);
+      const prompt = await phone.locator('#prompt').boundingBox();
+      expect(prompt).not.toBeNull();
+      expect(prompt!.y).toBeGreaterThanOrEqual(0);
+      expect(prompt!.y + prompt!.height).toBeLessThanOrEqual(844);
+      expect(await phone.evaluate(() => document.documentElement.scrollWidth)).toBeLessThanOrEqual(390);
+      const small = await phone.evaluate(() =>
+        [...document.querySelectorAll<HTMLElement>('button, input, select, textarea, summary, a[href], [tabindex]')]
+          .filter((e) => e.getClientRects().length > 0 && getComputedStyle(e).visibility !== 'hidden')
+          .map((e) => ({ what: e.id || e.textContent?.slice(0, 20) || e.tagName, w: e.getBoundingClientRect().width, h: e.getBoundingClientRect().height }))
+          .filter((t) => t.w < 24 || t.h < 24),
+      );
+      expect(small).toEqual([]);
+      expect(await phone.locator('.keys-hint').isVisible()).toBe(false);
+    } finally {
+      await phone.context().close();
+    }
+  });
+
+  it('opens offline after one visit: the service worker serves the page, the models come from Cache Storage', async () => {
+    const own = await startPreview();
+    const visit = await openPage('', {}, own.url);
+    try {
+      await waitReady(visit);
+      await waitForMotion(visit);
+      await visit.evaluate(async () => void (await navigator.serviceWorker.ready));
+      await visit.waitForFunction(() => navigator.serviceWorker.controller !== null, null, { timeout: 60_000 });
+      await own.close();
+      await expect(fetch(own.url)).rejects.toThrow();
+      await visit.reload();
+      await waitReady(visit);
+      await waitForMotion(visit);
+      const load = await visit.evaluate(async () => (await window.mlct!.ready).load);
+      expect(load.files.map((f) => f.fromCache)).toEqual([true, true, true, true]);
+      await visit.locator('#prompt').fill('a person walks offline');
+      await visit.locator('#generate').click();
+      await visit.waitForFunction(() => window.mlct?.lastResult()?.params.prompt === 'a person walks offline', null, { timeout: 60_000 });
+    } finally {
+      await visit.context().close();
+      await own.close().catch(() => undefined);
+    }
+  });
+
+  it('raised no uncaught page errors and opened no dialog', () => {
     expect(pageErrors).toEqual([]);
+    expect(dialogs).toEqual([]);
   });
 });

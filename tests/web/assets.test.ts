@@ -4,7 +4,7 @@ import { createServer, type Server } from 'node:http';
 import type { AddressInfo } from 'node:net';
 import { join } from 'node:path';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
-import { AssetError, loadAsset, sha256Hex, verifyAsset, type AssetSpec } from '../../web/src/assets';
+import { AssetError, loadAsset, sha256Hex, verifyAsset, type AssetSpec, type AssetStage } from '../../web/src/assets';
 import { validateManifest } from '../../web/src/manifest';
 import { MODELS_DIR, modelsPresent, readJson } from './helpers/files';
 
@@ -86,5 +86,69 @@ describe('loadAsset over HTTP', () => {
     expect(error.file).toBe(spec.file);
     expect(error.message.startsWith(`${spec.file}: `)).toBe(true);
     expect(error.message).toMatch(pattern);
+  });
+});
+
+describe('loadAsset on a stalling server', () => {
+  const { spec, bytes } = sampleFile();
+  const half = bytes.length >> 1;
+  const policy = { stallMs: 300, attempts: 3 };
+  /** Per path: the Range header of each request, in order. */
+  const seen = new Map<string, (string | undefined)[]>();
+  const open: import('node:http').ServerResponse[] = [];
+  let server: Server;
+  let base = '';
+
+  beforeAll(async () => {
+    server = createServer((request, response) => {
+      const path = (request.url ?? '').replace(/\?.*$/, '').replace(spec.file, 'decoder.onnx');
+      const tries = seen.get(path) ?? [];
+      tries.push(request.headers.range);
+      seen.set(path, tries);
+      const stall = () => void open.push(response); // headers and half the body, then silence
+      if (path === '/resume/decoder.onnx' && tries.length === 1) {
+        response.writeHead(200, { 'Content-Length': bytes.length }).write(bytes.subarray(0, half), stall);
+      } else if (path === '/resume/decoder.onnx') {
+        const from = Number(/bytes=(\d+)-/.exec(request.headers.range ?? '')?.[1] ?? 0);
+        response.writeHead(206, { 'Content-Range': `bytes ${from}-${bytes.length - 1}/${bytes.length}` }).end(bytes.subarray(from));
+      } else if (path === '/norange/decoder.onnx' && tries.length === 1) {
+        response.writeHead(200, { 'Content-Length': bytes.length }).write(bytes.subarray(0, half), stall);
+      } else if (path === '/norange/decoder.onnx') {
+        response.writeHead(200).end(bytes);
+      } else if (path === '/dead/decoder.onnx') {
+        stall(); // not even headers
+      } else response.writeHead(404).end();
+    });
+    await new Promise<void>((resolve) => server.listen(0, '127.0.0.1', resolve));
+    base = `http://127.0.0.1:${(server.address() as AddressInfo).port}`;
+  });
+  afterAll(async () => {
+    for (const response of open) response.destroy();
+    await new Promise<void>((resolve) => server.close(() => resolve()));
+  });
+
+  it('aborts a stalled download and resumes it with a Range request for the missing bytes', async () => {
+    const stages: [AssetStage, string | undefined][] = [];
+    const asset = await loadAsset(`${base}/resume/`, spec, null, { policy, onStage: (_f, stage, note) => void stages.push([stage, note]) });
+    expect(asset.bytes).toEqual(bytes);
+    expect(seen.get('/resume/decoder.onnx')).toEqual([undefined, `bytes=${half}-`]);
+    expect(stages).toEqual([['retrying', 'try 2 of 3 (no data for 0.3 s)'], ['checking', undefined]]);
+  });
+
+  it('starts over when the server ignores the Range request', async () => {
+    const asset = await loadAsset(`${base}/norange/`, spec, null, { policy });
+    expect(asset.bytes).toEqual(bytes);
+    expect(seen.get('/norange/decoder.onnx')).toEqual([undefined, `bytes=${half}-`]);
+  });
+
+  it('reports a file that stalls on every try, naming it, the tries and what to do', async () => {
+    const started = performance.now();
+    const error = await fault(loadAsset(`${base}/dead/`, spec, null, { policy }));
+    expect(performance.now() - started).toBeGreaterThanOrEqual(3 * policy.stallMs - 50);
+    expect(seen.get('/dead/decoder.onnx')).toHaveLength(3);
+    expect(error.fault).toBe('stalled');
+    expect(error.message).toBe(
+      `${spec.file}: download failed after 3 tries (no data for 0.3 s; 0.0 of ${(spec.bytes / 1e6).toFixed(1)} MB received): check the connection, then press Retry`,
+    );
   });
 });

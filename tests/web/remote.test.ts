@@ -3,7 +3,7 @@
  * by a real MessageChannel, with a fake runtime and fake downloads (no ORT, no network).
  */
 import { afterEach, describe, expect, it } from 'vitest';
-import { AssetError, type AssetSpec, type LoadedAsset, type ProgressListener } from '../../web/src/assets';
+import { AssetError, type AssetSpec, type DownloadPolicy, type LoadedAsset, type LoadOptions } from '../../web/src/assets';
 import { RemoteRuntime, serveSessions, type HostDeps, type MessageEnd } from '../../web/src/runtime/remote';
 import type { ModelSession, Runtime, RuntimeOptions, TensorData } from '../../web/src/runtime/session';
 
@@ -21,6 +21,7 @@ interface Fake {
   runs: Readonly<Record<string, TensorData>>[];
   released: number;
   options: RuntimeOptions[];
+  policies: (DownloadPolicy | undefined)[];
 }
 
 function fakeRuntime(fake: Fake): Runtime {
@@ -47,7 +48,7 @@ function fakeRuntime(fake: Fake): Runtime {
 
 /** Host and client over a MessageChannel; `deps` overrides the fakes. */
 function connect(deps: Partial<HostDeps> = {}) {
-  const fake: Fake = { created: [], runs: [], released: 0, options: [] };
+  const fake: Fake = { created: [], runs: [], released: 0, options: [], policies: [] };
   const { port1, port2 } = new MessageChannel();
   open.push(port1, port2);
   serveSessions(port2 as unknown as MessageEnd, {
@@ -55,9 +56,12 @@ function connect(deps: Partial<HostDeps> = {}) {
       fake.options.push(options);
       return fakeRuntime(fake);
     },
-    loadAsset: async (_baseUrl: string, spec: AssetSpec, onProgress: ProgressListener): Promise<LoadedAsset> => {
-      onProgress(spec.file, 2, spec.bytes);
-      onProgress(spec.file, spec.bytes, spec.bytes);
+    loadAsset: async (_baseUrl: string, spec: AssetSpec, options: LoadOptions): Promise<LoadedAsset> => {
+      fake.policies.push(options.policy);
+      options.onStage?.(spec.file, 'retrying', 'try 2 of 3 (no data for 15 s)');
+      options.onProgress?.(spec.file, 2, spec.bytes);
+      options.onProgress?.(spec.file, spec.bytes, spec.bytes);
+      options.onStage?.(spec.file, 'checking');
       return { bytes: new Uint8Array([1, 2, 3, 4]), fromCache: false, hashMs: 0.5 };
     },
     ...deps,
@@ -70,7 +74,12 @@ describe('session helper protocol (runtime/remote.ts)', () => {
   it('starts the runtime with the given options, loads a file, builds and runs its session', async () => {
     const { fake, client } = connect();
     const progress: [string, number, number][] = [];
-    const session = await client.loadSession('http://x/models/', SPEC, { batch: 1 }, (...p) => progress.push(p));
+    const stages: [string, string, string | undefined][] = [];
+    const session = await client.loadSession('http://x/models/', SPEC, { batch: 1 }, {
+      onProgress: (...p) => void progress.push(p),
+      onStage: (file, stage, note) => void stages.push([file, stage, note]),
+      policy: { stallMs: 2000, attempts: 2 },
+    });
     expect((await client.ready).info).toEqual(INFO);
     expect(fake.options).toEqual([OPTIONS]);
     expect(fake.created).toHaveLength(1);
@@ -78,6 +87,8 @@ describe('session helper protocol (runtime/remote.ts)', () => {
     expect(Array.from(fake.created[0]?.bytes ?? [])).toEqual([1, 2, 3, 4]);
     expect(fake.created[0]?.fixed).toEqual({ batch: 1 });
     expect(progress).toEqual([[SPEC.file, 2, 4], [SPEC.file, 4, 4]]);
+    expect(stages).toEqual([[SPEC.file, 'retrying', 'try 2 of 3 (no data for 15 s)'], [SPEC.file, 'checking', undefined], [SPEC.file, 'building', undefined]]);
+    expect(fake.policies).toEqual([{ stallMs: 2000, attempts: 2 }]);
     expect(session.inputNames).toEqual(['input_ids']);
     expect(session.outputNames).toEqual(['embedding']);
     expect(session.fromCache).toBe(false);

@@ -11,7 +11,8 @@ export interface AssetSpec {
   readonly sha256: string;
 }
 
-export type AssetFault = 'missing' | 'network' | 'truncated' | 'size' | 'checksum';
+/** stalled: no data within the stall timeout on every try; invalid: the bytes arrived but are not what the page can read. */
+export type AssetFault = 'missing' | 'network' | 'stalled' | 'truncated' | 'size' | 'checksum' | 'invalid';
 
 export class AssetError extends Error {
   constructor(
@@ -25,8 +26,18 @@ export class AssetError extends Error {
   }
 }
 
-/** Cache name; bump the suffix if the stored layout ever changes. */
+/** Cache name; bump the suffix if the stored layout ever changes (pruneModelCaches drops the old ones). */
 export const MODEL_CACHE_NAME = 'mlct-models-v1';
+const MODEL_CACHE_PREFIX = 'mlct-models-';
+
+/**
+ * A download that sends nothing for this long is aborted and tried again. Long enough for a
+ * slow mobile link between two chunks (they arrive every few ms to a few hundred ms), short
+ * enough that a dead connection is noticed while the user still waits.
+ */
+export const STALL_TIMEOUT_MS = 15_000;
+/** Tries per file before the page reports it; a retry resumes where the last one stopped where the server allows. */
+export const DOWNLOAD_ATTEMPTS = 3;
 
 export async function sha256Hex(bytes: Uint8Array): Promise<string> {
   const digest = await crypto.subtle.digest('SHA-256', bytes as Uint8Array<ArrayBuffer>);
@@ -56,28 +67,47 @@ export interface LoadedAsset {
 
 export type ProgressListener = (file: string, loadedBytes: number, totalBytes: number) => void;
 
+/** cached: served from Cache Storage; retrying: a try failed (note says why); checking: all bytes in, sha256 running. */
+export type AssetStage = 'cached' | 'retrying' | 'checking';
+export type StageListener = (file: string, stage: AssetStage, note?: string) => void;
+
+export interface DownloadPolicy {
+  readonly stallMs: number;
+  readonly attempts: number;
+}
+
+export const DEFAULT_POLICY: DownloadPolicy = { stallMs: STALL_TIMEOUT_MS, attempts: DOWNLOAD_ATTEMPTS };
+
+export interface LoadOptions {
+  readonly onProgress?: ProgressListener;
+  readonly onStage?: StageListener;
+  readonly policy?: DownloadPolicy;
+}
+
+/** The Cache Storage key of a file: the sha256 in it means a re-exported model never hits a stale entry. */
+export function cacheKey(baseUrl: string, spec: AssetSpec): string {
+  return `${new URL(spec.file, baseUrl).href}?sha256=${spec.sha256}`;
+}
+
 /**
- * Fetches `spec.file` under `baseUrl`, verified. The cache key carries the
- * sha256, so a re-exported model never hits a stale entry; only verified
- * bytes are ever stored. `cache` is null where Cache Storage is unavailable
- * (plain-http origins other than localhost).
+ * Fetches `spec.file` under `baseUrl`, verified; only verified bytes are ever stored.
+ * `cache` is null where Cache Storage is unavailable (plain-http origins other than localhost).
  */
-export async function loadAsset(
-  baseUrl: string,
-  spec: AssetSpec,
-  cache: Cache | null,
-  onProgress?: ProgressListener,
-): Promise<LoadedAsset> {
+export async function loadAsset(baseUrl: string, spec: AssetSpec, cache: Cache | null, options: LoadOptions = {}): Promise<LoadedAsset> {
   const url = new URL(spec.file, baseUrl);
-  const key = `${url.href}?sha256=${spec.sha256}`;
+  const key = cacheKey(baseUrl, spec);
   const cached = cache ? await cache.match(key) : undefined;
   if (cached) {
     const bytes = new Uint8Array(await cached.arrayBuffer());
     // Stored only after a full check; the size test catches a half-written entry.
-    if (bytes.length === spec.bytes) return { bytes, fromCache: true, hashMs: 0 };
+    if (bytes.length === spec.bytes) {
+      options.onStage?.(spec.file, 'cached');
+      return { bytes, fromCache: true, hashMs: 0 };
+    }
     await cache?.delete(key);
   }
-  const bytes = await download(url, spec, onProgress);
+  const bytes = await download(url, spec, options);
+  options.onStage?.(spec.file, 'checking');
   const hashStart = performance.now();
   await verifyAsset(spec, bytes);
   const hashMs = performance.now() - hashStart;
@@ -91,38 +121,105 @@ export async function loadAsset(
   return { bytes, fromCache: false, hashMs };
 }
 
-async function download(url: URL, spec: AssetSpec, onProgress?: ProgressListener): Promise<Uint8Array> {
-  let response: Response;
-  try {
-    response = await fetch(url, { cache: 'no-cache' });
-  } catch (error) {
-    throw new AssetError(spec.file, 'network', `could not be fetched from ${url.href} (${String(error)})`);
-  }
-  if (response.status === 404) throw new AssetError(spec.file, 'missing', `not found at ${url.href} (HTTP 404): run the export to write public/models/`);
-  if (!response.ok) throw new AssetError(spec.file, 'network', `HTTP ${response.status} from ${url.href}`);
-  if (!response.body) return new Uint8Array(await response.arrayBuffer());
-  // Read in chunks for progress; stop early if the server sends more than the manifest allows.
-  const buffer = new Uint8Array(spec.bytes + 1);
-  let loaded = 0;
-  const reader = response.body.getReader();
-  for (;;) {
-    let chunk: ReadableStreamReadResult<Uint8Array>;
+const MB = 1e6;
+const mb = (bytes: number): string => (bytes / MB).toFixed(1);
+
+/** A try that failed in a way another try may not (no data in time, connection dropped). */
+class TransientFailure extends Error {}
+
+/** Tries up to policy.attempts times; each retry asks only for the bytes still missing (HTTP Range). */
+async function download(url: URL, spec: AssetSpec, options: LoadOptions): Promise<Uint8Array> {
+  const policy = options.policy ?? DEFAULT_POLICY;
+  // One byte of room past the manifest's size, to notice a server sending more.
+  const got = { buffer: new Uint8Array(spec.bytes + 1), loaded: 0 };
+  for (let attempt = 1; ; attempt++) {
     try {
-      chunk = await reader.read();
+      await fetchInto(url, spec, got, policy.stallMs, options.onProgress);
+      return got.buffer.subarray(0, got.loaded);
     } catch (error) {
-      throw new AssetError(spec.file, 'truncated', `download broke off after ${loaded} of ${spec.bytes} bytes (${String(error)})`);
-    }
-    if (chunk.done) break;
-    const room = buffer.length - loaded;
-    buffer.set(chunk.value.subarray(0, room), loaded);
-    loaded += Math.min(room, chunk.value.length);
-    onProgress?.(spec.file, loaded, spec.bytes);
-    if (loaded > spec.bytes) {
-      await reader.cancel();
-      break;
+      if (!(error instanceof TransientFailure)) throw error;
+      if (attempt >= policy.attempts) {
+        const fault = error.message.startsWith('no data') ? 'stalled' : 'network';
+        const tries = policy.attempts === 1 ? '1 try' : `${policy.attempts} tries`;
+        throw new AssetError(spec.file, fault, `download failed after ${tries} (${error.message}; ${mb(got.loaded)} of ${mb(spec.bytes)} MB received): check the connection, then press Retry`);
+      }
+      options.onStage?.(spec.file, 'retrying', `try ${attempt + 1} of ${policy.attempts} (${error.message})`);
     }
   }
-  return buffer.subarray(0, loaded);
+}
+
+/**
+ * One HTTP try, writing into `got` from `got.loaded` on (kept when the try fails, so the next
+ * one resumes there). A watchdog aborts the request when neither headers nor a chunk arrive
+ * for `stallMs`.
+ */
+async function fetchInto(
+  url: URL,
+  spec: AssetSpec,
+  got: { readonly buffer: Uint8Array; loaded: number },
+  stallMs: number,
+  onProgress?: ProgressListener,
+): Promise<void> {
+  const controller = new AbortController();
+  let stalled = false;
+  let timer: ReturnType<typeof setTimeout> | undefined;
+  const arm = () => {
+    clearTimeout(timer);
+    timer = setTimeout(() => {
+      stalled = true;
+      controller.abort();
+    }, stallMs);
+  };
+  const why = (error: unknown) => (stalled ? `no data for ${stallMs / 1000} s` : `connection lost: ${String(error)}`);
+  arm();
+  try {
+    let response: Response;
+    try {
+      const headers: Record<string, string> = got.loaded > 0 ? { Range: `bytes=${got.loaded}-` } : {};
+      response = await fetch(url, { cache: 'no-cache', signal: controller.signal, headers });
+    } catch (error) {
+      throw new TransientFailure(stalled ? why(error) : `could not be fetched from ${url.href} (${String(error)})`);
+    }
+    if (response.status === 404) throw new AssetError(spec.file, 'missing', `not found at ${url.href} (HTTP 404): run the export to write public/models/`);
+    if (!response.ok) throw new AssetError(spec.file, 'network', `HTTP ${response.status} from ${url.href}`);
+    // A server that ignores Range sends the whole file again (200): start over.
+    if (!(response.status === 206 && resumesAt(response, got.loaded))) got.loaded = 0;
+    const { buffer } = got;
+    if (!response.body) {
+      const all = new Uint8Array(await response.arrayBuffer());
+      const room = Math.min(all.length, buffer.length - got.loaded);
+      buffer.set(all.subarray(0, room), got.loaded);
+      got.loaded += room;
+      return;
+    }
+    const reader = response.body.getReader();
+    for (;;) {
+      let chunk: ReadableStreamReadResult<Uint8Array>;
+      try {
+        chunk = await reader.read();
+      } catch (error) {
+        throw new TransientFailure(why(error));
+      }
+      if (chunk.done) return;
+      arm();
+      const room = buffer.length - got.loaded;
+      buffer.set(chunk.value.subarray(0, room), got.loaded);
+      got.loaded += Math.min(room, chunk.value.length);
+      onProgress?.(spec.file, Math.min(got.loaded, spec.bytes), spec.bytes);
+      if (got.loaded > spec.bytes) {
+        await reader.cancel();
+        return;
+      }
+    }
+  } finally {
+    clearTimeout(timer);
+  }
+}
+
+/** True when a 206 answer starts at `offset` (Content-Range: bytes offset-end/size). */
+function resumesAt(response: Response, offset: number): boolean {
+  const range = /^bytes (\d+)-/.exec(response.headers.get('Content-Range') ?? '');
+  return range !== null && Number(range[1]) === offset;
 }
 
 /** Opens the model cache, or null where Cache Storage is missing or refused. */
@@ -133,4 +230,27 @@ export async function openModelCache(): Promise<Cache | null> {
   } catch {
     return null;
   }
+}
+
+/**
+ * Removes every stored model under `scope` (the models folder's URL) that the current
+ * manifest does not name, i.e. older exports' files kept under another sha256, and model
+ * caches of older layouts. Other folders on the same origin (another deployment) are left
+ * alone. Returns what was removed.
+ */
+export async function pruneModelCaches(storage: CacheStorage, keep: ReadonlySet<string>, scope: string): Promise<string[]> {
+  const removed: string[] = [];
+  for (const name of await storage.keys()) {
+    if (name.startsWith(MODEL_CACHE_PREFIX) && name !== MODEL_CACHE_NAME) {
+      await storage.delete(name);
+      removed.push(name);
+    }
+  }
+  const cache = await storage.open(MODEL_CACHE_NAME);
+  for (const request of await cache.keys()) {
+    if (keep.has(request.url) || !request.url.startsWith(scope)) continue;
+    await cache.delete(request);
+    removed.push(request.url);
+  }
+  return removed;
 }

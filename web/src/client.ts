@@ -3,17 +3,25 @@
  * id and resolves with its result, or null once a newer call superseded it,
  * so callers simply ignore nulls and never render stale motion.
  */
+import { DOWNLOAD_ATTEMPTS } from './assets';
 import type { Manifest } from './manifest';
-import type { GenerateParams, LoadReport, SweepPoint, WorkerRequest, WorkerResponse } from './protocol';
+import type { FileStage, GenerateParams, LoadFault, LoadReport, SweepPoint, WorkerRequest, WorkerResponse } from './protocol';
 import type { BackendChoice, RuntimeInfo } from './runtime/session';
 
 export type GenerateResult = Extract<WorkerResponse, { type: 'result' }>;
 
 export interface ClientEvents {
   onProgress(file: string, loadedBytes: number, totalBytes: number): void;
+  onFileStage?(file: string, stage: FileStage, note: string | undefined): void;
   onReady(runtime: RuntimeInfo, load: LoadReport): void;
-  /** A failure not tied to one request: the models could not be loaded. */
-  onLoadError(message: string, file: string | undefined): void;
+  /** A failure not tied to one request: the models could not be loaded; `faults` lists every file at fault. */
+  onLoadError(message: string, faults: readonly LoadFault[]): void;
+}
+
+/** A latency sweep's answer: every NFE asked for, or those measured before `stopped` says what ended it. */
+export interface SweepOutcome {
+  readonly points: readonly SweepPoint[];
+  readonly stopped: string | null;
 }
 
 export class WorkerError extends Error {
@@ -37,7 +45,10 @@ export class MotionClient {
 
   constructor(private readonly worker: Worker, private readonly events: ClientEvents) {
     worker.onmessage = (event: MessageEvent<WorkerResponse>) => this.receive(event.data);
-    worker.onerror = (event) => events.onLoadError(`inference worker failed: ${event.message}`, undefined);
+    worker.onerror = (event) => {
+      const message = `inference worker failed: ${event.message}`;
+      events.onLoadError(message, [{ message }]);
+    };
   }
 
   /**
@@ -48,9 +59,22 @@ export class MotionClient {
     this.send({ type: 'runtime', backend, threads, ...(wasmPaths ? { wasmPaths } : {}) });
   }
 
-  init(manifest: Manifest, modelsUrl: string, backend: BackendChoice, threads: number, wasmPaths?: string): void {
+  init(
+    manifest: Manifest,
+    modelsUrl: string,
+    backend: BackendChoice,
+    threads: number,
+    wasmPaths?: string,
+    download?: { readonly stallMs: number; readonly attempts?: number },
+  ): void {
     const shared = this.latestId ? { latestId: this.latestId.buffer as SharedArrayBuffer } : {};
-    this.send({ type: 'init', manifest, modelsUrl, backend, threads, ...(wasmPaths ? { wasmPaths } : {}), ...shared });
+    const policy = download ? { download: { stallMs: download.stallMs, attempts: download.attempts ?? DOWNLOAD_ATTEMPTS } } : {};
+    this.send({ type: 'init', manifest, modelsUrl, backend, threads, ...(wasmPaths ? { wasmPaths } : {}), ...shared, ...policy });
+  }
+
+  /** After onLoadError: loads again what failed (files already verified come from Cache Storage). */
+  retry(): void {
+    this.send({ type: 'retry' });
   }
 
   async generate(params: GenerateParams): Promise<GenerateResult | null> {
@@ -59,10 +83,17 @@ export class MotionClient {
     return reply?.type === 'result' ? reply : null;
   }
 
+  /** The points of a sweep that ran to its end; null when it was superseded or stopped early. */
   async sweep(params: GenerateParams, nfes: readonly number[], repeats: number): Promise<readonly SweepPoint[] | null> {
+    const outcome = await this.measure(params, nfes, repeats);
+    return outcome && outcome.stopped === null ? outcome.points : null;
+  }
+
+  /** A sweep that may end early: null only when a newer request came before it started. */
+  async measure(params: GenerateParams, nfes: readonly number[], repeats: number): Promise<SweepOutcome | null> {
     const id = this.nextId++;
     const reply = await this.request(id, { type: 'sweep', id, params, nfes, repeats });
-    return reply?.type === 'sweep-result' ? reply.points : null;
+    return reply?.type === 'sweep-result' ? { points: reply.points, stopped: reply.stopped ?? null } : null;
   }
 
   private request(id: number, message: WorkerRequest): Promise<WorkerResponse | null> {
@@ -83,11 +114,14 @@ export class MotionClient {
       case 'progress':
         this.events.onProgress(message.file, message.loadedBytes, message.totalBytes);
         return;
+      case 'file':
+        this.events.onFileStage?.(message.file, message.stage, message.note);
+        return;
       case 'ready':
         this.events.onReady(message.runtime, message.load);
         return;
       case 'error':
-        if (message.id === undefined) this.events.onLoadError(message.message, message.file);
+        if (message.id === undefined) this.events.onLoadError(message.message, message.faults ?? [{ message: message.message, ...(message.file ? { file: message.file } : {}) }]);
         else this.settle(message.id, (w) => w.reject(new WorkerError(message.message, message.file)));
         return;
       case 'superseded':

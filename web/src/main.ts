@@ -2,16 +2,19 @@
  * Page wiring only: manifest -> controls, viewer and worker; results -> viewer,
  * latency panel and downloads. No model maths and no runtime calls here.
  */
-import { MotionClient, type GenerateResult } from './client';
-import { ManifestError, type Manifest } from './manifest';
+import { MotionClient, type GenerateResult, type SweepOutcome } from './client';
+import { ManifestError, MODEL_KEYS, type Manifest } from './manifest';
 import { loadManifest } from './loadManifest';
-import type { GenerateParams, LoadReport, SweepPoint } from './protocol';
+import { registerOfflineSupport } from './offline';
+import { displayPrompt } from './prompt';
+import type { GenerateParams, LoadFault, LoadReport, SweepPoint } from './protocol';
 import type { RuntimeInfo } from './runtime/session';
 import { readSettings, type PageSettings } from './settings';
-import { createControls } from './ui/controls';
+import { createControls, type Controls } from './ui/controls';
 import { el, formatMs } from './ui/dom';
 import { createFooter } from './ui/footer';
 import { createLatencyPanel } from './ui/latencyPanel';
+import { createLoadProgress, formatMB, type LoadProgress } from './ui/loadProgress';
 import { createNotices, type Notices } from './ui/notices';
 import { createViewer, type MotionSpec, type Viewer } from './render';
 import { createDownloads } from './ui/downloads';
@@ -47,6 +50,8 @@ function describeRuntime(info: RuntimeInfo): string {
   return info.backend === 'webgpu' ? `WebGPU (onnxruntime-web ${info.ortVersion})` : `WebAssembly SIMD, ${threads} (onnxruntime-web ${info.ortVersion})`;
 }
 
+const messageOf = (error: unknown): string => (error instanceof Error ? error.message : String(error));
+
 /** The inference worker and its load state, started before the manifest arrives. */
 interface Boot {
   readonly client: MotionClient;
@@ -55,6 +60,11 @@ interface Boot {
   readonly ready: Promise<ReadyInfo>;
   /** performance.now() when the models were ready; Infinity before. */
   readyAt(): number;
+  failed(): boolean;
+  /** Shows the download panel for the manifest's files (progress arrives only after init). */
+  track(manifest: Manifest): void;
+  /** Called after every successful load, the first and any after a Retry. */
+  onReady(listener: () => void): void;
 }
 
 /**
@@ -64,29 +74,79 @@ interface Boot {
 function boot(notices: Notices): Boot {
   const settings = readSettings(location.search, navigator.hardwareConcurrency);
   let readyAt = Infinity;
+  let failed = false;
+  let progress: LoadProgress | null = null;
+  const readyListeners: (() => void)[] = [];
   let resolveReady: (value: ReadyInfo) => void = () => undefined;
   const ready = new Promise<ReadyInfo>((resolve) => (resolveReady = resolve));
   const worker = new Worker(new URL('./worker.ts', import.meta.url), { type: 'module' });
+  // The status line is a live region: it hears phase changes, the panel the bytes.
+  let phase = '';
+  const showPhase = () => {
+    const next = progress?.summary().startsWith('All ') ? 'Preparing the models…' : 'Loading the models…';
+    if (next !== phase) statusLine.textContent = phase = next;
+  };
+  const retry = () => {
+    failed = false;
+    notices.clear('load');
+    notices.clear('generate');
+    progress?.restart();
+    phase = '';
+    statusLine.textContent = 'Loading the models again…';
+    client.retry();
+  };
   const client = new MotionClient(worker, {
-    onProgress(file, loaded, total) {
-      statusLine.textContent = `Loading ${file}: ${Math.round((100 * loaded) / total)} %`;
+    onProgress(file, loaded) {
+      progress?.progress(file, loaded);
+      showPhase();
+    },
+    onFileStage(file, stage, note) {
+      progress?.stage(file, stage, note);
+      showPhase();
     },
     onReady(info, load) {
       const cached = load.files.every((f) => f.fromCache) ? ' from cache' : '';
       statusLine.textContent = `${describeRuntime(info)}. Models ready in ${formatMs(load.totalMs)}${cached}.`;
+      progress?.root.remove();
       info.notices.forEach((text, i) => notices.set(`runtime-${i}`, 'warning', text));
       readyAt = performance.now();
       resolveReady({ runtime: info, load });
+      for (const listener of readyListeners) listener();
     },
-    onLoadError(message, file) {
+    onLoadError(_message, faults) {
+      failed = true;
       statusLine.textContent = 'Models not loaded.';
-      notices.set('load', 'error', file ? `Model file problem: ${message}` : message);
+      progress?.failed(new Set(faults.flatMap((f) => (f.file ? [f.file] : []))));
+      notices.set('load', 'error', loadErrorTitle(faults), {
+        items: faults.length > 1 ? faults.map((f) => f.message) : [],
+        action: { label: 'Retry', run: retry },
+      });
     },
   });
   // Builds ship ORT's runtime files under ort/ (vite.config.ts); the dev server serves them itself.
   const wasmPaths = __MLCT_ORT_DIR__ ? new URL(__MLCT_ORT_DIR__, document.baseURI).href : undefined;
   client.startRuntime(settings.backend, settings.threads, wasmPaths);
-  return { client, settings, wasmPaths, ready, readyAt: () => readyAt };
+  return {
+    client,
+    settings,
+    wasmPaths,
+    ready,
+    readyAt: () => readyAt,
+    failed: () => failed,
+    track(manifest) {
+      progress = createLoadProgress(MODEL_KEYS.map((key) => ({ file: manifest.models[key].file, bytes: manifest.models[key].bytes })));
+      statusLine.after(progress.root);
+      const total = MODEL_KEYS.reduce((sum, key) => sum + manifest.models[key].bytes, 0);
+      statusLine.textContent = phase = `Loading the models (${formatMB(total)})…`;
+    },
+    onReady: (listener) => void readyListeners.push(listener),
+  };
+}
+
+/** One file: its own message says it all; several: a title over the list, so none waits for a reload to be found. */
+function loadErrorTitle(faults: readonly LoadFault[]): string {
+  if (faults.length === 1) return (faults[0] as LoadFault).message;
+  return `${faults.length} problems stopped the models from loading; fix them all, then press Retry:`;
 }
 
 function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
@@ -95,15 +155,40 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
   const motionLabel = el('p', { attrs: { id: 'motion-label' } });
   let latest: GenerateResult | null = null;
   let firstMotionAt: number | null = null;
+  /** The request in flight and its controls: the same controls again (a double click) wait for it. */
+  let inFlight: { key: string; result: Promise<GenerateResult | null> } | null = null;
 
-  const generate = async (overrides: Partial<GenerateParams> = {}): Promise<GenerateResult | null> => {
+  const refused = (overrides: Partial<GenerateParams>): boolean => {
+    const problem = overrides.seed === undefined ? controls.problem() : null;
+    if (problem) notices.set('input', 'error', problem);
+    else notices.clear('input');
+    return problem !== null;
+  };
+
+  const generate = (overrides: Partial<GenerateParams> = {}): Promise<GenerateResult | null> => {
+    if (refused(overrides)) return Promise.resolve(null);
+    if (booted.failed()) {
+      notices.set('generate', 'error', 'Not generated: the models failed to load (see the message above): fix what it names, then press Retry.');
+      return Promise.resolve(null);
+    }
     const params = { ...controls.read(), ...overrides };
+    const key = JSON.stringify(params);
+    if (inFlight?.key === key) return inFlight.result;
+    const result = run(params);
+    inFlight = { key, result };
+    void result.finally(() => {
+      if (inFlight?.result === result) inFlight = null;
+    });
+    return result;
+  };
+
+  const run = async (params: GenerateParams): Promise<GenerateResult | null> => {
     const sent = performance.now();
     let result: GenerateResult | null;
     try {
       result = await busy.during(client.generate(params));
     } catch (error) {
-      notices.set('generate', 'error', `Generation failed: ${error instanceof Error ? error.message : String(error)}`);
+      notices.set('generate', 'error', `Generation failed: ${messageOf(error)}`);
       return null;
     }
     if (result === null) return null; // superseded by a newer request: never show stale motion
@@ -124,40 +209,80 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
 
   const showLabel = (r: GenerateResult) => {
     const p = r.params;
-    const what = r.unconditional ? 'Unconditional motion (empty prompt)' : `“${p.prompt.trim()}”`;
-    motionLabel.textContent = `${what}: ${(r.frames / r.fps).toFixed(1)} s, NFE ${p.nfe}, ω ${p.omega.toFixed(1)}, seed ${p.seed}`;
+    const details = `${(r.frames / r.fps).toFixed(1)} s, NFE ${p.nfe}, ω ${p.omega.toFixed(1)}, seed ${p.seed}`;
+    if (r.unconditional) motionLabel.replaceChildren(`Empty prompt: unconditional motion. ${details}`);
+    // <bdi>: a right-to-left prompt cannot reorder the numbers after it.
+    else motionLabel.replaceChildren(el('bdi', { text: `“${displayPrompt(p.prompt)}”` }), `: ${details}`);
     motionLabel.dataset.unconditional = String(r.unconditional);
+    canvas?.setAttribute('aria-label', `Skeleton performing the generated motion. ${motionLabel.textContent ?? ''}`);
     if (r.droppedTokens > 0) {
       notices.set('truncated', 'warning', `Prompt truncated to ${manifest.text.max_tokens} tokens: the last ${r.droppedTokens} word pieces were ignored.`);
     } else notices.clear('truncated');
   };
 
-  const sweep = async (nfes: readonly number[], repeats: number) => {
+  const measure = async (nfes: readonly number[], repeats: number): Promise<SweepOutcome | null> => {
+    if (refused({})) return null;
     const params = controls.read();
-    const points = await busy.during(client.sweep(params, nfes, repeats)).catch((error: unknown) => {
-      notices.set('generate', 'error', `Measurement failed: ${error instanceof Error ? error.message : String(error)}`);
+    notices.clear('measure');
+    latency.setMeasuring(true);
+    let outcome: SweepOutcome | null;
+    try {
+      outcome = await busy.during(client.measure(params, nfes, repeats));
+    } catch (error) {
+      notices.set('measure', 'error', `Measurement failed: ${messageOf(error)}`);
       return null;
-    });
-    if (points) latency.showSweep(params.prompt.trim(), points);
-    return points;
+    } finally {
+      latency.setMeasuring(false);
+    }
+    if (outcome === null) {
+      notices.set('measure', 'warning', 'Measurement not started: a newer request came first. Press Measure to measure.');
+      return null;
+    }
+    if (outcome.points.length > 0) latency.showSweep(params.prompt.trim(), outcome.points);
+    if (outcome.stopped !== null) {
+      notices.set('measure', 'warning', `Measurement stopped: ${outcome.stopped}. The chart shows the NFE values measured; press Measure to measure all ${nfes.length}.`);
+    }
+    return outcome;
+  };
+  const sweep = async (nfes: readonly number[], repeats: number) => {
+    const outcome = await measure(nfes, repeats);
+    return outcome && outcome.stopped === null ? outcome.points : null;
   };
 
-  const controls = createControls(manifest, () => void generate());
+  const controls: Controls = createControls(manifest, () => void generate());
   const { min: nfeMin, max: nfeMax } = manifest.controls.nfe;
   const allNfes = Array.from({ length: nfeMax - nfeMin + 1 }, (_, i) => nfeMin + i);
-  const latency = createLatencyPanel(nfeMin, nfeMax, () => void sweep(allNfes, 3));
-  client.init(manifest, new URL('models/', document.baseURI).href, settings.backend, settings.threads, booted.wasmPaths);
-  const stage = el('div', { className: 'stage' }, [viewerBox]);
-  app.replaceChildren(stage, el('div', { className: 'sidebar' }, [controls.root, latency.root]));
+  const latency = createLatencyPanel(nfeMin, nfeMax, () => void measure(allNfes, 3));
+  booted.track(manifest);
+  client.init(manifest, new URL('models/', document.baseURI).href, settings.backend, settings.threads, booted.wasmPaths, { stallMs: settings.stallMs });
+  const stage = el('section', { className: 'stage', attrs: { 'aria-label': 'Motion' } }, [viewerBox]);
+  // Controls first in the document: the first Tab reaches the prompt, and a phone shows it first.
+  app.replaceChildren(notices.root, el('div', { className: 'layout' }, [controls.root, stage, latency.root]));
   const { motion } = manifest;
   const spec: MotionSpec = { jointNames: motion.joint_names, parents: motion.parents, restPose: motion.rest_pose, fps: motion.fps };
   const viewer = createViewer(viewerBox, spec);
-  const busy = holdWhileComputing(viewer);
+  const canvas = viewerBox.querySelector('canvas');
+  canvas?.setAttribute('role', 'img');
+  canvas?.setAttribute('aria-label', 'Skeleton of the generated motion (none yet).');
+  const busy = holdWhileComputing(viewer, (working) => {
+    controls.setBusy(working ? (booted.readyAt() < Infinity ? 'generating' : 'waiting') : 'idle');
+    stage.setAttribute('aria-busy', String(working));
+  });
+  booted.onReady(() => {
+    if (busy.working()) controls.setBusy('generating');
+    // After a Retry: the first motion the failed load could not give.
+    else if (latest === null) void generate();
+  });
   const downloads = createDownloads(viewer, spec, (message) => notices.set('download', 'error', message));
   stage.append(createPlaybackBar(viewer), motionLabel, downloads.root);
 
   void generate();
+  registerWhenReady(ready);
   return { ready, manifest, generate, sweep, lastResult: () => latest, firstMotionMs: () => firstMotionAt };
+}
+
+function registerWhenReady(ready: Promise<ReadyInfo>): void {
+  void ready.then(registerOfflineSupport);
 }
 
 /**
@@ -165,29 +290,36 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
  * without a GPU (SwiftShader) each frame costs as much CPU as a model call, so drawing
  * during inference only slows it down. The motion resumes from where it was.
  */
-function holdWhileComputing(viewer: Viewer): { during<T>(work: Promise<T>): Promise<T> } {
+function holdWhileComputing(viewer: Viewer, onChange: (working: boolean) => void): { during<T>(work: Promise<T>): Promise<T>; working(): boolean } {
   let inFlight = 0;
   return {
     async during(work) {
-      if (inFlight++ === 0) viewer.setHold(true);
+      if (inFlight++ === 0) {
+        viewer.setHold(true);
+        onChange(true);
+      }
       try {
         return await work;
       } finally {
-        if (--inFlight === 0) viewer.setHold(false);
+        if (--inFlight === 0) {
+          viewer.setHold(false);
+          onChange(false);
+        }
       }
     },
+    working: () => inFlight > 0,
   };
 }
 
 async function main(): Promise<void> {
   const notices = createNotices();
-  app.before(notices.root);
+  app.replaceChildren(notices.root);
   let booted: Boot;
   try {
     booted = boot(notices);
   } catch (error) {
     statusLine.textContent = 'Not started.';
-    notices.set('start', 'error', error instanceof Error ? error.message : String(error));
+    notices.set('start', 'error', messageOf(error));
     return;
   }
   let manifest: Manifest;
@@ -195,15 +327,14 @@ async function main(): Promise<void> {
     manifest = await loadManifest(new URL('models/manifest.json', document.baseURI));
   } catch (error) {
     statusLine.textContent = 'Models not available.';
-    const text = error instanceof ManifestError ? error.message : error instanceof Error ? error.message : String(error);
-    notices.set('manifest', 'error', text);
+    notices.set('manifest', 'error', error instanceof ManifestError ? error.message : messageOf(error));
     return;
   }
   document.body.append(createFooter(manifest));
   try {
     window.mlct = start(manifest, notices, booted);
   } catch (error) {
-    notices.set('start', 'error', error instanceof Error ? error.message : String(error));
+    notices.set('start', 'error', messageOf(error));
   }
 }
 

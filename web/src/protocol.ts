@@ -62,7 +62,11 @@ export type WorkerRequest =
        * between steps without yielding to its event loop.
        */
       readonly latestId?: SharedArrayBuffer;
+      /** Stall timeout and tries per model download (assets.ts DEFAULT_POLICY when absent). */
+      readonly download?: { readonly stallMs: number; readonly attempts: number };
     } & RuntimeRequest)
+  /** After a failed load: loads again what failed; sessions already built are kept, verified files come from Cache Storage. */
+  | { readonly type: 'retry' }
   | { readonly type: 'generate'; readonly id: number; readonly params: GenerateParams }
   | {
       readonly type: 'sweep';
@@ -103,8 +107,15 @@ export interface LoadReport {
   readonly helper: { readonly runtimeMs: number | null; readonly fallback: string | null } | null;
 }
 
+/**
+ * A model file's step while loading: cached (from Cache Storage), retrying (a download try
+ * failed), checking (sha256), building (ORT session), ready.
+ */
+export type FileStage = 'cached' | 'retrying' | 'checking' | 'building' | 'ready';
+
 export type WorkerResponse =
   | { readonly type: 'progress'; readonly file: string; readonly loadedBytes: number; readonly totalBytes: number }
+  | { readonly type: 'file'; readonly file: string; readonly stage: FileStage; readonly note?: string }
   | { readonly type: 'ready'; readonly runtime: RuntimeInfo; readonly load: LoadReport }
   | {
       readonly type: 'result';
@@ -119,7 +130,14 @@ export type WorkerResponse =
       readonly droppedTokens: number;
       readonly timings: StageTimings;
     }
-  | { readonly type: 'sweep-result'; readonly id: number; readonly prompt: string; readonly points: readonly SweepPoint[] }
+  | {
+      readonly type: 'sweep-result';
+      readonly id: number;
+      readonly prompt: string;
+      readonly points: readonly SweepPoint[];
+      /** Why the sweep ended before its last NFE (points then holds the NFEs measured); absent when complete. */
+      readonly stopped?: string;
+    }
   | { readonly type: 'superseded'; readonly id: number }
   | {
       readonly type: 'error';
@@ -128,4 +146,12 @@ export type WorkerResponse =
       readonly message: string;
       /** The model file at fault, when there is one. */
       readonly file?: string;
+      /** Load failures: every file at fault, each with its own message, found in the same load. */
+      readonly faults?: readonly LoadFault[];
     };
+
+export interface LoadFault {
+  /** The file at fault; absent for a failure tied to no file. */
+  readonly file?: string;
+  readonly message: string;
+}

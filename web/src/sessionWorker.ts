@@ -14,5 +14,5 @@ const cacheReady = openModelCache();
 
 serveSessions(self, {
   startRuntime: initRuntime,
-  loadAsset: async (baseUrl, spec, onProgress) => loadAsset(baseUrl, spec, await cacheReady, onProgress),
+  loadAsset: async (baseUrl, spec, options) => loadAsset(baseUrl, spec, await cacheReady, options),
 });

@@ -1,12 +1,16 @@
 /**
  * Runtime settings from the page URL, so a benchmark or a curious user can pin
- * them: ?threads=2, ?backend=wasm|webgpu|auto. Default threads: cores - 1, from 1 to 4. Anything else is rejected loudly.
+ * them: ?threads=2, ?backend=wasm|webgpu|auto, ?stall=15 (seconds without data before a model
+ * download is tried again). Default threads: cores - 1, from 1 to 4. Anything else is rejected loudly.
  */
+import { STALL_TIMEOUT_MS } from './assets';
 import type { BackendChoice } from './runtime/session';
 
 export interface PageSettings {
   readonly threads: number;
   readonly backend: BackendChoice;
+  /** A model download that sends nothing for this long is aborted and tried again. */
+  readonly stallMs: number;
 }
 
 /** Past 4 threads these small models gain nothing and the page competes with rendering. */
@@ -31,5 +35,10 @@ export function readSettings(search: string, hardwareConcurrency: number): PageS
   if (backend !== 'auto' && backend !== 'wasm' && backend !== 'webgpu') {
     throw new Error(`?backend= must be auto, wasm or webgpu, got "${backend}"`);
   }
-  return { threads, backend };
+  const stallText = params.get('stall');
+  const stall = stallText === null ? STALL_TIMEOUT_MS / 1000 : Number(stallText);
+  if (!Number.isFinite(stall) || stall < 1 || stall > 600) {
+    throw new Error(`?stall= must be a number of seconds from 1 to 600, got "${stallText}"`);
+  }
+  return { threads, backend, stallMs: stall * 1000 };
 }

@@ -4,11 +4,12 @@
  * request that arrives mid-run makes the running one stop at its next step.
  */
 /// <reference lib="webworker" />
-import { AssetError, loadAsset, openModelCache, type LoadedAsset } from './assets';
-import type { Manifest, ModelEntry, ModelKey } from './manifest';
-import { createLatestOnlyQueue, type LatestOnlyQueue } from './latestOnly';
+import { AssetError, cacheKey, DEFAULT_POLICY, loadAsset, openModelCache, pruneModelCaches, type LoadedAsset } from './assets';
+import { MODEL_KEYS, type Manifest, type ModelEntry, type ModelKey } from './manifest';
+import { createLatestOnlyQueue, SupersededError, type LatestOnlyQueue } from './latestOnly';
 import { encodeText, generateMotion, type LoadedModels, type PipelineContext, type TextCondition } from './pipeline';
-import type { GenerateParams, LoadReport, RuntimeRequest, StageTimings, SweepPoint, WorkerRequest, WorkerResponse } from './protocol';
+import type { FileStage, GenerateParams, LoadFault, LoadReport, RuntimeRequest, StageTimings, SweepPoint, WorkerRequest, WorkerResponse } from './protocol';
+import { isBlankPrompt } from './prompt';
 import { initRuntime, type ModelSession, type Runtime } from './runtime/session';
 import { startSessionHelper, type SessionHelper } from './sessionHelper';
 import { PromptTokenizer } from './tokenizer';
@@ -37,11 +38,11 @@ function createQueue(latestId: Int32Array | null): LatestOnlyQueue<Job> {
     async (job, checkpoint) => {
       if (!loading) throw new Error('the worker got a request before "init"');
       const loaded = await loading.catch(() => {
-        throw new Error('the models failed to load (see the message above); fix the file and reload the page');
+        throw new Error('the models failed to load (see the message above): fix what it names, then press Retry');
       });
       const ctx: PipelineContext = { ...loaded, checkpoint };
       if (job.type === 'generate') await runGenerate(ctx, job.id, job.params);
-      else post({ type: 'sweep-result', id: job.id, prompt: job.params.prompt, points: await runSweep(ctx, job.params, job.nfes, job.repeats) });
+      else post({ type: 'sweep-result', id: job.id, prompt: job.params.prompt, ...(await runSweep(ctx, job.params, job.nfes, job.repeats)) });
     },
     (job) => post({ type: 'superseded', id: job.id }),
     (job, error) => post(errorResponse(error, job.id)),
@@ -57,16 +58,36 @@ self.onmessage = (event: MessageEvent<WorkerRequest>) => {
   }
   if (request.type === 'init') {
     queue = createQueue(request.latestId ? new Int32Array(request.latestId) : null);
-    loading = load(request);
-    loading.catch((error: unknown) => post(errorResponse(error)));
+    lastInit = request;
+    startLoad(request);
+    return;
+  }
+  if (request.type === 'retry') {
+    if (lastInit && loadFailed) startLoad(lastInit);
     return;
   }
   if (!queue) return post(errorResponse(new Error('the worker got a request before "init"'), request.id));
   queue.submit(request);
 };
 
+let loadFailed = false;
+
+function startLoad(request: InitRequest): void {
+  loadFailed = false;
+  loading = load(request);
+  loading.catch((error: unknown) => {
+    loadFailed = true;
+    post(errorResponse(error));
+  });
+}
+
+/** A prompt the text encoder cannot read anything in (see prompt.ts) runs as the unconditional one. */
+function effective(params: GenerateParams): GenerateParams {
+  return isBlankPrompt(params.prompt) ? { ...params, prompt: '' } : params;
+}
+
 async function runGenerate(ctx: PipelineContext, id: number, params: GenerateParams): Promise<void> {
-  const motion = await generateMotion(ctx, params, textCache);
+  const motion = await generateMotion(ctx, effective(params), textCache);
   textCache = motion.condition;
   post(
     {
@@ -85,17 +106,35 @@ async function runGenerate(ctx: PipelineContext, id: number, params: GeneratePar
   );
 }
 
-/** Times full generations (text encoding included, never cached) at each NFE; reports medians. */
-async function runSweep(ctx: PipelineContext, params: GenerateParams, nfes: readonly number[], repeats: number): Promise<SweepPoint[]> {
+/**
+ * Times full generations (text encoding included, never cached) at each NFE; reports medians.
+ * A newer request (a slider moved) ends it early: the NFEs measured so far come back with
+ * the reason, so the page can say why the chart is partial.
+ */
+async function runSweep(
+  ctx: PipelineContext,
+  requested: GenerateParams,
+  nfes: readonly number[],
+  repeats: number,
+): Promise<{ points: SweepPoint[]; stopped?: string }> {
+  const params = effective(requested);
   const points: SweepPoint[] = [];
-  for (const nfe of nfes) {
-    const runs: StageTimings[] = [];
-    for (let r = 0; r < repeats; r++) runs.push((await generateMotion(ctx, { ...params, nfe }, null)).timings);
-    points.push({ nfe, timings: medianTimings(runs) });
+  try {
+    for (const nfe of nfes) {
+      const runs: StageTimings[] = [];
+      for (let r = 0; r < repeats; r++) runs.push((await generateMotion(ctx, { ...params, nfe }, null)).timings);
+      points.push({ nfe, timings: medianTimings(runs) });
+    }
+  } catch (error) {
+    if (!(error instanceof SupersededError)) throw error;
+    return { points, stopped: `a newer request (a control changed) stopped it after ${points.length} of ${nfes.length} NFE values` };
   }
-  // Leave the cache holding this prompt so the next slider move stays fast.
-  textCache = await encodeText(ctx, params.prompt);
-  return points;
+  // Leave the cache holding this prompt so the next slider move stays fast; a newer request may skip that.
+  textCache = await encodeText(ctx, params.prompt).catch((error: unknown) => {
+    if (error instanceof SupersededError) return textCache;
+    throw error;
+  });
+  return { points };
 }
 
 function median(values: readonly number[]): number {
@@ -118,7 +157,7 @@ function medianTimings(runs: readonly StageTimings[]): StageTimings {
 }
 
 /** Session build order among the files already verified: the text encoder first, as a first generation needs it first. */
-const SESSION_KEYS: readonly [ModelKey, keyof LoadedModels][] = [
+const SESSION_KEYS: readonly (readonly [ModelKey, keyof LoadedModels])[] = [
   ['text_encoder', 'textEncoder'],
   ['cluster', 'cluster'],
   ['denoiser', 'denoiser'],
@@ -165,93 +204,157 @@ function startRuntime(request: RuntimeRequest): Promise<{ runtime: Runtime; runt
 }
 
 interface Fetched {
-  readonly field: keyof LoadedModels;
   readonly spec: ModelEntry;
   readonly asset: LoadedAsset;
   readonly fetchMs: number;
 }
 
 type FileReport = LoadReport['files'][number];
+type InitRequest = Extract<WorkerRequest, { type: 'init' }>;
 
-async function load(request: Extract<WorkerRequest, { type: 'init' }>): Promise<Loaded> {
+/** Every failure of one load, so the page can name all the bad files at once. */
+class LoadFailure extends Error {
+  constructor(readonly faults: readonly LoadFault[]) {
+    super(faults.length === 1 ? (faults[0] as LoadFault).message : `${faults.length} problems stopped the models from loading`);
+    this.name = 'LoadFailure';
+  }
+}
+
+/** Sessions built so far, kept across a failed load so that a retry only does what failed. */
+const built = new Map<ModelKey, { readonly field: keyof LoadedModels; readonly session: ModelSession; readonly report: FileReport }>();
+/** Keys in the order their sessions became ready (the load report's order). */
+const readyOrder: ModelKey[] = [];
+let tokenizerLoaded: PromptTokenizer | null = null;
+/** Why the session helper was given up; once set, every later load builds everything here. */
+let helperFallback: string | null = null;
+let lastInit: InitRequest | null = null;
+
+function fileStage(file: string, stage: FileStage, note?: string): void {
+  post({ type: 'file', file, stage, ...(note !== undefined ? { note } : {}) });
+}
+
+function markBuilt(key: ModelKey, field: keyof LoadedModels, session: ModelSession, report: FileReport): void {
+  built.set(key, { field, session, report });
+  readyOrder.push(key);
+  fileStage(report.file, 'ready');
+}
+
+function faultOf(error: unknown): LoadFault {
+  if (error instanceof LoadFailure) return error.faults[0] ?? { message: error.message };
+  const message = error instanceof Error ? error.message : String(error);
+  return error instanceof AssetError ? { file: error.file, message } : { message };
+}
+
+async function load(request: InitRequest): Promise<Loaded> {
   loadStart ??= performance.now();
   const { manifest, modelsUrl } = request;
+  const policy = request.download ?? DEFAULT_POLICY;
+  const faults: LoadFault[] = [];
+  const fail = (error: unknown): void => {
+    for (const fault of error instanceof LoadFailure ? error.faults : [faultOf(error)]) {
+      if (!faults.some((f) => f.message === fault.message)) faults.push(fault);
+    }
+  };
   // Runtime (possibly started already by a "runtime" request), tokenizer and all model downloads overlap.
   const runtimeReady = startRuntime(request);
-  const helper = runtimeStarted?.helper ?? null;
-  const tokenizerReady = loadTokenizer(manifest, modelsUrl);
+  const helper = helperFallback === null ? (runtimeStarted?.helper ?? null) : null;
+  const tokenizerReady = tokenizerLoaded ? Promise.resolve(tokenizerLoaded) : loadTokenizer(manifest, modelsUrl);
   const cacheReady = openModelCache();
-  const onProgress = throttledProgress();
-  const fetchHere = async (i: number): Promise<Fetched> => {
-    const [key, field] = SESSION_KEYS[i] as [ModelKey, keyof LoadedModels];
+  const events = { onProgress: throttledProgress(), onStage: fileStage, policy };
+  for (const key of readyOrder) fileStage((built.get(key) as { report: FileReport }).report.file, 'ready');
+  const todo = SESSION_KEYS.filter(([key]) => !built.has(key));
+  const fetchHere = async ([key]: readonly [ModelKey, keyof LoadedModels]): Promise<Fetched> => {
     const t0 = performance.now();
     const spec = manifest.models[key];
-    const asset = await loadAsset(modelsUrl, spec, await cacheReady, onProgress);
-    return { field, spec, asset, fetchMs: performance.now() - t0 };
+    const asset = await loadAsset(modelsUrl, spec, await cacheReady, events);
+    return { spec, asset, fetchMs: performance.now() - t0 };
   };
-  const models: Partial<Record<keyof LoadedModels, ModelSession>> = {};
-  // In the order the sessions became ready.
-  const files: FileReport[] = [];
-  let fallback: string | null = null;
   // The helper's models: downloaded, verified and built there. Each resolves to true when
   // built, false when the helper failed for a reason other than a bad file (then done here).
-  const remote = helper ? [...SESSION_KEYS.keys()].filter((i) => HELPER_KEYS.has((SESSION_KEYS[i] as [ModelKey, keyof LoadedModels])[0])) : [];
-  const remoteBuilds = remote.map(async (i): Promise<boolean> => {
-    const [key, field] = SESSION_KEYS[i] as [ModelKey, keyof LoadedModels];
+  const remote = helper ? todo.filter(([key]) => HELPER_KEYS.has(key)) : [];
+  const remoteBuilds = remote.map(async ([key, field]): Promise<boolean> => {
     const spec = manifest.models[key];
     try {
-      const s = await (helper as SessionHelper).runtime.loadSession(modelsUrl, spec, batchOfOne(spec), onProgress);
-      models[field] = s;
-      files.push({ file: spec.file, fromCache: s.fromCache, fetchMs: s.fetchMs, hashMs: s.hashMs, sessionMs: s.sessionMs, builtIn: 'session helper' });
+      const s = await (helper as SessionHelper).runtime.loadSession(modelsUrl, spec, batchOfOne(spec), events);
+      markBuilt(key, field, s, { file: spec.file, fromCache: s.fromCache, fetchMs: s.fetchMs, hashMs: s.hashMs, sessionMs: s.sessionMs, builtIn: 'session helper' });
       return true;
     } catch (error) {
       if (error instanceof AssetError) throw error; // the file is bad: the same error as if fetched here
-      fallback ??= error instanceof Error ? error.message : String(error);
+      helperFallback ??= error instanceof Error ? error.message : String(error);
       return false;
     }
   });
-  const local = [...SESSION_KEYS.keys()].filter((i) => !remote.includes(i));
-  const downloads = new Map(local.map((i) => [i, fetchHere(i)]));
-  for (const p of [runtimeReady, tokenizerReady, ...downloads.values(), ...remoteBuilds]) p.catch(() => undefined);
-  const { runtime, runtimeMs } = await runtimeReady;
-  const buildHere = async (f: Fetched): Promise<void> => {
+  const local = todo.filter((k) => !remote.includes(k));
+  const downloads = new Map(local.map((k) => [k, fetchHere(k)]));
+  const buildHere = async (runtime: Runtime, [key, field]: readonly [ModelKey, keyof LoadedModels], f: Fetched): Promise<void> => {
+    fileStage(f.spec.file, 'building');
     const t0 = performance.now();
-    models[f.field] = await runtime.createSession(f.spec.file, f.asset.bytes, batchOfOne(f.spec));
-    files.push({ file: f.spec.file, fromCache: f.asset.fromCache, fetchMs: f.fetchMs, hashMs: f.asset.hashMs, sessionMs: performance.now() - t0, builtIn: 'inference worker' });
+    try {
+      const session = await runtime.createSession(f.spec.file, f.asset.bytes, batchOfOne(f.spec));
+      markBuilt(key, field, session, { file: f.spec.file, fromCache: f.asset.fromCache, fetchMs: f.fetchMs, hashMs: f.asset.hashMs, sessionMs: performance.now() - t0, builtIn: 'inference worker' });
+    } catch (error) {
+      fail(error);
+    }
   };
   // Building a session blocks this thread (ORT parses and optimises the graph synchronously),
   // so the ones built here are built one at a time, each as soon as its file is verified: of
-  // the files ready, the first in SESSION_KEYS order, else whichever arrives next.
-  const buildLocal = async (): Promise<void> => {
-    const verified = new Map<number, Fetched>();
-    downloads.forEach((p, i) => void p.then((f) => verified.set(i, f), () => undefined));
-    const left = new Set(downloads.keys());
-    while (left.size > 0) {
-      const next = [...left].find((i) => verified.has(i));
-      if (next === undefined) {
-        // Resolves after the .then above has filled `verified` (callbacks run in order); rejects on a bad file.
-        await Promise.race([...left].map((i) => downloads.get(i)));
+  // the files ready, the first in SESSION_KEYS order, else whichever arrives next. A bad file
+  // is left out and the others carry on, so one load names every bad file.
+  const buildLocal = async (runtime: Runtime): Promise<void> => {
+    const waiting: [readonly [ModelKey, keyof LoadedModels], Fetched][] = [];
+    let downloading = downloads.size;
+    let wake: (() => void) | null = null;
+    for (const [k, p] of downloads) {
+      void p.then((f) => void waiting.push([k, f]), () => undefined).finally(() => {
+        downloading--;
+        wake?.();
+      });
+    }
+    while (downloading > 0 || waiting.length > 0) {
+      if (waiting.length === 0) {
+        await new Promise<void>((resolve) => (wake = resolve));
         continue;
       }
-      left.delete(next);
-      await buildHere(verified.get(next) as Fetched);
+      waiting.sort(([a], [b]) => SESSION_KEYS.indexOf(a) - SESSION_KEYS.indexOf(b));
+      const [k, f] = waiting.shift() as [readonly [ModelKey, keyof LoadedModels], Fetched];
+      await buildHere(runtime, k, f);
     }
   };
-  // A bad file on either side rejects at once, as before.
-  const [, ...built] = await Promise.all([buildLocal(), ...remoteBuilds]);
-  // Fallback: what the helper could not build is fetched and built here, one at a time.
-  for (const [k, i] of remote.entries()) if (!built[k]) await buildHere(await fetchHere(i));
-  if (helper && fallback !== null) helper.terminate();
-  const tokenizer = await tokenizerReady;
-  const helperRuntimeMs = helper ? await helper.runtime.ready.then((r) => r.runtimeMs, () => null) : null;
+  const localBuilds = runtimeReady.then(({ runtime }) => buildLocal(runtime), () => undefined);
+  const results = await Promise.allSettled([runtimeReady, tokenizerReady, ...downloads.values(), ...remoteBuilds, localBuilds]);
+  for (const r of results) if (r.status === 'rejected') fail(r.reason);
+  const [tokenizerResult] = results.slice(1, 2);
+  if (tokenizerResult?.status === 'fulfilled') tokenizerLoaded = tokenizerResult.value as PromptTokenizer;
+  if (faults.length === 0) {
+    // Fallback: what the helper could not build is fetched and built here, one at a time.
+    const { runtime, runtimeMs } = await runtimeReady;
+    for (const k of remote) {
+      if (built.has(k[0])) continue;
+      await fetchHere(k).then((f) => buildHere(runtime, k, f), fail);
+    }
+    if (runtimeStarted?.helper && helperFallback !== null) runtimeStarted.helper.terminate();
+    if (faults.length === 0) return finishLoad(manifest, modelsUrl, runtime, runtimeMs, helper !== null || helperFallback !== null);
+  }
+  throw new LoadFailure(faults);
+}
+
+async function finishLoad(manifest: Manifest, modelsUrl: string, runtime: Runtime, runtimeMs: number, hadHelper: boolean): Promise<Loaded> {
+  const helper = runtimeStarted?.helper ?? null;
+  const helperRuntimeMs = helper && hadHelper ? await helper.runtime.ready.then((r) => r.runtimeMs, () => null) : null;
   const loadReport: LoadReport = {
-    totalMs: performance.now() - loadStart,
+    totalMs: performance.now() - (loadStart as number),
     runtimeMs,
-    files,
-    helper: helper ? { runtimeMs: helperRuntimeMs, fallback } : null,
+    files: readyOrder.map((key) => (built.get(key) as { report: FileReport }).report),
+    helper: hadHelper ? { runtimeMs: helperRuntimeMs, fallback: helperFallback } : null,
   };
   post({ type: 'ready', runtime: runtime.info, load: loadReport });
-  return { manifest, tokenizer, models: models as LoadedModels };
+  // Older exports' files would otherwise stay in every visitor's storage.
+  if (typeof caches !== 'undefined') {
+    const keep = new Set(MODEL_KEYS.map((key) => cacheKey(modelsUrl, manifest.models[key])));
+    pruneModelCaches(caches, keep, modelsUrl).catch(() => undefined);
+  }
+  const models = Object.fromEntries([...built.values()].map((b) => [b.field, b.session])) as unknown as LoadedModels;
+  return { manifest, tokenizer: tokenizerLoaded as PromptTokenizer, models };
 }
 
 /** The pipeline feeds one sequence at a time: every input's leading symbolic dimension (manifest: "batch") is 1. */
@@ -279,21 +382,38 @@ async function loadTokenizer(manifest: Manifest, modelsUrl: string): Promise<Pro
   const fetchJson = async (file: string): Promise<object> => {
     const url = new URL(file, modelsUrl);
     const response = await fetch(url, { cache: 'no-cache' }).catch((error: unknown) => {
-      throw new AssetError(file, 'network', `could not be fetched from ${url.href} (${String(error)})`);
+      throw new AssetError(file, 'network', `could not be fetched from ${url.href} (${String(error)}): check the connection, then press Retry`);
     });
-    if (!response.ok) throw new AssetError(file, response.status === 404 ? 'missing' : 'network', `HTTP ${response.status} from ${url.href}`);
+    if (response.status === 404) throw new AssetError(file, 'missing', `not found at ${url.href} (HTTP 404): run the export to write public/models/`);
+    if (!response.ok) throw new AssetError(file, 'network', `HTTP ${response.status} from ${url.href}`);
     try {
       return (await response.json()) as object;
     } catch {
-      throw new AssetError(file, 'truncated', 'is not valid JSON (truncated or corrupted download?)');
+      throw new AssetError(file, 'truncated', 'is not valid JSON (truncated or corrupted download?): re-run the export to rewrite it');
     }
   };
-  const [json, config] = await Promise.all([fetchJson(manifest.text.tokenizer), fetchJson(manifest.text.tokenizer_config)]);
-  return new PromptTokenizer(json, config, manifest.text.max_tokens);
+  const { tokenizer, tokenizer_config: configFile } = manifest.text;
+  const [json, config] = await Promise.allSettled([fetchJson(tokenizer), fetchJson(configFile)]);
+  if (json.status === 'rejected' || config.status === 'rejected') {
+    throw new LoadFailure([json, config].flatMap((r) => (r.status === 'rejected' ? [faultOf(r.reason)] : [])));
+  }
+  try {
+    return new PromptTokenizer(json.value, config.value, manifest.text.max_tokens);
+  } catch (error) {
+    const why = error instanceof Error ? error.message : String(error);
+    throw new AssetError(tokenizer, 'invalid', `is not a tokenizer this page can read (${why}): re-run the export to rewrite it`);
+  }
 }
 
 function errorResponse(error: unknown, id?: number): WorkerResponse {
   const message = error instanceof Error ? error.message : String(error);
-  const file = error instanceof AssetError ? error.file : undefined;
-  return { type: 'error', message, ...(id !== undefined ? { id } : {}), ...(file !== undefined ? { file } : {}) };
+  const faults = error instanceof LoadFailure ? error.faults : undefined;
+  const file = error instanceof AssetError ? error.file : faults?.find((f) => f.file !== undefined)?.file;
+  return {
+    type: 'error',
+    message,
+    ...(id !== undefined ? { id } : {}),
+    ...(file !== undefined ? { file } : {}),
+    ...(faults ? { faults } : {}),
+  };
 }

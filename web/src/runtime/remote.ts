@@ -12,7 +12,7 @@
  * This file is pure message plumbing (no ORT, no Worker constructor, no fetch of its own),
  * so it runs in Node tests over a MessageChannel. Host side: `serveSessions`; client: `RemoteRuntime`.
  */
-import { AssetError, type AssetFault, type AssetSpec, type LoadedAsset, type ProgressListener } from '../assets';
+import { AssetError, type AssetFault, type AssetSpec, type AssetStage, type DownloadPolicy, type LoadedAsset, type LoadOptions, type ProgressListener } from '../assets';
 import type { ModelSession, Runtime, RuntimeInfo, RuntimeOptions, TensorData } from './session';
 
 /** The one side of a Worker, DedicatedWorkerGlobalScope or MessagePort that this file uses. */
@@ -30,6 +30,7 @@ export type HelperRequest =
       readonly baseUrl: string;
       readonly spec: AssetSpec;
       readonly fixedDimensions: Readonly<Record<string, number>>;
+      readonly policy?: DownloadPolicy;
     }
   | { readonly type: 'run'; readonly id: number; readonly session: number; readonly feeds: Readonly<Record<string, TensorData>> }
   | { readonly type: 'release'; readonly id: number; readonly session: number };
@@ -37,6 +38,8 @@ export type HelperRequest =
 export type HelperResponse =
   | { readonly type: 'runtime-ready'; readonly info: RuntimeInfo; readonly runtimeMs: number }
   | { readonly type: 'progress'; readonly id: number; readonly file: string; readonly loadedBytes: number; readonly totalBytes: number }
+  /** A download stage (assets.ts), or "building" once the file is verified and its session is being made. */
+  | { readonly type: 'stage'; readonly id: number; readonly file: string; readonly stage: AssetStage | 'building'; readonly note?: string }
   /** The session's handle is the id of the "load" request. */
   | {
       readonly type: 'created';
@@ -56,7 +59,7 @@ export type HelperResponse =
 /** What the host needs besides ORT: assets.ts's loadAsset with the Cache Storage already chosen. */
 export interface HostDeps {
   startRuntime(options: RuntimeOptions): Promise<Runtime>;
-  loadAsset(baseUrl: string, spec: AssetSpec, onProgress: ProgressListener): Promise<LoadedAsset>;
+  loadAsset(baseUrl: string, spec: AssetSpec, options: LoadOptions): Promise<LoadedAsset>;
 }
 
 const messageOf = (error: unknown): string => (error instanceof Error ? error.message : String(error));
@@ -77,9 +80,15 @@ export function serveSessions(end: MessageEnd, deps: HostDeps): void {
         const { id, spec } = request;
         const t0 = performance.now();
         // The download overlaps this worker's ORT start-up.
-        const asset = await deps.loadAsset(request.baseUrl, spec, progressSender(id, reply));
+        const onStage = (file: string, stage: AssetStage | 'building', note?: string): void => reply({ type: 'stage', id, file, stage, ...(note !== undefined ? { note } : {}) });
+        const asset = await deps.loadAsset(request.baseUrl, spec, {
+          onProgress: progressSender(id, reply),
+          onStage,
+          ...(request.policy ? { policy: request.policy } : {}),
+        });
         const fetchMs = performance.now() - t0;
         const rt = await runtime;
+        onStage(spec.file, 'building');
         const t1 = performance.now();
         const session = await rt.createSession(spec.file, asset.bytes, request.fixedDimensions);
         sessions.set(id, session);
@@ -147,7 +156,14 @@ export interface RemoteSession extends ModelSession {
 interface Pending {
   resolve(message: HelperResponse): void;
   reject(error: Error): void;
-  onProgress?: ProgressListener;
+  events?: SessionLoadEvents;
+}
+
+/** What the caller hears while the helper downloads and builds a session. */
+export interface SessionLoadEvents {
+  readonly onProgress?: ProgressListener;
+  readonly onStage?: (file: string, stage: AssetStage | 'building', note?: string) => void;
+  readonly policy?: DownloadPolicy;
 }
 
 /**
@@ -185,11 +201,12 @@ export class RemoteRuntime {
     baseUrl: string,
     spec: AssetSpec,
     fixedDimensions: Readonly<Record<string, number>> = {},
-    onProgress?: ProgressListener,
+    events: SessionLoadEvents = {},
   ): Promise<RemoteSession> {
     const id = this.nextId++;
     const plainSpec: AssetSpec = { file: spec.file, bytes: spec.bytes, sha256: spec.sha256 };
-    const reply = await this.request({ type: 'load', id, baseUrl, spec: plainSpec, fixedDimensions: { ...fixedDimensions } }, onProgress);
+    const policy = events.policy ? { policy: { stallMs: events.policy.stallMs, attempts: events.policy.attempts } } : {};
+    const reply = await this.request({ type: 'load', id, baseUrl, spec: plainSpec, fixedDimensions: { ...fixedDimensions }, ...policy }, events);
     if (reply.type !== 'created') throw new Error(`session helper: unexpected "${reply.type}" reply to "load"`);
     return this.sessionProxy(id, reply);
   }
@@ -214,10 +231,10 @@ export class RemoteRuntime {
     };
   }
 
-  private request(message: Extract<HelperRequest, { id: number }>, onProgress?: ProgressListener): Promise<HelperResponse> {
+  private request(message: Extract<HelperRequest, { id: number }>, events?: SessionLoadEvents): Promise<HelperResponse> {
     if (this.broken) return Promise.reject(this.broken);
     return new Promise((resolve, reject) => {
-      this.pending.set(message.id, { resolve, reject, ...(onProgress ? { onProgress } : {}) });
+      this.pending.set(message.id, { resolve, reject, ...(events ? { events } : {}) });
       this.send(message);
     });
   }
@@ -242,7 +259,11 @@ export class RemoteRuntime {
     const waiter = this.pending.get(message.id as number);
     if (!waiter) return;
     if (message.type === 'progress') {
-      waiter.onProgress?.(message.file, message.loadedBytes, message.totalBytes);
+      waiter.events?.onProgress?.(message.file, message.loadedBytes, message.totalBytes);
+      return;
+    }
+    if (message.type === 'stage') {
+      waiter.events?.onStage?.(message.file, message.stage, message.note);
       return;
     }
     this.pending.delete(message.id as number);

@@ -5,6 +5,7 @@
  * tensor it creates. Callers see plain typed arrays, never ORT objects.
  */
 import type * as Ort from 'onnxruntime-web';
+import { AssetError } from '../assets';
 
 export type BackendChoice = 'auto' | 'wasm' | 'webgpu';
 export type Backend = 'wasm' | 'webgpu';
@@ -77,25 +78,26 @@ async function webGpuAvailable(): Promise<boolean> {
   }
 }
 
-function threadPlan(wanted: number): { threads: number; isolated: boolean; notices: string[] } {
-  const isolated = globalThis.crossOriginIsolated === true && typeof SharedArrayBuffer !== 'undefined';
+const ISOLATION_HOW =
+  'Serve it with "Cross-Origin-Opener-Policy: same-origin" and "Cross-Origin-Embedder-Policy: require-corp" for multi-threaded inference.';
+
+/**
+ * Threads ORT may use, and the notice for a page that is not cross-origin isolated: said
+ * even when one thread was wanted anyway (the default on 2 cores), since ?threads=N and
+ * the page's stale-request check (client.ts) both need isolation.
+ */
+export function threadPlan(wanted: number, isolated: boolean): { threads: number; isolated: boolean; notices: string[] } {
   if (!Number.isInteger(wanted) || wanted < 1) throw new RangeError(`threads must be a positive integer, got ${wanted}`);
-  if (wanted > 1 && !isolated) {
-    return {
-      threads: 1,
-      isolated,
-      notices: [
-        'Running on one thread: this page is not cross-origin isolated, so SharedArrayBuffer is unavailable. ' +
-          'Serve it with "Cross-Origin-Opener-Policy: same-origin" and "Cross-Origin-Embedder-Policy: require-corp" for multi-threaded inference.',
-      ],
-    };
-  }
-  return { threads: wanted, isolated, notices: [] };
+  if (isolated) return { threads: wanted, isolated, notices: [] };
+  const lead = wanted > 1
+    ? `Running on one thread instead of ${wanted}: this page is not cross-origin isolated, so SharedArrayBuffer is unavailable.`
+    : 'Running on one thread (the default on this device): this page is not cross-origin isolated, so more threads are unavailable.';
+  return { threads: 1, isolated, notices: [`${lead} ${ISOLATION_HOW}`] };
 }
 
 /** Loads ORT, fixes its global settings and starts its WASM runtime; call once per worker. */
 export async function initRuntime(options: RuntimeOptions): Promise<Runtime> {
-  const plan = threadPlan(options.threads);
+  const plan = threadPlan(options.threads, globalThis.crossOriginIsolated === true && typeof SharedArrayBuffer !== 'undefined');
   const notices = [...plan.notices];
   let backend: Backend = 'wasm';
   if (options.backend !== 'wasm') {
@@ -109,7 +111,11 @@ export async function initRuntime(options: RuntimeOptions): Promise<Runtime> {
   if (options.wasmPaths !== undefined) ort.env.wasm.wasmPaths = options.wasmPaths;
   ort.env.logLevel = 'error';
   const warmUpModel = Uint8Array.from(atob(WARM_UP_MODEL_BASE64), (c) => c.charCodeAt(0));
-  await (await ort.InferenceSession.create(warmUpModel, { executionProviders: providersFor(backend) })).release();
+  try {
+    await (await ort.InferenceSession.create(warmUpModel, { executionProviders: providersFor(backend) })).release();
+  } catch (error) {
+    throw await explainStartFailure(error, backend, options.wasmPaths);
+  }
   const info: RuntimeInfo = {
     backend,
     threads: plan.threads,
@@ -119,6 +125,52 @@ export async function initRuntime(options: RuntimeOptions): Promise<Runtime> {
   };
   return { info, createSession: (name, bytes, fixedDimensions = {}) => createSession(ort, backend, name, bytes, fixedDimensions) };
 }
+
+/** The files ORT fetches from wasmPaths at start-up, per build (vite.config.ts ORT_RUNTIME_FILES). */
+const ORT_START_FILES: Readonly<Record<Backend, readonly string[]>> = {
+  wasm: ['ort-wasm-simd-threaded.mjs', 'ort-wasm-simd-threaded.wasm'],
+  webgpu: ['ort-wasm-simd-threaded.asyncify.mjs', 'ort-wasm-simd-threaded.asyncify.wasm'],
+};
+
+const WASM_MAGIC = [0x00, 0x61, 0x73, 0x6d];
+
+/**
+ * ORT's own start-up errors ("no available backend found ... expected magic word") name no
+ * file. Fetching its runtime files again finds the one at fault and its HTTP status.
+ */
+export async function explainStartFailure(error: unknown, backend: Backend, wasmPaths: string | undefined): Promise<Error> {
+  const raw = error instanceof Error ? error.message : String(error);
+  const fix = 'onnxruntime cannot start without it: deploy web/dist whole, its ort/ folder included, then reload';
+  for (const file of wasmPaths ? ORT_START_FILES[backend] : []) {
+    const url = new URL(file, wasmPaths).href;
+    let response: Response;
+    try {
+      response = await fetch(url, { cache: 'no-cache' });
+    } catch (fetchError) {
+      return new AssetError(file, 'network', `could not be fetched from ${url} (${String(fetchError)}): ${fix}`);
+    }
+    if (response.status === 404) return new AssetError(file, 'missing', `not found at ${url} (HTTP 404): ${fix}`);
+    if (!response.ok) return new AssetError(file, 'network', `HTTP ${response.status} from ${url}: ${fix}`);
+    if (file.endsWith('.wasm')) {
+      const head = await firstBytes(response, WASM_MAGIC.length);
+      if (!WASM_MAGIC.every((b, i) => head[i] === b)) {
+        const type = response.headers.get('Content-Type') ?? 'no Content-Type';
+        return new AssetError(file, 'invalid', `at ${url} is not WebAssembly (${type}, first bytes ${hex(head)}): ${fix}`);
+      }
+    } else await response.body?.cancel();
+  }
+  return new Error(`onnxruntime-web could not start (${raw}); reload the page, and if it persists try ?backend=wasm`);
+}
+
+async function firstBytes(response: Response, count: number): Promise<Uint8Array> {
+  if (!response.body) return new Uint8Array(await response.arrayBuffer()).subarray(0, count);
+  const reader = response.body.getReader();
+  const chunk = await reader.read();
+  await reader.cancel();
+  return (chunk.value ?? new Uint8Array(0)).subarray(0, count);
+}
+
+const hex = (bytes: Uint8Array): string => Array.from(bytes, (b) => b.toString(16).padStart(2, '0')).join(' ') || 'none';
 
 async function createSession(
   ort: typeof Ort,

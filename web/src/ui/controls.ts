@@ -7,11 +7,17 @@ import type { Manifest, RangeControl } from '../manifest';
 import type { GenerateParams } from '../protocol';
 import { el } from './dom';
 
+/** idle; waiting: a request waits for the models; generating: the worker runs one. */
+export type BusyState = 'idle' | 'waiting' | 'generating';
+
 export interface Controls {
   readonly root: HTMLElement;
   read(): GenerateParams;
+  /** Why the controls cannot be used as they are (an invalid seed), or null. */
+  problem(): string | null;
   /** Sets slider values (and their labels) without asking for a generation. */
   setNfe(nfe: number): void;
+  setBusy(state: BusyState): void;
 }
 
 const UINT32_COUNT = 4294967296;
@@ -20,6 +26,15 @@ export function randomSeed(range: RangeControl): number {
   const [value] = crypto.getRandomValues(new Uint32Array(1));
   const span = range.max - range.min + 1;
   return range.min + ((value as number) % Math.min(span, UINT32_COUNT));
+}
+
+/** The seed typed, or the reason it is refused: only whole numbers in the manifest's range, written as digits. */
+export function parseSeed(text: string, range: RangeControl): { seed: number } | { problem: string } {
+  const trimmed = text.trim();
+  const value = /^\d{1,16}$/.test(trimmed) ? Number(trimmed) : Number.NaN;
+  if (Number.isSafeInteger(value) && value >= range.min && value <= range.max) return { seed: value };
+  const shown = trimmed.length > 24 ? `${trimmed.slice(0, 24)}…` : trimmed;
+  return { problem: `Seed must be a whole number from ${range.min} to ${range.max}; "${shown}" is not. Type one, or press the dice for a random seed.` };
 }
 
 interface Slider {
@@ -42,10 +57,40 @@ function slider(id: string, label: string, range: RangeControl, step: number, fo
   return { row, input, sync };
 }
 
+/**
+ * A disclosure of buttons, not a <select>: a closed select changes its value on ArrowDown,
+ * so every key press picked an example and started a generation. Here the keys only move
+ * the focus; Enter or a click on an example uses it.
+ */
+function examplesMenu(examples: readonly string[], onPick: (text: string) => void): HTMLDetailsElement {
+  const menu = el('details', { className: 'examples', attrs: { id: 'examples' } });
+  const summary = el('summary', { text: `Examples (${examples.length})` });
+  const list = el('ul', { attrs: { 'aria-label': 'Example prompts' } });
+  for (const text of examples) {
+    const button = el('button', { text, attrs: { type: 'button', class: 'example' } });
+    button.addEventListener('click', () => {
+      menu.open = false;
+      summary.focus();
+      onPick(text);
+    });
+    list.append(el('li', {}, [button]));
+  }
+  menu.addEventListener('keydown', (event) => {
+    if (event.key === 'Escape' && menu.open) {
+      menu.open = false;
+      summary.focus();
+    }
+  });
+  menu.append(summary, list);
+  return menu;
+}
+
+const BUSY_LABEL: Record<BusyState, string> = { idle: 'Generate', waiting: 'Waiting for the models…', generating: 'Generating…' };
+
 export function createControls(manifest: Manifest, onGenerate: () => void): Controls {
   const c = manifest.controls;
   const prompt = el('textarea', {
-    attrs: { id: 'prompt', rows: '3', placeholder: 'Describe a motion. Leave empty for unconditional motion.', 'aria-label': 'Motion prompt' },
+    attrs: { id: 'prompt', rows: '3', placeholder: 'Describe a motion. Leave empty for unconditional motion.', 'aria-describedby': 'generate-hint' },
   });
   prompt.value = manifest.examples[0] ?? '';
   prompt.addEventListener('keydown', (event) => {
@@ -54,15 +99,8 @@ export function createControls(manifest: Manifest, onGenerate: () => void): Cont
       onGenerate();
     }
   });
-  // A menu keeps long example lists from pushing the sliders off screen.
-  const examples = el('select', { attrs: { id: 'examples', 'aria-label': 'Example prompts' } }, [
-    el('option', { text: `Examples (${manifest.examples.length})…`, attrs: { value: '' } }),
-    ...manifest.examples.map((text) => el('option', { text, attrs: { value: text } })),
-  ]);
-  examples.addEventListener('change', () => {
-    if (examples.value === '') return;
-    prompt.value = examples.value;
-    examples.value = '';
+  const examples = examplesMenu(manifest.examples, (text) => {
+    prompt.value = text;
     onGenerate();
   });
 
@@ -71,8 +109,10 @@ export function createControls(manifest: Manifest, onGenerate: () => void): Cont
   const seconds = slider('seconds', 'Duration', c.seconds, c.seconds.step ?? 0.1, (v) => `${v.toFixed(1)} s`);
   for (const s of [nfe, omega, seconds]) s.input.addEventListener('change', onGenerate);
 
+  // Text, not type=number: a number field reads "abc" as "" and "1e20" as a number, so the
+  // page could neither quote what was typed nor refuse it.
   const seed = el('input', {
-    attrs: { id: 'seed', type: 'number', min: String(c.seed.min), max: String(c.seed.max), step: '1', value: String(c.seed.default), 'aria-label': 'Seed' },
+    attrs: { id: 'seed', type: 'text', inputmode: 'numeric', autocomplete: 'off', spellcheck: 'false', value: String(c.seed.default) },
   });
   seed.addEventListener('change', onGenerate);
   const dice = el('button', { text: '⚄', attrs: { id: 'dice', type: 'button', title: 'Random seed', 'aria-label': 'Random seed' } });
@@ -80,8 +120,12 @@ export function createControls(manifest: Manifest, onGenerate: () => void): Cont
     seed.value = String(randomSeed(c.seed));
     onGenerate();
   });
-  const generate = el('button', { text: 'Generate', attrs: { id: 'generate', type: 'button', title: 'Generate (Ctrl+Enter)' } });
+  const generate = el('button', { text: BUSY_LABEL.idle, attrs: { id: 'generate', type: 'button' } });
   generate.addEventListener('click', onGenerate);
+  const hint = el('span', { className: 'hint', attrs: { id: 'generate-hint' } }, [
+    el('span', { className: 'keys-hint', text: 'Ctrl+Enter generates; ' }),
+    document.createTextNode('releasing a slider regenerates.'),
+  ]);
 
   const root = el('section', { className: 'controls', attrs: { 'aria-label': 'Controls' } }, [
     el('label', { text: 'Prompt', attrs: { for: 'prompt' } }),
@@ -91,27 +135,37 @@ export function createControls(manifest: Manifest, onGenerate: () => void): Cont
     omega.row,
     seconds.row,
     el('div', { className: 'control' }, [el('label', { text: 'Seed', attrs: { for: 'seed' } }), seed, dice]),
-    el('div', { className: 'actions' }, [generate, el('span', { className: 'hint', text: 'Ctrl+Enter generates; releasing a slider regenerates.' })]),
+    el('div', { className: 'actions' }, [generate, hint]),
   ]);
 
+  const problem = (): string | null => {
+    const parsed = parseSeed(seed.value, c.seed);
+    const bad = 'problem' in parsed;
+    seed.setAttribute('aria-invalid', String(bad));
+    return bad ? parsed.problem : null;
+  };
   const read = (): GenerateParams => {
-    const seedValue = clampInt(Number(seed.value), c.seed);
-    // Show the seed actually used when the typed one was out of range or not a number.
-    if (seed.value !== String(seedValue)) seed.value = String(seedValue);
+    const parsed = parseSeed(seed.value, c.seed);
     return {
       prompt: prompt.value,
       nfe: clampInt(Number(nfe.input.value), c.nfe),
       omega: clamp(Number(omega.input.value), c.omega),
       seconds: clamp(Number(seconds.input.value), c.seconds),
-      seed: seedValue,
+      seed: 'seed' in parsed ? parsed.seed : c.seed.default,
     };
   };
   return {
     root,
     read,
+    problem,
     setNfe(value) {
       nfe.input.value = String(value);
       nfe.sync();
+    },
+    setBusy(state) {
+      generate.textContent = BUSY_LABEL[state];
+      generate.setAttribute('aria-busy', String(state !== 'idle'));
+      root.dataset.busy = state;
     },
   };
 }

@@ -21,10 +21,15 @@ export interface Downloads {
   setMotion(motion: ShownMotion): void;
 }
 
-/** "A person walks, then sits!" -> "a-person-walks-then-sits", at most 40 characters. */
+/**
+ * "A person walks, then sits!" at seed 7, NFE 2, ω 4, 4 s ->
+ * "mlct-a-person-walks-then-sits-seed7-nfe2-w4.0-4.0s": every control in the name, so two
+ * exports of the same prompt and seed with other settings do not overwrite each other.
+ */
 export function fileStem(motion: ShownMotion): string {
-  const words = motion.unconditional ? 'unconditional' : motion.params.prompt.toLowerCase().replace(/[^a-z0-9]+/g, '-').replace(/^-|-$/g, '').slice(0, 40).replace(/-$/, '');
-  return `mlct-${words || 'motion'}-seed${motion.params.seed}`;
+  const p = motion.params;
+  const words = motion.unconditional ? 'unconditional' : p.prompt.toLowerCase().replace(/[^a-z0-9]+/g, '-').replace(/^-|-$/g, '').slice(0, 40).replace(/-$/, '');
+  return `mlct-${words || 'motion'}-seed${p.seed}-nfe${p.nfe}-w${p.omega.toFixed(1)}-${p.seconds.toFixed(1)}s`;
 }
 
 function save(blob: Blob, name: string): void {

@@ -11,6 +11,8 @@ export interface LatencyPanel {
   /** Shows one generation; `roundTripMs` is measured on the page, messaging included (null: not meaningful). */
   show(prompt: string, nfe: number, timings: StageTimings, roundTripMs: number | null): void;
   showSweep(prompt: string, points: readonly SweepPoint[]): void;
+  /** While a measurement runs, the button says so and is marked busy. */
+  setMeasuring(on: boolean): void;
 }
 
 export function samplingMs(t: StageTimings): number {
@@ -23,7 +25,8 @@ export function createLatencyPanel(nfeMin: number, nfeMax: number, onMeasure: ()
   chart.id = 'latency-chart';
   chart.setAttribute('role', 'img');
   chart.setAttribute('aria-label', 'Latency against NFE');
-  const measure = el('button', { text: `Measure NFE ${nfeMin}–${nfeMax}`, attrs: { id: 'measure', type: 'button' } });
+  const measureLabel = `Measure NFE ${nfeMin}–${nfeMax}`;
+  const measure = el('button', { text: measureLabel, attrs: { id: 'measure', type: 'button' } });
   measure.addEventListener('click', onMeasure);
   const root = el('section', { className: 'latency-panel', attrs: { 'aria-label': 'Latency' } }, [
     el('h2', { text: 'Latency' }),
@@ -71,6 +74,10 @@ export function createLatencyPanel(nfeMin: number, nfeMax: number, onMeasure: ()
       const last = points[points.length - 1];
       if (last) textMs = last.timings.encodeMs + last.timings.clusterMs;
       redraw();
+    },
+    setMeasuring(on) {
+      measure.textContent = on ? 'Measuring…' : measureLabel;
+      measure.setAttribute('aria-busy', String(on));
     },
   };
 }

@@ -44,7 +44,7 @@ export function createPlaybackBar(viewer: Viewer): HTMLElement {
     clock.textContent = `${info.time_s.toFixed(2)} s`;
   });
 
-  return el('div', { className: 'playback', attrs: { 'aria-label': 'Playback' } }, [
+  return el('div', { className: 'playback', attrs: { role: 'group', 'aria-label': 'Playback' } }, [
     playButton,
     scrub,
     clock,
