@@ -7,7 +7,7 @@
  * True when the prompt holds nothing the text encoder reads: only whitespace, control
  * characters (NUL, ...) and invisible format characters (zero-width spaces and joiners, BOM).
  * The tokenizer drops them all, so such a prompt is the unconditional one. The same rule as
- * mlct.onnx_pipeline.is_blank (Python's isspace, categories Cc and Cf).
+ * is_blank in mlct's ONNX pipeline (Python's isspace, categories Cc and Cf).
  */
 export function isBlankPrompt(prompt: string): boolean {
   return /^[\s\p{Cc}\p{Cf}]*$/u.test(prompt);
