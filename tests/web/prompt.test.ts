@@ -1,7 +1,7 @@
 import { describe, expect, it } from 'vitest';
 import { displayPrompt, isBlankPrompt, PROMPT_DISPLAY_CHARS } from '../../web/src/prompt';
 
-describe('prompts empty in effect (the same rule as is_blank in mlct's ONNX pipeline)', () => {
+describe("prompts empty in effect (the same rule as is_blank in mlct's ONNX pipeline)", () => {
   it.each([
     ['empty', ''],
     ['spaces and line breaks', ' \t\n\r '],
