@@ -1,0 +1,360 @@
+/**
+ * Contact-aware clean-up of generated joints: the TypeScript twin of python/mlct/cleanup.py
+ * (docs/CLEANUP.md). Joints are flat (T * 22 * 3) metres, SMPL order, Y up, floor at y = 0;
+ * everything runs in float64 and tests/vectors/cleanup.json holds both languages to 1e-6 m.
+ * Steps: jitter above ~4.5 Hz scaled down to real motion's level, bone lengths fitted (medians),
+ * body lifted above the floor, ankles planted by two-bone leg IK while in contact, lengths and
+ * lift imposed again.
+ */
+
+export const PARENTS: readonly number[] = [-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19];
+/** (hip, knee, ankle, toe), left then right. */
+export const LEGS: readonly (readonly [number, number, number, number])[] = [[1, 4, 7, 10], [2, 5, 8, 11]];
+const HIPS = [1, 2] as const; // the body's left axis, for a leg with no bend to keep
+export const NUM_JOINTS = PARENTS.length;
+const STRIDE = NUM_JOINTS * 3;
+
+/** Savitzky-Golay window 7, cubic: the centre value's coefficients (Savitzky & Golay 1964). */
+const SAVGOL_7_3 = [-2, 3, 6, 7, 6, 3, -2].map((c) => c / 21);
+
+export interface CleanupConfig {
+  readonly fps: number;
+  /** Per joint, the median RMS (m) of the band above the Savitzky-Golay fit in real motion. */
+  readonly jitterRmsM: readonly number[];
+  readonly liftWindow: number;
+  readonly stancePercentile: number;
+  readonly stanceMaxM: number;
+  readonly enterHeightM: number;
+  readonly exitHeightM: number;
+  readonly enterSpeedMS: number;
+  readonly exitSpeedMS: number;
+  readonly minContactFrames: number;
+  readonly blendFrames: number;
+  readonly softReachM: number;
+}
+
+/** The same numbers as CleanupConfig() in python/mlct/cleanup.py (the vectors check it). */
+export const DEFAULT_CLEANUP: CleanupConfig = {
+  fps: 20,
+  jitterRmsM: [
+    0.000231, 0.000256, 0.000256, 0.000232, 0.000543, 0.000543, 0.000249, 0.000083,
+    0.000083, 0.000274, 0.000055, 0.000055, 0.000272, 0.000263, 0.000263, 0.000273,
+    0.000292, 0.000292, 0.000903, 0.000903, 0.001367, 0.001367,
+  ],
+  liftWindow: 4,
+  stancePercentile: 10,
+  stanceMaxM: 0.12,
+  enterHeightM: 0.025,
+  exitHeightM: 0.05,
+  enterSpeedMS: 1.0,
+  exitSpeedMS: 1.6,
+  minContactFrames: 3,
+  blendFrames: 3,
+  softReachM: 0.05,
+};
+
+type Vec3 = [number, number, number];
+
+function get(a: Float64Array, t: number, j: number): Vec3 {
+  const i = t * STRIDE + j * 3;
+  return [a[i], a[i + 1], a[i + 2]];
+}
+
+function set(a: Float64Array, t: number, j: number, v: Vec3): void {
+  const i = t * STRIDE + j * 3;
+  a[i] = v[0];
+  a[i + 1] = v[1];
+  a[i + 2] = v[2];
+}
+
+const sub = (a: Vec3, b: Vec3): Vec3 => [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+const add = (a: Vec3, b: Vec3): Vec3 => [a[0] + b[0], a[1] + b[1], a[2] + b[2]];
+const scale = (a: Vec3, s: number): Vec3 => [a[0] * s, a[1] * s, a[2] * s];
+const dot = (a: Vec3, b: Vec3): number => a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+const norm = (a: Vec3): number => Math.sqrt(dot(a, a));
+const cross = (a: Vec3, b: Vec3): Vec3 => [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+
+function unit(v: Vec3): [Vec3, number] {
+  const n = norm(v);
+  return [n > 0 ? scale(v, 1 / n) : [0, 0, 0], n];
+}
+
+/** numpy's median: the middle value, or the mean of the two middle values. */
+function median(values: number[]): number {
+  const s = [...values].sort((a, b) => a - b);
+  const m = s.length >> 1;
+  return s.length % 2 ? s[m] : (s[m - 1] + s[m]) / 2;
+}
+
+/** numpy's default (linear) percentile. */
+function percentile(values: number[], q: number): number {
+  const s = [...values].sort((a, b) => a - b);
+  const pos = (q / 100) * (s.length - 1);
+  const lo = Math.floor(pos);
+  const hi = Math.min(lo + 1, s.length - 1);
+  return s[lo] + (pos - lo) * (s[hi] - s[lo]);
+}
+
+// ---------------------------------------------------------------- 1. jitter
+/** Savitzky-Golay (7, cubic) over frames, ends padded by point reflection; < 7 frames: a copy. */
+export function savgol(x: Float64Array, frames: number): Float64Array {
+  const n = SAVGOL_7_3.length;
+  if (frames < n) return x.slice();
+  const half = n >> 1;
+  const out = new Float64Array(x.length);
+  const at = (t: number, i: number): number => {
+    if (t < 0) return 2 * x[i] - x[-t * STRIDE + i];
+    if (t >= frames) return 2 * x[(frames - 1) * STRIDE + i] - x[(2 * (frames - 1) - t) * STRIDE + i];
+    return x[t * STRIDE + i];
+  };
+  for (let t = 0; t < frames; t++) {
+    for (let i = 0; i < STRIDE; i++) {
+      let sum = 0;
+      for (let k = 0; k < n; k++) sum += SAVGOL_7_3[k] * at(t + k - half, i);
+      out[t * STRIDE + i] = sum;
+    }
+  }
+  return out;
+}
+
+export function removeJitter(x: Float64Array, frames: number, config: CleanupConfig = DEFAULT_CLEANUP): Float64Array {
+  const smooth = savgol(x, frames);
+  const out = new Float64Array(x.length);
+  for (let j = 0; j < NUM_JOINTS; j++) {
+    let energy = 0;
+    for (let t = 0; t < frames; t++) {
+      for (let c = 0; c < 3; c++) {
+        const i = t * STRIDE + j * 3 + c;
+        energy += (x[i] - smooth[i]) ** 2;
+      }
+    }
+    const rms = Math.sqrt(energy / (frames * 3));
+    const reference = config.jitterRmsM[j];
+    const keep = rms > reference ? reference / rms : 1;
+    for (let t = 0; t < frames; t++) {
+      for (let c = 0; c < 3; c++) {
+        const i = t * STRIDE + j * 3 + c;
+        out[i] = smooth[i] + keep * (x[i] - smooth[i]);
+      }
+    }
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------- 2. fitted skeleton
+/** Median length of each joint's bone over the motion (root: 0). */
+export function boneLengths(x: Float64Array, frames: number): Float64Array {
+  const lengths = new Float64Array(NUM_JOINTS);
+  for (let j = 1; j < NUM_JOINTS; j++) {
+    const p = PARENTS[j];
+    const values: number[] = [];
+    for (let t = 0; t < frames; t++) values.push(norm(sub(get(x, t, j), get(x, t, p))));
+    lengths[j] = median(values);
+  }
+  return lengths;
+}
+
+/** Each joint re-placed at its bone's length along its parent->joint direction, parents first. */
+export function imposeLengths(x: Float64Array, frames: number, lengths: Float64Array): Float64Array {
+  const out = x.slice();
+  for (let t = 0; t < frames; t++) {
+    for (let j = 1; j < NUM_JOINTS; j++) {
+      const p = PARENTS[j];
+      const [dir] = unit(sub(get(x, t, j), get(x, t, p)));
+      set(out, t, j, add(get(out, t, p), scale(dir, lengths[j])));
+    }
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------- 3. lift
+function windowed(x: Float64Array, w: number, reduce: (values: Float64Array) => number): Float64Array {
+  const out = new Float64Array(x.length);
+  for (let i = 0; i < x.length; i++) out[i] = reduce(x.subarray(Math.max(0, i - w), Math.min(x.length, i + w + 1)));
+  return out;
+}
+
+/** Metres to raise each frame: a box average of a running max of the needed lift (no steps). */
+export function floorLift(x: Float64Array, frames: number, config: CleanupConfig = DEFAULT_CLEANUP): Float64Array {
+  const need = new Float64Array(frames);
+  let any = false;
+  for (let t = 0; t < frames; t++) {
+    let lowest = Infinity;
+    for (let j = 0; j < NUM_JOINTS; j++) lowest = Math.min(lowest, x[t * STRIDE + j * 3 + 1]);
+    need[t] = Math.max(-lowest, 0);
+    any ||= need[t] > 0;
+  }
+  if (!any) return need;
+  const w = config.liftWindow;
+  const max = windowed(need, w, (v) => Math.max(...v));
+  return windowed(max, w, (v) => v.reduce((a, b) => a + b, 0) / v.length);
+}
+
+export function lift(x: Float64Array, frames: number, config: CleanupConfig = DEFAULT_CLEANUP): Float64Array {
+  const up = floorLift(x, frames, config);
+  const out = x.slice();
+  // after the lift only rounding (y + -y = -1e-17) leaves a joint below the floor: set it on it
+  for (let t = 0; t < frames; t++) {
+    for (let j = 0; j < NUM_JOINTS; j++) {
+      const i = t * STRIDE + j * 3 + 1;
+      out[i] = Math.max(x[i] + up[t], 0);
+    }
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------- 4. contacts and planting
+/** m/s of a track in the floor plane: central differences, one-sided at the ends. */
+export function horizontalSpeed(track: Vec3[], fps: number): number[] {
+  const n = track.length;
+  if (n < 2) return new Array<number>(n).fill(0);
+  return track.map((_, t) => {
+    const a = track[Math.max(t - 1, 0)];
+    const b = track[Math.min(t + 1, n - 1)];
+    const span = t === 0 || t === n - 1 ? 1 : 2;
+    return Math.sqrt(((b[0] - a[0]) / span) ** 2 + ((b[2] - a[2]) / span) ** 2) * fps;
+  });
+}
+
+export function stanceHeight(heights: number[], config: CleanupConfig = DEFAULT_CLEANUP): number {
+  return Math.min(percentile(heights, config.stancePercentile), config.stanceMaxM);
+}
+
+/** [start, end) of every run of true. */
+export function contactRuns(contact: boolean[]): [number, number][] {
+  const runs: [number, number][] = [];
+  let start = -1;
+  contact.forEach((on, t) => {
+    if (on && start < 0) start = t;
+    if (!on && start >= 0) {
+      runs.push([start, t]);
+      start = -1;
+    }
+  });
+  if (start >= 0) runs.push([start, contact.length]);
+  return runs;
+}
+
+/** Whether the ankle is in contact: height above the floor and the foot's stance decides (a
+ * sliding foot is fast), with hysteresis, a loose speed bound and a minimum length. */
+export function detectContacts(ankle: Vec3[], config: CleanupConfig = DEFAULT_CLEANUP): boolean[] {
+  const stance = stanceHeight(ankle.map((a) => a[1]), config);
+  const speed = horizontalSpeed(ankle, config.fps);
+  let on = false;
+  const contact = ankle.map((a, t) => {
+    const height = a[1] - stance;
+    on = on
+      ? height <= config.exitHeightM && speed[t] <= config.exitSpeedMS
+      : height <= config.enterHeightM && speed[t] <= config.enterSpeedMS;
+    return on;
+  });
+  for (const [start, end] of contactRuns(contact)) {
+    if (end - start < config.minContactFrames) contact.fill(false, start, end);
+  }
+  return contact;
+}
+
+const smoothstep = (x: number): number => {
+  const c = Math.min(Math.max(x, 0), 1);
+  return c * c * (3 - 2 * c);
+};
+
+/** Where the ankle should be: in the floor plane its position at a contact's start during the
+ * contact, blended in and out over blendFrames; its height stays the original's. */
+export function plantTargets(ankle: Vec3[], contact: boolean[], config: CleanupConfig = DEFAULT_CLEANUP): Vec3[] {
+  const locks = contactRuns(contact).map(([start, end]) => ({ start, end, lock: ankle[start] }));
+  return ankle.map((a, t) => {
+    let bestW = 0;
+    let best: Vec3 | null = null;
+    for (const { start, end, lock } of locks) {
+      const d = t < start ? start - t : t >= end ? t - (end - 1) : 0;
+      const w = d > 0 ? smoothstep(1 - d / (config.blendFrames + 1)) : 1;
+      if (w > bestW) {
+        bestW = w; // the nearest contact wins; on a tie the earlier one
+        best = lock;
+      }
+    }
+    if (best === null) return [a[0], a[1], a[2]];
+    return [a[0] + bestW * (best[0] - a[0]), a[1], a[2] + bestW * (best[2] - a[2])];
+  });
+}
+
+/** The target pulled towards the hip so the leg nears full extension exponentially over its last
+ * `soft` metres (soft IK) instead of snapping straight; reach beyond the original pose's only. */
+export function softReach(hip: Vec3, ankle: Vec3, target: Vec3, reach: number, soft: number): Vec3 {
+  const offset = sub(target, hip);
+  const dist = norm(offset);
+  const start = Math.min(Math.max(reach - soft, norm(sub(ankle, hip))), reach);
+  const span = reach - start;
+  if (dist <= start || span <= 0) return target;
+  return add(hip, scale(offset, (start + span * (1 - Math.exp(-(dist - start) / span))) / dist));
+}
+
+/** (knee, ankle) keeping thigh and shin lengths: the ankle on a reachable target, else the leg fully
+ * extended (or folded) towards it; the knee stays on its side of the hip->target axis. */
+export function twoBoneIK(hip: Vec3, knee: Vec3, ankle: Vec3, target: Vec3, left: Vec3): [Vec3, Vec3] {
+  const l1 = norm(sub(knee, hip));
+  const l2 = norm(sub(ankle, knee));
+  let [axis, dist] = unit(sub(target, hip));
+  if (dist === 0) [axis] = unit(sub(ankle, hip));
+  dist = Math.min(Math.max(dist, Math.abs(l1 - l2)), l1 + l2);
+  const thigh = sub(knee, hip);
+  let [pole, poleNorm] = unit(sub(thigh, scale(axis, dot(thigh, axis))));
+  if (poleNorm < 1e-9) {
+    const forward = cross(left, [0, 1, 0]);
+    [pole] = unit(sub(forward, scale(axis, dot(forward, axis))));
+  }
+  const along = dist > 0 ? (l1 * l1 - l2 * l2 + dist * dist) / (2 * dist) : 0;
+  const across = Math.sqrt(Math.max(l1 * l1 - along * along, 0));
+  return [add(add(hip, scale(axis, along)), scale(pole, across)), add(hip, scale(axis, dist))];
+}
+
+/** Each leg pulled by IK to its plant targets, the toe keeping its offset from the ankle;
+ * contacts[side][t] says where the ankle was planted. */
+export function plantFeet(
+  x: Float64Array, frames: number, config: CleanupConfig = DEFAULT_CLEANUP,
+): { joints: Float64Array; contacts: boolean[][] } {
+  const out = x.slice();
+  const contacts = LEGS.map(([hip, knee, ankle, toe]) => {
+    const track = Array.from({ length: frames }, (_, t) => get(x, t, ankle));
+    const contact = detectContacts(track, config);
+    if (!contact.some(Boolean)) return contact;
+    const target = plantTargets(track, contact, config);
+    for (let t = 0; t < frames; t++) {
+      const h = get(x, t, hip);
+      const k0 = get(x, t, knee);
+      const a0 = track[t];
+      const reach = norm(sub(k0, h)) + norm(sub(a0, k0));
+      const goal = softReach(h, a0, target[t], reach, config.softReachM);
+      const left = sub(get(x, t, HIPS[0]), get(x, t, HIPS[1]));
+      const [k, a] = twoBoneIK(h, k0, a0, goal, left);
+      set(out, t, knee, k);
+      set(out, t, ankle, a);
+      set(out, t, toe, add(a, sub(get(x, t, toe), a0)));
+    }
+    return contact;
+  });
+  return { joints: out, contacts };
+}
+
+// ---------------------------------------------------------------- the whole
+export function checkJoints(joints: ArrayLike<number>, frames: number): void {
+  if (!Number.isInteger(frames) || frames < 1 || joints.length !== frames * STRIDE) {
+    throw new Error(`clean-up wants ${frames} frames x ${NUM_JOINTS} joints x 3 values, got ${joints.length} values`);
+  }
+  for (let i = 0; i < joints.length; i++) {
+    if (!Number.isFinite(joints[i])) throw new Error('clean-up: the joints hold NaN or infinite values');
+  }
+}
+
+/** The clean-up of docs/CLEANUP.md: (frames * 22 * 3) joints in, a new float64 array out. */
+export function cleanupMotion(
+  joints: ArrayLike<number>, frames: number, config: CleanupConfig = DEFAULT_CLEANUP,
+): Float64Array {
+  checkJoints(joints, frames);
+  const smooth = removeJitter(Float64Array.from(joints), frames, config);
+  const lengths = boneLengths(smooth, frames);
+  const lifted = lift(imposeLengths(smooth, frames, lengths), frames, config);
+  const { joints: planted } = plantFeet(lifted, frames, config);
+  return lift(imposeLengths(planted, frames, lengths), frames, config);
+}
