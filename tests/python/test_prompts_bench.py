@@ -1,0 +1,301 @@
+"""bench-prompts and the text-encoder comparison: their arithmetic on known inputs, the report files'
+round trip, and one real run of bench-prompts through the shipped ONNX models on a tiny corpus."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mlct import SHIPPED_MODELS_DIR
+from mlct.eval import encoders_bench as eb
+from mlct.eval import prompts_bench as pb
+from mlct.eval.prompt_sets import PromptCase
+
+
+def outcomes(rows: list[tuple[str, str, str, str]]) -> list[pb.Outcome]:
+    """(prompt id, asked action, asked style, recognised) with seeds counted per prompt."""
+    seen: dict[str, int] = {}
+    out = []
+    for pid, action, style, got in rows:
+        out.append(pb.Outcome(pid, action, style, seen.get(pid, 0), got))
+        seen[pid] = seen.get(pid, 0) + 1
+    return out
+
+
+KNOWN = outcomes(
+    [
+        ("p1", "kick", "normal", "kick"),
+        ("p1", "kick", "normal", "punch"),
+        ("p1", "kick", "normal", "punch"),
+        ("p2", "walk", "elderly", "walk"),
+        ("p2", "walk", "elderly", "walk"),
+        ("p2", "walk", "elderly", "run"),
+        ("p3", "bow", "sad", "bow"),
+        ("p3", "bow", "sad", "walk"),
+    ]
+)
+
+
+def test_summary_shares_per_label_per_style_and_confusions():
+    s = pb.summarise(KNOWN)
+    assert s["n"] == 8
+    assert s["share"] == pytest.approx(4 / 8)
+    assert s["per_label"] == {
+        "bow": {"n": 2, "share": 0.5},
+        "kick": {"n": 3, "share": pytest.approx(1 / 3)},
+        "walk": {"n": 3, "share": pytest.approx(2 / 3)},
+    }
+    assert s["per_style"] == {
+        "elderly": {"n": 3, "share": pytest.approx(2 / 3)},
+        "normal": {"n": 3, "share": pytest.approx(1 / 3)},
+        "sad": {"n": 2, "share": 0.5},
+    }
+    assert s["confusions"] == {"bow": {"walk": 1}, "kick": {"punch": 2}, "walk": {"run": 1}}
+    assert list(s["confusions"]["kick"]) == ["punch"]
+    assert s["per_prompt"] == {
+        "p1": ["kick", "punch", "punch"],
+        "p2": ["walk", "walk", "run"],
+        "p3": ["bow", "walk"],
+    }
+    assert pb.labels_at_least(s, 0.5) == 2  # bow 0.5 and walk 0.67; kick 0.33 is below
+
+
+def test_confusions_list_the_most_frequent_miss_first():
+    got = pb.confusions(outcomes([("a", "wave", "normal", x) for x in ("bye", "call", "call", "wave")]))
+    assert list(got["wave"].items()) == [("call", 2), ("bye", 1)]
+
+
+def test_summary_of_nothing_is_an_error():
+    with pytest.raises(ValueError, match="^no generated motions to summarise$"):
+        pb.summarise([])
+
+
+def test_prototypes_are_unit_means_of_their_own_rows():
+    emb = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 2], [0, 0, 4]], dtype=np.float32)
+    names, protos = eb.prototypes(emb, ["walk", "walk", "bow", "bow"])
+    assert names == ["bow", "walk"]
+    np.testing.assert_allclose(protos[0], [0, 0, 1])
+    np.testing.assert_allclose(protos[1], [2**-0.5, 2**-0.5, 0], rtol=1e-6)
+
+
+def test_nearest_label_accuracy_on_a_toy_embedding_set():
+    emb = np.array([[1, 0], [0.8, 0.2], [0, 1], [0.3, 1]], dtype=np.float32)
+    names, protos = eb.prototypes(emb, ["walk", "walk", "wave", "wave"])
+    queries = np.array([[1, 0.1], [0.1, 1], [1, 0.9], [0.2, -1]], dtype=np.float32)
+    got = eb.nearest(queries, protos, names)
+    assert got == ["walk", "wave", "walk", "walk"]
+    acc = eb.accuracy(["walk", "wave", "wave", "wave"], got)
+    assert acc == {"overall": 0.5, "per_label": {"walk": 1.0, "wave": pytest.approx(1 / 3)}, "n": 4}
+
+
+def test_k_nearest_group_means_prefer_a_group_with_close_captions_over_a_close_mean():
+    # group a: two captions around the query's direction and one far off; group b: a tight cluster
+    # between. The action mean of a is pulled away, its 2 nearest captions are not.
+    bank = np.array([[1, 0], [1, 0.1], [-0.2, -1], [0.7, 0.7], [0.72, 0.7]], dtype=np.float32)
+    groups = ["a", "a", "a", "b", "b"]
+    q = np.array([[1, 0.3]], dtype=np.float32)
+    names, protos = eb.prototypes(bank, groups)
+    assert eb.nearest(q, protos, names) == ["b"]
+    assert eb.knn_group_means(q, bank, groups, k=2) == ["a"]
+
+
+def test_projection_scores_report_the_style_of_right_actions():
+    captions = eb.Captions(
+        texts=["w1", "w2", "w3", "b1"],
+        actions=["walk", "walk", "walk", "bow"],
+        styles=["sad", "sad", "happy", "sad"],
+    )
+    caption_emb = np.array([[1, 0, 0], [1, 0.1, 0], [1, 0, 1], [0, 1, 0]], dtype=np.float32)
+    cases = [PromptCase("1", "x", "walk", "happy"), PromptCase("2", "y", "bow", "sad")]
+    prompt_emb = np.array([[1, 0, 0.9], [0, 1, 0.1]], dtype=np.float32)
+    got = eb.projection_scores(prompt_emb, caption_emb, captions, cases, k=1)
+    assert got["action prototype"]["overall"] == 1.0
+    assert got["action x style prototype"]["overall"] == 1.0
+    assert got["action x style prototype"]["style_when_action_right"] == 1.0
+    assert got["k=1 nearest per action x style"]["style_when_action_right"] == 1.0
+
+
+def _row(share_hits: list[bool], name_set: str = "selection") -> dict:
+    outs = outcomes([(f"p{i}", "walk", "normal", "walk" if h else "run") for i, h in enumerate(share_hits)])
+    summary = pb.summarise(outs)
+    return {
+        "command": "mlct bench-prompts",
+        "measured": {
+            "git_commit": "abc123def4567890",
+            "git_dirty": False,
+            "created": "2026-12-16T00:00:00+00:00",
+        },
+        "models": "public/models",
+        "models_manifest_sha256": "f" * 64,
+        "set": name_set,
+        "set_file": f"tests/prompts/{name_set}.jsonl",
+        "set_sha256": "e" * 64,
+        "seeds": 1,
+        "nfe": 2,
+        "omega": 4.0,
+        "k": 5,
+        "evaluator": "runs/evaluator",
+        "evaluator_sha256": "d" * 64,
+        "seconds": {"walk": 4.2},
+        "prompts": summary,
+        "canonical": summary,
+    }
+
+
+def test_report_files_round_trip_and_keep_the_encoder_section(tmp_path: Path):
+    out = tmp_path / "bench" / "prompts"
+    result = {"real_test": None, "rows": {"shipped / selection": _row([True, True, False, True])}}
+    js, md = pb.write_result(result, out)
+    assert json.loads(js.read_text()) == result
+    text = md.read_text()
+    assert "| shipped / selection | selection | 4 x 1 | **0.750** | 1/1 | 0.750 | 1/1 |" in text
+    assert "walk -> run 1" in text
+    assert "never used to choose anything" in text
+    # the encoder comparison adds its section; a later bench-prompts run keeps it
+    enc = {
+        "command": "python -m mlct.eval.encoders_bench",
+        "measured": {"git_commit": "abc"},
+        "set": "selection",
+        "set_sha256": "c" * 64,
+        "prompts": 2,
+        "training_captions": 3,
+        "k": 5,
+        "encoders": {
+            "toy": {
+                "source": "toy",
+                "dim": 2,
+                "fp32_mb": 1.0,
+                "int8_mb": None,
+                "int8_note": "not measured",
+                "encode_ms_1_thread": 0.5,
+                "notes": [],
+                "projections": {
+                    "action prototype": {"overall": 0.5, "per_label": {"walk": 0.5}, "n": 2},
+                    "action x style prototype": {
+                        "overall": 1.0,
+                        "per_label": {},
+                        "n": 2,
+                        "style_when_action_right": 0.5,
+                    },
+                    "k=5 nearest per action x style": {
+                        "overall": 1.0,
+                        "per_label": {},
+                        "n": 2,
+                        "style_when_action_right": None,
+                    },
+                },
+            }
+        },
+    }
+    eb.write_section(enc, out)
+    assert "| toy | 2 | 1.0 | not measured | 0.5 | 0.500 | 1.000 (0.50) | 1.000 |" in md.read_text()
+    pb.write_result(result | pb.other_sections(out), out)
+    assert json.loads(js.read_text())["text_encoders"] == enc
+    final = md.read_text()
+    assert final.count("## Text encoders") == 1 and final.count("# Does the model perform") == 1
+    assert final.index("# Does the model perform") < final.index("## Text encoders")
+
+
+def test_add_keeps_other_rows_and_refuses_a_foreign_file(tmp_path: Path):
+    out = tmp_path / "prompts"
+    pb.write_result({"real_test": None, "rows": {"old": _row([True])}}, out)
+    assert list(pb.previous_rows(pb.PromptBenchConfig(out=out, add=True))) == ["old"]
+    assert pb.previous_rows(pb.PromptBenchConfig(out=out, add=False)) == {}
+    out.with_suffix(".json").write_text('{"something": 1}')
+    with pytest.raises(
+        ValueError, match=r"^--add: .*prompts\.json is not a bench-prompts result; rerun without --add$"
+    ):
+        pb.previous_rows(pb.PromptBenchConfig(out=out, add=True))
+
+
+def test_the_encoder_comparison_refuses_the_heldout_set(tmp_path: Path):
+    with pytest.raises(ValueError, match="^the held-out prompt set is for the final report only"):
+        eb.run_encoder_bench(eb.EncoderBenchConfig(prompt_set="heldout", data=tmp_path))
+
+
+def test_training_captions_are_the_distinct_labelled_train_captions(tiny_corpus: Path):
+    from mlct.data.corpus import parse_text_file
+
+    caps = eb.training_captions(tiny_corpus)
+    labels = {r["id"]: r for r in json.loads((tiny_corpus / "labels.json").read_text())}
+    expected = {}
+    for mid in (tiny_corpus / "train.txt").read_text().split():
+        for text, _, _ in parse_text_file(tiny_corpus / "texts" / f"{mid}.txt"):
+            expected[(text, labels[mid]["action"], labels[mid]["style"])] = None
+    assert list(zip(caps.texts, caps.actions, caps.styles, strict=True)) == list(expected)
+    assert {"bow", "walk-turn-left", "wave-right-hand"} <= set(caps.actions)
+
+
+@pytest.fixture(scope="module")
+def tiny_evaluator(tiny_corpus: Path, tmp_path_factory) -> Path:
+    """An evaluator trained for one epoch on the tiny corpus (seconds): enough to embed motions."""
+    from mlct.data.corpus import load_split, load_stats
+    from mlct.eval.sentence import SentenceEmbedder
+    from mlct.eval.train import TrainConfig, train_evaluator
+
+    mean, std = load_stats(tiny_corpus)
+    result = train_evaluator(
+        load_split(tiny_corpus, "train"), load_split(tiny_corpus, "val"), mean, std,
+        TrainConfig(epochs=1, patience=1), SentenceEmbedder(),
+    )  # fmt: skip
+    out = tmp_path_factory.mktemp("evaluator")
+    result.evaluator.save(out)
+    return out
+
+
+def test_a_real_run_on_two_prompts_and_one_seed(tiny_corpus: Path, tiny_evaluator: Path, tmp_path: Path):
+    from mlct.data.features import joints_to_features
+    from mlct.eval.actions import knn_labels
+    from mlct.eval.evaluator import load_evaluator
+    from mlct.inference.onnx_pipeline import OnnxPipeline
+
+    prompts = tmp_path / "two.jsonl"
+    prompts.write_text(
+        '{"id": "t1", "prompt": "a person bows politely", "action": "bow", "style": "normal"}\n'
+        '{"id": "t2", "prompt": "someone waves the right hand", "action": "wave-right-hand", '
+        '"style": "normal"}\n'
+    )
+    out = tmp_path / "bench" / "prompts"
+    config = pb.PromptBenchConfig(
+        prompt_set=str(prompts), data=tiny_corpus, evaluator=tiny_evaluator, out=out, seeds=1, k=1,
+        command="mlct bench-prompts --seeds 1",
+    )  # fmt: skip
+    js, md = pb.run_prompt_bench(config)
+    result = json.loads(js.read_text())
+    row = result["rows"][f"onnx {pb.display_path(SHIPPED_MODELS_DIR)} / two"]
+    corpus = pb.load_corpus(tiny_corpus)
+    actions = sorted(set(corpus.action_of[r.name] for r in corpus.train))
+    assert row["prompts"]["n"] == 2 and row["seeds"] == 1
+    assert set(row["prompts"]["per_prompt"]) == {"t1", "t2"}
+    assert row["canonical"]["n"] == len(actions) and sorted(row["canonical"]["per_label"]) == actions
+    got = {pid: labs[0] for pid, labs in row["prompts"]["per_prompt"].items()}
+    assert row["prompts"]["share"] == ((got["t1"] == "bow") + (got["t2"] == "wave-right-hand")) / 2
+    assert row["set_sha256"] == pb.file_sha256(prompts)
+    assert row["models_manifest_sha256"] == pb.file_sha256(SHIPPED_MODELS_DIR / "manifest.json")
+    # the recorded label is what the shipped pipeline and the kNN give for seed 0 at the typical length
+    pipeline = OnnxPipeline(SHIPPED_MODELS_DIR, threads=1)
+    seconds = row["seconds"]["wave-right-hand"]
+    joints = pipeline.generate("someone waves the right hand", 2, 4.0, seconds, 0).joints
+    assert len(joints) == pipeline.frames_for(corpus.typical_seconds("wave-right-hand", pipeline.fps))
+    evaluator = load_evaluator(tiny_evaluator)
+    bank = evaluator.embed_motions([r.features for r in corpus.train])
+    labels = np.array([corpus.action_of[r.name] for r in corpus.train])
+    direct = knn_labels(evaluator.embed_motions([joints_to_features(joints)]), bank, labels, 1)
+    assert direct.tolist() == [got["t2"]]
+    assert "| onnx" in md.read_text() and "mlct bench-prompts --seeds 1" in md.read_text()
+
+
+def test_a_set_asking_for_labels_the_corpus_lacks_is_refused(
+    tiny_corpus: Path, tiny_evaluator: Path, tmp_path: Path
+):
+    prompts = tmp_path / "kick.jsonl"
+    prompts.write_text('{"id": "k1", "prompt": "kick a ball", "action": "kick", "style": "normal"}\n')
+    config = pb.PromptBenchConfig(
+        prompt_set=str(prompts), data=tiny_corpus, evaluator=tiny_evaluator, out=tmp_path / "p"
+    )
+    with pytest.raises(ValueError, match=f"^{tiny_corpus}: no training motions of kick asked by {prompts}; "):
+        pb.run_prompt_bench(config)
+    assert not (tmp_path / "p.json").exists()
