@@ -1,7 +1,7 @@
 """Times the exported ONNX pipeline in Python (onnxruntime, CPU) for bench/web.*.
 
 Called by scripts/bench-web.mjs with the project venv, in the same run as the browser
-measurements, so both sides see the same machine load. Uses mlct.onnx_pipeline, the
+measurements, so both sides see the same machine load. Uses mlct.inference.onnx_pipeline, the
 Python twin of the web worker (same stages, same sampler, same noise). Prints JSON.
 """
 
@@ -39,9 +39,9 @@ def main() -> int:
     parser.add_argument("--seconds", type=float, default=4.0)
     args = parser.parse_args()
     try:
-        from mlct.onnx_pipeline import OnnxPipeline
+        from mlct.inference.onnx_pipeline import OnnxPipeline
     except ImportError as error:
-        print(f"mlct.onnx_pipeline is not importable ({error}): .venv/bin/pip install -e .[dev]", file=sys.stderr)
+        print(f"mlct.inference.onnx_pipeline is not importable ({error}): .venv/bin/pip install -e .[dev]", file=sys.stderr)
         return 1
 
     results = []

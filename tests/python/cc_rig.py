@@ -10,7 +10,7 @@ that the mapped joints move exactly as in the Bandai clip:
   bone's own axis, with the child's rotation undoing the twist: the joints below land where they
   did only if forward kinematics composes the twist bones' rotations;
 - leaf bones (fingers, toes, eyes, jaw, the other twist bones) with motion of their own.
-The Euler angles and frame resampling are done here with scipy, independently of mlct.bvh.
+The Euler angles and frame resampling are done here with scipy, independently of mlct.data.bvh.
 """
 
 from __future__ import annotations

@@ -25,7 +25,7 @@ def real_bvh_files() -> list[Path]:
 @pytest.fixture(scope="session")
 def tiny_corpus(tmp_path_factory) -> Path:
     """A corpus built by `prepare` from the three real clips (with mirrors)."""
-    from mlct.prepare import prepare
+    from mlct.data.prepare import prepare
 
     out = tmp_path_factory.mktemp("corpus") / "hml"
     labels = out.parent / "labels.csv"

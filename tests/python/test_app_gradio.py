@@ -16,10 +16,10 @@ from gradio_client import Client
 from gradio_client.exceptions import AppError
 from test_onnx_pipeline import REAL_MODELS, build_fixture_models
 
-from mlct.app_gradio import MAX_PROMPT_CHARS, RequestFiles, build_app
-from mlct.bvh import read_bvh_positions
+from mlct.apps.gradio_app import MAX_PROMPT_CHARS, RequestFiles, build_app
+from mlct.data.bvh import read_bvh_positions
+from mlct.inference.onnx_pipeline import OnnxPipeline
 from mlct.motion_io import read_npy
-from mlct.onnx_pipeline import OnnxPipeline
 
 FILE_NAME = re.compile(r"^mlct_seed\d+_nfe\d+\.(bvh|glb|npy)$")
 # gradio's queue analytics (not our code) trips pandas 3 deprecation warnings on every event

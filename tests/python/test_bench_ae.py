@@ -5,8 +5,8 @@ import shutil
 
 from test_autoencoder import _run_config
 
-from mlct.bench_ae import bench_autoencoders, rare_action_motions
-from mlct.data import load_split
+from mlct.data.corpus import load_split
+from mlct.eval.ae_bench import bench_autoencoders, rare_action_motions
 
 
 def test_rare_actions_come_from_the_labels_and_need_them(tiny_corpus, tmp_path):
@@ -19,7 +19,7 @@ def test_rare_actions_come_from_the_labels_and_need_them(tiny_corpus, tmp_path):
 
 
 def test_bench_ae_writes_a_row_per_run_and_marks_untrained_ones(tiny_corpus, tmp_path):
-    from mlct.train_ae import train
+    from mlct.train.ae import train
 
     train(_run_config(tiny_corpus, 3, position_weight=4.0, balance=0.5), tmp_path / "runs" / "tiny")
     runs = [tmp_path / "runs" / "tiny", tmp_path / "runs" / "nothing"]
@@ -38,8 +38,8 @@ def test_bench_ae_writes_a_row_per_run_and_marks_untrained_ones(tiny_corpus, tmp
 
 
 def test_probe_table_compares_val_logs_at_equal_steps(tiny_corpus, tmp_path):
-    from mlct.bench_ae import probe_table, val_at_steps
-    from mlct.train_ae import train
+    from mlct.eval.ae_bench import probe_table, val_at_steps
+    from mlct.train.ae import train
 
     run = tmp_path / "runs" / "p"
     train(_run_config(tiny_corpus, 6, eval_every=2), run)

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from mlct.bvh import (
+from mlct.data.bvh import (
     SKELETON_DIR,
     BVHError,
     SkeletonMap,
@@ -17,7 +17,7 @@ from mlct.bvh import (
     read_bvh,
     resample,
 )
-from mlct.skeleton import SMPL22
+from mlct.data.skeleton import SMPL22
 
 TWO_JOINTS = """HIERARCHY
 ROOT hip
@@ -179,7 +179,7 @@ def test_bone_lengths_are_constant_within_1mm(real_bvh_files):
 
 
 def test_left_is_plus_x_when_walking_forward(real_bvh_files):
-    from mlct.features import canonicalize
+    from mlct.data.features import canonicalize
 
     walk = next(f for f in real_bvh_files if "walk-turn-left" in f.name)
     j = canonicalize(bvh_to_joints(walk))

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from mlct.captions import (
+from mlct.data.captions import (
     ACTIONS,
     BUILTIN,
     STYLES,
@@ -118,6 +118,6 @@ def test_package_data_ships_every_data_file():
     patterns = config["tool"]["setuptools"]["package-data"]["mlct"]
     pkg = ROOT / "python" / "mlct"
     data = [p.relative_to(pkg).as_posix() for p in pkg.rglob("*") if p.suffix in (".json", ".yaml", ".yml")]
-    assert "phrasings.json" in data and "skeletons/bandai.json" in data
+    assert "data/phrasings.json" in data and "data/skeletons/bandai.json" in data
     for rel in data:
         assert any(fnmatch.fnmatch(rel, pat) and rel.count("/") == pat.count("/") for pat in patterns), rel

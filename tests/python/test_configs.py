@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 
 from mlct.config import CONFIG_DIR, load_config, resolve_config_path
-from mlct.train_ae import AERunConfig
-from mlct.train_ct import CTRunConfig
+from mlct.train.ae import AERunConfig
+from mlct.train.ct import CTRunConfig
 
 CONFIGS = sorted(p for p in Path(CONFIG_DIR).rglob("*.yaml") if p.name != "chain.yaml")
 
@@ -44,7 +44,7 @@ def test_an_unknown_config_names_the_known_ones():
 
 
 def test_stop_at_step_ends_a_run_without_moving_its_schedule():
-    from mlct.train_ae import lr_at, stop_step
+    from mlct.train.ae import lr_at, stop_step
 
     full = load_config(AERunConfig, "ae_cpu", {"train.max_steps": 24000}).train
     stopped = load_config(

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from conftest import write_hml_fixture
 
-from mlct.data import MotionTextDataset, corpus_layout, load_split, load_stats, pad_batch
+from mlct.data.corpus import MotionTextDataset, corpus_layout, load_split, load_stats, pad_batch
 
 
 @pytest.mark.parametrize("joints, dim, name", [(22, 263, "smpl22"), (21, 251, "kit21")])
@@ -40,7 +40,7 @@ def test_missing_corpus_says_how_to_build_one(tmp_path):
 
 
 def test_label_filter_ors_within_a_field_and_ands_across_fields(tiny_corpus):
-    from mlct.data import label_filter
+    from mlct.data.corpus import label_filter
 
     ids = [r.name for r in load_split(tiny_corpus, "train")]
     waves = label_filter(tiny_corpus, ids, ("action=wave-*",))
@@ -54,7 +54,7 @@ def test_label_filter_ors_within_a_field_and_ands_across_fields(tiny_corpus):
 
 
 def test_oversampled_weights_give_the_chosen_their_share_in_proportion_to_the_base():
-    from mlct.data import oversampled_weights
+    from mlct.data.corpus import oversampled_weights
 
     chosen = np.array([True, False, False, True])
     w = oversampled_weights(None, chosen, 0.25)

@@ -3,6 +3,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from mlct.data.features import canonicalize, joints_to_features
+from mlct.data.skeleton import SMPL22, SMPL22_TPOSE
 from mlct.eval.actions import (
     action_prompt,
     knn_labels,
@@ -10,8 +12,6 @@ from mlct.eval.actions import (
     text_topk_hits,
     wrist_swings,
 )
-from mlct.features import canonicalize, joints_to_features
-from mlct.skeleton import SMPL22, SMPL22_TPOSE
 
 
 def test_knn_labels_vote_and_break_ties_by_the_nearest():
@@ -127,7 +127,7 @@ def test_markdown_has_a_seconds_column_for_typical_lengths():
 
 
 def test_plot_wrists_draws_a_real_wave_and_names_unknown_labels(tiny_corpus, tmp_path):
-    from mlct.data import load_split
+    from mlct.data.corpus import load_split
     from mlct.eval.wrists import plot_wrists, wrist_heights
 
     out = plot_wrists("wave-right-hand", [], [], tmp_path / "w.png", data=tiny_corpus, motions=1)

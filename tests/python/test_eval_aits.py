@@ -4,8 +4,8 @@ import types
 
 import pytest
 
+from mlct.data.skeleton import MAX_FRAMES
 from mlct.eval import aits
-from mlct.skeleton import MAX_FRAMES
 
 
 class FakeGenerator:
@@ -45,7 +45,7 @@ def test_onnx_aits_reads_the_pipeline_timers(monkeypatch):
             )
             return types.SimpleNamespace(timings=timings)
 
-    monkeypatch.setattr("mlct.onnx_pipeline.OnnxPipeline", FakePipeline)
+    monkeypatch.setattr("mlct.inference.onnx_pipeline.OnnxPipeline", FakePipeline)
     result = aits.time_onnx("models", "a bow", nfe=2, omega=4.0, repeats=2, warmup=1, threads=1)
     assert made == [("models", 1)]
     assert result.backend == "onnxruntime-cpu"

@@ -10,7 +10,7 @@ import pytest
 import torch
 from test_eval_train import HashEmbedder, write_fixture
 
-from mlct.data import load_split
+from mlct.data.corpus import load_split
 from mlct.eval.bench import BenchConfig, run_bench
 from mlct.eval.evaluator import Evaluator, motion_view
 from mlct.eval.model import EvaluatorConfig, RetrievalModel
@@ -32,7 +32,7 @@ class NoiseGenerator:
             raise ValueError(f"omega must be in [0.0, 8.0], got {omega}")
 
     def generate(self, texts, lengths, nfe=1, omega=0.0, seed=0, cache_text=False):
-        """The shape of mlct.generate.Generation: features plus per-stage timings."""
+        """The shape of mlct.inference.generate.Generation: features plus per-stage timings."""
         self.calls.append((list(texts), list(lengths), seed))
         rng = np.random.default_rng(seed)
         features = [rng.normal(3.0, 1.0, size=(n, 263)).astype(np.float32) for n in lengths]
@@ -97,7 +97,7 @@ def test_bench_lists_untrained_rows_and_measures_a_stand_in_generator(setup, tmp
     root, evaluator, _ = setup
     evaluator.save(tmp_path / "evaluator")
     (tmp_path / "runs" / MAIN_RUN).mkdir(parents=True)
-    fake = types.ModuleType("mlct.generate")
+    fake = types.ModuleType("mlct.inference.generate")
     (tmp_path / "runs" / "ct_cpu_vanilla").mkdir()  # a run that has not written its checkpoint yet
 
     def load_generator(run_dir: Path) -> NoiseGenerator:
@@ -106,7 +106,7 @@ def test_bench_lists_untrained_rows_and_measures_a_stand_in_generator(setup, tmp
         return NoiseGenerator()
 
     fake.load_generator = load_generator
-    monkeypatch.setitem(sys.modules, "mlct.generate", fake)
+    monkeypatch.setitem(sys.modules, "mlct.inference.generate", fake)
     monkeypatch.setattr("mlct.eval.evaluator.SentenceEmbedder", HashEmbedder)
     config = BenchConfig(
         data=root,

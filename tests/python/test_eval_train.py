@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from mlct.data import load_split, load_stats
+from mlct.data.corpus import load_split, load_stats
 from mlct.eval.evaluator import Evaluator, load_evaluator, motion_view
 from mlct.eval.evaluator_report import write_evaluator_report
 from mlct.eval.model import EvaluatorConfig, RetrievalModel

@@ -2,8 +2,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from mlct.bvh import bvh_to_joints
-from mlct.features import (
+from mlct.data.bvh import bvh_to_joints
+from mlct.data.features import (
     canonicalize,
     feature_groups,
     features_to_joints,
@@ -11,7 +11,7 @@ from mlct.features import (
     joints_to_features,
     mean_std,
 )
-from mlct.skeleton import SMPL22, SMPL22_TPOSE
+from mlct.data.skeleton import SMPL22, SMPL22_TPOSE
 
 
 def test_round_trip_under_1mm_on_real_clips(real_bvh_files):

@@ -16,10 +16,10 @@ import pytest
 from PIL import Image
 
 from mlct import SHIPPED_MODELS_DIR
-from mlct.bvh import read_bvh, read_bvh_positions
-from mlct.cli import main
-from mlct.generate import MODELS_HINT, MP4_BACKENDS
-from mlct.onnx_pipeline import OnnxPipeline
+from mlct.apps.cli import main
+from mlct.data.bvh import read_bvh, read_bvh_positions
+from mlct.inference.generate import MODELS_HINT, MP4_BACKENDS
+from mlct.inference.onnx_pipeline import OnnxPipeline
 
 PROMPT = "a person waves the right hand"
 SECONDS = 2.5

@@ -1,6 +1,6 @@
 """motion_io: positions -> BVH / GLB / .npy and back, checked by independent readers.
 
-The BVH is read back with mlct.bvh (the corpus parser) and the GLB with pygltflib plus a
+The BVH is read back with mlct.data.bvh (the corpus parser) and the GLB with pygltflib plus a
 forward-kinematics pass written here, so a writer bug cannot hide behind a matching reader.
 """
 
@@ -15,8 +15,9 @@ import pygltflib as gltf
 import pytest
 from scipy.spatial.transform import Rotation
 
-from mlct.bvh import forward_kinematics as forward_kinematics_bvh
-from mlct.bvh import local_transforms, parse_bvh, read_bvh_positions
+from mlct.data.bvh import forward_kinematics as forward_kinematics_bvh
+from mlct.data.bvh import local_transforms, parse_bvh, read_bvh_positions
+from mlct.data.skeleton import FPS, SMPL22, SMPL22_TPOSE
 from mlct.motion_io import (
     fit_skeleton,
     forward_kinematics,
@@ -28,7 +29,6 @@ from mlct.motion_io import (
 )
 from mlct.motion_io.skeleton_fit import bone_directions
 from mlct.motion_io.vectors import export_vector
-from mlct.skeleton import FPS, SMPL22, SMPL22_TPOSE
 
 NAMES, PARENTS = list(SMPL22.joint_names), list(SMPL22.parents)
 MM = 1e-3
@@ -380,7 +380,7 @@ def test_files_of_real_model_output_reproduce_the_joints(tmp_path: Path) -> None
 
 def test_the_export_vector_matches_the_writers() -> None:
     """tests/vectors/motion_export.json (which the browser's exporters replay) is what the Python
-    writers produce today: regenerate it with `python -m export.make_vectors` after changing them."""
+    writers produce today: regenerate it with `python -m mlct_export.make_vectors` after changing them."""
     vector = json.loads(VECTOR.read_text())
     frames = vector["frames"]
     joints = np.reshape(vector["joints"], (frames, 22, 3))

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 from cc_rig import EXPECTED_MAPPING, FINGERS, write_cc_rig
 
-from mlct.bvh import (
+from mlct.apps.cli import main
+from mlct.data.bvh import (
     SkeletonMap,
     bvh_to_joints,
     forward_kinematics,
@@ -20,8 +21,7 @@ from mlct.bvh import (
     resample,
     retarget,
 )
-from mlct.cli import main
-from mlct.prepare import prepare
+from mlct.data.prepare import prepare
 
 # CC file (under the source folder) <- Bandai fixture clip
 CLIPS = {

@@ -17,9 +17,10 @@ import onnx
 import pytest
 from onnx import TensorProto, helper, numpy_helper
 
-from mlct import noise, sampler
-from mlct.onnx_pipeline import ControlError, ModelFileError, OnnxPipeline
-from mlct.skeleton import FPS, MAX_FRAMES, SMPL22
+from mlct.data.skeleton import FPS, MAX_FRAMES, SMPL22
+from mlct.inference import noise
+from mlct.inference.onnx_pipeline import ControlError, ModelFileError, OnnxPipeline
+from mlct.models import sampler
 
 REPO = Path(__file__).resolve().parents[2]
 REAL_MODELS = REPO / "public" / "models"

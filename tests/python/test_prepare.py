@@ -7,8 +7,8 @@ import shutil
 import numpy as np
 import pytest
 
-from mlct.data import load_split, load_stats
-from mlct.prepare import ClipLabel, give_every_action_a_training_clip, prepare, split_clips
+from mlct.data.corpus import load_split, load_stats
+from mlct.data.prepare import ClipLabel, give_every_action_a_training_clip, prepare, split_clips
 
 
 def _digest(folder) -> dict[str, str]:

@@ -13,10 +13,10 @@ from pathlib import Path
 
 import pytest
 
-from mlct.bvh import SkeletonMap
-from mlct.cli import main
-from mlct.prepare import BANDAI_REPOSITORY, prepare
-from mlct.skeleton import SMPL22
+from mlct.apps.cli import main
+from mlct.data.bvh import SkeletonMap
+from mlct.data.prepare import BANDAI_REPOSITORY, prepare
+from mlct.data.skeleton import SMPL22
 
 CLONE_DATA = "dataset/Bandai-Namco-Research-Motiondataset-{}/data"
 LFS_POINTER = "version https://git-lfs.github.com/spec/v1\noid sha256:0\nsize 1\n"
@@ -300,7 +300,7 @@ def test_skeleton_file_not_json(bvh_folder, tmp_path):
 
 def test_skeleton_file_without_every_joint(bvh_folder, tmp_path):
     rig = tmp_path / "rig.json"
-    doc = json.loads((Path(__file__).parents[2] / "python/mlct/skeletons/bandai.json").read_text())
+    doc = json.loads((Path(__file__).parents[2] / "python/mlct/data/skeletons/bandai.json").read_text())
     del doc["joints"]["head"], doc["joints"]["neck"]
     doc["joints"]["l_ankel"] = "Foot_L"
     rig.write_text(json.dumps(doc))

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from mlct import sampler as S
-from mlct.noise import Mulberry32, gaussians, generation_noise
+from mlct.inference.noise import Mulberry32, gaussians, generation_noise
+from mlct.models import sampler as S
 
 SCHED = S.Schedule()
 

@@ -6,9 +6,9 @@ import json
 
 import pytest
 
-from mlct.bvh import UNMAPPED, BVHClip, SkeletonMap, parse_bvh, read_bvh
-from mlct.cli import main
-from mlct.skeleton_template import guess, name_tokens, side_of
+from mlct.apps.cli import main
+from mlct.data.bvh import UNMAPPED, BVHClip, SkeletonMap, parse_bvh, read_bvh
+from mlct.data.skeleton_template import guess, name_tokens, side_of
 
 SIDES = {"l": 1.0, "r": -1.0}
 

@@ -7,10 +7,10 @@ import pytest
 import torch
 from conftest import interrupt_training_at
 
-from mlct import sampler as S
 from mlct.config import build
-from mlct.train_ct import CTRunConfig, Trainer, train
-from mlct.training import load_checkpoint
+from mlct.models import sampler as S
+from mlct.train.ct import CTRunConfig, Trainer, train
+from mlct.train.loop import load_checkpoint
 
 SMALL = {"latent_tokens": 2, "latent_dim": 8, "width": 32, "layers": 2, "heads": 2, "ff": 64}
 
@@ -55,7 +55,7 @@ def _run(ae_run, **train_overrides) -> CTRunConfig:
 
 
 def test_resume_continues_the_ema_and_the_optimizer(ae_run, tmp_path, monkeypatch):
-    import mlct.train_ct as T
+    import mlct.train.ct as T
 
     out = tmp_path / "run"
     undo = interrupt_training_at(monkeypatch, T, 10)
@@ -96,7 +96,7 @@ def test_warm_start_takes_the_weights_and_the_clusters_but_not_the_step(ae_run, 
 def test_warm_start_onto_another_autoencoders_latents_rebuilds_the_cluster_values(ae_run, tmp_path, capsys):
     import shutil
 
-    from mlct.cluster import ClusterDictionary
+    from mlct.models.cluster import ClusterDictionary
 
     src = tmp_path / "src"
     train(_run(ae_run, max_steps=2), src)

@@ -1,4 +1,4 @@
-"""export/web_optimize.py: offline onnxruntime-basic optimisation of the shipped graphs.
+"""export/mlct_export/web_optimize.py: offline onnxruntime-basic optimisation of the shipped graphs.
 
 Parity against the unoptimised model on real inputs (onnxruntime CPU, 1 thread), int8 weights kept,
 input/output names and symbolic dimensions kept, idempotent."""
@@ -14,7 +14,7 @@ import onnx
 import onnxruntime as ort
 import pytest
 
-from export.web_optimize import optimize_for_web
+from mlct_export.web_optimize import optimize_for_web
 
 ROOT = Path(__file__).resolve().parents[2]
 MODELS = ROOT / "public" / "models"
@@ -35,7 +35,7 @@ def _session(model: onnx.ModelProto) -> ort.InferenceSession:
 
 @functools.cache
 def _pipeline():
-    from mlct.onnx_pipeline import OnnxPipeline
+    from mlct.inference.onnx_pipeline import OnnxPipeline
 
     return OnnxPipeline(MODELS, threads=1)
 

@@ -1,6 +1,6 @@
 /**
  * Multi-step consistency sampler (Algorithm 2), a line-by-line port of
- * python/mlct/sampler.py as fixed by docs/CONTRACT.md ("Sampler").
+ * python/mlct/models/sampler.py as fixed by docs/CONTRACT.md ("Sampler").
  * Pure: no runtime, no page, no I/O. Every constant comes from manifest.sampler.
  * All arithmetic is float64; values are rounded to float32 only when handed to the model.
  */

@@ -40,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mlct.captions import ACTIONS
+from mlct.data.captions import ACTIONS
 
 
 @dataclass(frozen=True)
@@ -129,8 +129,8 @@ SWING_PROMINENCE_M = 0.05  # a swing: a peak of a wrist coordinate standing 5 cm
 def wrist_positions(features: np.ndarray) -> np.ndarray:
     """(T, 2, 3): the left and right wrist relative to the pelvis, metres, from (T, F)
     un-normalised 22-joint HumanML3D-layout features."""
-    from mlct.features import features_to_joints
-    from mlct.skeleton import SMPL22
+    from mlct.data.features import features_to_joints
+    from mlct.data.skeleton import SMPL22
 
     joints = features_to_joints(features, SMPL22.num_joints)
     return joints[:, [SMPL22.index("l_wrist"), SMPL22.index("r_wrist")]] - joints[:, None, 0]
@@ -158,8 +158,8 @@ def text_topk_hits(
 
 def typical_frames(records: list, label_of: dict[str, str], action: str) -> int:
     """The median length of a label's training motions, inside the generator's allowed range."""
-    from mlct.generate import SECONDS_RANGE
-    from mlct.skeleton import FPS
+    from mlct.data.skeleton import FPS
+    from mlct.inference.generate import SECONDS_RANGE
 
     n = float(np.median([r.length for r in records if label_of[r.name] == action]))
     lo, hi = (int(np.ceil(SECONDS_RANGE[0] * FPS)), int(SECONDS_RANGE[1] * FPS))
@@ -167,7 +167,7 @@ def typical_frames(records: list, label_of: dict[str, str], action: str) -> int:
 
 
 def action_labels(data: Path) -> dict[str, str]:
-    from mlct.data import read_labels
+    from mlct.data.corpus import read_labels
 
     labels = read_labels(data, "action")
     if labels is None:
@@ -180,10 +180,10 @@ def action_labels(data: Path) -> dict[str, str]:
 def run_action_bench(config: ActionBenchConfig) -> list[Path]:
     from tqdm import tqdm
 
-    from mlct.data import load_split, load_stats
+    from mlct.data.corpus import load_split, load_stats
+    from mlct.data.skeleton import FPS
     from mlct.eval.evaluator import load_evaluator
-    from mlct.generate import Generator, seconds_to_frames
-    from mlct.skeleton import FPS
+    from mlct.inference.generate import Generator, seconds_to_frames
 
     prev = previous_result(config)  # before any work: a settings mismatch fails fast
     evaluator = load_evaluator(config.evaluator)
@@ -230,7 +230,7 @@ def run_action_bench(config: ActionBenchConfig) -> list[Path]:
         "real test": score(*real["test"], [r.features for r in records["test"]]),
     }
     if config.ae_runs:
-        from mlct.train_ae import load_autoencoder, reconstruct
+        from mlct.train.ae import load_autoencoder, reconstruct
 
         mean, std = load_stats(config.data)
         for name, ae_dir in config.ae_runs:

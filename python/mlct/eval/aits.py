@@ -4,8 +4,8 @@ As in the paper's appendix E, generation is repeated and the mean reported; the 
 runs (allocator, lazy init, caches) are excluded. Per component: text encoder, clustering, each
 denoiser step, decoder, and the end-to-end total (which also holds tokenising, noise and sampler
 arithmetic). The per-component numbers come from each pipeline's own stage timers:
-mlct.generate's timings_ms for PyTorch (its decoder time includes features -> joints) and
-mlct.onnx_pipeline's Timings for onnxruntime (its decoder outputs joints directly).
+mlct.inference.generate's timings_ms for PyTorch (its decoder time includes features -> joints) and
+mlct.inference.onnx_pipeline's Timings for onnxruntime (its decoder outputs joints directly).
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mlct.skeleton import FPS, MAX_FRAMES
+from mlct.data.skeleton import FPS, MAX_FRAMES
 
 
 @dataclass(frozen=True)
@@ -36,7 +36,7 @@ class Aits:
 
 
 def time_pytorch(generator, prompt: str, nfe: int, omega: float, repeats: int, warmup: int) -> Aits:
-    """AITS of a mlct.generate.Generator (threads as the caller set them), batch 1, 196 frames."""
+    """AITS of a mlct.inference.generate.Generator (threads as the caller set them), batch 1, 196 frames."""
     for seed in range(warmup):
         generator.generate([prompt], [MAX_FRAMES], nfe, omega, seed)
     seconds, timings = [], []
@@ -63,8 +63,8 @@ def time_pytorch(generator, prompt: str, nfe: int, omega: float, repeats: int, w
 def time_onnx(
     models_dir: Path, prompt: str, nfe: int, omega: float, repeats: int, warmup: int, threads: int
 ) -> Aits:
-    """AITS of the exported ONNX models through mlct.onnx_pipeline on the CPU provider."""
-    from mlct.onnx_pipeline import OnnxPipeline
+    """AITS of the exported ONNX models through mlct.inference.onnx_pipeline on the CPU provider."""
+    from mlct.inference.onnx_pipeline import OnnxPipeline
 
     pipeline = OnnxPipeline(models_dir, threads=threads)
     seconds = MAX_FRAMES / FPS

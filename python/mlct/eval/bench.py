@@ -1,6 +1,6 @@
 """`mlct bench`: every row of rows.py through the protocol, with its AITS -> bench/quality.*.
 
-A row is measured only when its run directory exists and mlct.generate can load it; otherwise it
+A row is measured only when its run directory exists and mlct.inference.generate can load it; otherwise it
 is written as "not trained" (or "not available" when the generation code is not in this checkout)
 with the reason, and without numbers. Rows left out with --only keep their previous entry from
 bench/quality.json, each row carrying the date and commit of its own measurement.
@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from mlct.data import load_split
+from mlct.data.corpus import load_split
+from mlct.data.skeleton import MAX_FRAMES
 from mlct.eval import metrics
 from mlct.eval.aits import time_onnx, time_pytorch
 from mlct.eval.evaluator import load_evaluator
@@ -25,7 +26,6 @@ from mlct.eval.quality_report import write_quality_markdown
 from mlct.eval.report import provenance, write_json
 from mlct.eval.rows import BenchRow, default_rows
 from mlct.eval.train import random_crop
-from mlct.skeleton import MAX_FRAMES
 
 TIMING_WARMUP = 3
 
@@ -55,9 +55,9 @@ def _load_generator(row: BenchRow, config: BenchConfig):
     if not run_dir.exists():
         return None, ("not trained", f"{run_dir} does not exist")
     try:
-        from mlct.generate import load_generator
+        from mlct.inference.generate import load_generator
     except ModuleNotFoundError as e:
-        return None, ("not available", f"cannot import mlct.generate.load_generator ({e})")
+        return None, ("not available", f"cannot import mlct.inference.generate.load_generator ({e})")
     try:
         return load_generator(run_dir), None
     except FileNotFoundError as e:  # the folder exists but training has not written a checkpoint yet

@@ -1,4 +1,4 @@
-"""Subcommands `mlct train-evaluator` and `mlct bench`, registered by mlct.cli.
+"""Subcommands `mlct train-evaluator` and `mlct bench`, registered by mlct.apps.cli.
 
 Imports are inside the handlers: `mlct --help` must not pay for torch.
 """
@@ -15,7 +15,7 @@ DEFAULT_EVALUATOR = Path("runs/evaluator")
 def _train_evaluator(args: argparse.Namespace) -> int:
     import torch
 
-    from mlct.data import load_split, load_stats
+    from mlct.data.corpus import load_split, load_stats
     from mlct.eval.evaluator import load_evaluator
     from mlct.eval.evaluator_report import write_evaluator_report
     from mlct.eval.sentence import SentenceEmbedder

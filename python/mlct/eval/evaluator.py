@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from mlct.data.skeleton import MAX_FRAMES
 from mlct.eval.model import FRAMES_PER_MOVEMENT, EvaluatorConfig, RetrievalModel
 from mlct.eval.sentence import SentenceEmbedder
-from mlct.skeleton import MAX_FRAMES
 
 CHECKPOINT_NAME = "evaluator.pt"
 

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from mlct.data import MotionRecord
+from mlct.data.corpus import MotionRecord
 from mlct.eval import metrics
 from mlct.eval.evaluator import CHECKPOINT_NAME, Evaluator
 from mlct.eval.report import commit_text, interval_text, markdown_table, provenance, write_json

@@ -17,7 +17,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from mlct.skeleton import FPS
+from mlct.data.skeleton import FPS
 
 # SMPL order: 7 l_ankle, 8 r_ankle, 10 l_foot, 11 r_foot.
 FOOT_JOINTS = (10, 11)

@@ -19,11 +19,11 @@ from dataclasses import dataclass
 import numpy as np
 from tqdm import tqdm
 
-from mlct.data import MotionRecord
+from mlct.data.corpus import MotionRecord
+from mlct.data.features import features_to_joints
 from mlct.eval import metrics, physics
 from mlct.eval.evaluator import Evaluator, motion_view
 from mlct.eval.train import random_crop
-from mlct.features import features_to_joints
 
 # (captions, lengths in frames, seed) -> un-normalised (T, F) features, one per caption
 GenerateFn = Callable[[list[str], list[int], int], list[np.ndarray]]

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mlct.captions import ACTIONS, STYLES
+from mlct.data.captions import ACTIONS, STYLES
 from mlct.eval.actions import action_labels, action_prompt, typical_frames, wrist_swings
 
 WAVES = ("wave-both-hands", "wave-left-hand", "wave-right-hand")
@@ -51,9 +51,9 @@ def style_prompt(action: str, style: str) -> str:
 def run_style_bench(config: StyleBenchConfig) -> list[Path]:
     from tqdm import tqdm
 
-    from mlct.data import load_split, load_stats, read_labels
-    from mlct.generate import Generator
-    from mlct.skeleton import FPS
+    from mlct.data.corpus import load_split, load_stats, read_labels
+    from mlct.data.skeleton import FPS
+    from mlct.inference.generate import Generator
 
     label_of = action_labels(config.data)
     style_of = read_labels(config.data, "style")
@@ -64,7 +64,7 @@ def run_style_bench(config: StyleBenchConfig) -> list[Path]:
         raise ValueError(f"unknown action label(s) {unknown}; known: {', '.join(sorted(ACTIONS))}")
     records = [r for r in load_split(config.data, "train") if r.name in label_of]
     generators = {name: Generator(run) for name, run in config.runs}
-    from mlct.train_ae import load_autoencoder, reconstruct
+    from mlct.train.ae import load_autoencoder, reconstruct
 
     autoencoders = {}  # name -> (model, feature mean, feature std), loaded once
     for name, run in config.ae_runs:

@@ -16,12 +16,12 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from mlct.data import MotionRecord
+from mlct.data.corpus import MotionRecord
+from mlct.data.skeleton import MAX_FRAMES
 from mlct.eval import metrics
 from mlct.eval.evaluator import Evaluator, pad_batch
 from mlct.eval.model import FRAMES_PER_MOVEMENT, EvaluatorConfig, RetrievalModel, info_nce
 from mlct.eval.sentence import SentenceEmbedder
-from mlct.skeleton import MAX_FRAMES
 
 
 @dataclass(frozen=True)

@@ -41,11 +41,11 @@ def plot_wrists(
     matplotlib.use("Agg")  # files only, no display
     import matplotlib.pyplot as plt
 
-    from mlct.data import load_split, load_stats, read_labels
+    from mlct.data.corpus import load_split, load_stats, read_labels
+    from mlct.data.skeleton import FPS
     from mlct.eval.actions import action_labels, action_prompt, typical_frames, wrist_positions, wrist_swings
     from mlct.eval.styles import style_prompt
-    from mlct.generate import Generator
-    from mlct.skeleton import FPS
+    from mlct.inference.generate import Generator
 
     if axis not in ("x", "y", "z"):
         raise ValueError(f"axis must be x, y or z, got {axis!r}")
@@ -67,7 +67,7 @@ def plot_wrists(
     real = real[:motions]
     panels: list[tuple[str, list[np.ndarray]]] = [("real training motions", [r.features for r in real])]
     if ae_runs:
-        from mlct.train_ae import load_autoencoder, reconstruct
+        from mlct.train.ae import load_autoencoder, reconstruct
 
         mean, std = load_stats(data)
         for name, ae_dir in ae_runs:

@@ -1,1 +1,2 @@
-"""Networks only: they know nothing of schedules, files or training loops."""
+"""Networks and the maths they are trained and sampled with (the VP schedule and Algorithm 2, the frozen
+text encoder, the cluster dictionary): no training loops, no run folders. Imports data/ only."""

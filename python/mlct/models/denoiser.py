@@ -30,7 +30,7 @@ class DenoiserConfig:
     omega_max: float = 8.0  # for the embedding's scale
     cluster_guidance: bool = True
     parameterization: str = "consistency"  # "consistency" | "eps" (diffusion baseline)
-    # schedule constants used inside the graph (copied from mlct.sampler.Schedule by the trainer)
+    # schedule constants used inside the graph (copied from mlct.models.sampler.Schedule by the trainer)
     eta: float = 0.5
     time_scale: float = 10.0
     eps: float = 0.002
@@ -108,7 +108,7 @@ class LatentDenoiser(nn.Module):
         return self.out(self.norm(h[:, n:]))
 
     def scalings(self, t: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """c_skip, c_out of eq. 11 (time counted from eps, see mlct.sampler.c_skip), (B, 1, 1)."""
+        """c_skip, c_out of eq. 11 (time counted from eps, see mlct.models.sampler.c_skip), (B, 1, 1)."""
         st = self.cfg.time_scale * (t - self.cfg.eps)
         e2 = self.cfg.eta**2
         return (e2 / (st**2 + e2))[:, None, None], (st / torch.sqrt(st**2 + e2))[:, None, None]

@@ -1,5 +1,5 @@
 """Differentiable features -> joints (HumanML3D's recover_from_ric) in torch, for the joint loss
-and for the exported decoder graph. Mirrors mlct.features.features_to_joints (numpy)."""
+and for the exported decoder graph. Mirrors mlct.data.features.features_to_joints (numpy)."""
 
 from __future__ import annotations
 

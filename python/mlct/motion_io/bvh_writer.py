@@ -3,9 +3,9 @@ and rotation channels.
 
 Units are the contract's: metres, Y up, facing +Z (Blender's BVH import at scale 1.0 keeps metres
 and its default axes turn Y up into Blender's Z up). Rotation channels are intrinsic in the order
-listed, so "Zrotation Xrotation Yrotation" means R = Rz @ Rx @ Ry, the convention mlct.bvh reads.
+listed, so "Zrotation Xrotation Yrotation" means R = Rz @ Rx @ Ry, the convention mlct.data.bvh reads.
 Every joint has position channels, which replace its OFFSET (Biovision's convention, Blender's
-and mlct.bvh's; three.js's BVHLoader adds them instead, see docs/EXPORTS.md): they carry the
+and mlct.data.bvh's; three.js's BVHLoader adds them instead, see docs/EXPORTS.md): they carry the
 generated bone lengths, which change from frame to frame, so the file reproduces the joints exactly.
 The OFFSETs are the bind pose, for readers that ignore position channels below the root.
 """
@@ -39,7 +39,7 @@ def write_bvh(
     """Write a (T, J, 3) motion in metres as BVH.
 
     The rotations aim each bone from its rest direction (rest_pose, else the skeleton in
-    mlct.skeleton with these joint names) at the generated one (mlct.motion_io.skeleton_fit).
+    mlct.data.skeleton with these joint names) at the generated one (mlct.motion_io.skeleton_fit).
     """
     if not (isinstance(fps, int | float) and np.isfinite(fps) and fps > 0):
         raise ValueError(f"fps must be a positive number, got {fps!r}")

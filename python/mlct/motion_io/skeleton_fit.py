@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mlct.skeleton import LAYOUTS, SMPL22, SMPL22_TPOSE
+from mlct.data.skeleton import LAYOUTS, SMPL22, SMPL22_TPOSE
 
 _TINY = 1e-9  # rest vectors shorter than this (metres) have no usable direction
 MIN_BONE_LENGTH_M = 1e-6  # a target bone this short has no direction: the solver ignores it (as the web's)
@@ -92,7 +92,7 @@ def rest_directions(
     """(J, 3) unit direction of each bone (parent -> joint) in the rest pose; row 0 is zeros.
 
     rest_pose: (J, 3) rest positions (manifest.motion.rest_pose). Without it, the layout in
-    mlct.skeleton with the same joint names supplies the directions: its T-pose where it has one
+    mlct.data.skeleton with the same joint names supplies the directions: its T-pose where it has one
     (SMPL22_TPOSE, the manifest's directions), else its raw offsets.
     """
     if rest_pose is None:

@@ -1,5 +1,5 @@
 """The export test vector: joints in, the BVH channels and glTF node transforms that the writers
-derive from them out. export/make_vectors.py writes it to tests/vectors/motion_export.json; the
+derive from them out. export/mlct_export/make_vectors.py writes it to tests/vectors/motion_export.json; the
 browser's exporters replay it (tests/web/export/vectors.test.ts), so that Python and the web page
 write the same motion into the same numbers."""
 

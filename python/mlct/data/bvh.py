@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
-from mlct.skeleton import SMPL22, SkeletonLayout
+from mlct.data.skeleton import SMPL22, SkeletonLayout
 
 SKELETON_DIR = Path(__file__).with_name("skeletons")
 _AXES = {"X": 0, "Y": 1, "Z": 2}

@@ -21,7 +21,7 @@ import torch.nn.functional as F
 from tqdm import tqdm
 
 from mlct.config import build, load_config, parse_overrides, to_dict
-from mlct.data import (
+from mlct.data.corpus import (
     MotionRecord,
     group_balance_weights,
     label_filter,
@@ -32,7 +32,7 @@ from mlct.data import (
 )
 from mlct.models.autoencoder import AutoencoderConfig, MotionAutoencoder, load_growing_decoder
 from mlct.models.motion_ops import features_to_joints
-from mlct.training import (
+from mlct.train.loop import (
     Budget,
     CsvLog,
     NonFiniteLoss,

@@ -25,15 +25,15 @@ import onnxruntime as ort
 import torch
 from tqdm import tqdm
 
-from export.graphs import ClusterGraph, DecoderGraph, DenoiserGraph
-from export.web_optimize import optimize_file
 from mlct import SHIPPED_RUN_DIR
-from mlct import sampler as S
-from mlct.onnx_pipeline import denoiser_step
-from mlct.skeleton import FPS, MAX_FRAMES, SMPL22, SMPL22_TPOSE
+from mlct.data.skeleton import FPS, MAX_FRAMES, SMPL22, SMPL22_TPOSE
+from mlct.inference.onnx_pipeline import denoiser_step
+from mlct.models import sampler as S
+from mlct_export.graphs import ClusterGraph, DecoderGraph, DenoiserGraph
+from mlct_export.web_optimize import optimize_file
 
 OPSET = 17
-MAX_TOKENS_SHIPPED = 128  # = mlct.text.MAX_TOKENS, the manifest's text.max_tokens
+MAX_TOKENS_SHIPPED = 128  # = mlct.models.text.MAX_TOKENS, the manifest's text.max_tokens
 PARITY_PROMPTS = [
     "a person walks forward",
     "a person waves the right hand in a tired way",
@@ -255,7 +255,7 @@ def time_model(sess: ort.InferenceSession, feeds: dict[str, np.ndarray], repeats
 
 class OrtRunner:
     """The exported pipeline on onnxruntime, for choosing precisions (the product's runner is
-    mlct.onnx_pipeline, which reads the manifest)."""
+    mlct.inference.onnx_pipeline, which reads the manifest)."""
 
     def __init__(self, files: dict[str, Path], threads: int = 1):
         self.s = {k: session(p, threads) for k, p in files.items()}
@@ -273,9 +273,9 @@ class OrtRunner:
 def export(
     run_dir: Path, out: Path, bench_dir: Path, nfe: int = 2, omega: float = 4.0, seconds: float = 4.0
 ) -> dict:
-    from mlct.generate import Generator
-    from mlct.noise import generation_noise
-    from mlct.text import model_dir
+    from mlct.inference.generate import Generator
+    from mlct.inference.noise import generation_noise
+    from mlct.models.text import model_dir
 
     torch.set_num_threads(1)
     gen = Generator(run_dir)
@@ -332,7 +332,7 @@ def export(
     )
 
     # 1b. onnxruntime's basic graph optimisations, once, here instead of in every browser at
-    # load (export/web_optimize.py: ~12-15 % less session-creation time, outputs unchanged);
+    # load (export/mlct_export/web_optimize.py: ~12-15 % less session-creation time, outputs unchanged);
     # everything below, parity included, measures these optimised graphs
     for p in tqdm(files32.values(), desc="optimise graphs", unit="model"):
         optimize_file(p, p)
@@ -510,7 +510,7 @@ def export(
 
 
 def bone_lengths_from_corpus(data: str) -> np.ndarray:
-    from mlct.data import load_split
+    from mlct.data.corpus import load_split
 
     recs = load_split(data, "train", with_joints=True)
     lengths = [
@@ -520,7 +520,7 @@ def bone_lengths_from_corpus(data: str) -> np.ndarray:
 
 
 def build_manifest(gen, models: dict, out: Path) -> dict:
-    from mlct.text import MAX_TOKENS
+    from mlct.models.text import MAX_TOKENS
 
     ae_data = json.loads((Path(gen.run.ae_run) / "config.json").read_text())["data"]
     rest = SMPL22.rest_pose(bone_lengths_from_corpus(ae_data), SMPL22_TPOSE)
@@ -631,7 +631,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
         f"pipeline joint error {rep['pipeline']['shipped']['joint_error_mm_mean']:.2f} mm; "
         f"report {Path(args.bench) / 'export.md'}"
     )
-    from export.make_vectors import write_vectors
+    from mlct_export.make_vectors import write_vectors
 
     for p in write_vectors(Path(args.out), Path(args.vectors), Path(args.run)):
         print(f"wrote {p}")

@@ -12,7 +12,7 @@ DEFAULT_DATA = Path("data/bandai-hml")
 
 
 def _prepare_data(args: argparse.Namespace) -> int:
-    from mlct.prepare import prepare
+    from mlct.data.prepare import prepare
 
     report = prepare(
         Path(args.source) if args.source else None,
@@ -45,7 +45,7 @@ def _prepare_data(args: argparse.Namespace) -> int:
 
 
 def _render(args: argparse.Namespace) -> int:
-    from mlct.render import render_file
+    from mlct.apps.render import render_file
 
     for out in render_file(
         Path(args.input), Path(args.out), fps=args.fps, strip=not args.no_strip, title=args.title
@@ -99,18 +99,18 @@ def _add_render(sub: argparse._SubParsersAction) -> None:
 
 # Subcommands from other modules register here: (module, function that adds its parsers).
 EXTERNAL: list[tuple[str, str]] = [
-    ("mlct.train_ae", "add_subcommands"),
-    ("mlct.bench_ae", "add_subcommands"),
-    ("mlct.train_ct", "add_subcommands"),
-    ("mlct.generate", "add_subcommands"),
-    ("mlct.gallery", "add_subcommands"),
+    ("mlct.train.ae", "add_subcommands"),
+    ("mlct.eval.ae_bench", "add_subcommands"),
+    ("mlct.train.ct", "add_subcommands"),
+    ("mlct.inference.generate", "add_subcommands"),
+    ("mlct.apps.gallery", "add_subcommands"),
     ("mlct.eval.cli", "add_subcommands"),
-    ("export.export_onnx", "add_subcommands"),
-    ("mlct.app_gradio", "add_subcommands"),
-    ("mlct.rebuild", "add_subcommands"),
+    ("mlct_export.export_onnx", "add_subcommands"),
+    ("mlct.apps.gradio_app", "add_subcommands"),
+    ("mlct.train.rebuild", "add_subcommands"),
 ]
 def _skeleton_template(args: argparse.Namespace) -> int:
-    from mlct.skeleton_template import run
+    from mlct.data.skeleton_template import run
 
     return run(Path(args.bvh), Path(args.out), force=args.force)
 

@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from mlct.skeleton import SMPL22, layout_for_features, layout_for_joints  # noqa: E402
+from mlct.data.skeleton import SMPL22, layout_for_features, layout_for_joints  # noqa: E402
 
 CHAIN_COLOURS = ["#d62728", "#1f77b4", "#333333", "#ff7f0e", "#2ca02c"]  # r leg, l leg, spine, r arm, l arm
 
@@ -18,15 +18,15 @@ CHAIN_COLOURS = ["#d62728", "#1f77b4", "#333333", "#ff7f0e", "#2ca02c"]  # r leg
 def load_joints(path: Path) -> np.ndarray:
     """(T, J, 3) joints from a joints .npy, a features .npy or a BVH file."""
     if path.suffix.lower() == ".bvh":
-        from mlct.bvh import bvh_to_joints
-        from mlct.features import canonicalize
+        from mlct.data.bvh import bvh_to_joints
+        from mlct.data.features import canonicalize
 
         return canonicalize(bvh_to_joints(path))
     arr = np.load(path)
     if arr.ndim == 3 and arr.shape[-1] == 3:
         return arr
     if arr.ndim == 2:
-        from mlct.features import features_to_joints
+        from mlct.data.features import features_to_joints
 
         return features_to_joints(arr, layout_for_features(arr.shape[-1]).num_joints)
     raise ValueError(f"{path}: expected (T,J,3) joints or (T,F) features, got shape {arr.shape}")

@@ -21,8 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from mlct.bvh import UNMAPPED, BVHClip, available_maps, forward_kinematics, local_transforms, read_bvh
-from mlct.skeleton import SMPL22
+from mlct.data.bvh import UNMAPPED, BVHClip, available_maps, forward_kinematics, local_transforms, read_bvh
+from mlct.data.skeleton import SMPL22
 
 # words that mark bones the SMPL skeleton has no place for
 FINGER_WORDS = {"thumb", "index", "middle", "mid", "ring", "pinky", "pinkie", "little", "finger", "fingers",

@@ -1,9 +1,9 @@
 """Text -> motion from the command line: `mlct generate "a person waves" --out wave.bvh --out wave.glb`.
 
-By default it runs the shipped ONNX export (public/models) through mlct.onnx_pipeline, the same
+By default it runs the shipped ONNX export (public/models) through mlct.inference.onnx_pipeline, the same
 models, sampler and seeded noise as the browser; the controls' ranges and defaults come from that
 export's manifest.json. `--run RUN_DIR` samples a PyTorch stage-2 run with Generator instead: text
-embedding -> cluster reference (once) -> NFE consistency steps (mlct.sampler) -> decoder ->
+embedding -> cluster reference (once) -> NFE consistency steps (mlct.models.sampler) -> decoder ->
 features -> joints, or DDIM with classifier-free guidance for the diffusion baseline. Every --out
 is written from the same joints. Timings are per component, in milliseconds.
 """
@@ -24,17 +24,17 @@ import numpy as np
 import torch
 
 from mlct import SHIPPED_MODELS_DIR
-from mlct import sampler as S
-from mlct.cluster import ClusterDictionary
 from mlct.config import build
-from mlct.data import load_stats
-from mlct.features import features_to_joints
+from mlct.data.corpus import load_stats
+from mlct.data.features import features_to_joints
+from mlct.data.skeleton import FPS, MAX_FRAMES, SMPL22
+from mlct.inference.noise import generation_noise
+from mlct.inference.onnx_pipeline import ModelFileError, OnnxPipeline, is_blank, load_manifest
+from mlct.models import sampler as S
+from mlct.models.cluster import ClusterDictionary
 from mlct.models.denoiser import LatentDenoiser
-from mlct.noise import generation_noise
-from mlct.onnx_pipeline import ModelFileError, OnnxPipeline, is_blank, load_manifest
-from mlct.skeleton import FPS, MAX_FRAMES, SMPL22
-from mlct.text import TextEncoder
-from mlct.training import load_checkpoint
+from mlct.models.text import TextEncoder
+from mlct.train.loop import load_checkpoint
 
 SECONDS_RANGE = (1.0, MAX_FRAMES / FPS)
 
@@ -61,8 +61,8 @@ class Generator:
 
     def __init__(self, ct_run: str | Path, weights: str = "ema", threads: int = 1):
         torch.set_num_threads(threads)
-        from mlct.train_ae import load_autoencoder
-        from mlct.train_ct import CTRunConfig
+        from mlct.train.ae import load_autoencoder
+        from mlct.train.ct import CTRunConfig
 
         self.run_dir = Path(ct_run)
         last = self.run_dir / "last.pt"
@@ -238,7 +238,7 @@ def _write_animation(path: Path, joints: np.ndarray, skeleton: Skeleton, title: 
     """A stick-figure .gif or .mp4, plus the .png strip of key poses beside it."""
     import imageio.v2 as imageio
 
-    from mlct.render import render_frames, render_strip
+    from mlct.apps.render import render_frames, render_strip
 
     gif = path.suffix.lower() == ".gif"
     every = 2 if gif else 1  # GIF at half rate keeps files small

@@ -1,6 +1,6 @@
 """Test vectors for the TypeScript side (and the Python ONNX pipeline), from the shipped models.
 
-`python -m export.make_vectors` (also run by `mlct export`) writes tests/vectors/{tokenizer,
+`python -m mlct_export.make_vectors` (also run by `mlct export`) writes tests/vectors/{tokenizer,
 noise,schedule,sampler_trace,motion_export}.json as docs/CONTRACT.md lays out. The sampler trace
 records every denoiser input and output of the ONNX pipeline, and the PyTorch pipeline's joints for
 the same noise when a checkpoint is given. motion_export holds a generated motion with the BVH
@@ -19,9 +19,9 @@ import onnxruntime as ort
 from tokenizers import Tokenizer
 
 from mlct import SHIPPED_RUN_DIR
-from mlct import noise as N
-from mlct import sampler as S
-from mlct.onnx_pipeline import denoiser_step
+from mlct.inference import noise as N
+from mlct.inference.onnx_pipeline import denoiser_step
+from mlct.models import sampler as S
 
 SEED = 0
 TOKENIZER_TEXTS = [
@@ -74,7 +74,7 @@ def write_vectors(models: Path, out: Path, torch_run: Path | None = None) -> lis
             }
         )
     written.append(
-        _dump(out / "tokenizer.json", {"meta": _meta("export.make_vectors", commit), "cases": rows})
+        _dump(out / "tokenizer.json", {"meta": _meta("mlct_export.make_vectors", commit), "cases": rows})
     )
 
     # noise
@@ -82,7 +82,7 @@ def write_vectors(models: Path, out: Path, torch_run: Path | None = None) -> lis
         {"seed": s, "count": c, "values": round_list(N.gaussians(s, c), 12)}
         for s, c in ((0, 8), (1, 7), (4294967295, 16), (123456789, 1024))
     ]
-    written.append(_dump(out / "noise.json", {"meta": _meta("mlct.noise", commit), "cases": cases}))
+    written.append(_dump(out / "noise.json", {"meta": _meta("mlct.inference.noise", commit), "cases": cases}))
 
     # schedule
     sched = S.Schedule(**{k: v for k, v in manifest["sampler"].items() if k != "grid"})
@@ -91,7 +91,7 @@ def write_vectors(models: Path, out: Path, torch_run: Path | None = None) -> lis
         _dump(
             out / "schedule.json",
             {
-                "meta": _meta("mlct.sampler", commit),
+                "meta": _meta("mlct.models.sampler", commit),
                 "t": round_list(grid, 15),
                 "alpha": round_list(S.alpha(sched, grid), 15),
                 "sigma": round_list(S.sigma(sched, grid), 15),
@@ -110,7 +110,7 @@ def write_vectors(models: Path, out: Path, torch_run: Path | None = None) -> lis
     n, d = manifest["latent"]["tokens"], manifest["latent"]["dim"]
     torch_gen = None
     if torch_run is not None and (torch_run / "last.pt").exists():
-        from mlct.generate import Generator
+        from mlct.inference.generate import Generator
 
         torch_gen = Generator(torch_run)
     traces = []
@@ -158,7 +158,7 @@ def write_vectors(models: Path, out: Path, torch_run: Path | None = None) -> lis
         _dump(
             out / "sampler_trace.json",
             {
-                "meta": _meta("export.make_vectors", commit)
+                "meta": _meta("mlct_export.make_vectors", commit)
                 | {"models": {k: v["sha256"] for k, v in manifest["models"].items()}},
                 "cases": traces,
             },
@@ -173,8 +173,8 @@ EXPORT_CASE = ("a person walks forward", 2.0, 0)  # prompt, seconds, seed
 
 def write_motion_export_vector(models: Path, out: Path, commit: str = "unknown") -> Path:
     """tests/vectors/motion_export.json: joints in, BVH channels and glTF node transforms out."""
+    from mlct.inference.onnx_pipeline import OnnxPipeline
     from mlct.motion_io.vectors import export_vector
-    from mlct.onnx_pipeline import OnnxPipeline
 
     pipeline = OnnxPipeline(models)
     prompt, seconds, seed = EXPORT_CASE

@@ -27,13 +27,13 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from mlct import sampler as S
-from mlct.cluster import ClusterDictionary, balance_weights, build_dictionary
 from mlct.config import build, load_config, parse_overrides, to_dict
-from mlct.data import group_balance_weights, label_groups
+from mlct.data.corpus import group_balance_weights, label_groups
+from mlct.models import sampler as S
+from mlct.models.cluster import ClusterDictionary, balance_weights, build_dictionary
 from mlct.models.denoiser import DenoiserConfig, LatentDenoiser
-from mlct.text import TextEncoder, cached_embeddings
-from mlct.training import (
+from mlct.models.text import TextEncoder, cached_embeddings
+from mlct.train.loop import (
     Budget,
     CsvLog,
     NonFiniteLoss,
@@ -316,7 +316,7 @@ def load_warm_start(path: Path, out_dir: Path, run: CTRunConfig) -> dict:
     the two runs' latents differ (another autoencoder): then the dictionary is rebuilt, and as
     k-means runs on the same caption embeddings with the same seed, only its values (the mean
     latents) change."""
-    from mlct.training import load_checkpoint
+    from mlct.train.loop import load_checkpoint
 
     ck_path = path / "last.pt" if path.is_dir() else path
     if not ck_path.exists():

@@ -23,12 +23,14 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from mlct import SHIPPED_MODELS_DIR
+
 if TYPE_CHECKING:
     import gradio as gr
 
-    from mlct.onnx_pipeline import OnnxPipeline
+    from mlct.inference.onnx_pipeline import OnnxPipeline
 
-DEFAULT_MODELS_DIR = Path(__file__).resolve().parents[2] / "public" / "models"
+DEFAULT_MODELS_DIR = SHIPPED_MODELS_DIR
 MAX_PROMPT_CHARS = 1000  # refuse before tokenising; 128 tokens are far fewer characters than this
 FILE_TTL_S = 600  # our copies are only needed until Gradio has copied them into its cache
 CACHE_TTL_S = 3600  # how long Gradio keeps the copies users download
@@ -111,8 +113,8 @@ def _check_prompt(pipeline: OnnxPipeline, prompt: object) -> str:
 
 def make_handler(pipeline: OnnxPipeline, files: RequestFiles) -> Callable[..., tuple]:
     """The click handler: checked inputs -> (preview GLB, [BVH, GLB, .npy], latency rows, summary)."""
+    from mlct.inference.onnx_pipeline import ControlError
     from mlct.motion_io import write_bvh, write_glb, write_npy
-    from mlct.onnx_pipeline import ControlError
 
     skeleton = {
         "joint_names": pipeline.joint_names,
@@ -220,7 +222,7 @@ def main(
     threads: int | None = None,
 ) -> None:
     """Load the models and serve the app until interrupted."""
-    from mlct.onnx_pipeline import OnnxPipeline
+    from mlct.inference.onnx_pipeline import OnnxPipeline
 
     pipeline = OnnxPipeline(models_dir, threads=threads)
     c = pipeline.controls
@@ -231,7 +233,7 @@ def main(
 
 
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
-    """Register `mlct app` (called by mlct.cli)."""
+    """Register `mlct app` (called by mlct.apps.cli)."""
     p = sub.add_parser("app", help="serve the Gradio app (text -> motion with the exported ONNX models)")
     p.add_argument("--host", default="127.0.0.1", help="interface to bind (default: this machine only)")
     p.add_argument("--port", type=int, default=7860)
@@ -240,9 +242,9 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=lambda a: main(host=a.host, port=a.port, models_dir=a.models_dir, threads=a.threads))
 
 
-if __name__ == "__main__":  # python -m mlct.app_gradio [--port N ...] is `mlct app`
+if __name__ == "__main__":  # python -m mlct.apps.gradio_app [--port N ...] is `mlct app`
     import sys
 
-    from mlct.cli import main as cli_main
+    from mlct.apps.cli import main as cli_main
 
     sys.exit(cli_main(["app", *sys.argv[1:]]))

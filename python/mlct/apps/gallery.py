@@ -1,5 +1,5 @@
 """`mlct gallery`: one row of key poses per action label, generated from a caption that names
-the action (the first phrasing in mlct.captions), for eyeballing a trained model."""
+the action (the first phrasing in mlct.data.captions), for eyeballing a trained model."""
 
 from __future__ import annotations
 
@@ -13,13 +13,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from mlct import SHIPPED_RUN_DIR  # noqa: E402
-from mlct.captions import ACTIONS  # noqa: E402
-from mlct.render import _bounds, _draw  # noqa: E402
+from mlct.apps.render import _bounds, _draw  # noqa: E402
+from mlct.data.captions import ACTIONS  # noqa: E402
 
 
 def gallery(run: Path, out: Path, nfe: int = 2, omega: float = 4.0, seconds: float = 4.0, seed: int = 0,
             poses: int = 5, actions: list[str] | None = None) -> Path:
-    from mlct.generate import Generator, seconds_to_frames
+    from mlct.inference.generate import Generator, seconds_to_frames
 
     gen = Generator(run)
     names = actions or [a for a in ACTIONS if a != "dance-long"]

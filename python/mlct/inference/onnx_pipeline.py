@@ -1,8 +1,8 @@
-"""Text -> motion with the exported ONNX models and mlct.sampler: the Python twin of the web worker.
+"""Text -> motion with the exported ONNX models and mlct.models.sampler: the Python twin of the web worker.
 
 It reads only public/models/ (manifest.json, the .onnx files, tokenizer.json), so running it
 also checks the export. Every constant comes from the manifest (docs/CONTRACT.md); the
-sampler and the seeded noise are mlct.sampler and mlct.noise, shared with training.
+sampler and the seeded noise are mlct.models.sampler and mlct.inference.noise, shared with training.
 """
 
 from __future__ import annotations
@@ -21,7 +21,8 @@ import numpy as np
 import onnxruntime as ort
 from tokenizers import Tokenizer
 
-from mlct import noise, sampler
+from mlct.inference import noise
+from mlct.models import sampler
 
 MODEL_KEYS = ("text_encoder", "cluster", "denoiser", "decoder")
 MODEL_INPUTS = {  # docs/CONTRACT.md, "ONNX models"

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mlct.skeleton import FPS, MAX_FRAMES, SkeletonLayout, layout_for_features
+from mlct.data.skeleton import FPS, MAX_FRAMES, SkeletonLayout, layout_for_features
 
 SPLITS = ("train", "val", "test")
 

@@ -41,8 +41,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from mlct.bvh import BVHError, SkeletonMap, convert_bvh
-from mlct.captions import (
+from mlct.data.bvh import BVHError, SkeletonMap, convert_bvh
+from mlct.data.captions import (
     BUILTIN,
     MissingPhrasings,
     Phrasings,
@@ -52,8 +52,8 @@ from mlct.captions import (
     read_phrasings,
     swap_left_right,
 )
-from mlct.features import canonicalize, joints_to_features, mean_std
-from mlct.skeleton import FPS, MAX_FRAMES, SMPL22
+from mlct.data.features import canonicalize, joints_to_features, mean_std
+from mlct.data.skeleton import FPS, MAX_FRAMES, SMPL22
 
 MIN_FRAMES = 20  # 1 s at 20 fps, in feature frames
 SPLIT_PATTERN = ["train"] * 8 + ["val", "test"]  # 80/10/10, dealt out within each (action, style)

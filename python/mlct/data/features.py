@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
-from mlct.skeleton import SMPL22, SkeletonLayout
+from mlct.data.skeleton import SMPL22, SkeletonLayout
 
 HEADING_SMOOTH_FRAMES = 20.0  # HumanML3D's gaussian sigma for the forward direction
 FOOT_VELOCITY_THRESHOLD = 0.002  # HumanML3D: squared displacement per frame (m^2) below = contact

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from mlct.data import load_split, load_stats, read_labels
+from mlct.data.corpus import load_split, load_stats, read_labels
 
 RARE_BELOW = 100  # an action with fewer training motions than this is "rare" (Bandai: dataset-1's)
 DEFAULT_RUNS = [
@@ -36,7 +36,7 @@ def rare_action_motions(corpus: str | Path, records: list) -> list:
 
 
 def bench_autoencoders(runs: list[Path], data: str | None, out_dir: Path) -> list[dict]:
-    from mlct.train_ae import evaluate, load_autoencoder
+    from mlct.train.ae import evaluate, load_autoencoder
 
     torch.set_num_threads(1)
     rows = []
@@ -138,7 +138,7 @@ def probe_table(runs: list[Path], steps: tuple[int, ...], out_dir: Path) -> list
     """Short probes compared step by step on the val split (their logs), whatever their budget:
     the same schedule (configs/ae_cpu.yaml's) makes equal steps comparable."""
     from mlct.config import build
-    from mlct.train_ae import AERunConfig
+    from mlct.train.ae import AERunConfig
 
     rows = []
     for run_dir in runs:
