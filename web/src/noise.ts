@@ -1,5 +1,5 @@
 /**
- * Seeded Gaussian noise, bit-for-bit the generator of python/mlct/noise.py
+ * Seeded Gaussian noise, bit-for-bit the generator of python/mlct/inference/noise.py
  * (docs/CONTRACT.md, "Noise generator"): mulberry32 on a uint32 seed, then
  * Box-Muller. Pure: the same (seed, count) always gives the same numbers.
  */
