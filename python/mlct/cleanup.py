@@ -2,7 +2,7 @@
 
 Input and output: joints (T, 22, 3) in metres, SMPL order, Y up, floor at y = 0 (the contract's
 motion format). Steps, in order (docs/CLEANUP.md says why each is there and how it was measured):
-1. jitter: each joint's band above ~4.5 Hz (the residual of a Savitzky-Golay fit, window 7, cubic)
+1. jitter: each joint's band above ~5 Hz (the residual of a Savitzky-Golay fit, window 5, cubic)
    is scaled down to the level real motion has for that joint; slower content, where waves,
    punches and steps live, passes untouched.
 2. fitted skeleton: every bone takes its median length over the motion; joints are re-placed
@@ -31,8 +31,16 @@ HIPS = (1, 2)  # l_hip, r_hip: the body's left axis, for a leg with no bend to k
 NUM_JOINTS = len(PARENTS)
 UP = np.array([0.0, 1.0, 0.0])
 
-# Savitzky-Golay window 7, cubic: coefficients of the centre value (Savitzky & Golay 1964, table I).
-SAVGOL_7_3 = np.array([-2.0, 3.0, 6.0, 7.0, 6.0, 3.0, -2.0]) / 21.0
+# Savitzky-Golay, window 5, cubic (Savitzky & Golay 1964): the least-squares cubic through 5 frames
+# evaluated at the centre (last row) and, for the first two frames, at frames 0 and 1 of the first
+# window (scipy's mode="interp"); the last two frames use those rows on the time-reversed window.
+SAVGOL = np.array(
+    [
+        [69.0, 4.0, -6.0, 4.0, -1.0],
+        [4.0, 54.0, 24.0, -16.0, 4.0],
+        [-6.0, 24.0, 34.0, 24.0, -6.0],
+    ]
+) / 70.0
 
 
 @dataclass(frozen=True)
@@ -41,9 +49,9 @@ class CleanupConfig:
     # per joint, the median over real training motions of the RMS (m) of the band above the
     # Savitzky-Golay fit, left and right averaged (`mlct bench-physics` measures it again)
     jitter_rms_m: tuple[float, ...] = (
-        0.000231, 0.000256, 0.000256, 0.000232, 0.000543, 0.000543, 0.000249, 0.000083,
-        0.000083, 0.000274, 0.000055, 0.000055, 0.000272, 0.000263, 0.000263, 0.000273,
-        0.000292, 0.000292, 0.000903, 0.000903, 0.001367, 0.001367,
+        0.000096, 0.000107, 0.000107, 0.000093, 0.000204, 0.000204, 0.000102, 0.000051,
+        0.000051, 0.000112, 0.000035, 0.000035, 0.000113, 0.000113, 0.000113, 0.000113,
+        0.000124, 0.000124, 0.000326, 0.000326, 0.000490, 0.000490,
     )
     lift_window: int = 4  # frames each side: the lift is a running max then a box average
     stance_percentile: float = 10.0  # the foot's stance ankle height: this percentile of its heights
@@ -64,19 +72,22 @@ DEFAULT = CleanupConfig()
 
 
 # ---------------------------------------------------------------- 1. jitter
-def savgol(x: np.ndarray) -> np.ndarray:
-    """Savitzky-Golay (7, cubic) along axis 0, ends padded by point reflection (x[-k] = 2 x[0] - x[k])
-    so straight-line motion at the ends passes unchanged. Fewer than 7 frames: returned as is."""
+def savgol(x: np.ndarray, rows: np.ndarray = SAVGOL) -> np.ndarray:
+    """Savitzky-Golay (cubic) along axis 0: cubic motion passes unchanged, ends included.
+    Motions shorter than the window are returned as they are."""
     t = len(x)
-    if t < len(SAVGOL_7_3):
+    half = len(rows) - 1
+    if t < rows.shape[1]:
         return x.copy()
-    half = len(SAVGOL_7_3) // 2
-    head = 2.0 * x[:1] - x[half:0:-1]
-    tail = 2.0 * x[-1:] - x[-2 : -half - 2 : -1]
-    padded = np.concatenate([head, x, tail])
     out = np.zeros_like(x)
-    for k, c in enumerate(SAVGOL_7_3):
-        out += c * padded[k : k + t]
+    for k, c in enumerate(rows[half]):
+        out[half : t - half] += c * x[k : k + t - 2 * half]
+    for row in range(half):
+        head, tail = np.zeros_like(x[0]), np.zeros_like(x[0])
+        for k, c in enumerate(rows[row]):
+            head += c * x[k]
+            tail += c * x[t - 1 - k]
+        out[row], out[t - 1 - row] = head, tail
     return out
 
 

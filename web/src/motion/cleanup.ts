@@ -2,7 +2,7 @@
  * Contact-aware clean-up of generated joints: the TypeScript twin of python/mlct/cleanup.py
  * (docs/CLEANUP.md). Joints are flat (T * 22 * 3) metres, SMPL order, Y up, floor at y = 0;
  * everything runs in float64 and tests/vectors/cleanup.json holds both languages to 1e-6 m.
- * Steps: jitter above ~4.5 Hz scaled down to real motion's level, bone lengths fitted (medians),
+ * Steps: jitter above ~5 Hz scaled down to real motion's level, bone lengths fitted (medians),
  * body lifted above the floor, ankles planted by two-bone leg IK while in contact, lengths and
  * lift imposed again.
  */
@@ -14,8 +14,14 @@ const HIPS = [1, 2] as const; // the body's left axis, for a leg with no bend to
 export const NUM_JOINTS = PARENTS.length;
 const STRIDE = NUM_JOINTS * 3;
 
-/** Savitzky-Golay window 7, cubic: the centre value's coefficients (Savitzky & Golay 1964). */
-const SAVGOL_7_3 = [-2, 3, 6, 7, 6, 3, -2].map((c) => c / 21);
+/** Savitzky-Golay, window 5, cubic (Savitzky & Golay 1964): the least-squares cubic through 5
+ * frames at the centre (last row) and, for the first two frames, at frames 0 and 1 of the first
+ * window; the last two use those rows on the time-reversed window (scipy's mode "interp"). */
+const SAVGOL = [
+  [69, 4, -6, 4, -1],
+  [4, 54, 24, -16, 4],
+  [-6, 24, 34, 24, -6],
+].map((row) => row.map((c) => c / 70));
 
 export interface CleanupConfig {
   readonly fps: number;
@@ -37,9 +43,9 @@ export interface CleanupConfig {
 export const DEFAULT_CLEANUP: CleanupConfig = {
   fps: 20,
   jitterRmsM: [
-    0.000231, 0.000256, 0.000256, 0.000232, 0.000543, 0.000543, 0.000249, 0.000083,
-    0.000083, 0.000274, 0.000055, 0.000055, 0.000272, 0.000263, 0.000263, 0.000273,
-    0.000292, 0.000292, 0.000903, 0.000903, 0.001367, 0.001367,
+    0.000096, 0.000107, 0.000107, 0.000093, 0.000204, 0.000204, 0.000102, 0.000051,
+    0.000051, 0.000112, 0.000035, 0.000035, 0.000113, 0.000113, 0.000113, 0.000113,
+    0.000124, 0.000124, 0.000326, 0.000326, 0.000490, 0.000490,
   ],
   liftWindow: 4,
   stancePercentile: 10,
@@ -96,23 +102,24 @@ function percentile(values: number[], q: number): number {
 }
 
 // ---------------------------------------------------------------- 1. jitter
-/** Savitzky-Golay (7, cubic) over frames, ends padded by point reflection; < 7 frames: a copy. */
-export function savgol(x: Float64Array, frames: number): Float64Array {
-  const n = SAVGOL_7_3.length;
-  if (frames < n) return x.slice();
-  const half = n >> 1;
+/** Savitzky-Golay (cubic) over frames: cubic motion passes unchanged, ends included; motions
+ * shorter than the window: a copy. */
+export function savgol(x: Float64Array, frames: number, rows: readonly (readonly number[])[] = SAVGOL): Float64Array {
+  const width = rows[0].length;
+  const half = rows.length - 1;
+  if (frames < width) return x.slice();
   const out = new Float64Array(x.length);
-  const at = (t: number, i: number): number => {
-    if (t < 0) return 2 * x[i] - x[-t * STRIDE + i];
-    if (t >= frames) return 2 * x[(frames - 1) * STRIDE + i] - x[(2 * (frames - 1) - t) * STRIDE + i];
-    return x[t * STRIDE + i];
-  };
-  for (let t = 0; t < frames; t++) {
+  const fit = (t: number, row: readonly number[], frameOf: (k: number) => number): void => {
     for (let i = 0; i < STRIDE; i++) {
       let sum = 0;
-      for (let k = 0; k < n; k++) sum += SAVGOL_7_3[k] * at(t + k - half, i);
+      for (let k = 0; k < width; k++) sum += row[k] * x[frameOf(k) * STRIDE + i];
       out[t * STRIDE + i] = sum;
     }
+  };
+  for (let t = half; t < frames - half; t++) fit(t, rows[half], (k) => t - half + k);
+  for (let row = 0; row < half; row++) {
+    fit(row, rows[row], (k) => k);
+    fit(frames - 1 - row, rows[row], (k) => frames - 1 - k);
   }
   return out;
 }

@@ -1,0 +1,246 @@
+"""mlct.cleanup: the guarantees (fitted skeleton, floor, planted feet), the IK, jitter removal that
+keeps the action, edge cases, and the shared vectors that web/src/motion/cleanup.ts replays."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mlct import cleanup as C
+
+VECTORS = Path(__file__).resolve().parents[1] / "vectors" / "cleanup.json"
+FPS = 20.0
+
+
+def rot_x(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def standing_pose() -> np.ndarray:
+    """(22, 3) a person standing with bent knees: ankles 8 cm up, toes 2 cm up."""
+    p = np.zeros((22, 3))
+    p[0] = (0.0, 0.80, 0.0)
+    for side, x in ((0, 0.07), (1, -0.07)):
+        hip, knee, ankle, toe = C.LEGS[side]
+        p[hip] = (x, 0.80, 0.0)
+        p[knee] = (x, 0.44, 0.20)
+        p[ankle] = (x, 0.08, 0.0)
+        p[toe] = (x, 0.02, 0.12)
+    spine = {3: 0.95, 6: 1.05, 9: 1.15, 12: 1.35, 15: 1.45}
+    for j, y in spine.items():
+        p[j] = (0.0, y, 0.0)
+    for x, collar, shoulder, elbow, wrist in ((1, 13, 16, 18, 20), (-1, 14, 17, 19, 21)):
+        p[collar] = (0.08 * x, 1.30, 0.0)
+        p[shoulder] = (0.18 * x, 1.30, 0.0)
+        p[elbow] = (0.18 * x, 1.03, 0.0)
+        p[wrist] = (0.18 * x, 0.78, 0.0)
+    return p
+
+
+def arm_swing(frames: int, hz: float = 1.5, amplitude: float = 0.6) -> np.ndarray:
+    """(T, 22, 3) standing still, the right arm swinging about the shoulder: already clean."""
+    pose = standing_pose()
+    out = np.repeat(pose[None], frames, axis=0)
+    shoulder = pose[17]
+    for t in range(frames):
+        r = rot_x(amplitude * np.sin(2 * np.pi * hz * t / FPS))
+        for j in (19, 21):
+            out[t, j] = shoulder + r @ (pose[j] - shoulder)
+    return out
+
+
+def sliding_stance(frames: int = 40, speed: float = 0.1) -> np.ndarray:
+    """(T, 22, 3) the standing pose gliding along +x: both feet slide at `speed` m/s."""
+    drift = np.arange(frames)[:, None] * np.array([speed / FPS, 0.0, 0.0])
+    return standing_pose()[None] + drift[:, None, :]
+
+
+def bone_spread(joints: np.ndarray) -> np.ndarray:
+    lengths = np.linalg.norm(joints[:, 1:] - joints[:, list(C.PARENTS[1:])], axis=-1)
+    return lengths.max(0) - lengths.min(0)
+
+
+def load_vector() -> dict:
+    return json.loads(VECTORS.read_text(encoding="utf-8"))
+
+
+def vector_case(name: str) -> np.ndarray:
+    case = next(c for c in load_vector()["cases"] if c["name"] == name)
+    return np.asarray(case["joints"], dtype=np.float64).reshape(case["frames"], 22, 3)
+
+
+# ---------------------------------------------------------------- guarantees
+@pytest.mark.parametrize("name", ["walk", "run", "wave", "kick"])
+def test_generated_motions_get_constant_bones_and_no_joint_below_the_floor(name: str) -> None:
+    raw = vector_case(name)
+    out = C.cleanup(raw)
+    assert bone_spread(raw).max() > 0.005  # the decoder's bones do change length
+    assert bone_spread(out).max() < 1e-9
+    assert out[..., 1].min() >= 0.0
+
+
+def test_kick_goes_below_the_floor_before_and_not_after() -> None:
+    raw = vector_case("kick")
+    assert raw[..., 1].min() < -0.005
+    assert C.cleanup(raw)[..., 1].min() == 0.0
+
+
+def test_lift_is_smooth_and_enough() -> None:
+    need = np.zeros(30)
+    need[15] = 0.02  # one frame 2 cm under the floor
+    joints = np.repeat(standing_pose()[None], 30, axis=0)
+    joints[:, :, 1] -= 0.08 + need[:, None]  # ankles on the floor, frame 15 below it
+    up = C.floor_lift(joints)
+    lowest = joints[:, :, 1].min(1)
+    assert np.all(lowest + up >= -1e-15)
+    assert np.abs(np.diff(up)).max() <= 0.02 / (2 * C.DEFAULT.lift_window + 1) + 1e-12  # no pop
+
+
+def test_a_sliding_stance_is_planted() -> None:
+    raw = sliding_stance()
+    out, contacts = C.cleanup_with_contacts(raw)
+    assert contacts.all()  # a plain velocity threshold (HumanML3D's 0.002 m^2/frame) also holds here
+    for _, _, ankle, toe in C.LEGS:
+        assert np.linalg.norm(out[:, ankle, [0, 2]] - out[0, ankle, [0, 2]], axis=-1).max() < 1e-3
+        assert np.linalg.norm(out[:, toe, [0, 2]] - out[0, toe, [0, 2]], axis=-1).max() < 1e-3
+    pelvis = out[:, 0, 0] - out[0, 0, 0]
+    assert pelvis[-1] == pytest.approx(0.1 * 39 / FPS)  # the body still travels
+
+
+def test_a_fast_sliding_foot_is_still_planted() -> None:
+    """At 0.8 m/s a stance foot moves 0.04 m a frame: HumanML3D's velocity rule (0.002 m^2 per
+    frame, 4.5 cm) is near its edge and a skating-ratio foot (> 0.5 m/s); height decides here."""
+    raw = sliding_stance(frames=12, speed=0.8)
+    _, contacts = C.cleanup_with_contacts(raw)
+    assert contacts.all()
+
+
+def test_an_airborne_motion_has_no_contact_and_stays_up() -> None:
+    raw = sliding_stance() + np.array([0.0, 1.0, 0.0])
+    out, contacts = C.cleanup_with_contacts(raw)
+    assert not contacts.any()
+    np.testing.assert_allclose(out, raw, atol=1e-12)
+
+
+def test_an_already_clean_motion_changes_little() -> None:
+    raw = arm_swing(60)
+    out = C.cleanup(raw)
+    assert np.abs(out - raw).max() < 1e-3
+
+
+# ---------------------------------------------------------------- jitter
+def test_jitter_is_removed_and_the_swing_kept() -> None:
+    from mlct.eval.physics import mean_jerk
+
+    clean = arm_swing(80)
+    rng = np.random.default_rng(0)
+    noisy = clean + rng.normal(0.0, 0.004, clean.shape)  # 4 mm per joint and frame
+    out = C.remove_jitter(noisy)
+    assert mean_jerk(noisy) > 10 * mean_jerk(clean)
+    assert mean_jerk(out) < 0.4 * mean_jerk(noisy)
+    # white noise below ~5 Hz looks like motion and stays: about 70% of its RMS, the rest goes
+    assert np.sqrt(np.mean((out - clean) ** 2)) < 0.75 * np.sqrt(np.mean((noisy - clean) ** 2))
+    wrist_z = out[:, 21, 2]
+    assert np.ptp(wrist_z) == pytest.approx(np.ptp(clean[:, 21, 2]), rel=0.02)  # the swing stays
+
+
+def test_savgol_passes_cubics_ends_included_and_matches_scipy() -> None:
+    from scipy.signal import savgol_filter
+
+    t = np.arange(20, dtype=np.float64)
+    cubic = (1e-3 * (t - 7) ** 3 - 0.02 * t + 1.0)[:, None, None] * np.ones((1, 2, 3))
+    np.testing.assert_allclose(C.savgol(cubic), cubic, atol=1e-12)
+    noise = np.random.default_rng(1).normal(size=(30, 22, 3))
+    np.testing.assert_allclose(C.savgol(noise), savgol_filter(noise, 5, 3, axis=0, mode="interp"), atol=1e-12)
+    np.testing.assert_array_equal(C.savgol(noise[:4]), noise[:4])  # shorter than the window
+
+
+# ---------------------------------------------------------------- IK
+def test_ik_reaches_a_reachable_target_exactly() -> None:
+    hip, knee, ankle = np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.55, 0.05]), np.array([0.0, 0.1, 0.0])
+    target = np.array([0.1, 0.2, 0.2])
+    k, a = C.two_bone_ik(hip, knee, ankle, target, np.array([1.0, 0.0, 0.0]))
+    np.testing.assert_allclose(a, target, atol=1e-12)
+    assert np.linalg.norm(k - hip) == pytest.approx(np.linalg.norm(knee - hip), abs=1e-12)
+    assert np.linalg.norm(a - k) == pytest.approx(np.linalg.norm(ankle - knee), abs=1e-12)
+    # the knee stays in its bend plane (hip, target, old knee), on the old knee's side
+    normal = np.cross(target - hip, knee - hip)
+    assert abs(np.dot(k - hip, normal)) < 1e-12
+    side = np.cross(target - hip, normal)
+    assert np.dot(k - hip, side) * np.dot(knee - hip, side) > 0
+
+
+def test_ik_extends_fully_towards_a_far_target() -> None:
+    hip, knee, ankle = np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.55, 0.05]), np.array([0.0, 0.1, 0.0])
+    reach = np.linalg.norm(knee - hip) + np.linalg.norm(ankle - knee)
+    k, a = C.two_bone_ik(hip, knee, ankle, np.array([0.0, -2.0, 0.0]), np.array([1.0, 0.0, 0.0]))
+    np.testing.assert_allclose(a, hip - np.array([0.0, reach, 0.0]), atol=1e-12)
+    np.testing.assert_allclose(k, hip - np.array([0.0, np.linalg.norm(knee - hip), 0.0]), atol=1e-12)
+
+
+def test_ik_bends_a_straight_leg_forward() -> None:
+    hip, knee, ankle = np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.55, 0.0]), np.array([0.0, 0.1, 0.0])
+    k, a = C.two_bone_ik(hip, knee, ankle, np.array([0.0, 0.3, 0.0]), np.array([1.0, 0.0, 0.0]))
+    np.testing.assert_allclose(a, [0.0, 0.3, 0.0], atol=1e-12)
+    assert k[2] > 0.1 and abs(k[0]) < 1e-12  # +Z is forward when the left is +X
+
+
+def test_soft_reach_leaves_the_original_pose_alone() -> None:
+    hip, ankle = np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.25, 0.0])
+    assert np.array_equal(C.soft_reach(hip, ankle, ankle, 0.8, 0.05), ankle)
+    far = C.soft_reach(hip, ankle, np.array([0.0, -1.0, 0.0]), 0.8, 0.05)
+    assert 0.75 < np.linalg.norm(far - hip) < 0.8
+
+
+# ---------------------------------------------------------------- edges and errors
+def test_one_frame() -> None:
+    raw = standing_pose()[None] - np.array([0.0, 0.1, 0.0])
+    out = C.cleanup(raw)
+    assert out.shape == (1, 22, 3)
+    assert out[..., 1].min() == pytest.approx(0.0, abs=1e-15)
+
+
+def test_bad_joints_are_refused_in_one_line() -> None:
+    with pytest.raises(ValueError, match=r"^clean-up wants joints \(T>=1, 22, 3\), got \(5, 21, 3\)$"):
+        C.cleanup(np.zeros((5, 21, 3)))
+    with pytest.raises(ValueError, match=r"^clean-up wants joints \(T>=1, 22, 3\), got \(0, 22, 3\)$"):
+        C.cleanup(np.zeros((0, 22, 3)))
+    bad = sliding_stance()
+    bad[3, 4, 1] = np.nan
+    with pytest.raises(ValueError, match="^clean-up: the joints hold NaN or infinite values$"):
+        C.cleanup(bad)
+
+
+def test_cleanup_is_deterministic_and_leaves_its_input() -> None:
+    raw = vector_case("run")
+    copy = raw.copy()
+    assert np.array_equal(C.cleanup(raw), C.cleanup(raw))
+    assert np.array_equal(raw, copy)
+
+
+# ---------------------------------------------------------------- shared vectors
+def test_vectors_hold_the_current_algorithm() -> None:
+    vector = load_vector()
+    assert vector["config"] == json.loads(json.dumps(C.DEFAULT.as_dict()))
+    assert [c["name"] for c in vector["cases"]] == [
+        "walk", "run", "wave", "kick", "one_frame", "in_air", "both_planted",
+    ]
+    for case in vector["cases"]:
+        joints = np.asarray(case["joints"]).reshape(case["frames"], 22, 3)
+        cleaned, contacts = C.cleanup_with_contacts(joints)
+        expected = np.asarray(case["cleaned"]).reshape(cleaned.shape)
+        assert np.abs(cleaned - expected).max() < 1e-8, case["name"]
+        assert contacts.T.astype(int).tolist() == case["contacts"], case["name"]
+
+
+def test_vector_edge_cases_are_built_from_the_generated_motions() -> None:
+    walk = vector_case("walk")
+    np.testing.assert_array_equal(vector_case("one_frame"), walk[:1])
+    np.testing.assert_allclose(vector_case("in_air"), walk + np.array([0.0, 1.0, 0.0]), atol=1e-5)
+    cases = {c["name"]: c for c in load_vector()["cases"]}
+    assert cases["in_air"]["contacts"] == [[0] * 60, [0] * 60]
+    assert cases["both_planted"]["contacts"] == [[1] * 24, [1] * 24]
