@@ -299,3 +299,38 @@ def test_a_set_asking_for_labels_the_corpus_lacks_is_refused(
     with pytest.raises(ValueError, match=f"^{tiny_corpus}: no training motions of kick asked by {prompts}; "):
         pb.run_prompt_bench(config)
     assert not (tmp_path / "p.json").exists()
+
+
+def test_the_projected_pipeline_with_no_change_is_the_shipped_pipeline():
+    from mlct.data.features import joints_to_features
+    from mlct.inference.onnx_pipeline import OnnxPipeline
+
+    generate, fps = pb.projected_onnx_generator(SHIPPED_MODELS_DIR, 2, 4.0, 1, lambda e: e)
+    joints = OnnxPipeline(SHIPPED_MODELS_DIR, threads=1).generate("a person kicks", 2, 4.0, 3.0, 7).joints
+    np.testing.assert_array_equal(generate("a person kicks", 3.0, 7), joints_to_features(joints))
+    assert fps == 20.0
+
+
+def test_projections_return_the_prototype_of_the_nearest_training_captions(tiny_corpus: Path):
+    caps = eb.training_captions(tiny_corpus)
+    bank = eb.encode_all(eb.shipped_encoder(SHIPPED_MODELS_DIR, 1).encode, caps.texts)
+    query = bank[:1]  # a bow caption: its own action's prototype is the nearest
+    bow = eb.unit(bank[np.asarray(caps.actions) == caps.actions[0]].mean(0))
+    to_action = pb.projection("action", SHIPPED_MODELS_DIR, tiny_corpus, 1)
+    np.testing.assert_allclose(to_action(query)[0], bow, atol=1e-6)
+    # per (action, style): the mean of its 5 captions nearest to the query; the best group's mean wins
+    q = eb.unit(query[0])
+    pairs = list(zip(caps.actions, caps.styles, strict=True))
+    means = []
+    for g in sorted(set(pairs)):
+        rows = eb.unit(bank[[i for i, ag in enumerate(pairs) if ag == g]])
+        near = sorted(range(len(rows)), key=lambda i: -float(rows[i] @ q))[: pb.PROJECTION_K]
+        means.append(eb.unit(rows[near].mean(0)))
+    expected = max(means, key=lambda m: float(m @ q))
+    to_group = pb.projection("action-style-knn", SHIPPED_MODELS_DIR, tiny_corpus, 1)
+    np.testing.assert_allclose(to_group(query)[0], expected, atol=1e-6)
+    assert not np.allclose(expected, bow, atol=1e-3)  # the style-keeping projection is another vector
+    with pytest.raises(
+        ValueError, match="^unknown projection 'mean'; use one of none, action, action-style-knn$"
+    ):
+        pb.projection("mean", SHIPPED_MODELS_DIR, tiny_corpus, 1)

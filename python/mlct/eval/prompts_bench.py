@@ -64,13 +64,15 @@ class PromptBenchConfig:
     k: int = 5
     threads: int = 1
     add: bool = False  # keep <out>.json's other rows
+    project: str = "none"  # replace the prompt's embedding at inference (PROJECTIONS); ONNX only
     command: str = ""  # the command line, for the report
 
     def row_name(self) -> str:
         if self.name:
             return self.name
         source = f"run {self.run}" if self.run else f"onnx {display_path(self.models)}"
-        return f"{source} / {Path(self.prompt_set).stem}"
+        projected = "" if self.project == "none" else f" + {self.project} projection"
+        return f"{source}{projected} / {Path(self.prompt_set).stem}"
 
 
 def display_path(path: Path) -> str:
@@ -205,6 +207,61 @@ def onnx_generator(models: Path, nfe: int, omega: float, threads: int) -> tuple[
     return generate, pipeline.fps
 
 
+# The issue's inference-time projections of a prompt's embedding onto what the denoiser was trained on,
+# built from the corpus' training captions embedded by the models' own text encoder.
+PROJECTIONS = ("none", "action", "action-style-knn")
+PROJECTION_K = 5
+
+
+def projection(kind: str, models: Path, data: Path, threads: int) -> Callable[[np.ndarray], np.ndarray]:
+    """embedding (1, D) -> the embedding the denoiser gets instead: "action": the nearest action
+    prototype (unit mean of the action's training captions); "action-style-knn": per (action, style),
+    the unit mean of its PROJECTION_K captions nearest to the prompt, the most similar group's."""
+    from mlct.eval import encoders_bench as eb
+
+    captions = eb.training_captions(data)
+    bank = eb.encode_all(eb.shipped_encoder(models, threads).encode, captions.texts)
+    if kind == "action":
+        _, protos = eb.prototypes(bank, captions.actions)
+        return lambda e: protos[np.argmax(eb.unit(e) @ protos.T, axis=1)].astype(np.float32)
+    if kind == "action-style-knn":
+        groups = np.array([f"{a}|{s}" for a, s in zip(captions.actions, captions.styles, strict=True)])
+        rows = {g: eb.unit(bank[groups == g]) for g in sorted(set(groups.tolist()))}
+
+        def knn(e: np.ndarray) -> np.ndarray:
+            q = eb.unit(e)[0]
+            means = [eb.unit(r[np.argsort(-(r @ q))[:PROJECTION_K]].mean(0)) for r in rows.values()]
+            return np.asarray(means[int(np.argmax([m @ q for m in means]))], np.float32)[None]
+
+        return knn
+    raise ValueError(f"unknown projection {kind!r}; use one of {', '.join(PROJECTIONS)}")
+
+
+def projected_onnx_generator(
+    models: Path, nfe: int, omega: float, threads: int, project: Callable[[np.ndarray], np.ndarray]
+) -> tuple[Generate, float]:
+    """onnx_generator with the text embedding replaced by project(embedding) before the cluster
+    model and the denoiser see it (the pipeline's own stages, in its order)."""
+    from mlct.data.features import joints_to_features
+    from mlct.inference.onnx_pipeline import OnnxPipeline
+
+    pipeline = OnnxPipeline(models, threads=threads)
+    nfe, omega, _, _ = pipeline.check_controls(nfe, omega, float(pipeline.controls["seconds"]["default"]), 0)
+
+    def generate(prompt: str, seconds: float, seed: int) -> np.ndarray:
+        tokens = pipeline.tokenize(prompt)
+        (emb,) = pipeline._run(
+            "text_encoder", input_ids=tokens.input_ids, attention_mask=tokens.attention_mask
+        )
+        emb = project(emb)
+        (reference,) = pipeline._run("cluster", embedding=emb)
+        trace, _ = pipeline._sample(emb, reference, omega, seed, nfe)
+        joints, _ = pipeline._decode(trace.latent.astype(np.float32), pipeline.frames_for(seconds))
+        return joints_to_features(joints)
+
+    return generate, pipeline.fps
+
+
 def torch_generator(run: Path, nfe: int, omega: float, threads: int) -> tuple[Generate, float]:
     """The same through a stage-2 PyTorch run (mlct.inference.generate.Generator)."""
     from mlct.data.skeleton import FPS
@@ -272,7 +329,14 @@ def measure_row(config: PromptBenchConfig, corpus: Corpus, recognise: Recogniser
             f"{config.data}: no training motions of {', '.join(unknown)} asked by {config.prompt_set}; "
             "the recogniser cannot recognise them (prepare the full corpus)"
         )
-    if config.run:
+    if config.project != "none":
+        if config.run:
+            raise ValueError("--project works on the ONNX models; leave out --run")
+        project = projection(config.project, config.models, config.data, config.threads)
+        generate, fps = projected_onnx_generator(
+            config.models, config.nfe, config.omega, config.threads, project
+        )
+    elif config.run:
         generate, fps = torch_generator(config.run, config.nfe, config.omega, config.threads)
     else:
         generate, fps = onnx_generator(config.models, config.nfe, config.omega, config.threads)
@@ -300,6 +364,7 @@ def measure_row(config: PromptBenchConfig, corpus: Corpus, recognise: Recogniser
         "nfe": config.nfe,
         "omega": config.omega,
         "k": config.k,
+        "projection": config.project,
         "evaluator": str(config.evaluator),
         "evaluator_sha256": file_sha256(config.evaluator / "evaluator.pt"),
         "seconds": {a: round(s, 2) for a, s in sorted(seconds.items())},
@@ -395,6 +460,14 @@ def render_markdown(result: dict) -> str:
             f"{labels_at_least(p, 0.6)}/{len(p['per_label'])} | {c['share']:.3f} | "
             f"{labels_at_least(c, 0.5)}/{len(c['per_label'])} |"
         )
+    real = result.get("real_test")
+    if real:
+        lines += [
+            "",
+            f"The recogniser on the corpus' {real['n']} real test motions: {real['share']:.3f} recognised as "
+            f"their label ({labels_at_least(real, 0.6)}/{len(real['per_label'])} labels with test motions "
+            "at >= 0.6): the ceiling of the share column.",
+        ]
     lines += ["", "## Settings and provenance", ""]
     for n in names:
         r = rows[n]
@@ -407,7 +480,8 @@ def render_markdown(result: dict) -> str:
             f"- **{n}**: `{r['command']}`; commit {r['measured']['git_commit'][:12]}"
             f"{' (+ uncommitted changes)' if r['measured'].get('git_dirty') else ''}; {what}; set "
             f"{r['set_file']} (sha256 {r['set_sha256'][:12]}); seeds 0-{r['seeds'] - 1}; NFE {r['nfe']}; "
-            f"omega {r['omega']}; kNN k {r['k']}; evaluator {r['evaluator']} "
+            f"omega {r['omega']}; kNN k {r['k']}; embedding projection {r.get('projection', 'none')}; "
+            f"evaluator {r['evaluator']} "
             f"(sha256 {r['evaluator_sha256'][:12]}); measured {r['measured']['created']}."
         )
     lines += _label_table(result, names) + _style_table(rows, names) + _confusion_lines(rows, names)
@@ -498,6 +572,7 @@ def _bench_prompts(args: argparse.Namespace) -> int:
         threads=args.threads,
         add=args.add,
         command=command_line(),
+        project=args.project,
     )
     for path in run_prompt_bench(config):
         print(f"wrote {path}")
@@ -531,6 +606,11 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--k", type=int, default=5, help="neighbours of the kNN recogniser")
     p.add_argument("--threads", type=int, default=1, help="CPU threads for onnxruntime and torch")
     p.add_argument("--add", action="store_true", help="keep the other rows of <out>.json")
+    p.add_argument(
+        "--project", choices=PROJECTIONS, default="none",
+        help="replace each prompt's embedding at inference: the nearest action prototype, or the mean of "
+        f"the {PROJECTION_K} nearest training captions of the most similar (action, style)",
+    )  # fmt: skip
     p.set_defaults(func=_bench_prompts)
 
 
