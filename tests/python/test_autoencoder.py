@@ -17,8 +17,9 @@ from mlct.data.corpus import load_split, load_stats
 from mlct.data.features import features_to_joints as f2j_numpy
 from mlct.models.autoencoder import AutoencoderConfig, MotionAutoencoder, quantize
 from mlct.models.motion_ops import features_to_joints as f2j_torch
-from mlct.train.ae import AERunConfig, evaluate, train
-from mlct.train.loop import load_checkpoint
+from mlct.models.reconstruction import evaluate
+from mlct.models.runs import AERunConfig, load_checkpoint
+from mlct.train.ae import train
 
 TINY = {
     "feature_dim": 263,
@@ -183,7 +184,7 @@ def test_kill_9_resumes_from_the_last_checkpoint(tiny_corpus, tmp_path):
     run = _run_config(tiny_corpus, 100000)
     cfg.write_text(yaml.safe_dump(json.loads(json.dumps(__import__("dataclasses").asdict(run)))))
     out = tmp_path / "killed"
-    cmd = [sys.executable, "-m", "mlct.apps.cli", "train-ae", "--config", str(cfg), "--out", str(out)]
+    cmd = [sys.executable, "-m", "mlct.cli", "train-ae", "--config", str(cfg), "--out", str(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 180
     while time.time() < deadline and not (out / "last.pt").exists():
@@ -253,7 +254,8 @@ def test_weighted_batcher_draws_by_the_weights_and_resumes_the_same_batches():
 
 
 def test_root_position_and_velocity_weights_select_their_feature_dims():
-    from mlct.train.ae import AETrainConfig, reconstruction_loss
+    from mlct.models.runs import AETrainConfig
+    from mlct.train.ae import reconstruction_loss
 
     m = MotionAutoencoder(AutoencoderConfig(**TINY)).eval()
     x, mask = torch.zeros(1, 20, 263), torch.ones(1, 20, dtype=torch.bool)
@@ -310,7 +312,7 @@ def test_balanced_training_by_action_uses_the_corpus_labels(tiny_corpus, tmp_pat
 
 
 def test_temporal_std_counts_only_the_valid_frames():
-    from mlct.train.ae import _temporal_std
+    from mlct.models.reconstruction import _temporal_std
 
     v = torch.tensor([[[0.0], [2.0], [100.0]], [[5.0], [5.0], [5.0]]])
     m = torch.tensor([[1.0, 1.0, 0.0], [1.0, 1.0, 1.0]])
@@ -345,7 +347,8 @@ def test_a_grown_decoder_decodes_as_the_old_one_until_it_trains():
 
 
 def test_a_frozen_encoder_keeps_the_warm_starts_latents(tiny_corpus, tmp_path, capsys):
-    from mlct.train.ae import collate, load_autoencoder
+    from mlct.models.reconstruction import collate
+    from mlct.models.runs import load_autoencoder
 
     train(_run_config(tiny_corpus, 10), tmp_path / "base")
     cfg = build(

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mlct.apps.cli import build_parser, main
+from mlct.cli import build_parser, main
 
 SUBCOMMANDS = {
     "prepare-data", "skeleton-template", "render", "train-ae", "encode", "bench-ae", "train-ct", "generate",

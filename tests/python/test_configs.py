@@ -8,8 +8,7 @@ from pathlib import Path
 import pytest
 
 from mlct.config import CONFIG_DIR, load_config, resolve_config_path
-from mlct.train.ae import AERunConfig
-from mlct.train.ct import CTRunConfig
+from mlct.models.runs import AERunConfig, CTRunConfig
 
 CONFIGS = sorted(p for p in Path(CONFIG_DIR).rglob("*.yaml") if p.name != "chain.yaml")
 

@@ -10,7 +10,8 @@ from mlct.config import build
 from mlct.models import sampler as S
 from mlct.models.cluster import balance_weights, build_dictionary
 from mlct.models.denoiser import DenoiserConfig, LatentDenoiser
-from mlct.train.ct import CTRunConfig, LatentCorpus, Trainer, pseudo_huber, sampling_weights
+from mlct.models.runs import CTRunConfig
+from mlct.train.ct import LatentCorpus, Trainer, pseudo_huber, sampling_weights
 
 SMALL = {"latent_tokens": 2, "latent_dim": 8, "width": 32, "layers": 2, "heads": 2, "ff": 64}
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from cc_rig import EXPECTED_MAPPING, FINGERS, write_cc_rig
 
-from mlct.apps.cli import main
+from mlct.cli import main
 from mlct.data.bvh import (
     SkeletonMap,
     bvh_to_joints,

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from mlct.apps.cli import main
+from mlct.cli import main
 from mlct.data.bvh import SkeletonMap
 from mlct.data.prepare import BANDAI_REPOSITORY, prepare
 from mlct.data.skeleton import SMPL22

@@ -31,7 +31,7 @@ NOT_RUN = {
     "skeleton-template": "reads the user's own BVH clip, which the repository does not hold",
     "app": "serves until interrupted; covered by test_app_gradio.py",
 }
-# Arguments that point into folders a fresh clone does not have (mlct.apps.cli's DEFAULT_DATA and
+# Arguments that point into folders a fresh clone does not have (mlct.cli's DEFAULT_DATA and
 # train-ct's runs/): a command naming them needs the dataset or a trained run, whatever its subcommand.
 NEEDS_UNSHIPPED = {"data": "reads the prepared dataset", "runs": "reads a trained run"}
 MUST_RUN = {"generate", "render"}
@@ -104,7 +104,7 @@ def test_readme_commands_run_from_a_fresh_folder(tmp_path: Path) -> None:
         outs = out_paths(command)
         assert outs, f"{shown}: names no --out, so nothing shows that it worked"
         done = subprocess.run(
-            [sys.executable, "-m", "mlct.apps.cli", *command[1:]],
+            [sys.executable, "-m", "mlct.cli", *command[1:]],
             cwd=tmp_path,
             env=env,
             capture_output=True,

@@ -10,8 +10,7 @@ import pytest
 import torch
 
 from mlct.config import load_config
-from mlct.train.ae import AERunConfig
-from mlct.train.ct import CTRunConfig
+from mlct.models.runs import AERunConfig, CTRunConfig
 from mlct.train.loop import save_checkpoint
 from mlct.train.rebuild import DEFAULT_CHAIN, copy_run, is_done, load_chain, rebuild
 
@@ -109,4 +108,4 @@ def test_a_failing_step_names_itself_and_how_to_resume(tmp_path):
     path.write_text("steps: [{name: stage one, command: train-ae, config: no_such_config, out: runs/x}]")
     chain = load_chain(path)
     with pytest.raises(RuntimeError, match=r"'stage one' failed \(exit 2\); .* `mlct rebuild` again"):
-        rebuild(chain, None, tmp_path, mlct=[sys.executable, "-m", "mlct.apps.cli"])
+        rebuild(chain, None, tmp_path, mlct=[sys.executable, "-m", "mlct.cli"])

@@ -2,7 +2,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mlct.apps.cli import main
+from mlct.cli import main
 
 
 def test_render_writes_gif_and_strip(tiny_corpus, tmp_path):

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from mlct.apps.cli import main
+from mlct.cli import main
 from mlct.data.bvh import UNMAPPED, BVHClip, SkeletonMap, parse_bvh, read_bvh
 from mlct.data.skeleton_template import guess, name_tokens, side_of
 

@@ -9,8 +9,8 @@ from conftest import interrupt_training_at
 
 from mlct.config import build
 from mlct.models import sampler as S
-from mlct.train.ct import CTRunConfig, Trainer, train
-from mlct.train.loop import load_checkpoint
+from mlct.models.runs import CTRunConfig, load_checkpoint
+from mlct.train.ct import Trainer, train
 
 SMALL = {"latent_tokens": 2, "latent_dim": 8, "width": 32, "layers": 2, "heads": 2, "ff": 64}
 

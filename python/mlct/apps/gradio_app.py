@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import html
 import shutil
+import sys
 import tempfile
 import threading
 import time
@@ -233,7 +234,7 @@ def main(
 
 
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
-    """Register `mlct app` (called by mlct.apps.cli)."""
+    """Register `mlct app` (called by mlct.cli)."""
     p = sub.add_parser("app", help="serve the Gradio app (text -> motion with the exported ONNX models)")
     p.add_argument("--host", default="127.0.0.1", help="interface to bind (default: this machine only)")
     p.add_argument("--port", type=int, default=7860)
@@ -243,8 +244,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
 
 
 if __name__ == "__main__":  # python -m mlct.apps.gradio_app [--port N ...] is `mlct app`
-    import sys
-
-    from mlct.apps.cli import main as cli_main
-
-    sys.exit(cli_main(["app", *sys.argv[1:]]))
+    parser = argparse.ArgumentParser(prog="python -m mlct.apps.gradio_app")
+    add_subcommands(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(["app", *sys.argv[1:]])
+    args.func(args)

@@ -230,7 +230,8 @@ def run_action_bench(config: ActionBenchConfig) -> list[Path]:
         "real test": score(*real["test"], [r.features for r in records["test"]]),
     }
     if config.ae_runs:
-        from mlct.train.ae import load_autoencoder, reconstruct
+        from mlct.models.reconstruction import reconstruct
+        from mlct.models.runs import load_autoencoder
 
         mean, std = load_stats(config.data)
         for name, ae_dir in config.ae_runs:

@@ -36,7 +36,8 @@ def rare_action_motions(corpus: str | Path, records: list) -> list:
 
 
 def bench_autoencoders(runs: list[Path], data: str | None, out_dir: Path) -> list[dict]:
-    from mlct.train.ae import evaluate, load_autoencoder
+    from mlct.models.reconstruction import evaluate
+    from mlct.models.runs import load_autoencoder
 
     torch.set_num_threads(1)
     rows = []
@@ -138,7 +139,7 @@ def probe_table(runs: list[Path], steps: tuple[int, ...], out_dir: Path) -> list
     """Short probes compared step by step on the val split (their logs), whatever their budget:
     the same schedule (configs/ae_cpu.yaml's) makes equal steps comparable."""
     from mlct.config import build
-    from mlct.train.ae import AERunConfig
+    from mlct.models.runs import AERunConfig
 
     rows = []
     for run_dir in runs:

@@ -1,4 +1,4 @@
-"""Subcommands `mlct train-evaluator` and `mlct bench`, registered by mlct.apps.cli.
+"""Subcommands `mlct train-evaluator` and `mlct bench`, registered by mlct.cli.
 
 Imports are inside the handlers: `mlct --help` must not pay for torch.
 """

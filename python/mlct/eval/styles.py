@@ -64,7 +64,8 @@ def run_style_bench(config: StyleBenchConfig) -> list[Path]:
         raise ValueError(f"unknown action label(s) {unknown}; known: {', '.join(sorted(ACTIONS))}")
     records = [r for r in load_split(config.data, "train") if r.name in label_of]
     generators = {name: Generator(run) for name, run in config.runs}
-    from mlct.train.ae import load_autoencoder, reconstruct
+    from mlct.models.reconstruction import reconstruct
+    from mlct.models.runs import load_autoencoder
 
     autoencoders = {}  # name -> (model, feature mean, feature std), loaded once
     for name, run in config.ae_runs:

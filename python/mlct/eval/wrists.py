@@ -67,7 +67,8 @@ def plot_wrists(
     real = real[:motions]
     panels: list[tuple[str, list[np.ndarray]]] = [("real training motions", [r.features for r in real])]
     if ae_runs:
-        from mlct.train.ae import load_autoencoder, reconstruct
+        from mlct.models.reconstruction import reconstruct
+        from mlct.models.runs import load_autoencoder
 
         mean, std = load_stats(data)
         for name, ae_dir in ae_runs:

@@ -1,40 +1,30 @@
-"""Text -> motion from the command line: `mlct generate "a person waves" --out wave.bvh --out wave.glb`.
-
-By default it runs the shipped ONNX export (public/models) through mlct.inference.onnx_pipeline, the same
-models, sampler and seeded noise as the browser; the controls' ranges and defaults come from that
-export's manifest.json. `--run RUN_DIR` samples a PyTorch stage-2 run with Generator instead: text
-embedding -> cluster reference (once) -> NFE consistency steps (mlct.models.sampler) -> decoder ->
-features -> joints, or DDIM with classifier-free guidance for the diffusion baseline. Every --out
-is written from the same joints. Timings are per component, in milliseconds.
+"""Text -> motion from a PyTorch stage-2 run (Generator): text embedding -> cluster reference (once)
+-> NFE consistency steps (mlct.models.sampler) -> decoder -> features -> joints, or DDIM with
+classifier-free guidance for the diffusion baseline. Timings are per component, in milliseconds.
+`mlct generate --run` samples through it; the evaluation and the export's vectors
+use it directly.
 """
 
 from __future__ import annotations
 
-import argparse
-import importlib.util
-import sys
 import time
-import unicodedata
-import warnings
-from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from mlct import SHIPPED_MODELS_DIR
 from mlct.config import build
 from mlct.data.corpus import load_stats
 from mlct.data.features import features_to_joints
 from mlct.data.skeleton import FPS, MAX_FRAMES, SMPL22
 from mlct.inference.noise import generation_noise
-from mlct.inference.onnx_pipeline import ModelFileError, OnnxPipeline, is_blank, load_manifest
+from mlct.inference.onnx_pipeline import is_blank
 from mlct.models import sampler as S
 from mlct.models.cluster import ClusterDictionary
 from mlct.models.denoiser import LatentDenoiser
+from mlct.models.runs import load_checkpoint
 from mlct.models.text import TextEncoder
-from mlct.train.loop import load_checkpoint
 
 SECONDS_RANGE = (1.0, MAX_FRAMES / FPS)
 
@@ -61,8 +51,7 @@ class Generator:
 
     def __init__(self, ct_run: str | Path, weights: str = "ema", threads: int = 1):
         torch.set_num_threads(threads)
-        from mlct.train.ae import load_autoencoder
-        from mlct.train.ct import CTRunConfig
+        from mlct.models.runs import CTRunConfig, load_autoencoder
 
         self.run_dir = Path(ct_run)
         last = self.run_dir / "last.pt"
@@ -184,254 +173,6 @@ class Generator:
         timings["decode_ms"] = 1000 * (time.perf_counter() - t0)
         timings["total_ms"] = sum(v for k, v in timings.items())
         return Generation(feats, joints, z.astype(np.float32), timings, uncond, truncated)
-
-
-@dataclass(frozen=True)
-class Skeleton:
-    """What the motion writers need beside the joints."""
-
-    fps: float
-    joint_names: list[str]
-    parents: list[int]
-
-
-SMPL22_SKELETON = Skeleton(float(FPS), list(SMPL22.joint_names), list(SMPL22.parents))
-
-
-@dataclass(frozen=True)
-class Motion:
-    """One generated motion as the CLI reports and writes it."""
-
-    joints: np.ndarray  # (T, J, 3) metres, Y up
-    skeleton: Skeleton
-    unconditional: bool
-    truncated: bool
-    timing: str  # total and per-stage milliseconds, for the summary line
-
-
-# ---------------------------------------------------------------------------- writers
-Writer = Callable[[Path, np.ndarray, Skeleton, str], list[Path]]
-
-
-def _write_npy(path: Path, joints: np.ndarray, skeleton: Skeleton, title: str) -> list[Path]:
-    from mlct.motion_io.arrays import write_npy
-
-    write_npy(path, joints)
-    return [path]
-
-
-def _write_bvh(path: Path, joints: np.ndarray, skeleton: Skeleton, title: str) -> list[Path]:
-    from mlct.motion_io.bvh_writer import write_bvh
-
-    write_bvh(path, joints, skeleton.fps, skeleton.joint_names, skeleton.parents)
-    return [path]
-
-
-def _write_glb(path: Path, joints: np.ndarray, skeleton: Skeleton, title: str) -> list[Path]:
-    from mlct.motion_io.glb_writer import write_glb
-
-    write_glb(path, joints, skeleton.fps, skeleton.joint_names, skeleton.parents)
-    return [path]
-
-
-def _write_animation(path: Path, joints: np.ndarray, skeleton: Skeleton, title: str) -> list[Path]:
-    """A stick-figure .gif or .mp4, plus the .png strip of key poses beside it."""
-    import imageio.v2 as imageio
-
-    from mlct.apps.render import render_frames, render_strip
-
-    gif = path.suffix.lower() == ".gif"
-    every = 2 if gif else 1  # GIF at half rate keeps files small
-    frames = render_frames(joints, title=title, every=every)
-    if gif:
-        imageio.mimsave(path, frames, duration=every / skeleton.fps, loop=0)
-    else:
-        imageio.mimsave(path, frames, fps=skeleton.fps, macro_block_size=1)
-    return [path, render_strip(joints, path.with_suffix(".png"), title=title)]
-
-
-WRITERS: dict[str, Writer] = {
-    ".bvh": _write_bvh,
-    ".glb": _write_glb,
-    ".npy": _write_npy,
-    ".gif": _write_animation,
-    ".mp4": _write_animation,
-}
-OUTPUT_FORMATS = tuple(WRITERS)
-MP4_BACKENDS = ("imageio_ffmpeg", "av")  # imageio writes MP4 through either
-
-
-def write_motion(
-    path: Path, joints: np.ndarray, skeleton: Skeleton = SMPL22_SKELETON, title: str = ""
-) -> list[Path]:
-    """Write one motion in the format the suffix names; returns every file written."""
-    writer = WRITERS.get(path.suffix.lower())
-    if writer is None:
-        raise ValueError(f"{path}: --out must end in one of {', '.join(OUTPUT_FORMATS)}")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    return writer(path, joints, skeleton, title)
-
-
-def output_paths(outs: Sequence[str]) -> list[Path]:
-    """The --out paths, checked before anything is generated so that a typo costs nothing."""
-    paths = list(dict.fromkeys(Path(o) for o in outs))
-    for path in paths:
-        if path.suffix.lower() not in WRITERS:
-            raise ValueError(
-                f"--out {path}: unknown extension {repr(path.suffix) if path.suffix else '(none)'}; "
-                f"use one of {', '.join(OUTPUT_FORMATS)}"
-            )
-        if path.suffix.lower() == ".mp4" and not any(importlib.util.find_spec(m) for m in MP4_BACKENDS):
-            raise ValueError(f"--out {path}: MP4 needs the imageio-ffmpeg package; write a .gif instead")
-    return paths
-
-
-# ---------------------------------------------------------------------------- generation
-CONTROLS = ("nfe", "omega", "seconds", "seed")  # OnnxPipeline.check_controls' order
-MODELS_HINT = (
-    "point --models at a complete export (`mlct export --out DIR`) "
-    "or restore the shipped one with `git checkout -- public/models`"
-)
-
-
-def resolve_controls(args: argparse.Namespace, controls: dict) -> tuple[object, ...]:
-    """(nfe, omega, seconds, seed): what the user gave, else the manifest's default."""
-    given = {name: getattr(args, name) for name in CONTROLS}
-    return tuple(controls[name]["default"] if given[name] is None else given[name] for name in CONTROLS)
-
-
-def load_pipeline(models_dir: Path) -> OnnxPipeline:
-    """The ONNX export in models_dir, every file verified; a broken one is named with its remedy."""
-    try:
-        return OnnxPipeline(models_dir)
-    except ModelFileError as e:
-        raise ModelFileError(f"{e}; {MODELS_HINT}") from None
-
-
-def timing_line(total: float, text: float, cluster: float, steps: Sequence[float], decode: float) -> str:
-    return (
-        f"{total:.1f} ms (text {text:.1f}, cluster {cluster:.2f}, "
-        f"denoiser {sum(steps):.1f} over {len(steps)} step{'' if len(steps) == 1 else 's'}, "
-        f"decode {decode:.1f})"
-    )
-
-
-def generate_onnx(args: argparse.Namespace) -> Motion:
-    pipe = load_pipeline(Path(args.models))
-    nfe, omega, seconds, seed = pipe.check_controls(*resolve_controls(args, pipe.controls))
-    result = pipe.generate(args.prompt, nfe, omega, seconds, seed)
-    if result.truncated:
-        print(f"warning: the prompt has more than {pipe.max_tokens} tokens and was cut", file=sys.stderr)
-    t = result.timings
-    return Motion(
-        joints=result.joints,
-        skeleton=Skeleton(pipe.fps, pipe.joint_names, pipe.parents),
-        unconditional=result.unconditional,
-        truncated=result.truncated,
-        timing=timing_line(t.total_ms, t.text_ms, t.cluster_ms, t.denoiser_ms, t.decode_ms),
-    )
-
-
-def load_run(run_dir: Path, models_dir: Path) -> Generator:
-    if not run_dir.is_dir():
-        raise FileNotFoundError(
-            f"--run {run_dir}: no such run folder; give a stage-2 run from `mlct train-ct`, "
-            f"or leave --run out to use the ONNX models in {models_dir}"
-        )
-    return Generator(run_dir)
-
-
-def generate_torch(args: argparse.Namespace) -> Motion:
-    """The PyTorch path; its control defaults are the export's, its ranges the run's own."""
-    try:
-        controls = load_manifest(Path(args.models))["controls"]
-    except ModelFileError as e:
-        raise ModelFileError(f"{e} (read for the control defaults); {MODELS_HINT}") from None
-    nfe, omega, seconds, seed = resolve_controls(args, controls)
-    frames = seconds_to_frames(seconds)
-    gen = load_run(Path(args.run), Path(args.models))
-    gen.check_controls(nfe, omega)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        res = gen.generate([args.prompt], [frames], nfe, omega, seed)
-    for w in caught:
-        print(f"warning: {w.message}", file=sys.stderr)
-    t = res.timings_ms
-    steps = [v for k, v in t.items() if k.startswith("step")]
-    return Motion(
-        joints=res.joints[0],
-        skeleton=SMPL22_SKELETON,
-        unconditional=res.unconditional[0],
-        truncated=res.truncated[0],
-        timing=timing_line(t["total_ms"], t["text_ms"], t["cluster_ms"], steps, t["decode_ms"]),
-    )
-
-
-def printable(prompt: str) -> str:
-    """The prompt without control and format characters, which a plot title would show as boxes."""
-    return "".join(ch for ch in prompt if unicodedata.category(ch) not in ("Cc", "Cf"))
-
-
-def _cmd_generate(args: argparse.Namespace) -> int:
-    outs = output_paths(args.out)
-    motion = generate_torch(args) if args.run else generate_onnx(args)
-    if motion.unconditional:
-        print("empty prompt: generating an unconditional motion")
-    frames = len(motion.joints)
-    source = f"run {args.run}" if args.run else f"models {args.models}"
-    print(
-        f"generated {frames} frames ({frames / motion.skeleton.fps:.1f} s) from {source} in {motion.timing}"
-    )
-    title = "(unconditional)" if motion.unconditional else printable(args.prompt)
-    written = [w for out in outs for w in write_motion(out, motion.joints, motion.skeleton, title)]
-    for path in dict.fromkeys(written):  # a .gif and an .mp4 of one stem share their .png strip
-        print(f"wrote {path}")
-    return 0
-
-
-# ---------------------------------------------------------------------------- command line
-def _number(value: float) -> str:
-    return f"{value:g}" if isinstance(value, float) else str(value)  # seeds stay whole
-
-
-def _control_help(name: str, what: str) -> str:
-    """Help text with the shipped export's range and default, read from its manifest."""
-    try:
-        limits = load_manifest(SHIPPED_MODELS_DIR)["controls"][name]
-        shipped = (
-            f"{_number(limits['min'])} to {_number(limits['max'])}, default {_number(limits['default'])}"
-        )
-    except (ModelFileError, KeyError, TypeError, ValueError):
-        shipped = "see its controls"
-    return f"{what}; range and default from the models' manifest.json (shipped: {shipped})"
-
-
-def add_subcommands(sub: argparse._SubParsersAction) -> None:
-    formats = ", ".join(OUTPUT_FORMATS)
-    p = sub.add_parser("generate", help=f"text -> motion as {formats} (the shipped ONNX models by default)")
-    p.add_argument("prompt", help='e.g. "a person waves the right hand" ("" = unconditional)')
-    p.add_argument(
-        "--models",
-        type=Path,
-        default=SHIPPED_MODELS_DIR,
-        help="ONNX export folder with manifest.json (default: the shipped public/models)",
-    )
-    p.add_argument(
-        "--run", help="sample this PyTorch stage-2 run folder instead (nfe and omega ranges: the run's)"
-    )
-    p.add_argument(
-        "--nfe", type=int, help=_control_help("nfe", "network evaluations (DDIM steps for diffusion)")
-    )
-    p.add_argument("--omega", type=float, help=_control_help("omega", "guidance scale"))
-    p.add_argument("--seconds", type=float, help=_control_help("seconds", "duration in seconds"))
-    p.add_argument("--seed", type=int, help=_control_help("seed", "noise seed"))
-    p.add_argument(
-        "--out",
-        action="append",
-        required=True,
-        help=f"output file, repeatable: {formats} (gif/mp4 add a .png strip)",
-    )
-    p.set_defaults(func=_cmd_generate)
 
 
 def load_generator(run_dir: str | Path) -> Generator:

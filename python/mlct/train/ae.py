@@ -12,7 +12,6 @@ import argparse
 import json
 import math
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +21,6 @@ from tqdm import tqdm
 
 from mlct.config import build, load_config, parse_overrides, to_dict
 from mlct.data.corpus import (
-    MotionRecord,
     group_balance_weights,
     label_filter,
     label_groups,
@@ -30,8 +28,10 @@ from mlct.data.corpus import (
     load_stats,
     oversampled_weights,
 )
-from mlct.models.autoencoder import AutoencoderConfig, MotionAutoencoder, load_growing_decoder
+from mlct.models.autoencoder import MotionAutoencoder, load_growing_decoder
 from mlct.models.motion_ops import features_to_joints
+from mlct.models.reconstruction import collate, evaluate
+from mlct.models.runs import AERunConfig, AETrainConfig, load_autoencoder
 from mlct.train.loop import (
     Budget,
     CsvLog,
@@ -49,78 +49,6 @@ from mlct.train.loop import (
 def stop_step(cfg: AETrainConfig) -> int:
     """The step a run ends at: max_steps, or stop_at_step when it is set and earlier."""
     return min(cfg.max_steps, cfg.stop_at_step) if cfg.stop_at_step > 0 else cfg.max_steps
-
-
-@dataclass(frozen=True)
-class AETrainConfig:
-    batch_size: int = 64
-    lr: float = 2e-4
-    weight_decay: float = 0.0
-    warmup_steps: int = 200
-    max_steps: int = 4000
-    max_minutes: float = 0.0  # wall-clock budget across resumes (0 = none)
-    # stop here without touching the schedule (0 = at max_steps): the cosine learning rate is laid
-    # out over max_steps, so a run that a time budget once stopped early is rebuilt step for step
-    # by its max_steps and the step it reached (configs/shipped/chain.yaml)
-    stop_at_step: int = 0
-    lambda_joints: float = 1e-3  # the paper's lambda_j
-    kl_weight: float = 1e-4
-    # weight of the 4 root features (yaw velocity, x/z velocity, height) in the feature loss: each
-    # is 1 of 263 dims, yet it carries the whole trajectory (turns, walking back or sideways)
-    root_weight: float = 1.0
-    # weight of the root-relative joint positions (the 3(J-1) "ric" features): the pose that MPJPE
-    # measures is a quarter of the 263 dims; the 6D rotations, half of them, never reach MPJPE
-    position_weight: float = 1.0
-    # weight of the root-relative joint velocities (the 3J "local velocity" features): a small fast
-    # oscillation (Bandai's normal-style waves, 12 cm twice a second) costs little in positions but
-    # all of its velocity. Alone it did not bring those waves back (configs/ae_cpu_v5.yaml); with
-    # oversampling and a deeper decoder it is part of the recipe that did
-    velocity_weight: float = 1.0
-    # smooth-L1's beta on normalised features (1 = the paper's smooth-L1; small = close to L1,
-    # which pushes the many small errors, e.g. a walk's limb swing, as hard as the few large ones)
-    feature_beta: float = 1.0
-    # sample motions by their label group's size ** -balance (0 = uniform). Bandai's rare
-    # gestures (2-26 clips against ~700 hand raises) are otherwise barely reconstructed.
-    balance: float = 0.0
-    balance_by: str = "action"  # a field of the corpus's labels.json (`mlct prepare-data`)
-    # a share of every epoch's draws given to the motions matching these labels.json conditions
-    # ("field=pattern"; alternatives on one field, all fields must hold), e.g. the small fast waves
-    # a capacity-limited autoencoder smooths away (configs/ae_cpu_v5.yaml)
-    oversample: tuple[str, ...] = ()
-    oversample_share: float = 0.25
-    # train the decoder only: the latents stay bit-identical to the init_from run's, so a stage-2
-    # model trained on them keeps working with the new decoder
-    freeze_encoder: bool = False
-    # warm start: a stage-1 run folder (or checkpoint) whose weights this run starts from, with a
-    # fresh optimizer, schedule and step count (fine-tuning with another loss)
-    init_from: str = ""
-    grad_clip: float = 1.0
-    eval_every: int = 250
-    ckpt_every: int = 100
-    log_every: int = 25
-    seed: int = 0
-    threads: int = 2
-    ddp: bool = False
-
-    def __post_init__(self) -> None:
-        if not 0.0 <= self.balance <= 1.0:
-            raise ValueError(f"train.balance must lie in [0, 1], got {self.balance}")
-        if not 0.0 < self.oversample_share < 1.0:
-            raise ValueError(f"train.oversample_share must lie in (0, 1), got {self.oversample_share}")
-        if self.feature_beta <= 0:
-            raise ValueError(f"train.feature_beta must be positive, got {self.feature_beta}")
-        if self.root_weight <= 0 or self.position_weight <= 0 or self.velocity_weight <= 0:
-            raise ValueError(
-                "train.root_weight, train.position_weight and train.velocity_weight must be positive"
-            )
-
-
-@dataclass(frozen=True)
-class AERunConfig:
-    name: str = "ae"
-    data: str = "data/bandai-hml"
-    model: AutoencoderConfig = field(default_factory=AutoencoderConfig)
-    train: AETrainConfig = field(default_factory=AETrainConfig)
 
 
 class Batcher:
@@ -179,21 +107,6 @@ class Batcher:
         self._perm = self._permutation()
 
 
-def collate(
-    records: list[MotionRecord], idx: np.ndarray, mean: np.ndarray, std: np.ndarray, multiple: int
-) -> tuple[torch.Tensor, torch.Tensor]:
-    """(B, T, F) normalised features padded to the batch's longest (rounded up to `multiple`)."""
-    lengths = [records[i].length for i in idx]
-    t = int(math.ceil(max(lengths) / multiple) * multiple)
-    x = np.zeros((len(idx), t, mean.shape[0]), dtype=np.float32)
-    mask = np.zeros((len(idx), t), dtype=bool)
-    for k, i in enumerate(idx):
-        n = lengths[k]
-        x[k, :n] = (records[i].features - mean) / std
-        mask[k, :n] = True
-    return torch.from_numpy(x), torch.from_numpy(mask)
-
-
 def reconstruction_loss(
     model: MotionAutoencoder,
     x: torch.Tensor,
@@ -221,78 +134,6 @@ def reconstruction_loss(
         loss = loss + cfg.kl_weight * extras["kl"]
         parts["kl"] = extras["kl"].item()
     return loss, parts
-
-
-@torch.no_grad()
-def evaluate(
-    model: MotionAutoencoder, records: list[MotionRecord], mean: np.ndarray, std: np.ndarray, batch: int = 64
-) -> dict[str, float]:
-    """MPJPE (mm; root-aligned and global), feature L1 (normalised), latent saturation, the
-    trajectory's turn error, and the share of the pose's movement kept: sum over motions of the
-    temporal std of the root-relative joint positions, reconstruction over original (an
-    autoencoder that returns a walk as one frozen pose sliding along keeps ~0, an exact one 1)."""
-    model.eval()
-    nj = 22 if mean.shape[0] == 263 else 21
-    mt, st = torch.from_numpy(mean), torch.from_numpy(std)
-    err_rel = err_glob = l1 = heading = moved_recon = moved_true = 0.0
-    frames = 0
-    sat = total = 0
-    for s in range(0, len(records), batch):
-        idx = np.arange(s, min(s + batch, len(records)))
-        x, mask = collate(records, idx, mean, std, model.cfg.downsample)
-        z, _ = model.encode(x, mask)
-        recon = model.decode(z, mask.sum(1), x.shape[1])
-        jp, jt = features_to_joints(recon * st + mt, nj), features_to_joints(x * st + mt, nj)
-        m = mask.float()
-        d_glob = (jp - jt).norm(dim=-1).mean(-1)
-        d_rel = ((jp - jp[..., :1, :]) - (jt - jt[..., :1, :])).norm(dim=-1)[..., 1:].mean(-1)
-        err_glob += float((d_glob * m).sum())
-        err_rel += float((d_rel * m).sum())
-        l1 += float(((recon - x).abs().mean(-1) * m).sum())
-        # the trajectory's turn: total yaw change (feature 0 is the half-angle yaw velocity)
-        turn_recon = 2 * ((recon[..., 0] * st[0] + mt[0]) * m).sum(1)
-        turn_true = 2 * ((x[..., 0] * st[0] + mt[0]) * m).sum(1)
-        heading += float((turn_recon - turn_true).abs().sum())
-        ric = slice(4, 4 + 3 * (nj - 1))
-        moved_recon += float(_temporal_std(recon[..., ric] * st[ric] + mt[ric], m).sum())
-        moved_true += float(_temporal_std(x[..., ric] * st[ric] + mt[ric], m).sum())
-        frames += int(m.sum())
-        if model.cfg.kind == "quantized":
-            sat += int((z.abs() >= 1.0).sum())
-            total += z.numel()
-    model.train()
-    return {
-        "mpjpe_mm": 1000 * err_rel / frames,
-        "mpjpe_global_mm": 1000 * err_glob / frames,
-        "feature_l1": l1 / frames,
-        "heading_change_err_deg": math.degrees(heading / len(records)),
-        "saturated_share": sat / total if total else float("nan"),
-        "movement_kept": moved_recon / moved_true if moved_true else float("nan"),
-    }
-
-
-def _temporal_std(v: torch.Tensor, m: torch.Tensor) -> torch.Tensor:
-    """(B, T, D) values, (B, T) float mask -> (B,) mean over D of each motion's std over its frames."""
-    n = m.sum(1).clamp(min=1)[:, None]
-    mu = (v * m[..., None]).sum(1) / n
-    var = (((v - mu[:, None]) ** 2) * m[..., None]).sum(1) / n
-    return var.sqrt().mean(-1)
-
-
-@torch.no_grad()
-def reconstruct(
-    model: MotionAutoencoder, records: list[MotionRecord], mean: np.ndarray, std: np.ndarray, batch: int = 64
-) -> list[np.ndarray]:
-    """decode(encode(x)) of every record: (T, F) un-normalised features, each at its own length."""
-    model.eval()
-    out: list[np.ndarray] = []
-    for s in range(0, len(records), batch):
-        idx = np.arange(s, min(s + batch, len(records)))
-        x, mask = collate(records, idx, mean, std, model.cfg.downsample)
-        z, _ = model.encode(x, mask)
-        y = model.decode(z, mask.sum(1), x.shape[1]).numpy() * std + mean
-        out += [y[k, : records[i].length] for k, i in enumerate(idx)]
-    return out
 
 
 def load_warm_start(path: Path) -> dict:
@@ -487,18 +328,6 @@ def train(run: AERunConfig, out_dir: Path) -> dict:
         (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
     shutdown_distributed()
     return {"step": step, "best": best}
-
-
-def load_autoencoder(run_dir: Path, which: str = "best") -> tuple[MotionAutoencoder, AERunConfig]:
-    path = run_dir / f"{which}.pt"
-    if not path.exists():
-        raise FileNotFoundError(f"{path} is missing: train it with `mlct train-ae --out {run_dir}`")
-    ck = load_checkpoint(path)
-    run = build(AERunConfig, ck["config"])
-    model = MotionAutoencoder(run.model)
-    model.load_state_dict(ck["model"])
-    model.eval()
-    return model, run
 
 
 @torch.no_grad()

@@ -20,7 +20,7 @@ import json
 import math
 import shutil
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -31,7 +31,8 @@ from mlct.config import build, load_config, parse_overrides, to_dict
 from mlct.data.corpus import group_balance_weights, label_groups
 from mlct.models import sampler as S
 from mlct.models.cluster import ClusterDictionary, balance_weights, build_dictionary
-from mlct.models.denoiser import DenoiserConfig, LatentDenoiser
+from mlct.models.denoiser import LatentDenoiser
+from mlct.models.runs import CTRunConfig, CTTrainConfig
 from mlct.models.text import TextEncoder, cached_embeddings
 from mlct.train.loop import (
     Budget,
@@ -44,106 +45,6 @@ from mlct.train.loop import (
     save_checkpoint,
     shutdown_distributed,
 )
-
-
-@dataclass(frozen=True)
-class CTTrainConfig:
-    method: str = "consistency"  # "consistency" | "diffusion"
-    batch_size: int = 256
-    lr: float = 1e-4  # the paper's
-    weight_decay: float = 0.0
-    warmup_steps: int = 200
-    max_steps: int = 20000
-    max_minutes: float = 0.0
-    ema: float = 0.995  # the paper's gamma
-    huber_c: float = 0.001  # authors' code
-    cfg_target: bool = True
-    uncond_loss: bool = True
-    # Two switches of consistency training only (the diffusion baseline's dropped captions keep
-    # their reference, in training and in its classifier-free guidance at sampling alike).
-    # The clustering-guidance reference of the unconditional branch S(x_t, t, empty): "prompt"
-    # keeps the caption's own reference (the v1-v3 models), "empty" gives the empty prompt's reference,
-    # the input the model sees when asked for "" at inference; with "prompt" the reference carries
-    # the caption into the "unconditional" prediction and the CFG-format target barely guides
-    uncond_reference: str = "prompt"
-    # the network that evaluates the consistency target: "ema" (the paper's EMA target psi-) or
-    # "student" (stop-gradient of the online network, iCT's finding for training without a
-    # teacher); sampling always uses the EMA weights
-    target_network: str = "ema"
-    # consistency training on a grid m times finer than the sampler's 25 points (Karras spacing
-    # is linear in t^(1/rho), so every m-th training point is a sampler point exactly). Why try
-    # it: with 25 points the target of a coarse step is close to the data sample itself, which
-    # pulls training towards the posterior mean E[x_eps | x_t]; iCT (Song & Dhariwal 2023) refines
-    # its grid for this reason. It was only run briefly (configs/history/ct_cpu_v5_fine4_warm.yaml)
-    grid_refine: int = 1
-    # guidance interval (Kynkaenniemi et al. 2024): the CFG-format target only where t_i <= this,
-    # the data sample itself (vanilla consistency training) above it. 1.0 = the paper, guided
-    # everywhere. Why try it: at high noise the unconditional prediction is near the mean latent,
-    # so (1 + omega) x - omega S(x_t, t, empty) leaves [-1, 1] in most coordinates (83% at t = 1,
-    # omega 4, measured on the shipped model) and the clamp keeps only their signs.
-    # ct_cpu_v5_gi (t <= 0.6) did not bring back the samples' variety (bench/quality.md)
-    cfg_t_max: float = 1.0
-    # warm start: a stage-2 checkpoint (last.pt) whose online and EMA weights this run starts
-    # from, with a fresh optimizer and step count (fine-tuning with another recipe); its run's
-    # clusters.npz is reused so the clustering references stay those the weights learned
-    init_from: str = ""
-    omega: float = 4.0  # fixed omega (paper) when omega_sampling is off
-    omega_sampling: bool = True
-    omega_min: float = 0.0
-    omega_max: float = 8.0
-    cluster_k: int = 128
-    cluster_scale: float = 20.0
-    balance: float = 0.0  # sample motions by group size ** -balance (0 = uniform)
-    balance_by: str = "cluster"  # groups: caption clusters, or a field of the corpus's labels.json
-    cond_drop: float = 0.1  # diffusion baseline: classifier-free dropout of the caption
-    grad_clip: float = 1.0
-    eval_every: int = 1000
-    ckpt_every: int = 200
-    log_every: int = 50
-    seed: int = 0
-    threads: int = 2
-    ddp: bool = False
-
-    def __post_init__(self) -> None:
-        if self.method not in ("consistency", "diffusion"):
-            raise ValueError(f"train.method must be 'consistency' or 'diffusion', got {self.method!r}")
-        if not self.omega_min <= self.omega <= self.omega_max:
-            raise ValueError(f"train.omega {self.omega} outside [{self.omega_min}, {self.omega_max}]")
-        if not 0.0 <= self.balance <= 1.0:
-            raise ValueError(f"train.balance must lie in [0, 1], got {self.balance}")
-        if self.uncond_reference not in ("prompt", "empty"):
-            raise ValueError(
-                f"train.uncond_reference must be 'prompt' or 'empty', got {self.uncond_reference!r}"
-            )
-        if self.target_network not in ("ema", "student"):
-            raise ValueError(f"train.target_network must be 'ema' or 'student', got {self.target_network!r}")
-        if not 0.0 < self.cfg_t_max <= 1.0:
-            raise ValueError(f"train.cfg_t_max must lie in (0, 1], got {self.cfg_t_max}")
-        if not (isinstance(self.grid_refine, int) and self.grid_refine >= 1):
-            raise ValueError(f"train.grid_refine must be an integer >= 1, got {self.grid_refine!r}")
-        if self.method == "diffusion":
-            # these only change consistency training; accepting them silently would mislabel a run
-            ct_only = {
-                "uncond_reference": (self.uncond_reference, "prompt"),
-                "target_network": (self.target_network, "ema"),
-                "grid_refine": (self.grid_refine, 1),
-                "cfg_t_max": (self.cfg_t_max, 1.0),
-            }
-            bad = [f"train.{k}={v!r}" for k, (v, default) in ct_only.items() if v != default]
-            if bad:
-                raise ValueError(
-                    f"{', '.join(bad)}: consistency-training switches, not used by method: diffusion "
-                    "(remove them or use method: consistency)"
-                )
-
-
-@dataclass(frozen=True)
-class CTRunConfig:
-    name: str = "ct"
-    ae_run: str = "runs/ae_cpu"
-    latents: str = ""  # default: <ae_run>/latents.npz
-    model: DenoiserConfig = field(default_factory=DenoiserConfig)
-    train: CTTrainConfig = field(default_factory=CTTrainConfig)
 
 
 @dataclass
@@ -316,7 +217,7 @@ def load_warm_start(path: Path, out_dir: Path, run: CTRunConfig) -> dict:
     the two runs' latents differ (another autoencoder): then the dictionary is rebuilt, and as
     k-means runs on the same caption embeddings with the same seed, only its values (the mean
     latents) change."""
-    from mlct.train.loop import load_checkpoint
+    from mlct.models.runs import load_checkpoint
 
     ck_path = path / "last.pt" if path.is_dir() else path
     if not ck_path.exists():
@@ -551,4 +452,4 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_cmd_train)
 
 
-__all__ = ["CTRunConfig", "CTTrainConfig", "Trainer", "train", "math"]
+__all__ = ["Trainer", "train", "math"]

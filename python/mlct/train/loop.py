@@ -13,6 +13,8 @@ from typing import Any
 
 import torch
 
+from mlct.models.runs import load_checkpoint
+
 # Fields that only say how long to train: a run may be resumed with larger values (extended).
 # what a resume may change: the budget, and the CPU threads (speed only; float reductions may
 # differ in the last bits)
@@ -61,13 +63,6 @@ def save_checkpoint(path: Path, state: dict[str, Any]) -> None:
     with open(tmp, "rb") as fh:
         os.fsync(fh.fileno())
     os.replace(tmp, path)
-
-
-def load_checkpoint(path: Path) -> dict[str, Any]:
-    try:
-        return torch.load(path, map_location="cpu", weights_only=False)
-    except Exception as e:  # a corrupt file must say so, not crash with a pickle trace
-        raise ValueError(f"{path}: unreadable checkpoint ({type(e).__name__}: {e})") from None
 
 
 class CsvLog:

@@ -59,10 +59,11 @@ class Step:
         from mlct.config import load_config
 
         if self.command == "train-ae":
-            from mlct.train.ae import AERunConfig, stop_step
+            from mlct.models.runs import AERunConfig
+            from mlct.train.ae import stop_step
 
             return stop_step(load_config(AERunConfig, self.config, dict(self.overrides)).train)
-        from mlct.train.ct import CTRunConfig
+        from mlct.models.runs import CTRunConfig
 
         return load_config(CTRunConfig, self.config, dict(self.overrides)).train.max_steps
 
@@ -116,7 +117,7 @@ def is_done(step: Step, root: Path) -> bool:
         last = root / step.out / "last.pt"
         if not last.exists():
             return False
-        from mlct.train.loop import load_checkpoint
+        from mlct.models.runs import load_checkpoint
 
         return int(load_checkpoint(last)["step"]) >= step.target_step()
     return False
@@ -137,7 +138,7 @@ def copy_run(source: Path, target: Path) -> None:
 def rebuild(chain: list[Step], source: str | None, root: Path, until: str | None = None,
             dry_run: bool = False, mlct: list[str] | None = None) -> list[tuple[str, str]]:
     """Run the steps in order; returns (step name, "done" | "ran" | "planned") per step reached."""
-    mlct = mlct or [sys.executable, "-m", "mlct.apps.cli"]
+    mlct = mlct or [sys.executable, "-m", "mlct.cli"]
     names = [s.name for s in chain]
     if until is not None and until not in names:
         raise ValueError(f"--until {until!r} is not a step; steps: {'; '.join(names)}")

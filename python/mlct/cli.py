@@ -1,5 +1,6 @@
-"""The one command line: `mlct <subcommand>`. Each subcommand imports its module lazily so that
-`mlct --help` stays fast (torch takes seconds to import)."""
+"""The one command line: `mlct <subcommand>`. It sits at the top of the package, above every layer,
+because its subcommands come from all of them (data, train, eval, export, apps). Each subcommand's
+work imports lazily so that `mlct --help` stays fast (torch takes seconds to import)."""
 
 from __future__ import annotations
 
@@ -102,7 +103,7 @@ EXTERNAL: list[tuple[str, str]] = [
     ("mlct.train.ae", "add_subcommands"),
     ("mlct.eval.ae_bench", "add_subcommands"),
     ("mlct.train.ct", "add_subcommands"),
-    ("mlct.inference.generate", "add_subcommands"),
+    ("mlct.apps.generate_cli", "add_subcommands"),
     ("mlct.apps.gallery", "add_subcommands"),
     ("mlct.eval.cli", "add_subcommands"),
     ("mlct_export.export_onnx", "add_subcommands"),
