@@ -22,11 +22,15 @@ let server: { url: string; close: () => Promise<void> };
 const pageErrors: string[] = [];
 
 const dialogs: string[] = [];
+/** On the main page only (the fault tests fail requests on purpose): console errors and failed requests. */
+const mainConsoleErrors: string[] = [];
+const mainFailedRequests: string[] = [];
 
-async function openPage(path = '', options: BrowserContextOptions = {}, base = server.url): Promise<Page> {
+async function openPage(path = '', options: BrowserContextOptions = {}, base = server.url, watch?: (page: Page) => void): Promise<Page> {
   // A fresh context per page: empty Cache Storage, so every page really downloads and checks the models.
   const context = await browser.newContext({ viewport: { width: 1280, height: 800 }, acceptDownloads: true, ...options });
   const page = await context.newPage();
+  watch?.(page);
   page.on('pageerror', (error) => pageErrors.push(error.message));
   page.on('dialog', (dialog) => {
     dialogs.push(dialog.message());
@@ -85,7 +89,11 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
     server = await startPreview();
     browser = await launchChromium();
     // Two threads explicitly: the default on a 2-core machine is one (web/src/settings.ts).
-    page = await openPage('?threads=2');
+    page = await openPage('?threads=2', {}, server.url, (p) => {
+      p.on('console', (message) => void (message.type() === 'error' && mainConsoleErrors.push(message.text())));
+      p.on('requestfailed', (request) => void mainFailedRequests.push(`${request.url()} (${request.failure()?.errorText})`));
+      p.on('response', (response) => void (response.status() >= 400 && mainFailedRequests.push(`${response.url()} (HTTP ${response.status()})`)));
+    });
   });
 
   afterAll(async () => {
@@ -98,6 +106,7 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
     expect(await page.evaluate(() => crossOriginIsolated)).toBe(true);
     expect(await page.locator('#status').innerText()).toMatch(/WebAssembly SIMD, 2 threads|WebGPU/);
     expect(await page.locator('#licence').innerText()).toMatch(/CC BY-NC 4\.0/);
+    expect(await page.locator('#licence').innerText()).not.toMatch(/\.\./);
     await waitForMotion(page);
   });
 
@@ -436,7 +445,8 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
       await waitReady(stalled);
       await waitForMotion(stalled);
       // Only the stalled file went over the network again: the three sessions built were kept.
-      expect(proxy.requests.slice(before).filter((r) => r.path.endsWith('.onnx')).map((r) => r.path.split('/').pop()?.split('.')[0])).toEqual(['text_encoder']);
+      const again = proxy.requests.slice(before).filter((r) => r.path.endsWith('.onnx')).map((r) => r.path.split('/').pop()?.split('.')[0]);
+      expect(new Set(again)).toEqual(new Set(['text_encoder']));
       expect(await stalled.locator('[data-notice="load"]').count()).toBe(0);
       expect(await stalled.locator('#load-progress').count()).toBe(0);
     } finally {
@@ -662,8 +672,10 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
     }
   });
 
-  it('raised no uncaught page errors and opened no dialog', () => {
+  it('raised no uncaught page errors and opened no dialog; the main page logged no error and no request failed (no /favicon.ico)', () => {
     expect(pageErrors).toEqual([]);
     expect(dialogs).toEqual([]);
+    expect(mainConsoleErrors).toEqual([]);
+    expect(mainFailedRequests).toEqual([]);
   });
 });

@@ -163,12 +163,23 @@ async function fetchInto(
   const controller = new AbortController();
   let stalled = false;
   let timer: ReturnType<typeof setTimeout> | undefined;
+  let lastData = performance.now();
   const arm = () => {
+    lastData = performance.now();
     clearTimeout(timer);
-    timer = setTimeout(() => {
-      stalled = true;
-      controller.abort();
-    }, stallMs);
+    // The verdict waits one more task: on a thread that was busy for a while, a chunk that
+    // came in meanwhile is queued behind this timer and must not count as silence.
+    timer = setTimeout(() => (timer = setTimeout(verdict, 0)), stallMs);
+  };
+  const verdict = () => {
+    // Timers may fire a fraction of a millisecond early: wait out the rest.
+    const left = stallMs - (performance.now() - lastData);
+    if (left > 1) {
+      timer = setTimeout(verdict, left);
+      return;
+    }
+    stalled = true;
+    controller.abort();
   };
   const why = (error: unknown) => (stalled ? `no data for ${stallMs / 1000} s` : `connection lost: ${String(error)}`);
   arm();
