@@ -334,3 +334,8 @@ def test_projections_return_the_prototype_of_the_nearest_training_captions(tiny_
         ValueError, match="^unknown projection 'mean'; use one of none, action, action-style-knn$"
     ):
         pb.projection("mean", SHIPPED_MODELS_DIR, tiny_corpus, 1)
+
+
+def test_int8_graphs_are_told_from_fp32_ones():
+    assert eb.is_quantized(SHIPPED_MODELS_DIR / "text_encoder.int8.onnx")
+    assert not eb.is_quantized(SHIPPED_MODELS_DIR / "cluster.fp32.onnx")

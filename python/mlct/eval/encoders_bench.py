@@ -263,10 +263,14 @@ QUANTIZED_OPS = {"MatMulInteger", "DynamicQuantizeLinear", "QLinearMatMul", "Deq
 
 
 def is_quantized(graph: Path) -> bool:
+    """An int8 graph already: quantisation operators, or int8 weights (weight-only int8)."""
     import onnx
 
     model = onnx.load(str(graph), load_external_data=False)
-    return any(node.op_type in QUANTIZED_OPS for node in model.graph.node)
+    int8 = (onnx.TensorProto.INT8, onnx.TensorProto.UINT8)
+    return any(node.op_type in QUANTIZED_OPS for node in model.graph.node) or any(
+        t.data_type in int8 and len(t.dims) == 2 for t in model.graph.initializer
+    )
 
 
 def mean_pooled(model):

@@ -435,7 +435,8 @@ def _fmt(summary: dict | None, key: str) -> str:
 
 def render_markdown(result: dict) -> str:
     rows = result["rows"]
-    names = list(rows)
+    # the held-out rows close the table: they report, the selection rows above them are for choosing
+    names = sorted(rows, key=lambda n: rows[n]["set"] == HELDOUT_SET)
     lines = [
         "# Does the model perform what people type? (`mlct bench-prompts`)",
         "",
