@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import onnxruntime as ort
@@ -22,6 +23,9 @@ from mlct import SHIPPED_RUN_DIR
 from mlct.inference import noise as N
 from mlct.inference.onnx_pipeline import denoiser_step
 from mlct.models import sampler as S
+
+if TYPE_CHECKING:
+    from mlct.inference.generate import Generator
 
 SEED = 0
 TOKENIZER_TEXTS = [
@@ -54,11 +58,24 @@ def write_vectors(models: Path, out: Path, torch_run: Path | None = None) -> lis
     manifest = json.loads((models / "manifest.json").read_text())
     commit = manifest.get("git_commit", "unknown")
     out.mkdir(parents=True, exist_ok=True)
-    written = []
     tok = Tokenizer.from_file(str(models / manifest["text"]["tokenizer"]))
-    max_tokens = manifest["text"]["max_tokens"]
+    sched = S.Schedule(**{k: v for k, v in manifest["sampler"].items() if k != "grid"})
+    torch_gen = None
+    if torch_run is not None and (torch_run / "last.pt").exists():
+        from mlct.inference.generate import Generator
 
-    # tokenizer: ids with and without truncation
+        torch_gen = Generator(torch_run)
+    return [
+        write_tokenizer_vector(tok, manifest["text"]["max_tokens"], out, commit),
+        write_noise_vector(out, commit),
+        write_schedule_vector(sched, out, commit),
+        write_sampler_trace(models, manifest, tok, sched, torch_gen, out),
+        write_motion_export_vector(models, out, commit),
+    ]
+
+
+def write_tokenizer_vector(tok: Tokenizer, max_tokens: int, out: Path, commit: str) -> Path:
+    """Token ids with and without truncation."""
     rows = []
     for text in TOKENIZER_TEXTS:
         tok.no_truncation()
@@ -73,99 +90,93 @@ def write_vectors(models: Path, out: Path, torch_run: Path | None = None) -> lis
                 "truncated": len(full) > max_tokens,
             }
         )
-    written.append(
-        _dump(out / "tokenizer.json", {"meta": _meta("mlct_export.make_vectors", commit), "cases": rows})
-    )
+    return _dump(out / "tokenizer.json", {"meta": _meta("mlct_export.make_vectors", commit), "cases": rows})
 
-    # noise
+
+def write_noise_vector(out: Path, commit: str) -> Path:
     cases = [
         {"seed": s, "count": c, "values": round_list(N.gaussians(s, c), 12)}
         for s, c in ((0, 8), (1, 7), (4294967295, 16), (123456789, 1024))
     ]
-    written.append(_dump(out / "noise.json", {"meta": _meta("mlct.inference.noise", commit), "cases": cases}))
+    return _dump(out / "noise.json", {"meta": _meta("mlct.inference.noise", commit), "cases": cases})
 
-    # schedule
-    sched = S.Schedule(**{k: v for k, v in manifest["sampler"].items() if k != "grid"})
+
+def write_schedule_vector(sched: S.Schedule, out: Path, commit: str) -> Path:
     grid = np.array(sched.grid)
-    written.append(
-        _dump(
-            out / "schedule.json",
-            {
-                "meta": _meta("mlct.models.sampler", commit),
-                "t": round_list(grid, 15),
-                "alpha": round_list(S.alpha(sched, grid), 15),
-                "sigma": round_list(S.sigma(sched, grid), 15),
-                "c_skip": round_list(S.c_skip(sched, grid), 15),
-                "c_out": round_list(S.c_out(sched, grid), 15),
-                "indices": {str(k): S.step_indices(sched, k) for k in range(1, 9)},
-            },
-        )
+    return _dump(
+        out / "schedule.json",
+        {
+            "meta": _meta("mlct.models.sampler", commit),
+            "t": round_list(grid, 15),
+            "alpha": round_list(S.alpha(sched, grid), 15),
+            "sigma": round_list(S.sigma(sched, grid), 15),
+            "c_skip": round_list(S.c_skip(sched, grid), 15),
+            "c_out": round_list(S.c_out(sched, grid), 15),
+            "indices": {str(k): S.step_indices(sched, k) for k in range(1, 9)},
+        },
     )
 
-    # sampler trace through the shipped ONNX models
+
+def _trace_case(
+    sess: dict[str, ort.InferenceSession], ids: np.ndarray, sched: S.Schedule, case: tuple, manifest: dict
+) -> dict:
+    """One TRACE_CASES row through the shipped ONNX models: every denoiser input and output."""
+    prompt, nfe, omega, seed = case
+    n, d = manifest["latent"]["tokens"], manifest["latent"]["dim"]
+    emb = sess["text_encoder"].run(None, {"input_ids": ids, "attention_mask": np.ones_like(ids)})[0]
+    ref = sess["cluster"].run(None, {"embedding": emb})[0]
+    noise = N.generation_noise(seed, nfe, (1, n, d))
+    tr = S.sample(sched, denoiser_step(sess["denoiser"], emb, omega, ref), noise, nfe)
+    frames = 2 * manifest["motion"]["fps"]
+    joints = sess["decoder"].run(
+        None, {"latent": tr.latent.astype(np.float32), "length": np.array([frames], np.int64)}
+    )[0][0]
+    return {
+        "prompt": prompt,
+        "nfe": nfe,
+        "omega": omega,
+        "seed": seed,
+        "frames": frames,
+        "embedding": round_list(emb),
+        "noise": round_list(noise, 10),
+        "steps": [
+            {
+                "index": i,
+                "t": float(t),
+                "alpha": float(S.alpha(sched, t)),
+                "sigma": float(S.sigma(sched, t)),
+                "model_input": round_list(x),
+                "model_output": round_list(y),
+            }
+            for i, t, x, y in zip(tr.indices, tr.times, tr.model_inputs, tr.model_outputs, strict=True)
+        ],
+        "latent": round_list(tr.latent),
+        "joints": round_list(joints, 6),
+    }
+
+
+def write_sampler_trace(
+    models: Path, manifest: dict, tok: Tokenizer, sched: S.Schedule, torch_gen: Generator | None, out: Path
+) -> Path:
+    """The sampler trace through the shipped ONNX models, with the PyTorch run's latent and joints
+    for the same noise when a run is given."""
     sess = {
         k: ort.InferenceSession(str(models / v["file"]), providers=["CPUExecutionProvider"])
         for k, v in manifest["models"].items()
     }
-    n, d = manifest["latent"]["tokens"], manifest["latent"]["dim"]
-    torch_gen = None
-    if torch_run is not None and (torch_run / "last.pt").exists():
-        from mlct.inference.generate import Generator
-
-        torch_gen = Generator(torch_run)
+    tok.enable_truncation(manifest["text"]["max_tokens"])
     traces = []
-    fps = manifest["motion"]["fps"]
     for prompt, nfe, omega, seed in TRACE_CASES:
-        tok.enable_truncation(max_tokens)
-        enc = tok.encode(prompt)
-        ids = np.array([enc.ids], np.int64)
-        emb = sess["text_encoder"].run(None, {"input_ids": ids, "attention_mask": np.ones_like(ids)})[0]
-        ref = sess["cluster"].run(None, {"embedding": emb})[0]
-        noise = N.generation_noise(seed, nfe, (1, n, d))
-        tr = S.sample(sched, denoiser_step(sess["denoiser"], emb, omega, ref), noise, nfe)
-        frames = 2 * fps
-        joints = sess["decoder"].run(
-            None, {"latent": tr.latent.astype(np.float32), "length": np.array([frames], np.int64)}
-        )[0][0]
-        case = {
-            "prompt": prompt,
-            "nfe": nfe,
-            "omega": omega,
-            "seed": seed,
-            "frames": frames,
-            "embedding": round_list(emb),
-            "noise": round_list(noise, 10),
-            "steps": [
-                {
-                    "index": i,
-                    "t": float(t),
-                    "alpha": float(S.alpha(sched, t)),
-                    "sigma": float(S.sigma(sched, t)),
-                    "model_input": round_list(x),
-                    "model_output": round_list(y),
-                }
-                for i, t, x, y in zip(tr.indices, tr.times, tr.model_inputs, tr.model_outputs, strict=True)
-            ],
-            "latent": round_list(tr.latent),
-            "joints": round_list(joints, 6),
-        }
+        ids = np.array([tok.encode(prompt).ids], np.int64)
+        case = _trace_case(sess, ids, sched, (prompt, nfe, omega, seed), manifest)
         if torch_gen is not None:
-            g = torch_gen.generate([prompt], [frames], nfe, omega, seed)
+            g = torch_gen.generate([prompt], [case["frames"]], nfe, omega, seed)
             case["torch_latent"] = round_list(g.latents[0])
             case["torch_joints"] = round_list(g.joints[0], 6)
         traces.append(case)
-    written.append(
-        _dump(
-            out / "sampler_trace.json",
-            {
-                "meta": _meta("mlct_export.make_vectors", commit)
-                | {"models": {k: v["sha256"] for k, v in manifest["models"].items()}},
-                "cases": traces,
-            },
-        )
-    )
-    written.append(write_motion_export_vector(models, out, commit))
-    return written
+    meta = _meta("mlct_export.make_vectors", manifest.get("git_commit", "unknown"))
+    models_sha = {k: v["sha256"] for k, v in manifest["models"].items()}
+    return _dump(out / "sampler_trace.json", {"meta": meta | {"models": models_sha}, "cases": traces})
 
 
 EXPORT_CASE = ("a person walks forward", 2.0, 0)  # prompt, seconds, seed

@@ -10,7 +10,7 @@ applies its own extended fusions on top at load (`graphOptimizationLevel: 'all'`
 
 Symbolic dimensions are kept (batch, tokens, frames): nothing is pinned.
 
-Weight-only int8 (export_onnx.quantize_weights_int8: int8 initializer -> Cast -> Mul -> Reshape)
+Weight-only int8 (quantize.quantize_weights_int8: int8 initializer -> Cast -> Mul -> Reshape)
 is protected: saving an onnxruntime-optimised graph would fold those chains into fp32 weights and
 double the text encoder's download (24 MB -> 55 MB). The chains are detached before the
 optimisation (their outputs become placeholder graph inputs) and put back unchanged after it, so

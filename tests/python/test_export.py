@@ -95,7 +95,7 @@ def test_text_encoder_int8_is_weight_only_and_close_to_fp32(tmp_path):
     import onnxruntime as ort
     from onnx import TensorProto, helper, numpy_helper
 
-    from mlct_export.export_onnx import quantize_int8
+    from mlct_export.quantize import quantize_int8
 
     rng = np.random.default_rng(0)
     table = rng.standard_normal((500, 64)).astype(np.float32)
@@ -127,7 +127,7 @@ def test_denoiser_int8_is_weight_only_too(tmp_path):
     import onnxruntime as ort
     from onnx import TensorProto, helper, numpy_helper
 
-    from mlct_export.export_onnx import quantize_int8
+    from mlct_export.quantize import quantize_int8
 
     rng = np.random.default_rng(1)
     w1 = rng.standard_normal((64, 128)).astype(np.float32) / 8

@@ -85,6 +85,7 @@ class Timings:
 class Result:
     joints: np.ndarray  # (T, 22, 3) float32 metres, Y up
     latent: np.ndarray  # (n, d) float32, the sampler's final z0
+    embedding: np.ndarray  # (1, 384) float32, the text condition c the models ran on
     timings: Timings
     unconditional: bool  # the prompt was empty: the model ran on the empty-string embedding
     truncated: bool  # the prompt was cut to manifest.text.max_tokens
@@ -297,6 +298,7 @@ class OnnxPipeline:
         return Result(
             joints=joints,
             latent=latent,
+            embedding=embedding,
             timings=timings,
             unconditional=unconditional,
             truncated=tokens.truncated,
