@@ -107,6 +107,7 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
     expect(await page.locator('#status').innerText()).toMatch(/WebAssembly SIMD, 2 threads|WebGPU/);
     expect(await page.locator('#licence').innerText()).toMatch(/CC BY-NC 4\.0/);
     expect(await page.locator('#licence').innerText()).not.toMatch(/\.\./);
+    expect(await page.locator('#generate-hint').innerText()).toBe('Ctrl+Enter generates; releasing a slider regenerates.');
     await waitForMotion(page);
   });
 
@@ -643,6 +644,7 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
       );
       expect(small).toEqual([]);
       expect(await phone.locator('.keys-hint').isVisible()).toBe(false);
+      expect(await phone.locator('#generate-hint').innerText()).toBe('Releasing a slider regenerates.');
     } finally {
       await phone.context().close();
     }

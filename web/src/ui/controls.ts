@@ -122,9 +122,10 @@ export function createControls(manifest: Manifest, onGenerate: () => void): Cont
   });
   const generate = el('button', { text: BUSY_LABEL.idle, attrs: { id: 'generate', type: 'button' } });
   generate.addEventListener('click', onGenerate);
+  // Touch screens have no Ctrl+Enter to offer: style.css shows one of the two.
   const hint = el('span', { className: 'hint', attrs: { id: 'generate-hint' } }, [
-    el('span', { className: 'keys-hint', text: 'Ctrl+Enter generates; ' }),
-    document.createTextNode('releasing a slider regenerates.'),
+    el('span', { className: 'keys-hint', text: 'Ctrl+Enter generates; releasing a slider regenerates.' }),
+    el('span', { className: 'touch-hint', text: 'Releasing a slider regenerates.' }),
   ]);
 
   const root = el('section', { className: 'controls', attrs: { 'aria-label': 'Controls' } }, [
