@@ -58,8 +58,8 @@ class CleanupConfig:
     stance_max_m: float = 0.12  # no stance higher than this (a motion in the air has none)
     enter_height_m: float = 0.025  # above the stance height, to start a contact
     exit_height_m: float = 0.05  # above the stance height, to end one (hysteresis)
-    enter_speed_m_s: float = 1.0  # horizontal ankle speed to start a contact
-    exit_speed_m_s: float = 1.6  # and to end one
+    enter_speed_m_s: float = 0.8  # horizontal ankle speed to start a contact
+    exit_speed_m_s: float = 1.2  # and to end one
     min_contact_frames: int = 3
     blend_frames: int = 3  # frames of blend in before and out after a contact
     soft_reach_m: float = 0.05  # a planted leg straightens smoothly over its last 5 cm of reach

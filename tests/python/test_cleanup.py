@@ -112,9 +112,9 @@ def test_a_sliding_stance_is_planted() -> None:
 
 
 def test_a_fast_sliding_foot_is_still_planted() -> None:
-    """At 0.8 m/s a stance foot moves 0.04 m a frame: HumanML3D's velocity rule (0.002 m^2 per
-    frame, 4.5 cm) is near its edge and a skating-ratio foot (> 0.5 m/s); height decides here."""
-    raw = sliding_stance(frames=12, speed=0.8)
+    """At 0.75 m/s a stance foot skates by the skating ratio's rule (> 0.5 m/s) and is near the
+    edge of HumanML3D's velocity rule (0.002 m^2 per frame, 0.89 m/s); height decides here."""
+    raw = sliding_stance(frames=12, speed=0.75)
     _, contacts = C.cleanup_with_contacts(raw)
     assert contacts.all()
 

@@ -52,8 +52,8 @@ export const DEFAULT_CLEANUP: CleanupConfig = {
   stanceMaxM: 0.12,
   enterHeightM: 0.025,
   exitHeightM: 0.05,
-  enterSpeedMS: 1.0,
-  exitSpeedMS: 1.6,
+  enterSpeedMS: 0.8,
+  exitSpeedMS: 1.2,
   minContactFrames: 3,
   blendFrames: 3,
   softReachM: 0.05,
@@ -86,8 +86,8 @@ function unit(v: Vec3): [Vec3, number] {
 }
 
 /** numpy's median: the middle value, or the mean of the two middle values. */
-function median(values: number[]): number {
-  const s = [...values].sort((a, b) => a - b);
+function median(values: Float64Array): number {
+  const s = values.slice().sort();
   const m = s.length >> 1;
   return s.length % 2 ? s[m] : (s[m - 1] + s[m]) / 2;
 }
@@ -109,17 +109,19 @@ export function savgol(x: Float64Array, frames: number, rows: readonly (readonly
   const half = rows.length - 1;
   if (frames < width) return x.slice();
   const out = new Float64Array(x.length);
-  const fit = (t: number, row: readonly number[], frameOf: (k: number) => number): void => {
+  // frame t of the output from `row` over the window that starts at frame `first`, going `step`
+  const fit = (t: number, row: readonly number[], first: number, step: number): void => {
+    const o = t * STRIDE;
     for (let i = 0; i < STRIDE; i++) {
       let sum = 0;
-      for (let k = 0; k < width; k++) sum += row[k] * x[frameOf(k) * STRIDE + i];
-      out[t * STRIDE + i] = sum;
+      for (let k = 0, f = first * STRIDE + i; k < width; k++, f += step * STRIDE) sum += row[k] * x[f];
+      out[o + i] = sum;
     }
   };
-  for (let t = half; t < frames - half; t++) fit(t, rows[half], (k) => t - half + k);
+  for (let t = half; t < frames - half; t++) fit(t, rows[half], t - half, 1);
   for (let row = 0; row < half; row++) {
-    fit(row, rows[row], (k) => k);
-    fit(frames - 1 - row, rows[row], (k) => frames - 1 - k);
+    fit(row, rows[row], 0, 1);
+    fit(frames - 1 - row, rows[row], frames - 1, -1);
   }
   return out;
 }
@@ -149,35 +151,62 @@ export function removeJitter(x: Float64Array, frames: number, config: CleanupCon
 }
 
 // ---------------------------------------------------------------- 2. fitted skeleton
+function boneLength(x: Float64Array, t: number, j: number): number {
+  const a = t * STRIDE + j * 3;
+  const b = t * STRIDE + PARENTS[j] * 3;
+  const dx = x[a] - x[b];
+  const dy = x[a + 1] - x[b + 1];
+  const dz = x[a + 2] - x[b + 2];
+  return Math.sqrt(dx * dx + dy * dy + dz * dz);
+}
+
 /** Median length of each joint's bone over the motion (root: 0). */
 export function boneLengths(x: Float64Array, frames: number): Float64Array {
   const lengths = new Float64Array(NUM_JOINTS);
+  const values = new Float64Array(frames);
   for (let j = 1; j < NUM_JOINTS; j++) {
-    const p = PARENTS[j];
-    const values: number[] = [];
-    for (let t = 0; t < frames; t++) values.push(norm(sub(get(x, t, j), get(x, t, p))));
+    for (let t = 0; t < frames; t++) values[t] = boneLength(x, t, j);
     lengths[j] = median(values);
   }
   return lengths;
 }
 
-/** Each joint re-placed at its bone's length along its parent->joint direction, parents first. */
+/** Each joint re-placed at its bone's length along its parent->joint direction, parents first;
+ * a bone of zero length keeps its joint on the parent. */
 export function imposeLengths(x: Float64Array, frames: number, lengths: Float64Array): Float64Array {
   const out = x.slice();
   for (let t = 0; t < frames; t++) {
     for (let j = 1; j < NUM_JOINTS; j++) {
-      const p = PARENTS[j];
-      const [dir] = unit(sub(get(x, t, j), get(x, t, p)));
-      set(out, t, j, add(get(out, t, p), scale(dir, lengths[j])));
+      const a = t * STRIDE + j * 3;
+      const b = t * STRIDE + PARENTS[j] * 3;
+      const n = boneLength(x, t, j);
+      for (let c = 0; c < 3; c++) out[a + c] = out[b + c] + lengths[j] * (n > 0 ? (x[a + c] - x[b + c]) / n : 0);
     }
   }
   return out;
 }
 
 // ---------------------------------------------------------------- 3. lift
-function windowed(x: Float64Array, w: number, reduce: (values: Float64Array) => number): Float64Array {
+function windowMax(x: Float64Array, w: number): Float64Array {
   const out = new Float64Array(x.length);
-  for (let i = 0; i < x.length; i++) out[i] = reduce(x.subarray(Math.max(0, i - w), Math.min(x.length, i + w + 1)));
+  for (let i = 0; i < x.length; i++) {
+    let m = -Infinity;
+    for (let k = Math.max(0, i - w); k < Math.min(x.length, i + w + 1); k++) m = Math.max(m, x[k]);
+    out[i] = m;
+  }
+  return out;
+}
+
+/** numpy's mean of each window: a sum in order, then one division. */
+function windowMean(x: Float64Array, w: number): Float64Array {
+  const out = new Float64Array(x.length);
+  for (let i = 0; i < x.length; i++) {
+    const lo = Math.max(0, i - w);
+    const hi = Math.min(x.length, i + w + 1);
+    let sum = 0;
+    for (let k = lo; k < hi; k++) sum += x[k];
+    out[i] = sum / (hi - lo);
+  }
   return out;
 }
 
@@ -192,9 +221,7 @@ export function floorLift(x: Float64Array, frames: number, config: CleanupConfig
     any ||= need[t] > 0;
   }
   if (!any) return need;
-  const w = config.liftWindow;
-  const max = windowed(need, w, (v) => Math.max(...v));
-  return windowed(max, w, (v) => v.reduce((a, b) => a + b, 0) / v.length);
+  return windowMean(windowMax(need, config.liftWindow), config.liftWindow);
 }
 
 export function lift(x: Float64Array, frames: number, config: CleanupConfig = DEFAULT_CLEANUP): Float64Array {

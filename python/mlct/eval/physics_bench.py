@@ -1,0 +1,535 @@
+"""`mlct bench-physics`: the clean-up's effect on physical plausibility and quality ->
+bench/physics.{json,md}.
+
+Two sets of motions, each measured as they are and after mlct.cleanup:
+- generated: one motion per test-split record from the shipped ONNX models (public/models), its
+  first caption at its length, seed = the record's index, NFE 2, omega 4 (the web page's defaults);
+- real: the test-split motions themselves (their features -> joints, as bench/quality's physical
+  columns do).
+Measures: skating ratio, floor penetration (mean depth, share of frames), jerk (mlct.eval.physics),
+and the bone-length spread (max - min of each bone over a motion, mm). With a trained evaluator
+(runs/evaluator), FID against the real test motions and R-precision of the captions, with and
+without the clean-up. The action kept: wrist swings and peak wrist speeds of the wave and punch
+prompts ("a person <label>", several seeds) and of real training motions of those labels.
+The per-joint jitter references of CleanupConfig are measured again on the train split, and the
+browser clean-up's time (scripts/bench-cleanup.mjs -> bench/physics_ts.json) is copied in.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mlct import cleanup as C
+from mlct.eval import physics
+
+SWING_LABELS = ("wave-right-hand", "wave-left-hand", "wave-both-hands", "byebye", "punch")
+SWING_PROMINENCE_M = 0.05  # as mlct.eval.actions: a peak standing 5 cm above its valleys
+WRISTS = (20, 21)
+MIRROR = (0, 2, 1, 3, 5, 4, 6, 8, 7, 9, 11, 10, 12, 14, 13, 15, 17, 16, 19, 18, 21, 20)
+R_PRECISION_SHUFFLES = 20
+FID_RESAMPLES = 50
+TARGETS = {  # the issue's: with the clean-up, against real test motions
+    "skating_vs_real": 1.2,
+    "penetration_m": 0.001,
+    "penetration_ratio": 0.05,
+    "jerk_vs_real": 1.2,
+    "bone_spread_mm": 1.0,
+    "quality_change": 0.05,
+    "browser_ms": 2.0,
+}
+
+
+@dataclass(frozen=True)
+class PhysicsBenchConfig:
+    data: Path = Path("data/bandai-hml")
+    models: Path = Path("public/models")
+    evaluator: Path = Path("runs/evaluator")
+    out: Path = Path("bench/physics")  # writes .json and .md
+    ts_timing: Path = Path("bench/physics_ts.json")
+    limit: int | None = None  # the first N test records only
+    swing_seeds: int = 5
+    nfe: int = 2
+    omega: float = 4.0
+    threads: int = 1
+
+
+# ---------------------------------------------------------------- measures
+def bone_spread_mm(joints: np.ndarray) -> np.ndarray:
+    """(21,) max - min length of each bone over the motion, millimetres."""
+    lengths = np.linalg.norm(joints[:, 1:] - joints[:, list(C.PARENTS[1:])], axis=-1)
+    return (lengths.max(0) - lengths.min(0)) * 1e3
+
+
+def wrist_swings(joints: np.ndarray) -> int:
+    """Peaks (prominence 5 cm) of either wrist's x, y or z relative to the pelvis, the largest count
+    of the six: mlct.eval.actions.wrist_swings on joints instead of features."""
+    from scipy.signal import find_peaks
+
+    rel = joints[:, list(WRISTS)] - joints[:, None, 0]
+    return max(
+        len(find_peaks(rel[:, w, c], prominence=SWING_PROMINENCE_M)[0]) for w in range(2) for c in range(3)
+    )
+
+
+def peak_wrist_speed(joints: np.ndarray, fps: float) -> float:
+    if len(joints) < 2:
+        return 0.0
+    return float(np.linalg.norm(np.diff(joints[:, list(WRISTS)], axis=0), axis=-1).max() * fps)
+
+
+def set_summary(motions: list[np.ndarray]) -> dict:
+    spreads = np.array([bone_spread_mm(m) for m in motions])
+    return physics.mean_plausibility(motions).as_dict() | {
+        "bone_spread_mm_mean_of_max": float(spreads.max(1).mean()),
+        "bone_spread_mm_max": float(spreads.max()),
+        "bone_spread_mm_per_bone_mean": [round(float(v), 3) for v in spreads.mean(0)],
+    }
+
+
+def timed_cleanup(motions: list[np.ndarray]) -> tuple[list[np.ndarray], float]:
+    """(cleaned motions, median milliseconds per motion)."""
+    out, ms = [], []
+    for m in motions:
+        start = time.perf_counter()
+        out.append(C.cleanup(m))
+        ms.append((time.perf_counter() - start) * 1e3)
+    return out, float(np.median(ms))
+
+
+def jitter_reference(train_joints: list[np.ndarray]) -> np.ndarray:
+    """(22,) per joint, the median over motions of the RMS of the band above the Savitzky-Golay
+    fit, left and right averaged: how CleanupConfig.jitter_rms_m was made."""
+    rms = np.array([np.sqrt(np.mean((j - C.savgol(j)) ** 2, axis=(0, 2))) for j in train_joints])
+    median = np.median(rms, axis=0)
+    return (median + median[list(MIRROR)]) / 2.0
+
+
+# ---------------------------------------------------------------- evaluator
+def motion_embeddings(evaluator, motions: list[np.ndarray]) -> np.ndarray:
+    """The evaluator's embeddings of joint motions, through the features HumanML3D computes."""
+    from mlct.data.features import canonicalize, joints_to_features
+
+    return evaluator.embed_motions([joints_to_features(canonicalize(m)) for m in motions])
+
+
+def quality(real: np.ndarray, gen: np.ndarray, text: np.ndarray) -> dict:
+    """FID against the real test motions' embeddings and R-precision top 1-3 of the captions
+    (pools of 32, mean over 20 shuffles)."""
+    from mlct.eval import metrics
+
+    shuffles = [
+        metrics.r_precision(text, gen, np.random.default_rng([0, r])) for r in range(R_PRECISION_SHUFFLES)
+    ]
+    hits = np.mean(shuffles, 0)
+    return {
+        "fid": metrics.fid(real, gen),
+        **{f"r_precision_top{k + 1}": float(h) for k, h in enumerate(hits)},
+    }
+
+
+def paired_fid_change(real: np.ndarray, raw: np.ndarray, clean: np.ndarray, resamples: int) -> dict:
+    """Relative FID change (cleaned / raw - 1) over bootstrap resamples of the motions, the same
+    resample for both, so the interval says whether the clean-up or the sample moved the FID."""
+    from mlct.eval import metrics
+
+    changes = []
+    for r in range(resamples):
+        rng = np.random.default_rng([1, r])
+        pick = rng.choice(len(raw), len(raw), replace=True)
+        reference = real[rng.choice(len(real), len(real), replace=True)]
+        changes.append(metrics.fid(reference, clean[pick]) / metrics.fid(reference, raw[pick]) - 1.0)
+    interval = metrics.mean_interval(changes)
+    return {"mean": interval.mean, "ci95": interval.ci95, "resamples": resamples}
+
+
+def quality_section(config: PhysicsBenchConfig, test, raw: list[np.ndarray], clean: list[np.ndarray]) -> dict:
+    from mlct.eval.evaluator import CHECKPOINT_NAME, load_evaluator
+
+    if not (config.evaluator / CHECKPOINT_NAME).exists():
+        return {"status": "not measured", "reason": f"no trained evaluator in {config.evaluator}"}
+    evaluator = load_evaluator(config.evaluator)
+    real = evaluator.embed_motions([r.features for r in test])
+    text = evaluator.embed_texts([r.captions[0] for r in test])
+    raw_emb, clean_emb = motion_embeddings(evaluator, raw), motion_embeddings(evaluator, clean)
+    before, after = quality(real, raw_emb, text), quality(real, clean_emb, text)
+    change = {k: (after[k] - before[k]) / abs(before[k]) if before[k] else 0.0 for k in before}
+    return {
+        "status": "ok",
+        "evaluator": str(config.evaluator),
+        "raw": before,
+        "cleaned": after,
+        "relative_change": change,
+        "fid_change_bootstrap": paired_fid_change(real, raw_emb, clean_emb, FID_RESAMPLES),
+    }
+
+
+# ---------------------------------------------------------------- generation
+def generate_for_records(pipeline, test, config: PhysicsBenchConfig) -> tuple[list[np.ndarray], list[str]]:
+    lo, hi = pipeline.frame_range
+    motions, captions = [], []
+    for i, record in enumerate(test):
+        frames = int(np.clip(record.length, lo, hi))
+        caption = record.captions[0]
+        res = pipeline.generate(caption, config.nfe, config.omega, frames / pipeline.fps, i)
+        motions.append(res.joints.astype(np.float64))
+        captions.append(caption)
+    return motions, captions
+
+
+def swing_section(pipeline, config: PhysicsBenchConfig, train, label_of: dict[str, str]) -> dict:
+    from mlct.data.captions import ACTIONS
+    from mlct.data.features import features_to_joints
+
+    rows = []
+    real_rows = []
+    lo, hi = pipeline.frame_range
+    for label in SWING_LABELS:
+        real = [r for r in train if label_of.get(r.name) == label]
+        frames = int(np.clip(round(float(np.median([r.length for r in real]))), lo, hi)) if real else 80
+        prompt = f"a person {ACTIONS[label][0]}"
+        for seed in range(config.swing_seeds):
+            raw = pipeline.generate(prompt, config.nfe, config.omega, frames / pipeline.fps, seed).joints
+            raw = raw.astype(np.float64)
+            clean = C.cleanup(raw)
+            rows.append(
+                {
+                    "label": label,
+                    "prompt": prompt,
+                    "seed": seed,
+                    "frames": frames,
+                    "swings_raw": wrist_swings(raw),
+                    "swings_cleaned": wrist_swings(clean),
+                    "peak_wrist_m_s_raw": peak_wrist_speed(raw, pipeline.fps),
+                    "peak_wrist_m_s_cleaned": peak_wrist_speed(clean, pipeline.fps),
+                }
+            )
+        for record in real[: config.swing_seeds * 2]:
+            joints = features_to_joints(record.features)
+            clean = C.cleanup(joints)
+            real_rows.append(
+                {
+                    "label": label,
+                    "motion": record.name,
+                    "swings_raw": wrist_swings(joints),
+                    "swings_cleaned": wrist_swings(clean),
+                    "peak_wrist_m_s_raw": peak_wrist_speed(joints, pipeline.fps),
+                    "peak_wrist_m_s_cleaned": peak_wrist_speed(clean, pipeline.fps),
+                }
+            )
+    return {"generated": rows, "real": real_rows}
+
+
+# ---------------------------------------------------------------- the bench
+def targets(payload: dict) -> list[dict]:
+    real = payload["sets"]["real"]["raw"]
+    gen = payload["sets"]["generated"]["cleaned"]
+    rows = [
+        (
+            "skating ratio <= 1.2x real",
+            gen["skating_ratio"],
+            TARGETS["skating_vs_real"] * real["skating_ratio"],
+        ),
+        ("penetration mean <= 1 mm (m)", gen["penetration_m"], TARGETS["penetration_m"]),
+        ("penetration frames <= 5%", gen["penetration_ratio"], TARGETS["penetration_ratio"]),
+        ("jerk <= 1.2x real (m/s^3)", gen["jerk_m_s3"], TARGETS["jerk_vs_real"] * real["jerk_m_s3"]),
+        (
+            "every bone constant within 1 mm (largest spread, mm)",
+            gen["bone_spread_mm_max"],
+            TARGETS["bone_spread_mm"],
+        ),
+    ]
+    q = payload["quality"]
+    if q["status"] == "ok":
+        for key in ("fid", "r_precision_top1", "r_precision_top3"):
+            rows.append(
+                (
+                    f"{key} within 5% of the uncleaned (relative change)",
+                    abs(q["relative_change"][key]),
+                    TARGETS["quality_change"],
+                )
+            )
+    ts = payload.get("browser_timing")
+    if ts:
+        rows.append(
+            ("browser clean-up of 196 frames <= 2 ms (median ms)", ts["median_ms"], TARGETS["browser_ms"])
+        )
+    return [
+        {"target": name, "value": float(v), "limit": float(limit), "met": bool(v <= limit)}
+        for name, v, limit in rows
+    ]
+
+
+def run_physics_bench(config: PhysicsBenchConfig) -> list[Path]:
+    from mlct.data.corpus import load_split, read_labels
+    from mlct.data.features import features_to_joints
+    from mlct.eval.report import provenance, write_json
+    from mlct.inference.onnx_pipeline import OnnxPipeline
+
+    if config.limit is not None and config.limit < 32:
+        raise ValueError(f"--limit must be at least 32 (one R-precision pool), got {config.limit}")
+    pipeline = OnnxPipeline(config.models, threads=config.threads)
+    test = load_split(config.data, "test")[: config.limit]
+    train = load_split(config.data, "train")
+    label_of = {k: v for k, v in (read_labels(config.data, "action") or {}).items() if v}
+
+    generated, _ = generate_for_records(pipeline, test, config)
+    real = [features_to_joints(r.features) for r in test]
+    generated_clean, gen_ms = timed_cleanup(generated)
+    real_clean, _ = timed_cleanup(real)
+    measured = jitter_reference([features_to_joints(r.features) for r in train])
+
+    payload = {
+        "meta": provenance()
+        | {
+            "data": str(config.data),
+            "models": str(config.models),
+            "model_name": pipeline.manifest.get("name"),
+            "nfe": config.nfe,
+            "omega": config.omega,
+            "generated": "one motion per test-split record: its first caption at its length, seed = index",
+            "test_motions": len(test),
+            "cleanup_config": C.DEFAULT.as_dict(),
+        },
+        "sets": {
+            "generated": {
+                "motions": len(generated),
+                "raw": set_summary(generated),
+                "cleaned": set_summary(generated_clean),
+            },
+            "real": {"motions": len(real), "raw": set_summary(real), "cleaned": set_summary(real_clean)},
+        },
+        "jitter_reference": {
+            "measured_m": [round(float(v), 6) for v in measured],
+            "config_m": list(C.DEFAULT.jitter_rms_m),
+            "train_motions": len(train),
+        },
+        "python_cleanup_ms_median": gen_ms,
+        "swings": swing_section(pipeline, config, train, label_of),
+        "quality": quality_section(config, test, generated, generated_clean),
+    }
+    if config.ts_timing.exists():
+        payload["browser_timing"] = json.loads(config.ts_timing.read_text(encoding="utf-8"))
+    payload["targets"] = targets(payload)
+    json_path = config.out.with_suffix(".json")
+    write_json(json_path, payload)
+    md_path = config.out.with_suffix(".md")
+    md_path.write_text(render_markdown(payload), encoding="utf-8")
+    return [json_path, md_path]
+
+
+# ---------------------------------------------------------------- markdown
+def _f(v: float, digits: int) -> str:
+    return f"{v:.{digits}f}"
+
+
+def _physics_table(sets: dict) -> str:
+    from mlct.eval.report import markdown_table
+
+    rows = []
+    for name, label in (("generated", "generated"), ("real", "real test")):
+        for stage in ("raw", "cleaned"):
+            s = sets[name][stage]
+            rows.append(
+                [
+                    f"{label}, {'as they are' if stage == 'raw' else 'cleaned'}",
+                    str(sets[name]["motions"]),
+                    _f(s["skating_ratio"], 3),
+                    _f(s["penetration_m"] * 1e3, 3),
+                    _f(s["penetration_ratio"] * 100, 1),
+                    _f(s["jerk_m_s3"], 1),
+                    _f(s["bone_spread_mm_mean_of_max"], 2),
+                    _f(s["bone_spread_mm_max"], 2),
+                ]
+            )
+    header = [
+        "motions",
+        "n",
+        "skating ratio",
+        "penetration mean (mm)",
+        "penetration frames (%)",
+        "jerk (m/s³)",
+        "bone spread, mean of largest (mm)",
+        "bone spread, largest (mm)",
+    ]
+    return markdown_table(header, rows)
+
+
+def _before_after(items: list[dict], key: str, digits: int) -> str:
+    before = np.mean([r[f"{key}_raw"] for r in items])
+    after = np.mean([r[f"{key}_cleaned"] for r in items])
+    return f"{before:.{digits}f} → {after:.{digits}f}"
+
+
+def _swing_lines(swings: dict) -> list[str]:
+    from mlct.eval.report import markdown_table
+
+    rows = []
+    for source in ("generated", "real"):
+        by_label: dict[str, list[dict]] = {}
+        for r in swings[source]:
+            by_label.setdefault(r["label"], []).append(r)
+        for label, items in by_label.items():
+            rows.append(
+                [
+                    source,
+                    label,
+                    str(len(items)),
+                    _before_after(items, "swings", 1),
+                    _before_after(items, "peak_wrist_m_s", 2),
+                ]
+            )
+    return [
+        markdown_table(["motions", "label", "n", "wrist swings (mean)", "peak wrist speed m/s (mean)"], rows)
+    ]
+
+
+def render_markdown(payload: dict) -> str:
+    from mlct.eval.report import commit_text, markdown_table
+
+    meta = payload["meta"]
+    lines = [
+        "# Physical plausibility with and without the clean-up",
+        "",
+        f"Measured {meta['created']} at commit {commit_text(meta)} by `mlct bench-physics` on "
+        f"{meta['processor']} ({meta['cpu_count']} cores, load {meta['load_average_1m']:.1f}); "
+        "the algorithm is docs/CLEANUP.md's (mlct.cleanup, web/src/motion/cleanup.ts).",
+        "",
+        f"Generated: {meta['generated']}, from the shipped models ({meta['model_name']}), NFE {meta['nfe']}, "
+        f"ω {meta['omega']:g}. Real: the {meta['test_motions']} test-split motions of {meta['data']}.",
+        "",
+        _physics_table(payload["sets"]),
+        "",
+        "Skating: a foot joint within 5 cm of the floor moving faster than 0.5 m/s (GMD's definition); "
+        "penetration: the lowest ankle or foot joint below y = 0; jerk: mean |d³x/dt³| over joints; bone "
+        "spread: max − min of a bone's length within a motion.",
+        "",
+        "## Targets (generated motions, cleaned)",
+        "",
+        markdown_table(
+            ["target", "value", "limit", "met"],
+            [
+                [t["target"], f"{t['value']:.4g}", f"{t['limit']:.4g}", "yes" if t["met"] else "**no**"]
+                for t in payload["targets"]
+            ],
+        ),
+        "",
+        "## Quality (evaluator)",
+        "",
+    ]
+    q = payload["quality"]
+    if q["status"] == "ok":
+        keys = ["fid", "r_precision_top1", "r_precision_top2", "r_precision_top3"]
+        lines += [
+            markdown_table(
+                ["generated motions", *keys],
+                [
+                    ["as they are", *(f"{q['raw'][k]:.5f}" for k in keys)],
+                    ["cleaned", *(f"{q['cleaned'][k]:.5f}" for k in keys)],
+                    ["relative change", *(f"{q['relative_change'][k]:+.1%}" for k in keys)],
+                ],
+            ),
+            "",
+            f"Evaluator {q['evaluator']}; features computed from the joints for both rows; FID against the "
+            "real test motions; R-precision in pools of 32, mean of 20 shuffles. The FID change over "
+            f"{q['fid_change_bootstrap']['resamples']} paired bootstrap resamples of the motions: "
+            f"{q['fid_change_bootstrap']['mean']:+.1%} ± {q['fid_change_bootstrap']['ci95']:.1%} (95%).",
+        ]
+    else:
+        lines.append(f"Not measured: {q['reason']}.")
+    lines += [
+        "",
+        "## The action kept: wrist swings",
+        "",
+        *_swing_lines(payload["swings"]),
+        "",
+        'Generated: "a person <label>" at the label\'s median training length, seeds 0 to '
+        f"{max(r['seed'] for r in payload['swings']['generated'])}; real: training motions of the label. "
+        "A swing is a peak of a wrist coordinate relative to the pelvis standing 5 cm above its valleys.",
+        "",
+        "## Cost",
+        "",
+    ]
+    lines.append(
+        f"Python (numpy) clean-up: median {payload['python_cleanup_ms_median']:.1f} ms per generated motion."
+    )
+    ts = payload.get("browser_timing")
+    if ts:
+        lines.append(
+            f"Browser clean-up (web/src/motion/cleanup.ts) for 196 frames: median {ts['median_ms']:.3f} ms, "
+            f"p90 {ts['p90_ms']:.3f} ms over {ts['repeats']} runs, {ts['engine']} on {ts['cpu']} "
+            f"(load {ts['load_average_1m']:.1f}), `node scripts/bench-cleanup.mjs`, {ts['created']}."
+        )
+    else:
+        lines.append("Browser clean-up: not measured (run `node scripts/bench-cleanup.mjs` first).")
+    ref = payload["jitter_reference"]
+    diff = np.abs(np.array(ref["measured_m"]) - np.array(ref["config_m"])).max() * 1e3
+    lines += [
+        "",
+        "## Jitter references",
+        "",
+        f"Measured again on the {ref['train_motions']} training motions: the largest difference from "
+        f"CleanupConfig.jitter_rms_m is {diff:.3f} mm.",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------- CLI
+def _bench_physics(args: argparse.Namespace) -> int:
+    config = PhysicsBenchConfig(
+        data=args.data,
+        models=args.models,
+        evaluator=args.evaluator,
+        out=args.out,
+        ts_timing=args.ts_timing,
+        limit=args.limit,
+        swing_seeds=args.swing_seeds,
+        threads=args.threads,
+    )
+    for path in run_physics_bench(config):
+        print(f"wrote {path}")
+    return 0
+
+
+def add_subcommands(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "bench-physics",
+        help="skating, penetration, jerk, bone lengths (and FID) with and "
+        "without the clean-up -> bench/physics.{json,md}",
+    )
+    p.add_argument("--data", type=Path, default=PhysicsBenchConfig.data)
+    p.add_argument("--models", type=Path, default=PhysicsBenchConfig.models)
+    p.add_argument("--evaluator", type=Path, default=PhysicsBenchConfig.evaluator)
+    p.add_argument("--out", type=Path, default=PhysicsBenchConfig.out, help="writes OUT.json and OUT.md")
+    p.add_argument(
+        "--ts-timing",
+        type=Path,
+        default=PhysicsBenchConfig.ts_timing,
+        help="scripts/bench-cleanup.mjs's output, copied in when present",
+    )
+    p.add_argument("--limit", type=int, help="the first N test records only (default: all)")
+    p.add_argument("--swing-seeds", type=int, default=PhysicsBenchConfig.swing_seeds)
+    p.add_argument("--threads", type=int, default=1, help="onnxruntime threads")
+    p.set_defaults(func=_bench_physics)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="mlct")
+    add_subcommands(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except (ValueError, OSError) as e:
+        print(f"mlct {args.command}: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
