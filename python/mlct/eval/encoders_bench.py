@@ -201,7 +201,7 @@ def onnx_encode_fn(session, tokenizer) -> Callable[[list[str]], np.ndarray]:
 
 def int8_of(fp32: Path, work: Path) -> Path:
     """The export's weight-only int8 of an fp32 graph (mlct_export), written into work."""
-    from mlct_export.export_onnx import quantize_int8
+    from mlct_export.quantize import quantize_int8
 
     work.mkdir(parents=True, exist_ok=True)
     dst = work / f"{fp32.stem}.int8.onnx"
@@ -298,7 +298,7 @@ def hf_to_onnx(folder: Path, dst: Path) -> Path:
     import torch
     from transformers import AutoModel
 
-    from mlct_export.export_onnx import export_graph
+    from mlct_export.trace import export_graph
 
     if dst.exists():
         return dst
