@@ -244,3 +244,36 @@ def test_vector_edge_cases_are_built_from_the_generated_motions() -> None:
     cases = {c["name"]: c for c in load_vector()["cases"]}
     assert cases["in_air"]["contacts"] == [[0] * 60, [0] * 60]
     assert cases["both_planted"]["contacts"] == [[1] * 24, [1] * 24]
+
+
+# ---------------------------------------------------------------- bench-physics's measures
+def test_bench_measures_bone_spread_and_swings() -> None:
+    from mlct.eval.physics_bench import bone_spread_mm, wrist_swings
+
+    raw = arm_swing(80)  # 4 s at 1.5 Hz: six swings, and the wrist rises at both ends of each
+    assert wrist_swings(raw) == 12
+    assert wrist_swings(C.cleanup(raw)) == 12
+    stretched = raw.copy()
+    stretched[40, 21] += (stretched[40, 21] - stretched[40, 19]) * 0.1  # forearm 10% longer once
+    spread = bone_spread_mm(stretched)
+    assert spread[21 - 1] == pytest.approx(0.1 * np.linalg.norm(raw[0, 21] - raw[0, 19]) * 1e3)
+    assert np.delete(spread, 21 - 1).max() < 1e-9
+
+
+def test_bench_targets_compare_cleaned_generated_motion_with_real() -> None:
+    from mlct.eval.physics_bench import targets
+
+    def summary(skating: float, depth: float, share: float, jerk: float, spread: float) -> dict:
+        return {"skating_ratio": skating, "penetration_m": depth, "penetration_ratio": share,
+                "jerk_m_s3": jerk, "bone_spread_mm_max": spread}
+
+    payload = {
+        "sets": {"real": {"raw": summary(0.1, 0.0, 0.0, 60.0, 0.0)},
+                 "generated": {"cleaned": summary(0.13, 0.0005, 0.01, 70.0, 0.5)}},
+        "quality": {"status": "ok", "relative_change": {"fid": 0.2, "r_precision_top1": -0.01,
+                                                        "r_precision_top3": 0.0}},
+        "browser_timing": {"median_ms": 1.5},
+    }
+    met = {t["target"].split(" ")[0]: t["met"] for t in targets(payload)}
+    assert met == {"skating": False, "penetration": True, "jerk": True, "every": True, "fid": False,
+                   "r_precision_top1": True, "r_precision_top3": True, "browser": True}
