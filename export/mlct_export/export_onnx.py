@@ -43,15 +43,25 @@ def load_run(run_dir: Path) -> Generator:
 
 
 def export(
-    run_dir: Path, out: Path, bench_dir: Path, nfe: int = 2, omega: float = 4.0, seconds: float = 4.0
+    run_dir: Path,
+    out: Path,
+    bench_dir: Path,
+    nfe: int | None = None,
+    omega: float | None = None,
+    seconds: float | None = None,
 ) -> dict:
+    """Parity is measured at nfe, omega and seconds, by default the controls' defaults."""
     gen = load_run(run_dir)
+    manifest = build_manifest(gen)
+    defaults = {k: c["default"] for k, c in manifest["controls"].items()}
+    nfe = defaults["nfe"] if nfe is None else nfe
+    omega = defaults["omega"] if omega is None else omega
+    seconds = defaults["seconds"] if seconds is None else seconds
     work = Path(tempfile.mkdtemp(prefix="mlct-export-"))
     try:
         traced = trace_graphs(gen, work)
         fp32_err = fp32_errors(gen, traced)
         files8 = int8_candidates(traced.files, work)
-        manifest = build_manifest(gen)
         frames = int(round(seconds * FPS))
         reference = torch_reference(gen, nfe, omega, frames)
         controls = (nfe, omega, seconds)

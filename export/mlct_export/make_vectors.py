@@ -68,7 +68,9 @@ def write_vectors(models: Path, out: Path, torch_run: Path | None = None) -> lis
     return [
         write_tokenizer_vector(tok, manifest["text"]["max_tokens"], out, commit),
         write_noise_vector(out, commit),
-        write_schedule_vector(sched, out, commit),
+        write_schedule_vector(
+            sched, (manifest["controls"]["nfe"]["min"], manifest["controls"]["nfe"]["max"]), out, commit
+        ),
         write_sampler_trace(models, manifest, tok, sched, torch_gen, out),
         write_motion_export_vector(models, out, commit),
     ]
@@ -101,7 +103,8 @@ def write_noise_vector(out: Path, commit: str) -> Path:
     return _dump(out / "noise.json", {"meta": _meta("mlct.inference.noise", commit), "cases": cases})
 
 
-def write_schedule_vector(sched: S.Schedule, out: Path, commit: str) -> Path:
+def write_schedule_vector(sched: S.Schedule, nfe_range: tuple[int, int], out: Path, commit: str) -> Path:
+    """The grid, its scalings, and the step indices of every NFE the controls allow."""
     grid = np.array(sched.grid)
     return _dump(
         out / "schedule.json",
@@ -112,7 +115,9 @@ def write_schedule_vector(sched: S.Schedule, out: Path, commit: str) -> Path:
             "sigma": round_list(S.sigma(sched, grid), 15),
             "c_skip": round_list(S.c_skip(sched, grid), 15),
             "c_out": round_list(S.c_out(sched, grid), 15),
-            "indices": {str(k): S.step_indices(sched, k) for k in range(1, 9)},
+            "indices": {
+                str(k): S.step_indices(sched, k, nfe_range) for k in range(nfe_range[0], nfe_range[1] + 1)
+            },
         },
     )
 

@@ -95,16 +95,17 @@ def _motion(gen: Generator) -> dict:
 
 
 def _controls(gen: Generator) -> dict:
-    tr = gen.run.train
+    """The run's sampling config and omega range; every reader of the controls reads them here."""
+    tr, sampling = gen.run.train, gen.run.sampling
     return {
-        "nfe": {"min": 1, "max": 8, "default": 2},
+        "nfe": {"min": sampling.nfe_min, "max": sampling.nfe_max, "default": sampling.nfe},
         "omega": {
             "min": tr.omega_min if tr.omega_sampling else tr.omega,
             "max": tr.omega_max if tr.omega_sampling else tr.omega,
             "default": tr.omega,
             "step": 0.5,
         },
-        "seconds": {"min": 1.0, "max": MAX_FRAMES / FPS, "default": 4.0, "step": 0.1},
+        "seconds": {"min": 1.0, "max": MAX_FRAMES / FPS, "default": sampling.seconds, "step": 0.1},
         "seed": {"min": 0, "max": 4294967295, "default": 0},
     }
 

@@ -53,7 +53,17 @@ def test_step_indices_and_range():
     assert S.step_indices(SCHED, 8) == [24, 21, 18, 15, 12, 9, 6, 3, 0]
     for bad in (0, 9, 2.5, "2"):
         with pytest.raises(ValueError, match=r"nfe must be an integer in \[1, 8\]"):
-            S.step_indices(SCHED, bad)
+            S.step_indices(SCHED, bad, (1, 8))
+    assert len(S.step_indices(SCHED, 24)) == 25  # without the controls' range, the grid's
+    with pytest.raises(ValueError, match=r"^nfe must be an integer in \[1, 24\], got 25$"):
+        S.step_indices(SCHED, 25)
+
+
+def test_the_sampler_refuses_an_nfe_outside_the_callers_range():
+    noise = np.zeros((3, 4, 8))
+    with pytest.raises(ValueError, match=r"^nfe must be an integer in \[1, 2\], got 3$"):
+        S.sample(SCHED, lambda x, t: x, noise, 3, (1, 2))
+    assert len(S.sample(SCHED, lambda x, t: x, noise, 3).times) == 3
 
 
 def test_nfe1_is_one_clamped_evaluation():

@@ -61,6 +61,8 @@ describe('sampler schedule', () => {
     expect(stepIndices(50, 2)).toEqual([49, 24, 0]);
     expect(stepIndices(50, 1)).toEqual([49, 0]);
     expect(() => stepIndices(50, 0)).toThrow(/nfe must be an integer in \[1, 49\]/);
+    expect(stepIndices(50, 8, { min: 1, max: 8 })).toHaveLength(9);
+    expect(() => stepIndices(50, 9, { min: 1, max: 8 })).toThrow(/^nfe must be an integer in \[1, 8\], got 9$/);
   });
 
   it.skipIf(!haveSchedule)(`equals tests/vectors/schedule.json${skipNote(haveSchedule, 'tests/vectors/schedule.json')}`, () => {
@@ -70,6 +72,22 @@ describe('sampler schedule', () => {
     expectClose(schedule.t.map((t) => alpha(c, t)), schedule.alpha, 1e-12, 'alpha');
     expectClose(schedule.t.map((t) => sigma(c, t)), schedule.sigma, 1e-12, 'sigma');
     for (const [nfe, indices] of Object.entries(schedule.indices)) expect(stepIndices(c.grid.length, Number(nfe)), `indices(${nfe})`).toEqual(indices);
+  });
+});
+
+describe('nfe range', () => {
+  const haveManifest = modelsPresent();
+  it.skipIf(!haveManifest)(`is the caller's manifest.controls.nfe${skipNote(haveManifest, 'public/models/manifest.json')}`, async () => {
+    const manifest = validateManifest(readJson(join(MODELS_DIR, 'manifest.json')));
+    const { min, max } = manifest.controls.nfe;
+    const size = manifest.latent.tokens * manifest.latent.dim;
+    const identity = async (x: Float32Array) => x;
+    await expect(sample(manifest.sampler, max + 1, new Float64Array((max + 1) * size), identity, manifest.controls.nfe)).rejects.toThrow(
+      new RegExp(`^nfe must be an integer in \\[${min}, ${max}\\], got ${max + 1}$`),
+    );
+    expect(await sample(manifest.sampler, max, new Float64Array(max * size), identity, manifest.controls.nfe)).toHaveLength(size);
+    // the grid alone would allow more: the limit is the manifest's, not the sampler's
+    expect(stepIndices(manifest.sampler.grid.length, max + 1)).toHaveLength(max + 2);
   });
 });
 
@@ -119,4 +137,5 @@ describe('modelInput', () => {
   it('rejects noise that does not split into nfe equal parts', async () => {
     await expect(sample(c, 2, new Float64Array(3), async (x) => x)).rejects.toThrow(/not nfe \(2\) times the latent size/);
   });
+
 });

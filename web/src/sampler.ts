@@ -42,10 +42,19 @@ export function linspace(start: number, stop: number, num: number): number[] {
   return out;
 }
 
-/** Grid indices round(linspace(N - 1, 0, nfe + 1)); the model runs at the first nfe of them. */
-export function stepIndices(gridSize: number, nfe: number): number[] {
-  if (!Number.isInteger(nfe) || nfe < 1 || nfe > gridSize - 1) {
-    throw new RangeError(`nfe must be an integer in [1, ${gridSize - 1}], got ${nfe}`);
+/** The NFE values a caller allows: manifest.controls.nfe (its default is not read here). */
+export interface NfeRange {
+  readonly min: number;
+  readonly max: number;
+}
+
+/**
+ * Grid indices round(linspace(N - 1, 0, nfe + 1)); the model runs at the first nfe of them.
+ * `range` is the caller's manifest.controls.nfe; without it, what the grid allows, [1, N - 1].
+ */
+export function stepIndices(gridSize: number, nfe: number, range: NfeRange = { min: 1, max: gridSize - 1 }): number[] {
+  if (!Number.isInteger(nfe) || nfe < range.min || nfe > range.max) {
+    throw new RangeError(`nfe must be an integer in [${range.min}, ${range.max}], got ${nfe}`);
   }
   return linspace(gridSize - 1, 0, nfe + 1).map(roundHalfEven);
 }
@@ -60,8 +69,8 @@ export interface SamplerStep {
 }
 
 /** The nfe steps of a run: grid index, time and scales for k = 0..nfe-1. */
-export function samplerSteps(c: SamplerConstants, nfe: number): SamplerStep[] {
-  const indices = stepIndices(c.grid.length, nfe);
+export function samplerSteps(c: SamplerConstants, nfe: number, range?: NfeRange): SamplerStep[] {
+  const indices = stepIndices(c.grid.length, nfe, range);
   return indices.slice(0, nfe).map((index, k) => {
     const t = c.grid[index];
     if (t === undefined) throw new RangeError(`grid index ${index} outside grid of ${c.grid.length}`);
@@ -90,19 +99,21 @@ export type Denoise = (sample: Float32Array, step: SamplerStep) => Promise<Float
 /**
  * Runs Algorithm 2 with exactly `nfe` denoiser calls and returns the final z0 (float64).
  * `noise` is one gaussians(seed, nfe * n * d) draw, split in order into noise_0..noise_{nfe-1}.
+ * `range`: manifest.controls.nfe, as for stepIndices.
  */
 export async function sample(
   c: SamplerConstants,
   nfe: number,
   noise: Float64Array,
   denoise: Denoise,
+  range?: NfeRange,
 ): Promise<Float64Array> {
   if (noise.length === 0 || noise.length % nfe !== 0) {
     throw new RangeError(`noise length ${noise.length} is not nfe (${nfe}) times the latent size`);
   }
   const size = noise.length / nfe;
   let z0: Float64Array | null = null;
-  for (const step of samplerSteps(c, nfe)) {
+  for (const step of samplerSteps(c, nfe, range)) {
     const x = modelInput(step, z0, noise.subarray(step.k * size, (step.k + 1) * size));
     const output = await denoise(Float32Array.from(x), step);
     if (output.length !== size) {

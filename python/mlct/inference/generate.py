@@ -93,7 +93,10 @@ class Generator:
 
     @property
     def nfe_range(self) -> tuple[int, int]:
-        return (1, 8) if self.method == "consistency" else (1, 1000)
+        """The run's own: its sampling config for consistency, DDIM's step range for diffusion."""
+        if self.method != "consistency":
+            return S.DDIM_STEPS
+        return (self.run.sampling.nfe_min, self.run.sampling.nfe_max)
 
     def check_controls(self, nfe: int, omega: float) -> None:
         lo, hi = self.nfe_range
@@ -108,13 +111,16 @@ class Generator:
         self,
         texts: list[str],
         lengths: list[int],
-        nfe: int = 2,
-        omega: float = 4.0,
+        nfe: int | None = None,
+        omega: float | None = None,
         seed: int = 0,
         cache_text: bool = False,
     ) -> Generation:
-        """cache_text memoises caption embeddings (for benchmarks over repeated captions; leave it
-        off when timing, so that text_ms measures the encoder)."""
+        """nfe and omega default to the run's (sampling.nfe, train.omega). cache_text memoises caption
+        embeddings (for benchmarks over repeated captions; leave it off when timing, so that text_ms
+        measures the encoder)."""
+        nfe = self.run.sampling.nfe if nfe is None else nfe
+        omega = self.run.train.omega if omega is None else omega
         self.check_controls(nfe, omega)
         b = len(texts)
         timings: dict[str, float] = {}
@@ -158,7 +164,7 @@ class Generator:
             return ((1 + w) * e[:b] - w * e[b:]).numpy()
 
         if self.method == "consistency":
-            z = S.sample(self.schedule, denoise, noise, nfe).latent
+            z = S.sample(self.schedule, denoise, noise, nfe, self.nfe_range).latent
         else:
             z = S.ddim_sample(self.schedule, eps_fn, noise, nfe).latent
         for k, ms in enumerate(step_ms):

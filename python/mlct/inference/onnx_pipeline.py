@@ -325,7 +325,8 @@ class OnnxPipeline:
             return out[0]
 
         draws = noise.generation_noise(seed, nfe, self.latent_shape)  # one stream, split per step
-        return sampler.sample(self.schedule, denoise, draws, nfe), step_ms
+        nfe_range = (int(self.controls["nfe"]["min"]), int(self.controls["nfe"]["max"]))
+        return sampler.sample(self.schedule, denoise, draws, nfe, nfe_range), step_ms
 
     def _decode(self, latent: np.ndarray, frames: int) -> tuple[np.ndarray, float]:
         (joints,), ms = _timed(

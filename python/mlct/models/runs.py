@@ -179,12 +179,32 @@ class CTTrainConfig:
 
 
 @dataclass(frozen=True)
+class SamplingConfig:
+    """What a user may ask of a stage-2 model: the NFE range and the defaults of NFE and duration
+    (omega's range and default are the training's, train.omega_min/omega_max/omega). The export
+    writes them to manifest.controls, which the browser and the ONNX runner read."""
+
+    nfe_min: int = 1
+    nfe_max: int = 8  # consistency sampling: few steps; the grid would allow N - 1
+    nfe: int = 2
+    seconds: float = 4.0
+
+    def __post_init__(self) -> None:
+        if not 1 <= self.nfe_min <= self.nfe <= self.nfe_max:
+            raise ValueError(
+                "sampling: need 1 <= nfe_min <= nfe <= nfe_max, "
+                f"got {self.nfe_min}, {self.nfe}, {self.nfe_max}"
+            )
+
+
+@dataclass(frozen=True)
 class CTRunConfig:
     name: str = "ct"
     ae_run: str = "runs/ae_cpu"
     latents: str = ""  # default: <ae_run>/latents.npz
     model: DenoiserConfig = field(default_factory=DenoiserConfig)
     train: CTTrainConfig = field(default_factory=CTTrainConfig)
+    sampling: SamplingConfig = field(default_factory=SamplingConfig)
 
 
 def load_checkpoint(path: Path) -> dict[str, Any]:

@@ -70,9 +70,11 @@ def c_out(s: Schedule, t: np.ndarray | float) -> np.ndarray:
     return st / np.sqrt(st**2 + s.eta**2)
 
 
-def step_indices(s: Schedule, nfe: int, nfe_range: tuple[int, int] = (1, 8)) -> list[int]:
-    """Grid indices round(linspace(N-1, 0, nfe+1)); the model runs at the first `nfe` of them."""
-    lo, hi = nfe_range
+def step_indices(s: Schedule, nfe: int, nfe_range: tuple[int, int] | None = None) -> list[int]:
+    """Grid indices round(linspace(N-1, 0, nfe+1)); the model runs at the first `nfe` of them.
+    nfe_range: what the caller's controls allow (manifest.controls.nfe, or the run's sampling
+    config); without one, what the grid allows, [1, N-1]."""
+    lo, hi = nfe_range or (1, s.N - 1)
     if not (isinstance(nfe, int | np.integer) and lo <= nfe <= hi):
         raise ValueError(f"nfe must be an integer in [{lo}, {hi}], got {nfe!r}")
     return [int(i) for i in np.round(np.linspace(s.N - 1, 0, nfe + 1))]
@@ -101,14 +103,16 @@ class SampleTrace:
         return self.model_outputs[-1]
 
 
-def sample(s: Schedule, denoise: DenoiseFn, noise: np.ndarray, nfe: int) -> SampleTrace:
+def sample(
+    s: Schedule, denoise: DenoiseFn, noise: np.ndarray, nfe: int, nfe_range: tuple[int, int] | None = None
+) -> SampleTrace:
     """Algorithm 2: multistep consistency sampling.
 
     denoise(x, t) -> clamped S(x, t, c) with the condition already bound.
     noise: (nfe, *latent_shape) standard normal draws; noise[0] is x_T and noise[k] re-noises
-    before step k. Returns the trace; the sample is trace.latent.
+    before step k. nfe_range: as for step_indices. Returns the trace; the sample is trace.latent.
     """
-    indices = step_indices(s, nfe)[:-1]
+    indices = step_indices(s, nfe, nfe_range)[:-1]
     if noise.shape[0] < nfe:
         raise ValueError(f"need {nfe} noise draws, got {noise.shape[0]}")
     trace = SampleTrace(indices=indices, times=[], model_inputs=[], model_outputs=[])
@@ -125,10 +129,14 @@ def sample(s: Schedule, denoise: DenoiseFn, noise: np.ndarray, nfe: int) -> Samp
     return trace
 
 
+DDIM_STEPS = (1, 1000)  # the latent-diffusion baseline's step range
+
+
 def ddim_times(s: Schedule, steps: int) -> np.ndarray:
     """steps+1 times from T down to eps, uniform in t (MLD's DDIM uses uniform timesteps)."""
-    if not (isinstance(steps, int | np.integer) and 1 <= steps <= 1000):
-        raise ValueError(f"DDIM steps must be an integer in [1, 1000], got {steps!r}")
+    lo, hi = DDIM_STEPS
+    if not (isinstance(steps, int | np.integer) and lo <= steps <= hi):
+        raise ValueError(f"DDIM steps must be an integer in [{lo}, {hi}], got {steps!r}")
     return np.linspace(s.T, s.eps, steps + 1)
 
 

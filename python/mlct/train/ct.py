@@ -280,7 +280,7 @@ def sampling_weights(
 
 
 @torch.no_grad()
-def val_error(tr: Trainer, val: LatentCorpus, nfe: int = 2, omega: float = 4.0, limit: int = 256) -> float:
+def val_error(tr: Trainer, val: LatentCorpus, nfe: int, omega: float, limit: int = 256) -> float:
     """Mean squared distance between NFE-step samples and the captions' true latents (a cheap
     progress signal for the log; the evaluator's metrics are the real measure)."""
     m = min(limit, len(val.latents))
@@ -404,7 +404,7 @@ def train(run: CTRunConfig, out_dir: Path) -> dict:
                     **parts,
                 )
             if step % cfg.eval_every == 0 and rank == 0:
-                err = val_error(tr, val_c)
+                err = val_error(tr, val_c, run.sampling.nfe, run.train.omega)
                 log.write(step=step, val_latent_mse=err, elapsed_s=round(budget.elapsed, 1))
                 tqdm.write(f"step {step}: val latent MSE (2-step samples vs. truth) {err:.4f}")
             if step % cfg.ckpt_every == 0:
