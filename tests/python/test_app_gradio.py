@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import html
 import os
 import re
 import socket
@@ -72,8 +73,10 @@ def _generate(
     omega: float = 4.0,
     seconds: float = 3.0,
     seed: float = 0,
+    clean: bool = True,
+    plan: str = "",
 ) -> tuple:
-    return client.predict(prompt, nfe, omega, seconds, seed, api_name="/generate")
+    return client.predict(prompt, nfe, omega, seconds, seed, clean, plan, api_name="/generate")
 
 
 def _check_outputs(outputs: tuple, frames: int, nfe: int) -> np.ndarray:
@@ -88,8 +91,8 @@ def _check_outputs(outputs: tuple, frames: int, nfe: int) -> np.ndarray:
     doc = gltf.GLTF2.load_binary(glb)
     assert doc.accessors[doc.animations[0].samplers[0].input].count == frames
     stages = [row[0] for row in latency["data"]]
-    assert stages[:2] == ["text encoder", "cluster"] and stages[-3:-1] == ["decoder", "total"]
-    assert stages[2:-3] == [f"denoiser step {k + 1}" for k in range(nfe)]
+    assert stages[:2] == ["text encoder", "cluster"] and stages[-4:-1] == ["decoder", "total", "clean-up"]
+    assert stages[2:-4] == [f"denoiser step {k + 1}" for k in range(nfe)]
     assert stages[-1].startswith("files") and all(row[1] >= 0 for row in latency["data"])
     assert f"{frames} frames" in summary
     return joints
@@ -98,6 +101,43 @@ def _check_outputs(outputs: tuple, frames: int, nfe: int) -> np.ndarray:
 def test_a_request_returns_valid_files(client: Client) -> None:
     _check_outputs(_generate(client, seconds=3.0, nfe=2), frames=60, nfe=2)
     _check_outputs(_generate(client, seconds=9.8, nfe=8), frames=196, nfe=8)
+
+
+def test_cleanup_off_returns_the_raw_joints_the_clean_up_turns_into_the_default(client: Client) -> None:
+    from mlct.cleanup import cleanup
+
+    raw_out = _generate(client, seconds=2.0, clean=False)
+    raw = read_npy(raw_out[1][2])
+    assert "clean-up" not in [row[0] for row in raw_out[2]["data"]]
+    assert raw_out[3].endswith("Raw joints (clean-up off).")
+    cleaned = read_npy(_generate(client, seconds=2.0)[1][2])
+    np.testing.assert_allclose(cleaned, cleanup(raw), atol=1e-5)
+    assert not np.allclose(cleaned, raw, atol=1e-3)
+
+
+def test_a_timeline_box_joins_its_segments(client: Client) -> None:
+    preview, (bvh, glb, npy), latency, summary = _generate(
+        client, prompt="ignored", seconds=9.8, plan="a person walks forward | 1.5\n\na person waves | 2\n"
+    )
+    assert read_npy(npy).shape == (70, 22, 3)  # 1.5 s + 2 s at 20 fps
+    doc = gltf.GLTF2.load_binary(glb)
+    assert doc.accessors[doc.animations[0].samplers[0].input].count == 70
+    stages = [row[0] for row in latency["data"]]
+    assert stages == ["segment 1", "segment 2", "join", "clean-up", "total", "files (BVH, GLB, .npy)"]
+    assert "70 frames (3.50 s)" in summary and "A timeline of 2 segments." in summary
+
+
+@pytest.mark.parametrize(
+    ("plan", "message"),
+    [
+        ("a person walks 3", "Timeline line 1: 'a person walks 3' is not `prompt | seconds`"),
+        ("a | 0.5", "Timeline: segment 1 ('a'): seconds must be in [1.0, 9.8], got 0.5"),
+        ("a | 9\n" * 7, "the timeline lasts 63 s; at most 60 s"),
+    ],
+)
+def test_bad_timelines_return_the_error_text(client: Client, plan: str, message: str) -> None:
+    with pytest.raises(AppError, match=re.escape(html.escape(message, quote=False))):
+        _generate(client, plan=plan)
 
 
 def test_empty_prompt_is_reported_as_unconditional(client: Client) -> None:

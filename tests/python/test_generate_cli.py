@@ -17,6 +17,7 @@ from PIL import Image
 
 from mlct import SHIPPED_MODELS_DIR
 from mlct.apps.generate_cli import MODELS_HINT, MP4_BACKENDS
+from mlct.cleanup import cleanup
 from mlct.cli import main
 from mlct.data.bvh import read_bvh, read_bvh_positions
 from mlct.inference.onnx_pipeline import OnnxPipeline
@@ -69,6 +70,11 @@ def frames() -> int:
     return round(SECONDS * FPS)
 
 
+def cleaned(joints: np.ndarray) -> np.ndarray:
+    """What the CLI writes by default: the clean-up's joints, stored as float32."""
+    return cleanup(joints).astype(np.float32)
+
+
 def copy_models(tmp_path: Path) -> Path:
     return Path(shutil.copytree(SHIPPED_MODELS_DIR, tmp_path / "models"))
 
@@ -83,6 +89,7 @@ def test_every_format_is_reported_as_written(outputs: tuple[Path, str]) -> None:
     folder, stdout = outputs
     lines = stdout.splitlines()
     assert lines[0].startswith(f"generated {frames()} frames ({SECONDS:.1f} s) from models ")
+    assert lines[0].endswith(" ms (--no-cleanup for the raw joints)") and "; cleaned up in " in lines[0]
     written = [Path(line.removeprefix("wrote ")) for line in lines[1:]]
     assert sorted(p.name for p in written) == sorted(p.name for p in folder.iterdir())
     assert UNCONDITIONAL_LINE not in stdout
@@ -98,7 +105,7 @@ def test_cli_joints_equal_the_pipeline_for_the_same_controls(
     outputs: tuple[Path, str], pipeline: OnnxPipeline
 ) -> None:
     expected = pipeline.generate(PROMPT, NFE, OMEGA, SECONDS, SEED).joints
-    np.testing.assert_array_equal(np.load(outputs[0] / "wave.npy"), expected)
+    np.testing.assert_array_equal(np.load(outputs[0] / "wave.npy"), cleaned(expected))
 
 
 def test_bvh_parses_and_follows_the_same_joints(outputs: tuple[Path, str]) -> None:
@@ -154,7 +161,7 @@ def test_defaults_and_ranges_come_from_the_manifest(tmp_path: Path, pipeline: On
     )
     assert (code, stderr) == (0, "")
     expected = pipeline.generate("a person walks forward", 1, controls["omega"]["default"], 1.5, 11).joints
-    np.testing.assert_array_equal(np.load(tmp_path / "a.npy"), expected)
+    np.testing.assert_array_equal(np.load(tmp_path / "a.npy"), cleaned(expected))
 
     code, _, stderr = run_cli("x", "--models", str(models), "--nfe", "4", "--out", str(tmp_path / "b.npy"))
     assert_one_line_error(code, stderr, "nfe must be an integer from 1 to 3, got 4")
@@ -193,7 +200,7 @@ def test_blank_prompts_generate_an_unconditional_motion(
     assert stdout.splitlines()[0] == UNCONDITIONAL_LINE
     seed, omega = MANIFEST["controls"]["seed"]["default"], MANIFEST["controls"]["omega"]["default"]
     expected = pipeline.generate("", 1, omega, 1.0, seed).joints
-    np.testing.assert_array_equal(np.load(tmp_path / "u.npy"), expected)
+    np.testing.assert_array_equal(np.load(tmp_path / "u.npy"), cleaned(expected))
 
 
 # ---------------------------------------------------------------------------- errors

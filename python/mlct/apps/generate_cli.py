@@ -1,10 +1,13 @@
 """`mlct generate "a person waves" --out wave.bvh --out wave.glb`: text -> motion files.
+`mlct generate --timeline plan.yaml --out plan.glb`: several prompts joined into one motion
+(mlct.apps.timeline_spec reads the file, mlct.inference.timeline joins the segments).
 
 By default it runs the shipped ONNX export (public/models) through mlct.inference.onnx_pipeline, the same
 models, sampler and seeded noise as the browser; the controls' ranges and defaults come from that
 export's manifest.json. `--run RUN_DIR` samples a PyTorch stage-2 run with
 mlct.inference.generate.Generator instead. Every --out is written from the same joints through
-mlct.motion_io (BVH, GLB, .npy) or mlct.apps.render (GIF/MP4). Timings are per component, in milliseconds.
+mlct.motion_io (BVH, GLB, .npy) or mlct.apps.render (GIF/MP4), after the contact-aware clean-up
+(mlct.cleanup; `--no-cleanup` writes the raw joints). Timings are per component, in milliseconds.
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import sys
+import time
 import unicodedata
 import warnings
 from collections.abc import Callable, Sequence
@@ -21,6 +25,9 @@ from pathlib import Path
 import numpy as np
 
 from mlct import SHIPPED_MODELS_DIR
+from mlct.apps.timeline_run import generate_timeline
+from mlct.apps.timeline_spec import read_timeline
+from mlct.cleanup import cleanup
 from mlct.data.skeleton import FPS, SMPL22
 from mlct.inference.generate import Generator, seconds_to_frames
 from mlct.inference.onnx_pipeline import ModelFileError, OnnxPipeline, load_manifest
@@ -212,20 +219,83 @@ def printable(prompt: str) -> str:
     return "".join(ch for ch in prompt if unicodedata.category(ch) not in ("Cc", "Cf"))
 
 
+def cleanup_note(cleanup_ms: float | None) -> str:
+    if cleanup_ms is None:
+        return "raw joints, no clean-up (--no-cleanup)"
+    return f"cleaned up in {cleanup_ms:.1f} ms (--no-cleanup for the raw joints)"
+
+
+def clean_motion(motion: Motion, clean: bool) -> tuple[np.ndarray, str]:
+    """(joints to write, what the summary line says about the clean-up)."""
+    if not clean:
+        return motion.joints, cleanup_note(None)
+    start = time.perf_counter()
+    joints = cleanup(motion.joints)
+    return joints, cleanup_note((time.perf_counter() - start) * 1e3)
+
+
+def write_all(outs: Sequence[Path], joints: np.ndarray, skeleton: Skeleton, title: str) -> None:
+    written = [w for out in outs for w in write_motion(out, joints, skeleton, title)]
+    for path in dict.fromkeys(written):  # a .gif and an .mp4 of one stem share their .png strip
+        print(f"wrote {path}")
+
+
+def check_inputs(args: argparse.Namespace) -> None:
+    if args.timeline is None and args.prompt is None:
+        raise ValueError('give a prompt (e.g. "a person waves"; "" = unconditional) or --timeline FILE')
+    if args.timeline is not None:
+        given = {
+            "prompt": args.prompt is not None,
+            "--run": args.run,
+            "--seconds": args.seconds is not None,
+        }
+        for flag, present in given.items():
+            if present:
+                raise ValueError(
+                    f"--timeline takes no {flag}: each segment names its prompt and seconds, "
+                    "and timelines run the ONNX models"
+                )
+
+
+def _cmd_timeline(args: argparse.Namespace, outs: list[Path]) -> int:
+    segments = read_timeline(Path(args.timeline))
+    pipe = load_pipeline(Path(args.models))
+    defaults = {"nfe": args.nfe, "omega": args.omega, "seed": args.seed}
+    result = generate_timeline(pipe, segments, defaults, clean=args.cleanup)
+    for k, cut in enumerate(result.truncated, 1):
+        if cut:
+            print(
+                f"warning: segment {k}'s prompt has over {pipe.max_tokens} tokens and was cut",
+                file=sys.stderr,
+            )
+    frames = len(result.joints)
+    per_segment = ", ".join(f"{ms:.1f}" for ms in result.segment_ms)
+    how = cleanup_note(result.cleanup_ms)
+    print(
+        f"generated a timeline of {len(segments)} segments, {frames} frames ({frames / pipe.fps:.1f} s) "
+        f"from models {args.models} in {result.total_ms:.1f} ms (segments {per_segment}; "
+        f"join {result.join_ms:.2f}); {how}"
+    )
+    title = " / ".join(printable(s.prompt) or "(unconditional)" for s in segments)
+    write_all(outs, result.joints, Skeleton(pipe.fps, pipe.joint_names, pipe.parents), title)
+    return 0
+
+
 def _cmd_generate(args: argparse.Namespace) -> int:
+    check_inputs(args)
     outs = output_paths(args.out)
+    if args.timeline is not None:
+        return _cmd_timeline(args, outs)
     motion = generate_torch(args) if args.run else generate_onnx(args)
     if motion.unconditional:
         print("empty prompt: generating an unconditional motion")
-    frames = len(motion.joints)
+    joints, how = clean_motion(motion, args.cleanup)
+    frames = len(joints)
     source = f"run {args.run}" if args.run else f"models {args.models}"
-    print(
-        f"generated {frames} frames ({frames / motion.skeleton.fps:.1f} s) from {source} in {motion.timing}"
-    )
+    seconds = frames / motion.skeleton.fps
+    print(f"generated {frames} frames ({seconds:.1f} s) from {source} in {motion.timing}; {how}")
     title = "(unconditional)" if motion.unconditional else printable(args.prompt)
-    written = [w for out in outs for w in write_motion(out, motion.joints, motion.skeleton, title)]
-    for path in dict.fromkeys(written):  # a .gif and an .mp4 of one stem share their .png strip
-        print(f"wrote {path}")
+    write_all(outs, joints, motion.skeleton, title)
     return 0
 
 
@@ -249,7 +319,22 @@ def _control_help(name: str, what: str) -> str:
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
     formats = ", ".join(OUTPUT_FORMATS)
     p = sub.add_parser("generate", help=f"text -> motion as {formats} (the shipped ONNX models by default)")
-    p.add_argument("prompt", help='e.g. "a person waves the right hand" ("" = unconditional)')
+    p.add_argument(
+        "prompt", nargs="?", help='e.g. "a person waves the right hand" ("" = unconditional); or --timeline'
+    )
+    p.add_argument(
+        "--timeline",
+        metavar="FILE",
+        help="several prompts joined into one motion (up to 60 s): a JSON or YAML list of "
+        "{prompt, seconds, seed?, nfe?, omega?}, or text with one `prompt | seconds` per line; "
+        "--nfe/--omega/--seed are the defaults of segments that do not name their own",
+    )
+    p.add_argument(
+        "--no-cleanup",
+        dest="cleanup",
+        action="store_false",
+        help="write the raw generated joints (default: the contact-aware clean-up of docs/CLEANUP.md)",
+    )
     p.add_argument(
         "--models",
         type=Path,

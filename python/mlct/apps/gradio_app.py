@@ -30,6 +30,7 @@ if TYPE_CHECKING:
     import gradio as gr
 
     from mlct.inference.onnx_pipeline import OnnxPipeline
+    from mlct.inference.timeline import Segment
 
 DEFAULT_MODELS_DIR = SHIPPED_MODELS_DIR
 MAX_PROMPT_CHARS = 1000  # refuse before tokenising; 128 tokens are far fewer characters than this
@@ -112,8 +113,28 @@ def _check_prompt(pipeline: OnnxPipeline, prompt: object) -> str:
     return prompt
 
 
+def _check_timeline(pipeline: OnnxPipeline, text: str) -> list[Segment]:
+    from mlct.apps.timeline_spec import parse_lines
+    from mlct.inference.timeline import check_segments
+
+    try:
+        segments = parse_lines(text, "Timeline")
+    except ValueError as e:
+        raise _user_error(html.escape(str(e), quote=False)) from None
+    try:
+        check_segments(segments)
+    except ValueError as e:
+        raise _user_error(html.escape(f"Timeline: {e}", quote=False)) from None
+    for segment in segments:
+        _check_prompt(pipeline, segment.prompt)
+    return segments
+
+
 def make_handler(pipeline: OnnxPipeline, files: RequestFiles) -> Callable[..., tuple]:
-    """The click handler: checked inputs -> (preview GLB, [BVH, GLB, .npy], latency rows, summary)."""
+    """The click handler: checked inputs -> (preview GLB, [BVH, GLB, .npy], latency rows, summary).
+    A non-blank timeline box replaces the prompt and duration: one segment per line."""
+    from mlct.apps.timeline_run import generate_timeline
+    from mlct.cleanup import cleanup
     from mlct.inference.onnx_pipeline import ControlError
     from mlct.motion_io import write_bvh, write_glb, write_npy
 
@@ -123,28 +144,60 @@ def make_handler(pipeline: OnnxPipeline, files: RequestFiles) -> Callable[..., t
         "rest_pose": pipeline.rest_pose,
     }
 
-    def generate(prompt: str, nfe: float, omega: float, seconds: float, seed: float):
-        prompt = _check_prompt(pipeline, prompt)
+    def single(prompt: str, nfe: int, omega: float, seconds: float, seed: int, clean: bool):
+        result = pipeline.generate(prompt, nfe, omega, seconds, seed)
+        rows = [[stage, round(ms, 2)] for stage, ms in result.timings.rows()]
+        joints = result.joints
+        if clean:
+            start = time.perf_counter()
+            joints = cleanup(joints)
+            rows.append(["clean-up", round((time.perf_counter() - start) * 1e3, 2)])
+        notes = " Empty prompt: unconditional motion." if result.unconditional else ""
+        return joints, rows, notes
+
+    def timeline(segments: list[Segment], nfe: int, omega: float, seed: int, clean: bool):
+        result = generate_timeline(pipeline, segments, {"nfe": nfe, "omega": omega, "seed": seed}, clean)
+        rows = [[f"segment {k}", round(ms, 2)] for k, ms in enumerate(result.segment_ms, 1)]
+        rows.append(["join", round(result.join_ms, 2)])
+        if result.cleanup_ms is not None:
+            rows.append(["clean-up", round(result.cleanup_ms, 2)])
+        rows.append(["total", round(result.total_ms, 2)])
+        return result.joints, rows, f" A timeline of {len(segments)} segments."
+
+    def generate(
+        prompt: str, nfe: float, omega: float, seconds: float, seed: float, clean: bool = True, plan: str = ""
+    ):
+        segments = _check_timeline(pipeline, plan) if isinstance(plan, str) and plan.strip() else None
+        prompt = prompt if segments else _check_prompt(pipeline, prompt)
+        seconds = seconds if not segments else pipeline.controls["seconds"]["default"]
         try:
             nfe, omega, seconds, seed = pipeline.check_controls(nfe, omega, seconds, seed)
         except ControlError as e:  # gr.Error renders HTML, and the message quotes the user's value
             raise _user_error(html.escape(str(e), quote=False)) from None
-        result = pipeline.generate(prompt, nfe, omega, seconds, seed)
+        clean = clean is not False
+        if segments:
+            joints, rows, notes = timeline(segments, nfe, omega, seed, clean)
+        else:
+            joints, rows, notes = single(prompt, nfe, omega, seconds, seed, clean)
 
         start = time.perf_counter()
         folder = files.new_folder()
         stem = f"mlct_seed{seed}_nfe{nfe}"  # built from checked integers only
         bvh, glb, npy = folder / f"{stem}.bvh", folder / f"{stem}.glb", folder / f"{stem}.npy"
-        write_bvh(bvh, result.joints, pipeline.fps, **skeleton)
-        write_glb(glb, result.joints, pipeline.fps, **skeleton)
-        write_npy(npy, result.joints)
+        write_bvh(bvh, joints, pipeline.fps, **skeleton)
+        write_glb(glb, joints, pipeline.fps, **skeleton)
+        write_npy(npy, joints)
         files_ms = (time.perf_counter() - start) * 1e3
 
-        rows = [[stage, round(ms, 2)] for stage, ms in result.timings.rows()]
         rows.append(["files (BVH, GLB, .npy)", round(files_ms, 2)])  # not part of the model's total
-        notes = " Empty prompt: unconditional motion." if result.unconditional else ""
+        cleaned = (
+            " Cleaned up: feet planted, no joint below the floor, fixed bone lengths."
+            if clean
+            else (" Raw joints (clean-up off).")
+        )
+        frames = len(joints)
         summary = (
-            f"{result.frames} frames ({result.frames / pipeline.fps:.2f} s), {nfe} steps, seed {seed}.{notes}"
+            f"{frames} frames ({frames / pipeline.fps:.2f} s), {nfe} steps, seed {seed}.{notes}{cleaned}"
         )
         return str(glb), [str(bvh), str(glb), str(npy)], rows, summary
 
@@ -189,6 +242,17 @@ def build_app(
                     label=f"Seed ({c['seed']['min']} to {c['seed']['max']})",
                 )
                 _checked_by_handler(seed)
+                clean = gr.Checkbox(
+                    value=True,
+                    label="Clean up (plant the feet, keep the body above the floor, fix bone lengths)",
+                )
+                plan = gr.Textbox(
+                    value="",  # a default, so API calls that predate the box still work
+                    label="Timeline (optional): one `prompt | seconds` per line, up to 60 s in all",
+                    lines=3,
+                    max_lines=12,
+                    placeholder="a person walks forward | 4\na person waves the right hand | 3",
+                )
                 run = gr.Button("Generate", variant="primary")
             with gr.Column(scale=3):
                 preview = gr.Model3D(
@@ -208,7 +272,7 @@ def build_app(
                     headers=["stage", "ms"], datatype=["str", "number"], label="Latency", interactive=False
                 )
         handler = make_handler(pipeline, files)
-        inputs = [prompt, nfe, omega, seconds, seed]
+        inputs = [prompt, nfe, omega, seconds, seed, clean, plan]
         outputs = [preview, downloads, latency, summary]
         run.click(handler, inputs, outputs, api_name="generate")
         prompt.submit(handler, inputs, outputs, api_visibility="private")

@@ -1,0 +1,239 @@
+"""The timeline: the join's maths (mlct.inference.timeline) against its shared vector and on
+synthetic walks, the timeline files (mlct.apps.timeline_spec), and `mlct generate --timeline` /
+`--no-cleanup` on the shipped models."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+import pygltflib
+import pytest
+
+from mlct import SHIPPED_MODELS_DIR
+from mlct.apps.timeline_spec import parse_timeline
+from mlct.cleanup import cleanup
+from mlct.cli import main
+from mlct.inference.onnx_pipeline import OnnxPipeline
+from mlct.inference.timeline import (
+    Segment,
+    generation_seconds,
+    heading,
+    join_segments,
+    transition_frames,
+)
+
+VECTOR = json.loads((Path(__file__).parents[1] / "vectors" / "timeline.json").read_text())
+MANIFEST = json.loads((SHIPPED_MODELS_DIR / "manifest.json").read_text())
+
+
+def walker(frames: int, speed: float, turn: float = 0.0) -> np.ndarray:
+    """A figure walking along +z at speed m/frame, hips and shoulders along x, turned by `turn`."""
+    out = np.zeros((frames, 22, 3))
+    side = np.zeros(22)
+    side[[1, 16]], side[[2, 17]] = 0.2, -0.2
+    out[..., 0] = side * np.cos(turn)
+    out[..., 1] = 0.9 + np.arange(22) * 0.01
+    out[..., 2] = -side * np.sin(turn) + np.arange(frames)[:, None] * speed
+    return out
+
+
+def run_cli(*argv: str) -> tuple[int, str, str]:
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(["generate", *argv])
+    return code, out.getvalue(), err.getvalue()
+
+
+# ---------------------------------------------------------------------------- the join
+def test_vector_is_what_the_join_computes() -> None:
+    parts = [np.array(s["joints"]).reshape(s["frames"], 22, 3) for s in VECTOR["segments"]]
+    joined, starts = join_segments(parts, VECTOR["window"])
+    assert starts == VECTOR["joined"]["starts"]
+    np.testing.assert_allclose(joined.reshape(-1), VECTOR["joined"]["joints"], atol=1e-9)
+
+
+def test_join_length_and_first_segment_kept() -> None:
+    a, b = walker(30, 0.05), walker(25, 0.05)
+    joined, starts = join_segments([a, b], 10)
+    assert joined.shape == (45, 22, 3) and starts == [0, 20]
+    np.testing.assert_array_equal(joined[:20], a[:20])
+
+
+def test_a_straight_walk_continues_at_constant_speed() -> None:
+    joined, _ = join_segments([walker(30, 0.05), walker(30, 0.05)], 10)
+    np.testing.assert_allclose(np.diff(joined[:, 0, 2]), 0.05, atol=1e-12)
+    np.testing.assert_allclose(joined[:, 0, 0], 0.0, atol=1e-12)
+
+
+def test_heading_continues_across_a_turned_segment() -> None:
+    turned = walker(30, 0.0, np.pi / 2)
+    assert heading(turned[0]) == pytest.approx(np.pi / 2)
+    joined, _ = join_segments([walker(30, 0.05), turned], 10)
+    assert heading(joined[-1]) == pytest.approx(heading(joined[0]), abs=1e-12)
+
+
+def test_velocity_blend_has_a_smaller_root_bump_than_a_position_blend() -> None:
+    """Slow to fast: crossfaded positions overshoot the step of either segment, velocities do not."""
+    parts = [walker(40, 0.01), walker(40, 0.08)]
+    steps = {
+        mode: np.linalg.norm(np.diff(join_segments(parts, 10, mode)[0][:, 0], axis=0), axis=-1)
+        for mode in ("velocity", "position")
+    }
+    assert steps["velocity"].max() == pytest.approx(0.08, abs=1e-12)
+    assert steps["position"].max() > 0.09
+
+
+def test_plan_generates_a_window_more_except_the_last() -> None:
+    assert transition_frames() == 10
+    segments = [Segment("a", 2.0), Segment("b", 9.8), Segment("c", 3.0)]
+    assert generation_seconds(segments) == [2.5, 9.8, 3.0]
+
+
+# ---------------------------------------------------------------------------- timeline files
+def test_text_yaml_and_json_spell_the_same_timeline() -> None:
+    text = "# plan\na person walks | 3\n\na person | waves | 2.5\n"
+    yaml_text = "- {prompt: a person walks, seconds: 3}\n- {prompt: a person | waves, seconds: 2.5}\n"
+    json_text = json.dumps(
+        [{"prompt": "a person walks", "seconds": 3}, {"prompt": "a person | waves", "seconds": 2.5}]
+    )
+    expected = [Segment("a person walks", 3.0), Segment("a person | waves", 2.5)]
+    for source in (text, yaml_text, json_text):
+        assert parse_timeline(source, "plan") == expected
+    own = parse_timeline('[{"prompt": "x", "seconds": 2, "seed": 4, "nfe": 1, "omega": 3}]', "p")
+    assert own == [Segment("x", 2.0, 4, 1, 3.0)]
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (
+            "a person walks 3\n",
+            "plan line 1: 'a person walks 3' is not `prompt | seconds`; write one "
+            "`prompt | seconds` per line, e.g. `a person walks forward | 4`",
+        ),
+        ("a | 0.5\n", "plan: segment 1 ('a'): seconds must be in [1.0, 9.8], got 0.5"),
+        ("a | 9\n" * 7, "plan: the timeline lasts 63 s; at most 60 s: shorten or drop a segment"),
+        ("# nothing\n", "plan: the timeline has no segments; give at least one `prompt | seconds`"),
+        (
+            '[{"prompt": "a"}]',
+            "plan item 1: each item needs prompt and seconds, e.g. {prompt: a person waves, seconds: 3}",
+        ),
+        (
+            '[{"prompt": "a", "seconds": 2, "speed": 1}]',
+            "plan item 1: unknown key 'speed'; the keys are prompt, seconds, seed, nfe, omega",
+        ),
+        ('[{"prompt": "a", "seconds": 2, "seed": 1.5}]', "plan item 1: seed must be a whole number, got 1.5"),
+        (
+            "[{",
+            "plan: not valid JSON (Expecting property name enclosed in double quotes at line 1); "
+            "fix it or use YAML",
+        ),
+    ],
+)
+def test_bad_timelines_are_one_line_errors(text: str, message: str) -> None:
+    with pytest.raises(ValueError) as caught:
+        parse_timeline(text, "plan")
+    assert str(caught.value) == message
+
+
+# ---------------------------------------------------------------------------- the CLI
+@pytest.fixture(scope="module")
+def pipeline() -> OnnxPipeline:
+    return OnnxPipeline(SHIPPED_MODELS_DIR)
+
+
+def test_cli_timeline_writes_the_cleaned_joined_motion(tmp_path: Path, pipeline: OnnxPipeline) -> None:
+    plan = tmp_path / "plan.yaml"
+    plan.write_text(
+        "- {prompt: a person walks forward, seconds: 2, seed: 3}\n- {prompt: a person waves, seconds: 1.5}\n"
+    )
+    code, stdout, stderr = run_cli(
+        "--timeline",
+        str(plan),
+        "--nfe",
+        "1",
+        "--seed",
+        "9",
+        "--out",
+        str(tmp_path / "t.npy"),
+        "--out",
+        str(tmp_path / "t.glb"),
+    )
+    assert (code, stderr) == (0, "")
+    omega = MANIFEST["controls"]["omega"]["default"]
+    parts = [
+        pipeline.generate("a person walks forward", 1, omega, 2.5, 3).joints,
+        pipeline.generate("a person waves", 1, omega, 1.5, 9).joints,
+    ]
+    expected = cleanup(join_segments(parts, 10)[0]).astype(np.float32)
+    np.testing.assert_array_equal(np.load(tmp_path / "t.npy"), expected)
+    assert stdout.splitlines()[0].startswith(
+        "generated a timeline of 2 segments, 70 frames (3.5 s) from models "
+    )
+    assert "; cleaned up in " in stdout.splitlines()[0]
+    document = pygltflib.GLTF2().load(str(tmp_path / "t.glb"))
+    assert document.accessors[document.animations[0].samplers[0].input].count == 70
+
+
+def test_cli_no_cleanup_writes_the_raw_joints(tmp_path: Path, pipeline: OnnxPipeline) -> None:
+    code, stdout, stderr = run_cli(
+        "a person kicks",
+        "--seconds",
+        "1.5",
+        "--nfe",
+        "1",
+        "--seed",
+        "2",
+        "--no-cleanup",
+        "--out",
+        str(tmp_path / "r.npy"),
+    )
+    assert (code, stderr) == (0, "")
+    assert stdout.splitlines()[0].endswith("; raw joints, no clean-up (--no-cleanup)")
+    omega = MANIFEST["controls"]["omega"]["default"]
+    expected = pipeline.generate("a person kicks", 1, omega, 1.5, 2).joints
+    np.testing.assert_array_equal(np.load(tmp_path / "r.npy"), expected)
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--out", "x.npy"], 'give a prompt (e.g. "a person waves"; "" = unconditional) or --timeline FILE'),
+        (
+            ["walk", "--timeline", "p.txt", "--out", "x.npy"],
+            "--timeline takes no prompt: each segment names "
+            "its prompt and seconds, and timelines run the ONNX models",
+        ),
+        (
+            ["--timeline", "p.txt", "--seconds", "3", "--out", "x.npy"],
+            "--timeline takes no --seconds: each "
+            "segment names its prompt and seconds, and timelines run the ONNX models",
+        ),
+    ],
+)
+def test_cli_refuses_a_mixed_request(tmp_path: Path, argv: list[str], message: str) -> None:
+    code, stdout, stderr = run_cli(*argv)
+    assert (code, stdout) == (2, "")
+    assert stderr == f"mlct generate: error: {message}\n"
+
+
+def test_cli_names_a_missing_or_bad_timeline_file(tmp_path: Path) -> None:
+    missing = tmp_path / "none.txt"
+    code, _, stderr = run_cli("--timeline", str(missing), "--out", str(tmp_path / "x.npy"))
+    assert stderr == (
+        f"mlct generate: error: --timeline {missing}: no such file; "
+        "give a JSON, YAML or `prompt | seconds` text file\n"
+    )
+    bad = tmp_path / "bad.txt"
+    bad.write_text("a person walks | 30\n")
+    code, _, stderr = run_cli("--timeline", str(bad), "--out", str(tmp_path / "x.npy"))
+    assert (
+        stderr
+        == f"mlct generate: error: {bad}: segment 1 ('a person walks'): "
+        "seconds must be in [1.0, 9.8], got 30\n"
+    )
+    assert not (tmp_path / "x.npy").exists()
