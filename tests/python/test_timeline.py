@@ -232,8 +232,23 @@ def test_cli_names_a_missing_or_bad_timeline_file(tmp_path: Path) -> None:
     bad.write_text("a person walks | 30\n")
     code, _, stderr = run_cli("--timeline", str(bad), "--out", str(tmp_path / "x.npy"))
     assert (
-        stderr
-        == f"mlct generate: error: {bad}: segment 1 ('a person walks'): "
+        stderr == f"mlct generate: error: {bad}: segment 1 ('a person walks'): "
         "seconds must be in [1.0, 9.8], got 30\n"
     )
     assert not (tmp_path / "x.npy").exists()
+
+
+# ---------------------------------------------------------------------------- the bench's measures
+def test_bench_measures_see_a_jump_only_where_there_is_one() -> None:
+    from mlct.apps.timeline_bench import join_rows, root_jump
+
+    walk = walker(60, 0.05)
+    assert np.abs(root_jump(walk)).max() == pytest.approx(0.0, abs=1e-12)
+    jumped = walk.copy()
+    jumped[30:, :, 0] += 0.1  # a 10 cm sideways teleport at frame 30
+    assert root_jump(jumped).max() == pytest.approx(0.1, abs=1e-9)
+    (row,) = join_rows(jumped, [0, 25], 10, 20.0)
+    assert row["root_window"] == pytest.approx(0.1, abs=1e-9) and row["root_within"] == pytest.approx(
+        0.0, abs=1e-9
+    )
+    assert row["jerk_within"] == pytest.approx(0.0, abs=1e-9) and row["jerk_window"] > 0
