@@ -61,6 +61,16 @@ def test_summary_shares_per_label_per_style_and_confusions():
         "p3": ["bow", "walk"],
     }
     assert pb.labels_at_least(s, 0.5) == 2  # bow 0.5 and walk 0.67; kick 0.33 is below
+    assert 0 < s["ci95"] < 0.5
+
+
+def test_the_interval_resamples_prompts_not_seeds():
+    # every prompt recognised alike on all its seeds: no spread; one always right and one always
+    # wrong: a resample holds 0, 1 or 2 copies of the right one, so the 95% interval spans 0 to 1
+    same = outcomes([(p, "walk", "normal", "walk") for p in ("a", "b", "c") for _ in range(4)])
+    assert pb.prompt_bootstrap_ci95(same) == 0.0
+    split = outcomes([("a", "walk", "normal", "walk")] * 5 + [("b", "walk", "normal", "run")] * 5)
+    assert pb.prompt_bootstrap_ci95(split) == pytest.approx(0.5)
 
 
 def test_confusions_list_the_most_frequent_miss_first():
@@ -151,7 +161,8 @@ def test_report_files_round_trip_and_keep_the_encoder_section(tmp_path: Path):
     js, md = pb.write_result(result, out)
     assert json.loads(js.read_text()) == result
     text = md.read_text()
-    assert "| shipped / selection | selection | 4 x 1 | **0.750** | 1/1 | 0.750 | 1/1 |" in text
+    ci = result["rows"]["shipped / selection"]["prompts"]["ci95"]
+    assert f"| shipped / selection | selection | 4 x 1 | **0.750** ± {ci:.3f} | 1/1 | 0.750 | 1/1 |" in text
     assert "walk -> run 1" in text
     assert "never used to choose anything" in text
     # the encoder comparison adds its section; a later bench-prompts run keeps it

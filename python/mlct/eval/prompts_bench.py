@@ -102,6 +102,22 @@ def confusions(outcomes: Sequence[Outcome]) -> dict[str, dict[str, int]]:
     return {a: dict(c.most_common()) for a, c in sorted(out.items())}
 
 
+BOOTSTRAP_RESAMPLES = 2000
+
+
+def prompt_bootstrap_ci95(outcomes: Sequence[Outcome], resamples: int = BOOTSTRAP_RESAMPLES) -> float:
+    """Half-width of the 95% interval of the overall share, resampling prompts (a prompt's seeds are
+    not independent draws of what people type, so the prompt is the unit)."""
+    hits: dict[str, list[bool]] = {}
+    for o in outcomes:
+        hits.setdefault(o.prompt_id, []).append(o.recognised == o.action)
+    per = np.array([(sum(h), len(h)) for h in hits.values()], dtype=np.float64)
+    idx = np.random.default_rng(0).integers(0, len(per), size=(resamples, len(per)))
+    shares = per[idx, 0].sum(1) / per[idx, 1].sum(1)
+    lo, hi = np.percentile(shares, [2.5, 97.5])
+    return float((hi - lo) / 2)
+
+
 def summarise(outcomes: Sequence[Outcome]) -> dict:
     """Overall share, per label, per style, the confusions and every prompt's recognised labels."""
     if not outcomes:
@@ -112,6 +128,7 @@ def summarise(outcomes: Sequence[Outcome]) -> dict:
     return {
         "n": len(outcomes),
         "share": float(np.mean([o.recognised == o.action for o in outcomes])),
+        "ci95": prompt_bootstrap_ci95(outcomes),
         "per_label": share_table(outcomes, lambda o: o.action),
         "per_style": share_table(outcomes, lambda o: o.style),
         "confusions": confusions(outcomes),
@@ -450,14 +467,17 @@ def render_markdown(result: dict) -> str:
         "and is never used to choose anything (its row is the final measurement of a model, not a "
         "guide to the next one).",
         "",
-        "| row | set | prompts x seeds | share | labels >= 0.6 | canonical share | canonical labels >= 0.5 |",
+        "| row | set | prompts x seeds | share (95% interval, prompts resampled) | labels >= 0.6 | "
+        "canonical share | canonical labels >= 0.5 |",
         "|---|---|---|---|---|---|---|",
     ]
     for n in names:
         r = rows[n]
         p, c = r["prompts"], r["canonical"]
         lines.append(
-            f"| {n} | {r['set']} | {p['n'] // r['seeds']} x {r['seeds']} | **{p['share']:.3f}** | "
+            f"| {n} | {r['set']} | {p['n'] // r['seeds']} x {r['seeds']} | **{p['share']:.3f}**"
+            + (f" ± {p['ci95']:.3f}" if "ci95" in p else "")
+            + " | "
             f"{labels_at_least(p, 0.6)}/{len(p['per_label'])} | {c['share']:.3f} | "
             f"{labels_at_least(c, 0.5)}/{len(c['per_label'])} |"
         )
