@@ -34,7 +34,6 @@ SWING_PROMINENCE_M = 0.05  # as mlct.eval.actions: a peak standing 5 cm above it
 WRISTS = (20, 21)
 MIRROR = (0, 2, 1, 3, 5, 4, 6, 8, 7, 9, 11, 10, 12, 14, 13, 15, 17, 16, 19, 18, 21, 20)
 R_PRECISION_SHUFFLES = 20
-FID_RESAMPLES = 50
 TARGETS = {  # the issue's: with the clean-up, against real test motions
     "skating_vs_real": 1.2,
     "penetration_m": 0.001,
@@ -134,22 +133,18 @@ def quality(real: np.ndarray, gen: np.ndarray, text: np.ndarray) -> dict:
     }
 
 
-def paired_fid_change(real: np.ndarray, raw: np.ndarray, clean: np.ndarray, resamples: int) -> dict:
-    """Relative FID change (cleaned / raw - 1) over bootstrap resamples of the motions, the same
-    resample for both, so the interval says whether the clean-up or the sample moved the FID."""
+def train_test_fid(evaluator, train, real_test: np.ndarray) -> float:
+    """FID between as many real training motions (a seeded choice) as test motions and the real
+    test motions: the size of FID differences that sampling alone makes."""
     from mlct.eval import metrics
 
-    changes = []
-    for r in range(resamples):
-        rng = np.random.default_rng([1, r])
-        pick = rng.choice(len(raw), len(raw), replace=True)
-        reference = real[rng.choice(len(real), len(real), replace=True)]
-        changes.append(metrics.fid(reference, clean[pick]) / metrics.fid(reference, raw[pick]) - 1.0)
-    interval = metrics.mean_interval(changes)
-    return {"mean": interval.mean, "ci95": interval.ci95, "resamples": resamples}
+    pick = np.random.default_rng(0).choice(len(train), min(len(train), len(real_test)), replace=False)
+    return metrics.fid(evaluator.embed_motions([train[i].features for i in pick]), real_test)
 
 
-def quality_section(config: PhysicsBenchConfig, test, raw: list[np.ndarray], clean: list[np.ndarray]) -> dict:
+def quality_section(
+    config: PhysicsBenchConfig, test, train, raw: list[np.ndarray], clean: list[np.ndarray]
+) -> dict:
     from mlct.eval.evaluator import CHECKPOINT_NAME, load_evaluator
 
     if not (config.evaluator / CHECKPOINT_NAME).exists():
@@ -162,11 +157,11 @@ def quality_section(config: PhysicsBenchConfig, test, raw: list[np.ndarray], cle
     change = {k: (after[k] - before[k]) / abs(before[k]) if before[k] else 0.0 for k in before}
     return {
         "status": "ok",
+        "real_train_vs_test_fid": train_test_fid(evaluator, train, real),
         "evaluator": str(config.evaluator),
         "raw": before,
         "cleaned": after,
         "relative_change": change,
-        "fid_change_bootstrap": paired_fid_change(real, raw_emb, clean_emb, FID_RESAMPLES),
     }
 
 
@@ -312,7 +307,7 @@ def run_physics_bench(config: PhysicsBenchConfig) -> list[Path]:
         },
         "python_cleanup_ms_median": gen_ms,
         "swings": swing_section(pipeline, config, train, label_of),
-        "quality": quality_section(config, test, generated, generated_clean),
+        "quality": quality_section(config, test, train, generated, generated_clean),
     }
     if config.ts_timing.exists():
         payload["browser_timing"] = json.loads(config.ts_timing.read_text(encoding="utf-8"))
@@ -437,9 +432,13 @@ def render_markdown(payload: dict) -> str:
             ),
             "",
             f"Evaluator {q['evaluator']}; features computed from the joints for both rows; FID against the "
-            "real test motions; R-precision in pools of 32, mean of 20 shuffles. The FID change over "
-            f"{q['fid_change_bootstrap']['resamples']} paired bootstrap resamples of the motions: "
-            f"{q['fid_change_bootstrap']['mean']:+.1%} ± {q['fid_change_bootstrap']['ci95']:.1%} (95%).",
+            "real test motions; R-precision in pools of 32, mean of 20 shuffles."
+            + (
+                f" For scale, FID between as many real training motions and the real test motions: "
+                f"{q['real_train_vs_test_fid']:.5f}."
+                if q.get("real_train_vs_test_fid")
+                else ""
+            ),
         ]
     else:
         lines.append(f"Not measured: {q['reason']}.")
@@ -451,7 +450,8 @@ def render_markdown(payload: dict) -> str:
         "",
         'Generated: "a person <label>" at the label\'s median training length, seeds 0 to '
         f"{max(r['seed'] for r in payload['swings']['generated'])}; real: training motions of the label. "
-        "A swing is a peak of a wrist coordinate relative to the pelvis standing 5 cm above its valleys.",
+        "A swing is a peak of a wrist coordinate relative to the pelvis standing 5 cm above its valleys; "
+        "the peak wrist speed is the largest frame-to-frame speed, which jitter inflates.",
         "",
         "## Cost",
         "",
