@@ -41,11 +41,13 @@ describe('footer sentence', () => {
 });
 
 describe('download names', () => {
-  const motion = (params: Partial<ShownMotion['params']>, unconditional = false): ShownMotion => ({
+  const motion = (params: Partial<ShownMotion['params']>, unconditional = false, segments = 1): ShownMotion => ({
     joints: new Float32Array(0),
     frames: 80,
     fps: 20,
     unconditional,
+    cleanup: true,
+    segments,
     params: { prompt: 'A person walks, then sits!', nfe: 2, omega: 4, seconds: 4, seed: 7, ...params },
   });
 
@@ -54,6 +56,9 @@ describe('download names', () => {
     expect(fileStem(motion({ nfe: 4, omega: 5.5, seconds: 9.8 }))).toBe('mlct-a-person-walks-then-sits-seed7-nfe4-w5.5-9.8s');
     expect(fileStem(motion({ prompt: '\u0000' }, true))).toBe('mlct-unconditional-seed7-nfe2-w4.0-4.0s');
     expect(fileStem(motion({ prompt: '一个人' }))).toBe('mlct-motion-seed7-nfe2-w4.0-4.0s');
+  });
+  it('name a timeline by its segment count, first prompt and seed, and its whole length', () => {
+    expect(fileStem(motion({ seconds: 12.5 }, false, 3))).toBe('mlct-timeline3-a-person-walks-then-sits-seed7-12.5s');
   });
 });
 

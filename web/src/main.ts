@@ -19,6 +19,11 @@ import { createNotices, type Notices } from './ui/notices';
 import { createViewer, type MotionSpec, type Viewer } from './render';
 import { createDownloads } from './ui/downloads';
 import { createPlaybackBar } from './ui/playbackBar';
+import { cleanupMotion } from './motion/cleanup';
+import { generationSeconds, joinSegments, transitionFrames, type MotionPart } from './motion/timeline';
+import { readPageState, writePageState, type SegmentSpec } from './ui/pageState';
+import { createTimelinePanel } from './ui/timelinePanel';
+import type { ShownMotion } from './ui/downloads';
 
 /** What the e2e test and `npm run bench:web` read: the same calls the controls make. */
 export interface ReadyInfo {
@@ -32,6 +37,10 @@ export interface PageHandle {
   generate(params?: Partial<GenerateParams>): Promise<GenerateResult | null>;
   sweep(nfes: readonly number[], repeats: number): Promise<readonly SweepPoint[] | null>;
   lastResult(): GenerateResult | null;
+  /** Generates the timeline panel's segments (or these) joined into one motion. */
+  generateTimeline(segments?: readonly SegmentSpec[]): Promise<ShownMotion | null>;
+  /** The motion on screen, cleaned or not as the page shows it; null before the first. */
+  shownMotion(): ShownMotion | null;
   /** performance.now() (ms since navigation start) when the first motion reached the viewer; null before. */
   firstMotionMs(): number | null;
 }
@@ -154,6 +163,9 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
   const viewerBox = el('div', { attrs: { id: 'viewer' } });
   const motionLabel = el('p', { attrs: { id: 'motion-label' } });
   let latest: GenerateResult | null = null;
+  /** The motion on screen before the clean-up, so the toggle re-shows it without a generation. */
+  let raw: (Omit<ShownMotion, 'joints' | 'cleanup'> & { readonly joints: ArrayLike<number>; readonly caption: (Node | string)[] }) | null = null;
+  let shown: ShownMotion | null = null;
   let firstMotionAt: number | null = null;
   /** The request in flight and its controls: the same controls again (a double click) wait for it. */
   let inFlight: { key: string; result: Promise<GenerateResult | null> } | null = null;
@@ -193,30 +205,120 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
     }
     if (result === null) return null; // superseded by a newer request: never show stale motion
     notices.clear('generate');
-    viewer.setMotion(result.joints, result.frames, result.fps);
-    // The viewer starts paused; start it once, later motions keep the user's play/pause choice.
-    if (latest === null) {
-      viewer.play();
-      firstMotionAt = performance.now();
-    }
     latest = result;
-    downloads.setMotion(result);
-    showLabel(result);
+    const cleanupMs = present({ ...result, segments: 1, caption: singleCaption(result) });
+    showTruncation(result.droppedTokens);
     // A request sent before the models were ready waited for them: its page time means nothing.
-    latency.show(result.params.prompt.trim(), result.params.nfe, result.timings, sent > booted.readyAt() ? performance.now() - sent : null);
+    latency.show(result.params.prompt.trim(), result.params.nfe, result.timings, sent > booted.readyAt() ? performance.now() - sent : null, cleanupMs);
     return result;
   };
 
-  const showLabel = (r: GenerateResult) => {
+  /** Shows a motion, cleaned up when the box is ticked; returns the clean-up's ms (null: off). */
+  const present = (motion: NonNullable<typeof raw>): number | null => {
+    raw = motion;
+    let joints = Float32Array.from(motion.joints);
+    let cleanupMs: number | null = null;
+    if (controls.cleanup()) {
+      const start = performance.now();
+      joints = Float32Array.from(cleanupMotion(motion.joints, motion.frames));
+      cleanupMs = performance.now() - start;
+    }
+    shown = { joints, frames: motion.frames, fps: motion.fps, params: motion.params, unconditional: motion.unconditional, cleanup: cleanupMs !== null, segments: motion.segments };
+    viewer.setMotion(joints, motion.frames, motion.fps);
+    // The viewer starts paused; start it once, later motions keep the user's play/pause choice.
+    if (firstMotionAt === null) {
+      viewer.play();
+      firstMotionAt = performance.now();
+    }
+    downloads.setMotion(shown);
+    motionLabel.replaceChildren(...motion.caption);
+    motionLabel.dataset.unconditional = String(motion.unconditional);
+    canvas?.setAttribute('aria-label', `Skeleton performing the generated motion. ${motionLabel.textContent ?? ''}`);
+    rememberInUrl();
+    return cleanupMs;
+  };
+
+  const rememberInUrl = () => {
+    const single = shown && shown.segments === 1 ? shown.params : controls.read();
+    const search = writePageState(location.search, { single, timeline: timeline.read(), cleanup: controls.cleanup() });
+    if (search !== location.search) history.replaceState(history.state, '', `${search}${location.hash}`);
+  };
+
+  const onCleanupToggle = () => {
+    if (raw === null) return rememberInUrl();
+    latency.setCleanup(present(raw));
+  };
+
+  let timelineRun: Promise<ShownMotion | null> | null = null;
+  const generateTimeline = (segments?: readonly SegmentSpec[]): Promise<ShownMotion | null> => {
+    if (segments) timeline.set(segments);
+    const problem = timeline.problem();
+    if (problem) {
+      notices.set('input', 'error', problem);
+      return Promise.resolve(null);
+    }
+    notices.clear('input');
+    if (booted.failed()) {
+      notices.set('generate', 'error', 'Not generated: the models failed to load (see the message above): fix what it names, then press Retry.');
+      return Promise.resolve(null);
+    }
+    timelineRun ??= runTimeline(timeline.read()).finally(() => {
+      timelineRun = null;
+      timeline.setBusy(false);
+    });
+    return timelineRun;
+  };
+
+  const runTimeline = async (segments: readonly SegmentSpec[]): Promise<ShownMotion | null> => {
+    timeline.setBusy(true);
+    const sent = performance.now();
+    const fps = manifest.motion.fps;
+    const seconds = generationSeconds(segments.map((s) => s.seconds), fps);
+    const parts: MotionPart[] = [];
+    const segmentsMs: number[] = [];
+    let dropped = 0;
+    try {
+      for (const [k, segment] of segments.entries()) {
+        const result = await busy.during(client.generate({ ...segment, seconds: seconds[k] as number }));
+        if (result === null) {
+          notices.set('generate', 'warning', 'Timeline stopped: a newer request came first. Press Generate timeline to generate it.');
+          return null;
+        }
+        parts.push({ joints: result.joints, frames: result.frames });
+        segmentsMs.push(result.timings.totalMs);
+        dropped = Math.max(dropped, result.droppedTokens);
+      }
+    } catch (error) {
+      notices.set('generate', 'error', `Generation failed: ${messageOf(error)}`);
+      return null;
+    }
+    notices.clear('generate');
+    const start = performance.now();
+    const joined = joinSegments(parts, transitionFrames(fps));
+    const joinMs = performance.now() - start;
+    const first = segments[0] as SegmentSpec;
+    const params = { ...first, seconds: joined.frames / fps };
+    const cleanupMs = present({ joints: joined.joints, frames: joined.frames, fps, params, unconditional: false, segments: segments.length, caption: timelineCaption(segments, joined.frames / fps) });
+    showTruncation(dropped);
+    latency.showTimeline({ segmentsMs, joinMs, cleanupMs, pageMs: sent > booted.readyAt() ? performance.now() - sent : null });
+    return shown;
+  };
+
+  const singleCaption = (r: GenerateResult): (Node | string)[] => {
     const p = r.params;
     const details = `${(r.frames / r.fps).toFixed(1)} s, NFE ${p.nfe}, ω ${p.omega.toFixed(1)}, seed ${p.seed}`;
-    if (r.unconditional) motionLabel.replaceChildren(`Empty prompt: unconditional motion. ${details}`);
+    if (r.unconditional) return [`Empty prompt: unconditional motion. ${details}`];
     // <bdi>: a right-to-left prompt cannot reorder the numbers after it.
-    else motionLabel.replaceChildren(el('bdi', { text: `“${displayPrompt(p.prompt)}”` }), `: ${details}`);
-    motionLabel.dataset.unconditional = String(r.unconditional);
-    canvas?.setAttribute('aria-label', `Skeleton performing the generated motion. ${motionLabel.textContent ?? ''}`);
-    if (r.droppedTokens > 0) {
-      notices.set('truncated', 'warning', `Prompt truncated to ${manifest.text.max_tokens} tokens: the last ${r.droppedTokens} word pieces were ignored.`);
+    return [el('bdi', { text: `“${displayPrompt(p.prompt)}”` }), `: ${details}`];
+  };
+  const timelineCaption = (segments: readonly SegmentSpec[], seconds: number): (Node | string)[] => {
+    const parts: (Node | string)[] = [`Timeline of ${segments.length} segment${segments.length === 1 ? '' : 's'}, ${seconds.toFixed(1)} s: `];
+    segments.forEach((s, k) => parts.push(...(k > 0 ? [' → '] : []), el('bdi', { text: `“${displayPrompt(s.prompt)}”` }), ` ${s.seconds.toFixed(1)} s`));
+    return parts;
+  };
+  const showTruncation = (droppedTokens: number) => {
+    if (droppedTokens > 0) {
+      notices.set('truncated', 'warning', `Prompt truncated to ${manifest.text.max_tokens} tokens: the last ${droppedTokens} word pieces were ignored.`);
     } else notices.clear('truncated');
   };
 
@@ -249,7 +351,13 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
     return outcome && outcome.stopped === null ? outcome.points : null;
   };
 
-  const controls: Controls = createControls(manifest, () => void generate());
+  const controls: Controls = createControls(manifest, () => void generate(), () => onCleanupToggle());
+  const timeline = createTimelinePanel(manifest, { current: () => controls.read(), onGenerate: () => void generateTimeline(), onChange: () => (shown ? rememberInUrl() : undefined) });
+  const linked = readPageState(location.search, manifest.controls);
+  if (linked.single) controls.setParams(linked.single);
+  controls.setCleanup(linked.cleanup);
+  timeline.set(linked.timeline);
+  if (linked.problem) notices.set('link', 'warning', linked.problem);
   const { min: nfeMin, max: nfeMax } = manifest.controls.nfe;
   const allNfes = Array.from({ length: nfeMax - nfeMin + 1 }, (_, i) => nfeMin + i);
   const latency = createLatencyPanel(nfeMin, nfeMax, () => void measure(allNfes, 3));
@@ -257,7 +365,7 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
   client.init(manifest, new URL('models/', document.baseURI).href, settings.backend, settings.threads, booted.wasmPaths, { stallMs: settings.stallMs });
   const stage = el('section', { className: 'stage', attrs: { 'aria-label': 'Motion' } }, [viewerBox]);
   // Controls first in the document: the first Tab reaches the prompt, and a phone shows it first.
-  app.replaceChildren(notices.root, el('div', { className: 'layout' }, [controls.root, stage, latency.root]));
+  app.replaceChildren(notices.root, el('div', { className: 'layout' }, [el('div', { className: 'side' }, [controls.root, timeline.root]), stage, latency.root]));
   const { motion } = manifest;
   const spec: MotionSpec = { jointNames: motion.joint_names, parents: motion.parents, restPose: motion.rest_pose, fps: motion.fps };
   const viewer = createViewer(viewerBox, spec);
@@ -271,14 +379,16 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
   booted.onReady(() => {
     if (busy.working()) controls.setBusy('generating');
     // After a Retry: the first motion the failed load could not give.
-    else if (latest === null) void generate();
+    else if (shown === null) void first();
   });
   const downloads = createDownloads(viewer, spec, (message) => notices.set('download', 'error', message));
   stage.append(createPlaybackBar(viewer), motionLabel, downloads.root);
 
-  void generate();
+  // A link with a timeline reproduces the timeline; any other page starts with the single prompt.
+  const first = () => (linked.timeline.length > 0 ? generateTimeline() : generate());
+  void first();
   registerWhenReady(ready);
-  return { ready, manifest, generate, sweep, lastResult: () => latest, firstMotionMs: () => firstMotionAt };
+  return { ready, manifest, generate, sweep, lastResult: () => latest, firstMotionMs: () => firstMotionAt, generateTimeline, shownMotion: () => shown };
 }
 
 function registerWhenReady(ready: Promise<ReadyInfo>): void {

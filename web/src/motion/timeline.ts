@@ -129,7 +129,7 @@ export function joinSegments(parts: readonly MotionPart[], window: number): Join
   for (const p of parts) {
     if (p.joints.length !== p.frames * STRIDE) throw new Error(`a segment of ${p.frames} frames holds ${p.joints.length} values, not ${p.frames * STRIDE}`);
   }
-  let joined = Float64Array.from(first.joints);
+  let joined: Float64Array = Float64Array.from(first.joints);
   let frames = first.frames;
   const starts = [0];
   for (const part of parts.slice(1)) {

@@ -17,6 +17,11 @@ export interface Controls {
   problem(): string | null;
   /** Sets slider values (and their labels) without asking for a generation. */
   setNfe(nfe: number): void;
+  /** Sets every control (a link's state) without asking for a generation. */
+  setParams(params: GenerateParams): void;
+  /** Whether "Clean up feet" is ticked. */
+  cleanup(): boolean;
+  setCleanup(on: boolean): void;
   setBusy(state: BusyState): void;
 }
 
@@ -87,7 +92,7 @@ function examplesMenu(examples: readonly string[], onPick: (text: string) => voi
 
 const BUSY_LABEL: Record<BusyState, string> = { idle: 'Generate', waiting: 'Waiting for the models…', generating: 'Generating…' };
 
-export function createControls(manifest: Manifest, onGenerate: () => void): Controls {
+export function createControls(manifest: Manifest, onGenerate: () => void, onCleanup: () => void = () => undefined): Controls {
   const c = manifest.controls;
   const prompt = el('textarea', {
     attrs: { id: 'prompt', rows: '3', placeholder: 'Describe a motion. Leave empty for unconditional motion.', 'aria-describedby': 'generate-hint' },
@@ -120,6 +125,14 @@ export function createControls(manifest: Manifest, onGenerate: () => void): Cont
     seed.value = String(randomSeed(c.seed));
     onGenerate();
   });
+  // The clean-up runs on the page after the worker: toggling it re-shows the motion, no new generation.
+  const cleanup = el('input', { attrs: { id: 'cleanup', type: 'checkbox', checked: '', 'aria-describedby': 'cleanup-hint' } });
+  cleanup.addEventListener('change', onCleanup);
+  const cleanupRow = el('div', { className: 'cleanup' }, [
+    cleanup,
+    el('label', { text: 'Clean up feet', attrs: { for: 'cleanup' } }),
+    el('span', { className: 'hint', text: 'planted feet, above the floor, fixed bone lengths', attrs: { id: 'cleanup-hint' } }),
+  ]);
   const generate = el('button', { text: BUSY_LABEL.idle, attrs: { id: 'generate', type: 'button' } });
   generate.addEventListener('click', onGenerate);
   // Touch screens have no Ctrl+Enter to offer: style.css shows one of the two.
@@ -136,6 +149,7 @@ export function createControls(manifest: Manifest, onGenerate: () => void): Cont
     omega.row,
     seconds.row,
     el('div', { className: 'control' }, [el('label', { text: 'Seed', attrs: { for: 'seed' } }), seed, dice]),
+    cleanupRow,
     el('div', { className: 'actions' }, [generate, hint]),
   ]);
 
@@ -162,6 +176,18 @@ export function createControls(manifest: Manifest, onGenerate: () => void): Cont
     setNfe(value) {
       nfe.input.value = String(value);
       nfe.sync();
+    },
+    setParams(p) {
+      prompt.value = p.prompt;
+      for (const [s, v] of [[nfe, p.nfe], [omega, p.omega], [seconds, p.seconds]] as const) {
+        s.input.value = String(v);
+        s.sync();
+      }
+      seed.value = String(p.seed);
+    },
+    cleanup: () => cleanup.checked,
+    setCleanup(on) {
+      cleanup.checked = on;
     },
     setBusy(state) {
       generate.textContent = BUSY_LABEL[state];

@@ -13,6 +13,10 @@ export interface ShownMotion {
   readonly fps: number;
   readonly params: GenerateParams;
   readonly unconditional: boolean;
+  /** Whether the joints are the clean-up's (the JSON says so). */
+  readonly cleanup: boolean;
+  /** Segments joined into it; 1 for a single prompt. */
+  readonly segments: number;
 }
 
 export interface Downloads {
@@ -29,6 +33,8 @@ export interface Downloads {
 export function fileStem(motion: ShownMotion): string {
   const p = motion.params;
   const words = motion.unconditional ? 'unconditional' : p.prompt.toLowerCase().replace(/[^a-z0-9]+/g, '-').replace(/^-|-$/g, '').slice(0, 40).replace(/-$/, '');
+  // A timeline's params are its first segment's, its seconds the whole's.
+  if (motion.segments > 1) return `mlct-timeline${motion.segments}-${words || 'motion'}-seed${p.seed}-${p.seconds.toFixed(1)}s`;
   return `mlct-${words || 'motion'}-seed${p.seed}-nfe${p.nfe}-w${p.omega.toFixed(1)}-${p.seconds.toFixed(1)}s`;
 }
 
@@ -59,7 +65,7 @@ export function createDownloads(viewer: Viewer, spec: MotionSpec, onError: (mess
     make('download-glb', 'Download GLB', async () => ({ blob: new Blob([await exportGLB(viewer)], { type: 'model/gltf-binary' }), ext: 'glb' })),
     make('download-bvh', 'Download BVH', async (m) => ({ blob: new Blob([exportBVH(m.joints, m.frames, m.fps, spec)], { type: 'text/plain' }), ext: 'bvh' })),
     make('download-json', 'Download JSON', async (m) => ({
-      blob: new Blob([exportJointsJSON(m.joints, m.frames, m.fps, spec, { ...m.params, unconditional: m.unconditional })], { type: 'application/json' }),
+      blob: new Blob([exportJointsJSON(m.joints, m.frames, m.fps, spec, { ...m.params, unconditional: m.unconditional, cleanup: m.cleanup, segments: m.segments })], { type: 'application/json' }),
       ext: 'json',
     })),
   ];

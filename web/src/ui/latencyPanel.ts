@@ -9,10 +9,24 @@ import { renderLatencyChart } from './latencyChart';
 export interface LatencyPanel {
   readonly root: HTMLElement;
   /** Shows one generation; `roundTripMs` is measured on the page, messaging included (null: not meaningful). */
-  show(prompt: string, nfe: number, timings: StageTimings, roundTripMs: number | null): void;
+  show(prompt: string, nfe: number, timings: StageTimings, roundTripMs: number | null, cleanupMs?: number | null): void;
+  /** Shows a timeline: each segment's worker total, the join and clean-up on the page, and the whole. */
+  showTimeline(timeline: TimelineTimings): void;
+  /** After the clean-up box changed: its new cost on the motion shown (null: off). */
+  setCleanup(cleanupMs: number | null): void;
   showSweep(prompt: string, points: readonly SweepPoint[]): void;
   /** While a measurement runs, the button says so and is marked busy. */
   setMeasuring(on: boolean): void;
+}
+
+export interface TimelineTimings {
+  /** Worker total per segment, text encoding included. */
+  readonly segmentsMs: readonly number[];
+  readonly joinMs: number;
+  /** null: the clean-up is off. */
+  readonly cleanupMs: number | null;
+  /** From the first request to the joined motion on the page. */
+  readonly pageMs: number | null;
 }
 
 export function samplingMs(t: StageTimings): number {
@@ -53,7 +67,7 @@ export function createLatencyPanel(nfeMin: number, nfeMax: number, onMeasure: ()
 
   return {
     root,
-    show(prompt, nfe, t, roundTripMs) {
+    show(prompt, nfe, t, roundTripMs, cleanupMs = null) {
       const cached = t.textCached ? 'cached' : null;
       table.replaceChildren(
         row('encode', 'Text encoding', cached ?? formatMs(t.encodeMs)),
@@ -62,11 +76,26 @@ export function createLatencyPanel(nfeMin: number, nfeMax: number, onMeasure: ()
         row('decode', 'Decoding', formatMs(t.decodeMs)),
         row('total', 'Total (worker)', formatMs(t.totalMs)),
         row('round-trip', 'Total (page, with messaging)', roundTripMs === null ? 'n/a (sent while loading)' : formatMs(roundTripMs)),
+        row('cleanup', 'Clean-up (page)', cleanupMs === null ? 'off' : formatMs(cleanupMs)),
       );
       forPrompt(prompt);
       sampling.set(nfe, samplingMs(t));
       if (!t.textCached) textMs = t.encodeMs + t.clusterMs;
       redraw();
+    },
+    setCleanup(cleanupMs) {
+      const cell = table.querySelector('tr[data-stage="cleanup"] td');
+      if (cell) cell.textContent = cleanupMs === null ? 'off' : formatMs(cleanupMs);
+    },
+    showTimeline(tl) {
+      const workers = tl.segmentsMs.reduce((a, b) => a + b, 0);
+      table.replaceChildren(
+        ...tl.segmentsMs.map((ms, k) => row(`segment-${k + 1}`, `Segment ${k + 1} (worker)`, formatMs(ms))),
+        row('segments', 'Segments (worker, all)', formatMs(workers)),
+        row('join', 'Join (page)', formatMs(tl.joinMs)),
+        row('cleanup', 'Clean-up (page)', tl.cleanupMs === null ? 'off' : formatMs(tl.cleanupMs)),
+        row('timeline-total', 'Total (page, with messaging)', tl.pageMs === null ? 'n/a (sent while loading)' : formatMs(tl.pageMs)),
+      );
     },
     showSweep(prompt, points) {
       forPrompt(prompt);
