@@ -82,3 +82,22 @@ def test_mean_std_averages_groups():
     for g in feature_groups(22):
         assert np.allclose(std[g], std[g][0])
     np.testing.assert_allclose(mean, x.mean(0), atol=1e-5)
+
+
+def test_quaternions_are_w_x_y_z():
+    from mlct.data.features import quat_wxyz_to_matrix
+
+    half = np.pi / 4  # 90 degrees about +Y takes +Z to +X
+    m = quat_wxyz_to_matrix(np.array([np.cos(half), 0.0, np.sin(half), 0.0]))
+    np.testing.assert_allclose(m @ [0.0, 0.0, 1.0], [1.0, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(quat_wxyz_to_matrix(np.array([1.0, 0, 0, 0])), np.eye(3))
+
+
+def test_the_shortest_arc_uses_the_same_quaternions():
+    from mlct.motion_io.skeleton_fit import shortest_arc
+
+    a = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    b = np.array([[0.0, 1.0, 0.0], [0.0, -1.0, 0.0], [0.6, 0.0, 0.8]])
+    r = shortest_arc(a, b)
+    np.testing.assert_allclose(np.einsum("kij,kj->ki", r, a), b, atol=1e-12)
+    np.testing.assert_allclose(np.linalg.det(r), 1.0, atol=1e-12)

@@ -60,7 +60,9 @@ def qbetween(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
 
-def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+def quat_wxyz_to_matrix(q: np.ndarray) -> np.ndarray:
+    """(..., 4) unit quaternions (w, x, y, z), the convention of every quaternion in this package,
+    -> (..., 3, 3) rotation matrices."""
     w, x, y, z = np.moveaxis(q, -1, 0)
     return np.stack(
         [
@@ -165,7 +167,7 @@ def joints_to_features(joints: np.ndarray, layout: SkeletonLayout = SMPL22) -> n
 
     # 3. local rotations (6-D: first two columns of the rotation matrix)
     quats = inverse_kinematics(j, r_rot, layout)
-    mats = quat_to_matrix(quats)
+    mats = quat_wxyz_to_matrix(quats)
     cont6d = np.concatenate([mats[..., 0], mats[..., 1]], axis=-1)
 
     # 4. joint velocities in the heading frame, 5. foot contacts

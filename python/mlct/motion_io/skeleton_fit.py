@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mlct.data.features import quat_wxyz_to_matrix
 from mlct.data.skeleton import LAYOUTS, SMPL22, SMPL22_TPOSE
 
 _TINY = 1e-9  # rest vectors shorter than this (metres) have no usable direction
@@ -121,15 +122,15 @@ def shortest_arc(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """(..., 3, 3) the smallest rotation taking unit vectors a to b (both (..., 3))."""
     cross = np.cross(a, b)
     dot = np.sum(a * b, axis=-1)
-    # quaternion (xyz = a x b, w = 1 + a.b), normalised: half the angle between a and b
-    quat = np.concatenate([cross, (1.0 + dot)[..., None]], axis=-1)
-    opposite = quat[..., 3] < 1e-8
+    # quaternion (w = 1 + a.b, xyz = a x b), normalised: half the angle between a and b
+    quat = np.concatenate([(1.0 + dot)[..., None], cross], axis=-1)
+    opposite = quat[..., 0] < 1e-8
     if np.any(opposite):  # a = -b: any axis perpendicular to a works; take the best-conditioned one
         a_op = a[opposite]
         helper = np.where(np.abs(a_op[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
         axis = np.cross(a_op, helper)
-        quat[opposite] = np.concatenate([axis, np.zeros((len(axis), 1))], axis=-1)
-    return quaternion_to_matrix(quat / np.linalg.norm(quat, axis=-1, keepdims=True))
+        quat[opposite] = np.concatenate([np.zeros((len(axis), 1)), axis], axis=-1)
+    return quat_wxyz_to_matrix(quat / np.linalg.norm(quat, axis=-1, keepdims=True))
 
 
 def kabsch(rest: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -146,19 +147,6 @@ def kabsch(rest: np.ndarray, target: np.ndarray) -> np.ndarray:
     fix = np.broadcast_to(np.eye(3), h.shape).copy()
     fix[:, 2, 2] = d  # keep a proper rotation (det +1), never a reflection
     return vt.transpose(0, 2, 1) @ fix @ u.transpose(0, 2, 1)
-
-
-def quaternion_to_matrix(q: np.ndarray) -> np.ndarray:
-    """(..., 4) unit quaternions (x, y, z, w) -> (..., 3, 3)."""
-    x, y, z, w = np.moveaxis(q, -1, 0)
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-            np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-            np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
-        ],
-        -2,
-    )
 
 
 def _aim(rest: np.ndarray, target: np.ndarray) -> np.ndarray:
