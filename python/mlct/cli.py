@@ -1,6 +1,6 @@
 """The one command line: `mlct <subcommand>`. It sits at the top of the package, above every layer,
-because its subcommands come from all of them (data, train, eval, export, apps). Each subcommand's
-work imports lazily so that `mlct --help` stays fast (torch takes seconds to import)."""
+because its subcommands come from all of them (data, train, eval, export, apps). Each subcommand
+module imports its heavy work (Gradio, onnxruntime sessions, corpora) only when the subcommand runs."""
 
 from __future__ import annotations
 
@@ -8,6 +8,12 @@ import argparse
 import sys
 from collections.abc import Callable
 from pathlib import Path
+
+from mlct.apps import gallery, generate_cli, gradio_app
+from mlct.eval import ae_bench, physics_bench, prompts_bench
+from mlct.eval import cli as eval_cli
+from mlct.train import ae, ct, rebuild
+from mlct_export import export_onnx
 
 DEFAULT_DATA = Path("data/bandai-hml")
 
@@ -98,18 +104,6 @@ def _add_render(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_render)
 
 
-# Subcommands from other modules register here: (module, function that adds its parsers).
-EXTERNAL: list[tuple[str, str]] = [
-    ("mlct.train.ae", "add_subcommands"),
-    ("mlct.eval.ae_bench", "add_subcommands"),
-    ("mlct.train.ct", "add_subcommands"),
-    ("mlct.apps.generate_cli", "add_subcommands"),
-    ("mlct.apps.gallery", "add_subcommands"),
-    ("mlct.eval.cli", "add_subcommands"),
-    ("mlct_export.export_onnx", "add_subcommands"),
-    ("mlct.apps.gradio_app", "add_subcommands"),
-    ("mlct.train.rebuild", "add_subcommands"),
-]
 def _skeleton_template(args: argparse.Namespace) -> int:
     from mlct.data.skeleton_template import run
 
@@ -129,26 +123,33 @@ def _add_skeleton_template(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_skeleton_template)
 
 
-BUILTIN: list[Callable[[argparse._SubParsersAction], None]] = [
+# Every subcommand, in `mlct --help` order. Imported directly: a module that fails to import is an
+# error at start-up, never a subcommand that quietly disappears from `mlct --help`.
+SUBCOMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     _add_prepare,
     _add_render,
     _add_skeleton_template,
+    ae.add_subcommands,
+    ae_bench.add_subcommands,
+    ct.add_subcommands,
+    generate_cli.add_subcommands,
+    gallery.add_subcommands,
+    eval_cli.add_subcommands,
+    prompts_bench.add_subcommands,
+    physics_bench.add_subcommands,
+    export_onnx.add_subcommands,
+    gradio_app.add_subcommands,
+    rebuild.add_subcommands,
 ]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    import importlib
-
     parser = argparse.ArgumentParser(
         prog="mlct", description="MLCT text-to-motion: data, training, export, apps"
     )
     sub = parser.add_subparsers(dest="command", required=True)
-    for add in BUILTIN:
+    for add in SUBCOMMANDS:
         add(sub)
-    # every subcommand module is part of the product: one that fails to import is an error, not a
-    # subcommand that quietly disappears from `mlct --help`
-    for module, fn in EXTERNAL:
-        getattr(importlib.import_module(module), fn)(sub)
     return parser
 
 
