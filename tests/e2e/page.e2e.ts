@@ -614,6 +614,105 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
     expect(dialogs).toEqual([]);
   });
 
+  it('builds a 3-segment timeline with the keyboard and buttons, plays it, exports its GLB, and a reload of its URL gives the same motion', async () => {
+    await waitReady(page);
+    const add = async (prompt: string) => {
+      await page.locator('#prompt').fill(prompt);
+      await page.locator('#timeline-add').click();
+    };
+    await add('a person walks forward');
+    await add('a person waves the right hand');
+    await add('a person jumps');
+    await add('a person sits down');
+    expect(await page.locator('#timeline-segments > li').count()).toBe(4);
+    await page.getByRole('button', { name: 'Remove segment 4' }).click();
+    expect(await page.locator('#timeline-segments > li').count()).toBe(3);
+    await page.locator('#segment-2-seconds').fill('1.5');
+    await page.locator('#segment-2-seconds').press('Tab');
+    await page.locator('#segment-3-seed').fill('5');
+    await page.locator('#segment-3-seed').press('Tab');
+    // Reorder with the keyboard: the moved row keeps the focus on its button.
+    await page.getByRole('button', { name: 'Move up segment 3' }).focus();
+    await page.keyboard.press('Enter');
+    expect(await page.locator('#segment-2-prompt').inputValue()).toBe('a person jumps');
+    expect(await page.evaluate(() => document.activeElement?.getAttribute('aria-label'))).toBe('Move up segment 2');
+    const seconds = Number(await page.locator('#seconds').inputValue());
+    expect(await page.locator('#timeline-total').innerText()).toBe(`3 segments, ${(2 * seconds + 1.5).toFixed(1)} s of 60 s.`);
+
+    await page.locator('#timeline-generate').click();
+    await page.waitForFunction(() => window.mlct?.shownMotion()?.segments === 3, null, { timeout: 90_000 });
+    const shown = await page.evaluate(() => {
+      const m = window.mlct!.shownMotion()!;
+      return { frames: m.frames, fps: m.fps, cleanup: m.cleanup, joints: Array.from(m.joints) };
+    });
+    expect(shown.frames).toBe(Math.round((2 * seconds + 1.5) * shown.fps));
+    expect(shown.cleanup).toBe(true);
+    expect(await page.locator('#latency-table tr[data-stage^="segment-"]').count()).toBe(3);
+    for (const stage of ['segment-1', 'segment-3', 'join', 'cleanup', 'timeline-total']) expect(await stageMs(page, stage)).toBeGreaterThan(0);
+    const caption = await page.locator('#motion-label').innerText();
+    expect(caption).toMatch(/^Timeline of 3 segments, \d+\.\d s: “a person walks forward” \d\.\d s → “a person jumps” \d\.\d s → “a person waves the right hand” 1\.5 s$/);
+
+    // Plays: the canvas changes between frames.
+    const canvas = page.locator('#viewer canvas');
+    const first = await canvas.screenshot();
+    await page.waitForTimeout(400);
+    expect(first.equals(await canvas.screenshot())).toBe(false);
+
+    const [download] = await Promise.all([page.waitForEvent('download'), page.locator('#download-glb').click()]);
+    expect(download.suggestedFilename()).toMatch(/^mlct-timeline3-a-person-walks-forward-seed\d+-\d+\.\ds\.glb$/);
+    const glb = readFileSync(await download.path());
+    const gltf = JSON.parse(glb.subarray(20, 20 + glb.readUInt32LE(12)).toString('utf8'));
+    const times = gltf.accessors[gltf.animations[0].samplers[0].input];
+    expect(times.count).toBe(shown.frames);
+    expect(times.max[0]).toBeCloseTo((shown.frames - 1) / shown.fps, 4);
+
+    // The URL holds the whole state: a fresh page opened on it shows the same motion.
+    const link = page.url();
+    expect(new URL(link).searchParams.get('timeline')).not.toBeNull();
+    const again = await openPage(link);
+    try {
+      await waitReady(again);
+      await again.waitForFunction(() => window.mlct?.shownMotion()?.segments === 3, null, { timeout: 90_000 });
+      const joints = await again.evaluate(() => Array.from(window.mlct!.shownMotion()!.joints));
+      expect(joints.length).toBe(shown.joints.length);
+      expect(Math.max(...joints.map((v, i) => Math.abs(v - (shown.joints[i] as number))))).toBeLessThan(1e-5);
+      expect(await again.locator('#motion-label').innerText()).toBe(caption);
+      expect(await again.locator('#segment-2-seed').inputValue()).toBe('5');
+      expect(await again.locator('#cleanup').isChecked()).toBe(true);
+    } finally {
+      await again.context().close();
+    }
+  });
+
+  it('turns the clean-up off and on without generating again; the raw motion differs, the URL says so', async () => {
+    await waitForMotion(page);
+    const before = await page.evaluate(() => Array.from(window.mlct!.shownMotion()!.joints));
+    await page.locator('#cleanup').uncheck();
+    const off = await page.evaluate(() => ({ cleanup: window.mlct!.shownMotion()!.cleanup, joints: Array.from(window.mlct!.shownMotion()!.joints) }));
+    expect(off.cleanup).toBe(false);
+    expect(off.joints.length).toBe(before.length);
+    expect(Math.max(...off.joints.map((v, i) => Math.abs(v - (before[i] as number))))).toBeGreaterThan(1e-3);
+    expect(await page.locator('#latency-table tr[data-stage="cleanup"] td').innerText()).toBe('off');
+    expect(new URL(page.url()).searchParams.get('cleanup')).toBe('0');
+    await page.locator('#cleanup').check();
+    const on = await page.evaluate(() => Array.from(window.mlct!.shownMotion()!.joints));
+    expect(on).toEqual(before);
+    expect(new URL(page.url()).searchParams.get('cleanup')).toBeNull();
+  });
+
+  it('generates a 6-segment timeline of 56 s at NFE 2 and reports its latency', async () => {
+    const segments = ['a person walks forward', 'a person turns around and walks back', 'a person waves the right hand', 'a person jumps forward', 'a person runs forward', 'a person bows']
+      .map((prompt, k) => ({ prompt, seconds: k === 5 ? 9.8 : 9.3, seed: k, nfe: 2, omega: 4 }));
+    const result = await page.evaluate(async (s) => {
+      const m = await window.mlct!.generateTimeline(s);
+      const cell = (stage: string) => document.querySelector(`#latency-table tr[data-stage="${stage}"] td`)?.textContent ?? '';
+      return { frames: m?.frames ?? 0, segments: s.map((_, k) => cell(`segment-${k + 1}`)), all: cell('segments'), join: cell('join'), cleanup: cell('cleanup'), total: cell('timeline-total') };
+    }, segments);
+    expect(result.frames).toBe(1126); // 5 x 9.3 s + 9.8 s at 20 fps, less nothing: each window was generated on top
+    console.log(`6-segment timeline in the browser: ${JSON.stringify(result)}`);
+    expect(Number.parseFloat(result.total)).toBeGreaterThan(0);
+  });
+
   it('has no axe-core violation of moderate impact or above, and the 3D view has a name', async () => {
     await page.addScriptTag({ path: require.resolve('axe-core/axe.min.js') });
     const violations = await page.evaluate(async () => {
