@@ -62,6 +62,18 @@ def test_summary_shares_per_label_per_style_and_confusions():
     }
     assert pb.labels_at_least(s, 0.5) == 2  # bow 0.5 and walk 0.67; kick 0.33 is below
     assert 0 < s["ci95"] < 0.5
+    assert s["hits_per_prompt"] == {"p1": [1, 3], "p2": [2, 3], "p3": [1, 2]}
+
+
+def test_paired_differences_resample_the_shared_prompts_together():
+    a = pb.summarise(outcomes([("p1", "walk", "normal", "walk"), ("p2", "walk", "normal", "run")]))
+    b = pb.summarise(outcomes([("p1", "walk", "normal", "walk"), ("p2", "walk", "normal", "walk")]))
+    # resamples (p1, p1), (p1, p2), (p2, p2) differ by 0, 0.5 and 1
+    assert pb.paired_difference(a, b) == (0.5, pytest.approx(0.5))
+    assert pb.paired_difference(a, a) == (0.0, 0.0)
+    other = pb.summarise(outcomes([("q1", "walk", "normal", "walk")]))
+    with pytest.raises(ValueError, match="^the two rows share no prompt$"):
+        pb.paired_difference(a, other)
 
 
 def test_the_interval_resamples_prompts_not_seeds():

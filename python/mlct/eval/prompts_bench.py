@@ -118,13 +118,31 @@ def prompt_bootstrap_ci95(outcomes: Sequence[Outcome], resamples: int = BOOTSTRA
     return float((hi - lo) / 2)
 
 
+def paired_difference(a: dict, b: dict, resamples: int = BOOTSTRAP_RESAMPLES) -> tuple[float, float]:
+    """(share of b - share of a, 95% half-width) over the prompts both summaries measured, resampling
+    the prompts jointly: both rows saw the same prompts, so their difference is known better than
+    their separate intervals say."""
+    ids = sorted(set(a["hits_per_prompt"]) & set(b["hits_per_prompt"]))
+    if not ids:
+        raise ValueError("the two rows share no prompt")
+    ha, hb = (np.array([s["hits_per_prompt"][i] for i in ids], dtype=np.float64) for s in (a, b))
+    idx = np.random.default_rng(0).integers(0, len(ids), size=(resamples, len(ids)))
+    diffs = hb[idx, 0].sum(1) / hb[idx, 1].sum(1) - ha[idx, 0].sum(1) / ha[idx, 1].sum(1)
+    lo, hi = np.percentile(diffs, [2.5, 97.5])
+    return float(hb[:, 0].sum() / hb[:, 1].sum() - ha[:, 0].sum() / ha[:, 1].sum()), float((hi - lo) / 2)
+
+
 def summarise(outcomes: Sequence[Outcome]) -> dict:
     """Overall share, per label, per style, the confusions and every prompt's recognised labels."""
     if not outcomes:
         raise ValueError("no generated motions to summarise")
     per_prompt: dict[str, list[str]] = {}
+    hits: dict[str, list[int]] = {}
     for o in outcomes:
         per_prompt.setdefault(o.prompt_id, []).append(o.recognised)
+        h = hits.setdefault(o.prompt_id, [0, 0])
+        h[0] += o.recognised == o.action
+        h[1] += 1
     return {
         "n": len(outcomes),
         "share": float(np.mean([o.recognised == o.action for o in outcomes])),
@@ -133,6 +151,7 @@ def summarise(outcomes: Sequence[Outcome]) -> dict:
         "per_style": share_table(outcomes, lambda o: o.style),
         "confusions": confusions(outcomes),
         "per_prompt": per_prompt,
+        "hits_per_prompt": hits,  # id -> [motions recognised as asked, motions]
     }
 
 
@@ -505,9 +524,39 @@ def render_markdown(result: dict) -> str:
             f"evaluator {r['evaluator']} "
             f"(sha256 {r['evaluator_sha256'][:12]}); measured {r['measured']['created']}."
         )
+    lines += _paired_lines(rows, names)
     lines += _label_table(result, names) + _style_table(rows, names) + _confusion_lines(rows, names)
     lines += ["", APPENDIX_MARK, ""]
     return "\n".join(lines)
+
+
+def _paired_lines(rows: dict, names: list[str]) -> list[str]:
+    """Each row against the first row measured on the same prompts and seeds."""
+    out = []
+    for n in names:
+        base = next(
+            (
+                m
+                for m in names
+                if rows[m]["set_sha256"] == rows[n]["set_sha256"] and rows[m]["seeds"] == rows[n]["seeds"]
+            ),
+            n,
+        )
+        a, b = rows[base]["prompts"], rows[n]["prompts"]
+        if base != n and "hits_per_prompt" in a and "hits_per_prompt" in b:
+            diff, ci = paired_difference(a, b)
+            out.append(f"- {n} minus {base}: {diff:+.3f} ± {ci:.3f}")
+    if not out:
+        return []
+    return [
+        "",
+        "## Paired differences",
+        "",
+        "Share of a row minus the share of the first row on the same prompts and seeds, with the 95% "
+        "interval of the difference resampling the prompts jointly.",
+        "",
+        *out,
+    ]
 
 
 def _label_table(result: dict, names: list[str]) -> list[str]:
