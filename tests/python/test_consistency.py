@@ -17,7 +17,7 @@ SMALL = {"latent_tokens": 2, "latent_dim": 8, "width": 32, "layers": 2, "heads":
 
 
 def test_denoiser_skip_scalings_match_the_sampler():
-    m = LatentDenoiser(DenoiserConfig(**SMALL))
+    m = LatentDenoiser(DenoiserConfig(**SMALL), S.Schedule())
     t = torch.tensor([0.002, 0.1, 0.502, 1.0], dtype=torch.float64)
     c_skip, c_out = m.scalings(t)
     sched = S.Schedule()
@@ -26,14 +26,14 @@ def test_denoiser_skip_scalings_match_the_sampler():
 
 
 def test_boundary_condition_is_exact():
-    m = LatentDenoiser(DenoiserConfig(**SMALL)).eval()
+    m = LatentDenoiser(DenoiserConfig(**SMALL), S.Schedule()).eval()
     x = torch.randn(3, 2, 8)
     out = m(x, torch.full((3,), 0.002), torch.randn(3, 384), torch.full((3,), 4.0), torch.randn(3, 2, 8))
     torch.testing.assert_close(out, x)
 
 
 def test_cluster_fusion_starts_at_zero_and_is_used_after_training():
-    m = LatentDenoiser(DenoiserConfig(**SMALL)).eval()
+    m = LatentDenoiser(DenoiserConfig(**SMALL), S.Schedule()).eval()
     args = (torch.randn(2, 2, 8), torch.full((2,), 0.5), torch.randn(2, 384), torch.full((2,), 1.0))
     torch.testing.assert_close(m(*args, torch.zeros(2, 2, 8)), m(*args, torch.randn(2, 2, 8)))
 

@@ -14,7 +14,6 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from mlct.config import build
 from mlct.data.corpus import load_stats
 from mlct.data.features import features_to_joints
 from mlct.data.skeleton import FPS, MAX_FRAMES, SMPL22
@@ -23,7 +22,7 @@ from mlct.inference.onnx_pipeline import is_blank
 from mlct.models import sampler as S
 from mlct.models.cluster import ClusterDictionary
 from mlct.models.denoiser import LatentDenoiser
-from mlct.models.runs import load_checkpoint
+from mlct.models.runs import load_autoencoder, load_checkpoint, read_ct_run
 from mlct.models.text import TextEncoder
 
 SECONDS_RANGE = (1.0, MAX_FRAMES / FPS)
@@ -51,21 +50,19 @@ class Generator:
 
     def __init__(self, ct_run: str | Path, weights: str = "ema", threads: int = 1):
         torch.set_num_threads(threads)
-        from mlct.models.runs import CTRunConfig, load_autoencoder
-
         self.run_dir = Path(ct_run)
         last = self.run_dir / "last.pt"
         if not last.exists():
             raise FileNotFoundError(f"{last} is missing: train it with `mlct train-ct --out {self.run_dir}`")
         ck = load_checkpoint(last)
-        self.run = build(CTRunConfig, ck["config"])
-        self.model = LatentDenoiser(self.run.model)
+        self.run = read_ct_run(ck["config"])
+        self.schedule = S.Schedule()
+        self.model = LatentDenoiser(self.run.model, self.schedule)
         self.model.load_state_dict(ck[weights])
         self.model.eval()
         self.steps_trained = int(ck["step"])
         self.ae, ae_run = load_autoencoder(Path(self.run.ae_run))
         self.mean, self.std = load_stats(ae_run.data)
-        self.schedule = S.Schedule()
         self.dictionary = (
             ClusterDictionary.load(self.run_dir / "clusters.npz") if self.run.model.cluster_guidance else None
         )

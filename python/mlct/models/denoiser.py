@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
+from mlct.models.sampler import Schedule
+
 
 @dataclass(frozen=True)
 class DenoiserConfig:
@@ -30,10 +32,6 @@ class DenoiserConfig:
     omega_max: float = 8.0  # for the embedding's scale
     cluster_guidance: bool = True
     parameterization: str = "consistency"  # "consistency" | "eps" (diffusion baseline)
-    # schedule constants used inside the graph (copied from mlct.models.sampler.Schedule by the trainer)
-    eta: float = 0.5
-    time_scale: float = 10.0
-    eps: float = 0.002
 
     def __post_init__(self) -> None:
         if self.parameterization not in ("consistency", "eps"):
@@ -65,9 +63,12 @@ class Block(nn.Module):
 
 
 class LatentDenoiser(nn.Module):
-    def __init__(self, cfg: DenoiserConfig):
+    """The skip scalings read `schedule` (eta, time_scale, eps), the one the sampler runs."""
+
+    def __init__(self, cfg: DenoiserConfig, schedule: Schedule):
         super().__init__()
         self.cfg = cfg
+        self.schedule = schedule
         w = cfg.width
         self.time_mlp = nn.Sequential(nn.Linear(w, w), nn.SiLU(), nn.Linear(w, w))
         self.text_mlp = nn.Sequential(nn.Linear(cfg.text_dim, w), nn.SiLU(), nn.Linear(w, w))
@@ -109,8 +110,8 @@ class LatentDenoiser(nn.Module):
 
     def scalings(self, t: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """c_skip, c_out of eq. 11 (time counted from eps, see mlct.models.sampler.c_skip), (B, 1, 1)."""
-        st = self.cfg.time_scale * (t - self.cfg.eps)
-        e2 = self.cfg.eta**2
+        st = self.schedule.time_scale * (t - self.schedule.eps)
+        e2 = self.schedule.eta**2
         return (e2 / (st**2 + e2))[:, None, None], (st / torch.sqrt(st**2 + e2))[:, None, None]
 
     def forward(

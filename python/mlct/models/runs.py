@@ -13,6 +13,7 @@ import torch
 from mlct.config import build
 from mlct.models.autoencoder import AutoencoderConfig, MotionAutoencoder
 from mlct.models.denoiser import DenoiserConfig
+from mlct.models.sampler import Schedule
 
 
 @dataclass(frozen=True)
@@ -205,6 +206,25 @@ class CTRunConfig:
     model: DenoiserConfig = field(default_factory=DenoiserConfig)
     train: CTTrainConfig = field(default_factory=CTTrainConfig)
     sampling: SamplingConfig = field(default_factory=SamplingConfig)
+
+
+# DenoiserConfig fields of older runs that were copies of the schedule's constants
+SCHEDULE_COPIES = ("eta", "time_scale", "eps")
+
+
+def read_ct_run(values: dict[str, Any]) -> CTRunConfig:
+    """A stage-2 run config as saved in config.json or a checkpoint. Older runs saved copies of the
+    schedule's eta, time_scale and eps under model; they are dropped when they are the schedule's,
+    the denoiser reads the schedule itself."""
+    model = dict(values.get("model", {}))
+    schedule = Schedule()
+    for key in SCHEDULE_COPIES:
+        if key in model and model.pop(key) != getattr(schedule, key):
+            raise ValueError(
+                f"model.{key} differs from the sampler's schedule ({getattr(schedule, key)}); "
+                "this code samples only with mlct.models.sampler.Schedule"
+            )
+    return build(CTRunConfig, values | {"model": model} if "model" in values else values)
 
 
 def load_checkpoint(path: Path) -> dict[str, Any]:

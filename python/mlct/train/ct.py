@@ -27,12 +27,12 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from mlct.config import build, load_config, parse_overrides, to_dict
+from mlct.config import load_config, parse_overrides, to_dict
 from mlct.data.corpus import group_balance_weights, label_groups
 from mlct.models import sampler as S
 from mlct.models.cluster import ClusterDictionary, balance_weights, build_dictionary
 from mlct.models.denoiser import LatentDenoiser
-from mlct.models.runs import CTRunConfig, CTTrainConfig
+from mlct.models.runs import CTRunConfig, CTTrainConfig, read_ct_run
 from mlct.models.text import TextEncoder, cached_embeddings
 from mlct.train.loop import (
     Budget,
@@ -91,7 +91,7 @@ class Trainer:
     def __init__(self, run: CTRunConfig, empty: np.ndarray, dictionary: ClusterDictionary | None):
         self.run, self.cfg = run, run.train
         self.schedule = S.Schedule()
-        self.model = LatentDenoiser(run.model)
+        self.model = LatentDenoiser(run.model, self.schedule)
         self.ema = copy.deepcopy(self.model).requires_grad_(False)
         self.opt = torch.optim.AdamW(
             self.model.parameters(), lr=self.cfg.lr, weight_decay=self.cfg.weight_decay
@@ -228,7 +228,7 @@ def load_warm_start(path: Path, out_dir: Path, run: CTRunConfig) -> dict:
     if "ema" not in ck or "model" not in ck:
         raise ValueError(f"train.init_from: {ck_path} is not a stage-2 checkpoint (no model/ema weights)")
     clusters = ck_path.parent / "clusters.npz"
-    theirs = build(CTRunConfig, ck["config"])
+    theirs = read_ct_run(ck["config"])
     same_latents = (theirs.ae_run, theirs.latents) == (run.ae_run, run.latents)
     if not same_latents:
         print(
@@ -327,7 +327,7 @@ def train(run: CTRunConfig, out_dir: Path) -> dict:
     rng = np.random.default_rng(cfg.seed + rank)
     step, elapsed = 0, 0.0
     last = out_dir / "last.pt"
-    ck = load_resume_checkpoint(last, to_dict(run), lambda c: to_dict(build(CTRunConfig, c)))
+    ck = load_resume_checkpoint(last, to_dict(run), lambda c: to_dict(read_ct_run(c)))
     if ck is not None:
         tr.model.load_state_dict(ck["model"])
         tr.ema.load_state_dict(ck["ema"])
