@@ -700,15 +700,15 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
     expect(new URL(page.url()).searchParams.get('cleanup')).toBeNull();
   });
 
-  it('generates a 6-segment timeline of 56 s at NFE 2 and reports its latency', async () => {
+  it('generates a 6-segment timeline of 55 s at NFE 2 and reports its latency', async () => {
     const segments = ['a person walks forward', 'a person turns around and walks back', 'a person waves the right hand', 'a person jumps forward', 'a person runs forward', 'a person bows']
-      .map((prompt, k) => ({ prompt, seconds: k === 5 ? 9.8 : 9.3, seed: k, nfe: 2, omega: 4 }));
+      .map((prompt, k) => ({ prompt, seconds: k === 5 ? 9.8 : 9.05, seed: k, nfe: 2, omega: 4 }));
     const result = await page.evaluate(async (s) => {
       const m = await window.mlct!.generateTimeline(s);
       const cell = (stage: string) => document.querySelector(`#latency-table tr[data-stage="${stage}"] td`)?.textContent ?? '';
       return { frames: m?.frames ?? 0, segments: s.map((_, k) => cell(`segment-${k + 1}`)), all: cell('segments'), join: cell('join'), cleanup: cell('cleanup'), total: cell('timeline-total') };
     }, segments);
-    expect(result.frames).toBe(1126); // 5 x 9.3 s + 9.8 s at 20 fps, less nothing: each window was generated on top
+    expect(result.frames).toBe(1101); // 5 x 9.05 s + 9.8 s at 20 fps: each window was generated on top
     console.log(`6-segment timeline in the browser: ${JSON.stringify(result)}`);
     expect(Number.parseFloat(result.total)).toBeGreaterThan(0);
   });

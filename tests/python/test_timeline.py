@@ -88,9 +88,9 @@ def test_velocity_blend_has_a_smaller_root_bump_than_a_position_blend() -> None:
 
 
 def test_plan_generates_a_window_more_except_the_last() -> None:
-    assert transition_frames() == 10
-    segments = [Segment("a", 2.0), Segment("b", 9.8), Segment("c", 3.0)]
-    assert generation_seconds(segments) == [2.5, 9.8, 3.0]
+    assert transition_frames() == 15
+    segments = [Segment("a", 2.0), Segment("b", 9.8), Segment("c", 9.0), Segment("d", 3.0)]
+    assert generation_seconds(segments) == [2.75, 9.8, 9.75, 3.0]
 
 
 # ---------------------------------------------------------------------------- timeline files
@@ -166,10 +166,10 @@ def test_cli_timeline_writes_the_cleaned_joined_motion(tmp_path: Path, pipeline:
     assert (code, stderr) == (0, "")
     omega = MANIFEST["controls"]["omega"]["default"]
     parts = [
-        pipeline.generate("a person walks forward", 1, omega, 2.5, 3).joints,
+        pipeline.generate("a person walks forward", 1, omega, 2.75, 3).joints,
         pipeline.generate("a person waves", 1, omega, 1.5, 9).joints,
     ]
-    expected = cleanup(join_segments(parts, 10)[0]).astype(np.float32)
+    expected = cleanup(join_segments(parts, transition_frames())[0]).astype(np.float32)
     np.testing.assert_array_equal(np.load(tmp_path / "t.npy"), expected)
     assert stdout.splitlines()[0].startswith(
         "generated a timeline of 2 segments, 70 frames (3.5 s) from models "

@@ -1,7 +1,8 @@
 """`python -m mlct.apps.timeline_bench`: bench/timeline.{json,md}, the joins of a long timeline.
 
-Six segments from the shipped ONNX models at NFE 2 are joined three ways (the shipped velocity
-blend, a crossfade of positions, and a hard cut that only aligns), each raw and after the clean-up.
+Six segments from the shipped ONNX models at NFE 2 are joined several ways (the shipped velocity
+blend over windows of 0.5, 0.75 and 1 s, a crossfade of positions, and a hard cut that only
+aligns), each raw and after the clean-up.
 Per join it compares, inside the transition window, the jerk and the foot-skating rate with the
 same measures over the two neighbouring segments' own frames, plus the root's largest change of
 step (a jump shows as a second difference, a walk does not). Latency is per segment (text encoding
@@ -23,18 +24,27 @@ from mlct import SHIPPED_MODELS_DIR
 from mlct.cleanup import cleanup
 from mlct.eval.physics import FOOT_JOINTS, SKATE_HEIGHT_M, SKATE_SPEED_M_S, SKATE_WINDOW
 from mlct.inference.onnx_pipeline import OnnxPipeline
-from mlct.inference.timeline import Segment, generation_seconds, join_segments, transition_frames
+from mlct.inference.timeline import TRANSITION_S, Segment, join_segments, transition_frames
 
+# the longest six segments whose windows all fit the model's 9.8 s at the shipped 0.75 s
 SEGMENTS = (
-    Segment("a person walks forward", 9.3, 0),
-    Segment("a person turns around and walks back", 9.3, 1),
-    Segment("a person waves the right hand", 9.3, 2),
-    Segment("a person jumps forward", 9.3, 3),
-    Segment("a person runs forward", 9.3, 4),
+    Segment("a person walks forward", 9.05, 0),
+    Segment("a person turns around and walks back", 9.05, 1),
+    Segment("a person waves the right hand", 9.05, 2),
+    Segment("a person jumps forward", 9.05, 3),
+    Segment("a person runs forward", 9.05, 4),
     Segment("a person bows", 9.8, 5),
 )
 NFE, OMEGA = 2, 4.0
-VARIANTS = {"velocity": ("velocity", True), "position": ("position", True), "cut": ("velocity", False)}
+# name: (root blend, window in seconds; 0 = a hard cut)
+VARIANTS = {
+    "velocity 0.75 s (shipped)": ("velocity", TRANSITION_S),
+    "velocity 0.5 s": ("velocity", 0.5),
+    "velocity 1 s": ("velocity", 1.0),
+    "position 0.75 s": ("position", TRANSITION_S),
+    "cut": ("velocity", 0.0),
+}
+SHIPPED, OTHER_BLEND = "velocity 0.75 s (shipped)", "position 0.75 s"
 TARGET_RATIO = 1.3
 TARGET_ROOT_JUMP_M = 0.02
 
@@ -93,15 +103,16 @@ def join_rows(joints: np.ndarray, starts: list[int], window: int, fps: float) ->
     return rows
 
 
-def generate_parts(pipe: OnnxPipeline) -> tuple[list[np.ndarray], list[np.ndarray], list[float]]:
-    """(parts with the window, parts as asked (for the hard cut), per-segment ms of the former)."""
-    parts, plain, ms = [], [], []
-    for segment, seconds in zip(SEGMENTS, generation_seconds(SEGMENTS, pipe.fps), strict=True):
+def generate_parts(pipe: OnnxPipeline, window: int) -> tuple[list[np.ndarray], list[float]]:
+    """(each segment generated `window` frames longer but the last, capped at 9.8 s; its ms)."""
+    parts, ms = [], []
+    for k, segment in enumerate(SEGMENTS):
+        extra = 0.0 if k == len(SEGMENTS) - 1 else window / pipe.fps
+        seconds = min(segment.seconds + extra, float(pipe.controls["seconds"]["max"]))
         result = pipe.generate(segment.prompt, NFE, OMEGA, seconds, segment.seed or 0)
         parts.append(result.joints)
         ms.append(result.timings.total_ms)
-        plain.append(pipe.generate(segment.prompt, NFE, OMEGA, segment.seconds, segment.seed or 0).joints)
-    return parts, plain, ms
+    return parts, ms
 
 
 def summarise(rows: list[dict]) -> dict:
@@ -119,19 +130,21 @@ def summarise(rows: list[dict]) -> dict:
 def run(models: Path, threads: int) -> dict:
     pipe = OnnxPipeline(models, threads=threads)
     pipe.generate("", NFE, OMEGA, 1.0, 0)  # the first call allocates; no segment should pay for it
-    parts, plain, segment_ms = generate_parts(pipe)
-    window = transition_frames(pipe.fps)
+    generated: dict[int, tuple[list[np.ndarray], list[float]]] = {}
     variants = {}
-    for name, (root, overlap) in VARIANTS.items():
+    for name, (root, seconds) in VARIANTS.items():
+        w = transition_frames(pipe.fps, seconds)
+        if w not in generated:
+            generated[w] = generate_parts(pipe, w)
         start = time.perf_counter()
-        joined, starts = join_segments(parts if overlap else plain, window if overlap else 0, root)
+        joined, starts = join_segments(generated[w][0], w, root)
         join_ms = (time.perf_counter() - start) * 1e3
         start = time.perf_counter()
         cleaned = cleanup(joined)
         cleanup_ms = (time.perf_counter() - start) * 1e3
-        w = window if overlap else 0
         raw_rows, clean_rows = join_rows(joined, starts, w, pipe.fps), join_rows(cleaned, starts, w, pipe.fps)
         variants[name] = {
+            "window_frames": w,
             "frames": len(joined),
             "seconds": len(joined) / pipe.fps,
             "join_ms": join_ms,
@@ -139,12 +152,13 @@ def run(models: Path, threads: int) -> dict:
             "raw": {"joins": raw_rows, **summarise(raw_rows)},
             "cleaned": {"joins": clean_rows, **summarise(clean_rows)},
         }
+    segment_ms = generated[transition_frames(pipe.fps)][1]
     return {
         "models": pipe.manifest.get("name"),
         "segments": [[s.prompt, s.seconds, s.seed] for s in SEGMENTS],
         "nfe": NFE,
         "omega": OMEGA,
-        "window_frames": window,
+        "window_frames": transition_frames(pipe.fps),
         "latency": {
             "threads": threads,
             "cpu": platform.processor() or platform.machine(),
@@ -157,25 +171,28 @@ def run(models: Path, threads: int) -> dict:
 
 
 def verdict(variants: dict) -> list[str]:
-    """Which blend is smoother, read from the raw joins (the clean-up smooths every variant alike)."""
+    """The shipped join against the others, raw (the clean-up smooths every variant alike) and cleaned."""
     raw = {name: v["raw"] for name, v in variants.items()}
-    smoother = min(
-        ("velocity", "position"), key=lambda n: (raw[n]["worst_root_jump_m"], raw[n]["worst_jerk_ratio"])
-    )
-    other = "position" if smoother == "velocity" else "velocity"
+    smoother, other = SHIPPED, OTHER_BLEND
     cleaned = variants[smoother]["cleaned"]
+    windows = ", ".join(
+        f"{n.split()[1]} s {variants[n]['cleaned']['worst_jerk_ratio']:.2f}x"
+        for n in variants
+        if n.startswith("velocity")
+    )
     rows = cleaned["joins"]
     over_within = [r["join"] for r in rows if r["root_window"] > r["root_within"]]
     return [
         "## Verdict",
         "",
-        f"The shipped blend is **{smoother}**: on the raw joins its worst root jump is "
-        f"{100 * raw[smoother]['worst_root_jump_m']:.2f} cm (the other blend "
+        f"The shipped join is **{smoother}**: on the raw joins its worst root jump is "
+        f"{100 * raw[smoother]['worst_root_jump_m']:.2f} cm (the crossfade of positions "
         f"{100 * raw[other]['worst_root_jump_m']:.2f} cm, the hard "
         f"cut {100 * raw['cut']['worst_root_jump_m']:.2f} cm) and its worst jerk ratio "
         f"{raw[smoother]['worst_jerk_ratio']:.2f}x (the other {raw[other]['worst_jerk_ratio']:.2f}x, "
-        f"hard cut {raw['cut']['worst_jerk_ratio']:.2f}x). A crossfade of positions bends the path "
-        "when the two segments move at different speeds; crossfading velocities "
+        f"hard cut {raw['cut']['worst_jerk_ratio']:.2f}x). Worst jerk ratio after the clean-up by "
+        f"window: {windows}; 1 s would not fit a last segment of 1 s. A crossfade of positions "
+        "bends the path when the two segments move at different speeds; crossfading velocities "
         "does not. With the clean-up (what every export carries) the worst jerk ratio is "
         f"{cleaned['worst_jerk_ratio']:.2f}x against the 1.3x target and the worst root jump "
         f"{100 * cleaned['worst_root_jump_m']:.2f} cm against 2 cm; joins whose window jumps more than their "

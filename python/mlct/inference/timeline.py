@@ -24,7 +24,8 @@ import numpy as np
 FPS = 20.0
 MAX_TOTAL_S = 60.0
 SEGMENT_SECONDS = (1.0, 9.8)
-TRANSITION_S = 0.5  # the window: long enough to hide a change of pose, short against a 1 s segment
+# the window: bench/timeline.md measures 0.5, 0.75 and 1 s; 1 s would not fit a last segment of 1 s
+TRANSITION_S = 0.75
 L_HIP, R_HIP, L_SHOULDER, R_SHOULDER = 1, 2, 16, 17
 RootBlend = Literal["velocity", "position"]
 

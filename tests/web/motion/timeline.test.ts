@@ -78,8 +78,8 @@ describe('timeline join (guarantees)', () => {
 
 describe('timeline plan', () => {
   it('generates all but the last segment a window longer, capped at 9.8 s', () => {
-    expect(transitionFrames()).toBe(10);
-    expect(generationSeconds([2, 9.8, 9.5, 3])).toEqual([2.5, 9.8, 9.8, 3]);
+    expect(transitionFrames()).toBe(15);
+    expect(generationSeconds([2, 9.8, 9, 3])).toEqual([2.75, 9.8, 9.75, 3]);
   });
   it('names the segment out of range and the total over 60 s', () => {
     expect(timelineProblem([2, 0.5])).toBe('Segment 2 lasts 0.5 s; each segment must last 1 to 9.8 s.');

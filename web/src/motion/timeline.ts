@@ -11,7 +11,7 @@
 export const TIMELINE_FPS = 20;
 export const MAX_TOTAL_S = 60;
 export const SEGMENT_SECONDS = { min: 1, max: 9.8 } as const;
-export const TRANSITION_S = 0.5;
+export const TRANSITION_S = 0.75;
 const J = 22;
 const STRIDE = J * 3;
 const [L_HIP, R_HIP, L_SHOULDER, R_SHOULDER] = [1, 2, 16, 17];
