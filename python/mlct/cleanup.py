@@ -9,10 +9,13 @@ motion format). Steps, in order (docs/CLEANUP.md says why each is there and how 
    along their parent->joint direction, so the motion is expressible by rotations alone.
 3. lift: the body is raised per frame so no joint is below the floor, the lift smoothed so it
    does not pop.
-4. planting: contacts are detected from the joints (height above the floor and above the foot's
-   own stance height, with hysteresis, a loose speed bound and a minimum length); while in
-   contact the ankle is held where the contact began by two-bone leg IK, blended in and out.
-5. bone lengths re-imposed and the lift applied once more, so the guarantees hold at the end.
+4. following the feet: contacts are detected from the joints (height above the floor and above
+   the foot's own stance height, with hysteresis, a loose speed bound and a minimum length); the
+   whole body is moved in the floor plane against the stance feet's slide (smoothed), so the path
+   follows the steps and the legs keep their pose.
+5. planting: on the followed motion, while in contact the ankle is held where the contact began
+   by two-bone leg IK, blended in and out (what following left of the slide).
+6. bone lengths re-imposed and the lift applied once more, so the guarantees hold at the end.
 
 web/src/motion/cleanup.ts is the TypeScript twin; tests/vectors/cleanup.json holds both to 1e-6 m.
 `python -m mlct.cleanup --write-vector` rewrites the vectors from the shipped models.
@@ -63,6 +66,8 @@ class CleanupConfig:
     min_contact_frames: int = 3
     blend_frames: int = 3  # frames of blend in before and out after a contact
     soft_reach_m: float = 0.05  # a planted leg straightens smoothly over its last 5 cm of reach
+    follow_share: float = 1.0  # share of the stance feet's slide the whole body moves back by
+    follow_window: int = 2  # frames each side: the box average of that per-frame move (no jerk)
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -266,6 +271,36 @@ def two_bone_ik(
     return hip + along * axis + across * pole, hip + dist * axis
 
 
+def follow_offsets(joints: np.ndarray, config: CleanupConfig = DEFAULT) -> np.ndarray:
+    """(T, 2) metres (x, z) to move each frame so the stance ankles stop sliding: each frame moves
+    back by the mean step of the ankles in contact at both of its ends, smoothed and summed over
+    time. A body that travels further than its steps is held back by what its feet slid."""
+    t_count = len(joints)
+    offsets = np.zeros((t_count, 2))
+    if t_count < 2 or config.follow_share == 0.0:
+        return offsets
+    slide, stance = np.zeros((t_count - 1, 2)), np.zeros(t_count - 1)
+    for _, _, ankle, _ in LEGS:
+        contact = detect_contacts(joints[:, ankle], config)
+        both = (contact[1:] & contact[:-1]).astype(np.float64)
+        slide += both[:, None] * np.diff(joints[:, ankle][:, [0, 2]], axis=0)
+        stance += both
+    step = -slide / np.maximum(stance, 1.0)[:, None]
+    step = np.stack([_window_mean(step[:, k], config.follow_window) for k in range(2)], axis=1)
+    offsets[1:] = np.cumsum(config.follow_share * step, axis=0)
+    return offsets
+
+
+def follow_feet(joints: np.ndarray, config: CleanupConfig = DEFAULT) -> np.ndarray:
+    """The whole body moved in the floor plane by follow_offsets: the pose is untouched, so the
+    legs are not stretched to hold a foot the body has travelled away from."""
+    out = joints.copy()
+    offsets = follow_offsets(joints, config)
+    out[:, :, 0] += offsets[:, None, 0]
+    out[:, :, 2] += offsets[:, None, 1]
+    return out
+
+
 def plant_feet(joints: np.ndarray, config: CleanupConfig = DEFAULT) -> tuple[np.ndarray, np.ndarray]:
     """(joints, contacts (T, 2) bool): each leg pulled by IK to its plant targets; the toe keeps
     its offset from the ankle."""
@@ -305,7 +340,7 @@ def cleanup_with_contacts(
     """((T, 22, 3) float64 cleaned joints, (T, 2) bool planted ankles, left and right)."""
     j = remove_jitter(check_joints(joints), config)
     lengths = bone_lengths(j)
-    j = lift(impose_lengths(j, lengths), config)
+    j = follow_feet(lift(impose_lengths(j, lengths), config), config)
     j, contacts = plant_feet(j, config)
     return lift(impose_lengths(j, lengths), config), contacts
 

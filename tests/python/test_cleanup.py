@@ -107,8 +107,49 @@ def test_a_sliding_stance_is_planted() -> None:
     for _, _, ankle, toe in C.LEGS:
         assert np.linalg.norm(out[:, ankle, [0, 2]] - out[0, ankle, [0, 2]], axis=-1).max() < 1e-3
         assert np.linalg.norm(out[:, toe, [0, 2]] - out[0, toe, [0, 2]], axis=-1).max() < 1e-3
-    pelvis = out[:, 0, 0] - out[0, 0, 0]
-    assert pelvis[-1] == pytest.approx(0.1 * 39 / FPS)  # the body still travels
+    # the body glided over feet that never stepped: it is held over them, its pose kept
+    assert np.abs(out[:, 0, [0, 2]] - out[0, 0, [0, 2]]).max() < 1e-12
+    np.testing.assert_allclose(out - out[:, :1], raw - raw[:, :1], atol=1e-9)
+
+
+def walker(frames: int = 40, body_speed: float = 0.6) -> np.ndarray:
+    """(T, 22, 3) the standing pose carried along +x at body_speed m/s while its left foot is
+    planted for frames 5-29 (it slides at the body's speed, as a generated stance foot that the
+    body outruns) and its right foot is lifted 30 cm (swing)."""
+    out = sliding_stance(frames, body_speed)
+    hip, knee, ankle, toe = C.LEGS[1]
+    out[:, [knee, ankle, toe], 1] += 0.30
+    left = C.LEGS[0]
+    out[:5, list(left[1:]), 1] += 0.30
+    out[30:, list(left[1:]), 1] += 0.30
+    return out
+
+
+def test_following_moves_the_body_back_by_the_stance_slide_and_keeps_the_pose() -> None:
+    raw = walker()
+    out = C.follow_feet(raw)
+    np.testing.assert_allclose(out - out[:, :1], raw - raw[:, :1], atol=1e-12)  # the pose, every frame
+    np.testing.assert_array_equal(out[:, :, 1], raw[:, :, 1])
+    offsets = C.follow_offsets(raw)
+    step = 0.6 / FPS
+    # inside the stance, away from the smoothing's reach, the body stands still ...
+    travel = out[10:25, 0, 0] - out[10, 0, 0]
+    assert np.abs(travel).max() < 1e-12
+    # ... and over the whole stance it is held back by what the foot slid (24 steps)
+    assert offsets[-1, 0] == pytest.approx(-24 * step, abs=1e-12)
+    assert np.abs(offsets[:, 1]).max() == 0.0
+    # the move is spread over the box (2 * 2 + 1 frames), never a jump
+    assert np.abs(np.diff(offsets[:, 0])).max() <= step + 1e-12
+
+
+def test_following_is_off_with_share_zero_and_leaves_swing_motion_alone() -> None:
+    from dataclasses import replace
+
+    raw = walker()
+    np.testing.assert_array_equal(C.follow_feet(raw, replace(C.DEFAULT, follow_share=0.0)), raw)
+    airborne = raw + np.array([0.0, 1.0, 0.0])
+    np.testing.assert_array_equal(C.follow_offsets(airborne), np.zeros((len(raw), 2)))
+    np.testing.assert_array_equal(C.follow_offsets(raw[:1]), np.zeros((1, 2)))
 
 
 def test_a_fast_sliding_foot_is_still_planted() -> None:

@@ -2,13 +2,14 @@
 bench/physics.{json,md}.
 
 Two sets of motions, each measured as they are and after mlct.cleanup:
-- generated: one motion per test-split record from the shipped ONNX models (public/models), its
-  first caption at its length, seed = the record's index, NFE 2, omega 4 (the web page's defaults);
-- real: the test-split motions themselves (their features -> joints, as bench/quality's physical
+- generated: one motion per record of the chosen split (--split: val to choose the clean-up's
+  settings, test to report them) from the shipped ONNX models (public/models), its first caption
+  at its length, seed = the record's index, NFE 2, omega 4 (the web page's defaults);
+- real: that split's motions themselves (their features -> joints, as bench/quality's physical
   columns do).
 Measures: skating ratio, floor penetration (mean depth, share of frames), jerk (mlct.eval.physics),
 and the bone-length spread (max - min of each bone over a motion, mm). With a trained evaluator
-(runs/evaluator), FID against the real test motions and R-precision of the captions, with and
+(runs/evaluator), FID against the real motions of the split and R-precision of the captions, with and
 without the clean-up. The action kept: wrist swings and peak wrist speeds of the wave and punch
 prompts ("a person <label>", several seeds) and of real training motions of those labels.
 The per-joint jitter references of CleanupConfig are measured again on the train split, and the
@@ -34,6 +35,7 @@ SWING_PROMINENCE_M = 0.05  # as mlct.eval.actions: a peak standing 5 cm above it
 WRISTS = (20, 21)
 MIRROR = (0, 2, 1, 3, 5, 4, 6, 8, 7, 9, 11, 10, 12, 14, 13, 15, 17, 16, 19, 18, 21, 20)
 R_PRECISION_SHUFFLES = 20
+EVAL_SPLITS = ("val", "test")  # train is what the jitter references and the model were made from
 TARGETS = {  # the issue's: with the clean-up, against real test motions
     "skating_vs_real": 1.2,
     "penetration_m": 0.001,
@@ -52,7 +54,8 @@ class PhysicsBenchConfig:
     evaluator: Path = Path("runs/evaluator")
     out: Path = Path("bench/physics")  # writes .json and .md
     ts_timing: Path = Path("bench/physics_ts.json")
-    limit: int | None = None  # the first N test records only
+    split: str = "test"  # whose records are generated and compared: "val" to choose, "test" to report
+    limit: int | None = None  # the first N records only
     swing_seeds: int = 5
     nfe: int = 2
     omega: float = 4.0
@@ -270,7 +273,9 @@ def run_physics_bench(config: PhysicsBenchConfig) -> list[Path]:
     if config.limit is not None and config.limit < 32:
         raise ValueError(f"--limit must be at least 32 (one R-precision pool), got {config.limit}")
     pipeline = OnnxPipeline(config.models, threads=config.threads)
-    test = load_split(config.data, "test")[: config.limit]
+    if config.split not in EVAL_SPLITS:
+        raise ValueError(f"--split must be one of {', '.join(EVAL_SPLITS)}, got {config.split!r}")
+    test = load_split(config.data, config.split)[: config.limit]
     train = load_split(config.data, "train")
     label_of = {k: v for k, v in (read_labels(config.data, "action") or {}).items() if v}
 
@@ -288,7 +293,9 @@ def run_physics_bench(config: PhysicsBenchConfig) -> list[Path]:
             "model_name": pipeline.manifest.get("name"),
             "nfe": config.nfe,
             "omega": config.omega,
-            "generated": "one motion per test-split record: its first caption at its length, seed = index",
+            "split": config.split,
+            "generated": f"one motion per {config.split}-split record: its first caption at its length, "
+            "seed = index",
             "test_motions": len(test),
             "cleanup_config": C.DEFAULT.as_dict(),
         },
@@ -324,11 +331,11 @@ def _f(v: float, digits: int) -> str:
     return f"{v:.{digits}f}"
 
 
-def _physics_table(sets: dict) -> str:
+def _physics_table(sets: dict, split: str) -> str:
     from mlct.eval.report import markdown_table
 
     rows = []
-    for name, label in (("generated", "generated"), ("real", "real test")):
+    for name, label in (("generated", "generated"), ("real", f"real {split}")):
         for stage in ("raw", "cleaned"):
             s = sets[name][stage]
             rows.append(
@@ -397,9 +404,10 @@ def render_markdown(payload: dict) -> str:
         "the algorithm is docs/CLEANUP.md's (mlct.cleanup, web/src/motion/cleanup.ts).",
         "",
         f"Generated: {meta['generated']}, from the shipped models ({meta['model_name']}), NFE {meta['nfe']}, "
-        f"ω {meta['omega']:g}. Real: the {meta['test_motions']} test-split motions of {meta['data']}.",
+        f"ω {meta['omega']:g}. Real: the {meta['test_motions']} {meta.get('split', 'test')}-split motions of "
+        f"{meta['data']}.",
         "",
-        _physics_table(payload["sets"]),
+        _physics_table(payload["sets"], meta.get("split", "test")),
         "",
         "Skating: a foot joint within 5 cm of the floor moving faster than 0.5 m/s (GMD's definition); "
         "penetration: the lowest ankle or foot joint below y = 0; jerk: mean |d³x/dt³| over joints; bone "
@@ -432,9 +440,10 @@ def render_markdown(payload: dict) -> str:
             ),
             "",
             f"Evaluator {q['evaluator']}; features computed from the joints for both rows; FID against the "
-            "real test motions; R-precision in pools of 32, mean of 20 shuffles."
+            f"real {meta.get('split', 'test')} motions; R-precision in pools of 32, mean of 20 shuffles."
             + (
-                f" For scale, FID between as many real training motions and the real test motions: "
+                " For scale, FID between as many real training motions and the real "
+                f"{meta.get('split', 'test')} motions: "
                 f"{q['real_train_vs_test_fid']:.5f}."
                 if q.get("real_train_vs_test_fid")
                 else ""
@@ -489,6 +498,7 @@ def _bench_physics(args: argparse.Namespace) -> int:
         evaluator=args.evaluator,
         out=args.out,
         ts_timing=args.ts_timing,
+        split=args.split,
         limit=args.limit,
         swing_seeds=args.swing_seeds,
         threads=args.threads,
@@ -514,7 +524,13 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
         default=PhysicsBenchConfig.ts_timing,
         help="scripts/bench-cleanup.mjs's output, copied in when present",
     )
-    p.add_argument("--limit", type=int, help="the first N test records only (default: all)")
+    p.add_argument(
+        "--split",
+        choices=EVAL_SPLITS,
+        default=PhysicsBenchConfig.split,
+        help="val to choose the clean-up's settings, test to report them once (default: test)",
+    )
+    p.add_argument("--limit", type=int, help="the first N records only (default: all)")
     p.add_argument("--swing-seeds", type=int, default=PhysicsBenchConfig.swing_seeds)
     p.add_argument("--threads", type=int, default=1, help="onnxruntime threads")
     p.set_defaults(func=_bench_physics)

@@ -8,8 +8,8 @@ import { dirname, join } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { describe, expect, it } from 'vitest';
 import {
-  boneLengths, cleanupMotion, DEFAULT_CLEANUP, imposeLengths, lift, NUM_JOINTS, PARENTS, plantFeet, removeJitter,
-  twoBoneIK,
+  boneLengths, cleanupMotion, DEFAULT_CLEANUP, followFeet, imposeLengths, lift, NUM_JOINTS, PARENTS, plantFeet,
+  removeJitter, twoBoneIK,
 } from '../../../web/src/motion/cleanup';
 
 interface Case { name: string; frames: number; joints: number[]; cleaned: number[]; contacts: number[][] }
@@ -23,7 +23,8 @@ const PY_KEYS: Record<string, keyof typeof DEFAULT_CLEANUP> = {
   fps: 'fps', jitter_rms_m: 'jitterRmsM', lift_window: 'liftWindow', stance_percentile: 'stancePercentile',
   stance_max_m: 'stanceMaxM', enter_height_m: 'enterHeightM', exit_height_m: 'exitHeightM',
   enter_speed_m_s: 'enterSpeedMS', exit_speed_m_s: 'exitSpeedMS', min_contact_frames: 'minContactFrames',
-  blend_frames: 'blendFrames', soft_reach_m: 'softReachM',
+  blend_frames: 'blendFrames', soft_reach_m: 'softReachM', follow_share: 'followShare',
+  follow_window: 'followWindow',
 };
 
 function maxDiff(a: ArrayLike<number>, b: ArrayLike<number>): number {
@@ -57,7 +58,8 @@ describe('cleanupMotion against python/mlct/cleanup.py', () => {
 function plantedContacts(c: Case): boolean[][] {
   const smooth = removeJitter(Float64Array.from(c.joints), c.frames);
   const lengths = boneLengths(smooth, c.frames);
-  return plantFeet(lift(imposeLengths(smooth, c.frames, lengths), c.frames), c.frames).contacts;
+  const lifted = lift(imposeLengths(smooth, c.frames, lengths), c.frames);
+  return plantFeet(followFeet(lifted, c.frames), c.frames).contacts;
 }
 
 describe('cleanupMotion guarantees', () => {

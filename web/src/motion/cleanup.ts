@@ -3,8 +3,9 @@
  * (docs/CLEANUP.md). Joints are flat (T * 22 * 3) metres, SMPL order, Y up, floor at y = 0;
  * everything runs in float64 and tests/vectors/cleanup.json holds both languages to 1e-6 m.
  * Steps: jitter above ~5 Hz scaled down to real motion's level, bone lengths fitted (medians),
- * body lifted above the floor, ankles planted by two-bone leg IK while in contact, lengths and
- * lift imposed again.
+ * body lifted above the floor, the whole body moved back by the stance feet's slide (the path
+ * follows the steps), ankles planted by two-bone leg IK while in contact, lengths and lift
+ * imposed again.
  */
 
 export const PARENTS: readonly number[] = [-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19];
@@ -37,6 +38,10 @@ export interface CleanupConfig {
   readonly minContactFrames: number;
   readonly blendFrames: number;
   readonly softReachM: number;
+  /** Share of the stance feet's slide the whole body moves back by. */
+  readonly followShare: number;
+  /** Frames each side of the box average of that per-frame move. */
+  readonly followWindow: number;
 }
 
 /** The same numbers as CleanupConfig() in python/mlct/cleanup.py (the vectors check it). */
@@ -57,6 +62,8 @@ export const DEFAULT_CLEANUP: CleanupConfig = {
   minContactFrames: 3,
   blendFrames: 3,
   softReachM: 0.05,
+  followShare: 1,
+  followWindow: 2,
 };
 
 type Vec3 = [number, number, number];
@@ -343,6 +350,49 @@ export function twoBoneIK(hip: Vec3, knee: Vec3, ankle: Vec3, target: Vec3, left
   return [add(add(hip, scale(axis, along)), scale(pole, across)), add(hip, scale(axis, dist))];
 }
 
+/** Metres (x, z) to move each frame so the stance ankles stop sliding: each frame moves back by the
+ * mean step of the ankles in contact at both of its ends, smoothed and summed over time. */
+export function followOffsets(x: Float64Array, frames: number, config: CleanupConfig = DEFAULT_CLEANUP): Vec3[] {
+  const offsets: Vec3[] = Array.from({ length: frames }, () => [0, 0, 0]);
+  if (frames < 2 || config.followShare === 0) return offsets;
+  const slideX = new Float64Array(frames - 1);
+  const slideZ = new Float64Array(frames - 1);
+  const stance = new Float64Array(frames - 1);
+  for (const [, , ankle] of LEGS) {
+    const track = Array.from({ length: frames }, (_, t) => get(x, t, ankle));
+    const contact = detectContacts(track, config);
+    for (let t = 0; t < frames - 1; t++) {
+      if (!(contact[t] && contact[t + 1])) continue;
+      slideX[t] += track[t + 1][0] - track[t][0];
+      slideZ[t] += track[t + 1][2] - track[t][2];
+      stance[t] += 1;
+    }
+  }
+  const stepX = slideX.map((v, t) => -v / Math.max(stance[t], 1));
+  const stepZ = slideZ.map((v, t) => -v / Math.max(stance[t], 1));
+  const smoothX = windowMean(stepX, config.followWindow);
+  const smoothZ = windowMean(stepZ, config.followWindow);
+  for (let t = 1; t < frames; t++) {
+    const prev = offsets[t - 1];
+    offsets[t] = [prev[0] + config.followShare * smoothX[t - 1], 0, prev[2] + config.followShare * smoothZ[t - 1]];
+  }
+  return offsets;
+}
+
+/** The whole body moved in the floor plane by followOffsets: the pose is untouched, so the legs are
+ * not stretched to hold a foot the body has travelled away from. */
+export function followFeet(x: Float64Array, frames: number, config: CleanupConfig = DEFAULT_CLEANUP): Float64Array {
+  const offsets = followOffsets(x, frames, config);
+  const out = x.slice();
+  for (let t = 0; t < frames; t++) {
+    for (let j = 0; j < NUM_JOINTS; j++) {
+      out[t * STRIDE + j * 3] += offsets[t][0];
+      out[t * STRIDE + j * 3 + 2] += offsets[t][2];
+    }
+  }
+  return out;
+}
+
 /** Each leg pulled by IK to its plant targets, the toe keeping its offset from the ankle;
  * contacts[side][t] says where the ankle was planted. */
 export function plantFeet(
@@ -389,6 +439,6 @@ export function cleanupMotion(
   const smooth = removeJitter(Float64Array.from(joints), frames, config);
   const lengths = boneLengths(smooth, frames);
   const lifted = lift(imposeLengths(smooth, frames, lengths), frames, config);
-  const { joints: planted } = plantFeet(lifted, frames, config);
+  const { joints: planted } = plantFeet(followFeet(lifted, frames, config), frames, config);
   return lift(imposeLengths(planted, frames, lengths), frames, config);
 }
