@@ -291,7 +291,7 @@ function importProblem(spec, python) {
 /** Null when the exported models are in place, else what to run. */
 export function modelsProblem() {
   const manifest = join(PUBLIC_DIR, 'models/manifest.json');
-  return existsSync(manifest) ? null : `${manifest} is absent: run the export (python -m export.export_onnx) first`;
+  return existsSync(manifest) ? null : `${manifest} is absent: run the export (mlct export) first`;
 }
 
 /** Null when Chromium is usable, else the exact fix. */

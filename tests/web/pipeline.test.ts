@@ -105,7 +105,7 @@ describe.skipIf(!have)(`ONNX pipeline in Node (onnxruntime-web)${note}`, () => {
 
   it("from Python's embedding, reproduces the trace's latent and joints (cluster, sampler, denoiser, decoder)", async () => {
     for (const trace of vectorCases<TraceCase>('sampler_trace.json')) {
-      if (!trace.embedding) throw new Error('sampler_trace.json has no "embedding": re-run python -m export.make_vectors');
+      if (!trace.embedding) throw new Error('sampler_trace.json has no "embedding": re-run python -m mlct_export.make_vectors');
       const embedding = Float32Array.from(trace.embedding);
       const { reference } = await ctx.models.cluster.run({ embedding: { data: embedding, dims: [1, embedding.length] } });
       const condition: TextCondition = {
@@ -145,6 +145,13 @@ describe.skipIf(!have)(`ONNX pipeline in Node (onnxruntime-web)${note}`, () => {
     expect(first.timings.textCached).toBe(false);
     expect(second.timings.textCached).toBe(true);
     expect(second.condition.embedding).toBe(first.condition.embedding);
+  });
+
+  it("refuses an NFE outside the manifest's range, though the grid would allow it", async () => {
+    const max = ctx.manifest.controls.nfe.max;
+    expect(max).toBeLessThan(ctx.manifest.sampler.grid.length - 1);
+    const params = { prompt: 'a person walks', nfe: max + 1, omega: 2, seed: 3, seconds: 2 };
+    await expect(generateMotion(ctx, params, null)).rejects.toThrow(`nfe must be an integer in [1, ${max}], got ${max + 1}`);
   });
 
   it('labels an empty prompt as unconditional and encodes it as [CLS] [SEP]', async () => {

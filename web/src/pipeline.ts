@@ -114,7 +114,8 @@ export async function generateMotion(ctx: PipelineContext, params: GenerateParam
     stepsMs.push(now() - t0);
     return single(out, 'denoised', 'denoiser');
   };
-  const z0 = await sample(manifest.sampler, params.nfe, noise, denoise);
+  // the product's NFE range is the manifest's (the grid alone would allow 1 to N - 1)
+  const z0 = await sample(manifest.sampler, params.nfe, noise, denoise, manifest.controls.nfe);
   const frames = framesForSeconds(manifest, params.seconds);
   await ctx.checkpoint();
   const t0 = now();

@@ -1,7 +1,7 @@
 /**
  * Python and the browser write the same files: tests/vectors/motion_export.json holds a
  * generated motion with the BVH channels and glTF node transforms that mlct.motion_io
- * writes for it (export/make_vectors.py); the web exporters must produce the same numbers.
+ * writes for it (export/mlct_export/make_vectors.py); the web exporters must produce the same numbers.
  */
 import { readFileSync } from 'node:fs';
 import { dirname, join } from 'node:path';

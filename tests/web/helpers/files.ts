@@ -1,6 +1,6 @@
 /**
  * Where the tests find the exported models and the Python test vectors.
- * Both are written by the export (python -m export.export_onnx / export.make_vectors);
+ * Both are written by the export (mlct export / python -m mlct_export.make_vectors);
  * MLCT_MODELS_DIR / MLCT_VECTORS_DIR point the tests at another export.
  */
 import { existsSync, readFileSync } from 'node:fs';
@@ -20,7 +20,7 @@ export function vectorsPresent(name: string): boolean {
 
 /** Why a test is skipped while the export has not run yet. */
 export function missingReason(path: string): string {
-  return `${path} is absent: run the export (python -m export.export_onnx, python -m export.make_vectors) first`;
+  return `${path} is absent: run the export (mlct export) first`;
 }
 
 export function readJson(path: string): unknown {
