@@ -318,3 +318,10 @@ def test_bench_targets_compare_cleaned_generated_motion_with_real() -> None:
     met = {t["target"].split(" ")[0]: t["met"] for t in targets(payload)}
     assert met == {"skating": False, "penetration": True, "jerk": True, "every": True, "fid": False,
                    "r_precision_top1": True, "r_precision_top3": True, "browser": True}
+
+
+def test_bench_refuses_a_split_it_cannot_hold_out() -> None:
+    from mlct.eval.physics_bench import PhysicsBenchConfig, run_physics_bench
+
+    with pytest.raises(ValueError, match=r"^--split must be one of val, test, got 'train'$"):
+        run_physics_bench(PhysicsBenchConfig(split="train"))

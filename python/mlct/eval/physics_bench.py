@@ -272,9 +272,9 @@ def run_physics_bench(config: PhysicsBenchConfig) -> list[Path]:
 
     if config.limit is not None and config.limit < 32:
         raise ValueError(f"--limit must be at least 32 (one R-precision pool), got {config.limit}")
-    pipeline = OnnxPipeline(config.models, threads=config.threads)
     if config.split not in EVAL_SPLITS:
         raise ValueError(f"--split must be one of {', '.join(EVAL_SPLITS)}, got {config.split!r}")
+    pipeline = OnnxPipeline(config.models, threads=config.threads)
     test = load_split(config.data, config.split)[: config.limit]
     train = load_split(config.data, "train")
     label_of = {k: v for k, v in (read_labels(config.data, "action") or {}).items() if v}
