@@ -4,8 +4,9 @@
  * and the page under real conditions: stalled and damaged downloads, hostile input,
  * keyboard only, a screen reader's view (axe-core), a phone, no network.
  */
-import { readFileSync } from 'node:fs';
+import { readFileSync, writeFileSync } from 'node:fs';
 import { createRequire } from 'node:module';
+import { loadavg } from 'node:os';
 import { join } from 'node:path';
 import type { Browser, BrowserContextOptions, Page } from 'playwright-core';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
@@ -703,14 +704,25 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
   it('generates a 6-segment timeline of 55 s at NFE 2 and reports its latency', async () => {
     const segments = ['a person walks forward', 'a person turns around and walks back', 'a person waves the right hand', 'a person jumps forward', 'a person runs forward', 'a person bows']
       .map((prompt, k) => ({ prompt, seconds: k === 5 ? 9.8 : 9.05, seed: k, nfe: 2, omega: 4 }));
-    const result = await page.evaluate(async (s) => {
-      const m = await window.mlct!.generateTimeline(s);
-      const cell = (stage: string) => document.querySelector(`#latency-table tr[data-stage="${stage}"] td`)?.textContent ?? '';
-      return { frames: m?.frames ?? 0, segments: s.map((_, k) => cell(`segment-${k + 1}`)), all: cell('segments'), join: cell('join'), cleanup: cell('cleanup'), total: cell('timeline-total') };
-    }, segments);
-    expect(result.frames).toBe(1101); // 5 x 9.05 s + 9.8 s at 20 fps: each window was generated on top
-    console.log(`6-segment timeline in the browser: ${JSON.stringify(result)}`);
-    expect(Number.parseFloat(result.total)).toBeGreaterThan(0);
+    await waitReady(page);
+    await waitForMotion(page);
+    const frames = await page.evaluate(async (s) => (await window.mlct!.generateTimeline(s))?.frames ?? 0, segments);
+    expect(frames).toBe(1101); // 5 x 9.05 s + 9.8 s at 20 fps: each window was generated on top
+    const ms = async (stage: string) => stageMs(page, stage);
+    const result = {
+      what: 'bench/timeline.json segments in headless Chromium, WASM 2 threads (the e2e main page), NFE 2',
+      segment_ms: await Promise.all(segments.map((_, k) => ms(`segment-${k + 1}`))),
+      segments_ms: await ms('segments'),
+      join_ms: await ms('join'),
+      cleanup_ms: await ms('cleanup'),
+      page_total_ms: await ms('timeline-total'),
+      load_average_1m: loadavg()[0],
+      created: new Date().toISOString(),
+    };
+    for (const value of [...result.segment_ms, result.join_ms, result.cleanup_ms]) expect(value).toBeGreaterThan(0);
+    expect(result.page_total_ms).toBeGreaterThanOrEqual(result.segments_ms);
+    // Written only on request (MLCT_BENCH_TIMELINE=1): a routine run must not rewrite a measured file.
+    if (process.env.MLCT_BENCH_TIMELINE === '1') writeFileSync(join(REPO, 'bench/timeline_web.json'), `${JSON.stringify(result, null, 1)}\n`);
   });
 
   it('has no axe-core violation of moderate impact or above, and the 3D view has a name', async () => {

@@ -274,24 +274,32 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
     const sent = performance.now();
     const fps = manifest.motion.fps;
     const seconds = generationSeconds(segments.map((s) => s.seconds), fps);
-    const parts: MotionPart[] = [];
-    const segmentsMs: number[] = [];
-    let dropped = 0;
-    try {
+    // One hold over every segment: drawing between them would cost as much as a model call.
+    const all = async (): Promise<{ parts: MotionPart[]; segmentsMs: number[]; dropped: number } | null> => {
+      const parts: MotionPart[] = [];
+      const segmentsMs: number[] = [];
+      let dropped = 0;
       for (const [k, segment] of segments.entries()) {
-        const result = await busy.during(client.generate({ ...segment, seconds: seconds[k] as number }));
-        if (result === null) {
-          notices.set('generate', 'warning', 'Timeline stopped: a newer request came first. Press Generate timeline to generate it.');
-          return null;
-        }
+        const result = await client.generate({ ...segment, seconds: seconds[k] as number });
+        if (result === null) return null;
         parts.push({ joints: result.joints, frames: result.frames });
         segmentsMs.push(result.timings.totalMs);
         dropped = Math.max(dropped, result.droppedTokens);
       }
+      return { parts, segmentsMs, dropped };
+    };
+    let generated: Awaited<ReturnType<typeof all>>;
+    try {
+      generated = await busy.during(all());
     } catch (error) {
       notices.set('generate', 'error', `Generation failed: ${messageOf(error)}`);
       return null;
     }
+    if (generated === null) {
+      notices.set('generate', 'warning', 'Timeline stopped: a newer request came first. Press Generate timeline to generate it.');
+      return null;
+    }
+    const { parts, segmentsMs, dropped } = generated;
     notices.clear('generate');
     const start = performance.now();
     const joined = joinSegments(parts, transitionFrames(fps));

@@ -163,6 +163,7 @@ def run(models: Path, threads: int) -> dict:
             "threads": threads,
             "cpu": platform.processor() or platform.machine(),
             "cores": os.cpu_count(),
+            "load_average_1m": os.getloadavg()[0],  # other work on the machine while it ran
             "segment_ms": segment_ms,
             "total_ms": sum(segment_ms),
         },
@@ -215,11 +216,22 @@ def markdown(result: dict) -> str:
         "mean jerk (m/s^3), foot-skating rate (mlct.eval.physics' definition, per frame) and the root's "
         "largest second difference (m; a jump between frames shows here, a steady walk does not).",
         "",
-        f"Latency (Python onnxruntime, {lat['threads']} threads, {lat['cores']} cores): segments "
+        f"Latency (Python onnxruntime, {lat['threads']} threads, {lat['cores']} cores, load average "
+        f"{lat['load_average_1m']:.1f}): segments "
         + ", ".join(f"{ms:.0f}" for ms in lat["segment_ms"])
         + f" ms; total {lat['total_ms']:.0f} ms.",
         "",
     ]
+    web = result.get("browser")
+    if web:
+        lines += [
+            f"Latency in the browser ({web['what']}, load average {web['load_average_1m']:.1f}): segments "
+            + ", ".join(f"{ms:.0f}" for ms in web["segment_ms"])
+            + f" ms; join {web['join_ms']:.1f} ms, clean-up {web['cleanup_ms']:.0f} ms; total on the page "
+            f"{web['page_total_ms']:.0f} ms (`MLCT_BENCH_TIMELINE=1` and the e2e test "
+            "'generates a 6-segment timeline' write bench/timeline_web.json).",
+            "",
+        ]
     lines += verdict(result["variants"])
     for name, v in result["variants"].items():
         lines += [
@@ -253,6 +265,9 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("bench/timeline"), help="writes OUT.json and OUT.md")
     args = parser.parse_args()
     result = run(args.models, args.threads)
+    web = args.out.with_name(f"{args.out.name}_web.json")
+    if web.is_file():
+        result["browser"] = json.loads(web.read_text(encoding="utf-8"))
     args.out.with_suffix(".json").write_text(json.dumps(result, indent=1) + "\n", encoding="utf-8")
     args.out.with_suffix(".md").write_text(markdown(result), encoding="utf-8")
     print(f"wrote {args.out.with_suffix('.json')} and {args.out.with_suffix('.md')}")
