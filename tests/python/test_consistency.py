@@ -220,3 +220,10 @@ def test_bad_stage2_switches_are_named():
         build(CTRunConfig, {"name": "t", "train": {"uncond_reference": "none"}})
     with pytest.raises(ValueError, match="train.target_network must be 'ema' or 'student'"):
         build(CTRunConfig, {"name": "t", "train": {"target_network": "teacher"}})
+
+
+def test_the_latent_shape_comes_from_stage_one():
+    import pytest
+
+    with pytest.raises(ValueError, match="the denoiser's latent shape is 0x0: it comes from the stage-1"):
+        LatentDenoiser(DenoiserConfig(width=32, layers=1, heads=2, ff=64), S.Schedule())

@@ -20,8 +20,11 @@ from mlct.models.sampler import Schedule
 
 @dataclass(frozen=True)
 class DenoiserConfig:
-    latent_tokens: int = 4
-    latent_dim: int = 256
+    # The latent's shape has one home, the stage-1 model (AutoencoderConfig): `mlct train-ct` sets
+    # these two from the latents it trains on, and a trained run carries them in its checkpoint;
+    # a stage-2 config never types them.
+    latent_tokens: int = 0
+    latent_dim: int = 0
     text_dim: int = 384
     width: int = 256
     layers: int = 6
@@ -67,6 +70,11 @@ class LatentDenoiser(nn.Module):
 
     def __init__(self, cfg: DenoiserConfig, schedule: Schedule):
         super().__init__()
+        if cfg.latent_tokens < 1 or cfg.latent_dim < 1:
+            raise ValueError(
+                f"the denoiser's latent shape is {cfg.latent_tokens}x{cfg.latent_dim}: it comes from the "
+                "stage-1 latents (train-ct sets it) or from a trained run's checkpoint"
+            )
         self.cfg = cfg
         self.schedule = schedule
         w = cfg.width
