@@ -15,9 +15,11 @@ import numpy as np  # noqa: E402
 from mlct import SHIPPED_RUN_DIR  # noqa: E402
 from mlct.apps.render import _bounds, _draw  # noqa: E402
 from mlct.data.captions import ACTIONS  # noqa: E402
+from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA, BENCH_SECONDS  # noqa: E402
 
 
-def gallery(run: Path, out: Path, nfe: int = 2, omega: float = 4.0, seconds: float = 4.0, seed: int = 0,
+def gallery(run: Path, out: Path, nfe: int = BENCH_NFE, omega: float = BENCH_OMEGA,
+            seconds: float = BENCH_SECONDS, seed: int = 0,
             poses: int = 5, actions: list[str] | None = None) -> Path:
     from mlct.inference.generate import Generator, seconds_to_frames
 
@@ -55,8 +57,8 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("gallery", help="a picture of generated key poses for every action label")
     p.add_argument("--run", default=SHIPPED_RUN_DIR)
     p.add_argument("--out", default="docs/samples.png")
-    p.add_argument("--nfe", type=int, default=2)
-    p.add_argument("--omega", type=float, default=4.0)
-    p.add_argument("--seconds", type=float, default=4.0)
+    p.add_argument("--nfe", type=int, default=BENCH_NFE)
+    p.add_argument("--omega", type=float, default=BENCH_OMEGA)
+    p.add_argument("--seconds", type=float, default=BENCH_SECONDS)
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=_cmd)

@@ -41,6 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from mlct.data.captions import ACTIONS
+from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA, BENCH_SECONDS
 
 
 @dataclass(frozen=True)
@@ -51,9 +52,9 @@ class ActionBenchConfig:
     evaluator: Path = Path("runs/evaluator")
     out: Path = Path("bench/actions")  # writes .json and .md
     samples: int = 10
-    nfe: int = 2
-    omega: float = 4.0
-    seconds: float | None = 4.0  # None: each label at the median length of its training motions
+    nfe: int = BENCH_NFE
+    omega: float = BENCH_OMEGA
+    seconds: float | None = BENCH_SECONDS  # None: each label at the median length of its training motions
     k: int = 5
     diffusion_steps: int = 50  # DDIM steps for latent-diffusion runs (nfe is consistency steps)
     add: bool = False  # keep <out>.json's rows of the runs not named here (settings must match)

@@ -8,6 +8,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA, BENCH_SECONDS
+
 DEFAULT_DATA = Path("data/bandai-hml")
 DEFAULT_EVALUATOR = Path("runs/evaluator")
 
@@ -201,10 +203,10 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--evaluator", type=Path, default=DEFAULT_EVALUATOR)
     p.add_argument("--out", type=Path, default=Path("bench/actions"), help="writes <out>.json and <out>.md")
     p.add_argument("--samples", type=int, default=10, help="generated motions per label (seeds 0..N-1)")
-    p.add_argument("--nfe", type=int, default=2)
-    p.add_argument("--omega", type=float, default=4.0)
+    p.add_argument("--nfe", type=int, default=BENCH_NFE)
+    p.add_argument("--omega", type=float, default=BENCH_OMEGA)
     p.add_argument(
-        "--seconds", type=_seconds_or_typical, default=4.0,
+        "--seconds", type=_seconds_or_typical, default=BENCH_SECONDS,
         help="length of every generated motion, or 'typical': each label at its training median",
     )
     p.add_argument("--diffusion-steps", type=int, default=50, help="DDIM steps for latent-diffusion runs")
@@ -228,8 +230,8 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--data", type=Path, default=DEFAULT_DATA)
     p.add_argument("--out", type=Path, default=Path("bench/styles"), help="writes <out>.json and <out>.md")
     p.add_argument("--samples", type=int, default=8, help="samples per prompt (seeds 0..N-1)")
-    p.add_argument("--nfe", type=int, default=2)
-    p.add_argument("--omega", type=float, default=4.0)
+    p.add_argument("--nfe", type=int, default=BENCH_NFE)
+    p.add_argument("--omega", type=float, default=BENCH_OMEGA)
     p.add_argument("--diffusion-steps", type=int, default=50, help="DDIM steps for latent-diffusion runs")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads (1 leaves the other cores free)")
     p.set_defaults(func=_bench_styles)
@@ -245,9 +247,9 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--data", type=Path, default=DEFAULT_DATA)
     p.add_argument("--out", type=Path, default=Path("bench/wrists.png"))
     p.add_argument("--motions", type=int, default=3, help="real motions and samples per panel")
-    p.add_argument("--nfe", type=int, default=2)
+    p.add_argument("--nfe", type=int, default=BENCH_NFE)
     p.add_argument("--diffusion-steps", type=int, default=50, help="DDIM steps for latent-diffusion runs")
-    p.add_argument("--omega", type=float, default=4.0)
+    p.add_argument("--omega", type=float, default=BENCH_OMEGA)
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads (1 leaves the other cores free)")
     p.add_argument(
         "--style", help="one style's real motions, and the runs asked for it (normal: no style word)"

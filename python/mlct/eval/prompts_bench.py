@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from mlct import SHIPPED_MODELS_DIR
+from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
 
 DEFAULT_OUT = Path("bench/prompts")
 HELDOUT_SET = "heldout"
@@ -59,8 +60,8 @@ class PromptBenchConfig:
     evaluator: Path = Path("runs/evaluator")
     out: Path = DEFAULT_OUT  # writes <out>.json and <out>.md
     seeds: int = 5
-    nfe: int = 2
-    omega: float = 4.0
+    nfe: int = BENCH_NFE
+    omega: float = BENCH_OMEGA
     k: int = 5
     threads: int = 1
     add: bool = False  # keep <out>.json's other rows
@@ -671,8 +672,8 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--evaluator", type=Path, default=Path("runs/evaluator"))
     p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="writes <out>.json and <out>.md")
     p.add_argument("--seeds", type=int, default=5, help="seeds 0..N-1 per prompt")
-    p.add_argument("--nfe", type=int, default=2)
-    p.add_argument("--omega", type=float, default=4.0)
+    p.add_argument("--nfe", type=int, default=BENCH_NFE)
+    p.add_argument("--omega", type=float, default=BENCH_OMEGA)
     p.add_argument("--k", type=int, default=5, help="neighbours of the kNN recogniser")
     p.add_argument("--threads", type=int, default=1, help="CPU threads for onnxruntime and torch")
     p.add_argument("--add", action="store_true", help="keep the other rows of <out>.json")

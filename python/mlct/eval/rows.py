@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from mlct import SHIPPED_RUN
+from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
 
 MAIN_RUN = SHIPPED_RUN  # the ONNX export in public/models is made from it
 # The v3 model, shipped from 2026-12-13 until ct_cpu_v4_student: the caption's own clustering
@@ -28,8 +29,8 @@ BALANCED_RUN = "ct_cpu_bal"
 # The ablation runs train on a shorter budget (configs/ablations/ct_cpu_{vanilla,kl,nocluster}.yaml:
 # 1,500 steps), so they are compared with ct_cpu_short, the full method on that same budget.
 SHORT_RUN = "ct_cpu_short"
-DEFAULT_OMEGA = 4.0
-DEFAULT_NFE = 2
+DEFAULT_OMEGA = BENCH_OMEGA
+DEFAULT_NFE = BENCH_NFE
 NFE_VALUES = (1, 2, 4, 8)
 OMEGA_VALUES = (0.0, 1.0, 2.0, 4.0, 6.0, 8.0)  # within ct_cpu's trained range [0, 8]
 # The paper uses K = 2048 clusters for ~45k HumanML3D texts (~4.5%); ct_cpu uses K = 128 for our

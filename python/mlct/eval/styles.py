@@ -24,6 +24,7 @@ import numpy as np
 
 from mlct.data.captions import ACTIONS, STYLES
 from mlct.eval.actions import action_labels, action_prompt, typical_frames, wrist_swings
+from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
 
 WAVES = ("wave-both-hands", "wave-left-hand", "wave-right-hand")
 
@@ -36,8 +37,8 @@ class StyleBenchConfig:
     data: Path = Path("data/bandai-hml")
     out: Path = Path("bench/styles")  # writes .json and .md
     samples: int = 8
-    nfe: int = 2
-    omega: float = 4.0
+    nfe: int = BENCH_NFE
+    omega: float = BENCH_OMEGA
     diffusion_steps: int = 50
 
 

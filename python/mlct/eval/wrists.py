@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
+
 
 def wrist_heights(features: np.ndarray) -> np.ndarray:
     """(T, 2): the left and right wrist's height above the pelvis, metres."""
@@ -30,8 +32,8 @@ def plot_wrists(
     out: Path,
     data: Path = Path("data/bandai-hml"),
     motions: int = 3,
-    nfe: int = 2,
-    omega: float = 4.0,
+    nfe: int = BENCH_NFE,
+    omega: float = BENCH_OMEGA,
     diffusion_steps: int = 50,
     style: str | None = None,
     axis: str = "y",
