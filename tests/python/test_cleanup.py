@@ -318,6 +318,13 @@ def test_bench_targets_compare_cleaned_generated_motion_with_real() -> None:
     met = {t["target"].split(" ")[0]: t["met"] for t in targets(payload)}
     assert met == {"skating": False, "penetration": True, "jerk": True, "every": True, "fid": False,
                    "r_precision_top1": True, "r_precision_top3": True, "browser": True}
+    # quality is one-sided: a clean-up that lowers FID meets it, one that drops R-precision 6% does not
+    payload["quality"]["relative_change"] = {"fid": -0.08, "r_precision_top1": -0.06,
+                                             "r_precision_top3": 0.07}
+    met = {t["target"].split(" ")[0]: (t["met"], t["value"]) for t in targets(payload)}
+    assert met["fid"] == (True, -0.08)
+    assert met["r_precision_top1"] == (False, 0.06)
+    assert met["r_precision_top3"] == (True, -0.07)
 
 
 def test_bench_refuses_a_split_it_cannot_hold_out() -> None:

@@ -245,14 +245,11 @@ def targets(payload: dict) -> list[dict]:
     ]
     q = payload["quality"]
     if q["status"] == "ok":
-        for key in ("fid", "r_precision_top1", "r_precision_top3"):
-            rows.append(
-                (
-                    f"{key} within 5% of the uncleaned (relative change)",
-                    abs(q["relative_change"][key]),
-                    TARGETS["quality_change"],
-                )
-            )
+        # one-sided: the clean-up must not cost quality; a lower FID or a higher R-precision is no miss
+        change, limit = q["relative_change"], TARGETS["quality_change"]
+        rows.append(("fid at most 5% above the uncleaned (relative rise)", change["fid"], limit))
+        for key in ("r_precision_top1", "r_precision_top3"):
+            rows.append((f"{key} at most 5% below the uncleaned (relative drop)", -change[key], limit))
     ts = payload.get("browser_timing")
     if ts:
         rows.append(
