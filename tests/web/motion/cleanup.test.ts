@@ -97,6 +97,21 @@ describe('cleanupMotion guarantees', () => {
     expect(maxDiff(far, [0, 1 - l1 - l2, 0])).toBeLessThan(1e-12);
   });
 
+  it('holds a body gliding over its planted feet in place and keeps its pose', () => {
+    const glide = vector.cases.find((c) => c.name === 'both_planted')!;
+    const x = Float64Array.from(glide.joints);
+    const out = followFeet(x, glide.frames);
+    const last = (glide.frames - 1) * NUM_JOINTS * 3;
+    expect(x[last] - x[0]).toBeCloseTo(0.2 * (glide.frames - 1) / DEFAULT_CLEANUP.fps, 4); // it glided 23 frames
+    expect(Math.abs(out[last] - out[0])).toBeLessThan(1e-4); // and now stays over its feet
+    for (let t = 0; t < glide.frames; t++) {
+      const o = t * NUM_JOINTS * 3;
+      for (let i = 0; i < NUM_JOINTS * 3; i++) {
+        expect(Math.abs((out[o + i] - out[o + i % 3]) - (x[o + i] - x[o + i % 3]))).toBeLessThan(1e-12);
+      }
+    }
+  });
+
   it('refuses joints of the wrong size in one line', () => {
     expect(() => cleanupMotion(new Float64Array(65), 1)).toThrow(
       'clean-up wants 1 frames x 22 joints x 3 values, got 65 values',
