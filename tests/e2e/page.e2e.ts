@@ -670,6 +670,7 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
     // The URL holds the whole state: a fresh page opened on it shows the same motion.
     const link = page.url();
     expect(new URL(link).searchParams.get('timeline')).not.toBeNull();
+    expect(new URL(link).searchParams.get('show')).toBe('timeline');
     const again = await openPage(link);
     try {
       await waitReady(again);

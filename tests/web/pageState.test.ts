@@ -15,18 +15,20 @@ const timeline = [
 
 describe('page state in the URL', () => {
   it('reads back what it wrote, and keeps the runtime settings beside it', () => {
-    const search = writePageState('?threads=2&backend=wasm', { single, timeline, cleanup: false });
+    const search = writePageState('?threads=2&backend=wasm', { single, timeline, cleanup: false, showTimeline: true });
     const params = new URLSearchParams(search);
     expect(params.get('threads')).toBe('2');
     expect(params.get('backend')).toBe('wasm');
-    expect(readPageState(search, c)).toEqual({ single, timeline, cleanup: false, problem: null });
+    expect(readPageState(search, c)).toEqual({ single, timeline, cleanup: false, showTimeline: true, problem: null });
+    const singleShown = writePageState(search, { single, timeline, cleanup: true, showTimeline: false });
+    expect(readPageState(singleShown, c)).toEqual({ single, timeline, cleanup: true, showTimeline: false, problem: null });
   });
 
   it('leaves the clean-up on and the timeline out by default', () => {
-    const search = writePageState('', { single, timeline: [], cleanup: true });
-    expect(search).not.toMatch(/cleanup|timeline/);
-    expect(readPageState(search, c)).toEqual({ single, timeline: [], cleanup: true, problem: null });
-    expect(readPageState('', c)).toEqual({ single: null, timeline: [], cleanup: true, problem: null });
+    const search = writePageState('', { single, timeline: [], cleanup: true, showTimeline: true });
+    expect(search).not.toMatch(/cleanup|timeline|show/);
+    expect(readPageState(search, c)).toEqual({ single, timeline: [], cleanup: true, showTimeline: false, problem: null });
+    expect(readPageState('', c)).toEqual({ single: null, timeline: [], cleanup: true, showTimeline: false, problem: null });
   });
 
   it('uses the defaults for controls a link leaves out', () => {

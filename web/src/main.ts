@@ -164,7 +164,7 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
   const motionLabel = el('p', { attrs: { id: 'motion-label' } });
   let latest: GenerateResult | null = null;
   /** The motion on screen before the clean-up, so the toggle re-shows it without a generation. */
-  let raw: (Omit<ShownMotion, 'joints' | 'cleanup'> & { readonly joints: ArrayLike<number>; readonly caption: (Node | string)[] }) | null = null;
+  let raw: (Omit<ShownMotion, 'joints' | 'cleanup'> & { readonly joints: ArrayLike<number>; readonly caption: (Node | string)[]; readonly fromTimeline: boolean }) | null = null;
   let shown: ShownMotion | null = null;
   let firstMotionAt: number | null = null;
   /** The request in flight and its controls: the same controls again (a double click) wait for it. */
@@ -206,7 +206,7 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
     if (result === null) return null; // superseded by a newer request: never show stale motion
     notices.clear('generate');
     latest = result;
-    const cleanupMs = present({ ...result, segments: 1, caption: singleCaption(result) });
+    const cleanupMs = present({ ...result, segments: 1, caption: singleCaption(result), fromTimeline: false });
     showTruncation(result.droppedTokens);
     // A request sent before the models were ready waited for them: its page time means nothing.
     latency.show(result.params.prompt.trim(), result.params.nfe, result.timings, sent > booted.readyAt() ? performance.now() - sent : null, cleanupMs);
@@ -239,8 +239,9 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
   };
 
   const rememberInUrl = () => {
-    const single = shown && shown.segments === 1 ? shown.params : controls.read();
-    const search = writePageState(location.search, { single, timeline: timeline.read(), cleanup: controls.cleanup() });
+    const fromTimeline = raw?.fromTimeline ?? false;
+    const single = raw && !fromTimeline ? raw.params : controls.read();
+    const search = writePageState(location.search, { single, timeline: timeline.read(), cleanup: controls.cleanup(), showTimeline: fromTimeline });
     if (search !== location.search) history.replaceState(history.state, '', `${search}${location.hash}`);
   };
 
@@ -306,7 +307,7 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
     const joinMs = performance.now() - start;
     const first = segments[0] as SegmentSpec;
     const params = { ...first, seconds: joined.frames / fps };
-    const cleanupMs = present({ joints: joined.joints, frames: joined.frames, fps, params, unconditional: false, segments: segments.length, caption: timelineCaption(segments, joined.frames / fps) });
+    const cleanupMs = present({ joints: joined.joints, frames: joined.frames, fps, params, unconditional: false, segments: segments.length, caption: timelineCaption(segments, joined.frames / fps), fromTimeline: true });
     showTruncation(dropped);
     latency.showTimeline({ segmentsMs, joinMs, cleanupMs, pageMs: sent > booted.readyAt() ? performance.now() - sent : null });
     return shown;
@@ -393,7 +394,7 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
   stage.append(createPlaybackBar(viewer), motionLabel, downloads.root);
 
   // A link with a timeline reproduces the timeline; any other page starts with the single prompt.
-  const first = () => (linked.timeline.length > 0 ? generateTimeline() : generate());
+  const first = () => (linked.showTimeline ? generateTimeline() : generate());
   void first();
   registerWhenReady(ready);
   return { ready, manifest, generate, sweep, lastResult: () => latest, firstMotionMs: () => firstMotionAt, generateTimeline, shownMotion: () => shown };

@@ -15,11 +15,13 @@ export interface PageState {
   readonly single: GenerateParams | null;
   readonly timeline: readonly SegmentSpec[];
   readonly cleanup: boolean;
+  /** Whether the motion shown was the timeline (else the single prompt): what opening the link generates. */
+  readonly showTimeline: boolean;
   /** What the URL held that could not be used, for a notice; null when all of it was read. */
   readonly problem: string | null;
 }
 
-const KEYS = { prompt: 'prompt', nfe: 'nfe', omega: 'omega', seconds: 'seconds', seed: 'seed', cleanup: 'cleanup', timeline: 'timeline' } as const;
+const KEYS = { prompt: 'prompt', nfe: 'nfe', omega: 'omega', seconds: 'seconds', seed: 'seed', cleanup: 'cleanup', timeline: 'timeline', show: 'show' } as const;
 
 type Controls = Manifest['controls'];
 
@@ -81,11 +83,12 @@ export function readPageState(search: string, c: Controls): PageState {
   const params = new URLSearchParams(search);
   const { single, problem: singleProblem } = readSingle(params, c);
   const { timeline, problem: timelineProblem } = readTimeline(params.get(KEYS.timeline), c);
-  return { single, timeline, cleanup: params.get(KEYS.cleanup) !== '0', problem: singleProblem ?? timelineProblem };
+  const showTimeline = params.get(KEYS.show) === 'timeline' && timeline.length > 0;
+  return { single, timeline, cleanup: params.get(KEYS.cleanup) !== '0', showTimeline, problem: singleProblem ?? timelineProblem };
 }
 
 /** The search string for this state, keeping every other parameter (runtime settings) as it was. */
-export function writePageState(search: string, state: { single: GenerateParams; timeline: readonly SegmentSpec[]; cleanup: boolean }): string {
+export function writePageState(search: string, state: { single: GenerateParams; timeline: readonly SegmentSpec[]; cleanup: boolean; showTimeline: boolean }): string {
   const params = new URLSearchParams(search);
   const s = state.single;
   params.set(KEYS.prompt, s.prompt);
@@ -97,5 +100,7 @@ export function writePageState(search: string, state: { single: GenerateParams; 
   else params.set(KEYS.cleanup, '0');
   if (state.timeline.length > 0) params.set(KEYS.timeline, JSON.stringify(state.timeline.map(segmentItem)));
   else params.delete(KEYS.timeline);
+  if (state.showTimeline && state.timeline.length > 0) params.set(KEYS.show, 'timeline');
+  else params.delete(KEYS.show);
   return `?${params.toString()}`;
 }
