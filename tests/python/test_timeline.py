@@ -179,6 +179,13 @@ def test_cli_timeline_writes_the_cleaned_joined_motion(tmp_path: Path, pipeline:
     assert document.accessors[document.animations[0].samplers[0].input].count == 70
 
 
+def test_rendered_titles_mark_raw_joints() -> None:
+    from mlct.apps.generate_cli import raw_marked
+
+    assert raw_marked("a person kicks", True) == "a person kicks"
+    assert raw_marked("a person kicks", False) == "a person kicks (raw, no clean-up)"
+
+
 def test_cli_no_cleanup_writes_the_raw_joints(tmp_path: Path, pipeline: OnnxPipeline) -> None:
     code, stdout, stderr = run_cli(
         "a person kicks",

@@ -234,6 +234,11 @@ def clean_motion(motion: Motion, clean: bool) -> tuple[np.ndarray, str]:
     return joints, cleanup_note((time.perf_counter() - start) * 1e3)
 
 
+def raw_marked(title: str, clean: bool) -> str:
+    """A rendered GIF/MP4 shows whether its joints are raw; the default (cleaned) needs no mark."""
+    return title if clean else f"{title} (raw, no clean-up)"
+
+
 def write_all(outs: Sequence[Path], joints: np.ndarray, skeleton: Skeleton, title: str) -> None:
     written = [w for out in outs for w in write_motion(out, joints, skeleton, title)]
     for path in dict.fromkeys(written):  # a .gif and an .mp4 of one stem share their .png strip
@@ -276,7 +281,7 @@ def _cmd_timeline(args: argparse.Namespace, outs: list[Path]) -> int:
         f"from models {args.models} in {result.total_ms:.1f} ms (segments {per_segment}; "
         f"join {result.join_ms:.2f}); {how}"
     )
-    title = " / ".join(printable(s.prompt) or "(unconditional)" for s in segments)
+    title = raw_marked(" / ".join(printable(s.prompt) or "(unconditional)" for s in segments), args.cleanup)
     write_all(outs, result.joints, Skeleton(pipe.fps, pipe.joint_names, pipe.parents), title)
     return 0
 
@@ -294,7 +299,7 @@ def _cmd_generate(args: argparse.Namespace) -> int:
     source = f"run {args.run}" if args.run else f"models {args.models}"
     seconds = frames / motion.skeleton.fps
     print(f"generated {frames} frames ({seconds:.1f} s) from {source} in {motion.timing}; {how}")
-    title = "(unconditional)" if motion.unconditional else printable(args.prompt)
+    title = raw_marked("(unconditional)" if motion.unconditional else printable(args.prompt), args.cleanup)
     write_all(outs, joints, motion.skeleton, title)
     return 0
 
