@@ -686,8 +686,14 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
     }
   });
 
-  it('turns the clean-up off and on without generating again; the raw motion differs, the URL says so', async () => {
+  it('cleans a 9.8 s motion on the page, timed in the latency panel; turns the clean-up off and on without generating again', async () => {
+    await waitReady(page);
     await waitForMotion(page);
+    const frames = await page.evaluate(async () => (await window.mlct!.generate({ seconds: 9.8 }))?.frames);
+    expect(frames).toBe(196);
+    const cleanupMs = await stageMs(page, 'cleanup');
+    expect(cleanupMs).toBeGreaterThan(0);
+    console.log(`clean-up of 196 frames on the page: ${cleanupMs} ms`);
     const before = await page.evaluate(() => Array.from(window.mlct!.shownMotion()!.joints));
     await page.locator('#cleanup').uncheck();
     const off = await page.evaluate(() => ({ cleanup: window.mlct!.shownMotion()!.cleanup, joints: Array.from(window.mlct!.shownMotion()!.joints) }));
@@ -700,6 +706,9 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
     const on = await page.evaluate(() => Array.from(window.mlct!.shownMotion()!.joints));
     expect(on).toEqual(before);
     expect(new URL(page.url()).searchParams.get('cleanup')).toBeNull();
+    expect(await page.evaluate(() => window.mlct!.shownMotion()!.frames)).toBe(196);
+    // The second run of the same code: the first includes compiling it.
+    console.log(`clean-up of 196 frames on the page, again: ${await stageMs(page, 'cleanup')} ms`);
   });
 
   it('generates a 6-segment timeline of 55 s at NFE 2 and reports its latency', async () => {
