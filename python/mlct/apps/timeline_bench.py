@@ -183,6 +183,9 @@ def verdict(variants: dict) -> list[str]:
     )
     rows = cleaned["joins"]
     over_within = [r["join"] for r in rows if r["root_window"] > r["root_within"]]
+    skating_over = [
+        r["join"] for r in rows if r["skating_window"] > TARGET_RATIO * r["skating_within"] + 1e-12
+    ]
     return [
         "## Verdict",
         "",
@@ -197,7 +200,9 @@ def verdict(variants: dict) -> list[str]:
         "does not. With the clean-up (what every export carries) the worst jerk ratio is "
         f"{cleaned['worst_jerk_ratio']:.2f}x against the 1.3x target and the worst root jump "
         f"{100 * cleaned['worst_root_jump_m']:.2f} cm against 2 cm; joins whose window jumps more than their "
-        f"own segments: {', '.join(map(str, over_within)) or 'none'}. The root's second difference "
+        f"own segments: {', '.join(map(str, over_within)) or 'none'}; joins whose window skates more than "
+        f"1.3x their segments: {', '.join(map(str, skating_over)) or 'none'} (a crossfade of two gaits "
+        "slides a foot the clean-up does not always plant). The root's second difference "
         "inside a run or a jump is itself above 2 cm (the `within` column), so that target cannot hold for "
         "segments that move like that; a window that jumps no more than its own segments is the measure.",
         "",
