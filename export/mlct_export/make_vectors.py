@@ -1,11 +1,12 @@
 """Test vectors for the TypeScript side (and the Python ONNX pipeline), from the shipped models.
 
 `python -m mlct_export.make_vectors` (also run by `mlct export`) writes tests/vectors/{tokenizer,
-noise,schedule,sampler_trace,motion_export}.json as docs/CONTRACT.md lays out. The sampler trace
-records every denoiser input and output of the ONNX pipeline, and the PyTorch pipeline's joints for
-the same noise when a checkpoint is given. motion_export holds a generated motion with the BVH
-channels and glTF node transforms that mlct.motion_io writes for it, which the browser's exporters
-must match (tests/web/export/vectors.test.ts).
+noise,schedule,sampler_trace,motion_export,cleanup,timeline}.json as docs/CONTRACT.md lays out.
+The sampler trace records every denoiser input and output of the ONNX pipeline, and the PyTorch
+pipeline's joints for the same noise when a checkpoint is given. motion_export holds a generated
+motion with the BVH channels and glTF node transforms that mlct.motion_io writes for it, which the
+browser's exporters must match (tests/web/export/vectors.test.ts); cleanup and timeline hold the
+clean-up's and the timeline join's output, which their TypeScript twins must reproduce.
 """
 
 from __future__ import annotations
@@ -73,6 +74,8 @@ def write_vectors(models: Path, out: Path, torch_run: Path | None = None) -> lis
         ),
         write_sampler_trace(models, manifest, tok, sched, torch_gen, out),
         write_motion_export_vector(models, out, commit),
+        write_cleanup_vector(models, out),
+        write_timeline_vector(models, out),
     ]
 
 
@@ -206,6 +209,41 @@ def write_motion_export_vector(models: Path, out: Path, commit: str = "unknown")
         "omega": omega,
     }
     return _dump(out / "motion_export.json", {"meta": meta | {"seed": seed}, **vector})
+
+
+def write_cleanup_vector(models: Path, out: Path) -> Path:
+    """tests/vectors/cleanup.json: generated motions and edge cases with the clean-up's output."""
+    from mlct.inference import cleanup
+    from mlct.inference.onnx_pipeline import OnnxPipeline
+
+    pipeline = OnnxPipeline(models, threads=1)
+    generated = {
+        name: pipeline.generate(prompt, 2, 4.0, cleanup.VECTOR_SECONDS, 0).joints
+        for name, prompt in cleanup.VECTOR_PROMPTS
+    }
+    payload = cleanup.vector_payload(cleanup.vector_cases(generated))
+    payload["source"] = {"models": pipeline.manifest.get("name"), "prompts": dict(cleanup.VECTOR_PROMPTS),
+                         "seconds": cleanup.VECTOR_SECONDS, "nfe": 2, "omega": 4.0, "seed": 0,
+                         "writer": "python -m mlct_export.make_vectors"}
+    return _dump(out / "cleanup.json", payload)
+
+
+def write_timeline_vector(models: Path, out: Path) -> Path:
+    """tests/vectors/timeline.json: generated segments in, the joined motion out."""
+    from mlct.inference import timeline
+    from mlct.inference.onnx_pipeline import OnnxPipeline
+
+    pipeline = OnnxPipeline(models, threads=1)
+    segments = timeline.VECTOR_SEGMENTS
+    parts = [
+        pipeline.generate(s.prompt, 2, 4.0, t, s.seed or 0).joints
+        for s, t in zip(segments, timeline.generation_seconds(segments), strict=True)
+    ]
+    payload = timeline.vector_payload(parts, timeline.transition_frames())
+    payload["source"] = {"models": pipeline.manifest.get("name"),
+                         "segments": [[s.prompt, s.seconds, s.seed] for s in segments],
+                         "nfe": 2, "omega": 4.0, "writer": "python -m mlct_export.make_vectors"}
+    return _dump(out / "timeline.json", payload)
 
 
 def _dump(path: Path, obj: dict) -> Path:

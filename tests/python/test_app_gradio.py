@@ -104,7 +104,7 @@ def test_a_request_returns_valid_files(client: Client) -> None:
 
 
 def test_cleanup_off_returns_the_raw_joints_the_clean_up_turns_into_the_default(client: Client) -> None:
-    from mlct.cleanup import cleanup
+    from mlct.inference.cleanup import cleanup
 
     raw_out = _generate(client, seconds=2.0, clean=False)
     raw = read_npy(raw_out[1][2])

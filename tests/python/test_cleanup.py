@@ -1,4 +1,4 @@
-"""mlct.cleanup: the guarantees (fitted skeleton, floor, planted feet), the IK, jitter removal that
+"""mlct.inference.cleanup: the guarantees (fitted skeleton, floor, planted feet), the IK, jitter removal that
 keeps the action, edge cases, and the shared vectors that web/src/motion/cleanup.ts replays."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mlct import cleanup as C
+from mlct.inference import cleanup as C
 
 VECTORS = Path(__file__).resolve().parents[1] / "vectors" / "cleanup.json"
 FPS = 20.0

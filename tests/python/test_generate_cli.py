@@ -17,9 +17,9 @@ from PIL import Image
 
 from mlct import SHIPPED_MODELS_DIR
 from mlct.apps.generate_cli import MODELS_HINT, MP4_BACKENDS
-from mlct.cleanup import cleanup
 from mlct.cli import main
 from mlct.data.bvh import read_bvh, read_bvh_positions
+from mlct.inference.cleanup import cleanup
 from mlct.inference.onnx_pipeline import OnnxPipeline
 
 PROMPT = "a person waves the right hand"

@@ -15,8 +15,8 @@ import pytest
 
 from mlct import SHIPPED_MODELS_DIR
 from mlct.apps.timeline_spec import parse_timeline
-from mlct.cleanup import cleanup
 from mlct.cli import main
+from mlct.inference.cleanup import cleanup
 from mlct.inference.onnx_pipeline import OnnxPipeline
 from mlct.inference.timeline import (
     Segment,

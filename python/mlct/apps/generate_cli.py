@@ -7,7 +7,7 @@ models, sampler and seeded noise as the browser; the controls' ranges and defaul
 export's manifest.json. `--run RUN_DIR` samples a PyTorch stage-2 run with
 mlct.inference.generate.Generator instead. Every --out is written from the same joints through
 mlct.motion_io (BVH, GLB, .npy) or mlct.apps.render (GIF/MP4), after the contact-aware clean-up
-(mlct.cleanup; `--no-cleanup` writes the raw joints). Timings are per component, in milliseconds.
+(mlct.inference.cleanup; `--no-cleanup` writes the raw joints). Timings are per component, in milliseconds.
 """
 
 from __future__ import annotations
@@ -27,8 +27,8 @@ import numpy as np
 from mlct import SHIPPED_MODELS_DIR
 from mlct.apps.timeline_run import generate_timeline
 from mlct.apps.timeline_spec import read_timeline
-from mlct.cleanup import cleanup
 from mlct.data.skeleton import FPS, SMPL22
+from mlct.inference.cleanup import cleanup
 from mlct.inference.generate import Generator, seconds_to_frames
 from mlct.inference.onnx_pipeline import ModelFileError, OnnxPipeline, load_manifest
 

@@ -134,7 +134,7 @@ def make_handler(pipeline: OnnxPipeline, files: RequestFiles) -> Callable[..., t
     """The click handler: checked inputs -> (preview GLB, [BVH, GLB, .npy], latency rows, summary).
     A non-blank timeline box replaces the prompt and duration: one segment per line."""
     from mlct.apps.timeline_run import generate_timeline
-    from mlct.cleanup import cleanup
+    from mlct.inference.cleanup import cleanup
     from mlct.inference.onnx_pipeline import ControlError
     from mlct.motion_io import write_bvh, write_glb, write_npy
 

@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from mlct import SHIPPED_MODELS_DIR
-from mlct.cleanup import cleanup
 from mlct.eval.physics import FOOT_JOINTS, SKATE_HEIGHT_M, SKATE_SPEED_M_S, SKATE_WINDOW
+from mlct.inference.cleanup import cleanup
 from mlct.inference.onnx_pipeline import OnnxPipeline
 from mlct.inference.timeline import TRANSITION_S, Segment, join_segments, transition_frames
 

@@ -1,7 +1,7 @@
 """`mlct bench-physics`: the clean-up's effect on physical plausibility and quality ->
 bench/physics.{json,md}.
 
-Two sets of motions, each measured as they are and after mlct.cleanup:
+Two sets of motions, each measured as they are and after mlct.inference.cleanup:
 - generated: one motion per record of the chosen split (--split: val to choose the clean-up's
   settings, test to report them) from the shipped ONNX models (public/models), its first caption
   at its length, seed = the record's index, NFE 2, omega 4 (the web page's defaults);
@@ -27,8 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from mlct import cleanup as C
 from mlct.eval import physics
+from mlct.inference import cleanup as C
 
 SWING_LABELS = ("wave-right-hand", "wave-left-hand", "wave-both-hands", "byebye", "punch")
 SWING_PROMINENCE_M = 0.05  # as mlct.eval.actions: a peak standing 5 cm above its valleys
@@ -398,7 +398,7 @@ def render_markdown(payload: dict) -> str:
         "",
         f"Measured {meta['created']} at commit {commit_text(meta)} by `mlct bench-physics` on "
         f"{meta['processor']} ({meta['cpu_count']} cores, load {meta['load_average_1m']:.1f}); "
-        "the algorithm is docs/CLEANUP.md's (mlct.cleanup, web/src/motion/cleanup.ts).",
+        "the algorithm is docs/CLEANUP.md's (mlct.inference.cleanup, web/src/motion/cleanup.ts).",
         "",
         f"Generated: {meta['generated']}, from the shipped models ({meta['model_name']}), NFE {meta['nfe']}, "
         f"ω {meta['omega']:g}. Real: the {meta['test_motions']} {meta.get('split', 'test')}-split motions of "

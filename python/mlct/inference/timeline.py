@@ -10,7 +10,7 @@ positions adds when the two segments walk at different speeds (bench/timeline.md
 After the window the segment goes on from where the integrated root ended.
 
 web/src/motion/timeline.ts is the TypeScript twin; tests/vectors/timeline.json holds both to 1e-6 m.
-`python -m mlct.inference.timeline --write-vector` rewrites the vectors from the shipped models.
+`python -m mlct_export.make_vectors` (and `mlct export`) rewrites the vectors from the shipped models.
 """
 
 from __future__ import annotations
@@ -176,40 +176,3 @@ def vector_payload(parts: Sequence[np.ndarray], window: int) -> dict:
             "joints": np.round(joined, 9).reshape(-1).tolist(),
         },
     }
-
-
-def write_vector(path: str, models_dir: str) -> None:
-    import json
-
-    from mlct.inference.onnx_pipeline import OnnxPipeline
-
-    pipeline = OnnxPipeline(models_dir, threads=1)
-    seconds = generation_seconds(VECTOR_SEGMENTS)
-    parts = [
-        pipeline.generate(s.prompt, 2, 4.0, t, s.seed or 0).joints
-        for s, t in zip(VECTOR_SEGMENTS, seconds, strict=True)
-    ]
-    payload = vector_payload(parts, transition_frames())
-    payload["source"] = {
-        "models": pipeline.manifest.get("name"),
-        "segments": [[s.prompt, s.seconds, s.seed] for s in VECTOR_SEGMENTS],
-        "nfe": 2,
-        "omega": 4.0,
-        "writer": "python -m mlct.inference.timeline --write-vector",
-    }
-    with open(path, "w", encoding="utf-8") as f:
-        json.dump(payload, f, separators=(",", ":"))
-        f.write("\n")
-
-
-if __name__ == "__main__":
-    import argparse
-
-    parser = argparse.ArgumentParser(description="the timeline's shared test vectors")
-    parser.add_argument("--write-vector", metavar="PATH", nargs="?", const="tests/vectors/timeline.json")
-    parser.add_argument("--models", default="public/models")
-    args = parser.parse_args()
-    if args.write_vector is None:
-        parser.error("nothing to do: pass --write-vector [PATH]")
-    write_vector(args.write_vector, args.models)
-    print(f"wrote {args.write_vector}")

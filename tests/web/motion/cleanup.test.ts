@@ -1,6 +1,6 @@
 /**
- * The browser's clean-up is Python's: tests/vectors/cleanup.json (python -m mlct.cleanup
- * --write-vector) holds generated motions and edge cases with mlct.cleanup's output, which
+ * The browser's clean-up is Python's: tests/vectors/cleanup.json (python -m
+ * mlct_export.make_vectors) holds generated motions and edge cases with mlct.inference.cleanup's output, which
  * web/src/motion/cleanup.ts must reproduce within 1e-6 m; plus the guarantees on its own.
  */
 import { readFileSync } from 'node:fs';

@@ -1,6 +1,6 @@
 /**
  * The browser's timeline join is Python's: tests/vectors/timeline.json (python -m
- * mlct.inference.timeline --write-vector) holds three generated segments and
+ * mlct_export.make_vectors) holds three generated segments and
  * mlct.inference.timeline's joined motion, which web/src/motion/timeline.ts must reproduce within
  * 1e-6 m; plus the join's guarantees on synthetic motions.
  */

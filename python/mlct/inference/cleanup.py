@@ -18,7 +18,7 @@ motion format). Steps, in order (docs/CLEANUP.md says why each is there and how 
 6. bone lengths re-imposed and the lift applied once more, so the guarantees hold at the end.
 
 web/src/motion/cleanup.ts is the TypeScript twin; tests/vectors/cleanup.json holds both to 1e-6 m.
-`python -m mlct.cleanup --write-vector` rewrites the vectors from the shipped models.
+`python -m mlct_export.make_vectors` (and `mlct export`) rewrites the vectors from the shipped models.
 """
 
 from __future__ import annotations
@@ -388,40 +388,3 @@ def vector_payload(cases: dict[str, np.ndarray], config: CleanupConfig = DEFAULT
             }
         )
     return out
-
-
-def write_vector(path: str, models_dir: str) -> None:
-    import json
-
-    from mlct.inference.onnx_pipeline import OnnxPipeline
-
-    pipeline = OnnxPipeline(models_dir, threads=1)
-    generated = {
-        name: pipeline.generate(prompt, 2, 4.0, VECTOR_SECONDS, 0).joints for name, prompt in VECTOR_PROMPTS
-    }
-    payload = vector_payload(vector_cases(generated))
-    payload["source"] = {
-        "models": pipeline.manifest.get("name"),
-        "prompts": dict(VECTOR_PROMPTS),
-        "seconds": VECTOR_SECONDS,
-        "nfe": 2,
-        "omega": 4.0,
-        "seed": 0,
-        "writer": "python -m mlct.cleanup --write-vector",
-    }
-    with open(path, "w", encoding="utf-8") as f:
-        json.dump(payload, f, separators=(",", ":"))
-        f.write("\n")
-
-
-if __name__ == "__main__":
-    import argparse
-
-    parser = argparse.ArgumentParser(description="the clean-up's shared test vectors")
-    parser.add_argument("--write-vector", metavar="PATH", nargs="?", const="tests/vectors/cleanup.json")
-    parser.add_argument("--models", default="public/models")
-    args = parser.parse_args()
-    if args.write_vector is None:
-        parser.error("nothing to do: pass --write-vector [PATH]")
-    write_vector(args.write_vector, args.models)
-    print(f"wrote {args.write_vector}")
