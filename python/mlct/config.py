@@ -85,6 +85,15 @@ def build(cls: type[T], values: dict[str, Any], where: str = "") -> T:
     return cls(**kwargs)
 
 
+def config_from_args(cls: type[T], args: Any, **values: Any) -> T:
+    """A command's config dataclass from its parsed arguments: every field whose name is an argparse
+    destination is taken from `args`, `values` give the others (or override); missing ones keep the
+    dataclass default."""
+    names = {f.name for f in dataclasses.fields(cls) if f.init}
+    taken = {k: v for k, v in vars(args).items() if k in names and k not in values}
+    return cls(**taken, **values)
+
+
 def load_config(cls: type[T], name_or_path: str | Path, overrides: dict[str, Any] | None = None) -> T:
     path = resolve_config_path(name_or_path)
     values = read_yaml(path)

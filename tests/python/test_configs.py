@@ -51,3 +51,21 @@ def test_stop_at_step_ends_a_run_without_moving_its_schedule():
     ).train
     assert (stop_step(full), stop_step(stopped)) == (24000, 22781)
     assert lr_at(20000, stopped) == lr_at(20000, full)
+
+
+def test_a_command_config_takes_its_fields_from_the_parsed_arguments():
+    import argparse
+    import dataclasses
+
+    from mlct.config import config_from_args
+
+    @dataclasses.dataclass(frozen=True)
+    class Bench:
+        data: str = "data/x"
+        samples: int = 20
+        runs: tuple = ()
+
+    args = argparse.Namespace(data="data/mine", samples=5, run=["a=runs/a"], threads=2)
+    assert config_from_args(Bench, args, runs=("a",)) == Bench("data/mine", 5, ("a",))
+    assert config_from_args(Bench, argparse.Namespace(samples=3)) == Bench(samples=3)
+    assert config_from_args(Bench, args, samples=7).samples == 7

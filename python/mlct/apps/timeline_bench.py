@@ -22,6 +22,7 @@ import numpy as np
 
 from mlct import SHIPPED_MODELS_DIR
 from mlct.eval.physics import FOOT_JOINTS, SKATE_HEIGHT_M, SKATE_SPEED_M_S, SKATE_WINDOW
+from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
 from mlct.inference.cleanup import cleanup
 from mlct.inference.onnx_pipeline import OnnxPipeline
 from mlct.inference.timeline import TRANSITION_S, Segment, join_segments, transition_frames
@@ -35,7 +36,7 @@ SEGMENTS = (
     Segment("a person runs forward", 9.05, 4),
     Segment("a person bows", 9.8, 5),
 )
-NFE, OMEGA = 2, 4.0
+NFE, OMEGA = BENCH_NFE, BENCH_OMEGA
 # name: (root blend, window in seconds; 0 = a hard cut)
 VARIANTS = {
     "velocity 0.75 s (shipped)": ("velocity", TRANSITION_S),

@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from mlct.config import config_from_args
 from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA, BENCH_SECONDS
 
 DEFAULT_DATA = Path("data/bandai-hml")
@@ -55,16 +56,10 @@ def _run_mapping(item: str) -> tuple[str, Path]:
 def _bench(args: argparse.Namespace) -> int:
     from mlct.eval.bench import BenchConfig, run_bench
 
-    config = BenchConfig(
-        data=args.data,
-        evaluator=args.evaluator,
-        runs=args.runs,
-        models=args.models,
-        out=args.out,
-        replications=args.replications,
-        **({"mm_repeats": args.mm_repeats} if args.mm_repeats is not None else {}),
-        timing_repeats=args.timing_repeats,
-        threads=args.threads,
+    config = config_from_args(
+        BenchConfig,
+        args,
+        mm_repeats=BenchConfig.mm_repeats if args.mm_repeats is None else args.mm_repeats,
         only=tuple(args.only or ()),
         run_dirs=tuple(_run_mapping(item) for item in args.run_dir or ()),
     )
@@ -88,18 +83,11 @@ def _bench_actions(args: argparse.Namespace) -> int:
     from mlct.eval.actions import ActionBenchConfig, run_action_bench
 
     torch.set_num_threads(args.threads)
-    config = ActionBenchConfig(
+    config = config_from_args(
+        ActionBenchConfig,
+        args,
         runs=tuple(_run_mapping(item) for item in args.run),
         ae_runs=tuple(_run_mapping(item) for item in args.ae_run),
-        data=args.data,
-        evaluator=args.evaluator,
-        out=args.out,
-        samples=args.samples,
-        nfe=args.nfe,
-        omega=args.omega,
-        seconds=args.seconds,
-        diffusion_steps=args.diffusion_steps,
-        add=args.add,
     )
     for path in run_action_bench(config):
         print(f"wrote {path}")
@@ -112,16 +100,12 @@ def _bench_styles(args: argparse.Namespace) -> int:
     from mlct.eval.styles import StyleBenchConfig, run_style_bench
 
     torch.set_num_threads(args.threads)
-    config = StyleBenchConfig(
+    config = config_from_args(
+        StyleBenchConfig,
+        args,
         runs=tuple(_run_mapping(item) for item in args.run),
         ae_runs=tuple(_run_mapping(item) for item in args.ae_run),
         actions=tuple(args.action),
-        data=args.data,
-        out=args.out,
-        samples=args.samples,
-        nfe=args.nfe,
-        omega=args.omega,
-        diffusion_steps=args.diffusion_steps,
     )
     for path in run_style_bench(config):
         print(f"wrote {path}")

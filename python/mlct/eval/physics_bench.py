@@ -20,14 +20,15 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from mlct.config import config_from_args
 from mlct.eval import physics
+from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
 from mlct.inference import cleanup as C
 
 SWING_LABELS = ("wave-right-hand", "wave-left-hand", "wave-both-hands", "byebye", "punch")
@@ -57,8 +58,8 @@ class PhysicsBenchConfig:
     split: str = "test"  # whose records are generated and compared: "val" to choose, "test" to report
     limit: int | None = None  # the first N records only
     swing_seeds: int = 5
-    nfe: int = 2
-    omega: float = 4.0
+    nfe: int = BENCH_NFE
+    omega: float = BENCH_OMEGA
     threads: int = 1
 
 
@@ -489,17 +490,7 @@ def render_markdown(payload: dict) -> str:
 
 # ---------------------------------------------------------------- CLI
 def _bench_physics(args: argparse.Namespace) -> int:
-    config = PhysicsBenchConfig(
-        data=args.data,
-        models=args.models,
-        evaluator=args.evaluator,
-        out=args.out,
-        ts_timing=args.ts_timing,
-        split=args.split,
-        limit=args.limit,
-        swing_seeds=args.swing_seeds,
-        threads=args.threads,
-    )
+    config = config_from_args(PhysicsBenchConfig, args)
     for path in run_physics_bench(config):
         print(f"wrote {path}")
     return 0
@@ -531,18 +522,3 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--swing-seeds", type=int, default=PhysicsBenchConfig.swing_seeds)
     p.add_argument("--threads", type=int, default=1, help="onnxruntime threads")
     p.set_defaults(func=_bench_physics)
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="mlct")
-    add_subcommands(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    try:
-        return int(args.func(args) or 0)
-    except (ValueError, OSError) as e:
-        print(f"mlct {args.command}: error: {e}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())

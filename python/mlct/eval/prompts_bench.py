@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from mlct import SHIPPED_MODELS_DIR
+from mlct.config import config_from_args
 from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
 
 DEFAULT_OUT = Path("bench/prompts")
@@ -628,23 +629,7 @@ def _bench_prompts(args: argparse.Namespace) -> int:
     import torch
 
     torch.set_num_threads(args.threads)
-    config = PromptBenchConfig(
-        prompt_set=args.set,
-        models=args.models,
-        run=args.run,
-        name=args.name,
-        data=args.data,
-        evaluator=args.evaluator,
-        out=args.out,
-        seeds=args.seeds,
-        nfe=args.nfe,
-        omega=args.omega,
-        k=args.k,
-        threads=args.threads,
-        add=args.add,
-        command=command_line(),
-        project=args.project,
-    )
+    config = config_from_args(PromptBenchConfig, args, prompt_set=args.set, command=command_line())
     for path in run_prompt_bench(config):
         print(f"wrote {path}")
     return 0
@@ -683,18 +668,3 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
         f"the {PROJECTION_K} nearest training captions of the most similar (action, style)",
     )  # fmt: skip
     p.set_defaults(func=_bench_prompts)
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="mlct")
-    add_subcommands(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(["bench-prompts", *(sys.argv[1:] if argv is None else argv)])
-    try:
-        return int(args.func(args) or 0)
-    except (ValueError, OSError) as e:
-        print(f"mlct bench-prompts: error: {e}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())
