@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from mlct import SHIPPED_MODELS_DIR
+from mlct.config import config_from_args
 
 DEFAULT_OUT = Path("bench/prompts")  # the "text_encoders" key of .json, the "Text encoders" section of .md
 WARMUP = 5
@@ -529,15 +530,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--threads", type=int, default=1)
     args = parser.parse_args(argv)
     argv_text = sys.argv[1:] if argv is None else argv
-    config = EncoderBenchConfig(
+    config = config_from_args(
+        EncoderBenchConfig,
+        args,
         encoders=tuple(args.encoder),
         prompt_set=args.set,
-        data=args.data,
-        models=args.models,
-        out=args.out,
-        work=args.work,
-        k=args.k,
-        threads=args.threads,
         command=shlex.join(["python", "-m", "mlct.eval.encoders_bench", *argv_text]),
     )
     try:
