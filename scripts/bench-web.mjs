@@ -152,9 +152,9 @@ function markdown(report) {
   }
   const coldLoad = report.browser.at(-1)?.coldStart.load;
   const helper = coldLoad?.helper;
-  lines.push('', 'Per file (cold, 2 threads), in the order the sessions became ready: ' + (coldLoad?.files ?? []).map((f) => `${f.file} fetch+sha256 ${fmt(f.fetchMs)} ms (sha256 alone ${fmt(f.hashMs)} ms), session ${fmt(f.sessionMs)} ms (${f.builtIn ?? 'inference worker'})`).join('; ') + '.'
-    + (helper ? ` Session helper worker: ORT start-up ${fmt(helper.runtimeMs)} ms${helper.fallback ? `, FELL BACK to the inference worker (${helper.fallback})` : ''}.` : ' No session helper worker (all sessions built in the inference worker).')
-    + ' Downloads, hashing and ORT start-up overlap; the session helper worker downloads, checks and builds the text encoder in parallel with the inference worker, which builds the others one at a time, each once its file is verified.');
+  lines.push('', 'Per file (cold, 2 threads), in the order the models became ready to run: ' + (coldLoad?.files ?? []).map((f) => `${f.file} fetch+sha256 ${fmt(f.fetchMs)} ms (sha256 alone ${fmt(f.hashMs)} ms), built in ${fmt(f.sessionMs)} ms (${f.builtIn ?? 'inference worker'})`).join('; ') + '.'
+    + (helper ? ` Helper worker: ORT start-up ${fmt(helper.runtimeMs)} ms${helper.fallback ? `, FELL BACK to the inference worker (${helper.fallback})` : ''}.` : ' No helper worker (every model built in the inference worker).')
+    + ' Downloads, hashing and ORT start-up overlap; the helper worker downloads, checks and builds the text encoder in parallel with the inference worker, which builds the others one at a time, each once its file is verified.');
   lines.push('', '## Per-stage latency, ms (worker-side medians; text encoding never cached here)', '');
   lines.push('"browser, worker alone" is bench.html (the same worker, no scene); "browser, demo page" is the demo while it plays the motion, with WebGL rendered on the CPU (SwiftShader) on this machine; the viewer draws on demand and holds its playback frames while a worker request is in flight (web/src/main.ts). Python ran after the browser had closed.', '');
   lines.push('| side | threads | NFE | text enc. | cluster | denoiser steps (sum) | decode | total | page round trip* |', '| --- | --- | --- | --- | --- | --- | --- | --- | --- |');

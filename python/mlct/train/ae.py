@@ -36,6 +36,7 @@ from mlct.train.loop import (
     Budget,
     CsvLog,
     NonFiniteLoss,
+    add_run_arguments,
     check_finite,
     init_distributed,
     load_checkpoint,
@@ -387,11 +388,7 @@ def _cmd_encode(args: argparse.Namespace) -> int:
 
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("train-ae", help="stage 1: train the motion autoencoder (resumes from OUT/last.pt)")
-    p.add_argument("--config", default="ae_cpu", help="a name in configs/ or a YAML path")
-    p.add_argument("--out", help="run folder (default runs/<name>)")
-    p.add_argument(
-        "--set", nargs="*", default=[], metavar="KEY=VALUE", help="override, e.g. train.max_steps=10"
-    )
+    add_run_arguments(p, "ae_cpu")
     p.set_defaults(func=_cmd_train)
     p = sub.add_parser("encode", help="write the quantized latents of every clip (for stage 2)")
     p.add_argument("--run", required=True, help="autoencoder run folder")

@@ -38,6 +38,7 @@ from mlct.train.loop import (
     Budget,
     CsvLog,
     NonFiniteLoss,
+    add_run_arguments,
     check_finite,
     init_distributed,
     load_resume_checkpoint,
@@ -444,11 +445,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("train-ct", help="stage 2: consistency training (or the diffusion baseline)")
-    p.add_argument("--config", default="ct_cpu", help="a name in configs/ or a YAML path")
-    p.add_argument("--out", help="run folder (default runs/<name>)")
-    p.add_argument(
-        "--set", nargs="*", default=[], metavar="KEY=VALUE", help="override, e.g. train.max_steps=10"
-    )
+    add_run_arguments(p, "ct_cpu")
     p.set_defaults(func=_cmd_train)
 
 

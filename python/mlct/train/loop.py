@@ -3,6 +3,7 @@ plots, the NaN stop, a wall-clock budget, and optional DDP (torchrun, or one-pro
 
 from __future__ import annotations
 
+import argparse
 import csv
 import math
 import os
@@ -19,6 +20,15 @@ from mlct.models.runs import load_checkpoint
 # what a resume may change: the budget, and the CPU threads (speed only; float reductions may
 # differ in the last bits)
 BUDGET_KEYS = ("max_steps", "stop_at_step", "max_minutes", "eval_every", "ckpt_every", "log_every", "threads")
+
+
+def add_run_arguments(p: argparse.ArgumentParser, default_config: str) -> None:
+    """The arguments both training commands take: the config, the run folder and overrides."""
+    p.add_argument("--config", default=default_config, help="a name in configs/ or a YAML path")
+    p.add_argument("--out", help="run folder (default runs/<name>)")
+    p.add_argument(
+        "--set", nargs="*", default=[], metavar="KEY=VALUE", help="override, e.g. train.max_steps=10"
+    )
 
 
 def same_run(saved: dict[str, Any], current: dict[str, Any]) -> bool:
