@@ -1,42 +1,44 @@
 #!/usr/bin/env node
 /**
- * `node scripts/bench-cleanup.mjs [--repeats 500]`: the browser clean-up's (web/src/motion/cleanup.ts)
- * time for the longest motion, 196 frames (9.8 s), in Node's V8, the engine of Chromium. The input is
- * the generated walk of tests/vectors/cleanup.json played forwards and backwards to 196 frames.
+ * `node scripts/bench-cleanup.mjs [--repeats 500] [--pages 10] [--file web/src/motion/cleanup.ts]`:
+ * the browser clean-up's (web/src/motion/cleanup.ts) time for the longest motion, 196 frames (9.8 s).
+ * Where the page runs it: on the main thread of a page in headless Chromium (the harness's flags,
+ * cross-origin isolated as the site is, so performance.now() has 5 us steps), with float32 joints
+ * as the worker hands them over. Per fresh page (a new browser context each) the first five calls are
+ * timed one by one: the page cleans each motion once, so the first call, with V8's code not yet
+ * compiled, is what a user waits for. Then, on one page, the warmed-up time (50 calls untimed first).
+ * The same in Node's V8 for comparison. The input is the generated walk of tests/vectors/cleanup.json
+ * played forwards and backwards to 196 frames.
  * Writes bench/physics_ts.json; `mlct bench-physics` copies it into bench/physics.{json,md}.
  */
-import { mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
-import { cpus, loadavg, tmpdir } from 'node:os';
+import { readFileSync, writeFileSync } from 'node:fs';
+import { cpus, loadavg } from 'node:os';
 import { join, resolve } from 'node:path';
-import { pathToFileURL } from 'node:url';
 import ts from 'typescript';
+import { chromiumProblem, launchChromium, REPO } from './lib/harness.mjs';
 
-const REPO = resolve(import.meta.dirname ?? new URL('.', import.meta.url).pathname, '..');
 const FRAMES = 196;
 const WARM_UP = 50;
+const CALLS_PER_PAGE = 5;
+const ORIGIN = 'http://mlct-bench.invalid';
 
 function option(name, fallback) {
   const i = process.argv.indexOf(`--${name}`);
   return i >= 0 ? process.argv[i + 1] : fallback;
 }
 const repeats = Number(option('repeats', '500'));
+const pages = Number(option('pages', '10'));
+const source = resolve(REPO, option('file', 'web/src/motion/cleanup.ts'));
 const out = resolve(REPO, option('out', 'bench/physics_ts.json'));
 if (!Number.isInteger(repeats) || repeats < 10) throw new Error(`--repeats must be an integer >= 10, got ${option('repeats')}`);
+if (!Number.isInteger(pages) || pages < 1) throw new Error(`--pages must be a positive integer, got ${option('pages')}`);
 
-/** The TS module compiled as it is (no bundling: it imports nothing) and imported from a temp file. */
-async function loadCleanup() {
-  const source = readFileSync(join(REPO, 'web/src/motion/cleanup.ts'), 'utf8');
-  const { outputText } = ts.transpileModule(source, {
+/** The TS module compiled as it is (no bundling: it imports nothing). */
+function compiled() {
+  const { outputText } = ts.transpileModule(readFileSync(source, 'utf8'), {
     compilerOptions: { target: ts.ScriptTarget.ES2022, module: ts.ModuleKind.ESNext },
   });
-  const dir = mkdtempSync(join(tmpdir(), 'cleanup-bench-'));
-  const file = join(dir, 'cleanup.mjs');
-  writeFileSync(file, outputText);
-  try {
-    return await import(pathToFileURL(file).href);
-  } finally {
-    rmSync(dir, { recursive: true, force: true });
-  }
+  return outputText;
 }
 
 function longWalk(stride) {
@@ -45,38 +47,117 @@ function longWalk(stride) {
   const joints = new Float32Array(FRAMES * stride);
   for (let t = 0; t < FRAMES; t++) {
     const i = t % walk.frames;
-    const source = Math.floor(t / walk.frames) % 2 === 0 ? i : walk.frames - 1 - i;
-    joints.set(walk.joints.slice(source * stride, (source + 1) * stride), t * stride);
+    const from = Math.floor(t / walk.frames) % 2 === 0 ? i : walk.frames - 1 - i;
+    joints.set(walk.joints.slice(from * stride, (from + 1) * stride), t * stride);
   }
   return joints;
 }
 
 const quantile = (sorted, q) => sorted[Math.min(sorted.length - 1, Math.floor(q * sorted.length))];
+const median = (values) => {
+  const s = [...values].sort((a, b) => a - b);
+  const m = s.length >> 1;
+  return s.length % 2 ? s[m] : (s[m - 1] + s[m]) / 2;
+};
 
-const { cleanupMotion, NUM_JOINTS } = await loadCleanup();
-const joints = longWalk(NUM_JOINTS * 3);
-for (let i = 0; i < WARM_UP; i++) cleanupMotion(joints, FRAMES);
-const times = [];
-for (let i = 0; i < repeats; i++) {
-  const start = performance.now();
-  cleanupMotion(joints, FRAMES);
-  times.push(performance.now() - start);
+/** Runs inside the page (and in Node): the first calls one by one, or warm-up then repeats. */
+function measure(cleanupMotion, joints, frames, mode, warmUp, repeats, calls) {
+  const time = () => {
+    const start = performance.now();
+    const cleaned = cleanupMotion(joints, frames);
+    const ms = performance.now() - start;
+    if (cleaned.length !== joints.length) throw new Error('the clean-up changed the motion length');
+    return ms;
+  };
+  if (mode === 'first') return Array.from({ length: calls }, time);
+  for (let i = 0; i < warmUp; i++) time();
+  const times = Array.from({ length: repeats }, time);
+  return times;
 }
-times.sort((a, b) => a - b);
+
+function summary(times) {
+  const s = [...times].sort((a, b) => a - b);
+  return { median_ms: quantile(s, 0.5), p90_ms: quantile(s, 0.9), min_ms: s[0], mean_ms: s.reduce((a, b) => a + b, 0) / s.length };
+}
+
+const code = compiled();
+const joints = longWalk(22 * 3);
+
+// ---------------------------------------------------------------- Node
+const { cleanupMotion } = await import(`data:text/javascript;base64,${Buffer.from(code).toString('base64')}`);
+const nodeFirst = measure(cleanupMotion, joints, FRAMES, 'first', 0, 0, CALLS_PER_PAGE);
+const nodeWarm = measure(cleanupMotion, joints, FRAMES, 'warm', WARM_UP, repeats, 0);
+
+// ---------------------------------------------------------------- Chromium
+const problem = chromiumProblem();
+if (problem) throw new Error(problem);
+const browser = await launchChromium();
+const html = `<!doctype html><meta charset="utf-8"><title>clean-up bench</title>
+<script type="module">import * as m from './cleanup.js'; window.cleanup = m; window.benchReady = true;</script>`;
+const headers = { 'Cross-Origin-Opener-Policy': 'same-origin', 'Cross-Origin-Embedder-Policy': 'require-corp' };
+async function openPage() {
+  const context = await browser.newContext();
+  await context.route(`${ORIGIN}/**`, (route) => {
+    const js = route.request().url().endsWith('.js');
+    return route.fulfill({ status: 200, headers, contentType: js ? 'text/javascript' : 'text/html', body: js ? code : html });
+  });
+  const page = await context.newPage();
+  await page.goto(`${ORIGIN}/index.html`);
+  await page.waitForFunction(() => window.benchReady === true);
+  return { context, page };
+}
+const inPage = (page, mode) =>
+  page.evaluate(
+    ([measureSource, data, frames, mode, warmUp, repeats, calls]) => {
+      const measure = new Function(`return (${measureSource})`)();
+      return measure(window.cleanup.cleanupMotion, Float32Array.from(data), frames, mode, warmUp, repeats, calls);
+    },
+    [measure.toString(), Array.from(joints), FRAMES, mode, WARM_UP, repeats, CALLS_PER_PAGE],
+  );
+let chromiumFirst;
+let chromiumWarm;
+let version;
+try {
+  version = browser.version();
+  chromiumFirst = [];
+  for (let p = 0; p < pages; p++) {
+    const { context, page } = await openPage();
+    chromiumFirst.push(await inPage(page, 'first'));
+    await context.close();
+  }
+  const { context, page } = await openPage();
+  chromiumWarm = await inPage(page, 'warm');
+  await context.close();
+} finally {
+  await browser.close();
+}
+
+const callMedians = (runs) => Array.from({ length: CALLS_PER_PAGE }, (_, k) => median(runs.map((r) => r[k])));
 const result = {
-  what: 'web/src/motion/cleanup.ts cleanupMotion, 196 frames x 22 joints',
+  what: 'web/src/motion/cleanup.ts cleanupMotion, 196 frames x 22 joints (float32 in, as the worker hands them over)',
   frames: FRAMES,
-  repeats,
-  warm_up: WARM_UP,
-  median_ms: quantile(times, 0.5),
-  p90_ms: quantile(times, 0.9),
-  min_ms: times[0],
-  mean_ms: times.reduce((a, b) => a + b, 0) / times.length,
-  engine: `node ${process.version} (V8 ${process.versions.v8})`,
+  chromium: {
+    where: 'main thread of a page (as the site runs it), headless, cross-origin isolated',
+    engine: `Chromium ${version}`,
+    pages,
+    first_call_ms: callMedians(chromiumFirst),
+    first_call_all_ms: chromiumFirst.map((r) => r[0]),
+    warm: { warm_up: WARM_UP, repeats, ...summary(chromiumWarm) },
+  },
+  node: {
+    engine: `node ${process.version} (V8 ${process.versions.v8})`,
+    first_call_ms: nodeFirst,
+    warm: { warm_up: WARM_UP, repeats, ...summary(nodeWarm) },
+  },
   cpu: cpus()[0]?.model ?? 'unknown',
   cpu_count: cpus().length,
   load_average_1m: loadavg()[0],
   created: new Date().toISOString(),
 };
 writeFileSync(out, JSON.stringify(result, null, 2) + '\n');
-console.log(`cleanupMotion, 196 frames: median ${result.median_ms.toFixed(3)} ms, p90 ${result.p90_ms.toFixed(3)} ms; wrote ${out}`);
+const f = (ms) => ms.toFixed(2);
+console.log(
+  `cleanupMotion, 196 frames. Chromium (${pages} fresh pages): calls 1-${CALLS_PER_PAGE} median ${result.chromium.first_call_ms.map(f).join(', ')} ms; `
+  + `warm median ${f(result.chromium.warm.median_ms)} ms, p90 ${f(result.chromium.warm.p90_ms)} ms. `
+  + `Node: first ${nodeFirst.map(f).join(', ')} ms; warm median ${f(result.node.warm.median_ms)} ms. Load ${result.load_average_1m.toFixed(1)}. Wrote ${out}`,
+);

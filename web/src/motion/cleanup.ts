@@ -66,114 +66,97 @@ export const DEFAULT_CLEANUP: CleanupConfig = {
   followWindow: 2,
 };
 
-type Vec3 = [number, number, number];
+export type Vec3 = [number, number, number];
 
-function get(a: Float64Array, t: number, j: number): Vec3 {
-  const i = t * STRIDE + j * 3;
-  return [a[i], a[i + 1], a[i + 2]];
+// Every stage works on the flat float64 array with index arithmetic, in loops over all frames and
+// no per-frame arrays or closures: the page cleans each motion once, so the first call, which V8
+// runs before it has compiled anything, is what counts (bench/physics.md's browser section).
+
+/** numpy's median: the middle value, or the mean of the two middle values (sorts in place). */
+function medianInPlace(values: Float64Array): number {
+  values.sort();
+  const m = values.length >> 1;
+  return values.length % 2 ? values[m] : (values[m - 1] + values[m]) / 2;
 }
 
-function set(a: Float64Array, t: number, j: number, v: Vec3): void {
-  const i = t * STRIDE + j * 3;
-  a[i] = v[0];
-  a[i + 1] = v[1];
-  a[i + 2] = v[2];
-}
-
-const sub = (a: Vec3, b: Vec3): Vec3 => [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
-const add = (a: Vec3, b: Vec3): Vec3 => [a[0] + b[0], a[1] + b[1], a[2] + b[2]];
-const scale = (a: Vec3, s: number): Vec3 => [a[0] * s, a[1] * s, a[2] * s];
-const dot = (a: Vec3, b: Vec3): number => a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-const norm = (a: Vec3): number => Math.sqrt(dot(a, a));
-const cross = (a: Vec3, b: Vec3): Vec3 => [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
-
-function unit(v: Vec3): [Vec3, number] {
-  const n = norm(v);
-  return [n > 0 ? scale(v, 1 / n) : [0, 0, 0], n];
-}
-
-/** numpy's median: the middle value, or the mean of the two middle values. */
-function median(values: Float64Array): number {
-  const s = values.slice().sort();
-  const m = s.length >> 1;
-  return s.length % 2 ? s[m] : (s[m - 1] + s[m]) / 2;
-}
-
-/** numpy's default (linear) percentile. */
-function percentile(values: number[], q: number): number {
-  const s = [...values].sort((a, b) => a - b);
-  const pos = (q / 100) * (s.length - 1);
+/** numpy's default (linear) percentile (sorts in place). */
+function percentileInPlace(values: Float64Array, q: number): number {
+  values.sort();
+  const pos = (q / 100) * (values.length - 1);
   const lo = Math.floor(pos);
-  const hi = Math.min(lo + 1, s.length - 1);
-  return s[lo] + (pos - lo) * (s[hi] - s[lo]);
+  const hi = lo + 1 < values.length ? lo + 1 : values.length - 1;
+  return values[lo] + (pos - lo) * (values[hi] - values[lo]);
 }
 
 // ---------------------------------------------------------------- 1. jitter
-/** Savitzky-Golay (cubic) over frames: cubic motion passes unchanged, ends included; motions
- * shorter than the window: a copy. */
+/** Savitzky-Golay (cubic, window 5) over frames: cubic motion passes unchanged, ends included;
+ * motions shorter than the window: a copy. `rows`: the centre row last, then the rows of the
+ * first frames (the last frames use them on the time-reversed window). */
 export function savgol(x: Float64Array, frames: number, rows: readonly (readonly number[])[] = SAVGOL): Float64Array {
-  const width = rows[0].length;
-  const half = rows.length - 1;
-  if (frames < width) return x.slice();
+  if (frames < 5) return x.slice();
   const out = new Float64Array(x.length);
-  // frame t of the output from `row` over the window that starts at frame `first`, going `step`
-  const fit = (t: number, row: readonly number[], first: number, step: number): void => {
-    const o = t * STRIDE;
-    for (let i = 0; i < STRIDE; i++) {
-      let sum = 0;
-      for (let k = 0, f = first * STRIDE + i; k < width; k++, f += step * STRIDE) sum += row[k] * x[f];
-      out[o + i] = sum;
+  const [c0, c1, c2, c3, c4] = rows[2] as readonly number[];
+  const S = STRIDE;
+  for (let n = 2 * S, end = (frames - 2) * S; n < end; n++) {
+    out[n] = c0 * x[n - 2 * S] + c1 * x[n - S] + c2 * x[n] + c3 * x[n + S] + c4 * x[n + 2 * S];
+  }
+  for (let row = 0; row < 2; row++) {
+    const [r0, r1, r2, r3, r4] = rows[row] as readonly number[];
+    const head = row * S;
+    const tail = (frames - 1 - row) * S;
+    const last = (frames - 1) * S;
+    for (let i = 0; i < S; i++) {
+      out[head + i] = r0 * x[i] + r1 * x[S + i] + r2 * x[2 * S + i] + r3 * x[3 * S + i] + r4 * x[4 * S + i];
+      out[tail + i] = r0 * x[last + i] + r1 * x[last - S + i] + r2 * x[last - 2 * S + i] + r3 * x[last - 3 * S + i] + r4 * x[last - 4 * S + i];
     }
-  };
-  for (let t = half; t < frames - half; t++) fit(t, rows[half], t - half, 1);
-  for (let row = 0; row < half; row++) {
-    fit(row, rows[row], 0, 1);
-    fit(frames - 1 - row, rows[row], frames - 1, -1);
   }
   return out;
 }
 
 export function removeJitter(x: Float64Array, frames: number, config: CleanupConfig = DEFAULT_CLEANUP): Float64Array {
   const smooth = savgol(x, frames);
-  const out = new Float64Array(x.length);
-  for (let j = 0; j < NUM_JOINTS; j++) {
-    let energy = 0;
-    for (let t = 0; t < frames; t++) {
-      for (let c = 0; c < 3; c++) {
-        const i = t * STRIDE + j * 3 + c;
-        energy += (x[i] - smooth[i]) ** 2;
-      }
+  const energy = new Float64Array(NUM_JOINTS);
+  for (let o = 0, end = frames * STRIDE; o < end; o += STRIDE) {
+    for (let j = 0, i = o; j < NUM_JOINTS; j++, i += 3) {
+      const a = x[i] - smooth[i];
+      const b = x[i + 1] - smooth[i + 1];
+      const c = x[i + 2] - smooth[i + 2];
+      energy[j] += a * a + b * b + c * c;
     }
-    const rms = Math.sqrt(energy / (frames * 3));
-    const reference = config.jitterRmsM[j];
-    const keep = rms > reference ? reference / rms : 1;
-    for (let t = 0; t < frames; t++) {
-      for (let c = 0; c < 3; c++) {
-        const i = t * STRIDE + j * 3 + c;
-        out[i] = smooth[i] + keep * (x[i] - smooth[i]);
-      }
+  }
+  const keep = new Float64Array(NUM_JOINTS);
+  for (let j = 0; j < NUM_JOINTS; j++) {
+    const rms = Math.sqrt(energy[j] / (frames * 3));
+    const reference = config.jitterRmsM[j] as number;
+    keep[j] = rms > reference ? reference / rms : 1;
+  }
+  const out = new Float64Array(x.length);
+  for (let o = 0, end = frames * STRIDE; o < end; o += STRIDE) {
+    for (let j = 0, i = o; j < NUM_JOINTS; j++, i += 3) {
+      const k = keep[j];
+      out[i] = smooth[i] + k * (x[i] - smooth[i]);
+      out[i + 1] = smooth[i + 1] + k * (x[i + 1] - smooth[i + 1]);
+      out[i + 2] = smooth[i + 2] + k * (x[i + 2] - smooth[i + 2]);
     }
   }
   return out;
 }
 
 // ---------------------------------------------------------------- 2. fitted skeleton
-function boneLength(x: Float64Array, t: number, j: number): number {
-  const a = t * STRIDE + j * 3;
-  const b = t * STRIDE + PARENTS[j] * 3;
-  const dx = x[a] - x[b];
-  const dy = x[a + 1] - x[b + 1];
-  const dz = x[a + 2] - x[b + 2];
-  return Math.sqrt(dx * dx + dy * dy + dz * dz);
-}
-
 /** Median length of each joint's bone over the motion (root: 0). */
 export function boneLengths(x: Float64Array, frames: number): Float64Array {
   const lengths = new Float64Array(NUM_JOINTS);
   const values = new Float64Array(frames);
   for (let j = 1; j < NUM_JOINTS; j++) {
-    for (let t = 0; t < frames; t++) values[t] = boneLength(x, t, j);
-    lengths[j] = median(values);
+    const a0 = j * 3;
+    const b0 = (PARENTS[j] as number) * 3;
+    for (let t = 0, o = 0; t < frames; t++, o += STRIDE) {
+      const dx = x[o + a0] - x[o + b0];
+      const dy = x[o + a0 + 1] - x[o + b0 + 1];
+      const dz = x[o + a0 + 2] - x[o + b0 + 2];
+      values[t] = Math.sqrt(dx * dx + dy * dy + dz * dz);
+    }
+    lengths[j] = medianInPlace(values);
   }
   return lengths;
 }
@@ -182,37 +165,46 @@ export function boneLengths(x: Float64Array, frames: number): Float64Array {
  * a bone of zero length keeps its joint on the parent. */
 export function imposeLengths(x: Float64Array, frames: number, lengths: Float64Array): Float64Array {
   const out = x.slice();
-  for (let t = 0; t < frames; t++) {
+  for (let o = 0, end = frames * STRIDE; o < end; o += STRIDE) {
     for (let j = 1; j < NUM_JOINTS; j++) {
-      const a = t * STRIDE + j * 3;
-      const b = t * STRIDE + PARENTS[j] * 3;
-      const n = boneLength(x, t, j);
-      for (let c = 0; c < 3; c++) out[a + c] = out[b + c] + lengths[j] * (n > 0 ? (x[a + c] - x[b + c]) / n : 0);
+      const a = o + j * 3;
+      const b = o + (PARENTS[j] as number) * 3;
+      const dx = x[a] - x[b];
+      const dy = x[a + 1] - x[b + 1];
+      const dz = x[a + 2] - x[b + 2];
+      const n = Math.sqrt(dx * dx + dy * dy + dz * dz);
+      const s = n > 0 ? lengths[j] / n : 0;
+      out[a] = out[b] + dx * s;
+      out[a + 1] = out[b + 1] + dy * s;
+      out[a + 2] = out[b + 2] + dz * s;
     }
   }
   return out;
 }
 
 // ---------------------------------------------------------------- 3. lift
-function windowMax(x: Float64Array, w: number): Float64Array {
+/** The running max, then the box average, of x over w frames each side (numpy's mean: a sum in
+ * order, then one division). */
+function windowMean(x: Float64Array, w: number): Float64Array {
   const out = new Float64Array(x.length);
   for (let i = 0; i < x.length; i++) {
-    let m = -Infinity;
-    for (let k = Math.max(0, i - w); k < Math.min(x.length, i + w + 1); k++) m = Math.max(m, x[k]);
-    out[i] = m;
+    const lo = i - w > 0 ? i - w : 0;
+    const hi = i + w + 1 < x.length ? i + w + 1 : x.length;
+    let sum = 0;
+    for (let k = lo; k < hi; k++) sum += x[k];
+    out[i] = sum / (hi - lo);
   }
   return out;
 }
 
-/** numpy's mean of each window: a sum in order, then one division. */
-function windowMean(x: Float64Array, w: number): Float64Array {
+function windowMax(x: Float64Array, w: number): Float64Array {
   const out = new Float64Array(x.length);
   for (let i = 0; i < x.length; i++) {
-    const lo = Math.max(0, i - w);
-    const hi = Math.min(x.length, i + w + 1);
-    let sum = 0;
-    for (let k = lo; k < hi; k++) sum += x[k];
-    out[i] = sum / (hi - lo);
+    const lo = i - w > 0 ? i - w : 0;
+    const hi = i + w + 1 < x.length ? i + w + 1 : x.length;
+    let m = -Infinity;
+    for (let k = lo; k < hi; k++) if (x[k] > m) m = x[k];
+    out[i] = m;
   }
   return out;
 }
@@ -221,11 +213,13 @@ function windowMean(x: Float64Array, w: number): Float64Array {
 export function floorLift(x: Float64Array, frames: number, config: CleanupConfig = DEFAULT_CLEANUP): Float64Array {
   const need = new Float64Array(frames);
   let any = false;
-  for (let t = 0; t < frames; t++) {
+  for (let t = 0, o = 1; t < frames; t++, o += STRIDE) {
     let lowest = Infinity;
-    for (let j = 0; j < NUM_JOINTS; j++) lowest = Math.min(lowest, x[t * STRIDE + j * 3 + 1]);
-    need[t] = Math.max(-lowest, 0);
-    any ||= need[t] > 0;
+    for (let i = o, end = o + STRIDE; i < end; i += 3) if (x[i] < lowest) lowest = x[i];
+    if (lowest < 0) {
+      need[t] = -lowest;
+      any = true;
+    }
   }
   if (!any) return need;
   return windowMean(windowMax(need, config.liftWindow), config.liftWindow);
@@ -235,146 +229,232 @@ export function lift(x: Float64Array, frames: number, config: CleanupConfig = DE
   const up = floorLift(x, frames, config);
   const out = x.slice();
   // after the lift only rounding (y + -y = -1e-17) leaves a joint below the floor: set it on it
-  for (let t = 0; t < frames; t++) {
-    for (let j = 0; j < NUM_JOINTS; j++) {
-      const i = t * STRIDE + j * 3 + 1;
-      out[i] = Math.max(x[i] + up[t], 0);
+  for (let t = 0, o = 1; t < frames; t++, o += STRIDE) {
+    const u = up[t];
+    for (let i = o, end = o + STRIDE; i < end; i += 3) {
+      const y = x[i] + u;
+      out[i] = y > 0 ? y : 0;
     }
   }
   return out;
 }
 
 // ---------------------------------------------------------------- 4. contacts and planting
-/** m/s of a track in the floor plane: central differences, one-sided at the ends. */
-export function horizontalSpeed(track: Vec3[], fps: number): number[] {
-  const n = track.length;
-  if (n < 2) return new Array<number>(n).fill(0);
-  return track.map((_, t) => {
-    const a = track[Math.max(t - 1, 0)];
-    const b = track[Math.min(t + 1, n - 1)];
-    const span = t === 0 || t === n - 1 ? 1 : 2;
-    return Math.sqrt(((b[0] - a[0]) / span) ** 2 + ((b[2] - a[2]) / span) ** 2) * fps;
-  });
+/** m/s in the floor plane of joint `joint`'s track: central differences, one-sided at the ends. */
+export function horizontalSpeed(x: Float64Array, frames: number, joint: number, fps: number): Float64Array {
+  const speed = new Float64Array(frames);
+  if (frames < 2) return speed;
+  for (let t = 0; t < frames; t++) {
+    const a = (t > 0 ? t - 1 : 0) * STRIDE + joint * 3;
+    const b = (t < frames - 1 ? t + 1 : frames - 1) * STRIDE + joint * 3;
+    const span = t === 0 || t === frames - 1 ? 1 : 2;
+    const dx = (x[b] - x[a]) / span;
+    const dz = (x[b + 2] - x[a + 2]) / span;
+    speed[t] = Math.sqrt(dx * dx + dz * dz) * fps;
+  }
+  return speed;
 }
 
-export function stanceHeight(heights: number[], config: CleanupConfig = DEFAULT_CLEANUP): number {
-  return Math.min(percentile(heights, config.stancePercentile), config.stanceMaxM);
+/** The foot's stance height: a percentile of its heights, capped (a motion in the air has none). */
+export function stanceHeight(heights: Float64Array, config: CleanupConfig = DEFAULT_CLEANUP): number {
+  const p = percentileInPlace(heights.slice(), config.stancePercentile);
+  return p < config.stanceMaxM ? p : config.stanceMaxM;
 }
 
-/** [start, end) of every run of true. */
-export function contactRuns(contact: boolean[]): [number, number][] {
+/** [start, end) of every run of 1. */
+export function contactRuns(contact: Uint8Array): [number, number][] {
   const runs: [number, number][] = [];
   let start = -1;
-  contact.forEach((on, t) => {
-    if (on && start < 0) start = t;
-    if (!on && start >= 0) {
+  for (let t = 0; t < contact.length; t++) {
+    if (contact[t] && start < 0) start = t;
+    if (!contact[t] && start >= 0) {
       runs.push([start, t]);
       start = -1;
     }
-  });
+  }
   if (start >= 0) runs.push([start, contact.length]);
   return runs;
 }
 
-/** Whether the ankle is in contact: height above the floor and the foot's stance decides (a
+/** 1 where joint `ankle` is in contact: height above the floor and the foot's stance decides (a
  * sliding foot is fast), with hysteresis, a loose speed bound and a minimum length. */
-export function detectContacts(ankle: Vec3[], config: CleanupConfig = DEFAULT_CLEANUP): boolean[] {
-  const stance = stanceHeight(ankle.map((a) => a[1]), config);
-  const speed = horizontalSpeed(ankle, config.fps);
+export function detectContacts(x: Float64Array, frames: number, ankle: number, config: CleanupConfig = DEFAULT_CLEANUP): Uint8Array {
+  const heights = new Float64Array(frames);
+  for (let t = 0, i = ankle * 3 + 1; t < frames; t++, i += STRIDE) heights[t] = x[i];
+  const stance = stanceHeight(heights, config);
+  const speed = horizontalSpeed(x, frames, ankle, config.fps);
+  const contact = new Uint8Array(frames);
   let on = false;
-  const contact = ankle.map((a, t) => {
-    const height = a[1] - stance;
+  for (let t = 0; t < frames; t++) {
+    const height = heights[t] - stance;
     on = on
       ? height <= config.exitHeightM && speed[t] <= config.exitSpeedMS
       : height <= config.enterHeightM && speed[t] <= config.enterSpeedMS;
-    return on;
-  });
+    contact[t] = on ? 1 : 0;
+  }
   for (const [start, end] of contactRuns(contact)) {
-    if (end - start < config.minContactFrames) contact.fill(false, start, end);
+    if (end - start < config.minContactFrames) contact.fill(0, start, end);
   }
   return contact;
 }
 
-const smoothstep = (x: number): number => {
-  const c = Math.min(Math.max(x, 0), 1);
-  return c * c * (3 - 2 * c);
-};
-
-/** Where the ankle should be: in the floor plane its position at a contact's start during the
- * contact, blended in and out over blendFrames; its height stays the original's. */
-export function plantTargets(ankle: Vec3[], contact: boolean[], config: CleanupConfig = DEFAULT_CLEANUP): Vec3[] {
-  const locks = contactRuns(contact).map(([start, end]) => ({ start, end, lock: ankle[start] }));
-  return ankle.map((a, t) => {
+/** (x, z) per frame, flat, where the ankle should be: its position at a contact's start during the
+ * contact, blended in and out over blendFrames, the ankle's own elsewhere (its height stays). */
+export function plantTargets(x: Float64Array, frames: number, ankle: number, contact: Uint8Array, config: CleanupConfig = DEFAULT_CLEANUP): Float64Array {
+  const runs = contactRuns(contact);
+  const target = new Float64Array(frames * 2);
+  for (let t = 0, i = ankle * 3; t < frames; t++, i += STRIDE) {
     let bestW = 0;
-    let best: Vec3 | null = null;
-    for (const { start, end, lock } of locks) {
+    let best = -1;
+    for (const [start, end] of runs) {
       const d = t < start ? start - t : t >= end ? t - (end - 1) : 0;
       const w = d > 0 ? smoothstep(1 - d / (config.blendFrames + 1)) : 1;
       if (w > bestW) {
         bestW = w; // the nearest contact wins; on a tie the earlier one
-        best = lock;
+        best = start;
       }
     }
-    if (best === null) return [a[0], a[1], a[2]];
-    return [a[0] + bestW * (best[0] - a[0]), a[1], a[2] + bestW * (best[2] - a[2])];
-  });
+    let tx = x[i];
+    let tz = x[i + 2];
+    if (best >= 0) {
+      const lock = best * STRIDE + ankle * 3;
+      tx += bestW * (x[lock] - tx);
+      tz += bestW * (x[lock + 2] - tz);
+    }
+    target[2 * t] = tx;
+    target[2 * t + 1] = tz;
+  }
+  return target;
+}
+
+function smoothstep(x: number): number {
+  const c = x < 0 ? 0 : x > 1 ? 1 : x;
+  return c * c * (3 - 2 * c);
 }
 
 /** The target pulled towards the hip so the leg nears full extension exponentially over its last
  * `soft` metres (soft IK) instead of snapping straight; reach beyond the original pose's only. */
 export function softReach(hip: Vec3, ankle: Vec3, target: Vec3, reach: number, soft: number): Vec3 {
-  const offset = sub(target, hip);
-  const dist = norm(offset);
-  const start = Math.min(Math.max(reach - soft, norm(sub(ankle, hip))), reach);
+  const k = softScale(hip[0], hip[1], hip[2], ankle[0], ankle[1], ankle[2], target[0], target[1], target[2], reach, soft);
+  return [hip[0] + (target[0] - hip[0]) * k, hip[1] + (target[1] - hip[1]) * k, hip[2] + (target[2] - hip[2]) * k];
+}
+
+/** softReach's factor on (target - hip); 1 leaves the target as it is. */
+function softScale(
+  hx: number, hy: number, hz: number, ax: number, ay: number, az: number, tx: number, ty: number, tz: number,
+  reach: number, soft: number,
+): number {
+  const ox = tx - hx;
+  const oy = ty - hy;
+  const oz = tz - hz;
+  const dist = Math.sqrt(ox * ox + oy * oy + oz * oz);
+  const own = Math.sqrt((ax - hx) * (ax - hx) + (ay - hy) * (ay - hy) + (az - hz) * (az - hz));
+  const lower = reach - soft > own ? reach - soft : own;
+  const start = lower < reach ? lower : reach;
   const span = reach - start;
-  if (dist <= start || span <= 0) return target;
-  return add(hip, scale(offset, (start + span * (1 - Math.exp(-(dist - start) / span))) / dist));
+  if (dist <= start || span <= 0) return 1;
+  return (start + span * (1 - Math.exp(-(dist - start) / span))) / dist;
+}
+
+/** twoBoneIK's result: knee then ankle, (x, y, z) each. */
+const IK = new Float64Array(6);
+
+/** twoBoneIK on scalars into IK. */
+function twoBoneIKInto(
+  hx: number, hy: number, hz: number, kx: number, ky: number, kz: number, ax: number, ay: number, az: number,
+  tx: number, ty: number, tz: number, lx: number, lz: number,
+): void {
+  const tdx = kx - hx;
+  const tdy = ky - hy;
+  const tdz = kz - hz;
+  const l1 = Math.sqrt(tdx * tdx + tdy * tdy + tdz * tdz);
+  const l2 = Math.sqrt((ax - kx) * (ax - kx) + (ay - ky) * (ay - ky) + (az - kz) * (az - kz));
+  let ux = tx - hx;
+  let uy = ty - hy;
+  let uz = tz - hz;
+  let dist = Math.sqrt(ux * ux + uy * uy + uz * uz);
+  if (dist > 0) {
+    ux /= dist;
+    uy /= dist;
+    uz /= dist;
+  } else {
+    ux = ax - hx;
+    uy = ay - hy;
+    uz = az - hz;
+    const n = Math.sqrt(ux * ux + uy * uy + uz * uz);
+    if (n > 0) {
+      ux /= n;
+      uy /= n;
+      uz /= n;
+    }
+  }
+  const lo = l1 > l2 ? l1 - l2 : l2 - l1;
+  dist = dist < lo ? lo : dist > l1 + l2 ? l1 + l2 : dist;
+  const along1 = tdx * ux + tdy * uy + tdz * uz;
+  let px = tdx - along1 * ux;
+  let py = tdy - along1 * uy;
+  let pz = tdz - along1 * uz;
+  const poleNorm = Math.sqrt(px * px + py * py + pz * pz);
+  if (poleNorm < 1e-9) {
+    // a straight leg bends forward: left x up = (-left z, 0, left x)
+    const fx = -lz;
+    const fz = lx;
+    const f = fx * ux + fz * uz;
+    px = fx - f * ux;
+    py = -f * uy;
+    pz = fz - f * uz;
+  }
+  const pn = Math.sqrt(px * px + py * py + pz * pz);
+  if (pn > 0) {
+    px /= pn;
+    py /= pn;
+    pz /= pn;
+  }
+  const along = dist > 0 ? (l1 * l1 - l2 * l2 + dist * dist) / (2 * dist) : 0;
+  const a2 = l1 * l1 - along * along;
+  const across = a2 > 0 ? Math.sqrt(a2) : 0;
+  IK[0] = hx + along * ux + across * px;
+  IK[1] = hy + along * uy + across * py;
+  IK[2] = hz + along * uz + across * pz;
+  IK[3] = hx + dist * ux;
+  IK[4] = hy + dist * uy;
+  IK[5] = hz + dist * uz;
 }
 
 /** (knee, ankle) keeping thigh and shin lengths: the ankle on a reachable target, else the leg fully
  * extended (or folded) towards it; the knee stays on its side of the hip->target axis. */
 export function twoBoneIK(hip: Vec3, knee: Vec3, ankle: Vec3, target: Vec3, left: Vec3): [Vec3, Vec3] {
-  const l1 = norm(sub(knee, hip));
-  const l2 = norm(sub(ankle, knee));
-  let [axis, dist] = unit(sub(target, hip));
-  if (dist === 0) [axis] = unit(sub(ankle, hip));
-  dist = Math.min(Math.max(dist, Math.abs(l1 - l2)), l1 + l2);
-  const thigh = sub(knee, hip);
-  let [pole, poleNorm] = unit(sub(thigh, scale(axis, dot(thigh, axis))));
-  if (poleNorm < 1e-9) {
-    const forward = cross(left, [0, 1, 0]);
-    [pole] = unit(sub(forward, scale(axis, dot(forward, axis))));
-  }
-  const along = dist > 0 ? (l1 * l1 - l2 * l2 + dist * dist) / (2 * dist) : 0;
-  const across = Math.sqrt(Math.max(l1 * l1 - along * along, 0));
-  return [add(add(hip, scale(axis, along)), scale(pole, across)), add(hip, scale(axis, dist))];
+  twoBoneIKInto(...hip, ...knee, ...ankle, ...target, left[0], left[2]);
+  return [[IK[0], IK[1], IK[2]], [IK[3], IK[4], IK[5]]];
 }
 
-/** Metres (x, z) to move each frame so the stance ankles stop sliding: each frame moves back by the
- * mean step of the ankles in contact at both of its ends, smoothed and summed over time. */
-export function followOffsets(x: Float64Array, frames: number, config: CleanupConfig = DEFAULT_CLEANUP): Vec3[] {
-  const offsets: Vec3[] = Array.from({ length: frames }, () => [0, 0, 0]);
+/** (x, z) per frame, flat: metres to move each frame so the stance ankles stop sliding: each frame
+ * moves back by the mean step of the ankles in contact at both of its ends, smoothed and summed. */
+export function followOffsets(x: Float64Array, frames: number, config: CleanupConfig = DEFAULT_CLEANUP): Float64Array {
+  const offsets = new Float64Array(frames * 2);
   if (frames < 2 || config.followShare === 0) return offsets;
   const slideX = new Float64Array(frames - 1);
   const slideZ = new Float64Array(frames - 1);
   const stance = new Float64Array(frames - 1);
   for (const [, , ankle] of LEGS) {
-    const track = Array.from({ length: frames }, (_, t) => get(x, t, ankle));
-    const contact = detectContacts(track, config);
-    for (let t = 0; t < frames - 1; t++) {
+    const contact = detectContacts(x, frames, ankle, config);
+    for (let t = 0, i = ankle * 3; t < frames - 1; t++, i += STRIDE) {
       if (!(contact[t] && contact[t + 1])) continue;
-      slideX[t] += track[t + 1][0] - track[t][0];
-      slideZ[t] += track[t + 1][2] - track[t][2];
+      slideX[t] += x[i + STRIDE] - x[i];
+      slideZ[t] += x[i + STRIDE + 2] - x[i + 2];
       stance[t] += 1;
     }
   }
-  const stepX = slideX.map((v, t) => -v / Math.max(stance[t], 1));
-  const stepZ = slideZ.map((v, t) => -v / Math.max(stance[t], 1));
-  const smoothX = windowMean(stepX, config.followWindow);
-  const smoothZ = windowMean(stepZ, config.followWindow);
+  for (let t = 0; t < frames - 1; t++) {
+    const n = stance[t] > 1 ? stance[t] : 1;
+    slideX[t] = -slideX[t] / n;
+    slideZ[t] = -slideZ[t] / n;
+  }
+  const smoothX = windowMean(slideX, config.followWindow);
+  const smoothZ = windowMean(slideZ, config.followWindow);
   for (let t = 1; t < frames; t++) {
-    const prev = offsets[t - 1];
-    offsets[t] = [prev[0] + config.followShare * smoothX[t - 1], 0, prev[2] + config.followShare * smoothZ[t - 1]];
+    offsets[2 * t] = offsets[2 * t - 2] + config.followShare * smoothX[t - 1];
+    offsets[2 * t + 1] = offsets[2 * t - 1] + config.followShare * smoothZ[t - 1];
   }
   return offsets;
 }
@@ -384,10 +464,12 @@ export function followOffsets(x: Float64Array, frames: number, config: CleanupCo
 export function followFeet(x: Float64Array, frames: number, config: CleanupConfig = DEFAULT_CLEANUP): Float64Array {
   const offsets = followOffsets(x, frames, config);
   const out = x.slice();
-  for (let t = 0; t < frames; t++) {
-    for (let j = 0; j < NUM_JOINTS; j++) {
-      out[t * STRIDE + j * 3] += offsets[t][0];
-      out[t * STRIDE + j * 3 + 2] += offsets[t][2];
+  for (let t = 0, o = 0; t < frames; t++, o += STRIDE) {
+    const dx = offsets[2 * t];
+    const dz = offsets[2 * t + 1];
+    for (let i = o, end = o + STRIDE; i < end; i += 3) {
+      out[i] += dx;
+      out[i + 2] += dz;
     }
   }
   return out;
@@ -400,43 +482,58 @@ export function plantFeet(
 ): { joints: Float64Array; contacts: boolean[][] } {
   const out = x.slice();
   const contacts = LEGS.map(([hip, knee, ankle, toe]) => {
-    const track = Array.from({ length: frames }, (_, t) => get(x, t, ankle));
-    const contact = detectContacts(track, config);
-    if (!contact.some(Boolean)) return contact;
-    const target = plantTargets(track, contact, config);
-    for (let t = 0; t < frames; t++) {
-      const h = get(x, t, hip);
-      const k0 = get(x, t, knee);
-      const a0 = track[t];
-      const reach = norm(sub(k0, h)) + norm(sub(a0, k0));
-      const goal = softReach(h, a0, target[t], reach, config.softReachM);
-      const left = sub(get(x, t, HIPS[0]), get(x, t, HIPS[1]));
-      const [k, a] = twoBoneIK(h, k0, a0, goal, left);
-      set(out, t, knee, k);
-      set(out, t, ankle, a);
-      set(out, t, toe, add(a, sub(get(x, t, toe), a0)));
+    const contact = detectContacts(x, frames, ankle, config);
+    if (contact.indexOf(1) < 0) return Array.from(contact, Boolean);
+    const target = plantTargets(x, frames, ankle, contact, config);
+    const [h, k, a, e] = [hip * 3, knee * 3, ankle * 3, toe * 3];
+    const [lh, rh] = [HIPS[0] * 3, HIPS[1] * 3];
+    for (let t = 0, o = 0; t < frames; t++, o += STRIDE) {
+      const hx = x[o + h], hy = x[o + h + 1], hz = x[o + h + 2];
+      const kx = x[o + k], ky = x[o + k + 1], kz = x[o + k + 2];
+      const ax = x[o + a], ay = x[o + a + 1], az = x[o + a + 2];
+      const tx = target[2 * t];
+      const tz = target[2 * t + 1];
+      const l1 = Math.sqrt((kx - hx) * (kx - hx) + (ky - hy) * (ky - hy) + (kz - hz) * (kz - hz));
+      const l2 = Math.sqrt((ax - kx) * (ax - kx) + (ay - ky) * (ay - ky) + (az - kz) * (az - kz));
+      const s = softScale(hx, hy, hz, ax, ay, az, tx, ay, tz, l1 + l2, config.softReachM);
+      const gx = s === 1 ? tx : hx + (tx - hx) * s;
+      const gy = s === 1 ? ay : hy + (ay - hy) * s;
+      const gz = s === 1 ? tz : hz + (tz - hz) * s;
+      twoBoneIKInto(hx, hy, hz, kx, ky, kz, ax, ay, az, gx, gy, gz, x[o + lh] - x[o + rh], x[o + lh + 2] - x[o + rh + 2]);
+      out[o + k] = IK[0];
+      out[o + k + 1] = IK[1];
+      out[o + k + 2] = IK[2];
+      out[o + a] = IK[3];
+      out[o + a + 1] = IK[4];
+      out[o + a + 2] = IK[5];
+      out[o + e] = IK[3] + (x[o + e] - ax);
+      out[o + e + 1] = IK[4] + (x[o + e + 1] - ay);
+      out[o + e + 2] = IK[5] + (x[o + e + 2] - az);
     }
-    return contact;
+    return Array.from(contact, Boolean);
   });
   return { joints: out, contacts };
 }
 
 // ---------------------------------------------------------------- the whole
-export function checkJoints(joints: ArrayLike<number>, frames: number): void {
+/** The joints as float64 (a copy), or an Error naming what is wrong with them. */
+export function checkJoints(joints: ArrayLike<number>, frames: number): Float64Array {
   if (!Number.isInteger(frames) || frames < 1 || joints.length !== frames * STRIDE) {
     throw new Error(`clean-up wants ${frames} frames x ${NUM_JOINTS} joints x 3 values, got ${joints.length} values`);
   }
-  for (let i = 0; i < joints.length; i++) {
-    if (!Number.isFinite(joints[i])) throw new Error('clean-up: the joints hold NaN or infinite values');
-  }
+  const x = new Float64Array(joints as ArrayLike<number>);
+  // v - v is 0 for every finite v, NaN for NaN and infinities
+  let probe = 0;
+  for (let i = 0; i < x.length; i++) probe += x[i] - x[i];
+  if (probe !== 0) throw new Error('clean-up: the joints hold NaN or infinite values');
+  return x;
 }
 
 /** The clean-up of docs/CLEANUP.md: (frames * 22 * 3) joints in, a new float64 array out. */
 export function cleanupMotion(
   joints: ArrayLike<number>, frames: number, config: CleanupConfig = DEFAULT_CLEANUP,
 ): Float64Array {
-  checkJoints(joints, frames);
-  const smooth = removeJitter(Float64Array.from(joints), frames, config);
+  const smooth = removeJitter(checkJoints(joints, frames), frames, config);
   const lengths = boneLengths(smooth, frames);
   const lifted = lift(imposeLengths(smooth, frames, lengths), frames, config);
   const { joints: planted } = plantFeet(followFeet(lifted, frames, config), frames, config);
