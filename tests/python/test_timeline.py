@@ -16,7 +16,7 @@ import pytest
 from mlct import SHIPPED_MODELS_DIR
 from mlct.apps.timeline_spec import parse_timeline
 from mlct.cli import main
-from mlct.inference.cleanup import cleanup
+from mlct.inference.cleanup import cleanup, cleanup_with_contacts
 from mlct.inference.onnx_pipeline import OnnxPipeline
 from mlct.inference.timeline import (
     Segment,
@@ -24,6 +24,7 @@ from mlct.inference.timeline import (
     heading,
     join_segments,
     transition_frames,
+    window_contacts,
 )
 
 VECTOR = json.loads((Path(__file__).parents[1] / "vectors" / "timeline.json").read_text())
@@ -54,6 +55,49 @@ def test_vector_is_what_the_join_computes() -> None:
     joined, starts = join_segments(parts, VECTOR["window"])
     assert starts == VECTOR["joined"]["starts"]
     np.testing.assert_allclose(joined.reshape(-1), VECTOR["joined"]["joints"], atol=1e-9)
+    given = window_contacts(parts, starts, VECTOR["window"])
+    np.testing.assert_array_equal(given.T, VECTOR["joined"]["window_contacts"])
+    cleaned = cleanup(joined, given=given)
+    np.testing.assert_allclose(cleaned.reshape(-1), VECTOR["joined"]["cleaned"], atol=1e-9)
+
+
+def test_window_contacts_are_either_segments_inside_the_windows_only() -> None:
+    parts = [np.array(s["joints"]).reshape(s["frames"], 22, 3) for s in VECTOR["segments"]]
+    window = VECTOR["window"]
+    _, starts = join_segments(parts, window)
+    given = window_contacts(parts, starts, window)
+    inside = np.zeros(len(given), bool)
+    for s in starts[1:]:
+        inside[s : s + window] = True
+    assert (given[~inside] == -1).all() and set(np.unique(given[inside])) <= {0, 1}
+    # a foot planted in the window where the outgoing or the incoming segment alone plants it
+    from mlct.inference.cleanup import LEGS, detect_contacts
+
+    for side, leg in enumerate(LEGS):
+        own = [detect_contacts(p[:, leg[2]]) for p in parts]
+        for k in range(1, len(parts)):
+            s, tail = starts[k], starts[k] - starts[k - 1]
+            np.testing.assert_array_equal(
+                given[s : s + window, side], own[k - 1][tail : tail + window] | own[k][:window]
+            )
+    assert window_contacts(parts[:1], [0], window).min() == -1  # one segment: nothing to tell
+
+
+def test_given_contacts_plant_a_foot_the_detection_calls_sliding() -> None:
+    """A standing body drifting at 1 m/s slides its feet too fast to be detected as planted; told
+    they are planted, the clean-up holds them and moves the body instead."""
+    glide = np.array(next(c for c in json.loads(
+        (Path(__file__).parents[1] / "vectors" / "cleanup.json").read_text())["cases"]
+        if c["name"] == "both_planted")["joints"]).reshape(-1, 22, 3)
+    fast = glide[:1] + np.arange(len(glide))[:, None, None] * np.array([0.05, 0.0, 0.0])
+    _, detected = cleanup_with_contacts(fast)
+    assert not detected.any()
+    told = np.ones((len(fast), 2), np.int8)
+    cleaned, planted = cleanup_with_contacts(fast, given=told)
+    assert planted.all()
+    assert np.ptp(cleaned[:, [7, 8], 0], axis=0).max() < 1e-6  # both ankles held in x
+    with pytest.raises(ValueError, match=r"clean-up: given contacts must be \(24, 2\) of -1, 0 or 1"):
+        cleanup(fast, given=np.zeros((3, 2), np.int8))
 
 
 def test_join_length_and_first_segment_kept() -> None:
@@ -169,7 +213,8 @@ def test_cli_timeline_writes_the_cleaned_joined_motion(tmp_path: Path, pipeline:
         pipeline.generate("a person walks forward", 1, omega, 2.75, 3).joints,
         pipeline.generate("a person waves", 1, omega, 1.5, 9).joints,
     ]
-    expected = cleanup(join_segments(parts, transition_frames())[0]).astype(np.float32)
+    joined, starts = join_segments(parts, transition_frames())
+    expected = cleanup(joined, given=window_contacts(parts, starts, transition_frames())).astype(np.float32)
     np.testing.assert_array_equal(np.load(tmp_path / "t.npy"), expected)
     assert stdout.splitlines()[0].startswith(
         "generated a timeline of 2 segments, 70 frames (3.5 s) from models "
@@ -247,10 +292,14 @@ def test_cli_names_a_missing_or_bad_timeline_file(tmp_path: Path) -> None:
 
 # ---------------------------------------------------------------------------- the bench's measures
 def test_bench_measures_see_a_jump_only_where_there_is_one() -> None:
-    from mlct.apps.timeline_bench import join_rows, root_jump
+    from mlct.apps.timeline_bench import join_rows, root_jump, root_step
 
     walk = walker(60, 0.05)
     assert np.abs(root_jump(walk)).max() == pytest.approx(0.0, abs=1e-12)
+    assert root_step(walk)[:-1] == pytest.approx(0.05)  # the step is the speed, not a jump
+    speeding = walk.copy()
+    speeding[:, :, 2] = (0.001 * np.arange(60) ** 2)[:, None]  # constant acceleration: no jump either
+    assert np.abs(root_jump(speeding)).max() == pytest.approx(0.0, abs=1e-12)
     jumped = walk.copy()
     jumped[30:, :, 0] += 0.1  # a 10 cm sideways teleport at frame 30
     assert root_jump(jumped).max() == pytest.approx(0.1, abs=1e-9)
@@ -259,3 +308,28 @@ def test_bench_measures_see_a_jump_only_where_there_is_one() -> None:
         0.0, abs=1e-9
     )
     assert row["jerk_within"] == pytest.approx(0.0, abs=1e-9) and row["jerk_window"] > 0
+
+
+def test_bench_timeline_cli_writes_its_tables(tmp_path: Path) -> None:
+    plan = tmp_path / "plan.txt"
+    plan.write_text("a person walks forward | 1.5\na person waves the right hand | 1.2\n")
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(
+            ["bench-timeline", "--timeline", str(plan), "--threads", "1", "--out", str(tmp_path / "t")]
+        )
+    assert (code, err.getvalue()) == (0, "")
+    result = json.loads((tmp_path / "t.json").read_text())
+    assert result["segments"] == [
+        ["a person walks forward", 1.5, 0],
+        ["a person waves the right hand", 1.2, 1],
+    ]
+    assert result["held_out"] == {}  # only the default six are checked against other timelines
+    shipped = result["variants"]["velocity 0.75 s, window contacts (shipped)"]
+    assert shipped["frames"] == 54 and shipped["window_contacts"] is True
+    assert "velocity 1 s, window contacts" in result["variants"]  # 1.2 s still holds a 1 s window
+    (row,) = shipped["cleaned"]["joins"]
+    assert {"jerk_ratio", "skating_window", "step_window", "root_window"} <= set(row)
+    text = (tmp_path / "t.md").read_text()
+    assert text.startswith("# Timeline joins\n\n`mlct bench-timeline` on ")
+    assert "## Verdict" in text and "| root step, cm | root jump, cm |" in text

@@ -19,7 +19,7 @@ import { createNotices, type Notices } from './ui/notices';
 import { createViewer, type MotionSpec, type Viewer } from './render';
 import { createDownloads } from './ui/downloads';
 import { createPlaybackBar } from './ui/playbackBar';
-import { cleanupMotion } from './motion/cleanup';
+import { cleanupMotion, DEFAULT_CLEANUP } from './motion/cleanup';
 import { generationSeconds, joinSegments, transitionFrames, type MotionPart } from './motion/timeline';
 import { readPageState, writePageState, type SegmentSpec } from './ui/pageState';
 import { createTimelinePanel } from './ui/timelinePanel';
@@ -164,7 +164,7 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
   const motionLabel = el('p', { attrs: { id: 'motion-label' } });
   let latest: GenerateResult | null = null;
   /** The motion on screen before the clean-up, so the toggle re-shows it without a generation. */
-  let raw: (Omit<ShownMotion, 'joints' | 'cleanup'> & { readonly joints: ArrayLike<number>; readonly caption: (Node | string)[]; readonly fromTimeline: boolean }) | null = null;
+  let raw: (Omit<ShownMotion, 'joints' | 'cleanup'> & { readonly joints: ArrayLike<number>; readonly caption: (Node | string)[]; readonly fromTimeline: boolean; readonly contacts?: Int8Array }) | null = null;
   let shown: ShownMotion | null = null;
   let firstMotionAt: number | null = null;
   /** The request in flight and its controls: the same controls again (a double click) wait for it. */
@@ -220,7 +220,7 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
     let cleanupMs: number | null = null;
     if (controls.cleanup()) {
       const start = performance.now();
-      joints = Float32Array.from(cleanupMotion(motion.joints, motion.frames));
+      joints = Float32Array.from(cleanupMotion(motion.joints, motion.frames, DEFAULT_CLEANUP, motion.contacts ?? null));
       cleanupMs = performance.now() - start;
     }
     shown = { joints, frames: motion.frames, fps: motion.fps, params: motion.params, unconditional: motion.unconditional, cleanup: cleanupMs !== null, segments: motion.segments };
@@ -307,7 +307,7 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
     const joinMs = performance.now() - start;
     const first = segments[0] as SegmentSpec;
     const params = { ...first, seconds: joined.frames / fps };
-    const cleanupMs = present({ joints: joined.joints, frames: joined.frames, fps, params, unconditional: false, segments: segments.length, caption: timelineCaption(segments, joined.frames / fps), fromTimeline: true });
+    const cleanupMs = present({ joints: joined.joints, frames: joined.frames, contacts: joined.contacts, fps, params, unconditional: false, segments: segments.length, caption: timelineCaption(segments, joined.frames / fps), fromTimeline: true });
     showTruncation(dropped);
     latency.showTimeline({ segmentsMs, joinMs, cleanupMs, pageMs: sent > booted.readyAt() ? performance.now() - sent : null });
     return shown;

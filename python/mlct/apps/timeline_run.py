@@ -1,5 +1,6 @@
 """A timeline generated through OnnxPipeline: each segment with its own controls (or the given
-defaults), joined by mlct.inference.timeline, then cleaned up once as a whole (unless asked not to)."""
+defaults), joined by mlct.inference.timeline, then cleaned up once as a whole (unless asked not to),
+told the feet's contacts inside the transition windows (timeline.window_contacts)."""
 
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ from mlct.inference.timeline import (
     generation_seconds,
     join_segments,
     transition_frames,
+    window_contacts,
 )
 
 
@@ -61,11 +63,12 @@ def generate_timeline(
         segment_ms.append(result.timings.total_ms)
         truncated.append(result.truncated)
     start = time.perf_counter()
-    joints, starts = join_segments(parts, transition_frames(pipe.fps))
+    window = transition_frames(pipe.fps)
+    joints, starts = join_segments(parts, window)
     join_ms = (time.perf_counter() - start) * 1e3
     cleanup_ms = None
     if clean:
         start = time.perf_counter()
-        joints = cleanup(joints)
+        joints = cleanup(joints, given=window_contacts(parts, starts, window))
         cleanup_ms = (time.perf_counter() - start) * 1e3
     return TimelineResult(joints, starts, segment_ms, join_ms, cleanup_ms, clean, truncated)

@@ -174,9 +174,13 @@ def stance_height(ankle_y: np.ndarray, config: CleanupConfig = DEFAULT) -> float
     return min(float(np.percentile(ankle_y, config.stance_percentile)), config.stance_max_m)
 
 
-def detect_contacts(ankle: np.ndarray, config: CleanupConfig = DEFAULT) -> np.ndarray:
+def detect_contacts(
+    ankle: np.ndarray, config: CleanupConfig = DEFAULT, given: np.ndarray | None = None
+) -> np.ndarray:
     """(T,) bool: the ankle is in contact. A sliding foot is fast, so a plain speed threshold calls
-    it airborne; height above the floor and above the foot's own stance decides, speed only bounds."""
+    it airborne; height above the floor and above the foot's own stance decides, speed only bounds.
+    `given` (T,) int8: where it is 0 or 1 it replaces what was detected (-1: detect), before runs
+    shorter than min_contact_frames are dropped (a timeline's windows, mlct.inference.timeline)."""
     height = ankle[:, 1] - stance_height(ankle[:, 1], config)
     speed = horizontal_speed(ankle, config.fps)
     contact = np.zeros(len(ankle), dtype=bool)
@@ -187,6 +191,8 @@ def detect_contacts(ankle: np.ndarray, config: CleanupConfig = DEFAULT) -> np.nd
         else:
             on = height[t] <= config.enter_height_m and speed[t] <= config.enter_speed_m_s
         contact[t] = on
+    if given is not None:
+        contact = np.where(given >= 0, given > 0, contact)
     return drop_short(contact, config.min_contact_frames)
 
 
@@ -271,7 +277,9 @@ def two_bone_ik(
     return hip + along * axis + across * pole, hip + dist * axis
 
 
-def follow_offsets(joints: np.ndarray, config: CleanupConfig = DEFAULT) -> np.ndarray:
+def follow_offsets(
+    joints: np.ndarray, config: CleanupConfig = DEFAULT, given: np.ndarray | None = None
+) -> np.ndarray:
     """(T, 2) metres (x, z) to move each frame so the stance ankles stop sliding: each frame moves
     back by the mean step of the ankles in contact at both of its ends, smoothed and summed over
     time. A body that travels further than its steps is held back by what its feet slid."""
@@ -280,8 +288,8 @@ def follow_offsets(joints: np.ndarray, config: CleanupConfig = DEFAULT) -> np.nd
     if t_count < 2 or config.follow_share == 0.0:
         return offsets
     slide, stance = np.zeros((t_count - 1, 2)), np.zeros(t_count - 1)
-    for _, _, ankle, _ in LEGS:
-        contact = detect_contacts(joints[:, ankle], config)
+    for side, (_, _, ankle, _) in enumerate(LEGS):
+        contact = detect_contacts(joints[:, ankle], config, None if given is None else given[:, side])
         both = (contact[1:] & contact[:-1]).astype(np.float64)
         slide += both[:, None] * np.diff(joints[:, ankle][:, [0, 2]], axis=0)
         stance += both
@@ -291,23 +299,27 @@ def follow_offsets(joints: np.ndarray, config: CleanupConfig = DEFAULT) -> np.nd
     return offsets
 
 
-def follow_feet(joints: np.ndarray, config: CleanupConfig = DEFAULT) -> np.ndarray:
+def follow_feet(
+    joints: np.ndarray, config: CleanupConfig = DEFAULT, given: np.ndarray | None = None
+) -> np.ndarray:
     """The whole body moved in the floor plane by follow_offsets: the pose is untouched, so the
     legs are not stretched to hold a foot the body has travelled away from."""
     out = joints.copy()
-    offsets = follow_offsets(joints, config)
+    offsets = follow_offsets(joints, config, given)
     out[:, :, 0] += offsets[:, None, 0]
     out[:, :, 2] += offsets[:, None, 1]
     return out
 
 
-def plant_feet(joints: np.ndarray, config: CleanupConfig = DEFAULT) -> tuple[np.ndarray, np.ndarray]:
+def plant_feet(
+    joints: np.ndarray, config: CleanupConfig = DEFAULT, given: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """(joints, contacts (T, 2) bool): each leg pulled by IK to its plant targets; the toe keeps
     its offset from the ankle."""
     out = joints.copy()
     contacts = np.zeros((len(joints), len(LEGS)), dtype=bool)
     for side, (hip, knee, ankle, toe) in enumerate(LEGS):
-        contact = detect_contacts(joints[:, ankle], config)
+        contact = detect_contacts(joints[:, ankle], config, None if given is None else given[:, side])
         contacts[:, side] = contact
         if not contact.any():
             continue
@@ -334,20 +346,36 @@ def check_joints(joints: np.ndarray) -> np.ndarray:
     return j
 
 
+def check_given(given: np.ndarray | None, frames: int) -> np.ndarray | None:
+    if given is None:
+        return None
+    g = np.asarray(given)
+    if g.shape != (frames, len(LEGS)) or not np.isin(g, (-1, 0, 1)).all():
+        raise ValueError(
+            f"clean-up: given contacts must be ({frames}, {len(LEGS)}) of -1, 0 or 1, got {g.shape}"
+        )
+    return g.astype(np.int8)
+
+
 def cleanup_with_contacts(
-    joints: np.ndarray, config: CleanupConfig = DEFAULT
+    joints: np.ndarray, config: CleanupConfig = DEFAULT, given: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """((T, 22, 3) float64 cleaned joints, (T, 2) bool planted ankles, left and right)."""
+    """((T, 22, 3) float64 cleaned joints, (T, 2) bool planted ankles, left and right).
+    `given` (T, 2) int8, left and right: 0 or 1 where the contact is known (a timeline's windows),
+    -1 where it is to be detected; None detects everywhere."""
     j = remove_jitter(check_joints(joints), config)
+    given = check_given(given, len(j))
     lengths = bone_lengths(j)
-    j = follow_feet(lift(impose_lengths(j, lengths), config), config)
-    j, contacts = plant_feet(j, config)
+    j = follow_feet(lift(impose_lengths(j, lengths), config), config, given)
+    j, contacts = plant_feet(j, config, given)
     return lift(impose_lengths(j, lengths), config), contacts
 
 
-def cleanup(joints: np.ndarray, config: CleanupConfig = DEFAULT) -> np.ndarray:
-    """(T, 22, 3) float64: the clean-up of docs/CLEANUP.md."""
-    return cleanup_with_contacts(joints, config)[0]
+def cleanup(
+    joints: np.ndarray, config: CleanupConfig = DEFAULT, given: np.ndarray | None = None
+) -> np.ndarray:
+    """(T, 22, 3) float64: the clean-up of docs/CLEANUP.md (`given`: cleanup_with_contacts')."""
+    return cleanup_with_contacts(joints, config, given)[0]
 
 
 # ---------------------------------------------------------------- shared test vectors

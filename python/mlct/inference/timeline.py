@@ -9,6 +9,11 @@ root-relative poses and root height are crossfaded, and the root's x/z follows t
 positions adds when the two segments walk at different speeds (bench/timeline.md measures both).
 After the window the segment goes on from where the integrated root ended.
 
+The clean-up that follows (mlct.inference.cleanup) is told the feet's contacts inside each window:
+a foot is planted where either segment, on its own, has it in contact there (window_contacts). A
+crossfade of a planted foot with a swinging one slides it; detected on the joined motion such a
+foot is too fast to count as planted, so it skated (bench/timeline.md measures both).
+
 web/src/motion/timeline.ts is the TypeScript twin; tests/vectors/timeline.json holds both to 1e-6 m.
 `python -m mlct_export.make_vectors` (and `mlct export`) rewrites the vectors from the shipped models.
 """
@@ -20,6 +25,8 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+
+from mlct.inference.cleanup import DEFAULT, LEGS, CleanupConfig, cleanup, detect_contacts
 
 FPS = 20.0
 MAX_TOTAL_S = 60.0
@@ -154,6 +161,28 @@ def join_segments(
     return joined, starts
 
 
+def window_contacts(
+    segments: Sequence[np.ndarray], starts: Sequence[int], window: int, config: CleanupConfig = DEFAULT
+) -> np.ndarray:
+    """(T, 2) int8 for the joined motion, left and right ankle: inside each transition window 1 where
+    the outgoing or the incoming segment has the foot in contact there (each segment's contacts
+    detected on it alone, as the clean-up detects them), else 0; -1 outside the windows (the
+    clean-up detects those). join_segments' segments and starts; T = its joined length."""
+    total = starts[-1] + len(segments[-1])
+    given = np.full((total, len(LEGS)), -1, dtype=np.int8)
+    if window <= 0 or len(segments) < 2:
+        return given
+    own = [
+        np.stack([detect_contacts(np.asarray(s, dtype=np.float64)[:, leg[2]], config) for leg in LEGS], 1)
+        for s in segments
+    ]
+    for k in range(1, len(segments)):
+        start = starts[k]
+        tail = start - starts[k - 1]  # the window's first frame in the outgoing segment
+        given[start : start + window] = own[k - 1][tail : tail + window] | own[k][:window]
+    return given
+
+
 # ---------------------------------------------------------------- shared test vectors
 VECTOR_SEGMENTS = (
     Segment("a person walks forward", 2.0, 0),
@@ -166,6 +195,7 @@ VECTOR_DECIMALS = 5  # inputs rounded so that both languages read the same float
 def vector_payload(parts: Sequence[np.ndarray], window: int) -> dict:
     cases = [np.round(np.asarray(p, dtype=np.float64), VECTOR_DECIMALS) for p in parts]
     joined, starts = join_segments(cases, window)
+    given = window_contacts(cases, starts, window)
     return {
         "window": window,
         "tolerance_m": 1e-6,
@@ -174,5 +204,7 @@ def vector_payload(parts: Sequence[np.ndarray], window: int) -> dict:
             "frames": len(joined),
             "starts": starts,
             "joints": np.round(joined, 9).reshape(-1).tolist(),
+            "window_contacts": given.T.tolist(),
+            "cleaned": np.round(cleanup(joined, given=given), 9).reshape(-1).tolist(),
         },
     }

@@ -2,19 +2,21 @@
  * The browser's timeline join is Python's: tests/vectors/timeline.json (python -m
  * mlct_export.make_vectors) holds three generated segments and
  * mlct.inference.timeline's joined motion, which web/src/motion/timeline.ts must reproduce within
- * 1e-6 m; plus the join's guarantees on synthetic motions.
+ * 1e-6 m, with the feet's contacts in the windows and the clean-up told them; plus the join's
+ * guarantees on synthetic motions.
  */
 import { readFileSync } from 'node:fs';
 import { dirname, join } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { describe, expect, it } from 'vitest';
-import { generationSeconds, heading, joinSegments, timelineProblem, transitionFrames } from '../../../web/src/motion/timeline';
+import { cleanupMotion, DEFAULT_CLEANUP } from '../../../web/src/motion/cleanup';
+import { generationSeconds, heading, joinSegments, timelineProblem, transitionFrames, windowContacts } from '../../../web/src/motion/timeline';
 
 const HERE = dirname(fileURLToPath(import.meta.url));
 const vector = JSON.parse(readFileSync(join(HERE, '../../vectors/timeline.json'), 'utf8')) as {
   window: number; tolerance_m: number;
   segments: { frames: number; joints: number[] }[];
-  joined: { frames: number; starts: number[]; joints: number[] };
+  joined: { frames: number; starts: number[]; joints: number[]; window_contacts: number[][]; cleaned: number[] };
 };
 const STRIDE = 66;
 
@@ -41,6 +43,32 @@ describe('timeline join (shared vector)', () => {
     let worst = 0;
     for (let i = 0; i < joined.joints.length; i++) worst = Math.max(worst, Math.abs((joined.joints[i] as number) - (vector.joined.joints[i] as number)));
     expect(worst).toBeLessThan(vector.tolerance_m);
+  });
+
+  it('tells the clean-up the feet Python plants in the windows, and cleans as Python does', () => {
+    const parts = vector.segments.map((s) => ({ joints: s.joints, frames: s.frames }));
+    const joined = joinSegments(parts, vector.window);
+    const [left, right] = vector.joined.window_contacts as [number[], number[]];
+    expect(Array.from(joined.contacts)).toEqual(left.flatMap((l, t) => [l, right[t] as number]));
+    // the windows hold contacts (one planted foot at least), the frames outside are left to detection
+    expect(left.some((c) => c === 1) || right.some((c) => c === 1)).toBe(true);
+    expect(left.filter((c) => c >= 0).length).toBe(vector.window * (parts.length - 1));
+    const cleaned = cleanupMotion(joined.joints, joined.frames, DEFAULT_CLEANUP, joined.contacts);
+    let worst = 0;
+    for (let i = 0; i < cleaned.length; i++) worst = Math.max(worst, Math.abs((cleaned[i] as number) - (vector.joined.cleaned[i] as number)));
+    expect(worst).toBeLessThan(vector.tolerance_m);
+  });
+
+  it('marks no window in a timeline of one segment', () => {
+    const only = vector.segments[0] as { frames: number; joints: number[] };
+    expect(Array.from(windowContacts([only], [0], vector.window)).every((c) => c === -1)).toBe(true);
+  });
+
+  it('refuses given contacts of the wrong size in one line', () => {
+    const only = vector.segments[0] as { frames: number; joints: number[] };
+    expect(() => cleanupMotion(only.joints, only.frames, DEFAULT_CLEANUP, new Int8Array(3))).toThrow(
+      `clean-up: given contacts must be ${only.frames} frames x 2 values of -1, 0 or 1, got 3 values`,
+    );
   });
 });
 

@@ -277,8 +277,13 @@ export function contactRuns(contact: Uint8Array): [number, number][] {
 }
 
 /** 1 where joint `ankle` is in contact: height above the floor and the foot's stance decides (a
- * sliding foot is fast), with hysteresis, a loose speed bound and a minimum length. */
-export function detectContacts(x: Float64Array, frames: number, ankle: number, config: CleanupConfig = DEFAULT_CLEANUP): Uint8Array {
+ * sliding foot is fast), with hysteresis, a loose speed bound and a minimum length. `given`
+ * (frames x 2, left and right per frame) replaces what was detected where it is 0 or 1 (-1:
+ * detect), before short runs are dropped: a timeline's windows (timeline.ts windowContacts). */
+export function detectContacts(
+  x: Float64Array, frames: number, ankle: number, config: CleanupConfig = DEFAULT_CLEANUP,
+  given: Int8Array | null = null, side = 0,
+): Uint8Array {
   const heights = new Float64Array(frames);
   for (let t = 0, i = ankle * 3 + 1; t < frames; t++, i += STRIDE) heights[t] = x[i];
   const stance = stanceHeight(heights, config);
@@ -291,6 +296,12 @@ export function detectContacts(x: Float64Array, frames: number, ankle: number, c
       ? height <= config.exitHeightM && speed[t] <= config.exitSpeedMS
       : height <= config.enterHeightM && speed[t] <= config.enterSpeedMS;
     contact[t] = on ? 1 : 0;
+  }
+  if (given !== null) {
+    for (let t = 0; t < frames; t++) {
+      const g = given[2 * t + side] as number;
+      if (g >= 0) contact[t] = g > 0 ? 1 : 0;
+    }
   }
   for (const [start, end] of contactRuns(contact)) {
     if (end - start < config.minContactFrames) contact.fill(0, start, end);
@@ -430,14 +441,16 @@ export function twoBoneIK(hip: Vec3, knee: Vec3, ankle: Vec3, target: Vec3, left
 
 /** (x, z) per frame, flat: metres to move each frame so the stance ankles stop sliding: each frame
  * moves back by the mean step of the ankles in contact at both of its ends, smoothed and summed. */
-export function followOffsets(x: Float64Array, frames: number, config: CleanupConfig = DEFAULT_CLEANUP): Float64Array {
+export function followOffsets(
+  x: Float64Array, frames: number, config: CleanupConfig = DEFAULT_CLEANUP, given: Int8Array | null = null,
+): Float64Array {
   const offsets = new Float64Array(frames * 2);
   if (frames < 2 || config.followShare === 0) return offsets;
   const slideX = new Float64Array(frames - 1);
   const slideZ = new Float64Array(frames - 1);
   const stance = new Float64Array(frames - 1);
-  for (const [, , ankle] of LEGS) {
-    const contact = detectContacts(x, frames, ankle, config);
+  for (const [side, [, , ankle]] of LEGS.entries()) {
+    const contact = detectContacts(x, frames, ankle, config, given, side);
     for (let t = 0, i = ankle * 3; t < frames - 1; t++, i += STRIDE) {
       if (!(contact[t] && contact[t + 1])) continue;
       slideX[t] += x[i + STRIDE] - x[i];
@@ -461,8 +474,10 @@ export function followOffsets(x: Float64Array, frames: number, config: CleanupCo
 
 /** The whole body moved in the floor plane by followOffsets: the pose is untouched, so the legs are
  * not stretched to hold a foot the body has travelled away from. */
-export function followFeet(x: Float64Array, frames: number, config: CleanupConfig = DEFAULT_CLEANUP): Float64Array {
-  const offsets = followOffsets(x, frames, config);
+export function followFeet(
+  x: Float64Array, frames: number, config: CleanupConfig = DEFAULT_CLEANUP, given: Int8Array | null = null,
+): Float64Array {
+  const offsets = followOffsets(x, frames, config, given);
   const out = x.slice();
   for (let t = 0, o = 0; t < frames; t++, o += STRIDE) {
     const dx = offsets[2 * t];
@@ -478,11 +493,11 @@ export function followFeet(x: Float64Array, frames: number, config: CleanupConfi
 /** Each leg pulled by IK to its plant targets, the toe keeping its offset from the ankle;
  * contacts[side][t] says where the ankle was planted. */
 export function plantFeet(
-  x: Float64Array, frames: number, config: CleanupConfig = DEFAULT_CLEANUP,
+  x: Float64Array, frames: number, config: CleanupConfig = DEFAULT_CLEANUP, given: Int8Array | null = null,
 ): { joints: Float64Array; contacts: boolean[][] } {
   const out = x.slice();
-  const contacts = LEGS.map(([hip, knee, ankle, toe]) => {
-    const contact = detectContacts(x, frames, ankle, config);
+  const contacts = LEGS.map(([hip, knee, ankle, toe], side) => {
+    const contact = detectContacts(x, frames, ankle, config, given, side);
     if (contact.indexOf(1) < 0) return Array.from(contact, Boolean);
     const target = plantTargets(x, frames, ankle, contact, config);
     const [h, k, a, e] = [hip * 3, knee * 3, ankle * 3, toe * 3];
@@ -529,13 +544,25 @@ export function checkJoints(joints: ArrayLike<number>, frames: number): Float64A
   return x;
 }
 
-/** The clean-up of docs/CLEANUP.md: (frames * 22 * 3) joints in, a new float64 array out. */
+/** The contacts a caller knows, checked: frames x 2 values of -1, 0 or 1 (or null). */
+export function checkGiven(given: Int8Array | null, frames: number): Int8Array | null {
+  if (given === null) return null;
+  if (given.length !== frames * 2 || given.some((g) => g < -1 || g > 1)) {
+    throw new Error(`clean-up: given contacts must be ${frames} frames x 2 values of -1, 0 or 1, got ${given.length} values`);
+  }
+  return given;
+}
+
+/** The clean-up of docs/CLEANUP.md: (frames * 22 * 3) joints in, a new float64 array out.
+ * `given`: the feet's contacts where they are known, per frame left then right, 0 or 1 (-1: detect
+ * them), as a timeline's windows have them (timeline.ts windowContacts); null detects everywhere. */
 export function cleanupMotion(
-  joints: ArrayLike<number>, frames: number, config: CleanupConfig = DEFAULT_CLEANUP,
+  joints: ArrayLike<number>, frames: number, config: CleanupConfig = DEFAULT_CLEANUP, given: Int8Array | null = null,
 ): Float64Array {
   const smooth = removeJitter(checkJoints(joints, frames), frames, config);
+  const known = checkGiven(given, frames);
   const lengths = boneLengths(smooth, frames);
   const lifted = lift(imposeLengths(smooth, frames, lengths), frames, config);
-  const { joints: planted } = plantFeet(followFeet(lifted, frames, config), frames, config);
+  const { joints: planted } = plantFeet(followFeet(lifted, frames, config, known), frames, config, known);
   return lift(imposeLengths(planted, frames, lengths), frames, config);
 }

@@ -5,8 +5,11 @@
  * Each segment but the last is generated a transition window longer than asked; the next one is
  * turned about Y and moved in x/z so it starts facing and standing where the window starts, then
  * the two overlap: root-relative poses and root height crossfade with a smoothstep and the root's
- * x/z follows the crossfaded velocity, so the path bends without a bump.
+ * x/z follows the crossfaded velocity, so the path bends without a bump. The clean-up after it is
+ * told the feet's contacts inside each window (windowContacts): planted where either segment, on its
+ * own, has the foot in contact.
  */
+import { DEFAULT_CLEANUP, detectContacts, LEGS, type CleanupConfig } from './cleanup';
 
 export const TIMELINE_FPS = 20;
 export const MAX_TOTAL_S = 60;
@@ -119,6 +122,35 @@ export interface JoinedMotion {
   readonly frames: number;
   /** Frame of the joined motion where each segment begins (its transition window's first frame). */
   readonly starts: number[];
+  /** windowContacts of the segments: what the clean-up is told (cleanupMotion's `given`). */
+  readonly contacts: Int8Array;
+}
+
+/** Per frame of the joined motion, left then right ankle: inside each transition window 1 where the
+ * outgoing or the incoming segment has the foot in contact there (each segment's contacts detected
+ * on it alone, as the clean-up detects them), else 0; -1 outside the windows (the clean-up detects
+ * those). */
+export function windowContacts(
+  parts: readonly MotionPart[], starts: readonly number[], window: number, config: CleanupConfig = DEFAULT_CLEANUP,
+): Int8Array {
+  const last = parts[parts.length - 1] as MotionPart;
+  const total = (starts[starts.length - 1] as number) + last.frames;
+  const given = new Int8Array(total * 2).fill(-1);
+  if (window <= 0 || parts.length < 2) return given;
+  const own = parts.map((p) => {
+    const x = new Float64Array(p.joints);
+    return LEGS.map(([, , ankle]) => detectContacts(x, p.frames, ankle, config));
+  });
+  for (let k = 1; k < parts.length; k++) {
+    const start = starts[k] as number;
+    const tail = start - (starts[k - 1] as number); // the window's first frame in the outgoing segment
+    for (let side = 0; side < 2; side++) {
+      const a = (own[k - 1] as Uint8Array[])[side] as Uint8Array;
+      const b = (own[k] as Uint8Array[])[side] as Uint8Array;
+      for (let t = 0; t < window; t++) given[2 * (start + t) + side] = (a[tail + t] as number) | (b[t] as number);
+    }
+  }
+  return given;
 }
 
 /** The segments joined into one motion; the first is kept as it is. */
@@ -137,5 +169,5 @@ export function joinSegments(parts: readonly MotionPart[], window: number): Join
     joined = joinTwo(joined, frames, part, window);
     frames = joined.length / STRIDE;
   }
-  return { joints: joined, frames, starts };
+  return { joints: joined, frames, starts, contacts: windowContacts(parts, starts, window) };
 }
