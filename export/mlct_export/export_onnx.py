@@ -17,7 +17,12 @@ import torch
 from mlct import SHIPPED_RUN_DIR
 from mlct.data.skeleton import FPS
 from mlct.inference.generate import Generator
-from mlct_export.manifest import build_manifest, shipped_bytes, write_models_folder
+from mlct_export.manifest import (
+    build_manifest,
+    refresh_text_embeddings,
+    shipped_bytes,
+    write_models_folder,
+)
 from mlct_export.parity import (
     PARITY_PROMPTS,
     choose_precision,
@@ -70,6 +75,7 @@ def export(
         choice = choose_precision(parity)
         shipped = traced.files | {k: files8[k] for k, prec in choice.items() if prec == "int8"}
         models = write_models_folder(out, shipped, manifest)
+        refresh_text_embeddings(out)
         parity["shipped"] = pipeline_error(out, reference, *controls)
         report = {
             "run": str(run_dir),
@@ -105,6 +111,12 @@ def _cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_export_embeddings(args: argparse.Namespace) -> int:
+    path = refresh_text_embeddings(Path(args.models))
+    print(f"wrote the text embeddings of {path}")
+    return 0
+
+
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("export", help="ONNX + int8 models, manifest and test vectors for the browser")
     p.add_argument("--run", default=SHIPPED_RUN_DIR, help="stage-2 run folder (the shipped one)")
@@ -112,3 +124,9 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--bench", default="bench")
     p.add_argument("--vectors", default="tests/vectors")
     p.set_defaults(func=_cmd_export)
+    p = sub.add_parser(
+        "export-embeddings",
+        help="recompute the manifest's precomputed text embeddings from the shipped text encoder",
+    )
+    p.add_argument("--models", default="public/models", help="the models folder (manifest.json)")
+    p.set_defaults(func=_cmd_export_embeddings)

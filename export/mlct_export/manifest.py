@@ -194,3 +194,62 @@ def write_models_folder(out: Path, graphs: dict[str, Path], manifest: dict, link
 
 def shipped_bytes(out: Path, models: dict) -> int:
     return sum(m["bytes"] for m in models.values()) + sum((out / f).stat().st_size for f in TOKENIZER_FILES)
+
+
+# ---------------------------------------------------------------- precomputed text embeddings
+
+TEXT_EMBEDDINGS_KEY = "text_embeddings"
+
+
+def embedding_prompts(manifest: dict) -> list[str]:
+    """The prompts a page can show before anyone types: the unconditional prompt and the examples
+    (the first is the page's default), in that order, each once."""
+    prompts = [str(manifest["text"]["unconditional_prompt"]), *manifest.get("examples", [])]
+    return list(dict.fromkeys(p.strip() for p in prompts))
+
+
+def encode_base64_f32(values: np.ndarray) -> str:
+    """Little-endian float32 bytes as base64: exact, and a third of the JSON numbers' size."""
+    import base64
+
+    return base64.b64encode(np.asarray(values, dtype="<f4").tobytes()).decode("ascii")
+
+
+def text_embeddings(models_dir: Path) -> dict:
+    """The shipped text encoder's embedding of every prompt of `embedding_prompts`, so the browser's
+    first motion needs neither the encoder's 24 MB download nor its build: manifest["text_embeddings"].
+    Computed with onnxruntime on the shipped graph and tokenizer (mlct.inference.onnx_pipeline);
+    tied to that graph by its sha256, so a page never uses a table written for another encoder."""
+    from mlct.inference.onnx_pipeline import OnnxPipeline
+
+    pipeline = OnnxPipeline(models_dir, threads=1)
+    entries = []
+    for prompt in embedding_prompts(pipeline.manifest):
+        tokens = pipeline.tokenize(prompt)
+        (embedding,) = pipeline._run(
+            "text_encoder", input_ids=tokens.input_ids, attention_mask=tokens.attention_mask
+        )
+        entries.append(
+            {
+                "prompt": prompt,
+                "tokens": int(tokens.input_ids.shape[1]),
+                "embedding": encode_base64_f32(embedding.reshape(-1)),
+            }
+        )
+    return {
+        "text_encoder_sha256": pipeline.manifest["models"]["text_encoder"]["sha256"],
+        "dtype": "float32",
+        "byte_order": "little",
+        "entries": entries,
+    }
+
+
+def refresh_text_embeddings(models_dir: Path) -> Path:
+    """Rewrites models_dir/manifest.json with its text_embeddings recomputed from the files beside it,
+    every other key and the key order kept (the table goes last when it is new). No retraining."""
+    path = Path(models_dir) / "manifest.json"
+    manifest = json.loads(path.read_text(encoding="utf-8"))
+    manifest[TEXT_EMBEDDINGS_KEY] = text_embeddings(Path(models_dir))
+    path.write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
+    return path
+

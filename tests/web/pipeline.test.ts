@@ -110,7 +110,7 @@ describe.skipIf(!have)(`ONNX pipeline in Node (onnxruntime-web)${note}`, () => {
       const { reference } = await ctx.models.cluster.run({ embedding: { data: embedding, dims: [1, embedding.length] } });
       const condition: TextCondition = {
         prompt: trace.prompt.trim(), unconditional: trace.prompt.trim() === '', tokenCount: 0, droppedTokens: 0,
-        embedding, reference: reference!, encodeMs: 0, clusterMs: 0,
+        embedding, reference: reference!, encodeMs: 0, clusterMs: 0, precomputed: false,
       };
       const motion = await generateMotion(ctx, paramsOf(trace), condition);
       const label = labelOf(trace);

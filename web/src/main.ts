@@ -2,14 +2,14 @@
  * Page wiring only: manifest -> controls, viewer and worker; results -> viewer,
  * latency panel and downloads. No model maths and no runtime calls here.
  */
-import { MotionClient, type GenerateResult, type SweepOutcome } from './client';
+import type { EarlyBoot } from './boot';
+import type { ClientEvents, GenerateResult, MotionClient, SweepOutcome } from './client';
 import { ManifestError, MODEL_KEYS, type Manifest } from './manifest';
-import { loadManifest } from './loadManifest';
 import { registerOfflineSupport } from './offline';
 import { displayPrompt } from './prompt';
 import type { GenerateParams, LoadFault, LoadReport, SweepPoint } from './protocol';
 import type { RuntimeInfo } from './runtime/session';
-import { readSettings, type PageSettings } from './settings';
+import type { PageSettings } from './settings';
 import { createControls, type Controls } from './ui/controls';
 import { el, formatMs } from './ui/dom';
 import { createFooter } from './ui/footer';
@@ -24,6 +24,7 @@ import { generationSeconds, joinSegments, transitionFrames, type MotionPart } fr
 import { readPageState, writePageState, type SegmentSpec } from './ui/pageState';
 import { createTimelinePanel } from './ui/timelinePanel';
 import type { ShownMotion } from './ui/downloads';
+import { startPath, type PathTrace, type ScreenPath } from './ui/screenPath';
 
 /** What the e2e test and `npm run bench:web` read: the same calls the controls make. */
 export interface ReadyInfo {
@@ -41,8 +42,12 @@ export interface PageHandle {
   generateTimeline(segments?: readonly SegmentSpec[]): Promise<ShownMotion | null>;
   /** The motion on screen, cleaned or not as the page shows it; null before the first. */
   shownMotion(): ShownMotion | null;
-  /** performance.now() (ms since navigation start) when the first motion reached the viewer; null before. */
+  /** performance.now() (ms since navigation start) when the first motion's first frame was drawn; null before. */
   firstMotionMs(): number | null;
+  /** The last single generation's path from the request to its first frame drawn (ui/screenPath.ts); null before. */
+  lastPath(): ScreenPath | null;
+  /** Main-thread ms of the viewer's last drawn frames (render/viewer.ts frameTimes). */
+  frameTimes(): readonly number[];
 }
 
 declare global {
@@ -77,18 +82,17 @@ interface Boot {
 }
 
 /**
- * Starts the worker and ORT's WASM start-up at once: both then overlap the manifest request,
- * the page's own script and the scene set-up instead of waiting for them.
+ * Takes over the worker that boot.ts started (with ORT's WASM start-up and the manifest request)
+ * before this bundle loaded, and gives its load events to the page.
  */
-function boot(notices: Notices): Boot {
-  const settings = readSettings(location.search, navigator.hardwareConcurrency);
+function boot(notices: Notices, early: EarlyBoot): Boot {
+  const { client, settings, wasmPaths } = early;
   let readyAt = Infinity;
   let failed = false;
   let progress: LoadProgress | null = null;
   const readyListeners: (() => void)[] = [];
   let resolveReady: (value: ReadyInfo) => void = () => undefined;
   const ready = new Promise<ReadyInfo>((resolve) => (resolveReady = resolve));
-  const worker = new Worker(new URL('./worker.ts', import.meta.url), { type: 'module' });
   // The status line is a live region: it hears phase changes, the panel the bytes.
   let phase = '';
   const showPhase = () => {
@@ -104,7 +108,7 @@ function boot(notices: Notices): Boot {
     statusLine.textContent = 'Loading the models again…';
     client.retry();
   };
-  const client = new MotionClient(worker, {
+  const events: ClientEvents = {
     onProgress(file, loaded) {
       progress?.progress(file, loaded);
       showPhase();
@@ -131,10 +135,7 @@ function boot(notices: Notices): Boot {
         action: { label: 'Retry', run: retry },
       });
     },
-  });
-  // Builds ship ORT's runtime files under ort/ (vite.config.ts); the dev server serves them itself.
-  const wasmPaths = __MLCT_ORT_DIR__ ? new URL(__MLCT_ORT_DIR__, document.baseURI).href : undefined;
-  client.startRuntime(settings.backend, settings.threads, wasmPaths);
+  };
   return {
     client,
     settings,
@@ -147,6 +148,8 @@ function boot(notices: Notices): Boot {
       statusLine.after(progress.root);
       const total = MODEL_KEYS.reduce((sum, key) => sum + manifest.models[key].bytes, 0);
       statusLine.textContent = phase = `Loading the models (${formatMB(total)})…`;
+      // What the worker said before the panel existed, then the rest as it comes.
+      early.attach(events);
     },
     onReady: (listener) => void readyListeners.push(listener),
   };
@@ -159,7 +162,7 @@ function loadErrorTitle(faults: readonly LoadFault[]): string {
 }
 
 function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
-  const { client, settings, ready } = booted;
+  const { client, ready } = booted;
   const viewerBox = el('div', { attrs: { id: 'viewer' } });
   const motionLabel = el('p', { attrs: { id: 'motion-label' } });
   let latest: GenerateResult | null = null;
@@ -167,6 +170,8 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
   let raw: (Omit<ShownMotion, 'joints' | 'cleanup'> & { readonly joints: ArrayLike<number>; readonly caption: (Node | string)[]; readonly fromTimeline: boolean; readonly contacts?: Int8Array }) | null = null;
   let shown: ShownMotion | null = null;
   let firstMotionAt: number | null = null;
+  let lastPath: ScreenPath | null = null;
+  let waitingForFirstFrame = false;
   /** The request in flight and its controls: the same controls again (a double click) wait for it. */
   let inFlight: { key: string; result: Promise<GenerateResult | null> } | null = null;
 
@@ -196,6 +201,7 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
 
   const run = async (params: GenerateParams): Promise<GenerateResult | null> => {
     const sent = performance.now();
+    const trace = startPath(sent);
     let result: GenerateResult | null;
     try {
       result = await busy.during(client.generate(params));
@@ -204,17 +210,20 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
       return null;
     }
     if (result === null) return null; // superseded by a newer request: never show stale motion
+    trace.at('result');
     notices.clear('generate');
     latest = result;
-    const cleanupMs = present({ ...result, segments: 1, caption: singleCaption(result), fromTimeline: false });
+    const workerMs = result.timings.totalMs;
+    const cleanupMs = present({ ...result, segments: 1, caption: singleCaption(result), fromTimeline: false }, trace, (path) => (lastPath = path ?? lastPath), workerMs);
     showTruncation(result.droppedTokens);
     // A request sent before the models were ready waited for them: its page time means nothing.
     latency.show(result.params.prompt.trim(), result.params.nfe, result.timings, sent > booted.readyAt() ? performance.now() - sent : null, cleanupMs);
+    trace.at('page');
     return result;
   };
 
   /** Shows a motion, cleaned up when the box is ticked; returns the clean-up's ms (null: off). */
-  const present = (motion: NonNullable<typeof raw>): number | null => {
+  const present = (motion: NonNullable<typeof raw>, trace?: PathTrace, onDrawn?: (path: ScreenPath | null) => void, workerMs = 0): number | null => {
     raw = motion;
     let joints = Float32Array.from(motion.joints);
     let cleanupMs: number | null = null;
@@ -222,14 +231,25 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
       const start = performance.now();
       joints = Float32Array.from(cleanupMotion(motion.joints, motion.frames, DEFAULT_CLEANUP, motion.contacts ?? null));
       cleanupMs = performance.now() - start;
+      trace?.at('cleanup');
     }
     shown = { joints, frames: motion.frames, fps: motion.fps, params: motion.params, unconditional: motion.unconditional, cleanup: cleanupMs !== null, segments: motion.segments };
     viewer.setMotion(joints, motion.frames, motion.fps);
-    // The viewer starts paused; start it once, later motions keep the user's play/pause choice.
-    if (firstMotionAt === null) {
-      viewer.play();
-      firstMotionAt = performance.now();
+    trace?.at('viewer');
+    const first = firstMotionAt === null && !waitingForFirstFrame;
+    if (first || trace) {
+      // The first frame that draws this motion: its end is the motion on screen.
+      waitingForFirstFrame ||= first;
+      const stop = viewer.onFrame((info) => {
+        stop();
+        const end = performance.now();
+        if (first) firstMotionAt = end;
+        trace?.drawn(info.startedAt, end);
+        onDrawn?.(trace?.finish(workerMs) ?? null);
+      });
     }
+    // The viewer starts paused; start it once, later motions keep the user's play/pause choice.
+    if (first) viewer.play();
     downloads.setMotion(shown);
     motionLabel.replaceChildren(...motion.caption);
     motionLabel.dataset.unconditional = String(motion.unconditional);
@@ -371,7 +391,6 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
   const allNfes = Array.from({ length: nfeMax - nfeMin + 1 }, (_, i) => nfeMin + i);
   const latency = createLatencyPanel(nfeMin, nfeMax, () => void measure(allNfes, 3));
   booted.track(manifest);
-  client.init(manifest, new URL('models/', document.baseURI).href, settings.backend, settings.threads, booted.wasmPaths, { stallMs: settings.stallMs });
   const stage = el('section', { className: 'stage', attrs: { 'aria-label': 'Motion' } }, [viewerBox]);
   // Controls first in the document: the first Tab reaches the prompt, and a phone shows it first.
   app.replaceChildren(notices.root, el('div', { className: 'layout' }, [el('div', { className: 'side' }, [controls.root, timeline.root]), stage, latency.root]));
@@ -397,7 +416,7 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
   const first = () => (linked.showTimeline ? generateTimeline() : generate());
   void first();
   registerWhenReady(ready);
-  return { ready, manifest, generate, sweep, lastResult: () => latest, firstMotionMs: () => firstMotionAt, generateTimeline, shownMotion: () => shown };
+  return { ready, manifest, generate, sweep, lastResult: () => latest, firstMotionMs: () => firstMotionAt, lastPath: () => lastPath, frameTimes: () => viewer.frameTimes(), generateTimeline, shownMotion: () => shown };
 }
 
 function registerWhenReady(ready: Promise<ReadyInfo>): void {
@@ -433,17 +452,16 @@ function holdWhileComputing(viewer: Viewer, onChange: (working: boolean) => void
 async function main(): Promise<void> {
   const notices = createNotices();
   app.replaceChildren(notices.root);
-  let booted: Boot;
-  try {
-    booted = boot(notices);
-  } catch (error) {
+  const early = window.mlctBoot;
+  if (!early || 'error' in early) {
     statusLine.textContent = 'Not started.';
-    notices.set('start', 'error', messageOf(error));
+    notices.set('start', 'error', early ? messageOf(early.error) : 'boot.ts did not run: load the page through index.html');
     return;
   }
+  const booted = boot(notices, early);
   let manifest: Manifest;
   try {
-    manifest = await loadManifest(new URL('models/manifest.json', document.baseURI));
+    manifest = await early.manifest;
   } catch (error) {
     statusLine.textContent = 'Models not available.';
     notices.set('manifest', 'error', error instanceof ManifestError ? error.message : messageOf(error));

@@ -4,6 +4,8 @@
  * Keys beyond the contract are ignored so the exporter can add fields safely.
  */
 
+import { textEmbeddingProblems, type TextEmbeddingTable } from './textEmbeddings';
+
 export const MODEL_KEYS = ['text_encoder', 'cluster', 'denoiser', 'decoder'] as const;
 export type ModelKey = (typeof MODEL_KEYS)[number];
 
@@ -73,6 +75,8 @@ export interface Manifest {
   };
   readonly models: Readonly<Record<ModelKey, ModelEntry>>;
   readonly examples: readonly string[];
+  /** Precomputed embeddings of the unconditional prompt and the examples (textEmbeddings.ts); absent in older exports. */
+  readonly text_embeddings?: TextEmbeddingTable;
 }
 
 export class ManifestError extends Error {
@@ -262,6 +266,7 @@ export function validateManifest(json: Json): Manifest {
   checkControls(ck, ck.object(ck.field(root, 'controls', 'manifest'), 'controls'), gridSize);
   checkModels(ck, ck.object(ck.field(root, 'models', 'manifest'), 'models'));
   ck.array(ck.field(root, 'examples', 'manifest'), 'examples')?.forEach((e, i) => ck.string(e, `examples[${i}]`));
+  ck.problems.push(...textEmbeddingProblems(root, text?.embedding_dim, (root.models as { text_encoder?: { sha256?: unknown } } | undefined)?.text_encoder?.sha256));
   if (ck.problems.length > 0) throw new ManifestError(ck.problems);
   return json as Manifest;
 }

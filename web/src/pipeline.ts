@@ -8,6 +8,7 @@ import { framesForSeconds } from './manifest';
 import { gaussians } from './noise';
 import { sample, type SamplerStep } from './sampler';
 import type { ModelSession } from './runtime/session';
+import type { PrecomputedText } from './textEmbeddings';
 import type { PromptTokenizer } from './tokenizer';
 import type { GenerateParams, StageTimings } from './protocol';
 
@@ -20,8 +21,11 @@ export interface LoadedModels {
 
 export interface PipelineContext {
   readonly manifest: Manifest;
-  readonly tokenizer: PromptTokenizer;
+  /** null while it still loads: then only prompts in `precomputed` can be encoded. */
+  readonly tokenizer: PromptTokenizer | null;
   readonly models: LoadedModels;
+  /** The manifest's precomputed embeddings by trimmed prompt (textEmbeddings.ts); they win over the encoder. */
+  readonly precomputed?: ReadonlyMap<string, PrecomputedText>;
   /**
    * Awaited before every model call. It yields to the event loop so newer
    * requests can arrive, and throws SupersededError (latestOnly.ts) when one has.
@@ -35,6 +39,8 @@ export interface TextCondition {
   readonly unconditional: boolean;
   readonly tokenCount: number;
   readonly droppedTokens: number;
+  /** The embedding came from the manifest's table (encodeMs is then 0), not from the encoder. */
+  readonly precomputed: boolean;
   /** (1, 384) L2-normalised sentence embedding. */
   readonly embedding: Float32Array;
   /** (1, n, d) cluster reference for the denoiser. */
@@ -56,21 +62,48 @@ export interface Motion {
 
 const now = (): number => performance.now();
 
-/** Runs text encoder and cluster model. An empty prompt becomes the unconditional prompt. */
-export async function encodeText(ctx: PipelineContext, prompt: string): Promise<TextCondition> {
+/** True when encodeText can run without the text encoder and tokenizer (the prompt is in the table). */
+export function hasPrecomputed(ctx: Pick<PipelineContext, 'manifest' | 'precomputed'>, prompt: string): boolean {
+  return ctx.precomputed?.has(encoderPrompt(ctx.manifest, prompt)) ?? false;
+}
+
+/** What the encoder reads for a prompt: trimmed, the unconditional prompt for an empty one. */
+function encoderPrompt(manifest: Manifest, prompt: string): string {
+  const trimmed = prompt.trim();
+  return trimmed.length === 0 ? manifest.text.unconditional_prompt.trim() : trimmed;
+}
+
+/**
+ * Runs text encoder and cluster model. An empty prompt becomes the unconditional prompt.
+ * A prompt in ctx.precomputed takes its embedding from there unless `usePrecomputed` is false
+ * (the latency sweep times the encoder itself).
+ */
+export async function encodeText(ctx: PipelineContext, prompt: string, usePrecomputed = true): Promise<TextCondition> {
   const trimmed = prompt.trim();
   const unconditional = trimmed.length === 0;
-  const tokens = ctx.tokenizer.encode(unconditional ? ctx.manifest.text.unconditional_prompt : trimmed);
-  const length = tokens.ids.length;
-  const ids = BigInt64Array.from(tokens.ids, (id) => BigInt(id));
-  const mask = new BigInt64Array(length).fill(1n);
-  await ctx.checkpoint();
+  const table = usePrecomputed ? ctx.precomputed?.get(encoderPrompt(ctx.manifest, prompt)) : undefined;
+  let embedding: Float32Array;
+  let tokenCount: number;
+  let droppedTokens = 0;
   const t0 = now();
-  const encoded = await ctx.models.textEncoder.run({
-    input_ids: { data: ids, dims: [1, length] },
-    attention_mask: { data: mask, dims: [1, length] },
-  });
-  const embedding = single(encoded, 'embedding', 'text encoder');
+  if (table) {
+    embedding = Float32Array.from(table.embedding);
+    tokenCount = table.tokens;
+  } else {
+    if (!ctx.tokenizer) throw new Error('the tokenizer is still loading');
+    const tokens = ctx.tokenizer.encode(encoderPrompt(ctx.manifest, prompt));
+    const length = tokens.ids.length;
+    const ids = BigInt64Array.from(tokens.ids, (id) => BigInt(id));
+    const mask = new BigInt64Array(length).fill(1n);
+    await ctx.checkpoint();
+    const encoded = await ctx.models.textEncoder.run({
+      input_ids: { data: ids, dims: [1, length] },
+      attention_mask: { data: mask, dims: [1, length] },
+    });
+    embedding = single(encoded, 'embedding', 'text encoder');
+    tokenCount = length;
+    droppedTokens = tokens.droppedTokens;
+  }
   const t1 = now();
   await ctx.checkpoint();
   const t2 = now();
@@ -79,11 +112,12 @@ export async function encodeText(ctx: PipelineContext, prompt: string): Promise<
   return {
     prompt: trimmed,
     unconditional,
-    tokenCount: length,
-    droppedTokens: tokens.droppedTokens,
+    tokenCount,
+    droppedTokens,
+    precomputed: table !== undefined,
     embedding,
     reference,
-    encodeMs: t1 - t0,
+    encodeMs: table ? 0 : t1 - t0,
     clusterMs: t3 - t2,
   };
 }
@@ -92,11 +126,13 @@ export async function encodeText(ctx: PipelineContext, prompt: string): Promise<
  * Samples a latent with the consistency sampler and decodes it to joints.
  * `cached` is reused when it encodes the same prompt (its timings are then reported as cached).
  */
-export async function generateMotion(ctx: PipelineContext, params: GenerateParams, cached: TextCondition | null): Promise<Motion> {
+export async function generateMotion(ctx: PipelineContext, params: GenerateParams, cached: TextCondition | null, usePrecomputed = true): Promise<Motion> {
   const { manifest } = ctx;
   const start = now();
-  const reuse = cached !== null && cached.prompt === params.prompt.trim();
-  const condition = reuse ? cached : await encodeText(ctx, params.prompt);
+  // A cached encoding is reused only when it came the way this call would get it (table or encoder).
+  const wantTable = usePrecomputed && hasPrecomputed(ctx, params.prompt);
+  const reuse = cached !== null && cached.prompt === params.prompt.trim() && cached.precomputed === wantTable;
+  const condition = reuse ? cached : await encodeText(ctx, params.prompt, usePrecomputed);
   const { tokens, dim } = manifest.latent;
   const latentDims = [1, tokens, dim];
   const noise = gaussians(params.seed, params.nfe * tokens * dim);
@@ -137,6 +173,7 @@ export async function generateMotion(ctx: PipelineContext, params: GenerateParam
     condition,
     timings: {
       textCached: reuse,
+      textPrecomputed: condition.precomputed,
       encodeMs: reuse ? 0 : condition.encodeMs,
       clusterMs: reuse ? 0 : condition.clusterMs,
       stepsMs,

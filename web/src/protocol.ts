@@ -23,6 +23,8 @@ export interface GenerateParams {
 export interface StageTimings {
   /** True when the prompt's embedding came from the worker's one-entry cache. */
   readonly textCached: boolean;
+  /** True when the embedding came from the manifest's precomputed table (textEmbeddings.ts); encodeMs is then 0. */
+  readonly textPrecomputed?: boolean;
   readonly encodeMs: number;
   readonly clusterMs: number;
   /** One entry per denoiser call, in order. */
@@ -105,6 +107,11 @@ export interface LoadReport {
    * why the inference worker had to build the helper's sessions itself, null if it did not.
    */
   readonly helper: { readonly runtimeMs: number | null; readonly fallback: string | null } | null;
+  /**
+   * Load events in the order they happened, each at performance.timeOrigin + performance.now()
+   * of the worker (ms since the epoch), so the page can place them on its own clock.
+   */
+  readonly events?: readonly { readonly event: string; readonly at: number }[];
 }
 
 /**

@@ -7,11 +7,12 @@
 import { AssetError, cacheKey, DEFAULT_POLICY, loadAsset, openModelCache, pruneModelCaches, type LoadedAsset } from './assets';
 import { MODEL_KEYS, type Manifest, type ModelEntry, type ModelKey } from './manifest';
 import { createLatestOnlyQueue, SupersededError, type LatestOnlyQueue } from './latestOnly';
-import { encodeText, generateMotion, type LoadedModels, type PipelineContext, type TextCondition } from './pipeline';
+import { encodeText, generateMotion, hasPrecomputed, type LoadedModels, type PipelineContext, type TextCondition } from './pipeline';
 import type { FileStage, GenerateParams, LoadFault, LoadReport, RuntimeRequest, StageTimings, SweepPoint, WorkerRequest, WorkerResponse } from './protocol';
 import { isBlankPrompt } from './prompt';
-import { initRuntime, type ModelSession, type Runtime } from './runtime/session';
+import { initRuntime, type ModelSession, type Runtime, type RuntimeOptions } from './runtime/session';
 import { startSessionHelper, type SessionHelper } from './sessionHelper';
+import { precomputedTexts, type PrecomputedText } from './textEmbeddings';
 import { PromptTokenizer } from './tokenizer';
 
 declare const self: DedicatedWorkerGlobalScope;
@@ -20,8 +21,9 @@ type Job = Extract<WorkerRequest, { id: number }>;
 
 interface Loaded {
   readonly manifest: Manifest;
-  readonly tokenizer: PromptTokenizer;
+  readonly tokenizer: PromptTokenizer | null;
   readonly models: LoadedModels;
+  readonly precomputed: ReadonlyMap<string, PrecomputedText>;
 }
 
 let loading: Promise<Loaded> | null = null;
@@ -37,12 +39,25 @@ function createQueue(latestId: Int32Array | null): LatestOnlyQueue<Job> {
   return createLatestOnlyQueue<Job>(
     async (job, checkpoint) => {
       if (!loading) throw new Error('the worker got a request before "init"');
-      const loaded = await loading.catch(() => {
-        throw new Error('the models failed to load (see the message above): fix what it names, then press Retry');
-      });
-      const ctx: PipelineContext = { ...loaded, checkpoint };
-      if (job.type === 'generate') await runGenerate(ctx, job.id, job.params);
-      else post({ type: 'sweep-result', id: job.id, prompt: job.params.prompt, ...(await runSweep(ctx, job.params, job.nfes, job.repeats)) });
+      // A prompt with a precomputed embedding starts once the three models after the text
+      // encoder are built: the page's first motion does not wait for the encoder.
+      const early = job.type === 'generate' && lastInit !== null && hasPrecomputed({ manifest: lastInit.manifest, precomputed: precomputedOf(lastInit.manifest) }, job.params.prompt);
+      // Counted from now when early, so the encoder's build waits for it (buildLocal); a request
+      // that needs the encoder is counted only once it runs, as it waits for that build.
+      let counted = early;
+      if (counted) jobsRunning++;
+      try {
+        const loaded = await (early ? Promise.race([core.ready, loading]) : loading).catch(() => {
+          throw new Error('the models failed to load (see the message above): fix what it names, then press Retry');
+        });
+        const ctx: PipelineContext = { ...loaded, checkpoint };
+        if (!counted) jobsRunning++;
+        counted = true;
+        if (job.type === 'generate') await runGenerate(ctx, job.id, job.params);
+        else post({ type: 'sweep-result', id: job.id, prompt: job.params.prompt, ...(await runSweep(ctx, job.params, job.nfes, job.repeats)) });
+      } finally {
+        if (counted && --jobsRunning === 0) for (const wake of idleWaiters.splice(0)) wake();
+      }
     },
     (job) => post({ type: 'superseded', id: job.id }),
     (job, error) => post(errorResponse(error, job.id)),
@@ -71,6 +86,46 @@ self.onmessage = (event: MessageEvent<WorkerRequest>) => {
 };
 
 let loadFailed = false;
+let jobsRunning = 0;
+const idleWaiters: (() => void)[] = [];
+/** Resolves at once when no request runs, else when the running ones are done. */
+const whenIdle = (): Promise<void> => (jobsRunning === 0 ? Promise.resolve() : new Promise((resolve) => idleWaiters.push(resolve)));
+
+let precomputedFor: { manifest: Manifest; table: ReadonlyMap<string, PrecomputedText> } | null = null;
+function precomputedOf(manifest: Manifest): ReadonlyMap<string, PrecomputedText> {
+  if (precomputedFor?.manifest !== manifest) precomputedFor = { manifest, table: precomputedTexts(manifest.text_embeddings) };
+  return precomputedFor.table;
+}
+
+/** The models a prompt with a precomputed embedding needs; `ready` resolves once they are built. */
+const CORE_KEYS: readonly ModelKey[] = ['cluster', 'denoiser', 'decoder'];
+const core = ((): { ready: Promise<Loaded>; check(manifest: Manifest): void } => {
+  let resolve: (loaded: Loaded) => void = () => undefined;
+  let done = false;
+  const ready = new Promise<Loaded>((r) => (resolve = r));
+  return {
+    ready,
+    check(manifest) {
+      if (done || !CORE_KEYS.every((key) => built.has(key))) return;
+      done = true;
+      const session = (key: ModelKey) => (built.get(key) as { session: ModelSession }).session;
+      // Only reached for table prompts, which never call the encoder; it is there once `loading` is.
+      const textEncoder: ModelSession = built.get('text_encoder')?.session ?? {
+        inputNames: [],
+        outputNames: [],
+        run: async (feeds) => (await (loading as Promise<Loaded>)).models.textEncoder.run(feeds),
+        release: async () => undefined,
+      };
+      loadEvent('core models ready');
+      resolve({
+        manifest,
+        tokenizer: tokenizerLoaded,
+        models: { textEncoder, cluster: session('cluster'), denoiser: session('denoiser'), decoder: session('decoder') },
+        precomputed: precomputedOf(manifest),
+      });
+    },
+  };
+})();
 
 function startLoad(request: InitRequest): void {
   loadFailed = false;
@@ -122,7 +177,8 @@ async function runSweep(
   try {
     for (const nfe of nfes) {
       const runs: StageTimings[] = [];
-      for (let r = 0; r < repeats; r++) runs.push((await generateMotion(ctx, { ...params, nfe }, null)).timings);
+      // The encoder runs even for a prompt in the manifest's table: the sweep times the whole pipeline.
+      for (let r = 0; r < repeats; r++) runs.push((await generateMotion(ctx, { ...params, nfe }, null, false)).timings);
       points.push({ nfe, timings: medianTimings(runs) });
     }
   } catch (error) {
@@ -184,7 +240,8 @@ let loadStart: number | null = null;
 let runtimeStarted: {
   readonly key: string;
   readonly ready: Promise<{ runtime: Runtime; runtimeMs: number }>;
-  readonly helper: SessionHelper | null;
+  helper: SessionHelper | null;
+  readonly options: RuntimeOptions;
 } | null = null;
 
 /** Starts ORT once, and the session helper's ORT beside it; a later request must ask for the same settings (ORT's settings are global). */
@@ -196,12 +253,29 @@ function startRuntime(request: RuntimeRequest): Promise<{ runtime: Runtime; runt
   }
   const t0 = performance.now();
   loadStart ??= t0;
+  loadEvent('runtime start');
   const options = { backend: request.backend, threads: request.threads, ...(request.wasmPaths ? { wasmPaths: request.wasmPaths } : {}) };
-  const ready = initRuntime(options).then((runtime) => ({ runtime, runtimeMs: performance.now() - t0 }));
-  // Started now so that its ORT start-up, too, overlaps the downloads.
-  runtimeStarted = { key, ready, helper: wantHelper(request.threads) ? startSessionHelper(options) : null };
+  const ready = initRuntime(options).then((runtime) => {
+    loadEvent('runtime ready');
+    return { runtime, runtimeMs: performance.now() - t0 };
+  });
+  runtimeStarted = { key, ready, helper: null, options };
   return ready;
 }
+
+/**
+ * The session helper (null where it does not pay or cannot start), started once, when the load
+ * first needs the text encoder: its ORT start-up then overlaps that download.
+ */
+function startHelper(request: RuntimeRequest): SessionHelper | null {
+  if (!runtimeStarted || !wantHelper(request.threads)) return null;
+  if (!helperTried) {
+    helperTried = true;
+    runtimeStarted.helper = startSessionHelper(runtimeStarted.options);
+  }
+  return runtimeStarted.helper;
+}
+let helperTried = false;
 
 interface Fetched {
   readonly spec: ModelEntry;
@@ -229,7 +303,14 @@ let tokenizerLoaded: PromptTokenizer | null = null;
 let helperFallback: string | null = null;
 let lastInit: InitRequest | null = null;
 
+/** The load report's events (protocol.ts LoadReport.events). */
+const loadEvents: { event: string; at: number }[] = [];
+function loadEvent(event: string): void {
+  loadEvents.push({ event, at: performance.timeOrigin + performance.now() });
+}
+
 function fileStage(file: string, stage: FileStage, note?: string): void {
+  if (stage === 'building' || stage === 'ready') loadEvent(`${file} ${stage}`);
   post({ type: 'file', file, stage, ...(note !== undefined ? { note } : {}) });
 }
 
@@ -237,6 +318,7 @@ function markBuilt(key: ModelKey, field: keyof LoadedModels, session: ModelSessi
   built.set(key, { field, session, report });
   readyOrder.push(key);
   fileStage(report.file, 'ready');
+  if (lastInit) core.check(lastInit.manifest);
 }
 
 function faultOf(error: unknown): LoadFault {
@@ -247,6 +329,7 @@ function faultOf(error: unknown): LoadFault {
 
 async function load(request: InitRequest): Promise<Loaded> {
   loadStart ??= performance.now();
+  loadEvent('init');
   const { manifest, modelsUrl } = request;
   const policy = request.download ?? DEFAULT_POLICY;
   const faults: LoadFault[] = [];
@@ -255,23 +338,72 @@ async function load(request: InitRequest): Promise<Loaded> {
       if (!faults.some((f) => f.message === fault.message)) faults.push(fault);
     }
   };
-  // Runtime (possibly started already by a "runtime" request), tokenizer and all model downloads overlap.
   const runtimeReady = startRuntime(request);
-  const helper = helperFallback === null ? (runtimeStarted?.helper ?? null) : null;
-  const tokenizerReady = tokenizerLoaded ? Promise.resolve(tokenizerLoaded) : loadTokenizer(manifest, modelsUrl);
   const cacheReady = openModelCache();
   const events = { onProgress: throttledProgress(), onStage: fileStage, policy };
   for (const key of readyOrder) fileStage((built.get(key) as { report: FileReport }).report.file, 'ready');
   const todo = SESSION_KEYS.filter(([key]) => !built.has(key));
+  // With precomputed embeddings (textEmbeddings.ts) a first motion needs neither the tokenizer nor
+  // the text encoder: the load runs in two phases, and the encoder's download, its build and the
+  // session helper's ORT start-up wait until the other three models are built and the requests
+  // that can run without the encoder are done, so none of them competes for the CPU with those.
+  const deferEncoder = precomputedOf(manifest).size > 0;
+  const phases = deferEncoder
+    ? [todo.filter(([key]) => CORE_KEYS.includes(key)), todo.filter(([key]) => !CORE_KEYS.includes(key))]
+    : [todo];
+  let tokenizerReady: Promise<PromptTokenizer> | null = null;
+  const startTokenizer = () => (tokenizerReady ??= tokenizerLoaded ? Promise.resolve(tokenizerLoaded) : loadTokenizer(manifest, modelsUrl));
+  if (!deferEncoder) startTokenizer();
+  let helper: SessionHelper | null = null;
+  for (const [phase, keys] of phases.entries()) {
+    if (phase > 0) {
+      if (faults.length > 0) break;
+      await whenIdle();
+    }
+    const needsEncoder = keys.some(([key]) => !CORE_KEYS.includes(key));
+    if (needsEncoder) {
+      startTokenizer();
+      helper = helperFallback === null ? startHelper(request) : null;
+    }
+    await loadKeys(keys, { manifest, modelsUrl, runtimeReady, cacheReady, events, helper, fail });
+  }
+  const results = await Promise.allSettled([runtimeReady, startTokenizer()]);
+  for (const r of results) if (r.status === 'rejected') fail(r.reason);
+  const [, tokenizerResult] = results;
+  if (tokenizerResult?.status === 'fulfilled') tokenizerLoaded = tokenizerResult.value as PromptTokenizer;
+  if (faults.length === 0) {
+    const { runtime, runtimeMs } = await runtimeReady;
+    if (runtimeStarted?.helper && helperFallback !== null) runtimeStarted.helper.terminate();
+    if (faults.length === 0) return finishLoad(manifest, modelsUrl, runtime, runtimeMs, helper !== null || helperFallback !== null);
+  }
+  throw new LoadFailure(faults);
+}
+
+interface LoadContext {
+  readonly manifest: Manifest;
+  readonly modelsUrl: string;
+  readonly runtimeReady: Promise<{ runtime: Runtime; runtimeMs: number }>;
+  readonly cacheReady: ReturnType<typeof openModelCache>;
+  readonly events: { onProgress: ReturnType<typeof throttledProgress>; onStage: typeof fileStage; policy: NonNullable<InitRequest['download']> };
+  readonly helper: SessionHelper | null;
+  fail(error: unknown): void;
+}
+
+/**
+ * Downloads, verifies and builds `keys`: the helper's (HELPER_KEYS) there, the others here;
+ * a failure is handed to `fail` and the others carry on, so one load names every bad file.
+ */
+async function loadKeys(keys: readonly (readonly [ModelKey, keyof LoadedModels])[], c: LoadContext): Promise<void> {
+  const { manifest, modelsUrl, events, helper, fail } = c;
   const fetchHere = async ([key]: readonly [ModelKey, keyof LoadedModels]): Promise<Fetched> => {
     const t0 = performance.now();
     const spec = manifest.models[key];
-    const asset = await loadAsset(modelsUrl, spec, await cacheReady, events);
+    const asset = await loadAsset(modelsUrl, spec, await c.cacheReady, events);
     return { spec, asset, fetchMs: performance.now() - t0 };
   };
   // The helper's models: downloaded, verified and built there. Each resolves to true when
   // built, false when the helper failed for a reason other than a bad file (then done here).
-  const remote = helper ? todo.filter(([key]) => HELPER_KEYS.has(key)) : [];
+  const remote = helper ? keys.filter(([key]) => HELPER_KEYS.has(key)) : [];
   const remoteBuilds = remote.map(async ([key, field]): Promise<boolean> => {
     const spec = manifest.models[key];
     try {
@@ -284,7 +416,7 @@ async function load(request: InitRequest): Promise<Loaded> {
       return false;
     }
   });
-  const local = todo.filter((k) => !remote.includes(k));
+  const local = keys.filter((k) => !remote.includes(k));
   const downloads = new Map(local.map((k) => [k, fetchHere(k)]));
   const buildHere = async (runtime: Runtime, [key, field]: readonly [ModelKey, keyof LoadedModels], f: Fetched): Promise<void> => {
     fileStage(f.spec.file, 'building');
@@ -298,8 +430,7 @@ async function load(request: InitRequest): Promise<Loaded> {
   };
   // Building a session blocks this thread (ORT parses and optimises the graph synchronously),
   // so the ones built here are built one at a time, each as soon as its file is verified: of
-  // the files ready, the first in SESSION_KEYS order, else whichever arrives next. A bad file
-  // is left out and the others carry on, so one load names every bad file.
+  // the files ready, the first in SESSION_KEYS order, else whichever arrives next.
   const buildLocal = async (runtime: Runtime): Promise<void> => {
     const waiting: [readonly [ModelKey, keyof LoadedModels], Fetched][] = [];
     let downloading = downloads.size;
@@ -320,22 +451,16 @@ async function load(request: InitRequest): Promise<Loaded> {
       await buildHere(runtime, k, f);
     }
   };
-  const localBuilds = runtimeReady.then(({ runtime }) => buildLocal(runtime), () => undefined);
-  const results = await Promise.allSettled([runtimeReady, tokenizerReady, ...downloads.values(), ...remoteBuilds, localBuilds]);
+  const localBuilds = c.runtimeReady.then(({ runtime }) => buildLocal(runtime), () => undefined);
+  const results = await Promise.allSettled([...downloads.values(), ...remoteBuilds, localBuilds]);
   for (const r of results) if (r.status === 'rejected') fail(r.reason);
-  const [tokenizerResult] = results.slice(1, 2);
-  if (tokenizerResult?.status === 'fulfilled') tokenizerLoaded = tokenizerResult.value as PromptTokenizer;
-  if (faults.length === 0) {
-    // Fallback: what the helper could not build is fetched and built here, one at a time.
-    const { runtime, runtimeMs } = await runtimeReady;
-    for (const k of remote) {
-      if (built.has(k[0])) continue;
-      await fetchHere(k).then((f) => buildHere(runtime, k, f), fail);
-    }
-    if (runtimeStarted?.helper && helperFallback !== null) runtimeStarted.helper.terminate();
-    if (faults.length === 0) return finishLoad(manifest, modelsUrl, runtime, runtimeMs, helper !== null || helperFallback !== null);
+  // Fallback: what the helper could not build is fetched and built here, one at a time.
+  const rt = await c.runtimeReady.catch(() => null);
+  if (!rt) return;
+  for (const k of remote) {
+    if (built.has(k[0])) continue;
+    await fetchHere(k).then((f) => buildHere(rt.runtime, k, f), fail);
   }
-  throw new LoadFailure(faults);
 }
 
 async function finishLoad(manifest: Manifest, modelsUrl: string, runtime: Runtime, runtimeMs: number, hadHelper: boolean): Promise<Loaded> {
@@ -346,6 +471,7 @@ async function finishLoad(manifest: Manifest, modelsUrl: string, runtime: Runtim
     runtimeMs,
     files: readyOrder.map((key) => (built.get(key) as { report: FileReport }).report),
     helper: hadHelper ? { runtimeMs: helperRuntimeMs, fallback: helperFallback } : null,
+    events: [...loadEvents],
   };
   post({ type: 'ready', runtime: runtime.info, load: loadReport });
   // Older exports' files would otherwise stay in every visitor's storage.
@@ -354,7 +480,7 @@ async function finishLoad(manifest: Manifest, modelsUrl: string, runtime: Runtim
     pruneModelCaches(caches, keep, modelsUrl).catch(() => undefined);
   }
   const models = Object.fromEntries([...built.values()].map((b) => [b.field, b.session])) as unknown as LoadedModels;
-  return { manifest, tokenizer: tokenizerLoaded as PromptTokenizer, models };
+  return { manifest, tokenizer: tokenizerLoaded as PromptTokenizer, models, precomputed: precomputedOf(manifest) };
 }
 
 /** The pipeline feeds one sequence at a time: every input's leading symbolic dimension (manifest: "batch") is 1. */

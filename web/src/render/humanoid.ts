@@ -26,11 +26,16 @@ export function boneNames(skeleton: SkeletonTopology): string[] {
   return skeleton.spec.jointNames.map((name) => PropertyBinding.sanitizeNodeName(name));
 }
 
+/** The body's material; a viewer keeps one for all its motions (see disposeHumanoid). */
+export function createBodyMaterial(): MeshStandardMaterial {
+  return new MeshStandardMaterial({ color: BODY_COLOUR, roughness: 0.6, metalness: 0.0 });
+}
+
 /** Builds bones at the bind offsets ((J, 3) local translations, rotations identity) and binds the body. */
 export function buildHumanoid(
   skeleton: SkeletonTopology,
   offsets: Float64Array,
-  material: Material = new MeshStandardMaterial({ color: BODY_COLOUR, roughness: 0.6, metalness: 0.0 }),
+  material: Material = createBodyMaterial(),
 ): Humanoid {
   const names = boneNames(skeleton);
   const bones = names.map((name, j) => {
@@ -58,11 +63,17 @@ export function buildHumanoid(
   return { group, mesh, bones };
 }
 
-/** Frees the GPU resources of a humanoid built by buildHumanoid. */
-export function disposeHumanoid(humanoid: Humanoid): void {
+/**
+ * Frees the GPU resources of a humanoid built by buildHumanoid. keepMaterial: the material
+ * goes on to the next body. Disposing it would make three.js delete its compiled shader
+ * program when no other material uses it, and the next body's first frame would compile and
+ * link it again (measured: 15-70 ms of main thread on a CPU rasteriser).
+ */
+export function disposeHumanoid(humanoid: Humanoid, keepMaterial = false): void {
   humanoid.group.removeFromParent();
   humanoid.mesh.geometry.dispose();
   humanoid.mesh.skeleton.dispose();
+  if (keepMaterial) return;
   const materials = Array.isArray(humanoid.mesh.material) ? humanoid.mesh.material : [humanoid.mesh.material];
   materials.forEach((m) => m.dispose());
 }

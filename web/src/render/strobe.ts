@@ -51,11 +51,11 @@ export function buildStrobe(
   joints: JointArray,
   frames: number,
   count = DEFAULT_STROBE_COUNT,
+  material: MeshStandardMaterial = createStrobeMaterial(),
 ): Group {
   const picked = strobeFrames(frames, count);
   const n = skeleton.jointCount;
   const boneCount = n - 1;
-  const material = new MeshStandardMaterial({ roughness: 0.7 });
   const sticks = new InstancedMesh(new CylinderGeometry(1, 1, 1, 8), material, picked.length * boneCount);
   const balls = new InstancedMesh(new SphereGeometry(1, 10, 8), material, picked.length * n);
   const a = new Vector3();
@@ -89,13 +89,18 @@ export function buildStrobe(
   return group;
 }
 
-/** Frees what buildStrobe allocated. */
-export function disposeStrobe(strobe: Group): void {
+/** The ghosts' material (colours are per instance); a viewer keeps one for all its strobes. */
+export function createStrobeMaterial(): MeshStandardMaterial {
+  return new MeshStandardMaterial({ roughness: 0.7 });
+}
+
+/** Frees what buildStrobe allocated; keepMaterial: the material goes on to the next strobe (see disposeHumanoid). */
+export function disposeStrobe(strobe: Group, keepMaterial = false): void {
   strobe.removeFromParent();
   for (const child of strobe.children) {
     if (child instanceof InstancedMesh) {
       child.geometry.dispose();
-      (child.material as MeshStandardMaterial).dispose();
+      if (!keepMaterial) (child.material as MeshStandardMaterial).dispose();
       child.dispose();
     }
   }

@@ -6,23 +6,25 @@
  * the CPU) every frame costs about as much as a model call, so an idle scene must cost nothing.
  * Never imports the inference runtime: it only receives joint arrays.
  */
-import { Vector3, type AnimationClip, type Group, type SkinnedMesh } from 'three';
+import { Vector3, type AnimationClip, type Group, type Material, type SkinnedMesh } from 'three';
 import { buildAnimationClip } from './animationClip';
 import { bindOffsets, standOnFloor } from './bindPose';
 import { solveMotion, type SolvedMotion } from './boneSolver';
 import { followRoot, frameBounds, motionBounds } from './cameraRig';
-import { boneNames, buildHumanoid, disposeHumanoid, type Humanoid } from './humanoid';
+import { boneNames, buildHumanoid, createBodyMaterial, disposeHumanoid, type Humanoid } from './humanoid';
 import { checkMotionSpec, restOffsets, type MotionSpec, type SkeletonTopology } from './motionSpec';
 import * as playback from './playback';
 import { applyPose } from './poseSampler';
 import { createStage, fitShadow, type Stage } from './stage';
-import { buildStrobe, disposeStrobe } from './strobe';
+import { buildStrobe, createStrobeMaterial, disposeStrobe } from './strobe';
 
 /**
  * A longer gap between frames (main thread blocked, tab hidden) is played as this much
  * instead of jumping ahead.
  */
 const MAX_FRAME_DELTA_S = 0.25;
+/** Drawn frames whose main-thread time frameTimes() keeps. */
+const FRAME_TIMES_KEPT = 240;
 
 /** What onFrame listeners receive after each rendered frame. */
 export interface FrameInfo {
@@ -31,6 +33,8 @@ export interface FrameInfo {
   /** Fractional motion frame shown, time_s * fps. */
   readonly frame: number;
   readonly playing: boolean;
+  /** performance.now() when this frame's animate() step began. */
+  readonly startedAt: number;
 }
 
 /** A motion as the viewer holds it (its own copy). */
@@ -66,15 +70,25 @@ export interface Viewer {
   getSkinnedMesh(): SkinnedMesh;
   /** The solved motion as bone tracks, or null before the first setMotion. */
   getAnimationClip(): AnimationClip | null;
+  /**
+   * Main-thread milliseconds of the last drawn frames (up to 240), oldest first: the whole
+   * animate() step, i.e. playback update, bone posing (skinning input), the draw calls and the
+   * onFrame listeners. The rasterisation itself runs elsewhere (GPU or GPU process) and is not in it.
+   */
+  frameTimes(): readonly number[];
   dispose(): void;
 }
 
-/** Motion-dependent parts, rebuilt together by setMotion. */
+/**
+ * Motion-dependent parts, replaced together by setMotion. The clip (for the exporters) and the
+ * strobe (hidden by default) are built the first time they are needed, not on the way to the
+ * first frame of every new motion.
+ */
 interface Loaded {
   readonly motion: MotionData;
   readonly solved: SolvedMotion;
-  readonly clip: AnimationClip;
-  readonly strobe: Group;
+  clip: AnimationClip | null;
+  strobe: Group | null;
 }
 
 export function createViewer(container: HTMLElement, motionSpec: MotionSpec): Viewer {
@@ -93,7 +107,10 @@ export function createViewer(container: HTMLElement, motionSpec: MotionSpec): Vi
     requestFrame();
   };
   const stage = createStage(container, invalidate);
-  let humanoid = addHumanoid(stage, skeleton, standOnFloor(skeleton, restOffsets(skeleton)));
+  // One material each for every body and strobe: disposing them would drop their compiled shaders.
+  const bodyMaterial = createBodyMaterial();
+  const strobeMaterial = createStrobeMaterial();
+  let humanoid = addHumanoid(stage, skeleton, standOnFloor(skeleton, restOffsets(skeleton)), bodyMaterial);
   let loaded: Loaded | null = null;
   let state = playback.initialPlayback(0);
   let strobeOn = false;
@@ -105,9 +122,11 @@ export function createViewer(container: HTMLElement, motionSpec: MotionSpec): Vi
   // Orbit input (and its damping) moves the camera between our frames.
   stage.controls.addEventListener('change', invalidate);
 
+  const frameMs: number[] = [];
   function animate(timestamp: number): void {
     frameRequested = false;
     if (disposed) return;
+    const start = performance.now();
     const advancing = state.playing && !held;
     if (advancing) {
       const delta_s = lastAdvance === null ? 0 : Math.min((timestamp - lastAdvance) / 1000, MAX_FRAME_DELTA_S);
@@ -127,12 +146,39 @@ export function createViewer(container: HTMLElement, motionSpec: MotionSpec): Vi
     dirty = false;
     stage.render();
     const fps = loaded ? loaded.motion.fps : motionSpec.fps;
-    const info: FrameInfo = { time_s: state.time_s, duration_s: state.duration_s, frame: state.time_s * fps, playing: state.playing };
+    const info: FrameInfo = { time_s: state.time_s, duration_s: state.duration_s, frame: state.time_s * fps, playing: state.playing, startedAt: start };
     listeners.forEach((listener) => listener(info));
+    if (frameMs.push(performance.now() - start) > FRAME_TIMES_KEPT) frameMs.shift();
+    if (pendingBody && !rebuildQueued) {
+      rebuildQueued = true;
+      setTimeout(rebuildBody, 0);
+    }
     // A motion that just ended (no loop) still needs this last frame drawn, which it was.
     if (state.playing && !held) requestFrame();
   }
   requestFrame();
+
+  /** Bind offsets of the body the motion shown wants, when the body on screen is an older one's. */
+  let pendingBody: Float64Array | null = null;
+  let rebuildQueued = false;
+  /** Builds the body for the motion's bone lengths (setMotion defers it past the first frame). */
+  function rebuildBody(): void {
+    rebuildQueued = false;
+    if (disposed || !pendingBody) return;
+    disposeHumanoid(humanoid, true);
+    humanoid = addHumanoid(stage, skeleton, pendingBody, bodyMaterial);
+    pendingBody = null;
+    if (loaded) applyPose(loaded.solved, state.time_s, humanoid.bones);
+    invalidate();
+  }
+
+  const showStrobe = (target: Loaded) => {
+    if (!target.strobe) {
+      target.strobe = buildStrobe(skeleton, target.motion.joints, target.motion.frames, undefined, strobeMaterial);
+      stage.scene.add(target.strobe);
+    }
+    target.strobe.visible = true;
+  };
 
   const alive = () => {
     if (disposed) throw new Error('viewer: used after dispose()');
@@ -143,13 +189,12 @@ export function createViewer(container: HTMLElement, motionSpec: MotionSpec): Vi
       alive();
       const motion: MotionData = { joints: Float32Array.from(joints), frames, fps };
       const solved = solveMotion(skeleton, motion.joints, frames, fps);
-      disposeHumanoid(humanoid);
-      humanoid = addHumanoid(stage, skeleton, bindOffsets(skeleton, solved));
-      if (loaded) disposeStrobe(loaded.strobe);
-      const strobe = buildStrobe(skeleton, motion.joints, frames);
-      strobe.visible = strobeOn;
-      stage.scene.add(strobe);
-      loaded = { motion, solved, clip: buildAnimationClip(solved, boneNames(skeleton)), strobe };
+      // The first frame poses the body already on screen; the body with this motion's bone
+      // lengths replaces it right after that frame (rebuildBody), off the path to the screen.
+      pendingBody = bindOffsets(skeleton, solved);
+      if (loaded?.strobe) disposeStrobe(loaded.strobe, true);
+      loaded = { motion, solved, clip: null, strobe: null };
+      if (strobeOn) showStrobe(loaded);
       state = { ...playback.initialPlayback((frames - 1) / fps), playing: state.playing, speed: state.speed, loop: state.loop };
       applyPose(solved, 0, humanoid.bones);
 
@@ -168,7 +213,8 @@ export function createViewer(container: HTMLElement, motionSpec: MotionSpec): Vi
     setStrobe(enabled) {
       alive();
       strobeOn = enabled;
-      if (loaded) loaded.strobe.visible = enabled;
+      if (loaded && enabled) showStrobe(loaded);
+      else if (loaded?.strobe) loaded.strobe.visible = false;
       invalidate();
     },
     setFollowRoot(enabled) { alive(); followOn = enabled; invalidate(); },
@@ -185,22 +231,31 @@ export function createViewer(container: HTMLElement, motionSpec: MotionSpec): Vi
     getPlayback: () => state,
     getMotion: () => loaded?.motion ?? null,
     getSpec: () => motionSpec,
-    getSkinnedMesh: () => humanoid.mesh,
-    getAnimationClip: () => loaded?.clip ?? null,
+    getSkinnedMesh: () => {
+      rebuildBody();
+      return humanoid.mesh;
+    },
+    getAnimationClip: () => {
+      if (!loaded) return null;
+      loaded.clip ??= buildAnimationClip(loaded.solved, boneNames(skeleton));
+      return loaded.clip;
+    },
+    frameTimes: () => [...frameMs],
     dispose() {
       if (disposed) return;
       disposed = true;
       stage.controls.removeEventListener('change', invalidate);
       listeners.clear();
       disposeHumanoid(humanoid);
-      if (loaded) disposeStrobe(loaded.strobe);
+      if (loaded?.strobe) disposeStrobe(loaded.strobe);
+      strobeMaterial.dispose();
       stage.dispose();
     },
   };
 }
 
-function addHumanoid(stage: Stage, skeleton: SkeletonTopology, offsets: Float64Array): Humanoid {
-  const humanoid = buildHumanoid(skeleton, offsets);
+function addHumanoid(stage: Stage, skeleton: SkeletonTopology, offsets: Float64Array, material: Material): Humanoid {
+  const humanoid = buildHumanoid(skeleton, offsets, material);
   stage.scene.add(humanoid.group);
   return humanoid;
 }

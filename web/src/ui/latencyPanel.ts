@@ -70,7 +70,7 @@ export function createLatencyPanel(nfeMin: number, nfeMax: number, onMeasure: ()
     show(prompt, nfe, t, roundTripMs, cleanupMs = null) {
       const cached = t.textCached ? 'cached' : null;
       table.replaceChildren(
-        row('encode', 'Text encoding', cached ?? formatMs(t.encodeMs)),
+        row('encode', 'Text encoding', cached ?? (t.textPrecomputed ? 'precomputed' : formatMs(t.encodeMs))),
         row('cluster', 'Clustering', cached ?? formatMs(t.clusterMs)),
         ...t.stepsMs.map((ms, k) => row(`step-${k + 1}`, `Denoiser step ${k + 1}`, formatMs(ms))),
         row('decode', 'Decoding', formatMs(t.decodeMs)),
@@ -80,7 +80,7 @@ export function createLatencyPanel(nfeMin: number, nfeMax: number, onMeasure: ()
       );
       forPrompt(prompt);
       sampling.set(nfe, samplingMs(t));
-      if (!t.textCached) textMs = t.encodeMs + t.clusterMs;
+      if (!t.textCached && !t.textPrecomputed) textMs = t.encodeMs + t.clusterMs;
       redraw();
     },
     setCleanup(cleanupMs) {
