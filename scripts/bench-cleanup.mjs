@@ -1,14 +1,15 @@
 #!/usr/bin/env node
 /**
- * `node scripts/bench-cleanup.mjs [--repeats 500] [--pages 10] [--file web/src/motion/cleanup.ts]`:
- * the browser clean-up's (web/src/motion/cleanup.ts) time for the longest motion, 196 frames (9.8 s).
- * Where the page runs it: on the main thread of a page in headless Chromium (the harness's flags,
- * cross-origin isolated as the site is, so performance.now() has 5 us steps), with float32 joints
- * as the worker hands them over. Per fresh page (a new browser context each) the first five calls are
- * timed one by one: the page cleans each motion once, so the first call, with V8's code not yet
- * compiled, is what a user waits for. Then, on one page, the warmed-up time (50 calls untimed first).
- * The same in Node's V8 for comparison. The input is the generated walk of tests/vectors/cleanup.json
- * played forwards and backwards to 196 frames.
+ * `node scripts/bench-cleanup.mjs [--repeats 500] [--pages 10]`: the browser clean-up's
+ * (web/src/motion/cleanup.ts) time for the longest motion, 196 frames (9.8 s). Where the page runs
+ * it: on the main thread of a page in headless Chromium (the harness's flags, cross-origin isolated
+ * as the site is, so performance.now() has 5 us steps), with float32 joints as the worker hands them
+ * over. Per fresh page (a new browser context each) the first five calls are timed one by one: the
+ * page cleans each motion once, so the first call is what a user waits for. Twice: on a cold page
+ * (V8 has compiled nothing yet) and after web/src/motion/cleanupWarmUp.ts's warmUpCleanup(), which
+ * the page runs while its models load (its own cost is timed too). Then, on one page, the warmed-up
+ * time (50 calls untimed first). The same in Node's V8 for comparison. The input is the generated
+ * walk of tests/vectors/cleanup.json played forwards and backwards to 196 frames.
  * Writes bench/physics_ts.json; `mlct bench-physics` copies it into bench/physics.{json,md}.
  */
 import { readFileSync, writeFileSync } from 'node:fs';
@@ -20,7 +21,7 @@ import { chromiumProblem, launchChromium, REPO } from './lib/harness.mjs';
 const FRAMES = 196;
 const WARM_UP = 50;
 const CALLS_PER_PAGE = 5;
-const ORIGIN = 'http://mlct-bench.invalid';
+const ORIGIN = 'http://localhost:7357'; // intercepted, never served: a secure context, so the headers isolate it
 
 function option(name, fallback) {
   const i = process.argv.indexOf(`--${name}`);
@@ -28,17 +29,16 @@ function option(name, fallback) {
 }
 const repeats = Number(option('repeats', '500'));
 const pages = Number(option('pages', '10'));
-const source = resolve(REPO, option('file', 'web/src/motion/cleanup.ts'));
 const out = resolve(REPO, option('out', 'bench/physics_ts.json'));
 if (!Number.isInteger(repeats) || repeats < 10) throw new Error(`--repeats must be an integer >= 10, got ${option('repeats')}`);
 if (!Number.isInteger(pages) || pages < 1) throw new Error(`--pages must be a positive integer, got ${option('pages')}`);
 
-/** The TS module compiled as it is (no bundling: it imports nothing). */
-function compiled() {
-  const { outputText } = ts.transpileModule(readFileSync(source, 'utf8'), {
+/** A TS module of web/src/motion/ compiled as it is; its one import, './cleanup', as `cleanupUrl`. */
+function compiled(name, cleanupUrl = './cleanup.js') {
+  const { outputText } = ts.transpileModule(readFileSync(join(REPO, 'web/src/motion', name), 'utf8'), {
     compilerOptions: { target: ts.ScriptTarget.ES2022, module: ts.ModuleKind.ESNext },
   });
-  return outputText;
+  return outputText.replace("from './cleanup';", `from '${cleanupUrl}';`);
 }
 
 function longWalk(stride) {
@@ -70,6 +70,18 @@ function measure(cleanupMotion, joints, frames, mode, warmUp, repeats, calls) {
     return ms;
   };
   if (mode === 'first') return Array.from({ length: calls }, time);
+  if (mode === 'warmed') {
+    // warmUp is the page's warmUpCleanup, run here with each call timed and no idle wait between
+    const costs = [];
+    const queue = [];
+    const done = warmUp((run) => queue.push(run));
+    while (queue.length > 0) {
+      const start = performance.now();
+      queue.shift()();
+      costs.push(performance.now() - start);
+    }
+    return done.then(() => ({ warm_up_ms: costs, calls: Array.from({ length: calls }, time) }));
+  }
   for (let i = 0; i < warmUp; i++) time();
   const times = Array.from({ length: repeats }, time);
   return times;
@@ -80,11 +92,13 @@ function summary(times) {
   return { median_ms: quantile(s, 0.5), p90_ms: quantile(s, 0.9), min_ms: s[0], mean_ms: s.reduce((a, b) => a + b, 0) / s.length };
 }
 
-const code = compiled();
+const code = compiled('cleanup.ts');
+const warmUpCode = compiled('cleanupWarmUp.ts');
 const joints = longWalk(22 * 3);
 
 // ---------------------------------------------------------------- Node
-const { cleanupMotion } = await import(`data:text/javascript;base64,${Buffer.from(code).toString('base64')}`);
+const dataUrl = (js) => `data:text/javascript;base64,${Buffer.from(js).toString('base64')}`;
+const { cleanupMotion } = await import(dataUrl(code));
 const nodeFirst = measure(cleanupMotion, joints, FRAMES, 'first', 0, 0, CALLS_PER_PAGE);
 const nodeWarm = measure(cleanupMotion, joints, FRAMES, 'warm', WARM_UP, repeats, 0);
 
@@ -93,37 +107,45 @@ const problem = chromiumProblem();
 if (problem) throw new Error(problem);
 const browser = await launchChromium();
 const html = `<!doctype html><meta charset="utf-8"><title>clean-up bench</title>
-<script type="module">import * as m from './cleanup.js'; window.cleanup = m; window.benchReady = true;</script>`;
+<script type="module">import * as m from './cleanup.js'; import * as w from './cleanupWarmUp.js';
+window.cleanup = m; window.warmUp = w; window.benchReady = true;</script>`;
 const headers = { 'Cross-Origin-Opener-Policy': 'same-origin', 'Cross-Origin-Embedder-Policy': 'require-corp' };
 async function openPage() {
   const context = await browser.newContext();
   await context.route(`${ORIGIN}/**`, (route) => {
-    const js = route.request().url().endsWith('.js');
-    return route.fulfill({ status: 200, headers, contentType: js ? 'text/javascript' : 'text/html', body: js ? code : html });
+    const url = route.request().url();
+    const body = url.endsWith('/cleanup.js') ? code : url.endsWith('/cleanupWarmUp.js') ? warmUpCode : html;
+    return route.fulfill({ status: 200, headers, contentType: url.endsWith('.js') ? 'text/javascript' : 'text/html', body });
   });
   const page = await context.newPage();
   await page.goto(`${ORIGIN}/index.html`);
   await page.waitForFunction(() => window.benchReady === true);
+  if (!(await page.evaluate(() => window.crossOriginIsolated))) throw new Error('the bench page is not cross-origin isolated: its timer would be coarse');
   return { context, page };
 }
 const inPage = (page, mode) =>
   page.evaluate(
     ([measureSource, data, frames, mode, warmUp, repeats, calls]) => {
       const measure = new Function(`return (${measureSource})`)();
-      return measure(window.cleanup.cleanupMotion, Float32Array.from(data), frames, mode, warmUp, repeats, calls);
+      const warm = mode === 'warmed' ? (schedule) => window.warmUp.warmUpCleanup(undefined, schedule) : warmUp;
+      return measure(window.cleanup.cleanupMotion, Float32Array.from(data), frames, mode, warm, repeats, calls);
     },
     [measure.toString(), Array.from(joints), FRAMES, mode, WARM_UP, repeats, CALLS_PER_PAGE],
   );
 let chromiumFirst;
+let chromiumWarmed;
 let chromiumWarm;
 let version;
 try {
   version = browser.version();
   chromiumFirst = [];
+  chromiumWarmed = [];
   for (let p = 0; p < pages; p++) {
-    const { context, page } = await openPage();
-    chromiumFirst.push(await inPage(page, 'first'));
-    await context.close();
+    for (const mode of ['first', 'warmed']) {
+      const { context, page } = await openPage();
+      (mode === 'first' ? chromiumFirst : chromiumWarmed).push(await inPage(page, mode));
+      await context.close();
+    }
   }
   const { context, page } = await openPage();
   chromiumWarm = await inPage(page, 'warm');
@@ -142,6 +164,14 @@ const result = {
     pages,
     first_call_ms: callMedians(chromiumFirst),
     first_call_all_ms: chromiumFirst.map((r) => r[0]),
+    after_warm_up: {
+      what: 'web/src/motion/cleanupWarmUp.ts warmUpCleanup() first (as the page runs it while the models load), then the calls',
+      warm_up_calls: chromiumWarmed[0].warm_up_ms.length,
+      warm_up_total_ms: median(chromiumWarmed.map((r) => r.warm_up_ms.reduce((a, b) => a + b, 0))),
+      warm_up_longest_call_ms: median(chromiumWarmed.map((r) => Math.max(...r.warm_up_ms))),
+      first_call_ms: callMedians(chromiumWarmed.map((r) => r.calls)),
+      first_call_all_ms: chromiumWarmed.map((r) => r.calls[0]),
+    },
     warm: { warm_up: WARM_UP, repeats, ...summary(chromiumWarm) },
   },
   node: {
@@ -158,6 +188,7 @@ writeFileSync(out, JSON.stringify(result, null, 2) + '\n');
 const f = (ms) => ms.toFixed(2);
 console.log(
   `cleanupMotion, 196 frames. Chromium (${pages} fresh pages): calls 1-${CALLS_PER_PAGE} median ${result.chromium.first_call_ms.map(f).join(', ')} ms; `
+  + `after the warm-up (${f(result.chromium.after_warm_up.warm_up_total_ms)} ms, longest call ${f(result.chromium.after_warm_up.warm_up_longest_call_ms)} ms) ${result.chromium.after_warm_up.first_call_ms.map(f).join(', ')} ms; `
   + `warm median ${f(result.chromium.warm.median_ms)} ms, p90 ${f(result.chromium.warm.p90_ms)} ms. `
   + `Node: first ${nodeFirst.map(f).join(', ')} ms; warm median ${f(result.node.warm.median_ms)} ms. Load ${result.load_average_1m.toFixed(1)}. Wrote ${out}`,
 );

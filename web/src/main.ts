@@ -20,6 +20,7 @@ import { createViewer, type MotionSpec, type Viewer } from './render';
 import { createDownloads } from './ui/downloads';
 import { createPlaybackBar } from './ui/playbackBar';
 import { cleanupMotion, DEFAULT_CLEANUP } from './motion/cleanup';
+import { warmUpCleanup } from './motion/cleanupWarmUp';
 import { generationSeconds, joinSegments, transitionFrames, type MotionPart } from './motion/timeline';
 import { readPageState, writePageState, type SegmentSpec } from './ui/pageState';
 import { createTimelinePanel } from './ui/timelinePanel';
@@ -162,6 +163,8 @@ function loadErrorTitle(faults: readonly LoadFault[]): string {
 }
 
 function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
+  // The clean-up's code compiled in idle time while the models load (motion/cleanupWarmUp.ts).
+  void warmUpCleanup();
   const { client, ready } = booted;
   const viewerBox = el('div', { attrs: { id: 'viewer' } });
   const motionLabel = el('p', { attrs: { id: 'motion-label' } });
