@@ -3,7 +3,7 @@
  * `npm run bench:web` can time onnxruntime-web without the page's rendering
  * competing for the CPU. The demo page's numbers are measured separately.
  */
-import { MotionClient, type GenerateResult } from './client';
+import { MotionClient, type GenerateResult, type TimelineResult } from './client';
 import { loadManifest } from './loadManifest';
 import type { Manifest } from './manifest';
 import type { GenerateParams, LoadReport, SweepPoint } from './protocol';
@@ -15,6 +15,8 @@ export interface BenchHandle {
   readonly ready: Promise<{ runtime: RuntimeInfo; load: LoadReport }>;
   sweep(params: GenerateParams, nfes: readonly number[], repeats: number): Promise<readonly SweepPoint[] | null>;
   generate(params: GenerateParams): Promise<GenerateResult | null>;
+  /** A timeline's segments in one worker request, as the demo page sends them. */
+  generateTimeline(segments: readonly GenerateParams[]): Promise<TimelineResult | null>;
 }
 
 declare global {
@@ -54,6 +56,7 @@ async function main(): Promise<void> {
     ready,
     sweep: (params, nfes, repeats) => client.sweep(params, nfes, repeats),
     generate: (params) => client.generate(params),
+    generateTimeline: (segments) => client.generateTimeline(segments),
   };
 }
 

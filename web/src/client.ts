@@ -9,6 +9,7 @@ import type { FileStage, GenerateParams, LoadFault, LoadReport, SweepPoint, Work
 import type { BackendChoice, RuntimeInfo } from './runtime/session';
 
 export type GenerateResult = Extract<WorkerResponse, { type: 'result' }>;
+export type TimelineResult = Extract<WorkerResponse, { type: 'timeline-result' }>;
 
 export interface ClientEvents {
   onProgress(file: string, loadedBytes: number, totalBytes: number): void;
@@ -83,6 +84,13 @@ export class MotionClient {
     return reply?.type === 'result' ? reply : null;
   }
 
+  /** A timeline's segments in one worker request; null when a newer request superseded it. */
+  async generateTimeline(segments: readonly GenerateParams[]): Promise<TimelineResult | null> {
+    const id = this.nextId++;
+    const reply = await this.request(id, { type: 'timeline', id, segments });
+    return reply?.type === 'timeline-result' ? reply : null;
+  }
+
   /** The points of a sweep that ran to its end; null when it was superseded or stopped early. */
   async sweep(params: GenerateParams, nfes: readonly number[], repeats: number): Promise<readonly SweepPoint[] | null> {
     const outcome = await this.measure(params, nfes, repeats);
@@ -128,6 +136,7 @@ export class MotionClient {
         this.settle(message.id, (w) => w.resolve(null));
         return;
       case 'result':
+      case 'timeline-result':
       case 'sweep-result':
         this.settle(message.id, (w) => w.resolve(message));
         return;

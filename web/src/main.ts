@@ -298,19 +298,11 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
     const sent = performance.now();
     const fps = manifest.motion.fps;
     const seconds = generationSeconds(segments.map((s) => s.seconds), fps);
-    // One hold over every segment: drawing between them would cost as much as a model call.
+    // Every segment in one worker request: no round trip, page work or frame between them.
     const all = async (): Promise<{ parts: MotionPart[]; segmentsMs: number[]; dropped: number } | null> => {
-      const parts: MotionPart[] = [];
-      const segmentsMs: number[] = [];
-      let dropped = 0;
-      for (const [k, segment] of segments.entries()) {
-        const result = await client.generate({ ...segment, seconds: seconds[k] as number });
-        if (result === null) return null;
-        parts.push({ joints: result.joints, frames: result.frames });
-        segmentsMs.push(result.timings.totalMs);
-        dropped = Math.max(dropped, result.droppedTokens);
-      }
-      return { parts, segmentsMs, dropped };
+      const result = await client.generateTimeline(segments.map((segment, k) => ({ ...segment, seconds: seconds[k] as number })));
+      if (result === null) return null;
+      return { parts: [...result.parts], segmentsMs: result.timings.map((t) => t.totalMs), dropped: result.droppedTokens };
     };
     let generated: Awaited<ReturnType<typeof all>>;
     try {

@@ -70,6 +70,8 @@ export type WorkerRequest =
   /** After a failed load: loads again what failed; sessions already built are kept, verified files come from Cache Storage. */
   | { readonly type: 'retry' }
   | { readonly type: 'generate'; readonly id: number; readonly params: GenerateParams }
+  /** A timeline's segments, generated one after the other in one request (no round trip between them). */
+  | { readonly type: 'timeline'; readonly id: number; readonly segments: readonly GenerateParams[] }
   | {
       readonly type: 'sweep';
       readonly id: number;
@@ -136,6 +138,18 @@ export type WorkerResponse =
       readonly tokenCount: number;
       readonly droppedTokens: number;
       readonly timings: StageTimings;
+    }
+  | {
+      readonly type: 'timeline-result';
+      readonly id: number;
+      /** Per segment, in order: (frames, 22, 3) metres, flat; transferred, not copied. */
+      readonly parts: readonly { readonly joints: Float32Array; readonly frames: number }[];
+      /** Per segment: the worker's timings (text encoding included unless cached or precomputed). */
+      readonly timings: readonly StageTimings[];
+      /** The most word pieces any segment's prompt lost to truncation. */
+      readonly droppedTokens: number;
+      /** The whole request inside the worker. */
+      readonly totalMs: number;
     }
   | {
       readonly type: 'sweep-result';

@@ -54,6 +54,7 @@ function createQueue(latestId: Int32Array | null): LatestOnlyQueue<Job> {
         if (!counted) jobsRunning++;
         counted = true;
         if (job.type === 'generate') await runGenerate(ctx, job.id, job.params);
+        else if (job.type === 'timeline') await runTimeline(ctx, job.id, job.segments);
         else post({ type: 'sweep-result', id: job.id, prompt: job.params.prompt, ...(await runSweep(ctx, job.params, job.nfes, job.repeats)) });
       } finally {
         if (counted && --jobsRunning === 0) for (const wake of idleWaiters.splice(0)) wake();
@@ -159,6 +160,29 @@ async function runGenerate(ctx: PipelineContext, id: number, params: GeneratePar
     },
     [motion.joints.buffer],
   );
+}
+
+/**
+ * A timeline's segments back to back in this one request: no message, page work or drawing
+ * between them. A prompt used by several segments is encoded once.
+ */
+async function runTimeline(ctx: PipelineContext, id: number, segments: readonly GenerateParams[]): Promise<void> {
+  const start = performance.now();
+  const parts: { joints: Float32Array; frames: number }[] = [];
+  const timings: StageTimings[] = [];
+  const encoded = new Map<string, TextCondition>();
+  if (textCache) encoded.set(textCache.prompt, textCache);
+  let droppedTokens = 0;
+  for (const segment of segments) {
+    const params = effective(segment);
+    const motion = await generateMotion(ctx, params, encoded.get(params.prompt.trim()) ?? null);
+    encoded.set(motion.condition.prompt, motion.condition);
+    textCache = motion.condition;
+    parts.push({ joints: motion.joints, frames: motion.frames });
+    timings.push(motion.timings);
+    droppedTokens = Math.max(droppedTokens, motion.condition.droppedTokens);
+  }
+  post({ type: 'timeline-result', id, parts, timings, droppedTokens, totalMs: performance.now() - start }, parts.map((p) => p.joints.buffer as ArrayBuffer));
 }
 
 /**
