@@ -265,14 +265,14 @@ export function stanceHeight(heights: Float64Array, config: CleanupConfig = DEFA
 export function contactRuns(contact: Uint8Array): [number, number][] {
   const runs: [number, number][] = [];
   let start = -1;
-  for (let t = 0; t < contact.length; t++) {
-    if (contact[t] && start < 0) start = t;
-    if (!contact[t] && start >= 0) {
+  for (let t = 0; t <= contact.length; t++) {
+    const on = t < contact.length && contact[t] === 1; // a contact at the last frame ends after it
+    if (on && start < 0) start = t;
+    else if (!on && start >= 0) {
       runs.push([start, t]);
       start = -1;
     }
   }
-  if (start >= 0) runs.push([start, contact.length]);
   return runs;
 }
 
@@ -314,26 +314,25 @@ export function detectContacts(
 export function plantTargets(x: Float64Array, frames: number, ankle: number, contact: Uint8Array, config: CleanupConfig = DEFAULT_CLEANUP): Float64Array {
   const runs = contactRuns(contact);
   const target = new Float64Array(frames * 2);
+  const reach = config.blendFrames + 1;
   for (let t = 0, i = ankle * 3; t < frames; t++, i += STRIDE) {
     let bestW = 0;
-    let best = -1;
-    for (const [start, end] of runs) {
+    let best = 0;
+    for (let r = 0; r < runs.length; r++) {
+      const run = runs[r] as [number, number];
+      const start = run[0];
+      const end = run[1];
       const d = t < start ? start - t : t >= end ? t - (end - 1) : 0;
-      const w = d > 0 ? smoothstep(1 - d / (config.blendFrames + 1)) : 1;
+      const w = smoothstep(1 - d / reach); // 1 inside the contact (d = 0)
       if (w > bestW) {
         bestW = w; // the nearest contact wins; on a tie the earlier one
         best = start;
       }
     }
-    let tx = x[i];
-    let tz = x[i + 2];
-    if (best >= 0) {
-      const lock = best * STRIDE + ankle * 3;
-      tx += bestW * (x[lock] - tx);
-      tz += bestW * (x[lock + 2] - tz);
-    }
-    target[2 * t] = tx;
-    target[2 * t + 1] = tz;
+    // with no contact near, bestW is 0 and the target the ankle itself
+    const lock = best * STRIDE + ankle * 3;
+    target[2 * t] = x[i] + bestW * (x[lock] - x[i]);
+    target[2 * t + 1] = x[i + 2] + bestW * (x[lock + 2] - x[i + 2]);
   }
   return target;
 }
@@ -360,11 +359,12 @@ function softScale(
   const oz = tz - hz;
   const dist = Math.sqrt(ox * ox + oy * oy + oz * oz);
   const own = Math.sqrt((ax - hx) * (ax - hx) + (ay - hy) * (ay - hy) + (az - hz) * (az - hz));
-  const lower = reach - soft > own ? reach - soft : own;
+  const lower = Math.max(reach - soft, own);
   const start = lower < reach ? lower : reach;
   const span = reach - start;
-  if (dist <= start || span <= 0) return 1;
-  return (start + span * (1 - Math.exp(-(dist - start) / span))) / dist;
+  // computed on every call, used only beyond `start`: V8 compiles both ways before a motion needs them
+  const eased = (start + span * (1 - Math.exp(-(dist - start) / (span > 0 ? span : 1)))) / (dist > 0 ? dist : 1);
+  return dist <= start || span <= 0 ? 1 : eased;
 }
 
 /** twoBoneIK's result: knee then ankle, (x, y, z) each. */
@@ -511,9 +511,9 @@ export function plantFeet(
       const l1 = Math.sqrt((kx - hx) * (kx - hx) + (ky - hy) * (ky - hy) + (kz - hz) * (kz - hz));
       const l2 = Math.sqrt((ax - kx) * (ax - kx) + (ay - ky) * (ay - ky) + (az - kz) * (az - kz));
       const s = softScale(hx, hy, hz, ax, ay, az, tx, ay, tz, l1 + l2, config.softReachM);
-      const gx = s === 1 ? tx : hx + (tx - hx) * s;
-      const gy = s === 1 ? ay : hy + (ay - hy) * s;
-      const gz = s === 1 ? tz : hz + (tz - hz) * s;
+      const gx = hx + (tx - hx) * s;
+      const gy = hy + (ay - hy) * s;
+      const gz = hz + (tz - hz) * s;
       twoBoneIKInto(hx, hy, hz, kx, ky, kz, ax, ay, az, gx, gy, gz, x[o + lh] - x[o + rh], x[o + lh + 2] - x[o + rh + 2]);
       out[o + k] = IK[0];
       out[o + k + 1] = IK[1];
