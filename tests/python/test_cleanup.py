@@ -313,11 +313,14 @@ def test_bench_targets_compare_cleaned_generated_motion_with_real() -> None:
                  "generated": {"cleaned": summary(0.13, 0.0005, 0.01, 70.0, 0.5)}},
         "quality": {"status": "ok", "relative_change": {"fid": 0.2, "r_precision_top1": -0.01,
                                                         "r_precision_top3": 0.0}},
-        "browser_timing": {"median_ms": 1.5},
+        "browser_timing": {"chromium": {"warm": {"median_ms": 1.5},
+                                        "after_warm_up": {"first_call_ms": [2.5]}}},
     }
     met = {t["target"].split(" ")[0]: t["met"] for t in targets(payload)}
     assert met == {"skating": False, "penetration": True, "jerk": True, "every": True, "fid": False,
-                   "r_precision_top1": True, "r_precision_top3": True, "browser": True}
+                   "r_precision_top1": True, "r_precision_top3": True, "browser": False}
+    browser = [t for t in targets(payload) if t["target"].startswith("browser")]
+    assert [(t["value"], t["met"]) for t in browser] == [(1.5, True), (2.5, False)]  # warm; a page's first
     # quality is one-sided: a clean-up that lowers FID meets it, one that drops R-precision 6% does not
     payload["quality"]["relative_change"] = {"fid": -0.08, "r_precision_top1": -0.06,
                                              "r_precision_top3": 0.07}

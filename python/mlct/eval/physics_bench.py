@@ -253,12 +253,48 @@ def targets(payload: dict) -> list[dict]:
             rows.append((f"{key} at most 5% below the uncleaned (relative drop)", -change[key], limit))
     ts = payload.get("browser_timing")
     if ts:
-        rows.append(
-            ("browser clean-up of 196 frames <= 2 ms (median ms)", ts["median_ms"], TARGETS["browser_ms"])
-        )
+        chromium = ts["chromium"]
+        rows += [
+            (
+                "browser clean-up of 196 frames <= 2 ms, warm (median ms, Chromium)",
+                chromium["warm"]["median_ms"],
+                TARGETS["browser_ms"],
+            ),
+            (
+                "browser clean-up of 196 frames <= 2 ms, a page's first "
+                "(median ms, Chromium, after its warm-up)",
+                chromium["after_warm_up"]["first_call_ms"][0],
+                TARGETS["browser_ms"],
+            ),
+        ]
     return [
         {"target": name, "value": float(v), "limit": float(limit), "met": bool(v <= limit)}
         for name, v, limit in rows
+    ]
+
+
+def browser_cost(ts: dict) -> list[str]:
+    """scripts/bench-cleanup.mjs's numbers: where the page runs the clean-up, first calls and warm."""
+    c, n = ts["chromium"], ts["node"]
+    w = c["after_warm_up"]
+    ms = lambda values: ", ".join(f"{v:.2f}" for v in values)  # noqa: E731
+    return [
+        "",
+        f"Browser clean-up (web/src/motion/cleanup.ts), 196 frames, {c['where']}, {c['engine']} on "
+        f"{ts['cpu']} ({ts['cpu_count']} cores, load average {ts['load_average_1m']:.1f}), "
+        f"`node scripts/bench-cleanup.mjs`, {ts['created']}:",
+        "",
+        "| | call 1 | calls 2-5 | warm median / p90 |",
+        "| --- | --- | --- | --- |",
+        f"| Chromium, a cold page (median of {c['pages']}) | {c['first_call_ms'][0]:.2f} ms | "
+        f"{ms(c['first_call_ms'][1:])} ms | |",
+        f"| Chromium, after the page's warm-up ({w['warm_up_calls']} calls of a 2 s walk, "
+        f"{w['warm_up_total_ms']:.0f} ms in all, longest {w['warm_up_longest_call_ms']:.1f} ms) | "
+        f"{w['first_call_ms'][0]:.2f} ms | {ms(w['first_call_ms'][1:])} ms | |",
+        f"| Chromium, warm ({c['warm']['repeats']} calls after {c['warm']['warm_up']}) | | | "
+        f"{c['warm']['median_ms']:.2f} / {c['warm']['p90_ms']:.2f} ms |",
+        f"| {n['engine']}, one process | {n['first_call_ms'][0]:.2f} ms | {ms(n['first_call_ms'][1:])} ms | "
+        f"{n['warm']['median_ms']:.2f} / {n['warm']['p90_ms']:.2f} ms |",
     ]
 
 
@@ -468,11 +504,7 @@ def render_markdown(payload: dict) -> str:
     )
     ts = payload.get("browser_timing")
     if ts:
-        lines.append(
-            f"Browser clean-up (web/src/motion/cleanup.ts) for 196 frames: median {ts['median_ms']:.3f} ms, "
-            f"p90 {ts['p90_ms']:.3f} ms over {ts['repeats']} runs, {ts['engine']} on {ts['cpu']} "
-            f"(load {ts['load_average_1m']:.1f}), `node scripts/bench-cleanup.mjs`, {ts['created']}."
-        )
+        lines += browser_cost(ts)
     else:
         lines.append("Browser clean-up: not measured (run `node scripts/bench-cleanup.mjs` first).")
     ref = payload["jitter_reference"]
