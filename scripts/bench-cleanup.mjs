@@ -33,12 +33,12 @@ const out = resolve(REPO, option('out', 'bench/physics_ts.json'));
 if (!Number.isInteger(repeats) || repeats < 10) throw new Error(`--repeats must be an integer >= 10, got ${option('repeats')}`);
 if (!Number.isInteger(pages) || pages < 1) throw new Error(`--pages must be a positive integer, got ${option('pages')}`);
 
-/** A TS module of web/src/motion/ compiled as it is; its one import, './cleanup', as `cleanupUrl`. */
-function compiled(name, cleanupUrl = './cleanup.js') {
+/** A TS module of web/src/motion/ compiled as it is, its imports of its neighbours as './NAME.js'. */
+function compiled(name) {
   const { outputText } = ts.transpileModule(readFileSync(join(REPO, 'web/src/motion', name), 'utf8'), {
     compilerOptions: { target: ts.ScriptTarget.ES2022, module: ts.ModuleKind.ESNext },
   });
-  return outputText.replace("from './cleanup';", `from '${cleanupUrl}';`);
+  return outputText.replace(/from '\.\/(cleanup|timeline)';/g, "from './$1.js';");
 }
 
 function longWalk(stride) {
@@ -94,6 +94,7 @@ function summary(times) {
 
 const code = compiled('cleanup.ts');
 const warmUpCode = compiled('cleanupWarmUp.ts');
+const timelineCode = compiled('timeline.ts');
 const joints = longWalk(22 * 3);
 
 // ---------------------------------------------------------------- Node
@@ -114,7 +115,8 @@ async function openPage() {
   const context = await browser.newContext();
   await context.route(`${ORIGIN}/**`, (route) => {
     const url = route.request().url();
-    const body = url.endsWith('/cleanup.js') ? code : url.endsWith('/cleanupWarmUp.js') ? warmUpCode : html;
+    const modules = { '/cleanup.js': code, '/cleanupWarmUp.js': warmUpCode, '/timeline.js': timelineCode };
+    const body = modules[new URL(url).pathname] ?? html;
     return route.fulfill({ status: 200, headers, contentType: url.endsWith('.js') ? 'text/javascript' : 'text/html', body });
   });
   const page = await context.newPage();

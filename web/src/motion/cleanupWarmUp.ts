@@ -4,10 +4,12 @@
  * each motion once, so without this the first motion's clean-up (196 frames) takes tens of
  * milliseconds instead of about one (bench/physics.md's browser section). The page calls
  * warmUpCleanup() while the models load: a few clean-ups of a short synthetic walk, each in its own
- * idle slot, with and without given contacts (a timeline's windows), so the first real one runs
- * compiled code. The output is the same either way; only the time changes.
+ * idle slot, every other one of two such walks joined as a timeline joins its segments (its window
+ * contacts given), so the first real one runs compiled code. The output is the same either way;
+ * only the time changes.
  */
 import { cleanupMotion, NUM_JOINTS } from './cleanup';
+import { joinSegments, transitionFrames } from './timeline';
 
 /** A standing figure (m, SMPL order, Y up, facing +z), feet on the floor. */
 const STANDING: readonly (readonly [number, number, number])[] = [
@@ -58,13 +60,6 @@ export function warmUpWalk(frames = 40): Float32Array {
   return out;
 }
 
-/** Contacts as a timeline tells them: unknown, except both feet planted over frames 10-24. */
-function someGiven(frames: number): Int8Array {
-  const given = new Int8Array(frames * 2).fill(-1);
-  given.fill(1, 20, 50);
-  return given;
-}
-
 type Idle = (run: () => void) => void;
 const nextIdle: Idle = (run) => {
   const idle = (globalThis as { requestIdleCallback?: (cb: () => void, options?: { timeout: number }) => number }).requestIdleCallback;
@@ -72,15 +67,19 @@ const nextIdle: Idle = (run) => {
   else setTimeout(run, 0);
 };
 
-/** Runs `calls` clean-ups of warmUpWalk(), one per idle slot; resolves when done. */
+/** Runs `calls` clean-ups of warmUpWalk() (every other one of two walks joined), one per idle slot;
+ * resolves when done. */
 export function warmUpCleanup(calls = 20, schedule: Idle = nextIdle): Promise<void> {
   const walk = warmUpWalk();
   const frames = walk.length / (NUM_JOINTS * 3);
-  const given = someGiven(frames);
   return new Promise((resolve) => {
     let done = 0;
     const step = () => {
-      cleanupMotion(walk, frames, undefined, done % 2 === 0 ? null : given);
+      if (done % 2 === 0) cleanupMotion(walk, frames);
+      else {
+        const joined = joinSegments([{ joints: walk, frames }, { joints: walk, frames }], transitionFrames());
+        cleanupMotion(joined.joints, joined.frames, undefined, joined.contacts);
+      }
       done += 1;
       if (done < calls) schedule(step);
       else resolve();
