@@ -1,9 +1,12 @@
 """Test vectors for the TypeScript side (and the Python ONNX pipeline), from the shipped models.
 
 `python -m mlct_export.make_vectors` (also run by `mlct export`) writes tests/vectors/{tokenizer,
-noise,schedule,sampler_trace,motion_export,cleanup,timeline}.json as docs/CONTRACT.md lays out.
-The sampler trace records every denoiser input and output of the ONNX pipeline, and the PyTorch
-pipeline's joints for the same noise when a checkpoint is given. motion_export holds a generated
+noise,schedule,understanding,sampler_trace,motion_export,cleanup,timeline}.json as docs/CONTRACT.md
+lays out. understanding holds prompts' shipped-encoder embeddings with what the manifest's label
+table makes of them (mlct.inference.understanding), which web/src/text/understanding.ts must
+reproduce. The sampler trace records every denoiser input and output of the ONNX pipeline (on the
+label table's anchor, as generate() runs), and the PyTorch pipeline's joints for the same noise
+when a checkpoint is given. motion_export holds a generated
 motion with the BVH channels and glTF node transforms that mlct.motion_io writes for it, which the
 browser's exporters must match (tests/web/export/vectors.test.ts); cleanup and timeline hold the
 clean-up's and the timeline join's output, which their TypeScript twins must reproduce.
@@ -12,6 +15,7 @@ clean-up's and the timeline join's output, which their TypeScript twins must rep
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -22,7 +26,8 @@ from tokenizers import Tokenizer
 
 from mlct import SHIPPED_RUN_DIR
 from mlct.inference import noise as N
-from mlct.inference.onnx_pipeline import denoiser_step
+from mlct.inference.onnx_pipeline import denoiser_step, is_blank
+from mlct.inference.understanding import LabelTable, table_from_manifest, understand
 from mlct.models import sampler as S
 
 if TYPE_CHECKING:
@@ -44,6 +49,46 @@ TRACE_CASES = [
     ("a person waves the right hand in a tired way", 2, 4.0, 0),
     ("a person walks forward", 4, 2.0, 7),
     ("", 2, 4.0, 3),
+]
+# Prompts whose understanding the browser must reproduce: the examples' kind, every action family,
+# styles, paraphrases the captions never use, and prompts far from all the model knows.
+UNDERSTANDING_PROMPTS = [
+    "a person waves the right hand in a tired way",
+    "a person walks forward",
+    "an elderly person walks and turns left",
+    "someone runs forward energetically",
+    "a person raises both hands",
+    "a person bows politely",
+    "a happy person waves goodbye",
+    "a woman waves the left hand gracefully",
+    "a boxer throws fast jabs",
+    "a person punches angrily",
+    "a karate kick to the front",
+    "someone slashes with a sword",
+    "a person dashes ahead",
+    "a person walks backwards",
+    "walking to the right side",
+    "a person steps to the left",
+    "a person turns right while walking",
+    "someone dances a short dance",
+    "a person beckons someone to come over",
+    "a guide shows the way with the hand",
+    "a person says bye bye with both hands",
+    "a person raises the left hand",
+    "a person raises the right hand high",
+    "someone answers yes with a nod",
+    "a proud person walks",
+    "a thug walks menacingly",
+    "a childish person runs",
+    "a feminine walk",
+    "a sad person walks slowly",
+    "a musical march",
+    "A PERSON WALKS!",
+    "jog",
+    "the stock market fell today",
+    "a bowl of soup on a table",
+    "quantum chromodynamics lecture notes",
+    "zzzz qqqq",
 ]
 
 
@@ -72,6 +117,7 @@ def write_vectors(models: Path, out: Path, torch_run: Path | None = None) -> lis
         write_schedule_vector(
             sched, (manifest["controls"]["nfe"]["min"], manifest["controls"]["nfe"]["max"]), out, commit
         ),
+        write_understanding_vector(models, manifest, out, commit),
         write_sampler_trace(models, manifest, tok, sched, torch_gen, out),
         write_motion_export_vector(models, out, commit),
         write_cleanup_vector(models, out),
@@ -125,16 +171,70 @@ def write_schedule_vector(sched: S.Schedule, nfe_range: tuple[int, int], out: Pa
     )
 
 
+def exact_list(a: np.ndarray) -> list[float]:
+    """float32 values as JSON numbers that read back to the same float32 (no rounding)."""
+    return [float(v) for v in np.asarray(a, dtype=np.float32).ravel()]
+
+
+def table_sha256(entry: dict) -> str:
+    """What a vector names the label table by: its anchors' and prototypes' base64, in order."""
+    parts = [entry[k]["float16_base64"] for k in ("action_prototypes", "group_prototypes", "anchors")]
+    parts += [repr(float(entry["style_margin"])), repr(float(entry["known_from"]))]
+    return hashlib.sha256("\n".join(parts).encode("ascii")).hexdigest()
+
+
+def understanding_json(u) -> dict:  # noqa: ANN001 (mlct.inference.understanding.Understanding)
+    return {
+        "actions": [[a, s] for a, s in u.actions],
+        "style": [u.style[0], u.style[1]],
+        "group": u.group,
+        "similarity": u.similarity,
+        "known": u.known,
+    }
+
+
+def write_understanding_vector(models: Path, manifest: dict, out: Path, commit: str) -> Path:
+    """tests/vectors/understanding.json: prompts, their shipped-encoder embeddings (native CPU) and
+    mlct.inference.understanding's answer for each, conditioning included."""
+    from mlct.inference.onnx_pipeline import OnnxPipeline
+
+    pipeline = OnnxPipeline(models, threads=1)
+    if pipeline.labels is None:
+        raise SystemExit(f"{models}/manifest.json has no label table: run `mlct label-table` first")
+    cases = []
+    for prompt in UNDERSTANDING_PROMPTS:
+        embedding = pipeline.embed(prompt)
+        u = pipeline.understand(embedding)
+        cases.append(
+            {"prompt": prompt, "embedding": exact_list(embedding)}
+            | understanding_json(u)
+            | {"conditioning": exact_list(u.conditioning)}
+        )
+    meta = _meta("mlct.inference.understanding", commit) | {
+        "table_sha256": table_sha256(manifest["understanding"])
+    }
+    return _dump(out / "understanding.json", {"meta": meta, "cases": cases})
+
+
 def _trace_case(
-    sess: dict[str, ort.InferenceSession], ids: np.ndarray, sched: S.Schedule, case: tuple, manifest: dict
+    sess: dict[str, ort.InferenceSession],
+    ids: np.ndarray,
+    sched: S.Schedule,
+    case: tuple,
+    manifest: dict,
+    labels: LabelTable | None,
 ) -> dict:
-    """One TRACE_CASES row through the shipped ONNX models: every denoiser input and output."""
+    """One TRACE_CASES row through the shipped ONNX models: every denoiser input and output. With
+    a label table the cluster model and the denoiser get the anchor of what it understood of the
+    prompt (the empty prompt: its own embedding), as OnnxPipeline.generate(understood=True)."""
     prompt, nfe, omega, seed = case
     n, d = manifest["latent"]["tokens"], manifest["latent"]["dim"]
     emb = sess["text_encoder"].run(None, {"input_ids": ids, "attention_mask": np.ones_like(ids)})[0]
-    ref = sess["cluster"].run(None, {"embedding": emb})[0]
+    seen = None if labels is None or is_blank(prompt) else understand(emb, labels)
+    cond = emb if seen is None else seen.conditioning
+    ref = sess["cluster"].run(None, {"embedding": cond})[0]
     noise = N.generation_noise(seed, nfe, (1, n, d))
-    tr = S.sample(sched, denoiser_step(sess["denoiser"], emb, omega, ref), noise, nfe)
+    tr = S.sample(sched, denoiser_step(sess["denoiser"], cond, omega, ref), noise, nfe)
     frames = 2 * manifest["motion"]["fps"]
     joints = sess["decoder"].run(
         None, {"latent": tr.latent.astype(np.float32), "length": np.array([frames], np.int64)}
@@ -146,6 +246,9 @@ def _trace_case(
         "seed": seed,
         "frames": frames,
         "embedding": round_list(emb),
+        "understood": labels is not None,
+        "understanding": None if seen is None else understanding_json(seen),
+        "conditioning": exact_list(cond),
         "noise": round_list(noise, 10),
         "steps": [
             {
@@ -173,10 +276,12 @@ def write_sampler_trace(
         for k, v in manifest["models"].items()
     }
     tok.enable_truncation(manifest["text"]["max_tokens"])
+    entry = manifest.get("understanding")
+    labels = None if entry is None else table_from_manifest(entry)
     traces = []
     for prompt, nfe, omega, seed in TRACE_CASES:
         ids = np.array([tok.encode(prompt).ids], np.int64)
-        case = _trace_case(sess, ids, sched, (prompt, nfe, omega, seed), manifest)
+        case = _trace_case(sess, ids, sched, (prompt, nfe, omega, seed), manifest, labels)
         if torch_gen is not None:
             g = torch_gen.generate([prompt], [case["frames"]], nfe, omega, seed)
             case["torch_latent"] = round_list(g.latents[0])

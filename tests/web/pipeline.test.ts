@@ -2,6 +2,8 @@
  * The real exported ONNX models in Node through web/src/runtime/session.ts
  * (onnxruntime-web, WASM, one thread) and web/src/pipeline.ts, against the
  * final latent and joints that Python recorded in tests/vectors/sampler_trace.json.
+ * Traces with "understood" ran cluster and denoiser on the label table's anchor for the
+ * prompt (text/understanding.ts), as both pipelines do.
  */
 import { readFileSync } from 'node:fs';
 import { join } from 'node:path';
@@ -17,6 +19,11 @@ interface TraceCase {
   prompt: string;
   /** (384,) text encoder output recorded by Python (newer traces). */
   embedding?: number[];
+  /** The label table chose the denoiser's embedding (conditioning; null understanding: the empty prompt). */
+  understood?: boolean;
+  understanding?: { actions: [string, number][]; style: [string, number]; group: number } | null;
+  /** (384,) what cluster and denoiser got: the anchor, or the embedding itself. */
+  conditioning?: number[];
   nfe: number;
   omega: number;
   seed: number;
@@ -106,11 +113,12 @@ describe.skipIf(!have)(`ONNX pipeline in Node (onnxruntime-web)${note}`, () => {
   it("from Python's embedding, reproduces the trace's latent and joints (cluster, sampler, denoiser, decoder)", async () => {
     for (const trace of vectorCases<TraceCase>('sampler_trace.json')) {
       if (!trace.embedding) throw new Error('sampler_trace.json has no "embedding": re-run python -m mlct_export.make_vectors');
-      const embedding = Float32Array.from(trace.embedding);
+      const textEmbedding = Float32Array.from(trace.embedding);
+      const embedding = trace.conditioning ? Float32Array.from(trace.conditioning) : textEmbedding;
       const { reference } = await ctx.models.cluster.run({ embedding: { data: embedding, dims: [1, embedding.length] } });
       const condition: TextCondition = {
         prompt: trace.prompt.trim(), unconditional: trace.prompt.trim() === '', tokenCount: 0, droppedTokens: 0,
-        embedding, reference: reference!, encodeMs: 0, clusterMs: 0, precomputed: false,
+        embedding, textEmbedding, understanding: null, reference: reference!, encodeMs: 0, clusterMs: 0, precomputed: false,
       };
       const motion = await generateMotion(ctx, paramsOf(trace), condition);
       const label = labelOf(trace);
@@ -122,13 +130,23 @@ describe.skipIf(!have)(`ONNX pipeline in Node (onnxruntime-web)${note}`, () => {
     }
   });
 
-  it('from the prompt, matches the trace end to end (text encoder included)', async () => {
+  it('from the prompt, matches the trace end to end (text encoder and label table included)', async () => {
     const int8 = manifest.models.text_encoder.precision === 'int8';
-    for (const trace of vectorCases<TraceCase>('sampler_trace.json')) {
+    const cases = vectorCases<TraceCase>('sampler_trace.json');
+    if (manifest.understanding) expect(cases.every((t) => t.understood), 'sampler_trace.json predates the label table: re-run python -m mlct_export.make_vectors').toBe(true);
+    for (const trace of cases) {
       const label = labelOf(trace);
       const motion = await generateMotion(ctx, paramsOf(trace), null);
+      if (trace.understood) {
+        const seen = motion.condition.understanding;
+        expect(seen?.group ?? null, `${label} understood pair`).toBe(trace.understanding?.group ?? null);
+        expect(seen?.actions.map((a) => a.label) ?? null, `${label} nearest actions`).toEqual(trace.understanding?.actions.map(([a]) => a) ?? null);
+        // an anchor is the table's own row: the same float32 values in both languages
+        if (trace.understanding) expect(Array.from(motion.condition.embedding), `${label} conditioning`).toEqual(Array.from(Float32Array.from(trace.conditioning ?? [])));
+        else expect(motion.condition.embedding, `${label} the empty prompt runs on its own embedding`).toBe(motion.condition.textEmbedding);
+      }
       if (trace.embedding) {
-        const e = motion.condition.embedding;
+        const e = motion.condition.textEmbedding;
         if (int8) expect(e.reduce((dot, v, i) => dot + v * (trace.embedding![i] as number), 0), `${label} embedding cosine`).toBeGreaterThanOrEqual(INT8_TEXT.cosine);
         else expect(maxAbsDiff(e, trace.embedding), `${label} embedding max abs error`).toBeLessThanOrEqual(EXACT.embedding);
       }

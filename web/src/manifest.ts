@@ -5,6 +5,7 @@
  */
 
 import { textEmbeddingProblems, type TextEmbeddingTable } from './textEmbeddings';
+import { understandingProblems, type UnderstandingEntry } from './text/understanding';
 
 export const MODEL_KEYS = ['text_encoder', 'cluster', 'denoiser', 'decoder'] as const;
 export type ModelKey = (typeof MODEL_KEYS)[number];
@@ -77,6 +78,8 @@ export interface Manifest {
   readonly examples: readonly string[];
   /** Precomputed embeddings of the unconditional prompt and the examples (textEmbeddings.ts); absent in older exports. */
   readonly text_embeddings?: TextEmbeddingTable;
+  /** The label table (text/understanding.ts, docs/CONTRACT.md "Label table"); absent in older exports. */
+  readonly understanding?: UnderstandingEntry;
 }
 
 export class ManifestError extends Error {
@@ -267,6 +270,7 @@ export function validateManifest(json: Json): Manifest {
   checkModels(ck, ck.object(ck.field(root, 'models', 'manifest'), 'models'));
   ck.array(ck.field(root, 'examples', 'manifest'), 'examples')?.forEach((e, i) => ck.string(e, `examples[${i}]`));
   ck.problems.push(...textEmbeddingProblems(root, text?.embedding_dim, (root.models as { text_encoder?: { sha256?: unknown } } | undefined)?.text_encoder?.sha256));
+  ck.problems.push(...understandingProblems(root, text?.embedding_dim));
   if (ck.problems.length > 0) throw new ManifestError(ck.problems);
   return json as Manifest;
 }

@@ -10,6 +10,7 @@ import { sample, type SamplerStep } from './sampler';
 import type { ModelSession } from './runtime/session';
 import type { PrecomputedText } from './textEmbeddings';
 import type { PromptTokenizer } from './tokenizer';
+import { labelTableOf, understand, type Understanding } from './text/understanding';
 import type { GenerateParams, StageTimings } from './protocol';
 
 export interface LoadedModels {
@@ -41,8 +42,16 @@ export interface TextCondition {
   readonly droppedTokens: number;
   /** The embedding came from the manifest's table (encodeMs is then 0), not from the encoder. */
   readonly precomputed: boolean;
-  /** (1, 384) L2-normalised sentence embedding. */
+  /**
+   * (1, 384) what the cluster model and the denoiser get: the anchor of the (action, style) the
+   * manifest's label table recognises in the prompt (text/understanding.ts), or the prompt's own
+   * embedding when there is no table or the prompt is empty (as Python's generate).
+   */
   readonly embedding: Float32Array;
+  /** (1, 384) the prompt's own L2-normalised sentence embedding (encoder or precomputed table). */
+  readonly textEmbedding: Float32Array;
+  /** What the label table made of textEmbedding; null without a table or for the empty prompt. */
+  readonly understanding: Understanding | null;
   /** (1, n, d) cluster reference for the denoiser. */
   readonly reference: Float32Array;
   readonly encodeMs: number;
@@ -105,9 +114,12 @@ export async function encodeText(ctx: PipelineContext, prompt: string, usePrecom
     droppedTokens = tokens.droppedTokens;
   }
   const t1 = now();
+  const labels = unconditional ? null : labelTableOf(ctx.manifest.understanding, ctx.manifest.text.embedding_dim);
+  const understanding = labels ? understand(embedding, labels) : null;
+  const conditioning = understanding?.conditioning ?? embedding;
   await ctx.checkpoint();
   const t2 = now();
-  const reference = single(await ctx.models.cluster.run({ embedding: { data: embedding, dims: [1, embedding.length] } }), 'reference', 'cluster');
+  const reference = single(await ctx.models.cluster.run({ embedding: { data: conditioning, dims: [1, conditioning.length] } }), 'reference', 'cluster');
   const t3 = now();
   return {
     prompt: trimmed,
@@ -115,7 +127,9 @@ export async function encodeText(ctx: PipelineContext, prompt: string, usePrecom
     tokenCount,
     droppedTokens,
     precomputed: table !== undefined,
-    embedding,
+    embedding: conditioning,
+    textEmbedding: embedding,
+    understanding,
     reference,
     encodeMs: table ? 0 : t1 - t0,
     clusterMs: t3 - t2,

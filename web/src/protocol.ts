@@ -5,6 +5,7 @@
  */
 import type { Manifest } from './manifest';
 import type { BackendChoice, RuntimeInfo } from './runtime/session';
+import type { UnderstoodAs } from './text/understanding';
 
 export interface GenerateParams {
   /** Raw prompt; empty or blank means unconditional motion. */
@@ -138,6 +139,8 @@ export type WorkerResponse =
       readonly tokenCount: number;
       readonly droppedTokens: number;
       readonly timings: StageTimings;
+      /** What the label table made of the prompt's embedding (its anchor drove the motion); null: empty prompt or no table. */
+      readonly understood: UnderstoodAs | null;
     }
   | {
       readonly type: 'timeline-result';

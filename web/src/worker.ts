@@ -10,10 +10,11 @@ import { createLatestOnlyQueue, SupersededError, type LatestOnlyQueue } from './
 import { encodeText, generateMotion, hasPrecomputed, type LoadedModels, type PipelineContext, type TextCondition } from './pipeline';
 import type { FileStage, GenerateParams, LoadFault, LoadReport, RuntimeRequest, StageTimings, SweepPoint, WorkerRequest, WorkerResponse } from './protocol';
 import { isBlankPrompt } from './prompt';
-import { initRuntime, type ModelSession, type Runtime, type RuntimeOptions } from './runtime/session';
+import { initRuntime, type GraphOptimization, type ModelSession, type Runtime, type RuntimeOptions } from './runtime/session';
 import { startSessionHelper, type SessionHelper } from './sessionHelper';
 import { precomputedTexts, type PrecomputedText } from './textEmbeddings';
 import { PromptTokenizer } from './tokenizer';
+import { understoodAs } from './text/understanding';
 
 declare const self: DedicatedWorkerGlobalScope;
 
@@ -157,6 +158,7 @@ async function runGenerate(ctx: PipelineContext, id: number, params: GeneratePar
       tokenCount: motion.condition.tokenCount,
       droppedTokens: motion.condition.droppedTokens,
       timings: motion.timings,
+      understood: motion.condition.understanding ? understoodAs(motion.condition.understanding) : null,
     },
     [motion.joints.buffer],
   );
@@ -446,7 +448,7 @@ async function loadKeys(keys: readonly (readonly [ModelKey, keyof LoadedModels])
     fileStage(f.spec.file, 'building');
     const t0 = performance.now();
     try {
-      const session = await runtime.createSession(f.spec.file, f.asset.bytes, batchOfOne(f.spec));
+      const session = await runtime.createSession(f.spec.file, f.asset.bytes, batchOfOne(f.spec), optimizationFor(f.spec));
       markBuilt(key, field, session, { file: f.spec.file, fromCache: f.asset.fromCache, fetchMs: f.fetchMs, hashMs: f.asset.hashMs, sessionMs: performance.now() - t0, builtIn: 'inference worker' });
     } catch (error) {
       fail(error);
@@ -505,6 +507,16 @@ async function finishLoad(manifest: Manifest, modelsUrl: string, runtime: Runtim
   }
   const models = Object.fromEntries([...built.values()].map((b) => [b.field, b.session])) as unknown as LoadedModels;
   return { manifest, tokenizer: tokenizerLoaded as PromptTokenizer, models, precomputed: precomputedOf(manifest) };
+}
+
+/**
+ * fp32 graphs were optimised at export (web_optimize.py): built as they are, they build about a
+ * third faster (measured on the decoder, fresh Node processes, 1453-2295 vs 1911-3199 ms under load)
+ * and run within 4 % (16.4 vs 17.2 ms median). int8 graphs need the load-time folding of their
+ * weight chains: without it the denoiser ran 2x slower.
+ */
+function optimizationFor(spec: ModelEntry): GraphOptimization {
+  return spec.precision === 'fp32' ? 'disabled' : 'all';
 }
 
 /** The pipeline feeds one sequence at a time: every input's leading symbolic dimension (manifest: "batch") is 1. */

@@ -1,0 +1,222 @@
+/**
+ * What the model understood of a prompt, and the embedding the denoiser gets for it: the
+ * TypeScript twin of python/mlct/inference/understanding.py (docs/CONTRACT.md, "Label table").
+ *
+ * The manifest's `understanding` entry (written by `mlct label-table`) holds, in the text
+ * encoder's embedding space, a unit prototype per action, one per (action, style) pair and each
+ * pair's anchor: the embedding the denoiser was trained on for that pair. understand() picks the
+ * nearest actions, the best action's style, and hands back that pair's anchor. Pure math, no I/O;
+ * tests/web/understanding.test.ts replays Python's choices from tests/vectors/understanding.json.
+ */
+
+/** Styles named "normal" mean "no style asked for". */
+export const NORMAL_STYLE = 'normal';
+
+/** A (G, D) or (A, D) table of rows as little-endian float16, base64 (python _pack). */
+export interface Float16Rows {
+  readonly shape: readonly number[];
+  readonly float16_base64: string;
+}
+
+/** manifest.understanding as the exporter writes it. */
+export interface UnderstandingEntry {
+  readonly actions: readonly string[];
+  readonly action_prototypes: Float16Rows;
+  readonly groups: readonly { readonly action: string; readonly style: string; readonly example_caption: string }[];
+  readonly group_prototypes: Float16Rows;
+  readonly anchors: Float16Rows;
+  readonly style_margin: number;
+  readonly known_from: number;
+}
+
+/** The entry decoded once: rows as float32 (exactly the float16 values), row-major. */
+export interface LabelTable {
+  readonly dim: number;
+  readonly actions: readonly string[];
+  readonly actionPrototypes: Float32Array;
+  readonly groups: readonly { readonly action: string; readonly style: string; readonly exampleCaption: string }[];
+  readonly groupPrototypes: Float32Array;
+  readonly anchors: Float32Array;
+  readonly styleMargin: number;
+  readonly knownFrom: number;
+}
+
+export interface Scored<T extends string = string> {
+  readonly label: T;
+  /** Cosine similarity of the prompt's embedding to the prototype. */
+  readonly similarity: number;
+}
+
+/** What the page shows; sent by the worker with every result (no arrays). */
+export interface UnderstoodAs {
+  /** The nearest actions, best first. */
+  readonly actions: readonly Scored[];
+  /** The chosen style of the best action, with its pair's similarity. */
+  readonly style: Scored;
+  /** Index of the chosen (action, style) pair in the table. */
+  readonly group: number;
+  /** The chosen pair's similarity: how familiar the prompt is. */
+  readonly similarity: number;
+  /** similarity >= the table's known_from. */
+  readonly known: boolean;
+}
+
+export interface Understanding extends UnderstoodAs {
+  /** (1, D) float32: the anchor the cluster model and the denoiser get. */
+  readonly conditioning: Float32Array;
+}
+
+/** One float16 (as its 16 bits) to a number, exactly. */
+export function halfToFloat(bits: number): number {
+  const sign = bits & 0x8000 ? -1 : 1;
+  const exponent = (bits >> 10) & 0x1f;
+  const fraction = bits & 0x3ff;
+  if (exponent === 0) return sign * fraction * 2 ** -24;
+  if (exponent === 0x1f) return fraction === 0 ? sign * Infinity : Number.NaN;
+  return sign * (1 + fraction / 1024) * 2 ** (exponent - 15);
+}
+
+/** Little-endian float16 values from base64, as float32 (every float16 is a float32). */
+export function decodeFloat16(base64: string): Float32Array {
+  const binary = atob(base64);
+  if (binary.length % 2 !== 0) throw new Error(`${binary.length} bytes is not a whole number of float16 values`);
+  const out = new Float32Array(binary.length / 2);
+  for (let i = 0; i < out.length; i++) out[i] = halfToFloat(binary.charCodeAt(2 * i) | (binary.charCodeAt(2 * i + 1) << 8));
+  return out;
+}
+
+function rows(blob: Float16Rows | undefined, name: string, count: number, dim: number | null): { data: Float32Array; dim: number } {
+  if (typeof blob !== 'object' || blob === null) throw new Error(`${name} is missing`);
+  const shape = blob.shape;
+  if (!Array.isArray(shape) || shape.length !== 2 || !shape.every((n) => Number.isInteger(n) && n > 0)) throw new Error(`${name}.shape must be [rows, dim]`);
+  const [r, d] = shape as [number, number];
+  if (r !== count) throw new Error(`${name} has ${r} rows for ${count} labels`);
+  if (dim !== null && d !== dim) throw new Error(`${name} rows have ${d} values, the text embedding ${dim}`);
+  if (typeof blob.float16_base64 !== 'string') throw new Error(`${name}.float16_base64 must be a string`);
+  let data: Float32Array;
+  try {
+    data = decodeFloat16(blob.float16_base64);
+  } catch {
+    throw new Error(`${name}.float16_base64 is not base64`);
+  }
+  if (data.length !== r * d) throw new Error(`${name}: ${data.length} values where the shape [${r}, ${d}] needs ${r * d}`);
+  return { data, dim: d };
+}
+
+/**
+ * The manifest's entry decoded; throws one line naming what is damaged. embeddingDim: the text
+ * encoder's (manifest.text.embedding_dim), which every row must match.
+ */
+export function labelTable(entry: UnderstandingEntry, embeddingDim: number | null = null): LabelTable {
+  try {
+    if (typeof entry !== 'object' || entry === null) throw new Error('it must be an object');
+    const { actions, groups } = entry;
+    if (!Array.isArray(actions) || !actions.every((a) => typeof a === 'string')) throw new Error('actions must be a list of names');
+    if (!Array.isArray(groups)) throw new Error('groups must be a list');
+    groups.forEach((g, i) => {
+      if (typeof g?.action !== 'string' || typeof g.style !== 'string' || typeof g.example_caption !== 'string') {
+        throw new Error(`groups[${i}] needs action, style and example_caption strings`);
+      }
+      if (!actions.includes(g.action)) throw new Error(`groups[${i}] names the unknown action "${g.action}"`);
+    });
+    const action = rows(entry.action_prototypes, 'action_prototypes', actions.length, embeddingDim);
+    const group = rows(entry.group_prototypes, 'group_prototypes', groups.length, action.dim);
+    const anchors = rows(entry.anchors, 'anchors', groups.length, action.dim);
+    for (const key of ['style_margin', 'known_from'] as const) {
+      if (typeof entry[key] !== 'number' || !Number.isFinite(entry[key])) throw new Error(`${key} must be a number`);
+    }
+    return {
+      dim: action.dim,
+      actions: [...actions],
+      actionPrototypes: action.data,
+      groups: groups.map((g) => ({ action: g.action, style: g.style, exampleCaption: g.example_caption })),
+      groupPrototypes: group.data,
+      anchors: anchors.data,
+      styleMargin: entry.style_margin,
+      knownFrom: entry.known_from,
+    };
+  } catch (error) {
+    const why = error instanceof Error ? error.message : String(error);
+    throw new Error(`understanding entry is damaged (${why}): re-run \`mlct label-table\``);
+  }
+}
+
+/** manifest.understanding's problems for the manifest validator: [] when absent or sound. */
+export function understandingProblems(root: Record<string, unknown>, embeddingDim: unknown): string[] {
+  if (!('understanding' in root)) return [];
+  try {
+    labelTable(root.understanding as UnderstandingEntry, typeof embeddingDim === 'number' ? embeddingDim : null);
+    return [];
+  } catch (error) {
+    return [error instanceof Error ? error.message : String(error)];
+  }
+}
+
+/** Cosine similarity of each row to the unit query, in float64 (as numpy does). */
+function similarities(table: Float32Array, dim: number, q: Float64Array): Float64Array {
+  const out = new Float64Array(table.length / dim);
+  for (let r = 0; r < out.length; r++) {
+    let dot = 0;
+    const base = r * dim;
+    for (let k = 0; k < dim; k++) dot += (table[base + k] as number) * (q[k] as number);
+    out[r] = dot;
+  }
+  return out;
+}
+
+/**
+ * embedding: (D,) from the shipped text encoder (or the manifest's precomputed table). The
+ * same steps as Python's understand(): nearest actions by cosine, then among the best action's
+ * pairs the nearest, "normal" unless another style beats it by style_margin.
+ */
+export function understand(embedding: ArrayLike<number>, table: LabelTable, top = 3): Understanding {
+  const dim = table.dim;
+  if (embedding.length !== dim) throw new Error(`embedding has ${embedding.length} values; the label table expects ${dim}`);
+  let norm = 0;
+  for (let k = 0; k < dim; k++) norm += (embedding[k] as number) ** 2;
+  const scale = 1 / Math.max(Math.sqrt(norm), 1e-12);
+  const q = Float64Array.from({ length: dim }, (_, k) => (embedding[k] as number) * scale);
+  const actionSims = similarities(table.actionPrototypes, dim, q);
+  // best first; ties keep the table's order (numpy's stable argsort)
+  const order = Array.from(actionSims.keys()).sort((a, b) => (actionSims[b] as number) - (actionSims[a] as number) || a - b);
+  const actions = order.slice(0, top).map((i) => ({ label: table.actions[i] as string, similarity: actionSims[i] as number }));
+  const best = actions[0]?.label;
+  const groupSims = similarities(table.groupPrototypes, dim, q);
+  let chosen = -1;
+  let normal = -1;
+  table.groups.forEach((g, i) => {
+    if (g.action !== best) return;
+    if (chosen < 0 || (groupSims[i] as number) > (groupSims[chosen] as number)) chosen = i;
+    if (normal < 0 && g.style === NORMAL_STYLE) normal = i;
+  });
+  if (chosen < 0) throw new Error(`label table: the action "${String(best)}" has no (action, style) pair`);
+  if (normal >= 0 && (groupSims[chosen] as number) - (groupSims[normal] as number) < table.styleMargin) chosen = normal;
+  const similarity = groupSims[chosen] as number;
+  return {
+    actions,
+    style: { label: (table.groups[chosen] as { style: string }).style, similarity },
+    group: chosen,
+    similarity,
+    known: similarity >= table.knownFrom,
+    conditioning: table.anchors.slice(chosen * dim, (chosen + 1) * dim),
+  };
+}
+
+/** The part of an Understanding the page shows (structured-clone friendly, no arrays). */
+export function understoodAs(u: Understanding): UnderstoodAs {
+  return { actions: u.actions, style: u.style, group: u.group, similarity: u.similarity, known: u.known };
+}
+
+/** "raise-up-both-hands" -> "raise up both hands": a label as the page writes it. */
+export function humanLabel(label: string): string {
+  return label.replace(/[-_]+/g, ' ').trim();
+}
+
+/** The table per manifest entry, decoded once. */
+const decoded = new WeakMap<object, LabelTable>();
+export function labelTableOf(entry: UnderstandingEntry | undefined, embeddingDim: number | null = null): LabelTable | null {
+  if (!entry) return null;
+  let table = decoded.get(entry);
+  if (!table) decoded.set(entry, (table = labelTable(entry, embeddingDim)));
+  return table;
+}
