@@ -13,7 +13,7 @@ from mlct.apps import gallery, generate_cli, gradio_app, timeline_bench
 from mlct.eval import ae_bench, physics_bench, prompts_bench
 from mlct.eval import cli as eval_cli
 from mlct.train import ae, ct, rebuild
-from mlct_export import export_onnx
+from mlct_export import export_onnx, label_table
 
 DEFAULT_DATA = Path("data/bandai-hml")
 
@@ -139,6 +139,7 @@ SUBCOMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     physics_bench.add_subcommands,
     timeline_bench.add_subcommands,
     export_onnx.add_subcommands,
+    label_table.add_subcommands,
     gradio_app.add_subcommands,
     rebuild.add_subcommands,
 ]

@@ -458,7 +458,10 @@ def test_real_models_reproduce_sampler_trace() -> None:
     cases = data["cases"] if isinstance(data, dict) else data
     for case in cases:
         seconds = case["frames"] / real.fps
-        result = real.generate(case["prompt"], case["nfe"], case["omega"], seconds, case["seed"])
+        understood = bool(case.get("understood", False))  # vectors written before the label table: raw
+        result = real.generate(
+            case["prompt"], case["nfe"], case["omega"], seconds, case["seed"], understood=understood
+        )
         label = f"{case['prompt']!r} nfe={case['nfe']}"
         draws = noise.generation_noise(case["seed"], case["nfe"], real.latent_shape)
         np.testing.assert_allclose(draws.ravel(), case["noise"], rtol=0, atol=1e-6, err_msg=label)

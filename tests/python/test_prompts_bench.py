@@ -329,7 +329,8 @@ def test_the_projected_pipeline_with_no_change_is_the_shipped_pipeline():
     from mlct.inference.onnx_pipeline import OnnxPipeline
 
     generate, fps = pb.projected_onnx_generator(SHIPPED_MODELS_DIR, 2, 4.0, 1, lambda e: e)
-    joints = OnnxPipeline(SHIPPED_MODELS_DIR, threads=1).generate("a person kicks", 2, 4.0, 3.0, 7).joints
+    pipeline = OnnxPipeline(SHIPPED_MODELS_DIR, threads=1)
+    joints = pipeline.generate("a person kicks", 2, 4.0, 3.0, 7, understood=False).joints
     np.testing.assert_array_equal(generate("a person kicks", 3.0, 7), joints_to_features(joints))
     assert fps == 20.0
 
@@ -354,7 +355,7 @@ def test_projections_return_the_prototype_of_the_nearest_training_captions(tiny_
     np.testing.assert_allclose(to_group(query)[0], expected, atol=1e-6)
     assert not np.allclose(expected, bow, atol=1e-3)  # the style-keeping projection is another vector
     with pytest.raises(
-        ValueError, match="^unknown projection 'mean'; use one of none, action, action-style-knn$"
+        ValueError, match="^unknown projection 'mean'; use one of label-table, none, action, action-style-knn$"
     ):
         pb.projection("mean", SHIPPED_MODELS_DIR, tiny_corpus, 1)
 

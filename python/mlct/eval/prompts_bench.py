@@ -66,14 +66,14 @@ class PromptBenchConfig:
     k: int = 5
     threads: int = 1
     add: bool = False  # keep <out>.json's other rows
-    project: str = "none"  # replace the prompt's embedding at inference (PROJECTIONS); ONNX only
+    project: str = "label-table"  # what the denoiser gets for a prompt (PROJECTIONS); ONNX only
     command: str = ""  # the command line, for the report
 
     def row_name(self) -> str:
         if self.name:
             return self.name
         source = f"run {self.run}" if self.run else f"onnx {display_path(self.models)}"
-        projected = "" if self.project == "none" else f" + {self.project} projection"
+        projected = "" if self.project == "label-table" else f" + {self.project} projection"
         return f"{source}{projected} / {Path(self.prompt_set).stem}"
 
 
@@ -231,23 +231,32 @@ def real_test_summary(recognise: Recogniser, corpus: Corpus) -> dict | None:
 Generate = Callable[[str, float, int], np.ndarray]  # (prompt, seconds, seed) -> (T, F) features
 
 
-def onnx_generator(models: Path, nfe: int, omega: float, threads: int) -> tuple[Generate, float]:
-    """generate(prompt, seconds, seed) -> features through the exported models, and their fps."""
+def onnx_generator(
+    models: Path, nfe: int, omega: float, threads: int, understood: bool = True
+) -> tuple[Generate, float]:
+    """generate(prompt, seconds, seed) -> features through the exported models, and their fps;
+    understood: as the product runs them (the manifest's label table), else the prompt's own embedding."""
     from mlct.data.features import joints_to_features
     from mlct.inference.onnx_pipeline import OnnxPipeline
 
     pipeline = OnnxPipeline(models, threads=threads)
 
     def generate(prompt: str, seconds: float, seed: int) -> np.ndarray:
-        joints = pipeline.generate(prompt, nfe, omega, seconds, seed).joints
+        joints = pipeline.generate(prompt, nfe, omega, seconds, seed, understood=understood).joints
         return joints_to_features(joints)
 
+    if understood and pipeline.labels is None:
+        raise ValueError(
+            f"{models}/manifest.json has no label table: run `mlct label-table` or use --project none"
+        )
     return generate, pipeline.fps
 
 
 # The issue's inference-time projections of a prompt's embedding onto what the denoiser was trained on,
 # built from the corpus' training captions embedded by the models' own text encoder.
-PROJECTIONS = ("none", "action", "action-style-knn")
+# "label-table": what ships (mlct.inference.understanding, the manifest's table); "none": the prompt's
+# own embedding, as the models ran before the table.
+PROJECTIONS = ("label-table", "none", "action", "action-style-knn")
 PROJECTION_K = 5
 
 
@@ -367,7 +376,7 @@ def measure_row(config: PromptBenchConfig, corpus: Corpus, recognise: Recogniser
             f"{config.data}: no training motions of {', '.join(unknown)} asked by {config.prompt_set}; "
             "the recogniser cannot recognise them (prepare the full corpus)"
         )
-    if config.project != "none":
+    if config.project not in ("none", "label-table"):
         if config.run:
             raise ValueError("--project works on the ONNX models; leave out --run")
         project = projection(config.project, config.models, config.data, config.threads)
@@ -377,7 +386,13 @@ def measure_row(config: PromptBenchConfig, corpus: Corpus, recognise: Recogniser
     elif config.run:
         generate, fps = torch_generator(config.run, config.nfe, config.omega, config.threads)
     else:
-        generate, fps = onnx_generator(config.models, config.nfe, config.omega, config.threads)
+        generate, fps = onnx_generator(
+            config.models,
+            config.nfe,
+            config.omega,
+            config.threads,
+            understood=config.project == "label-table",
+        )
     seconds = {a: corpus.typical_seconds(a, fps) for a in known}
     prompts = run_cases(cases, seconds.__getitem__, generate, recognise, config.seeds, "prompts")
     canon = run_cases(
@@ -663,8 +678,9 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--threads", type=int, default=1, help="CPU threads for onnxruntime and torch")
     p.add_argument("--add", action="store_true", help="keep the other rows of <out>.json")
     p.add_argument(
-        "--project", choices=PROJECTIONS, default="none",
-        help="replace each prompt's embedding at inference: the nearest action prototype, or the mean of "
-        f"the {PROJECTION_K} nearest training captions of the most similar (action, style)",
+        "--project", choices=PROJECTIONS, default="label-table",
+        help="what the denoiser gets for each prompt: label-table (as shipped: the anchor of the recognised "
+        "action and style), none (the prompt's own embedding), the nearest action prototype, or the mean "
+        f"of the {PROJECTION_K} nearest training captions of the most similar (action, style)",
     )  # fmt: skip
     p.set_defaults(func=_bench_prompts)

@@ -22,6 +22,7 @@ import onnxruntime as ort
 from tokenizers import Tokenizer
 
 from mlct.inference import noise
+from mlct.inference.understanding import LabelTable, Understanding, table_from_manifest, understand
 from mlct.models import sampler
 
 MODEL_KEYS = ("text_encoder", "cluster", "denoiser", "decoder")
@@ -90,6 +91,9 @@ class Result:
     unconditional: bool  # the prompt was empty: the model ran on the empty-string embedding
     truncated: bool  # the prompt was cut to manifest.text.max_tokens
     trace: sampler.SampleTrace  # every denoiser input and output, for test vectors
+    # what the model understood of the prompt (None: no label table, or the prompt was empty, or
+    # understanding was turned off); when set, `embedding` is its anchor, not the prompt's embedding
+    understanding: Understanding | None = None
 
     @property
     def frames(self) -> int:
@@ -202,6 +206,8 @@ class OnnxPipeline:
         self.max_tokens = int(text["max_tokens"])
         self.unconditional_prompt = str(text.get("unconditional_prompt", ""))
         self.examples: list[str] = list(self.manifest.get("examples", []))
+        entry = self.manifest.get("understanding")
+        self.labels: LabelTable | None = None if entry is None else table_from_manifest(entry)
 
         # 1. every model file verified before onnxruntime parses any of them
         paths = {
@@ -267,8 +273,28 @@ class OnnxPipeline:
         )
 
     # ------------------------------------------------------------------ generation
-    def generate(self, prompt: str, nfe: int, omega: float, seconds: float, seed: int) -> Result:
-        """Algorithm 2 on the ONNX models: prompt -> (T, J, 3) joints, T = seconds x fps."""
+    def embed(self, prompt: str) -> np.ndarray:
+        """The text encoder's (1, D) embedding of a prompt, as generate() computes it."""
+        tokens = self.tokenize(prompt)
+        (embedding,) = self._run(
+            "text_encoder", input_ids=tokens.input_ids, attention_mask=tokens.attention_mask
+        )
+        return embedding
+
+    def understand(self, embedding: np.ndarray) -> Understanding:
+        """What the label table makes of an embedding (mlct.inference.understanding)."""
+        if self.labels is None:
+            raise ModelFileError(
+                f"{self.models_dir}/manifest.json has no label table; run `mlct label-table`"
+            )
+        return understand(embedding, self.labels)
+
+    def generate(
+        self, prompt: str, nfe: int, omega: float, seconds: float, seed: int, understood: bool = True
+    ) -> Result:
+        """Algorithm 2 on the ONNX models: prompt -> (T, J, 3) joints, T = seconds x fps.
+        understood: the denoiser gets the anchor of the (action, style) the label table recognises in
+        the prompt (docs/TEXT.md) when the manifest has a table; False: the prompt's own embedding."""
         start = time.perf_counter()
         nfe, omega, seconds, seed = self.check_controls(nfe, omega, seconds, seed)
         unconditional = isinstance(prompt, str) and is_blank(prompt)
@@ -277,6 +303,10 @@ class OnnxPipeline:
         (embedding,), text_ms = _timed(
             self._run, "text_encoder", input_ids=tokens.input_ids, attention_mask=tokens.attention_mask
         )
+        seen = None
+        if understood and self.labels is not None and not unconditional:
+            seen = understand(embedding, self.labels)
+            embedding = seen.conditioning
         # 2. c -> I (1, n, d), once per generation
         (reference,), cluster_ms = _timed(self._run, "cluster", embedding=embedding)
         if reference.shape[1:] != self.latent_shape:
@@ -303,6 +333,7 @@ class OnnxPipeline:
             unconditional=unconditional,
             truncated=tokens.truncated,
             trace=trace,
+            understanding=seen,
         )
 
     def _sample(

@@ -1,0 +1,109 @@
+"""mlct.inference.understanding: the label table and what it makes of an embedding."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mlct.inference.understanding import (
+    build_table,
+    table_from_manifest,
+    table_to_manifest,
+    understand,
+    unit,
+)
+
+MODELS = Path(__file__).resolve().parents[2] / "public" / "models"
+
+
+def toy_table(margin: float = 0.0, style_weight: float = 0.5):
+    rng = np.random.default_rng(0)
+    axes = np.eye(8)
+    rows, captions, actions, styles = [], [], [], []
+    for a, action in enumerate(("walk", "wave")):
+        for s, style in enumerate(("normal", "happy")):
+            for k in range(3):
+                rows.append(axes[a] + 0.6 * axes[2 + s] + 0.05 * rng.standard_normal(8))
+                captions.append(f"{action} {style} {k}")
+                actions.append(action)
+                styles.append(style)
+    return build_table(np.stack(rows), captions, actions, styles, margin, 0.5, style_weight)
+
+
+def test_build_table_groups_prototypes_and_anchors():
+    t = toy_table()
+    assert t.actions == ["walk", "wave"]
+    assert t.groups == [("walk", "happy"), ("walk", "normal"), ("wave", "happy"), ("wave", "normal")]
+    assert np.allclose(np.linalg.norm(t.action_prototypes, axis=1), 1, atol=1e-6)
+    for (action, style), caption in zip(t.groups, t.example_captions, strict=True):
+        assert caption.startswith(f"{action} {style} ")  # a caption of the pair itself
+    # style_weight 0: every pair's anchor is its action's prototype; 1: the pair's own prototype
+    t0, t1 = toy_table(style_weight=0.0), toy_table(style_weight=1.0)
+    for g, (action, _) in enumerate(t0.groups):
+        assert np.allclose(t0.anchors[g], t0.action_prototypes[t0.actions.index(action)], atol=1e-6)
+    assert np.allclose(t1.anchors, t1.group_prototypes, atol=1e-6)
+    assert np.allclose(np.linalg.norm(t.anchors, axis=1), 1, atol=1e-6)
+
+
+def test_understand_picks_action_then_style():
+    t = toy_table()
+    q = np.eye(8)[1] + 0.6 * np.eye(8)[3]  # wave, happy
+    u = understand(q, t)
+    assert u.action == "wave" and u.style[0] == "happy"
+    assert [a for a, _ in u.actions] == ["wave", "walk"]
+    assert u.actions[0][1] > u.actions[1][1]
+    assert np.array_equal(u.conditioning, t.anchors[u.group][None])
+    assert u.conditioning.dtype == np.float32 and u.known
+
+
+def test_style_margin_prefers_normal():
+    q = np.eye(8)[0] + 0.62 * np.eye(8)[2] + 0.58 * np.eye(8)[3]  # walk, barely happy
+    assert understand(q, toy_table(0.0)).style[0] == "normal"
+    q = np.eye(8)[0] + 0.58 * np.eye(8)[2] + 0.62 * np.eye(8)[3]
+    assert understand(q, toy_table(0.0)).style[0] == "happy"
+    assert understand(q, toy_table(0.5)).style[0] == "normal"
+
+
+def test_far_prompt_is_not_known():
+    u = understand(np.eye(8)[7], toy_table())
+    assert not u.known and u.similarity < 0.5
+
+
+def test_manifest_round_trip_is_float16():
+    t = toy_table()
+    back = table_from_manifest(json.loads(json.dumps(table_to_manifest(t))))
+    assert back.groups == t.groups and back.example_captions == t.example_captions
+    assert np.allclose(back.anchors, t.anchors, atol=1e-3)
+    assert np.array_equal(back.anchors, t.anchors.astype(np.float16).astype(np.float32))
+
+
+def test_damaged_entry_is_one_clear_error():
+    entry = table_to_manifest(toy_table())
+    entry["anchors"]["shape"] = [3, 8]
+    with pytest.raises(ValueError, match="'understanding' entry is damaged.*mlct label-table"):
+        table_from_manifest(entry)
+    with pytest.raises(ValueError, match="damaged"):
+        table_from_manifest({"actions": []})
+
+
+def test_wrong_embedding_size():
+    with pytest.raises(ValueError, match="embedding has 5 values; the label table expects 8"):
+        understand(np.ones(5), toy_table())
+
+
+def test_shipped_pipeline_runs_on_the_anchor():
+    from mlct.inference.onnx_pipeline import OnnxPipeline
+
+    pipe = OnnxPipeline(MODELS, threads=1)
+    assert pipe.labels is not None and len(pipe.labels.actions) == 24
+    res = pipe.generate("a boxer throws fast jabs", 2, 4.0, 2.0, 0)
+    assert res.understanding is not None and res.understanding.action == "punch"
+    assert np.array_equal(res.embedding, pipe.labels.anchors[res.understanding.group][None])
+    raw = pipe.generate("a boxer throws fast jabs", 2, 4.0, 2.0, 0, understood=False)
+    assert raw.understanding is None
+    assert np.allclose(unit(raw.embedding), unit(pipe.embed("a boxer throws fast jabs")), atol=1e-6)
+    blank = pipe.generate("   ", 1, 4.0, 1.0, 0)
+    assert blank.unconditional and blank.understanding is None
