@@ -33,7 +33,8 @@ async function child(key) {
   const manifest = JSON.parse(readFileSync(join(MODELS, 'manifest.json'), 'utf8'));
   const spec = manifest.models[key];
   const bytes = readFileSync(join(MODELS, spec.file));
-  const options = { executionProviders: ['wasm'], graphOptimizationLevel: 'all', freeDimensionOverrides: { batch: 1 } };
+  // As the worker builds them (worker.ts optimizationFor): fp32 graphs as exported, int8 ones folded at load.
+  const options = { executionProviders: ['wasm'], graphOptimizationLevel: spec.precision === 'fp32' ? 'disabled' : 'all', freeDimensionOverrides: { batch: 1 } };
   const plain = await ort.InferenceSession.create(bytes, options);
   const T = (type, data, dims) => new ort.Tensor(type, data, dims);
   const { tokens, dim } = manifest.latent;

@@ -43,13 +43,20 @@ export interface ModelSession {
   release(): Promise<void>;
 }
 
+/**
+ * onnxruntime's graph optimisation when it builds a model's ORT object. "all" (the default) folds
+ * constants, e.g. the int8 weight chains (web_optimize.py), and fuses ops for the CPU kernels;
+ * "disabled" runs the graph as the export stored it, already through onnxruntime's basic passes.
+ */
+export type GraphOptimization = 'all' | 'disabled';
+
 export interface Runtime {
   readonly info: RuntimeInfo;
   /**
    * `fixedDimensions` pins symbolic input dimensions (e.g. `{ batch: 1 }`), so ORT plans
    * shapes and memory once for them instead of at every run. Runs must then use those sizes.
    */
-  createSession(name: string, bytes: Uint8Array, fixedDimensions?: Readonly<Record<string, number>>): Promise<ModelSession>;
+  createSession(name: string, bytes: Uint8Array, fixedDimensions?: Readonly<Record<string, number>>, optimization?: GraphOptimization): Promise<ModelSession>;
 }
 
 /**
@@ -123,7 +130,7 @@ export async function initRuntime(options: RuntimeOptions): Promise<Runtime> {
     ortVersion: ort.env.versions.web ?? 'unknown',
     notices,
   };
-  return { info, createSession: (name, bytes, fixedDimensions = {}) => createSession(ort, backend, name, bytes, fixedDimensions) };
+  return { info, createSession: (name, bytes, fixedDimensions = {}, optimization = 'all') => createSession(ort, backend, name, bytes, fixedDimensions, optimization) };
 }
 
 /** The files ORT fetches from wasmPaths at start-up, per build (vite.config.ts ORT_RUNTIME_FILES). */
@@ -178,13 +185,14 @@ async function createSession(
   name: string,
   bytes: Uint8Array,
   fixedDimensions: Readonly<Record<string, number>>,
+  optimization: GraphOptimization,
 ): Promise<ModelSession> {
   const providers = providersFor(backend);
   let session: Ort.InferenceSession;
   try {
     session = await ort.InferenceSession.create(bytes, {
       executionProviders: providers,
-      graphOptimizationLevel: 'all',
+      graphOptimizationLevel: optimization,
       freeDimensionOverrides: { ...fixedDimensions },
     });
   } catch (error) {
