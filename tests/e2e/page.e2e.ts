@@ -735,6 +735,38 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
     if (process.env.MLCT_BENCH_TIMELINE === '1') writeFileSync(join(REPO, 'bench/timeline_web.json'), `${JSON.stringify(result, null, 1)}\n`);
   });
 
+  it('says what the model understood: punch first for a boxer, a notice naming the closest known for a far prompt, and the list of what to type', async () => {
+    const generated = async (prompt: string) => {
+      await page.locator('#prompt').fill(prompt);
+      await page.locator('#generate').click();
+      await page.waitForFunction((p) => window.mlct?.lastResult()?.params.prompt === p, prompt, { timeout: 60_000 });
+      return page.evaluate(() => window.mlct?.lastResult()?.understood ?? null);
+    };
+    const boxer = await generated('a boxer throws fast jabs');
+    expect(boxer?.actions[0]?.label).toBe('punch');
+    expect(await page.locator('label[for="understood-action-0"]').innerText()).toBe('punch');
+    expect(await page.locator('#understood meter').count()).toBe(4); // three actions and the style
+    const shown = await page.locator('#understood-action-0').evaluate((m: HTMLMeterElement) => m.value);
+    expect(shown).toBeCloseTo(boxer?.actions[0]?.similarity ?? -1, 3);
+    expect(await page.locator('#understood-far').count()).toBe(0);
+
+    const far = await generated('the stock market fell today');
+    expect(far?.known).toBe(false);
+    const notice = page.locator('#understood-far');
+    await expect.poll(() => notice.isVisible()).toBe(true);
+    const text = await notice.innerText();
+    const closest = (far?.actions[0]?.label ?? '').replace(/-/g, ' ');
+    expect(text).toContain(`far from everything the model knows`);
+    expect(text).toContain(`closest known: ${closest}, ${(far?.style.label ?? '').replace(/-/g, ' ')}`);
+
+    expect(await page.locator('#known-list').evaluate((d: HTMLDetailsElement) => d.open)).toBe(false);
+    await notice.getByRole('button', { name: 'What can I type?' }).click();
+    expect(await page.locator('#known-list').evaluate((d: HTMLDetailsElement) => d.open)).toBe(true);
+    const items = page.locator('#known-list li');
+    expect(await items.count()).toBe(await page.evaluate(() => window.mlct?.manifest.understanding?.actions.length));
+    expect(await page.locator('#known-list li', { hasText: 'raise up both hands' }).innerText()).toMatch(/^raise up both hands: normal, /);
+  });
+
   it('has no axe-core violation of moderate impact or above, and the 3D view has a name', async () => {
     await page.addScriptTag({ path: require.resolve('axe-core/axe.min.js') });
     const violations = await page.evaluate(async () => {
@@ -756,6 +788,7 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
       expect(prompt).not.toBeNull();
       expect(prompt!.y).toBeGreaterThanOrEqual(0);
       expect(prompt!.y + prompt!.height).toBeLessThanOrEqual(844);
+      await phone.locator('#known-list summary').click(); // "What can I type?" open: its buttons count too
       expect(await phone.evaluate(() => document.documentElement.scrollWidth)).toBeLessThanOrEqual(390);
       const small = await phone.evaluate(() =>
         [...document.querySelectorAll<HTMLElement>('button, input, select, textarea, summary, a[href], [tabindex]')]

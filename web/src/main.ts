@@ -24,6 +24,7 @@ import { warmUpCleanup } from './motion/cleanupWarmUp';
 import { generationSeconds, joinSegments, transitionFrames, type MotionPart } from './motion/timeline';
 import { readPageState, writePageState, type SegmentSpec } from './ui/pageState';
 import { createTimelinePanel } from './ui/timelinePanel';
+import { createUnderstoodPanel } from './ui/understoodPanel';
 import type { ShownMotion } from './ui/downloads';
 import { startPath, type PathTrace, type ScreenPath } from './ui/screenPath';
 
@@ -219,6 +220,7 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
     const workerMs = result.timings.totalMs;
     const cleanupMs = present({ ...result, segments: 1, caption: singleCaption(result), fromTimeline: false }, trace, (path) => (lastPath = path ?? lastPath), workerMs);
     showTruncation(result.droppedTokens);
+    understood.show(result.understood, result.unconditional);
     // A request sent before the models were ready waited for them: its page time means nothing.
     latency.show(result.params.prompt.trim(), result.params.nfe, result.timings, sent > booted.readyAt() ? performance.now() - sent : null, cleanupMs);
     trace.at('page');
@@ -324,6 +326,7 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
     const params = { ...first, seconds: joined.frames / fps };
     const cleanupMs = present({ joints: joined.joints, frames: joined.frames, contacts: joined.contacts, fps, params, unconditional: false, segments: segments.length, caption: timelineCaption(segments, joined.frames / fps), fromTimeline: true });
     showTruncation(dropped);
+    understood.clear('A timeline: each segment runs on what its own prompt was understood as.');
     latency.showTimeline({ segmentsMs, joinMs, cleanupMs, pageMs: sent > booted.readyAt() ? performance.now() - sent : null });
     return shown;
   };
@@ -376,6 +379,10 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
   };
 
   const controls: Controls = createControls(manifest, () => void generate(), () => onCleanupToggle());
+  const understood = createUnderstoodPanel(manifest, (prompt) => {
+    controls.setParams({ ...controls.read(), prompt });
+    void generate();
+  });
   const timeline = createTimelinePanel(manifest, { current: () => controls.read(), onGenerate: () => void generateTimeline(), onChange: () => (shown ? rememberInUrl() : undefined) });
   const linked = readPageState(location.search, manifest.controls);
   if (linked.single) controls.setParams(linked.single);
@@ -388,7 +395,7 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
   booted.track(manifest);
   const stage = el('section', { className: 'stage', attrs: { 'aria-label': 'Motion' } }, [viewerBox]);
   // Controls first in the document: the first Tab reaches the prompt, and a phone shows it first.
-  app.replaceChildren(notices.root, el('div', { className: 'layout' }, [el('div', { className: 'side' }, [controls.root, timeline.root]), stage, latency.root]));
+  app.replaceChildren(notices.root, el('div', { className: 'layout' }, [el('div', { className: 'side' }, [controls.root, understood.root, timeline.root]), stage, latency.root]));
   const { motion } = manifest;
   const spec: MotionSpec = { jointNames: motion.joint_names, parents: motion.parents, restPose: motion.rest_pose, fps: motion.fps };
   const viewer = createViewer(viewerBox, spec);
