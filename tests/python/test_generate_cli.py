@@ -7,6 +7,7 @@ import contextlib
 import importlib.util
 import io
 import json
+import re
 import shutil
 from pathlib import Path
 
@@ -84,13 +85,38 @@ def assert_one_line_error(code: int, stderr: str, expected: str) -> None:
     assert stderr == f"mlct generate: error: {expected}\n"
 
 
+# ---------------------------------------------------------------------------- understanding
+def test_prints_what_the_model_understood_and_warns_of_a_far_prompt(
+    tmp_path: Path, pipeline: OnnxPipeline
+) -> None:
+    code, stdout, stderr = run_cli("a boxer throws fast jabs", "--nfe", "1", "--out", str(tmp_path / "b.npy"))
+    u = pipeline.understand(pipeline.embed("a boxer throws fast jabs"))
+    assert (code, stderr) == (0, "")
+    assert stdout.splitlines()[0] == (
+        f"understood as: punch ({u.actions[0][1]:.2f}), style {u.style[0]} ({u.style[1]:.2f})"
+    )
+    far_prompt = "the stock market fell today"
+    code, stdout, stderr = run_cli(far_prompt, "--nfe", "1", "--out", str(tmp_path / "f.npy"))
+    far = pipeline.understand(pipeline.embed(far_prompt))
+    assert code == 0 and not far.known
+    assert stdout.splitlines()[0].startswith(f"understood as: {far.action} (")
+    assert stderr.splitlines() == [
+        f"warning: the prompt is far from everything the model knows (similarity {far.similarity:.2f}, "
+        f"known from {pipeline.labels.known_from:.2f}); it makes the closest known: {far.action}, "
+        f"{far.style[0]}. Known actions: {', '.join(pipeline.labels.actions)}"
+    ]
+    code, stdout, stderr = run_cli("", "--nfe", "1", "--seconds", "1", "--out", str(tmp_path / "u.npy"))
+    assert code == 0 and "understood as" not in stdout and stderr == ""
+
+
 # ---------------------------------------------------------------------------- formats
 def test_every_format_is_reported_as_written(outputs: tuple[Path, str]) -> None:
     folder, stdout = outputs
     lines = stdout.splitlines()
-    assert lines[0].startswith(f"generated {frames()} frames ({SECONDS:.1f} s) from models ")
-    assert lines[0].endswith(" ms (--no-cleanup for the raw joints)") and "; cleaned up in " in lines[0]
-    written = [Path(line.removeprefix("wrote ")) for line in lines[1:]]
+    assert re.fullmatch(r"understood as: wave-right-hand \(0\.\d\d\), style [a-z-]+ \(0\.\d\d\)", lines[0])
+    assert lines[1].startswith(f"generated {frames()} frames ({SECONDS:.1f} s) from models ")
+    assert lines[1].endswith(" ms (--no-cleanup for the raw joints)") and "; cleaned up in " in lines[1]
+    written = [Path(line.removeprefix("wrote ")) for line in lines[2:]]
     assert sorted(p.name for p in written) == sorted(p.name for p in folder.iterdir())
     assert UNCONDITIONAL_LINE not in stdout
 

@@ -245,7 +245,8 @@ def test_cli_no_cleanup_writes_the_raw_joints(tmp_path: Path, pipeline: OnnxPipe
         str(tmp_path / "r.npy"),
     )
     assert (code, stderr) == (0, "")
-    assert stdout.splitlines()[0].endswith("; raw joints, no clean-up (--no-cleanup)")
+    summary = next(line for line in stdout.splitlines() if line.startswith("generated "))
+    assert summary.endswith("; raw joints, no clean-up (--no-cleanup)")
     omega = MANIFEST["controls"]["omega"]["default"]
     expected = pipeline.generate("a person kicks", 1, omega, 1.5, 2).joints
     np.testing.assert_array_equal(np.load(tmp_path / "r.npy"), expected)

@@ -31,6 +31,7 @@ from mlct.data.skeleton import FPS, SMPL22
 from mlct.inference.cleanup import cleanup
 from mlct.inference.generate import Generator, seconds_to_frames
 from mlct.inference.onnx_pipeline import ModelFileError, OnnxPipeline, load_manifest
+from mlct.inference.understanding import LabelTable, Understanding
 
 
 @dataclass(frozen=True)
@@ -54,6 +55,8 @@ class Motion:
     unconditional: bool
     truncated: bool
     timing: str  # total and per-stage milliseconds, for the summary line
+    understood: str | None = None  # "understood as: ..." (ONNX models with a label table)
+    far: str | None = None  # the warning for a prompt far from every (action, style) the model knows
 
 
 # ---------------------------------------------------------------------------- writers
@@ -163,6 +166,18 @@ def timing_line(total: float, text: float, cluster: float, steps: Sequence[float
     )
 
 
+def understood_line(u: Understanding) -> str:
+    return f"understood as: {u.action} ({u.actions[0][1]:.2f}), style {u.style[0]} ({u.style[1]:.2f})"
+
+
+def far_warning(u: Understanding, table: LabelTable) -> str:
+    return (
+        f"warning: the prompt is far from everything the model knows (similarity {u.similarity:.2f}, "
+        f"known from {table.known_from:.2f}); it makes the closest known: {u.action}, {u.style[0]}. "
+        f"Known actions: {', '.join(table.actions)}"
+    )
+
+
 def generate_onnx(args: argparse.Namespace) -> Motion:
     pipe = load_pipeline(Path(args.models))
     nfe, omega, seconds, seed = pipe.check_controls(*resolve_controls(args, pipe.controls))
@@ -170,12 +185,15 @@ def generate_onnx(args: argparse.Namespace) -> Motion:
     if result.truncated:
         print(f"warning: the prompt has more than {pipe.max_tokens} tokens and was cut", file=sys.stderr)
     t = result.timings
+    u = result.understanding
     return Motion(
         joints=result.joints,
         skeleton=Skeleton(pipe.fps, pipe.joint_names, pipe.parents),
         unconditional=result.unconditional,
         truncated=result.truncated,
         timing=timing_line(t.total_ms, t.text_ms, t.cluster_ms, t.denoiser_ms, t.decode_ms),
+        understood=None if u is None else understood_line(u),
+        far=None if u is None or u.known or pipe.labels is None else far_warning(u, pipe.labels),
     )
 
 
@@ -294,6 +312,10 @@ def _cmd_generate(args: argparse.Namespace) -> int:
     motion = generate_torch(args) if args.run else generate_onnx(args)
     if motion.unconditional:
         print("empty prompt: generating an unconditional motion")
+    if motion.understood:
+        print(motion.understood)
+    if motion.far:
+        print(motion.far, file=sys.stderr)
     joints, how = clean_motion(motion, args.cleanup)
     frames = len(joints)
     source = f"run {args.run}" if args.run else f"models {args.models}"
