@@ -80,7 +80,8 @@ def _generate(
 
 
 def _check_outputs(outputs: tuple, frames: int, nfe: int) -> np.ndarray:
-    preview, (bvh, glb, npy), latency, summary = outputs
+    preview, (bvh, glb, npy), latency, summary, understood = outputs
+    assert understood.startswith("**Understood as")
     assert preview.endswith(".glb") and Path(preview).read_bytes() == Path(glb).read_bytes()
     assert all(FILE_NAME.match(Path(p).name) for p in (bvh, glb, npy))
     joints = read_npy(npy)
@@ -116,7 +117,7 @@ def test_cleanup_off_returns_the_raw_joints_the_clean_up_turns_into_the_default(
 
 
 def test_a_timeline_box_joins_its_segments(client: Client) -> None:
-    preview, (bvh, glb, npy), latency, summary = _generate(
+    preview, (bvh, glb, npy), latency, summary, _ = _generate(
         client, prompt="ignored", seconds=9.8, plan="a person walks forward | 1.5\n\na person waves | 2\n"
     )
     assert read_npy(npy).shape == (70, 22, 3)  # 1.5 s + 2 s at 20 fps
@@ -141,8 +142,8 @@ def test_bad_timelines_return_the_error_text(client: Client, plan: str, message:
 
 
 def test_empty_prompt_is_reported_as_unconditional(client: Client) -> None:
-    *_, summary = _generate(client, prompt="", seconds=1.0)
-    assert "unconditional" in summary
+    *_, summary, understood = _generate(client, prompt="", seconds=1.0)
+    assert "unconditional" in summary and "unconditional" in understood
 
 
 @pytest.mark.parametrize(
@@ -197,3 +198,32 @@ def test_real_models_serve_a_request(tmp_path: Path) -> None:
     for url in _serve(REAL_MODELS, RequestFiles()):
         real = Client(url, verbose=False, analytics_enabled=False, download_files=tmp_path)
         _check_outputs(_generate(real, seconds=4.0, nfe=2), frames=80, nfe=2)
+
+
+def test_beside_the_prompt_says_what_the_model_understood(tmp_path: Path) -> None:
+    """The handler on the shipped models (no server): the nearest actions and style of each prompt,
+    and for a far prompt the notice naming the closest known pair."""
+    from mlct.apps.gradio_app import make_handler
+
+    if not (REAL_MODELS / "manifest.json").is_file():
+        pytest.skip("public/models has no exported models yet")
+    pipeline = OnnxPipeline(REAL_MODELS, threads=1)
+    files = RequestFiles()
+    try:
+        handler = make_handler(pipeline, files)
+        *_, understood = handler("a boxer throws fast jabs", 1, 4.0, 1.0, 0)
+        u = pipeline.understand(pipeline.embed("a boxer throws fast jabs"))
+        lines = understood.splitlines()
+        assert lines[0] == "**Understood as**" and u.known
+        assert re.fullmatch(rf"- punch `[█░]{{10}}` {u.actions[0][1]:.2f}", lines[2])
+        assert len([line for line in lines if line.startswith("- ")]) == 4  # three actions and the style
+        assert lines[5].startswith(f"- style: {u.style[0].replace('-', ' ')} ")
+        assert "far from" not in understood
+        *_, understood = handler("the stock market fell today", 1, 4.0, 1.0, 0)
+        far = pipeline.understand(pipeline.embed("the stock market fell today"))
+        assert not far.known
+        closest = f"{far.action.replace('-', ' ')}, {far.style[0].replace('-', ' ')}"
+        assert f"far from everything the model knows (similarity {far.similarity:.2f})" in understood
+        assert f"It makes the closest known: **{closest}**" in understood
+    finally:
+        files.close()

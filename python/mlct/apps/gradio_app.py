@@ -31,6 +31,7 @@ if TYPE_CHECKING:
 
     from mlct.inference.onnx_pipeline import OnnxPipeline
     from mlct.inference.timeline import Segment
+    from mlct.inference.understanding import LabelTable, Understanding
 
 DEFAULT_MODELS_DIR = SHIPPED_MODELS_DIR
 MAX_PROMPT_CHARS = 1000  # refuse before tokenising; 128 tokens are far fewer characters than this
@@ -130,8 +131,34 @@ def _check_timeline(pipeline: OnnxPipeline, text: str) -> list[Segment]:
     return segments
 
 
+def _bar(similarity: float, width: int = 10) -> str:
+    filled = round(max(0.0, min(1.0, similarity)) * width)
+    return "█" * filled + "░" * (width - filled)
+
+
+def understood_markdown(u: Understanding | None, table: LabelTable | None, unconditional: bool) -> str:
+    """"Understood as" beside the prompt: the nearest three actions and the chosen style with their
+    cosine similarity, and a notice naming the closest known pair when the prompt is far from all."""
+    if unconditional:
+        return "**Understood as:** nothing asked (empty prompt): unconditional motion."
+    if u is None or table is None:
+        return "**Understood as:** these models have no label table; the denoiser gets the prompt as it is."
+    lines = ["**Understood as**", ""]
+    lines += [f"- {a.replace('-', ' ')} `{_bar(s)}` {s:.2f}" for a, s in u.actions]
+    lines.append(f"- style: {u.style[0].replace('-', ' ')} `{_bar(u.style[1])}` {u.style[1]:.2f}")
+    if not u.known:
+        lines += [
+            "",
+            f"⚠ This prompt is far from everything the model knows (similarity {u.similarity:.2f}). "
+            f"It makes the closest known: **{u.action.replace('-', ' ')}, {u.style[0].replace('-', ' ')}**. "
+            f"Known actions: {', '.join(a.replace('-', ' ') for a in table.actions)}.",
+        ]
+    return "\n".join(lines)
+
+
 def make_handler(pipeline: OnnxPipeline, files: RequestFiles) -> Callable[..., tuple]:
-    """The click handler: checked inputs -> (preview GLB, [BVH, GLB, .npy], latency rows, summary).
+    """The click handler: checked inputs -> (preview GLB, [BVH, GLB, .npy], latency rows, summary,
+    understood as).
     A non-blank timeline box replaces the prompt and duration: one segment per line."""
     from mlct.apps.timeline_run import generate_timeline
     from mlct.inference.cleanup import cleanup
@@ -153,7 +180,8 @@ def make_handler(pipeline: OnnxPipeline, files: RequestFiles) -> Callable[..., t
             joints = cleanup(joints)
             rows.append(["clean-up", round((time.perf_counter() - start) * 1e3, 2)])
         notes = " Empty prompt: unconditional motion." if result.unconditional else ""
-        return joints, rows, notes
+        seen = understood_markdown(result.understanding, pipeline.labels, result.unconditional)
+        return joints, rows, notes, seen
 
     def timeline(segments: list[Segment], nfe: int, omega: float, seed: int, clean: bool):
         result = generate_timeline(pipeline, segments, {"nfe": nfe, "omega": omega, "seed": seed}, clean)
@@ -162,7 +190,8 @@ def make_handler(pipeline: OnnxPipeline, files: RequestFiles) -> Callable[..., t
         if result.cleanup_ms is not None:
             rows.append(["clean-up", round(result.cleanup_ms, 2)])
         rows.append(["total", round(result.total_ms, 2)])
-        return result.joints, rows, f" A timeline of {len(segments)} segments."
+        seen = "**Understood as:** a timeline: each segment runs on what its own prompt was understood as."
+        return result.joints, rows, f" A timeline of {len(segments)} segments.", seen
 
     def generate(
         prompt: str, nfe: float, omega: float, seconds: float, seed: float, clean: bool = True, plan: str = ""
@@ -176,9 +205,9 @@ def make_handler(pipeline: OnnxPipeline, files: RequestFiles) -> Callable[..., t
             raise _user_error(html.escape(str(e), quote=False)) from None
         clean = clean is not False
         if segments:
-            joints, rows, notes = timeline(segments, nfe, omega, seed, clean)
+            joints, rows, notes, seen = timeline(segments, nfe, omega, seed, clean)
         else:
-            joints, rows, notes = single(prompt, nfe, omega, seconds, seed, clean)
+            joints, rows, notes, seen = single(prompt, nfe, omega, seconds, seed, clean)
 
         start = time.perf_counter()
         folder = files.new_folder()
@@ -199,7 +228,7 @@ def make_handler(pipeline: OnnxPipeline, files: RequestFiles) -> Callable[..., t
         summary = (
             f"{frames} frames ({frames / pipeline.fps:.2f} s), {nfe} steps, seed {seed}.{notes}{cleaned}"
         )
-        return str(glb), [str(bvh), str(glb), str(npy)], rows, summary
+        return str(glb), [str(bvh), str(glb), str(npy)], rows, summary, seen
 
     return generate
 
@@ -231,6 +260,7 @@ def build_app(
                     max_lines=4,
                     placeholder=pipeline.examples[0] if pipeline.examples else "a person walks",
                 )
+                understood = gr.Markdown("**Understood as:** shown with each motion.")
                 if pipeline.examples:
                     gr.Examples(examples=[[e] for e in pipeline.examples], inputs=[prompt], label="Examples")
                 nfe = _slider(c["nfe"], "Steps (NFE)", step=1)
@@ -273,7 +303,7 @@ def build_app(
                 )
         handler = make_handler(pipeline, files)
         inputs = [prompt, nfe, omega, seconds, seed, clean, plan]
-        outputs = [preview, downloads, latency, summary]
+        outputs = [preview, downloads, latency, summary, understood]
         run.click(handler, inputs, outputs, api_name="generate")
         prompt.submit(handler, inputs, outputs, api_visibility="private")
     demo.queue(default_concurrency_limit=concurrency, max_size=max_queue)
