@@ -164,7 +164,7 @@ function loadErrorTitle(faults: readonly LoadFault[]): string {
 }
 
 function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
-  // The clean-up's code compiled in idle time while the models load (motion/cleanupWarmUp.ts).
+  // The clean-up's code compiled while the models load, a few ms at a time (motion/cleanupWarmUp.ts).
   void warmUpCleanup();
   const { client, ready } = booted;
   const viewerBox = el('div', { attrs: { id: 'viewer' } });

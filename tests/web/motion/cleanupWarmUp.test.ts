@@ -32,7 +32,7 @@ describe('warmUpCleanup', () => {
     }
   });
 
-  it('runs one clean-up per scheduled slot, then resolves; the clean-up gives the same after it', async () => {
+  it('runs one clean-up per scheduled task, then resolves; the clean-up gives the same after it', async () => {
     const walk = vector.cases.find((c) => c.name === 'walk')!;
     const before = cleanupMotion(walk.joints, walk.frames);
     const slots: (() => void)[] = [];

@@ -3,8 +3,8 @@
  * in its interpreter and compiles it to machine code only once it has run a while: the page cleans
  * each motion once, so without this the first motion's clean-up (196 frames) takes tens of
  * milliseconds instead of about one (bench/physics.md's browser section). The page calls
- * warmUpCleanup() while the models load: a few clean-ups of a short synthetic walk, each in its own
- * idle slot, every other one of two such walks joined as a timeline joins its segments (its window
+ * warmUpCleanup() while the models load: a few clean-ups of a short synthetic walk, each its own
+ * task (a few ms, so input and drawing go on between them), every other one of two such walks joined as a timeline joins its segments (its window
  * contacts given), so the first real one runs compiled code. The output is the same either way;
  * only the time changes.
  */
@@ -60,16 +60,14 @@ export function warmUpWalk(frames = 40): Float32Array {
   return out;
 }
 
-type Idle = (run: () => void) => void;
-const nextIdle: Idle = (run) => {
-  const idle = (globalThis as { requestIdleCallback?: (cb: () => void, options?: { timeout: number }) => number }).requestIdleCallback;
-  if (idle) idle(run, { timeout: 1000 });
-  else setTimeout(run, 0);
-};
+type Schedule = (run: () => void) => void;
+/** The next task, not the next idle period: a page that draws every frame has few of those, and
+ * the warm-up must be done before the models are (a second or more on a cold load). */
+const nextTask: Schedule = (run) => void setTimeout(run, 0);
 
-/** Runs `calls` clean-ups of warmUpWalk() (every other one of two walks joined), one per idle slot;
+/** Runs `calls` clean-ups of warmUpWalk() (every other one of two walks joined), one per task;
  * resolves when done. */
-export function warmUpCleanup(calls = 20, schedule: Idle = nextIdle): Promise<void> {
+export function warmUpCleanup(calls = 20, schedule: Schedule = nextTask): Promise<void> {
   const walk = warmUpWalk();
   const frames = walk.length / (NUM_JOINTS * 3);
   return new Promise((resolve) => {
