@@ -71,15 +71,13 @@ function measure(cleanupMotion, joints, frames, mode, warmUp, repeats, calls) {
   };
   if (mode === 'first') return Array.from({ length: calls }, time);
   if (mode === 'warmed') {
-    // warmUp is the page's warmUpCleanup, run here with each call timed and no idle wait between
+    // warmUp is the page's warmUpCleanup, each call a task of its own as on the page, each timed
     const costs = [];
-    const queue = [];
-    const done = warmUp((run) => queue.push(run));
-    while (queue.length > 0) {
+    const done = warmUp((run) => setTimeout(() => {
       const start = performance.now();
-      queue.shift()();
+      run();
       costs.push(performance.now() - start);
-    }
+    }, 0));
     return done.then(() => ({ warm_up_ms: costs, calls: Array.from({ length: calls }, time) }));
   }
   for (let i = 0; i < warmUp; i++) time();
