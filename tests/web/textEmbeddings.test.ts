@@ -11,6 +11,7 @@ import { ManifestError, validateManifest, type Manifest } from '../../web/src/ma
 import { encodeText, generateMotion, hasPrecomputed, type PipelineContext } from '../../web/src/pipeline';
 import { initRuntime, type ModelSession } from '../../web/src/runtime/session';
 import { decodeFloat32, precomputedTexts } from '../../web/src/textEmbeddings';
+import { labelTableOf, understand } from '../../web/src/text/understanding';
 import { PromptTokenizer } from '../../web/src/tokenizer';
 import { MODELS_DIR, missingReason, modelsPresent, readJson } from './helpers/files';
 
@@ -78,8 +79,11 @@ describe.skipIf(!have)(`precomputed text embeddings of the shipped manifest${not
       const encoded = await encodeText(ctx, prompt, false);
       expect(encoded.precomputed).toBe(false);
       expect(encoded.tokenCount, `"${prompt}" tokens`).toBe(entry.tokens);
-      const ours = encoded.embedding;
+      const ours = encoded.textEmbedding;
       expect(ours.length).toBe(manifest.text.embedding_dim);
+      // the browser's own encoding and the table's are understood as the same (action, style)
+      const labels = labelTableOf(manifest.understanding, manifest.text.embedding_dim);
+      if (labels && encoded.understanding) expect(encoded.understanding.group, `"${prompt}" understood pair`).toBe(understand(entry.embedding, labels).group);
       if (int8) {
         const cosine = ours.reduce((dot, v, i) => dot + v * (entry.embedding[i] as number), 0);
         expect(cosine, `"${prompt}" cosine to the table`).toBeGreaterThanOrEqual(INT8_COSINE);
@@ -103,7 +107,11 @@ describe.skipIf(!have)(`precomputed text embeddings of the shipped manifest${not
     expect(fromTable.condition.precomputed).toBe(true);
     expect(fromTable.timings.textPrecomputed).toBe(true);
     expect(fromTable.timings.encodeMs).toBe(0);
-    expect(Array.from(fromTable.condition.embedding)).toEqual(Array.from(ctx.precomputed!.get(example)!.embedding));
+    const tableEmbedding = ctx.precomputed!.get(example)!.embedding;
+    expect(Array.from(fromTable.condition.textEmbedding)).toEqual(Array.from(tableEmbedding));
+    // the denoiser gets the anchor of what the label table makes of the table's embedding
+    const labels = labelTableOf(manifest.understanding, manifest.text.embedding_dim);
+    if (labels) expect(Array.from(fromTable.condition.embedding)).toEqual(Array.from(understand(tableEmbedding, labels).conditioning));
     // The same controls give the same motion whatever ran before (a sweep leaves the encoder's encoding cached).
     const sweepLike = await generateMotion(ctx, params, null, false);
     expect(sweepLike.condition.precomputed).toBe(false);
