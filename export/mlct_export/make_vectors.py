@@ -101,6 +101,10 @@ def round_list(a: np.ndarray, digits: int = 7) -> list[float]:
 
 
 def write_vectors(models: Path, out: Path, torch_run: Path | None = None) -> list[Path]:
+    return [p for p in _write_vectors(models, out, torch_run) if p is not None]
+
+
+def _write_vectors(models: Path, out: Path, torch_run: Path | None) -> list[Path | None]:
     manifest = json.loads((models / "manifest.json").read_text())
     commit = manifest.get("git_commit", "unknown")
     out.mkdir(parents=True, exist_ok=True)
@@ -193,14 +197,17 @@ def understanding_json(u) -> dict:  # noqa: ANN001 (mlct.inference.understanding
     }
 
 
-def write_understanding_vector(models: Path, manifest: dict, out: Path, commit: str) -> Path:
+def write_understanding_vector(models: Path, manifest: dict, out: Path, commit: str) -> Path | None:
     """tests/vectors/understanding.json: prompts, their shipped-encoder embeddings (native CPU) and
-    mlct.inference.understanding's answer for each, conditioning included."""
+    mlct.inference.understanding's answer for each, conditioning included. A manifest without a
+    label table gets none (an older one is removed, so no test replays a table that is gone)."""
     from mlct.inference.onnx_pipeline import OnnxPipeline
 
     pipeline = OnnxPipeline(models, threads=1)
     if pipeline.labels is None:
-        raise SystemExit(f"{models}/manifest.json has no label table: run `mlct label-table` first")
+        (out / "understanding.json").unlink(missing_ok=True)
+        print(f"{models}/manifest.json has no label table (`mlct label-table`): no understanding.json")
+        return None
     cases = []
     for prompt in UNDERSTANDING_PROMPTS:
         embedding = pipeline.embed(prompt)
