@@ -14,7 +14,7 @@ import { initRuntime, type GraphOptimization, type ModelSession, type Runtime, t
 import { startSessionHelper, type SessionHelper } from './sessionHelper';
 import { precomputedTexts, type PrecomputedText } from './textEmbeddings';
 import { PromptTokenizer } from './tokenizer';
-import { understoodAs } from './text/understanding';
+import { labelTableOf, understoodAs } from './text/understanding';
 
 declare const self: DedicatedWorkerGlobalScope;
 
@@ -77,6 +77,14 @@ self.onmessage = (event: MessageEvent<WorkerRequest>) => {
     queue = createQueue(request.latestId ? new Int32Array(request.latestId) : null);
     lastInit = request;
     startLoad(request);
+    // The label table's rows decoded while the models download, not on the first generation.
+    setTimeout(() => {
+      try {
+        labelTableOf(request.manifest.understanding, request.manifest.text.embedding_dim);
+      } catch {
+        // the page's validation refuses a damaged table; a generation would name it again
+      }
+    }, 0);
     return;
   }
   if (request.type === 'retry') {

@@ -76,16 +76,24 @@ export function halfToFloat(bits: number): number {
   return sign * (1 + fraction / 1024) * 2 ** (exponent - 15);
 }
 
+/** Every float16 bit pattern's value, built on first use (65,536 entries, 256 kB). */
+let halfTable: Float32Array | null = null;
+
 /** Little-endian float16 values from base64, as float32 (every float16 is a float32). */
 export function decodeFloat16(base64: string): Float32Array {
   const binary = atob(base64);
   if (binary.length % 2 !== 0) throw new Error(`${binary.length} bytes is not a whole number of float16 values`);
+  if (!halfTable) {
+    halfTable = new Float32Array(65536);
+    for (let bits = 0; bits < 65536; bits++) halfTable[bits] = halfToFloat(bits);
+  }
   const out = new Float32Array(binary.length / 2);
-  for (let i = 0; i < out.length; i++) out[i] = halfToFloat(binary.charCodeAt(2 * i) | (binary.charCodeAt(2 * i + 1) << 8));
+  for (let i = 0; i < out.length; i++) out[i] = halfTable[binary.charCodeAt(2 * i) | (binary.charCodeAt(2 * i + 1) << 8)] as number;
   return out;
 }
 
-function rows(blob: Float16Rows | undefined, name: string, count: number, dim: number | null): { data: Float32Array; dim: number } {
+/** One table's rows checked (and decoded unless `decode` is false: the validator only counts bytes). */
+function rows(blob: Float16Rows | undefined, name: string, count: number, dim: number | null, decode: boolean): { data: Float32Array; dim: number } {
   if (typeof blob !== 'object' || blob === null) throw new Error(`${name} is missing`);
   const shape = blob.shape;
   if (!Array.isArray(shape) || shape.length !== 2 || !shape.every((n) => Number.isInteger(n) && n > 0)) throw new Error(`${name}.shape must be [rows, dim]`);
@@ -93,21 +101,21 @@ function rows(blob: Float16Rows | undefined, name: string, count: number, dim: n
   if (r !== count) throw new Error(`${name} has ${r} rows for ${count} labels`);
   if (dim !== null && d !== dim) throw new Error(`${name} rows have ${d} values, the text embedding ${dim}`);
   if (typeof blob.float16_base64 !== 'string') throw new Error(`${name}.float16_base64 must be a string`);
-  let data: Float32Array;
+  let bytes: number;
   try {
-    data = decodeFloat16(blob.float16_base64);
+    bytes = atob(blob.float16_base64).length;
   } catch {
     throw new Error(`${name}.float16_base64 is not base64`);
   }
-  if (data.length !== r * d) throw new Error(`${name}: ${data.length} values where the shape [${r}, ${d}] needs ${r * d}`);
-  return { data, dim: d };
+  if (bytes !== 2 * r * d) throw new Error(`${name}: ${bytes / 2} values where the shape [${r}, ${d}] needs ${r * d}`);
+  return { data: decode ? decodeFloat16(blob.float16_base64) : new Float32Array(0), dim: d };
 }
 
 /**
  * The manifest's entry decoded; throws one line naming what is damaged. embeddingDim: the text
  * encoder's (manifest.text.embedding_dim), which every row must match.
  */
-export function labelTable(entry: UnderstandingEntry, embeddingDim: number | null = null): LabelTable {
+export function labelTable(entry: UnderstandingEntry, embeddingDim: number | null = null, decode = true): LabelTable {
   try {
     if (typeof entry !== 'object' || entry === null) throw new Error('it must be an object');
     const { actions, groups } = entry;
@@ -119,9 +127,9 @@ export function labelTable(entry: UnderstandingEntry, embeddingDim: number | nul
       }
       if (!actions.includes(g.action)) throw new Error(`groups[${i}] names the unknown action "${g.action}"`);
     });
-    const action = rows(entry.action_prototypes, 'action_prototypes', actions.length, embeddingDim);
-    const group = rows(entry.group_prototypes, 'group_prototypes', groups.length, action.dim);
-    const anchors = rows(entry.anchors, 'anchors', groups.length, action.dim);
+    const action = rows(entry.action_prototypes, 'action_prototypes', actions.length, embeddingDim, decode);
+    const group = rows(entry.group_prototypes, 'group_prototypes', groups.length, action.dim, decode);
+    const anchors = rows(entry.anchors, 'anchors', groups.length, action.dim, decode);
     for (const key of ['style_margin', 'known_from'] as const) {
       if (typeof entry[key] !== 'number' || !Number.isFinite(entry[key])) throw new Error(`${key} must be a number`);
     }
@@ -141,11 +149,14 @@ export function labelTable(entry: UnderstandingEntry, embeddingDim: number | nul
   }
 }
 
-/** manifest.understanding's problems for the manifest validator: [] when absent or sound. */
+/**
+ * manifest.understanding's problems for the manifest validator: [] when absent or sound. It checks
+ * every field and byte count but converts no float16 (the page's main thread never needs the rows).
+ */
 export function understandingProblems(root: Record<string, unknown>, embeddingDim: unknown): string[] {
   if (!('understanding' in root)) return [];
   try {
-    labelTable(root.understanding as UnderstandingEntry, typeof embeddingDim === 'number' ? embeddingDim : null);
+    labelTable(root.understanding as UnderstandingEntry, typeof embeddingDim === 'number' ? embeddingDim : null, false);
     return [];
   } catch (error) {
     return [error instanceof Error ? error.message : String(error)];

@@ -6,7 +6,7 @@
  * saying what it will make instead; and "What can I type?": every action with its styles.
  */
 import type { Manifest } from '../manifest';
-import { humanLabel, labelTableOf, NORMAL_STYLE, type LabelTable, type Scored, type UnderstoodAs } from '../text/understanding';
+import { humanLabel, labelTable, NORMAL_STYLE, type LabelTable, type Scored, type UnderstoodAs } from '../text/understanding';
 import { el } from './dom';
 
 export interface UnderstoodPanel {
@@ -56,7 +56,8 @@ function knownList(table: LabelTable, onTry: (prompt: string) => void): HTMLDeta
 }
 
 export function createUnderstoodPanel(manifest: Manifest, onTry: (prompt: string) => void): UnderstoodPanel {
-  const table = labelTableOf(manifest.understanding, manifest.text.embedding_dim);
+  // the labels only: the rows stay undecoded on the page (the worker decodes them for understand())
+  const table = manifest.understanding ? labelTable(manifest.understanding, manifest.text.embedding_dim, false) : null;
   const heading = el('h2', { text: 'Understood as', attrs: { id: 'understood-heading' } });
   const body = el('div', { attrs: { id: 'understood-body', 'aria-live': 'polite' } }, [el('p', { className: 'hint', text: 'Shown with the first motion.' })]);
   const root = el('section', { className: 'understood-panel', attrs: { id: 'understood', 'aria-labelledby': 'understood-heading' } }, [heading, body]);
