@@ -342,14 +342,9 @@ function smoothstep(x: number): number {
   return c * c * (3 - 2 * c);
 }
 
-/** The target pulled towards the hip so the leg nears full extension exponentially over its last
- * `soft` metres (soft IK) instead of snapping straight; reach beyond the original pose's only. */
-export function softReach(hip: Vec3, ankle: Vec3, target: Vec3, reach: number, soft: number): Vec3 {
-  const k = softScale(hip[0], hip[1], hip[2], ankle[0], ankle[1], ankle[2], target[0], target[1], target[2], reach, soft);
-  return [hip[0] + (target[0] - hip[0]) * k, hip[1] + (target[1] - hip[1]) * k, hip[2] + (target[2] - hip[2]) * k];
-}
-
-/** softReach's factor on (target - hip); 1 leaves the target as it is. */
+/** The soft reach (soft IK), as a factor on (target - hip): the target pulled towards the hip so
+ * the leg nears full extension exponentially over its last `soft` metres instead of snapping
+ * straight; only reach beyond the original pose's is softened (1 leaves the target as it is). */
 function softScale(
   hx: number, hy: number, hz: number, ax: number, ay: number, az: number, tx: number, ty: number, tz: number,
   reach: number, soft: number,
