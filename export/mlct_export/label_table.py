@@ -9,36 +9,62 @@ import argparse
 import json
 from pathlib import Path
 
+import numpy as np
+
 from mlct.inference.understanding import LabelTable, build_table, table_to_manifest
 
 UNDERSTANDING_KEY = "understanding"
 # Chosen on the selection prompt set (docs/TEXT.md, "The label table"): a margin for "normal" did not
-# keep more styles than it lost; below KNOWN_FROM the page says the prompt is far from what it knows.
+# keep more styles than it lost; below KNOWN_FROM the page says the prompt is far from what it knows
+# (the selection prompts' lowest similarity is 0.35; sentences about no motion at all, 0.04-0.25).
 STYLE_MARGIN = 0.0
-KNOWN_FROM = 0.45
+KNOWN_FROM = 0.3
 STYLE_WEIGHT = 0.5
 
 
-def training_caption_table(models_dir: Path, data: Path, threads: int = 2) -> LabelTable:
+def training_caption_table(
+    models_dir: Path, data: Path, threads: int = 2, evaluator: Path | None = None, seeds: int = 8
+) -> tuple[LabelTable, dict | None]:
+    """The table from the corpus' training captions; with an evaluator, each pair's anchor chosen by
+    generating (mlct_export.anchor_calibration), and how it was chosen."""
     from mlct.eval import encoders_bench as eb
 
     captions = eb.training_captions(data)
     bank = eb.encode_all(eb.shipped_encoder(models_dir, threads).encode, captions.texts)
-    return build_table(
+    table = build_table(
         bank, captions.texts, captions.actions, captions.styles, STYLE_MARGIN, KNOWN_FROM, STYLE_WEIGHT
     )
+    if evaluator is None:
+        return table, None
+    from mlct.eval.prompts_bench import file_sha256
+    from mlct_export import anchor_calibration as ac
+
+    row = {t: i for i, t in enumerate(zip(captions.texts, captions.actions, captions.styles, strict=True))}
+    typical = np.stack(
+        [bank[row[(c, a, s)]] for (a, s), c in zip(table.groups, table.example_captions, strict=True)]
+    )
+    table, choices = ac.calibrate(table, typical, models_dir, data, evaluator, seeds=seeds, threads=threads)
+    sha = file_sha256(Path(evaluator) / "evaluator.pt")
+    return table, ac.calibration_entry(choices, seeds, ac.TOLERANCE, sha)
 
 
-def refresh_label_table(models_dir: Path, data: Path, threads: int = 2) -> Path:
+def refresh_label_table(
+    models_dir: Path, data: Path, threads: int = 2, evaluator: Path | None = None, seeds: int = 8
+) -> Path:
     """Rewrites models_dir/manifest.json with its `understanding` entry rebuilt, other keys kept."""
     path = Path(models_dir) / "manifest.json"
     if not path.is_file():
         raise FileNotFoundError(f"{path} is missing: export the models first (mlct export)")
+    if evaluator is not None and not (Path(evaluator) / "evaluator.pt").is_file():
+        raise FileNotFoundError(f"{evaluator}/evaluator.pt is missing: train it with `mlct train-evaluator`")
+    table, calibration = training_caption_table(Path(models_dir), Path(data), threads, evaluator, seeds)
     manifest = json.loads(path.read_text(encoding="utf-8"))
-    table = training_caption_table(Path(models_dir), Path(data), threads)
-    manifest[UNDERSTANDING_KEY] = table_to_manifest(table)
+    entry = table_to_manifest(table)
+    if calibration is not None:
+        entry["calibration"] = calibration
+    manifest[UNDERSTANDING_KEY] = entry
     path.write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
-    kb = len(json.dumps(manifest[UNDERSTANDING_KEY])) / 1024
+    kb = len(json.dumps(entry)) / 1024
     print(
         f"wrote {path}: {len(table.actions)} actions, {len(table.groups)} (action, style) pairs, {kb:.0f} kB"
     )
@@ -46,7 +72,8 @@ def refresh_label_table(models_dir: Path, data: Path, threads: int = 2) -> Path:
 
 
 def _label_table(args: argparse.Namespace) -> int:
-    refresh_label_table(Path(args.models), Path(args.data), args.threads)
+    evaluator = None if args.evaluator in ("", "none") else Path(args.evaluator)
+    refresh_label_table(Path(args.models), Path(args.data), args.threads, evaluator, args.seeds)
     return 0
 
 
@@ -60,5 +87,12 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--models", default="public/models", help="the exported models folder")
     p.add_argument("--data", default="data/bandai-hml", help="the corpus the models were trained on")
+    p.add_argument(
+        "--evaluator",
+        default="runs/evaluator",
+        help="choose each pair's anchor by generating and recognising (mlct train-evaluator); 'none': "
+        f"every anchor {STYLE_WEIGHT:g} of the way from the action's prototype to the pair's",
+    )
+    p.add_argument("--seeds", type=int, default=8, help="motions per candidate anchor")
     p.add_argument("--threads", type=int, default=2)
     p.set_defaults(func=_label_table)

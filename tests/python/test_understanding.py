@@ -107,3 +107,35 @@ def test_shipped_pipeline_runs_on_the_anchor():
     assert np.allclose(unit(raw.embedding), unit(pipe.embed("a boxer throws fast jabs")), atol=1e-6)
     blank = pipe.generate("   ", 1, 4.0, 1.0, 0)
     assert blank.unconditional and blank.understanding is None
+
+
+def test_anchor_choice_keeps_the_most_style_the_action_survives():
+    from mlct_export.anchor_calibration import CANDIDATES, choose
+
+    # the typical caption loses the action; of those within one motion of 8 of the best, most style
+    shares = {
+        "typical caption": (0.25, 1.0),
+        "style 1": (0.875, 0.5),
+        "style 0.5": (1.0, 0.375),
+        "style 0.25": (1.0, 0.5),
+        "action prototype": (1.0, 0.0),
+    }
+    assert choose(shares, 0.125) == "style 1"  # earlier on the tie in style with "style 0.25"
+    assert choose(shares, 0.0) == "style 0.25"
+    assert choose({c: (1.0, 0.0) for c in CANDIDATES}, 0.125) == "typical caption"
+
+
+def test_anchor_candidates_run_from_the_pair_to_the_action():
+    from mlct_export.anchor_calibration import candidates
+
+    t = toy_table()
+    typical = np.ones(8) / np.sqrt(8)
+    c = candidates(t, 0, typical)
+    assert np.allclose(c["typical caption"], typical)
+    assert np.allclose(c["style 1"], t.group_prototypes[0], atol=1e-6)
+    assert np.allclose(c["action prototype"], t.action_prototypes[t.actions.index(t.groups[0][0])], atol=1e-6)
+    sims = [
+        float(c[k] @ t.group_prototypes[0])
+        for k in ("style 1", "style 0.5", "style 0.25", "action prototype")
+    ]
+    assert sims == sorted(sims, reverse=True)

@@ -336,6 +336,16 @@ class OnnxPipeline:
             understanding=seen,
         )
 
+    def generate_from_embedding(
+        self, embedding: np.ndarray, nfe: int, omega: float, seconds: float, seed: int
+    ) -> np.ndarray:
+        """The models after the text encoder, on a given (1, D) condition: (T, J, 3) joints."""
+        nfe, omega, seconds, seed = self.check_controls(nfe, omega, seconds, seed)
+        (reference,) = self._run("cluster", embedding=embedding)
+        trace, _ = self._sample(embedding, reference, omega, seed, nfe)
+        joints, _ = self._decode(trace.latent.astype(np.float32), self.frames_for(seconds))
+        return joints
+
     def _sample(
         self, embedding: np.ndarray, reference: np.ndarray, omega: float, seed: int, nfe: int
     ) -> tuple[sampler.SampleTrace, list[float]]:
