@@ -386,11 +386,20 @@ async function load(request: InitRequest): Promise<Loaded> {
     ? [todo.filter(([key]) => CORE_KEYS.includes(key)), todo.filter(([key]) => !CORE_KEYS.includes(key))]
     : [todo];
   let tokenizerReady: Promise<PromptTokenizer> | null = null;
-  const startTokenizer = () => (tokenizerReady ??= tokenizerLoaded ? Promise.resolve(tokenizerLoaded) : loadTokenizer(manifest, modelsUrl));
+  const startTokenizer = (): Promise<PromptTokenizer> => {
+    if (!tokenizerReady) {
+      tokenizerReady = tokenizerLoaded ? Promise.resolve(tokenizerLoaded) : loadTokenizer(manifest, modelsUrl);
+      tokenizerReady.catch(() => undefined); // its failure is a fault of this load, collected below
+    }
+    return tokenizerReady;
+  };
   if (!deferEncoder) startTokenizer();
   let helper: SessionHelper | null = null;
   for (const [phase, keys] of phases.entries()) {
     if (phase > 0) {
+      // A runtime that did not start is this load's fault; any fault ends it here, so the
+      // requests waiting for the first phase's models hear of it instead of waiting on.
+      await runtimeReady.catch(fail);
       if (faults.length > 0) break;
       await whenIdle();
     }
@@ -488,11 +497,14 @@ async function loadKeys(keys: readonly (readonly [ModelKey, keyof LoadedModels])
   const localBuilds = c.runtimeReady.then(({ runtime }) => buildLocal(runtime), () => undefined);
   const results = await Promise.allSettled([...downloads.values(), ...remoteBuilds, localBuilds]);
   for (const r of results) if (r.status === 'rejected') fail(r.reason);
-  // Fallback: what the helper could not build is fetched and built here, one at a time.
+  // Fallback: what the helper could not build because it broke (not because the file was bad:
+  // that is a fault already) is fetched and built here, one at a time.
   const rt = await c.runtimeReady.catch(() => null);
   if (!rt) return;
-  for (const k of remote) {
-    if (built.has(k[0])) continue;
+  const remoteResults = await Promise.allSettled(remoteBuilds);
+  for (const [i, k] of remote.entries()) {
+    const r = remoteResults[i];
+    if (built.has(k[0]) || r?.status !== 'fulfilled' || r.value) continue;
     await fetchHere(k).then((f) => buildHere(rt.runtime, k, f), fail);
   }
 }
