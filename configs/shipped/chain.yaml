@@ -8,7 +8,7 @@
 # so any machine trains the same number of steps; stage 1's cosine schedule is laid out over
 # max_steps, so where an original run was resumed with a longer max_steps the chain does the same
 # in two steps (train.stop_at_step ends a step without touching the schedule). About 5 h 40 min
-# of training on such a CPU in all.
+# of training on such a CPU in all, then the evaluator (~9 min) and the export with its label table.
 steps:
   - name: corpus
     command: prepare-data
@@ -74,6 +74,12 @@ steps:
     config: ct_cpu_v7_ae6
     out: runs/ct_cpu_v7_ae6
     set: {train.max_minutes: 0}
+
+  # the evaluator: bench-* recognise motions with it, and export chooses the label table's anchors
+  # with it (mlct label-table; docs/TEXT.md); ~9 min
+  - name: evaluator
+    command: train-evaluator
+    out: runs/evaluator
 
   - name: export
     command: export

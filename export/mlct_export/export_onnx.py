@@ -104,8 +104,16 @@ def _cmd_export(args: argparse.Namespace) -> int:
         f"pipeline joint error {rep['pipeline']['shipped']['joint_error_mm_mean']:.2f} mm; "
         f"report {Path(args.bench) / 'export.md'}"
     )
+    from mlct_export.label_table import refresh_label_table
     from mlct_export.make_vectors import write_vectors
 
+    # after parity: the label table changes what the ONNX pipeline feeds the denoiser, not the graphs
+    evaluator = Path(args.evaluator) if (Path(args.evaluator) / "evaluator.pt").is_file() else None
+    if evaluator is None:
+        print(
+            f"export: no {args.evaluator}/evaluator.pt: label table anchors not chosen by generating"
+        )
+    refresh_label_table(Path(args.out), Path(args.data), evaluator=evaluator)
     for p in write_vectors(Path(args.out), Path(args.vectors), Path(args.run)):
         print(f"wrote {p}")
     return 0
@@ -123,6 +131,8 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default="public/models")
     p.add_argument("--bench", default="bench")
     p.add_argument("--vectors", default="tests/vectors")
+    p.add_argument("--data", default="data/bandai-hml", help="the corpus, for the label table")
+    p.add_argument("--evaluator", default="runs/evaluator", help="chooses the label table's anchors")
     p.set_defaults(func=_cmd_export)
     p = sub.add_parser(
         "export-embeddings",

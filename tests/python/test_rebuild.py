@@ -33,7 +33,7 @@ def test_the_shipped_chain_builds_the_shipped_run_in_order():
         made |= {step.out} - {""}
     assert "runs/ct_cpu_v7_ae6" in outs
     # the training budgets are steps, not minutes: the same steps on any machine
-    targets = {s.name: s.target_step() for s in chain if s.command.startswith("train")}
+    targets = {s.name: s.target_step() for s in chain if s.command in ("train-ae", "train-ct")}
     assert targets["ae_cpu_v3"] == 22781 and targets["ct_cpu_v5"] == 7279
     assert targets["ct_cpu_v7_ae6 (ct_cpu_v7 decoded by ae_cpu_v6, zero steps)"] == 0
     for s in chain:
@@ -50,7 +50,7 @@ def test_a_dry_run_plans_every_step_and_the_corpus_needs_a_source(tmp_path, caps
     outcome = rebuild(chain, "Bandai-Namco-Research-Motiondataset", tmp_path, dry_run=True)
     assert [state for _, state in outcome] == ["planned"] * len(chain)
     printed = capsys.readouterr().out
-    assert ("[1/14] corpus: mlct prepare-data --source Bandai-Namco-Research-Motiondataset "
+    assert ("[1/15] corpus: mlct prepare-data --source Bandai-Namco-Research-Motiondataset "
             "--out data/bandai-hml") in printed
     assert ("mlct train-ae --config ae_cpu --out runs/ae_cpu_v4 --set train.max_steps=40000 "
             "train.stop_at_step=34674 train.max_minutes=0 train.threads=1") in printed

@@ -23,7 +23,7 @@ import yaml
 from mlct.config import CONFIG_DIR
 
 DEFAULT_CHAIN = CONFIG_DIR / "shipped" / "chain.yaml"
-COMMANDS = ("prepare-data", "train-ae", "encode", "train-ct", "export")
+COMMANDS = ("prepare-data", "train-ae", "encode", "train-ct", "train-evaluator", "export")
 STEP_KEYS = {"name", "command", "config", "out", "run", "set", "copy_from"}
 
 
@@ -94,7 +94,7 @@ def load_chain(path: Path) -> list[Step]:
         if command not in COMMANDS:
             raise ValueError(f"{where}: command must be one of {', '.join(COMMANDS)}, got {command!r}")
         needs = {"prepare-data": ("out",), "train-ae": ("config", "out"), "train-ct": ("config", "out"),
-                 "encode": ("run",), "export": ("run",)}[command]
+                 "encode": ("run",), "train-evaluator": ("out",), "export": ("run",)}[command]
         missing = [k for k in needs if not raw.get(k)]
         if missing:
             raise ValueError(f"{where} ({command}): missing {', '.join(missing)}")
@@ -113,6 +113,8 @@ def is_done(step: Step, root: Path) -> bool:
         run = root / step.run
         latents, last = run / "latents.npz", run / "last.pt"
         return latents.exists() and last.exists() and latents.stat().st_mtime >= last.stat().st_mtime
+    if step.command == "train-evaluator":
+        return (root / step.out / "evaluator.pt").exists()
     if step.command in ("train-ae", "train-ct"):
         last = root / step.out / "last.pt"
         if not last.exists():
