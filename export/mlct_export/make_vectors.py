@@ -310,7 +310,9 @@ def write_motion_export_vector(models: Path, out: Path, commit: str = "unknown")
     pipeline = OnnxPipeline(models)
     prompt, seconds, seed = EXPORT_CASE
     nfe, omega = (pipeline.controls[k]["default"] for k in ("nfe", "omega"))
-    result = pipeline.generate(prompt, nfe=int(nfe), omega=float(omega), seconds=seconds, seed=seed)
+    result = pipeline.generate(  # raw, as written before the label table: it tests the writers
+        prompt, nfe=int(nfe), omega=float(omega), seconds=seconds, seed=seed, understood=False
+    )
     vector = export_vector(
         result.joints, pipeline.fps, pipeline.joint_names, pipeline.parents, pipeline.rest_pose
     )
@@ -330,7 +332,8 @@ def write_cleanup_vector(models: Path, out: Path) -> Path:
 
     pipeline = OnnxPipeline(models, threads=1)
     generated = {
-        name: pipeline.generate(prompt, 2, 4.0, cleanup.VECTOR_SECONDS, 0).joints
+        # the models' raw answer to the prompt: these vectors test the clean-up, not the label table
+        name: pipeline.generate(prompt, 2, 4.0, cleanup.VECTOR_SECONDS, 0, understood=False).joints
         for name, prompt in cleanup.VECTOR_PROMPTS
     }
     payload = cleanup.vector_payload(cleanup.vector_cases(generated))
@@ -348,7 +351,7 @@ def write_timeline_vector(models: Path, out: Path) -> Path:
     pipeline = OnnxPipeline(models, threads=1)
     segments = timeline.VECTOR_SEGMENTS
     parts = [
-        pipeline.generate(s.prompt, 2, 4.0, t, s.seed or 0).joints
+        pipeline.generate(s.prompt, 2, 4.0, t, s.seed or 0, understood=False).joints  # as cleanup.json
         for s, t in zip(segments, timeline.generation_seconds(segments), strict=True)
     ]
     payload = timeline.vector_payload(parts, timeline.transition_frames())
