@@ -18,6 +18,7 @@ The ONNX decoder returns joints; they go back to features with canonicalize + jo
 from __future__ import annotations
 
 import argparse
+import hashlib
 import os
 import time
 from dataclasses import asdict, dataclass
@@ -74,6 +75,7 @@ class OnnxFeatures:
             raise ValueError(f"{models}/manifest.json has no label table; understood=True needs one")
         self.understood = understood
         self._conditions: dict[str, np.ndarray] = {}
+        self.recognised: dict[str, tuple[str, str]] = {}  # understood: caption -> (action, style)
 
     def condition(self, caption: str) -> np.ndarray:
         if caption not in self._conditions:
@@ -81,7 +83,9 @@ class OnnxFeatures:
 
             embedding = self.pipeline.embed(caption)
             if self.understood:
-                embedding = understand(embedding, self.pipeline.labels).conditioning
+                seen = understand(embedding, self.pipeline.labels)
+                self.recognised[caption] = (seen.action, seen.style[0])
+                embedding = seen.conditioning
             self._conditions[caption] = embedding
         return self._conditions[caption]
 
@@ -106,6 +110,21 @@ def _labels(data: Path, records) -> list[tuple[str, str]]:
     if actions is None or styles is None:
         raise ValueError(f"{data}/labels.json is missing: the hard protocol needs action and style labels")
     return [(actions[r.name], styles[r.name]) for r in records]
+
+
+def _merge_previous(path: Path, entries: list[dict]) -> list[dict]:
+    """ROWS order: the new entries, and for the other rows their entry in the previous file (with
+    its own `measured`, or the previous file's meta as that)."""
+    import json
+
+    previous: dict[str, dict] = {}
+    if path.exists():
+        old = json.loads(path.read_text(encoding="utf-8"))
+        for row in old["rows"]:
+            keys = ("created", "git_commit", "git_dirty", "load_average_1m", "manifest_sha256")
+            previous[row["key"]] = {"measured": {k: old["meta"].get(k) for k in keys}} | row
+    new = {e["key"]: e for e in entries}
+    return [new.get(r.key) or previous[r.key] for r in ROWS if r.key in new or r.key in previous]
 
 
 def run_hard_bench(config: HardBenchConfig) -> list[Path]:
@@ -140,6 +159,8 @@ def run_hard_bench(config: HardBenchConfig) -> list[Path]:
     text = evaluator.embed_texts(bank.texts)
     hard = HardPools(_labels(config.data, test), bank, text)
     lookup = bank.lookup()
+    test_labels = _labels(config.data, test)
+    manifest_sha256 = hashlib.sha256((config.models / "manifest.json").read_bytes()).hexdigest()
     seen_in_training = {normal_text(c) for r in splits["train"] for c in r.captions}
     diversity_times = min(DIVERSITY_TIMES_MAX, len(test) // 2)
 
@@ -180,8 +201,16 @@ def run_hard_bench(config: HardBenchConfig) -> list[Path]:
             heldout = np.array([normal_text(c) not in seen_in_training for c in captions])
             heldout_count += int(heldout.sum())
             top_heldout = hard_r_precision(motion[heldout], text, pools[heldout])
+            recognised = {}
+            if row.understood:  # the label table's reading of the drawn captions against their labels
+                pairs = list(zip([generate.recognised[c] for c in captions], test_labels, strict=True))
+                recognised = {
+                    "recognised_label": float(np.mean([p == y for p, y in pairs])),
+                    "recognised_action": float(np.mean([p[0] == y[0] for p, y in pairs])),
+                }
             runs.append(
-                {
+                recognised
+                | {
                     "fid": metrics.fid(reference, motion),
                     "r_precision_top1": float(old[0]),
                     "r_precision_top2": float(old[1]),
@@ -208,8 +237,12 @@ def run_hard_bench(config: HardBenchConfig) -> list[Path]:
                 },
                 "heldout_motions_per_replication": heldout_count / config.replications,
                 "seconds": round(time.perf_counter() - row_start, 1),
+                "measured": {k: meta[k] for k in ("created", "git_commit", "git_dirty", "load_average_1m")}
+                | {"manifest_sha256": manifest_sha256},
             }
         )
+    if config.only:  # the rows left out keep their previous measurement
+        entries = _merge_previous(config.out.with_suffix(".json"), entries)
 
     model_name = next(iter(generators.values())).pipeline.manifest.get("name") if generators else None
     payload = {
@@ -219,6 +252,8 @@ def run_hard_bench(config: HardBenchConfig) -> list[Path]:
             "evaluator": str(config.evaluator),
             "models": str(config.models),
             "model_name": model_name,
+            # the label table of the understood row lives in the manifest: which one was measured
+            "manifest_sha256": manifest_sha256,
             "test_motions": len(test),
             "bank_captions": len(bank.texts),
             "replications": config.replications,
@@ -256,6 +291,37 @@ NOT_REMEASURED = (
 )
 
 
+def _recognised_lines(rows: list[dict]) -> list[str]:
+    from mlct.eval.report import interval_text
+
+    lines = []
+    for row in rows:
+        m = row["metrics"]
+        if "recognised_label" in m:
+            lines += [
+                f"{row['label']}: the label table recognised the drawn caption's own (action, style) for "
+                f"{interval_text(m['recognised_label'], 3)} of the test motions (its action for "
+                f"{interval_text(m['recognised_action'], 3)}); a caption read as another pair is generated "
+                "as that pair.",
+                "",
+            ]
+    return lines
+
+
+def _provenance_lines(rows: list[dict]) -> list[str]:
+    stamps = {(r.get("measured") or {}).get("created") for r in rows}
+    if len(stamps) <= 1:
+        return []
+    lines = ["Rows measured at different times (`--only`):", ""]
+    for row in rows:
+        m = row.get("measured") or {}
+        lines.append(
+            f"- {row['label']}: {m.get('created')}, commit {m.get('git_commit')}, manifest.json sha256 "
+            f"{str(m.get('manifest_sha256'))[:12]}"
+        )
+    return [*lines, ""]
+
+
 def write_hard_markdown(payload: dict, path: Path) -> Path:
     from mlct.eval.report import commit_text, interval_text, markdown_table
 
@@ -271,7 +337,9 @@ def write_hard_markdown(payload: dict, path: Path) -> Path:
             "# Quality on the hard R-precision protocol",
             "",
             f"Test split of `{meta['data']}` ({meta['test_motions']} motions), evaluator "
-            f"`{meta['evaluator']}`, models `{meta['models']}` ({meta['model_name']}), omega "
+            f"`{meta['evaluator']}`, models `{meta['models']}` ({meta['model_name']}"
+            + (f", manifest.json sha256 {meta['manifest_sha256'][:12]}" if "manifest_sha256" in meta else "")
+            + "), omega "
             f"{meta['omega']:g}. Each metric: mean ± 95% "
             f"interval over {meta['replications']} replications (a subset of `mlct bench`'s 20, to keep the "
             "CPU cost modest); each replication draws the captions and crops with `mlct bench`'s seeds.",
@@ -289,8 +357,10 @@ def write_hard_markdown(payload: dict, path: Path) -> Path:
             "",
             markdown_table(header, table),
             "",
+            *_recognised_lines(rows),
             f"Not re-measured: {NOT_REMEASURED}. docs/NFE.md reads the NFE rows.",
             "",
+            *_provenance_lines(rows),
             f"Written by `mlct bench-hard` at commit {commit_text(meta)}, {meta['created']}, in "
             f"{meta['seconds']:.0f} s on {meta['threads']} thread(s), 1-minute load average "
             f"{meta['load_average_1m']:.2f} at the start, {meta['load_average_1m_end']:.2f} at the end. "
