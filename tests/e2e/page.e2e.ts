@@ -421,18 +421,20 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
     let starving = true;
     // The text encoder: a third of it at 6 MB/s, then silence, on every try while `starving`.
     proxy.plan = (path) => (starving && path.includes('text_encoder') ? { share: 1 / 3, bytesPerSecond: 6e6 } : null);
-    const stalled = await openPage('?stall=3', {}, proxy.url);
+    // 6 s of silence per try: the page plays its first motion meanwhile (the encoder loads after
+    // it), and on a loaded 2-core machine typing and clicking must fit inside the last try.
+    const stalled = await openPage('?stall=6', {}, proxy.url);
     try {
       const row = stalled.locator('#load-files li[data-file^="text_encoder"]');
       await stalled.waitForFunction(() => /MB\/s\), (about \d+ s|under a second) left\.$/.test(document.getElementById('load-summary')?.textContent ?? ''), null, { timeout: 30_000 });
-      await row.locator('.file-state', { hasText: 'try 2 of 3 (no data for 3 s)' }).waitFor({ timeout: 30_000 });
+      await row.locator('.file-state', { hasText: 'try 2 of 3 (no data for 6 s)' }).waitFor({ timeout: 30_000 });
       // The page stays usable meanwhile, and Generate says it waits.
       await stalled.locator('#prompt').fill('a person waits patiently');
       await stalled.locator('#generate').click();
       expect(await stalled.locator('#generate').innerText()).toBe('Waiting for the models…');
       await stalled.waitForSelector('[data-notice="load"]', { timeout: 60_000 });
       expect(await stalled.locator('[data-notice="load"] p').innerText()).toMatch(
-        /^text_encoder[^ ]*\.onnx: download failed after 3 tries \(no data for 3 s; [\d.]+ of [\d.]+ MB received\): check the connection, then press Retry$/,
+        /^text_encoder[^ ]*\.onnx: download failed after 3 tries \(no data for 6 s; [\d.]+ of [\d.]+ MB received\): check the connection, then press Retry$/,
       );
       await stalled.waitForSelector('[data-notice="generate"]');
       expect(await stalled.locator('#status').innerText()).toBe('Models not loaded.');
