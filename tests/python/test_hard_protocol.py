@@ -113,3 +113,19 @@ def test_the_bench_generates_what_the_pipeline_generates():
         features = generate("a person walks forward", 60, 7)
         assert features.shape == (60, 263)
         np.testing.assert_array_equal(features, joints_to_features(canonicalize(expected.joints)))
+
+
+def test_rows_left_out_with_only_keep_their_previous_measurement(tmp_path):
+    import json
+
+    from mlct.eval.hard_bench import _merge_previous
+
+    path = tmp_path / "quality_hard.json"
+    meta = {"created": "then", "git_commit": "abc", "git_dirty": False, "load_average_1m": 1.0}
+    rows = [{"key": "real", "metrics": {"fid": 1}}, {"key": "onnx-nfe2-understood", "metrics": {"fid": 2}}]
+    path.write_text(json.dumps({"meta": meta, "rows": rows}))
+    new = {"key": "onnx-nfe2-understood", "metrics": {"fid": 3}, "measured": {"created": "now"}}
+    merged = _merge_previous(path, [new])
+    assert [r["key"] for r in merged] == ["real", "onnx-nfe2-understood"]
+    assert merged[0]["metrics"] == {"fid": 1} and merged[0]["measured"]["created"] == "then"
+    assert merged[1] is new
