@@ -11,7 +11,8 @@
  * stdout. Runs before profiling starts let V8 tier the WASM up (its baseline code is slower).
  */
 import { spawnSync } from 'node:child_process';
-import { readFileSync } from 'node:fs';
+import { closeSync, mkdtempSync, openSync, readFileSync, rmSync } from 'node:fs';
+import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { fileURLToPath } from 'node:url';
 
@@ -100,9 +101,21 @@ async function main() {
   if (key) return child(key);
   const out = { runtime: 'onnxruntime-web (WASM SIMD, 1 thread) in Node', node: process.version, runs: RUNS, warmUp: WARM_UP, frames: FRAMES, models: {} };
   for (const model of ['text_encoder', 'cluster', 'denoiser', 'decoder']) {
-    const result = spawnSync(process.execPath, [fileURLToPath(import.meta.url), '--child', model, '--runs', String(RUNS), '--warm-up', String(WARM_UP), '--frames', String(FRAMES)], { cwd: REPO, encoding: 'utf8', maxBuffer: 1 << 30 });
-    if (result.status !== 0) throw new Error(`profiling ${model} failed: ${result.stderr.slice(-800)}`);
-    const { events, medianMs } = parseChild(result.stdout);
+    // The child's stdout goes to a file: onnxruntime-web writes its profile (megabytes) with
+    // synchronous writes, which a full pipe answers with EAGAIN.
+    const work = mkdtempSync(join(tmpdir(), 'mlct-profile-'));
+    const outFile = join(work, 'stdout.txt');
+    const fd = openSync(outFile, 'w');
+    let stdout;
+    try {
+      const result = spawnSync(process.execPath, [fileURLToPath(import.meta.url), '--child', model, '--runs', String(RUNS), '--warm-up', String(WARM_UP), '--frames', String(FRAMES)], { cwd: REPO, encoding: 'utf8', stdio: ['ignore', fd, 'pipe'] });
+      if (result.status !== 0) throw new Error(`profiling ${model} failed: ${(result.stderr ?? String(result.error)).slice(-800)}`);
+      stdout = readFileSync(outFile, 'utf8');
+    } finally {
+      closeSync(fd);
+      rmSync(work, { recursive: true, force: true });
+    }
+    const { events, medianMs } = parseChild(stdout);
     out.models[model] = { medianMs, ...aggregate(events, RUNS) };
   }
   process.stdout.write(`${JSON.stringify(out, null, 1)}\n`);
