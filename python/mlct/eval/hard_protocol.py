@@ -16,12 +16,13 @@ captions graded by `confusion_tier`:
 The distractors are the 31 captions of tiers 0-2 nearest to the true caption in the evaluator's text
 space (the confusable captions the evaluator itself reads as most alike), then, only for a motion
 with fewer confusable captions than that, the nearest of tier 3. They come from a caption bank (the
-bench uses every split's captions: the test split alone has too few near phrasings of the rare
-labels to make real motions miss, docs/NFE.md). A caption text that also describes the motion's own
-label is never a distractor, and no text appears twice in a pool. A pool depends only on the motion's
-label and its drawn caption, never on the motion under test, so every row is ranked against the
-same pools. The motion then ranks the 32 caption embeddings by distance; R@k is the share of motions
-whose own caption is among the k nearest (ties count as misses).
+bench uses every split's captions, which hold more near phrasings of each confusable label than the
+test split alone: with a bank of test captions only, real test motions scored R@3 0.949-0.960 over 3
+replications, above the 0.95 the pools are meant to stay under). A caption text that also describes
+the motion's own label is never a distractor, and no text appears twice in a pool. A pool depends
+only on the motion's label and its drawn caption, never on the motion under test, so every row is
+ranked against the same pools. The motion then ranks the 32 caption embeddings by distance; R@k is
+the share of motions whose own caption is among the k nearest (ties count as misses).
 """
 
 from __future__ import annotations
