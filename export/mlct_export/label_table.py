@@ -20,6 +20,11 @@ UNDERSTANDING_KEY = "understanding"
 STYLE_MARGIN = 0.0
 KNOWN_FROM = 0.3
 STYLE_WEIGHT = 0.5
+# At or above OWN_FROM (the chosen pair's similarity) a prompt is worded like the training captions,
+# and the denoiser answers its own embedding better than any anchor: the table reads only 0.78 of
+# test captions as their own (action, style) (left for right, normal for active). 0.56 of test
+# captions reach it, 0.017 of the selection prompts (docs/TEXT.md).
+OWN_FROM = 0.85
 
 
 def training_caption_table(
@@ -32,7 +37,14 @@ def training_caption_table(
     captions = eb.training_captions(data)
     bank = eb.encode_all(eb.shipped_encoder(models_dir, threads).encode, captions.texts)
     table = build_table(
-        bank, captions.texts, captions.actions, captions.styles, STYLE_MARGIN, KNOWN_FROM, STYLE_WEIGHT
+        bank,
+        captions.texts,
+        captions.actions,
+        captions.styles,
+        STYLE_MARGIN,
+        KNOWN_FROM,
+        STYLE_WEIGHT,
+        OWN_FROM,
     )
     if evaluator is None:
         return table, None

@@ -49,6 +49,7 @@ TRACE_CASES = [
     ("a person waves the right hand in a tired way", 2, 4.0, 0),
     ("a person walks forward", 4, 2.0, 7),
     ("", 2, 4.0, 3),
+    ("a boxer throws fast jabs", 2, 4.0, 1),  # a paraphrase: the denoiser gets its pair's anchor
 ]
 # Prompts whose understanding the browser must reproduce: the examples' kind, every action family,
 # styles, paraphrases the captions never use, and prompts far from all the model knows.
@@ -89,6 +90,10 @@ UNDERSTANDING_PROMPTS = [
     "a bowl of soup on a table",
     "quantum chromodynamics lecture notes",
     "zzzz qqqq",
+    # training captions themselves: at or above own_from the denoiser gets their own embedding
+    "The person walks forward in a normal way.",
+    "A proud person punches.",
+    "A person waves the right hand.",
 ]
 
 
@@ -184,6 +189,8 @@ def table_sha256(entry: dict) -> str:
     """What a vector names the label table by: its anchors' and prototypes' base64, in order."""
     parts = [entry[k]["float16_base64"] for k in ("action_prototypes", "group_prototypes", "anchors")]
     parts += [repr(float(entry["style_margin"])), repr(float(entry["known_from"]))]
+    if "own_from" in entry:
+        parts.append(repr(float(entry["own_from"])))
     return hashlib.sha256("\n".join(parts).encode("ascii")).hexdigest()
 
 
@@ -194,6 +201,7 @@ def understanding_json(u) -> dict:  # noqa: ANN001 (mlct.inference.understanding
         "group": u.group,
         "similarity": u.similarity,
         "known": u.known,
+        "own": u.own,
     }
 
 
@@ -337,9 +345,15 @@ def write_cleanup_vector(models: Path, out: Path) -> Path:
         for name, prompt in cleanup.VECTOR_PROMPTS
     }
     payload = cleanup.vector_payload(cleanup.vector_cases(generated))
-    payload["source"] = {"models": pipeline.manifest.get("name"), "prompts": dict(cleanup.VECTOR_PROMPTS),
-                         "seconds": cleanup.VECTOR_SECONDS, "nfe": 2, "omega": 4.0, "seed": 0,
-                         "writer": "python -m mlct_export.make_vectors"}
+    payload["source"] = {
+        "models": pipeline.manifest.get("name"),
+        "prompts": dict(cleanup.VECTOR_PROMPTS),
+        "seconds": cleanup.VECTOR_SECONDS,
+        "nfe": 2,
+        "omega": 4.0,
+        "seed": 0,
+        "writer": "python -m mlct_export.make_vectors",
+    }
     return _dump(out / "cleanup.json", payload)
 
 
@@ -355,9 +369,13 @@ def write_timeline_vector(models: Path, out: Path) -> Path:
         for s, t in zip(segments, timeline.generation_seconds(segments), strict=True)
     ]
     payload = timeline.vector_payload(parts, timeline.transition_frames())
-    payload["source"] = {"models": pipeline.manifest.get("name"),
-                         "segments": [[s.prompt, s.seconds, s.seed] for s in segments],
-                         "nfe": 2, "omega": 4.0, "writer": "python -m mlct_export.make_vectors"}
+    payload["source"] = {
+        "models": pipeline.manifest.get("name"),
+        "segments": [[s.prompt, s.seconds, s.seed] for s in segments],
+        "nfe": 2,
+        "omega": 4.0,
+        "writer": "python -m mlct_export.make_vectors",
+    }
     return _dump(out / "timeline.json", payload)
 
 

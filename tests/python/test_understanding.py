@@ -139,3 +139,18 @@ def test_anchor_candidates_run_from_the_pair_to_the_action():
         for k in ("style 1", "style 0.5", "style 0.25", "action prototype")
     ]
     assert sims == sorted(sims, reverse=True)
+
+
+def test_a_prompt_worded_like_the_captions_keeps_its_own_embedding():
+    t = toy_table()
+    q = np.eye(8)[1] + 0.6 * np.eye(8)[3]  # wave, happy: similarity ~0.99 to its pair
+    from dataclasses import replace
+
+    near = understand(q, replace(t, own_from=0.9))
+    assert near.own and np.array_equal(near.conditioning, q.astype(np.float32)[None])
+    far = understand(q, replace(t, own_from=1.01))
+    assert not far.own and np.array_equal(far.conditioning, t.anchors[far.group][None])
+    assert not understand(q, t).own  # no own_from: always the anchor
+    back = table_from_manifest(json.loads(json.dumps(table_to_manifest(replace(t, own_from=0.9)))))
+    assert back.own_from == 0.9
+    assert "own_from" not in table_to_manifest(t)

@@ -21,7 +21,7 @@ interface TraceCase {
   embedding?: number[];
   /** The label table chose the denoiser's embedding (conditioning; null understanding: the empty prompt). */
   understood?: boolean;
-  understanding?: { actions: [string, number][]; style: [string, number]; group: number } | null;
+  understanding?: { actions: [string, number][]; style: [string, number]; group: number; own?: boolean } | null;
   /** (384,) what cluster and denoiser got: the anchor, or the embedding itself. */
   conditioning?: number[];
   nfe: number;
@@ -141,8 +141,12 @@ describe.skipIf(!have)(`ONNX pipeline in Node (onnxruntime-web)${note}`, () => {
         const seen = motion.condition.understanding;
         expect(seen?.group ?? null, `${label} understood pair`).toBe(trace.understanding?.group ?? null);
         expect(seen?.actions.map((a) => a.label) ?? null, `${label} nearest actions`).toEqual(trace.understanding?.actions.map(([a]) => a) ?? null);
-        // an anchor is the table's own row: the same float32 values in both languages
-        if (trace.understanding) expect(Array.from(motion.condition.embedding), `${label} conditioning`).toEqual(Array.from(Float32Array.from(trace.conditioning ?? [])));
+        // an anchor is the table's own row: the same float32 values in both languages; a prompt worded
+        // like the captions (own) runs on this encoder's own embedding, compared below
+        if (trace.understanding?.own) {
+          expect(seen?.own, `${label} own embedding`).toBe(true);
+          expect(motion.condition.embedding, `${label} own embedding`).toEqual(motion.condition.textEmbedding);
+        } else if (trace.understanding) expect(Array.from(motion.condition.embedding), `${label} conditioning`).toEqual(Array.from(Float32Array.from(trace.conditioning ?? [])));
         else expect(motion.condition.embedding, `${label} the empty prompt runs on its own embedding`).toBe(motion.condition.textEmbedding);
       }
       if (trace.embedding) {

@@ -20,6 +20,7 @@ interface Case {
   group: number;
   similarity: number;
   known: boolean;
+  own?: boolean;
   conditioning: number[];
 }
 
@@ -114,6 +115,7 @@ describe.skipIf(!have)(`the shipped label table against Python${note}`, () => {
     // Python writes repr(float): the same shortest round-trip form as String(number) for these values
     const repr = (v: number) => (Number.isInteger(v) ? v.toFixed(1) : String(v));
     parts.push(repr(entry.style_margin), repr(entry.known_from));
+    if (entry.own_from !== undefined) parts.push(repr(entry.own_from));
     const sha = createHash('sha256').update(parts.join('\n')).digest('hex');
     expect(sha, 'tests/vectors/understanding.json is stale: re-run python -m mlct_export.make_vectors').toBe(vector.meta.table_sha256);
   });
@@ -130,10 +132,15 @@ describe.skipIf(!have)(`the shipped label table against Python${note}`, () => {
       expect(Math.abs(u.style.similarity - c.style[1]), `${label} style similarity`).toBeLessThanOrEqual(SIMILARITY);
       expect(u.group, `${label} pair`).toBe(c.group);
       expect(u.known, `${label} known`).toBe(c.known);
+      expect(u.own, `${label} own`).toBe(c.own ?? false);
       expect(Array.from(u.conditioning), `${label} conditioning`).toEqual(Array.from(Float32Array.from(c.conditioning)));
     }
     // the set covers both sides of known_from
     expect(vector.cases.some((c) => c.known) && vector.cases.some((c) => !c.known)).toBe(true);
+    // and both sides of own_from when the table has one: the prompt's own embedding, or the anchor
+    if ((manifest.understanding as UnderstandingEntry).own_from !== undefined) {
+      expect(vector.cases.some((c) => c.own) && vector.cases.some((c) => c.known && !c.own)).toBe(true);
+    }
   });
 
   it('a damaged entry fails validation with one line naming it', () => {

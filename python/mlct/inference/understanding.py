@@ -34,6 +34,9 @@ class LabelTable:
     example_captions: list[str]  # G: each pair's most typical training caption (nearest its mean)
     style_margin: float  # a style other than normal is chosen only if it beats normal by this much
     known_from: float  # best pair similarity below this: the prompt is far from all the model knows
+    # at or above this the prompt is worded like the training captions and the denoiser gets its own
+    # embedding (which it answers as trained); below, the pair's anchor. inf: always the anchor
+    own_from: float = float("inf")
 
     def __post_init__(self) -> None:
         a, g = len(self.actions), len(self.groups)
@@ -60,7 +63,8 @@ class Understanding:
     group: int  # index of the chosen (action, style) pair in the table
     similarity: float  # the chosen pair's similarity: how familiar the prompt is
     known: bool  # similarity >= table.known_from
-    conditioning: np.ndarray  # (1, D) float32: the anchor the denoiser gets
+    own: bool  # similarity >= table.own_from: the denoiser gets the prompt's own embedding
+    conditioning: np.ndarray  # (1, D) float32: what the denoiser gets (the anchor unless own)
 
     @property
     def action(self) -> str:
@@ -90,13 +94,16 @@ def understand(embedding: np.ndarray, table: LabelTable, top: int = 3) -> Unders
     if normal is not None and group_sims[chosen] - group_sims[normal] < table.style_margin:
         chosen = normal
     similarity = float(group_sims[chosen])
+    own = similarity >= table.own_from
+    raw = np.asarray(embedding, np.float32).reshape(1, -1)
     return Understanding(
         actions=actions,
         style=(table.groups[chosen][1], similarity),
         group=chosen,
         similarity=similarity,
         known=similarity >= table.known_from,
-        conditioning=table.anchors[chosen].astype(np.float32)[None],
+        own=own,
+        conditioning=raw.copy() if own else table.anchors[chosen].astype(np.float32)[None],
     )
 
 
@@ -129,6 +136,7 @@ def table_to_manifest(table: LabelTable) -> dict:
         "anchors": _pack(table.anchors),
         "style_margin": table.style_margin,
         "known_from": table.known_from,
+        **({} if table.own_from == float("inf") else {"own_from": table.own_from}),
     }
 
 
@@ -145,6 +153,7 @@ def table_from_manifest(entry: dict) -> LabelTable:
             example_captions=[g["example_caption"] for g in groups],
             style_margin=float(entry["style_margin"]),
             known_from=float(entry["known_from"]),
+            own_from=float(entry.get("own_from", float("inf"))),
         )
     except (KeyError, TypeError, ValueError) as e:
         raise ValueError(f"manifest 'understanding' entry is damaged ({e}); re-run `mlct label-table`") from e
@@ -159,6 +168,7 @@ def build_table(
     style_margin: float,
     known_from: float,
     style_weight: float,
+    own_from: float = float("inf"),
 ) -> LabelTable:
     """From the training captions' embeddings and their motions' (action, style). A pair's anchor is
     its action's prototype moved towards the pair's own prototype by style_weight (0: the action
@@ -186,4 +196,5 @@ def build_table(
         example_captions=examples,
         style_margin=style_margin,
         known_from=known_from,
+        own_from=own_from,
     )

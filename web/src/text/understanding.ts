@@ -27,6 +27,8 @@ export interface UnderstandingEntry {
   readonly anchors: Float16Rows;
   readonly style_margin: number;
   readonly known_from: number;
+  /** Optional: at or above it the denoiser gets the prompt's own embedding (absent: never). */
+  readonly own_from?: number;
 }
 
 /** The entry decoded once: rows as float32 (exactly the float16 values), row-major. */
@@ -39,6 +41,7 @@ export interface LabelTable {
   readonly anchors: Float32Array;
   readonly styleMargin: number;
   readonly knownFrom: number;
+  readonly ownFrom: number;
 }
 
 export interface Scored<T extends string = string> {
@@ -59,10 +62,13 @@ export interface UnderstoodAs {
   readonly similarity: number;
   /** similarity >= the table's known_from. */
   readonly known: boolean;
+  /** similarity >= the table's own_from: the prompt is worded like the training captions and the
+   * denoiser gets its own embedding instead of the anchor. */
+  readonly own: boolean;
 }
 
 export interface Understanding extends UnderstoodAs {
-  /** (1, D) float32: the anchor the cluster model and the denoiser get. */
+  /** (1, D) float32: what the cluster model and the denoiser get (the anchor unless own). */
   readonly conditioning: Float32Array;
 }
 
@@ -133,6 +139,9 @@ export function labelTable(entry: UnderstandingEntry, embeddingDim: number | nul
     for (const key of ['style_margin', 'known_from'] as const) {
       if (typeof entry[key] !== 'number' || !Number.isFinite(entry[key])) throw new Error(`${key} must be a number`);
     }
+    if (entry.own_from !== undefined && (typeof entry.own_from !== 'number' || !Number.isFinite(entry.own_from))) {
+      throw new Error('own_from must be a number');
+    }
     return {
       dim: action.dim,
       actions: [...actions],
@@ -142,6 +151,7 @@ export function labelTable(entry: UnderstandingEntry, embeddingDim: number | nul
       anchors: anchors.data,
       styleMargin: entry.style_margin,
       knownFrom: entry.known_from,
+      ownFrom: entry.own_from ?? Number.POSITIVE_INFINITY,
     };
   } catch (error) {
     const why = error instanceof Error ? error.message : String(error);
@@ -203,19 +213,21 @@ export function understand(embedding: ArrayLike<number>, table: LabelTable, top 
   if (chosen < 0) throw new Error(`label table: the action "${String(best)}" has no (action, style) pair`);
   if (normal >= 0 && (groupSims[chosen] as number) - (groupSims[normal] as number) < table.styleMargin) chosen = normal;
   const similarity = groupSims[chosen] as number;
+  const own = similarity >= table.ownFrom;
   return {
     actions,
     style: { label: (table.groups[chosen] as { style: string }).style, similarity },
     group: chosen,
     similarity,
     known: similarity >= table.knownFrom,
-    conditioning: table.anchors.slice(chosen * dim, (chosen + 1) * dim),
+    own,
+    conditioning: own ? Float32Array.from(embedding) : table.anchors.slice(chosen * dim, (chosen + 1) * dim),
   };
 }
 
 /** The part of an Understanding the page shows (structured-clone friendly, no arrays). */
 export function understoodAs(u: Understanding): UnderstoodAs {
-  return { actions: u.actions, style: u.style, group: u.group, similarity: u.similarity, known: u.known };
+  return { actions: u.actions, style: u.style, group: u.group, similarity: u.similarity, known: u.known, own: u.own };
 }
 
 /** "raise-up-both-hands" -> "raise up both hands": a label as the page writes it. */
