@@ -355,7 +355,8 @@ def test_projections_return_the_prototype_of_the_nearest_training_captions(tiny_
     np.testing.assert_allclose(to_group(query)[0], expected, atol=1e-6)
     assert not np.allclose(expected, bow, atol=1e-3)  # the style-keeping projection is another vector
     with pytest.raises(
-        ValueError, match="^unknown projection 'mean'; use one of label-table, none, action, action-style-knn$"
+        ValueError,
+        match="^unknown projection 'mean'; use one of label-table, none, action, action-style-knn$",
     ):
         pb.projection("mean", SHIPPED_MODELS_DIR, tiny_corpus, 1)
 
