@@ -22,9 +22,10 @@ KNOWN_FROM = 0.3
 STYLE_WEIGHT = 0.5
 # At or above OWN_FROM (the chosen pair's similarity) a prompt is worded like the training captions,
 # and the denoiser answers its own embedding better than any anchor: the table reads only 0.78 of
-# test captions as their own (action, style) (left for right, normal for active). 0.56 of test
-# captions reach it, 0.017 of the selection prompts (docs/TEXT.md).
-OWN_FROM = 0.85
+# test captions as their own (action, style) (left for right, normal for active). 0.83 of test
+# captions reach 0.8, 0.13 of the selection prompts; 0.8 and 0.85 perform the selection prompts
+# equally (0.830 / 0.835), 0.8 costs the test captions less (docs/TEXT.md).
+OWN_FROM = 0.8
 
 
 def training_caption_table(
