@@ -51,17 +51,9 @@ TRACE_CASES = [
     ("", 2, 4.0, 3),
     ("a boxer throws fast jabs", 2, 4.0, 1),  # a paraphrase: the denoiser gets its pair's anchor
 ]
-# Prompts whose understanding the browser must reproduce: the examples' kind, every action family,
-# styles, paraphrases the captions never use, and prompts far from all the model knows.
+# Prompts whose understanding the browser must reproduce, after the manifest's examples: every action
+# family, styles, paraphrases the captions never use, and prompts far from all the model knows.
 UNDERSTANDING_PROMPTS = [
-    "a person waves the right hand in a tired way",
-    "a person walks forward",
-    "an elderly person walks and turns left",
-    "someone runs forward energetically",
-    "a person raises both hands",
-    "a person bows politely",
-    "a happy person waves goodbye",
-    "a woman waves the left hand gracefully",
     "a boxer throws fast jabs",
     "a person punches angrily",
     "a karate kick to the front",
@@ -217,7 +209,7 @@ def write_understanding_vector(models: Path, manifest: dict, out: Path, commit: 
         print(f"{models}/manifest.json has no label table (`mlct label-table`): no understanding.json")
         return None
     cases = []
-    for prompt in UNDERSTANDING_PROMPTS:
+    for prompt in [*manifest.get("examples", []), *UNDERSTANDING_PROMPTS]:
         embedding = pipeline.embed(prompt)
         u = pipeline.understand(embedding)
         cases.append(
