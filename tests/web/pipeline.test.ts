@@ -10,7 +10,8 @@ import { join } from 'node:path';
 import { beforeAll, describe, expect, it } from 'vitest';
 import { MODEL_KEYS, validateManifest, type Manifest } from '../../web/src/manifest';
 import { verifyAsset } from '../../web/src/assets';
-import { generateMotion, type LoadedModels, type PipelineContext, type TextCondition } from '../../web/src/pipeline';
+import { encodeText, encodeTexts, generateMotion, hasPrecomputed, type LoadedModels, type PipelineContext, type TextCondition } from '../../web/src/pipeline';
+import { precomputedTexts } from '../../web/src/textEmbeddings';
 import { initRuntime, type ModelSession } from '../../web/src/runtime/session';
 import { PromptTokenizer } from '../../web/src/tokenizer';
 import { MODELS_DIR, missingReason, modelsPresent, readJson, vectorCases, vectorsPresent } from './helpers/files';
@@ -167,6 +168,25 @@ describe.skipIf(!have)(`ONNX pipeline in Node (onnxruntime-web)${note}`, () => {
     expect(first.timings.textCached).toBe(false);
     expect(second.timings.textCached).toBe(true);
     expect(second.condition.embedding).toBe(first.condition.embedding);
+  });
+
+  it('encodes several prompts in one call (padded) as it encodes each alone, table prompts from the table', async () => {
+    const withTable: PipelineContext = { ...ctx, precomputed: precomputedTexts(manifest.text_embeddings) };
+    const fromTable = manifest.examples[0] as string;
+    const prompts = ['a boxer throws fast jabs with both fists while stepping forward', 'a person bows', fromTable, '', 'someone waves'];
+    const batched = await encodeTexts(withTable, prompts);
+    expect(batched.map((c) => c.prompt)).toEqual(prompts.map((p) => p.trim()));
+    for (const [i, prompt] of prompts.entries()) {
+      const alone = await encodeText(withTable, prompt);
+      const got = batched[i] as TextCondition;
+      expect(got.precomputed, prompt).toBe(hasPrecomputed(withTable, prompt));
+      if (prompt === fromTable) expect(got.precomputed).toBe(true);
+      expect(got.tokenCount, prompt).toBe(alone.tokenCount);
+      expect(got.unconditional, prompt).toBe(prompt === '');
+      expect(maxAbsDiff(got.textEmbedding, Array.from(alone.textEmbedding)), `${prompt} embedding`).toBeLessThanOrEqual(1e-6);
+      expect(got.understanding?.group ?? null, `${prompt} understood pair`).toBe(alone.understanding?.group ?? null);
+      expect(maxAbsDiff(got.reference, Array.from(alone.reference)), `${prompt} reference`).toBeLessThanOrEqual(1e-5);
+    }
   });
 
   it("refuses an NFE outside the manifest's range, though the grid would allow it", async () => {

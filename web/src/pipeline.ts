@@ -88,52 +88,74 @@ function encoderPrompt(manifest: Manifest, prompt: string): string {
  * (the latency sweep times the encoder itself).
  */
 export async function encodeText(ctx: PipelineContext, prompt: string, usePrecomputed = true): Promise<TextCondition> {
-  const trimmed = prompt.trim();
-  const unconditional = trimmed.length === 0;
-  const table = usePrecomputed ? ctx.precomputed?.get(encoderPrompt(ctx.manifest, prompt)) : undefined;
-  let embedding: Float32Array;
-  let tokenCount: number;
-  let droppedTokens = 0;
+  return (await encodeTexts(ctx, [prompt], usePrecomputed))[0] as TextCondition;
+}
+
+/**
+ * encodeText for several prompts with one text-encoder call for those not in the table: their
+ * token ids padded to the longest with [PAD] and attention mask 0 there, which the graph's
+ * masked mean pooling ignores (rows match single calls to 3e-7, tests/web/pipeline.test.ts).
+ * A batch of 2 costs about 1.2 single calls and a batch of 6 about 3.3 (onnxruntime-web WASM,
+ * 1 thread, 12 tokens), so a timeline encodes its prompts in batches (worker.ts runTimeline).
+ * Each prompt's encodeMs is its share of the batch's call.
+ */
+export async function encodeTexts(ctx: PipelineContext, prompts: readonly string[], usePrecomputed = true): Promise<TextCondition[]> {
   const t0 = now();
-  if (table) {
-    embedding = Float32Array.from(table.embedding);
-    tokenCount = table.tokens;
-  } else {
-    if (!ctx.tokenizer) throw new Error('the tokenizer is still loading');
-    const tokens = ctx.tokenizer.encode(encoderPrompt(ctx.manifest, prompt));
-    const length = tokens.ids.length;
-    const ids = BigInt64Array.from(tokens.ids, (id) => BigInt(id));
-    const mask = new BigInt64Array(length).fill(1n);
-    await ctx.checkpoint();
-    const encoded = await ctx.models.textEncoder.run({
-      input_ids: { data: ids, dims: [1, length] },
-      attention_mask: { data: mask, dims: [1, length] },
+  const tables = prompts.map((prompt) => (usePrecomputed ? ctx.precomputed?.get(encoderPrompt(ctx.manifest, prompt)) : undefined));
+  const toEncode = prompts.flatMap((prompt, i) => (tables[i] ? [] : [i]));
+  const encoded = new Map<number, { embedding: Float32Array; tokenCount: number; droppedTokens: number }>();
+  if (toEncode.length > 0) {
+    const tokenizer = ctx.tokenizer;
+    if (!tokenizer) throw new Error('the tokenizer is still loading');
+    const tokens = toEncode.map((i) => tokenizer.encode(encoderPrompt(ctx.manifest, prompts[i] as string)));
+    const length = Math.max(...tokens.map((t) => t.ids.length));
+    const ids = new BigInt64Array(tokens.length * length).fill(BigInt(tokenizer.padId));
+    const mask = new BigInt64Array(tokens.length * length);
+    tokens.forEach((t, row) => {
+      t.ids.forEach((id, j) => {
+        ids[row * length + j] = BigInt(id);
+        mask[row * length + j] = 1n;
+      });
     });
-    embedding = single(encoded, 'embedding', 'text encoder');
-    tokenCount = length;
-    droppedTokens = tokens.droppedTokens;
+    await ctx.checkpoint();
+    const out = await ctx.models.textEncoder.run({
+      input_ids: { data: ids, dims: [tokens.length, length] },
+      attention_mask: { data: mask, dims: [tokens.length, length] },
+    });
+    const all = single(out, 'embedding', 'text encoder');
+    const dim = all.length / tokens.length;
+    tokens.forEach((t, row) => {
+      encoded.set(toEncode[row] as number, { embedding: all.slice(row * dim, (row + 1) * dim), tokenCount: t.ids.length, droppedTokens: t.droppedTokens });
+    });
   }
-  const t1 = now();
-  const labels = unconditional ? null : labelTableOf(ctx.manifest.understanding, ctx.manifest.text.embedding_dim);
-  const understanding = labels ? understand(embedding, labels) : null;
-  const conditioning = understanding?.conditioning ?? embedding;
-  await ctx.checkpoint();
-  const t2 = now();
-  const reference = single(await ctx.models.cluster.run({ embedding: { data: conditioning, dims: [1, conditioning.length] } }), 'reference', 'cluster');
-  const t3 = now();
-  return {
-    prompt: trimmed,
-    unconditional,
-    tokenCount,
-    droppedTokens,
-    precomputed: table !== undefined,
-    embedding: conditioning,
-    textEmbedding: embedding,
-    understanding,
-    reference,
-    encodeMs: table ? 0 : t1 - t0,
-    clusterMs: t3 - t2,
-  };
+  const encodeShareMs = toEncode.length > 0 ? (now() - t0) / toEncode.length : 0;
+  const conditions: TextCondition[] = [];
+  for (const [i, prompt] of prompts.entries()) {
+    const table = tables[i];
+    const own = encoded.get(i);
+    const embedding = table ? Float32Array.from(table.embedding) : (own as { embedding: Float32Array }).embedding;
+    const unconditional = prompt.trim().length === 0;
+    const labels = unconditional ? null : labelTableOf(ctx.manifest.understanding, ctx.manifest.text.embedding_dim);
+    const understanding = labels ? understand(embedding, labels) : null;
+    const conditioning = understanding?.conditioning ?? embedding;
+    await ctx.checkpoint();
+    const t2 = now();
+    const reference = single(await ctx.models.cluster.run({ embedding: { data: conditioning, dims: [1, conditioning.length] } }), 'reference', 'cluster');
+    conditions.push({
+      prompt: prompt.trim(),
+      unconditional,
+      tokenCount: table ? table.tokens : (own as { tokenCount: number }).tokenCount,
+      droppedTokens: own?.droppedTokens ?? 0,
+      precomputed: table !== undefined,
+      embedding: conditioning,
+      textEmbedding: embedding,
+      understanding,
+      reference,
+      encodeMs: table ? 0 : encodeShareMs,
+      clusterMs: now() - t2,
+    });
+  }
+  return conditions;
 }
 
 /**

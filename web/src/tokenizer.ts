@@ -15,12 +15,16 @@ export interface TokenizedPrompt {
 
 export class PromptTokenizer {
   private readonly tokenizer: Tokenizer;
+  /** The id that pads shorter prompts in a batch ([PAD]); the attention mask hides it. */
+  readonly padId: number;
 
   constructor(tokenizerJson: object, tokenizerConfig: object, readonly maxTokens: number) {
     if (!Number.isInteger(maxTokens) || maxTokens < 3) {
       throw new RangeError(`max_tokens must be an integer >= 3, got ${maxTokens}`);
     }
     this.tokenizer = new Tokenizer(tokenizerJson, tokenizerConfig);
+    const padToken = (tokenizerConfig as { pad_token?: unknown }).pad_token;
+    this.padId = (typeof padToken === 'string' ? this.tokenizer.token_to_id(padToken) : undefined) ?? 0;
   }
 
   encode(text: string): TokenizedPrompt {

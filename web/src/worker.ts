@@ -7,7 +7,7 @@
 import { AssetError, cacheKey, DEFAULT_POLICY, loadAsset, openModelCache, pruneModelCaches, type LoadedAsset } from './assets';
 import { MODEL_KEYS, type Manifest, type ModelEntry, type ModelKey } from './manifest';
 import { createLatestOnlyQueue, SupersededError, type LatestOnlyQueue } from './latestOnly';
-import { encodeText, generateMotion, hasPrecomputed, type LoadedModels, type PipelineContext, type TextCondition } from './pipeline';
+import { encodeText, encodeTexts, generateMotion, hasPrecomputed, type LoadedModels, type PipelineContext, type TextCondition } from './pipeline';
 import type { FileStage, GenerateParams, LoadFault, LoadReport, RuntimeRequest, StageTimings, SweepPoint, WorkerRequest, WorkerResponse } from './protocol';
 import { isBlankPrompt } from './prompt';
 import { initRuntime, type GraphOptimization, type ModelSession, type Runtime, type RuntimeOptions } from './runtime/session';
@@ -175,24 +175,64 @@ async function runGenerate(ctx: PipelineContext, id: number, params: GeneratePar
 /**
  * A timeline's segments back to back in this one request: no message, page work or drawing
  * between them. A prompt used by several segments is encoded once.
+ *
+ * Every prompt's encoding is asked for before the first segment samples, in batches of
+ * textBatch() prompts (pipeline.ts encodeTexts). With the session helper (sessionHelper.ts) the
+ * text encoder runs on the other core, so the next batch's encoding overlaps the sampling and
+ * decoding here instead of following it. A segment's totalMs is its share of the request's wall
+ * time (from the previous segment's end to its own), so the segments add up to the worker's
+ * total; encodeMs is its share of its batch's encoder call.
  */
 async function runTimeline(ctx: PipelineContext, id: number, segments: readonly GenerateParams[]): Promise<void> {
   const start = performance.now();
   const parts: { joints: Float32Array; frames: number }[] = [];
   const timings: StageTimings[] = [];
-  const encoded = new Map<string, TextCondition>();
-  if (textCache) encoded.set(textCache.prompt, textCache);
+  const wanted = segments.map(effective);
+  const encodings = new Map<string, Promise<TextCondition>>();
+  // The last prompt's encoding, when it came the way generateMotion would get it (table or encoder).
+  const cached = textCache && textCache.precomputed === hasPrecomputed(ctx, textCache.prompt) ? textCache : null;
+  if (cached) encodings.set(cached.prompt, Promise.resolve(cached));
+  const fresh = [...new Set(wanted.map((p) => p.prompt.trim()))].filter((prompt) => !encodings.has(prompt));
+  for (const prompts of textBatches(fresh)) {
+    const conditions = encodeTexts(ctx, prompts);
+    prompts.forEach((prompt, k) => encodings.set(prompt, conditions.then((c) => c[k] as TextCondition)));
+  }
+  // Each is awaited in order below, where a failure (or a newer request) ends the timeline.
+  for (const encoding of encodings.values()) encoding.catch(() => undefined);
   let droppedTokens = 0;
-  for (const segment of segments) {
-    const params = effective(segment);
-    const motion = await generateMotion(ctx, params, encoded.get(params.prompt.trim()) ?? null);
-    encoded.set(motion.condition.prompt, motion.condition);
+  let segmentStart = start;
+  for (const params of wanted) {
+    const condition = await (encodings.get(params.prompt.trim()) as Promise<TextCondition>);
+    const motion = await generateMotion(ctx, params, condition);
     textCache = motion.condition;
     parts.push({ joints: motion.joints, frames: motion.frames });
-    timings.push(motion.timings);
+    const end = performance.now();
+    const fromCache = condition === cached;
+    timings.push({
+      ...motion.timings,
+      textCached: fromCache,
+      encodeMs: fromCache ? 0 : condition.encodeMs,
+      clusterMs: fromCache ? 0 : condition.clusterMs,
+      totalMs: end - segmentStart,
+    });
+    segmentStart = end;
     droppedTokens = Math.max(droppedTokens, motion.condition.droppedTokens);
   }
   post({ type: 'timeline-result', id, parts, timings, droppedTokens, totalMs: performance.now() - start }, parts.map((p) => p.joints.buffer as ArrayBuffer));
+}
+
+/**
+ * A timeline's prompts grouped into text-encoder calls. With the encoder in the session helper:
+ * the first alone, so the first segment starts as soon as possible, then pairs, which cost 1.2
+ * single calls (37 against 31 ms, onnxruntime-web WASM, 1 thread) and are ready before the
+ * segments here need them. Without the helper everything runs on this thread: one call for all
+ * (six cost 99 ms against 186 one by one).
+ */
+function textBatches(prompts: readonly string[]): string[][] {
+  if (built.get('text_encoder')?.report.builtIn !== 'session helper') return prompts.length > 0 ? [[...prompts]] : [];
+  const batches = prompts.slice(0, 1).map((p) => [p]);
+  for (let i = 1; i < prompts.length; i += 2) batches.push(prompts.slice(i, i + 2));
+  return batches;
 }
 
 /**
@@ -450,7 +490,7 @@ async function loadKeys(keys: readonly (readonly [ModelKey, keyof LoadedModels])
   const remoteBuilds = remote.map(async ([key, field]): Promise<boolean> => {
     const spec = manifest.models[key];
     try {
-      const s = await (helper as SessionHelper).runtime.loadSession(modelsUrl, spec, batchOfOne(spec), events);
+      const s = await (helper as SessionHelper).runtime.loadSession(modelsUrl, spec, fixedDimensionsOf(key, spec), events);
       markBuilt(key, field, s, { file: spec.file, fromCache: s.fromCache, fetchMs: s.fetchMs, hashMs: s.hashMs, sessionMs: s.sessionMs, builtIn: 'session helper' });
       return true;
     } catch (error) {
@@ -465,7 +505,7 @@ async function loadKeys(keys: readonly (readonly [ModelKey, keyof LoadedModels])
     fileStage(f.spec.file, 'building');
     const t0 = performance.now();
     try {
-      const session = await runtime.createSession(f.spec.file, f.asset.bytes, batchOfOne(f.spec), optimizationFor(f.spec));
+      const session = await runtime.createSession(f.spec.file, f.asset.bytes, fixedDimensionsOf(key, f.spec), optimizationFor(f.spec));
       markBuilt(key, field, session, { file: f.spec.file, fromCache: f.asset.fromCache, fetchMs: f.fetchMs, hashMs: f.asset.hashMs, sessionMs: performance.now() - t0, builtIn: 'inference worker' });
     } catch (error) {
       fail(error);
@@ -539,9 +579,14 @@ function optimizationFor(spec: ModelEntry): GraphOptimization {
   return spec.precision === 'fp32' ? 'disabled' : 'all';
 }
 
-/** The pipeline feeds one sequence at a time: every input's leading symbolic dimension (manifest: "batch") is 1. */
-function batchOfOne(spec: ModelEntry): Record<string, number> {
+/**
+ * The pipeline feeds one sequence at a time to all but the text encoder, so every input's
+ * leading symbolic dimension (manifest: "batch") is pinned to 1 there. The text encoder stays
+ * free: a timeline encodes its prompts in batches (pipeline.ts encodeTexts).
+ */
+function fixedDimensionsOf(key: ModelKey, spec: ModelEntry): Record<string, number> {
   const fixed: Record<string, number> = {};
+  if (key === 'text_encoder') return fixed;
   for (const input of spec.inputs) {
     const lead = input.shape[0];
     if (typeof lead === 'string') fixed[lead] = 1;

@@ -1,6 +1,6 @@
 import { describe, expect, it } from 'vitest';
 import { Quaternion } from 'three';
-import { forwardKinematics, solveMotion } from '../../../web/src/render/boneSolver';
+import { forwardKinematics, MotionSolver, solveMotion } from '../../../web/src/render/boneSolver';
 import { checkMotionSpec } from '../../../web/src/render/motionSpec';
 import {
   armsDownSpec, boneScales, FPS, jitter, jointsFromTrack, maxJointError, randomTrack, tPoseSpec, walkTrack,
@@ -74,3 +74,29 @@ describe('solveMotion', () => {
     expect(() => solveMotion(skeleton, new Float32Array(65), 1, FPS)).toThrow(/expected 1\*22\*3/);
   });
 });
+
+describe('MotionSolver', () => {
+  const skeleton = checkMotionSpec(tPoseSpec());
+  const joints = jointsFromTrack(randomTrack(200, 7), boneScales(3));
+  const whole = solveMotion(skeleton, joints, 200, FPS);
+
+  it('solves only the frames asked for, each as solveMotion does', () => {
+    const solver = new MotionSolver(skeleton, joints, 200, FPS);
+    const part = solver.solveTo(49);
+    expect(Array.from(part.rotations.subarray(0, 50 * 88))).toEqual(Array.from(whole.rotations.subarray(0, 50 * 88)));
+    expect(Array.from(part.translations.subarray(0, 50 * 66))).toEqual(Array.from(whole.translations.subarray(0, 50 * 66)));
+    expect(part.rotations.subarray(50 * 88).every((v) => v === 0)).toBe(true);
+  });
+
+  it('gives the same motion whatever the steps it was solved in (hemispheres included)', () => {
+    const solver = new MotionSolver(skeleton, joints, 200, FPS);
+    solver.solveTo(0);
+    solver.solveTo(17);
+    solver.solveTo(3); // already solved: nothing changes
+    const done = solver.solveTo(1e9); // clamped to the last frame
+    expect(Array.from(done.rotations)).toEqual(Array.from(whole.rotations));
+    expect(Array.from(done.translations)).toEqual(Array.from(whole.translations));
+    expect(solver.complete()).toBe(done);
+  });
+});
+

@@ -42,23 +42,60 @@ export function solveMotion(
   frames: number,
   fps: number,
 ): SolvedMotion {
-  const j3 = skeleton.jointCount * 3;
-  if (!Number.isInteger(frames) || frames < 1) throw new Error(`solveMotion: frames must be >= 1, got ${frames}`);
-  if (joints.length !== frames * j3) {
-    throw new Error(`solveMotion: expected ${frames}*${skeleton.jointCount}*3 = ${frames * j3} values, got ${joints.length}`);
-  }
-  if (!(fps > 0)) throw new Error(`solveMotion: fps must be positive, got ${fps}`);
+  return new MotionSolver(skeleton, joints, frames, fps).complete();
+}
 
-  const rest = restDirections(skeleton);
-  const rotations = new Float32Array(frames * skeleton.jointCount * 4);
-  const translations = new Float32Array(frames * j3);
-  const frame = new FrameSolver(skeleton, rest);
-  for (let f = 0; f < frames; f++) {
-    frame.solve(joints, f * j3);
-    frame.write(rotations, translations, f);
+/**
+ * solveMotion a frame at a time, in order, as far as asked: the viewer poses a new motion's
+ * first frame without solving the rest (a 55 s timeline is 1100 frames, 33 ms in Chromium),
+ * and solves the others as playback or an export reaches them. The frames solved so far are
+ * the same numbers solveMotion gives (each frame's hemisphere follows the one before it).
+ */
+export class MotionSolver {
+  /** Full-size arrays; frames at or after `solvedFrames` are zeros until solved. */
+  readonly motion: SolvedMotion;
+  private solvedFrames = 0;
+  private readonly frame: FrameSolver;
+  private readonly j3: number;
+
+  constructor(
+    private readonly skeleton: SkeletonTopology,
+    private readonly joints: JointArray,
+    frames: number,
+    fps: number,
+  ) {
+    this.j3 = skeleton.jointCount * 3;
+    if (!Number.isInteger(frames) || frames < 1) throw new Error(`solveMotion: frames must be >= 1, got ${frames}`);
+    if (joints.length !== frames * this.j3) {
+      throw new Error(`solveMotion: expected ${frames}*${skeleton.jointCount}*3 = ${frames * this.j3} values, got ${joints.length}`);
+    }
+    if (!(fps > 0)) throw new Error(`solveMotion: fps must be positive, got ${fps}`);
+    this.frame = new FrameSolver(skeleton, restDirections(skeleton));
+    this.motion = {
+      frames,
+      fps,
+      jointCount: skeleton.jointCount,
+      rotations: new Float32Array(frames * skeleton.jointCount * 4),
+      translations: new Float32Array(frames * this.j3),
+    };
   }
-  makeHemisphereContinuous(rotations, frames, skeleton.jointCount);
-  return { frames, fps, jointCount: skeleton.jointCount, rotations, translations };
+
+  /** Frames 0 .. frame (clamped to the motion) are solved when it returns. */
+  solveTo(frame: number): SolvedMotion {
+    const last = Math.min(Math.max(Math.floor(frame), 0), this.motion.frames - 1);
+    const n = this.skeleton.jointCount;
+    for (let f = this.solvedFrames; f <= last; f++) {
+      this.frame.solve(this.joints, f * this.j3);
+      this.frame.write(this.motion.rotations, this.motion.translations, f);
+      if (f > 0) keepHemisphere(this.motion.rotations, f, n);
+    }
+    this.solvedFrames = Math.max(this.solvedFrames, last + 1);
+    return this.motion;
+  }
+
+  complete(): SolvedMotion {
+    return this.solveTo(this.motion.frames - 1);
+  }
 }
 
 /** World joint positions (frames * J * 3) of solved bones: the inverse of solveMotion. */
@@ -172,15 +209,13 @@ class FrameSolver {
   }
 }
 
-/** Flips quaternions so consecutive frames lie in the same hemisphere (q and -q are one rotation). */
-function makeHemisphereContinuous(rotations: Float32Array, frames: number, jointCount: number): void {
-  for (let f = 1; f < frames; f++) {
-    for (let j = 0; j < jointCount; j++) {
-      const a = ((f - 1) * jointCount + j) * 4;
-      const b = (f * jointCount + j) * 4;
-      const dot = rotations[a] * rotations[b] + rotations[a + 1] * rotations[b + 1]
-        + rotations[a + 2] * rotations[b + 2] + rotations[a + 3] * rotations[b + 3];
-      if (dot < 0) for (let k = 0; k < 4; k++) rotations[b + k] = -rotations[b + k];
-    }
+/** Flips frame f's quaternions into the hemisphere of frame f - 1's (q and -q are one rotation). */
+function keepHemisphere(rotations: Float32Array, f: number, jointCount: number): void {
+  for (let j = 0; j < jointCount; j++) {
+    const a = ((f - 1) * jointCount + j) * 4;
+    const b = (f * jointCount + j) * 4;
+    const dot = rotations[a] * rotations[b] + rotations[a + 1] * rotations[b + 1]
+      + rotations[a + 2] * rotations[b + 2] + rotations[a + 3] * rotations[b + 3];
+    if (dot < 0) for (let k = 0; k < 4; k++) rotations[b + k] = -rotations[b + k];
   }
 }

@@ -9,12 +9,12 @@
 import { Vector3, type AnimationClip, type Group, type Material, type SkinnedMesh } from 'three';
 import { buildAnimationClip } from './animationClip';
 import { bindOffsets, standOnFloor } from './bindPose';
-import { solveMotion, type SolvedMotion } from './boneSolver';
+import { MotionSolver } from './boneSolver';
 import { followRoot, frameBounds, motionBounds } from './cameraRig';
 import { boneNames, buildHumanoid, createBodyMaterial, disposeHumanoid, type Humanoid } from './humanoid';
 import { checkMotionSpec, restOffsets, type MotionSpec, type SkeletonTopology } from './motionSpec';
 import * as playback from './playback';
-import { applyPose } from './poseSampler';
+import { applyPose, frameBlend } from './poseSampler';
 import { createStage, fitShadow, type Stage } from './stage';
 import { buildStrobe, createStrobeMaterial, disposeStrobe } from './strobe';
 
@@ -86,7 +86,8 @@ export interface Viewer {
  */
 interface Loaded {
   readonly motion: MotionData;
-  readonly solved: SolvedMotion;
+  /** Solves frames as playback reaches them; the body rebuild after the first frame finishes it. */
+  readonly solver: MotionSolver;
   clip: AnimationClip | null;
   strobe: Group | null;
 }
@@ -134,7 +135,7 @@ export function createViewer(container: HTMLElement, motionSpec: MotionSpec): Vi
       state = playback.advance(state, delta_s);
     } else lastAdvance = null;
     if (loaded) {
-      applyPose(loaded.solved, state.time_s, humanoid.bones);
+      pose(loaded, state.time_s);
       if (followOn) {
         const root = humanoid.bones[skeleton.root].position;
         followRoot(stage.camera, stage.controls.target, root.x, root.z);
@@ -158,18 +159,24 @@ export function createViewer(container: HTMLElement, motionSpec: MotionSpec): Vi
   }
   requestFrame();
 
-  /** Bind offsets of the body the motion shown wants, when the body on screen is an older one's. */
-  let pendingBody: Float64Array | null = null;
+  /** The motion whose body (its bind offsets) should replace the body on screen, an older one's. */
+  let pendingBody: MotionSolver | null = null;
   let rebuildQueued = false;
   /** Builds the body for the motion's bone lengths (setMotion defers it past the first frame). */
   function rebuildBody(): void {
     rebuildQueued = false;
     if (disposed || !pendingBody) return;
+    const offsets = bindOffsets(skeleton, pendingBody.complete());
     disposeHumanoid(humanoid, true);
-    humanoid = addHumanoid(stage, skeleton, pendingBody, bodyMaterial);
+    humanoid = addHumanoid(stage, skeleton, offsets, bodyMaterial);
     pendingBody = null;
-    if (loaded) applyPose(loaded.solved, state.time_s, humanoid.bones);
+    if (loaded) pose(loaded, state.time_s);
     invalidate();
+  }
+
+  /** Poses the body at a time of the motion, solving the frames up to it first. */
+  function pose(target: Loaded, time_s: number): void {
+    applyPose(target.solver.solveTo(frameBlend(time_s, target.motion.fps, target.motion.frames).to), time_s, humanoid.bones);
   }
 
   const showStrobe = (target: Loaded) => {
@@ -188,15 +195,16 @@ export function createViewer(container: HTMLElement, motionSpec: MotionSpec): Vi
     setMotion(joints, frames, fps) {
       alive();
       const motion: MotionData = { joints: Float32Array.from(joints), frames, fps };
-      const solved = solveMotion(skeleton, motion.joints, frames, fps);
+      const solver = new MotionSolver(skeleton, motion.joints, frames, fps);
       // The first frame poses the body already on screen; the body with this motion's bone
-      // lengths replaces it right after that frame (rebuildBody), off the path to the screen.
-      pendingBody = bindOffsets(skeleton, solved);
+      // lengths (the median over all frames, so it solves them all) replaces it right after
+      // that frame (rebuildBody), off the path to the screen.
+      pendingBody = solver;
       if (loaded?.strobe) disposeStrobe(loaded.strobe, true);
-      loaded = { motion, solved, clip: null, strobe: null };
+      loaded = { motion, solver, clip: null, strobe: null };
       if (strobeOn) showStrobe(loaded);
       state = { ...playback.initialPlayback((frames - 1) / fps), playing: state.playing, speed: state.speed, loop: state.loop };
-      applyPose(solved, 0, humanoid.bones);
+      pose(loaded, 0);
 
       const bounds = motionBounds(motion.joints);
       const centre = bounds.getCenter(new Vector3());
@@ -237,7 +245,7 @@ export function createViewer(container: HTMLElement, motionSpec: MotionSpec): Vi
     },
     getAnimationClip: () => {
       if (!loaded) return null;
-      loaded.clip ??= buildAnimationClip(loaded.solved, boneNames(skeleton));
+      loaded.clip ??= buildAnimationClip(loaded.solver.complete(), boneNames(skeleton));
       return loaded.clip;
     },
     frameTimes: () => [...frameMs],
