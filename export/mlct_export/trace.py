@@ -11,6 +11,7 @@ import torch
 from tqdm import tqdm
 
 from mlct.inference.generate import Generator
+from mlct_export.decoder_trim import trim_decoder_file
 from mlct_export.graphs import ClusterGraph, DecoderGraph, DenoiserGraph
 from mlct_export.web_optimize import optimize_file
 
@@ -115,4 +116,7 @@ def trace_graphs(gen: Generator, work: Path) -> Traced:
     # ~12-15 % less session-creation time in the browser, outputs unchanged (web_optimize.py)
     for p in tqdm(files.values(), desc="optimise graphs", unit="model"):
         optimize_file(p, p)
+    # queries past the asked length sliced off inside the graph: joints unchanged, a 4 s motion
+    # decodes in about half the time (decoder_trim.py)
+    trim_decoder_file(files["decoder"], files["decoder"])
     return Traced(files, cluster, denoiser, decoder)
