@@ -19,6 +19,7 @@ from mlct.cli import main
 from mlct.inference.cleanup import cleanup, cleanup_with_contacts
 from mlct.inference.onnx_pipeline import OnnxPipeline
 from mlct.inference.timeline import (
+    CONTACT_GROW_FRAMES,
     Segment,
     generation_seconds,
     heading,
@@ -61,7 +62,7 @@ def test_vector_is_what_the_join_computes() -> None:
     np.testing.assert_allclose(cleaned.reshape(-1), VECTOR["joined"]["cleaned"], atol=1e-9)
 
 
-def test_window_contacts_are_either_segments_inside_the_windows_only() -> None:
+def test_window_contacts_are_either_segments_widened_inside_the_windows_only() -> None:
     parts = [np.array(s["joints"]).reshape(s["frames"], 22, 3) for s in VECTOR["segments"]]
     window = VECTOR["window"]
     _, starts = join_segments(parts, window)
@@ -70,16 +71,20 @@ def test_window_contacts_are_either_segments_inside_the_windows_only() -> None:
     for s in starts[1:]:
         inside[s : s + window] = True
     assert (given[~inside] == -1).all() and set(np.unique(given[inside])) <= {0, 1}
-    # a foot planted in the window where the outgoing or the incoming segment alone plants it
+    # a foot planted in the window where the outgoing or the incoming segment alone plants it, and
+    # CONTACT_GROW_FRAMES either side of those frames (within the window)
     from mlct.inference.cleanup import LEGS, detect_contacts
 
+    grow, told_frames = CONTACT_GROW_FRAMES, 0
     for side, leg in enumerate(LEGS):
         own = [detect_contacts(p[:, leg[2]]) for p in parts]
         for k in range(1, len(parts)):
             s, tail = starts[k], starts[k] - starts[k - 1]
-            np.testing.assert_array_equal(
-                given[s : s + window, side], own[k - 1][tail : tail + window] | own[k][:window]
-            )
+            told = own[k - 1][tail : tail + window] | own[k][:window]
+            near = [told[max(0, t - grow) : t + grow + 1].any() for t in range(window)]
+            np.testing.assert_array_equal(given[s : s + window, side], np.array(near, dtype=np.int8))
+            told_frames += int(told.sum())
+    assert (given == 1).sum() > told_frames  # the vector's windows do grow
     assert window_contacts(parts[:1], [0], window).min() == -1  # one segment: nothing to tell
 
 

@@ -65,6 +65,28 @@ CHECK_TIMELINES = {
             11,
         )
     ),
+    # Written before the window contacts' widening (timeline.CONTACT_GROW_FRAMES) was measured on
+    # them, which the timelines above helped choose: measured once for that choice, then kept.
+    "fresh: the six, seeds 40-45": tuple(
+        Segment(s.prompt, s.seconds, k + 40) for k, s in enumerate(SEGMENTS)
+    ),
+    "fresh: six of 6 s": tuple(
+        Segment(p, 6.0, seed)
+        for seed, p in enumerate(
+            ("a person walks backward", "a person waves both hands", "a person jogs forward",
+             "a person turns to the left", "a person raises both arms", "a person walks forward"),
+            50,
+        )
+    ),
+    "fresh: eight of 5 s": tuple(
+        Segment(p, 5.0, seed)
+        for seed, p in enumerate(
+            ("a person walks to the right", "a person punches", "a person steps back", "a person bows",
+             "a person walks forward happily", "a person jumps in place", "a person waves the left hand",
+             "a person walks slowly"),
+            70,
+        )
+    ),
 }
 NFE, OMEGA = BENCH_NFE, BENCH_OMEGA
 # name: (root blend, window in seconds (0 = a hard cut), the clean-up told the windows' contacts)

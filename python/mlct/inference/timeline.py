@@ -161,13 +161,22 @@ def join_segments(
     return joined, starts
 
 
+# Frames by which every told contact run in a window is widened each side. The two segments' steps do
+# not line up in a window, so the frame before or after either one's contact is a foot landing or
+# lifting off, crossfaded low and fast: planting it a frame longer holds it. Measured on 27 joins
+# (bench/timeline.md's timelines) 21 met both 1.3x targets against 19 without, and on 17 fresh ones,
+# written before they were measured, 10 against 9 (docs/TIMELINE.md).
+CONTACT_GROW_FRAMES = 1
+
+
 def window_contacts(
     segments: Sequence[np.ndarray], starts: Sequence[int], window: int, config: CleanupConfig = DEFAULT
 ) -> np.ndarray:
     """(T, 2) int8 for the joined motion, left and right ankle: inside each transition window 1 where
     the outgoing or the incoming segment has the foot in contact there (each segment's contacts
-    detected on it alone, as the clean-up detects them), else 0; -1 outside the windows (the
-    clean-up detects those). join_segments' segments and starts; T = its joined length."""
+    detected on it alone, as the clean-up detects them), widened by CONTACT_GROW_FRAMES, else 0; -1
+    outside the windows (the clean-up detects those). join_segments' segments and starts; T = its
+    joined length."""
     total = starts[-1] + len(segments[-1])
     given = np.full((total, len(LEGS)), -1, dtype=np.int8)
     if window <= 0 or len(segments) < 2:
@@ -179,8 +188,18 @@ def window_contacts(
     for k in range(1, len(segments)):
         start = starts[k]
         tail = start - starts[k - 1]  # the window's first frame in the outgoing segment
-        given[start : start + window] = own[k - 1][tail : tail + window] | own[k][:window]
+        told = own[k - 1][tail : tail + window] | own[k][:window]
+        given[start : start + window] = grow_runs(told, CONTACT_GROW_FRAMES)
     return given
+
+
+def grow_runs(contact: np.ndarray, frames: int) -> np.ndarray:
+    """(W, 2) bool with every run of each column widened by `frames` each side, within W."""
+    out = contact.copy()
+    for d in range(1, min(frames, len(contact) - 1) + 1):
+        out[d:] |= contact[:-d]
+        out[:-d] |= contact[d:]
+    return out
 
 
 # ---------------------------------------------------------------- shared test vectors

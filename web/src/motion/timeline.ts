@@ -128,8 +128,8 @@ export interface JoinedMotion {
 
 /** Per frame of the joined motion, left then right ankle: inside each transition window 1 where the
  * outgoing or the incoming segment has the foot in contact there (each segment's contacts detected
- * on it alone, as the clean-up detects them), else 0; -1 outside the windows (the clean-up detects
- * those). */
+ * on it alone, as the clean-up detects them), widened by CONTACT_GROW_FRAMES, else 0; -1 outside the
+ * windows (the clean-up detects those). */
 export function windowContacts(
   parts: readonly MotionPart[], starts: readonly number[], window: number, config: CleanupConfig = DEFAULT_CLEANUP,
 ): Int8Array {
@@ -147,10 +147,35 @@ export function windowContacts(
     for (let side = 0; side < 2; side++) {
       const a = (own[k - 1] as Uint8Array[])[side] as Uint8Array;
       const b = (own[k] as Uint8Array[])[side] as Uint8Array;
-      for (let t = 0; t < window; t++) given[2 * (start + t) + side] = (a[tail + t] as number) | (b[t] as number);
+      const told = new Uint8Array(window);
+      for (let t = 0; t < window; t++) told[t] = (a[tail + t] as number) | (b[t] as number);
+      const grown = growRuns(told, CONTACT_GROW_FRAMES);
+      for (let t = 0; t < window; t++) given[2 * (start + t) + side] = grown[t] as number;
     }
   }
   return given;
+}
+
+/**
+ * Frames by which every told contact run in a window is widened each side. The two segments' steps
+ * do not line up in a window, so the frame before or after either one's contact is a foot landing
+ * or lifting off, crossfaded low and fast: planting it a frame longer holds it. Measured on 27 joins
+ * (bench/timeline.md's timelines) 21 met both 1.3x targets against 19 without, and on 17 fresh ones,
+ * written before they were measured, 10 against 9 (docs/TIMELINE.md).
+ */
+export const CONTACT_GROW_FRAMES = 1;
+
+/** `contact` (0/1 per frame) with every run widened by `frames` each side, within its length. */
+function growRuns(contact: Uint8Array, frames: number): Uint8Array {
+  const out = Uint8Array.from(contact);
+  for (let t = 0; t < contact.length; t++) {
+    if (!contact[t]) continue;
+    for (let d = 1; d <= frames; d++) {
+      if (t - d >= 0) out[t - d] = 1;
+      if (t + d < contact.length) out[t + d] = 1;
+    }
+  }
+  return out;
 }
 
 /** The segments joined into one motion; the first is kept as it is. */
