@@ -66,8 +66,9 @@ type Schedule = (run: () => void) => void;
 const nextTask: Schedule = (run) => void setTimeout(run, 0);
 
 /** Runs `calls` clean-ups of warmUpWalk() (every other one of two walks joined), one per task;
- * resolves when done. */
-export function warmUpCleanup(calls = 20, schedule: Schedule = nextTask): Promise<void> {
+ * resolves when done. 40 by default: after 20, a page's first real clean-up still took 2.5 ms
+ * (V8's top tier was still compiling), after 40 1.2-2.3 ms (docs/CLEANUP.md). */
+export function warmUpCleanup(calls = 40, schedule: Schedule = nextTask): Promise<void> {
   const walk = warmUpWalk();
   const frames = walk.length / (NUM_JOINTS * 3);
   return new Promise((resolve) => {
