@@ -176,8 +176,8 @@ async function runGenerate(ctx: PipelineContext, id: number, params: GeneratePar
  * A timeline's segments back to back in this one request: no message, page work or drawing
  * between them. A prompt used by several segments is encoded once.
  *
- * Every prompt's encoding is asked for before the first segment samples, in batches of
- * textBatch() prompts (pipeline.ts encodeTexts). With the session helper (sessionHelper.ts) the
+ * Every prompt's encoding is asked for before the first segment samples, in the text-encoder
+ * calls textBatches() groups them into (pipeline.ts encodeTexts). With the session helper (sessionHelper.ts) the
  * text encoder runs on the other core, so the next batch's encoding overlaps the sampling and
  * decoding here instead of following it. A segment's totalMs is its share of the request's wall
  * time (from the previous segment's end to its own), so the segments add up to the worker's
@@ -582,7 +582,8 @@ function optimizationFor(spec: ModelEntry): GraphOptimization {
 /**
  * The pipeline feeds one sequence at a time to all but the text encoder, so every input's
  * leading symbolic dimension (manifest: "batch") is pinned to 1 there. The text encoder stays
- * free: a timeline encodes its prompts in batches (pipeline.ts encodeTexts).
+ * free: a timeline encodes its prompts in batches (pipeline.ts encodeTexts), and its single calls
+ * cost the same either way (Node, WASM, 1 thread, interleaved: 15.7 vs 15.8 ms free vs pinned).
  */
 function fixedDimensionsOf(key: ModelKey, spec: ModelEntry): Record<string, number> {
   const fixed: Record<string, number> = {};
