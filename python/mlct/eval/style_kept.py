@@ -1,0 +1,227 @@
+"""`mlct bench-style-kept`: is the asked style kept? -> bench/style_kept.{json,md}
+
+A motion asked for (action, style) keeps its style when the evaluator, choosing among that
+action's own styles only (the hard protocol's tier 1: the same action in another style), puts it
+nearest its own: each style's prototype is the mean of the evaluator's embeddings of every caption
+of that (action, style) in the corpus, and the motion's evaluator embedding picks the style whose
+prototype is the most similar (cosine). Only actions with two styles or more count; chance is the
+mean of 1 / (the action's styles).
+
+Rows, each over the same actions:
+  - real test motions (what the evaluator can tell at best);
+  - generated from each test motion's own first caption, at its length, seed = its index (the
+    template captions the models were trained on: the level the issue's target is set at);
+  - generated from the frozen held-out prompts that name a style (style other than "normal"), five
+    seeds each, at the label's median training length (as `mlct bench-prompts`).
+The held-out prompts are only measured here, never used to choose anything (tests/prompts/README.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from mlct import SHIPPED_MODELS_DIR
+from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
+
+SEEDS = 5
+Label = tuple[str, str]
+
+
+@dataclass(frozen=True)
+class StyleChoice:
+    """The evaluator's style prototypes per action: unit means of each (action, style)'s captions."""
+
+    styles: dict[str, list[str]]  # action -> its styles, sorted
+    prototypes: dict[str, np.ndarray]  # action -> (styles, D) unit rows
+
+    @staticmethod
+    def build(caption_embeddings: dict[Label, np.ndarray]) -> StyleChoice:
+        styles: dict[str, list[str]] = defaultdict(list)
+        for action, style in caption_embeddings:
+            styles[action].append(style)
+        styles = {a: sorted(s) for a, s in styles.items() if len(s) > 1}
+        prototypes = {}
+        for action, names in styles.items():
+            rows = np.stack([_unit(caption_embeddings[(action, s)].mean(0)) for s in names])
+            prototypes[action] = rows
+        return StyleChoice(styles, prototypes)
+
+    def choose(self, action: str, motion_embeddings: np.ndarray) -> list[str]:
+        """The style each motion (rows, evaluator space) is nearest to among `action`'s styles."""
+        sims = _unit_rows(motion_embeddings) @ self.prototypes[action].T
+        return [self.styles[action][k] for k in sims.argmax(1)]
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / max(float(np.linalg.norm(v)), 1e-12)
+
+
+def _unit_rows(m: np.ndarray) -> np.ndarray:
+    return m / np.maximum(np.linalg.norm(m, axis=1, keepdims=True), 1e-12)
+
+
+def kept_share(choice: StyleChoice, asked: list[Label], embeddings: np.ndarray) -> dict:
+    """Share of motions whose chosen style is the asked one, in all and per action (counted actions only)."""
+    by_action: dict[str, list[int]] = defaultdict(list)
+    for i, (action, _) in enumerate(asked):
+        if action in choice.styles:
+            by_action[action].append(i)
+    per_action, hits, n = {}, 0, 0
+    for action, rows in sorted(by_action.items()):
+        chosen = choice.choose(action, embeddings[rows])
+        kept = sum(c == asked[i][1] for c, i in zip(chosen, rows, strict=True))
+        per_action[action] = {
+            "n": len(rows),
+            "kept": kept / len(rows),
+            "chance": 1 / len(choice.styles[action]),
+        }
+        hits, n = hits + kept, n + len(rows)
+    chance = float(np.mean([1 / len(choice.styles[a]) for a, _ in asked if a in choice.styles])) if n else 0.0
+    return {"n": n, "kept": hits / n if n else 0.0, "chance": chance, "per_action": per_action}
+
+
+def run(models: Path, data: Path, evaluator_dir: Path, threads: int, seeds: int = SEEDS) -> dict:
+    from mlct.data.corpus import load_split
+    from mlct.data.features import joints_to_features
+    from mlct.eval.evaluator import load_evaluator
+    from mlct.eval.prompt_sets import load_prompt_set
+    from mlct.eval.prompts_bench import load_corpus
+    from mlct.inference.onnx_pipeline import OnnxPipeline
+
+    corpus = load_corpus(data)
+    evaluator = load_evaluator(evaluator_dir)
+    # every split's captions: some (action, style) pairs have their few clips in val only
+    everything = (
+        corpus.test + corpus.train + [r for r in load_split(data, "val") if r.name in corpus.action_of]
+    )
+    label_of = {r.name: (corpus.action_of[r.name], corpus.style_of.get(r.name, "normal")) for r in everything}
+    texts: dict[Label, set[str]] = defaultdict(set)
+    for r in everything:
+        texts[label_of[r.name]].update(r.captions)
+    choice = StyleChoice.build({label: evaluator.embed_texts(sorted(t)) for label, t in texts.items()})
+
+    pipe = OnnxPipeline(models, threads=threads)
+    rows = {}
+    real_asked = [label_of[r.name] for r in corpus.test]
+    rows["real test motions"] = kept_share(
+        choice, real_asked, evaluator.embed_motions([r.features for r in corpus.test])
+    )
+
+    start = time.perf_counter()
+    feats = []
+    for i, r in enumerate(tqdm(corpus.test, desc="template captions", unit="motion")):
+        seconds = min(len(r.features) / pipe.fps, float(pipe.controls["seconds"]["max"]))
+        joints = pipe.generate(r.captions[0], BENCH_NFE, BENCH_OMEGA, seconds, i).joints
+        feats.append(joints_to_features(joints))
+    rows["generated, template captions (each test motion's first)"] = kept_share(
+        choice, real_asked, evaluator.embed_motions(feats)
+    )
+
+    cases = [c for c in load_prompt_set("heldout") if c.style != "normal"]
+    asked, feats = [], []
+    for c in tqdm(cases, desc="held-out prompts naming a style", unit="prompt"):
+        seconds = corpus.typical_seconds(c.action, pipe.fps)
+        for seed in range(seeds):
+            feats.append(
+                joints_to_features(pipe.generate(c.prompt, BENCH_NFE, BENCH_OMEGA, seconds, seed).joints)
+            )
+            asked.append((c.action, c.style))
+    rows[f"generated, held-out prompts naming a style ({len(cases)} x {seeds} seeds)"] = kept_share(
+        choice, asked, evaluator.embed_motions(feats)
+    )
+    # the same (action, style) mix, each prompt replaced by a template caption of its label (the
+    # first caption of the label's first motion, test split, then train, then val): like for like
+    template: dict[Label, str] = {}
+    for r in everything:
+        template.setdefault(label_of[r.name], r.captions[0])
+    feats = []
+    for c in tqdm(cases, desc="their labels' template captions", unit="prompt"):
+        seconds = corpus.typical_seconds(c.action, pipe.fps)
+        caption = template[(c.action, c.style)]
+        for seed in range(seeds):
+            feats.append(
+                joints_to_features(pipe.generate(caption, BENCH_NFE, BENCH_OMEGA, seconds, seed).joints)
+            )
+    name = f"generated, a template caption of each of those prompts' labels ({len(cases)} x {seeds} seeds)"
+    rows[name] = kept_share(choice, asked, evaluator.embed_motions(feats))
+    return {
+        "meta": {
+            "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "models": pipe.manifest.get("name"),
+            "evaluator": str(evaluator_dir),
+            "nfe": BENCH_NFE,
+            "omega": BENCH_OMEGA,
+            "machine": f"{platform.machine()}, {threads} onnxruntime threads",
+            "generation_s": round(time.perf_counter() - start, 1),
+            "styles_per_action": {a: s for a, s in choice.styles.items()},
+        },
+        "rows": rows,
+    }
+
+
+def markdown(result: dict) -> str:
+    m = result["meta"]
+    lines = [
+        "# Is the asked style kept?",
+        "",
+        f"`mlct bench-style-kept` on {m['models']}, {m['date']}; NFE {m['nfe']}, ω {m['omega']};",
+        f"evaluator {m['evaluator']}. A motion keeps its style when the evaluator, choosing among its",
+        "action's own styles only, puts it nearest its asked style (each style's prototype: the mean",
+        "evaluator embedding of that (action, style)'s corpus captions). Actions with one style are left",
+        "out; chance is 1 / the action's styles, averaged. The test split holds mostly actions of 7 styles,",
+        "the held-out prompts every action alike: compare the last two rows (the same labels).",
+        "",
+        "| motions | n | style kept | chance |",
+        "| --- | --- | --- | --- |",
+    ]
+    for name, row in result["rows"].items():
+        lines.append(f"| {name} | {row['n']} | {row['kept']:.3f} | {row['chance']:.3f} |")
+    names = list(result["rows"])
+    actions = sorted({a for row in result["rows"].values() for a in row["per_action"]})
+    lines += [
+        "",
+        "Per action (style kept; n):",
+        "",
+        "| action | styles | " + " | ".join(names) + " |",
+        "| --- | --- |" + " --- |" * len(names),
+    ]
+    for a in actions:
+        cells = []
+        for name in names:
+            p = result["rows"][name]["per_action"].get(a)
+            cells.append(f"{p['kept']:.2f} ({p['n']})" if p else "—")
+        lines.append(f"| {a} | {len(m['styles_per_action'][a])} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _cmd(args: argparse.Namespace) -> int:
+    result = run(Path(args.models), Path(args.data), Path(args.evaluator), args.threads, args.seeds)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.with_suffix(".json").write_text(json.dumps(result, indent=2) + "\n")
+    out.with_suffix(".md").write_text(markdown(result))
+    print(f"wrote {out.with_suffix('.json')} and {out.with_suffix('.md')}")
+    return 0
+
+
+def add_subcommands(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "bench-style-kept",
+        help="is the asked style kept? evaluator style choice -> bench/style_kept.{json,md}",
+    )
+    p.add_argument("--models", default=str(SHIPPED_MODELS_DIR))
+    p.add_argument("--data", default="data/bandai-hml")
+    p.add_argument("--evaluator", default="runs/evaluator")
+    p.add_argument("--out", default="bench/style_kept")
+    p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--seeds", type=int, default=SEEDS)
+    p.set_defaults(func=_cmd)
