@@ -12,8 +12,8 @@ from mlct.cli import build_parser, main
 SUBCOMMANDS = {
     "prepare-data", "skeleton-template", "render", "train-ae", "encode", "bench-ae", "train-ct", "generate",
     "gallery", "train-evaluator", "bench", "bench-actions", "bench-styles", "plot-wrists", "bench-prompts",
-    "bench-physics", "bench-hard", "bench-timeline", "export", "export-embeddings", "label-table", "app",
-    "rebuild",
+    "bench-physics", "bench-hard", "bench-style-kept", "bench-timeline", "export", "export-embeddings",
+    "label-table", "app", "rebuild",
 }
 
 
