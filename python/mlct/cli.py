@@ -13,7 +13,7 @@ from mlct.apps import gallery, generate_cli, gradio_app, timeline_bench
 from mlct.eval import ae_bench, hard_bench, physics_bench, prompts_bench, style_kept
 from mlct.eval import cli as eval_cli
 from mlct.train import ae, ct, rebuild
-from mlct_export import export_onnx, label_table
+from mlct_export import export_onnx, label_table, runs_from_models
 
 DEFAULT_DATA = Path("data/bandai-hml")
 
@@ -142,6 +142,7 @@ SUBCOMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     timeline_bench.add_subcommands,
     export_onnx.add_subcommands,
     label_table.add_subcommands,
+    runs_from_models.add_subcommands,
     gradio_app.add_subcommands,
     rebuild.add_subcommands,
 ]

@@ -371,3 +371,24 @@ def test_a_frozen_encoder_keeps_the_warm_starts_latents(tiny_corpus, tmp_path, c
 
 def _z_and_lengths(model, x, mask):
     return model.encode(x, mask)[0], mask.sum(1)
+
+
+def test_a_frozen_decoder_stays_bit_for_bit_while_the_encoder_fits_it(tiny_corpus, tmp_path):
+    from mlct.models.reconstruction import collate
+    from mlct.models.runs import load_autoencoder
+
+    train(_run_config(tiny_corpus, 10), tmp_path / "base")
+    train(_run_config(tiny_corpus, 10, init_from=str(tmp_path / "base"), freeze_decoder=True),
+          tmp_path / "refit")
+    base, _ = load_autoencoder(tmp_path / "base", "last")
+    refit, _ = load_autoencoder(tmp_path / "refit", "last")
+    theirs = refit.decoder.state_dict()
+    for name, a in base.decoder.state_dict().items():
+        assert torch.equal(a, theirs[name]), name
+    recs = load_split(tiny_corpus, "train")
+    mean, std = load_stats(tiny_corpus)
+    x, mask = collate(recs, np.arange(len(recs)), mean, std, TINY["downsample"])
+    with torch.no_grad():
+        assert not torch.equal(refit.encode(x, mask)[0], base.encode(x, mask)[0])  # the encoder trained
+    with pytest.raises(ValueError, match="leave nothing to train"):
+        _run_config(tiny_corpus, 10, freeze_encoder=True, freeze_decoder=True)

@@ -56,6 +56,10 @@ class AETrainConfig:
     # train the decoder only: the latents stay bit-identical to the init_from run's, so a stage-2
     # model trained on them keeps working with the new decoder
     freeze_encoder: bool = False
+    # train the encoder only, against a frozen decoder: fits an encoder to a decoder whose own
+    # encoder is gone (`mlct runs-from-models` recovers only what the browser ships), so stage 2
+    # can be trained again on latents that decoder reads
+    freeze_decoder: bool = False
     # warm start: a stage-1 run folder (or checkpoint) whose weights this run starts from, with a
     # fresh optimizer, schedule and step count (fine-tuning with another loss)
     init_from: str = ""
@@ -74,6 +78,8 @@ class AETrainConfig:
             raise ValueError(f"train.oversample_share must lie in (0, 1), got {self.oversample_share}")
         if self.feature_beta <= 0:
             raise ValueError(f"train.feature_beta must be positive, got {self.feature_beta}")
+        if self.freeze_encoder and self.freeze_decoder:
+            raise ValueError("train.freeze_encoder and train.freeze_decoder together leave nothing to train")
         if self.root_weight <= 0 or self.position_weight <= 0 or self.velocity_weight <= 0:
             raise ValueError(
                 "train.root_weight, train.position_weight and train.velocity_weight must be positive"
@@ -138,6 +144,17 @@ class CTTrainConfig:
     balance: float = 0.0  # sample motions by group size ** -balance (0 = uniform)
     balance_by: str = "cluster"  # groups: caption clusters, or a field of the corpus's labels.json
     cond_drop: float = 0.1  # diffusion baseline: classifier-free dropout of the caption
+    # captions beyond the corpus' own (mlct.train.caption_pool says why): a pool of this many
+    # caption-grammar sentences per (action, style) of the corpus' labels.json (0 = none), drawn
+    # with probability grammar_share instead of a corpus caption; grammar_file adds to the built-in
+    # grammar (python/mlct/data/caption_grammar.json)
+    grammar_captions: int = 0
+    grammar_share: float = 0.5
+    grammar_file: str = ""
+    # augmentation in embedding space: with probability emb_mix the caption embedding is mixed
+    # with another caption of the same motion; then N(0, emb_noise^2) per dimension; renormalised
+    emb_mix: float = 0.0
+    emb_noise: float = 0.0
     grad_clip: float = 1.0
     eval_every: int = 1000
     ckpt_every: int = 200
@@ -153,6 +170,10 @@ class CTTrainConfig:
             raise ValueError(f"train.omega {self.omega} outside [{self.omega_min}, {self.omega_max}]")
         if not 0.0 <= self.balance <= 1.0:
             raise ValueError(f"train.balance must lie in [0, 1], got {self.balance}")
+        if self.grammar_captions < 0 or not 0.0 <= self.grammar_share <= 1.0:
+            raise ValueError("train.grammar_captions must be >= 0 and train.grammar_share lie in [0, 1]")
+        if not 0.0 <= self.emb_mix <= 1.0 or self.emb_noise < 0:
+            raise ValueError("train.emb_mix must lie in [0, 1] and train.emb_noise be >= 0")
         if self.uncond_reference not in ("prompt", "empty"):
             raise ValueError(
                 f"train.uncond_reference must be 'prompt' or 'empty', got {self.uncond_reference!r}"

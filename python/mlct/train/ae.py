@@ -176,6 +176,8 @@ def train(run: AERunConfig, out_dir: Path) -> dict:
     model = MotionAutoencoder(mcfg)
     if cfg.freeze_encoder:
         model.encoder.requires_grad_(False)
+    if cfg.freeze_decoder:
+        model.decoder.requires_grad_(False)
     trained = [p for p in model.parameters() if p.requires_grad]
     opt = torch.optim.AdamW(trained, lr=cfg.lr, weight_decay=cfg.weight_decay)
     weights = None
@@ -281,6 +283,8 @@ def train(run: AERunConfig, out_dir: Path) -> dict:
                 g["lr"] = lr_at(step, cfg)
             if cfg.freeze_encoder:  # evaluation mode (no dropout): its latents stay the warm start's
                 model.encoder.eval()
+            if cfg.freeze_decoder:  # the decoder stays the one the encoder is fitted to
+                model.decoder.eval()
             x, mask = collate(train_recs, batcher.next(), mean, std, mcfg.downsample)
             loss, parts = reconstruction_loss(ddp_model, x, mask, mt, st, cfg)
             check_finite(loss, step)

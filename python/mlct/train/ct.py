@@ -34,6 +34,7 @@ from mlct.models.cluster import ClusterDictionary, balance_weights, build_dictio
 from mlct.models.denoiser import LatentDenoiser
 from mlct.models.runs import CTRunConfig, CTTrainConfig, read_ct_run
 from mlct.models.text import TextEncoder, cached_embeddings
+from mlct.train.caption_pool import augment_embeddings, draw_rows, grammar_pool
 from mlct.train.loop import (
     Budget,
     CsvLog,
@@ -324,6 +325,16 @@ def train(run: CTRunConfig, out_dir: Path) -> dict:
     torch.manual_seed(cfg.seed)  # the initial weights: two runs of one config start alike
     tr = Trainer(run, empty, dictionary)
     weights = sampling_weights(run, train_c, dictionary, ae_data_dir(run))
+    embeddings, pool = train_c.embeddings, None
+    if cfg.grammar_captions > 0:
+        data_dir = ae_data_dir(run)
+        if data_dir is None:
+            raise ValueError(f"train.grammar_captions: {run.ae_run}/config.json does not name the corpus")
+        pool = grammar_pool(data_dir, train_c.ids, cfg.grammar_captions, Path(run.ae_run) / "cache",
+                            cfg.grammar_file, cfg.seed)
+        embeddings = np.concatenate([train_c.embeddings, pool.embeddings])
+        print(f"train-ct: {len(pool.captions)} grammar captions for {pool.pairs} (action, style) pairs, "
+              f"drawn {cfg.grammar_share:.0%} of the time")
     gen = torch.Generator().manual_seed(cfg.seed + rank)
     rng = np.random.default_rng(cfg.seed + rank)
     step, elapsed = 0, 0.0
@@ -383,8 +394,16 @@ def train(run: CTRunConfig, out_dir: Path) -> dict:
                 idx = rng.integers(0, len(train_c.latents), cfg.batch_size)
             else:
                 idx = rng.choice(len(train_c.latents), cfg.batch_size, p=weights)
-            rows = [train_c.caption_index[m][rng.integers(len(train_c.caption_index[m]))] for m in idx]
-            emb = train_c.embeddings[rows]
+            pool_index = pool.index if pool is not None else None
+            rows = draw_rows(train_c.caption_index, idx, rng, pool_index, len(train_c.embeddings),
+                             cfg.grammar_share)
+            emb = embeddings[rows]
+            if cfg.emb_mix > 0:  # the partner: another draw among the same motion's captions
+                partner = embeddings[draw_rows(train_c.caption_index, idx, rng, pool_index,
+                                               len(train_c.embeddings), cfg.grammar_share)]
+                emb = augment_embeddings(emb, partner, rng, cfg.emb_mix, cfg.emb_noise)
+            elif cfg.emb_noise > 0:
+                emb = augment_embeddings(emb, emb, rng, 0.0, cfg.emb_noise)
             x0 = torch.from_numpy(train_c.latents[idx])
             loss, parts = loss_fn(x0, torch.from_numpy(emb), tr.reference(emb), gen)
             check_finite(loss, step)
