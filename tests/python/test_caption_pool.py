@@ -69,3 +69,69 @@ def test_bad_switches_are_refused_in_one_line():
         CTTrainConfig(emb_mix=-0.1)
     with pytest.raises(ValueError, match="emb_noise be >= 0"):
         CTTrainConfig(emb_noise=-1.0)
+
+
+def _labelled_ae_run(root, with_labels: bool = True):
+    """An autoencoder run folder (latents.npz, config.json naming a corpus) for 8 train + 4 val motions."""
+    import json
+
+    rng = np.random.default_rng(0)
+    n = 12
+    ids = [f"m{i}" for i in range(n)]
+    pairs = [("wave-right-hand", "exhausted"), ("walk", "normal"), ("bow", "active")]
+    np.savez(
+        root / "latents.npz",
+        ids=np.array(ids),
+        splits=np.array(["train"] * 8 + ["val"] * 4),
+        lengths=np.full(n, 60),
+        latents=np.clip(rng.standard_normal((n, 2, 8)) * 0.5, -1, 1).astype(np.float32),
+        captions=np.array([f"a person does motion {i}" for i in range(n)]),
+        kind=np.array("quantized"),
+        levels=np.array(256),
+    )
+    data = root / "corpus"
+    data.mkdir()
+    if with_labels:
+        records = [{"id": i, "action": pairs[k % 3][0], "style": pairs[k % 3][1]} for k, i in enumerate(ids)]
+        (data / "labels.json").write_text(json.dumps(records))
+    (root / "config.json").write_text(json.dumps({"data": str(data)}))
+    return root
+
+
+def test_stage_two_trains_on_grammar_captions_and_resumes_exactly(tmp_path, monkeypatch, capsys):
+    import torch
+    from conftest import interrupt_training_at
+
+    import mlct.train.ct as T
+    from mlct.config import build
+    from mlct.models.runs import CTRunConfig, load_checkpoint
+
+    ae = _labelled_ae_run(tmp_path)
+
+    def run(**extra):
+        train_cfg = {"batch_size": 8, "lr": 1e-3, "warmup_steps": 2, "max_steps": 12, "cluster_k": 4,
+                     "eval_every": 1000, "ckpt_every": 3, "log_every": 3, "threads": 1,
+                     "grammar_captions": 5, "grammar_share": 0.5, "emb_mix": 0.5, "emb_noise": 0.02} | extra
+        model = {"width": 32, "layers": 2, "heads": 2, "ff": 64}
+        return build(CTRunConfig, {"name": "g", "ae_run": str(ae), "model": model, "train": train_cfg})
+
+    undo = interrupt_training_at(monkeypatch, T, 6)
+    with pytest.raises(KeyboardInterrupt):
+        T.train(run(), tmp_path / "a")
+    undo()
+    T.train(run(), tmp_path / "a")
+    assert "15 grammar captions for 3 (action, style) pairs, drawn 50% of the time" in capsys.readouterr().out
+    T.train(run(), tmp_path / "b")
+    a, b = load_checkpoint(tmp_path / "a" / "last.pt"), load_checkpoint(tmp_path / "b" / "last.pt")
+    for k in a["ema"]:
+        torch.testing.assert_close(a["ema"][k], b["ema"][k], atol=1e-6, rtol=1e-5)
+    plain = T.train(run(grammar_captions=0, emb_mix=0.0, emb_noise=0.0, max_steps=2), tmp_path / "c")
+    assert plain["step"] == 2
+
+
+def test_grammar_captions_need_labels_and_say_so(tmp_path):
+    from mlct.train.caption_pool import grammar_pool
+
+    ae = _labelled_ae_run(tmp_path, with_labels=False)
+    with pytest.raises(FileNotFoundError, match="train.grammar_captions needs .*labels.json"):
+        grammar_pool(ae / "corpus", ["m0"], 5, tmp_path / "cache")

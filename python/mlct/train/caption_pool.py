@@ -44,6 +44,7 @@ def grammar_pool(
     encoder: TextEncoder | None = None,
 ) -> GrammarPool:
     """`count` grammar captions for every (action, style) among `ids` (labels.json), embedded once."""
+    from mlct.data.grammar import captions as grammar_captions
     from mlct.data.grammar import load_grammar
 
     actions, styles = read_labels(data_dir, "action"), read_labels(data_dir, "style")
@@ -61,7 +62,7 @@ def grammar_pool(
     captions: list[str] = []
     rows: dict[tuple[str, str], np.ndarray] = {}
     for a, s in pairs:
-        texts = grammar.captions(a, s, count, key=f"{a}|{s}", seed=seed)
+        texts = grammar_captions(a, s, count, key=f"{a}|{s}", seed=seed, grammar=grammar)
         rows[(a, s)] = np.arange(len(captions), len(captions) + len(texts))
         captions += texts
     emb = cached_embeddings(captions, cache_dir, encoder)
