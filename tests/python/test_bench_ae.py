@@ -35,6 +35,10 @@ def test_bench_ae_writes_a_row_per_run_and_marks_untrained_ones(tiny_corpus, tmp
     untrained = next(line for line in md if "not trained" in line)
     assert header.count("|") == row.count("|") == untrained.count("|")
     assert "| 1 / 4 | 0.5 | 3 |" in row
+    # a run that is no longer on this machine keeps the row measured earlier; one never measured does not
+    shutil.rmtree(tmp_path / "runs" / "tiny")
+    kept, still = bench_autoencoders(runs, None, tmp_path / "b")
+    assert kept == tiny and still == nothing
 
 
 def test_probe_table_compares_val_logs_at_equal_steps(tiny_corpus, tmp_path):

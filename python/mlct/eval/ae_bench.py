@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import time
 from collections import Counter
 from pathlib import Path
 
@@ -20,8 +21,8 @@ from mlct.data.corpus import load_split, load_stats, read_labels
 
 RARE_BELOW = 100  # an action with fewer training motions than this is "rare" (Bandai: dataset-1's)
 DEFAULT_RUNS = [
-    "ae_cpu_v6", "ae_cpu_v5_half", "ae_cpu_v4", "ae_cpu_v3", "ae_cpu_v2", "ae_cpu", "ae_cpu_l256_short",
-    "ae_cpu_l64", "ae_cpu_l1024", "ae_cpu_kl",
+    "ae_cpu_v6_refit", "ae_cpu_v6", "ae_cpu_v5_half", "ae_cpu_v4", "ae_cpu_v3", "ae_cpu_v2", "ae_cpu",
+    "ae_cpu_l256_short", "ae_cpu_l64", "ae_cpu_l1024", "ae_cpu_kl",
 ]
 
 
@@ -42,9 +43,16 @@ def bench_autoencoders(runs: list[Path], data: str | None, out_dir: Path) -> lis
     torch.set_num_threads(1)
     rows = []
     splits: dict[str, tuple] = {}
+    # runs/ is not committed: a row whose run is not on this machine keeps its earlier measurement
+    earlier_path = out_dir / "ae.json"
+    earlier = {}
+    if earlier_path.exists():
+        earlier = {r["run"]: r for r in json.loads(earlier_path.read_text())["rows"]}
     for run_dir in runs:
         if not (run_dir / "best.pt").exists():
-            rows.append({"run": run_dir.name, "status": "not trained"})
+            kept = earlier.get(run_dir.name)
+            missing = {"run": run_dir.name, "status": "not trained"}
+            rows.append(kept if kept and "test_mpjpe_mm" in kept else missing)
             continue
         model, run = load_autoencoder(run_dir)
         corpus = data or run.data
@@ -80,6 +88,7 @@ def bench_autoencoders(runs: list[Path], data: str | None, out_dir: Path) -> lis
                 "balance": run.train.balance,
                 "threads": run.train.threads,
                 "saturated_share": None if np.isnan(ev["saturated_share"]) else ev["saturated_share"],
+                "measured": time.strftime("%Y-%m-%d"),
             }
         )
     out_dir.mkdir(parents=True, exist_ok=True)
