@@ -109,3 +109,18 @@ def test_a_failing_step_names_itself_and_how_to_resume(tmp_path):
     chain = load_chain(path)
     with pytest.raises(RuntimeError, match=r"'stage one' failed \(exit 2\); .* `mlct rebuild` again"):
         rebuild(chain, None, tmp_path, mlct=[sys.executable, "-m", "mlct.cli"])
+
+
+def test_reading_an_export_back_is_a_step_with_its_own_arguments_and_result(tmp_path):
+    chain_file = tmp_path / "chain.yaml"
+    good = "  - {name: back, command: runs-from-models, run: runs/models_v7, out: runs/v7_from_models}\n"
+    chain_file.write_text("steps:\n" + good + "  - {name: half, command: runs-from-models, out: runs/x}\n")
+    with pytest.raises(ValueError, match=r"step 2 \(runs-from-models\): missing run"):
+        load_chain(chain_file)
+    chain_file.write_text("steps:\n" + good)
+    back = load_chain(chain_file)[0]
+    want = ["runs-from-models", "--models", "runs/models_v7", "--out", "runs/v7_from_models"]
+    assert back.argv(None) == want
+    assert not is_done(back, tmp_path)
+    _checkpoint(tmp_path / "runs/v7_from_models/ct/last.pt", 0)
+    assert is_done(back, tmp_path)

@@ -23,7 +23,7 @@ import yaml
 from mlct.config import CONFIG_DIR
 
 DEFAULT_CHAIN = CONFIG_DIR / "shipped" / "chain.yaml"
-COMMANDS = ("prepare-data", "train-ae", "encode", "train-ct", "train-evaluator", "export")
+COMMANDS = ("prepare-data", "train-ae", "encode", "train-ct", "train-evaluator", "export", "runs-from-models")
 STEP_KEYS = {"name", "command", "config", "out", "run", "set", "copy_from"}
 
 
@@ -44,6 +44,8 @@ class Step:
             if source:
                 args += ["--source", source]
             return args + ["--out", self.out]
+        if self.command == "runs-from-models":  # `run` names the exported models folder
+            return args + ["--models", self.run, "--out", self.out]
         if self.config:
             args += ["--config", self.config]
         if self.out:
@@ -94,7 +96,8 @@ def load_chain(path: Path) -> list[Step]:
         if command not in COMMANDS:
             raise ValueError(f"{where}: command must be one of {', '.join(COMMANDS)}, got {command!r}")
         needs = {"prepare-data": ("out",), "train-ae": ("config", "out"), "train-ct": ("config", "out"),
-                 "encode": ("run",), "train-evaluator": ("out",), "export": ("run",)}[command]
+                 "encode": ("run",), "train-evaluator": ("out",), "export": ("run",),
+                 "runs-from-models": ("run", "out")}[command]
         missing = [k for k in needs if not raw.get(k)]
         if missing:
             raise ValueError(f"{where} ({command}): missing {', '.join(missing)}")
@@ -115,6 +118,8 @@ def is_done(step: Step, root: Path) -> bool:
         return latents.exists() and last.exists() and latents.stat().st_mtime >= last.stat().st_mtime
     if step.command == "train-evaluator":
         return (root / step.out / "evaluator.pt").exists()
+    if step.command == "runs-from-models":
+        return (root / step.out / "ct" / "last.pt").exists()
     if step.command in ("train-ae", "train-ct"):
         last = root / step.out / "last.pt"
         if not last.exists():

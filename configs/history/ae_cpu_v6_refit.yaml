@@ -2,12 +2,15 @@
 # decoder.fp32.onnx). The browser ships only the decoder, so a stage-2 retraining that starts from
 # the shipped models (`mlct runs-from-models`) needs an encoder whose latents that decoder reads:
 # the encoder trains from its initial weights against the frozen decoder, with stage 1's loss.
-# In a rebuild from the data, init_from is ae_cpu_v6 itself (chain.yaml): its encoder is then
-# trained on, not fitted from scratch.
+# Made with `mlct runs-from-models --out runs/v7_from_models` (from public/models), then
+# `mlct train-ae --config ae_cpu_v6_refit --out runs/ae_cpu_v6_refit`.
+# Result: 9,000 steps in 44 min (two threads): test MPJPE 27.0 mm, global 148.9 mm (ae_cpu_v6 with
+# its own encoder: 27.3 / 154.8; bench/ae.md); its latents' cluster means point the way the shipped
+# ones do (cosine median 0.97 against 0.16 for unrelated clusters), so a stage-2 warm start fits.
 base: ae_cpu_v6.yaml
 name: ae_cpu_v6_refit
 train:
-  init_from: runs/ae_cpu_v6
+  init_from: runs/v7_from_models/ae
   freeze_encoder: false
   freeze_decoder: true
   oversample: []
