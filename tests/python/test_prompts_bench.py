@@ -356,9 +356,30 @@ def test_projections_return_the_prototype_of_the_nearest_training_captions(tiny_
     assert not np.allclose(expected, bow, atol=1e-3)  # the style-keeping projection is another vector
     with pytest.raises(
         ValueError,
-        match="^unknown projection 'mean'; use one of label-table, none, action, action-style-knn$",
+        match="^unknown projection 'mean'; use one of label-table, none, action, action-style-knn, "
+        "label-table-grammar-logreg$",
     ):
         pb.projection("mean", SHIPPED_MODELS_DIR, tiny_corpus, 1)
+
+
+def test_the_grammar_classifier_picks_the_action_and_the_table_does_the_rest(tiny_corpus: Path, monkeypatch):
+    import json
+
+    from mlct.inference.understanding import table_from_manifest, understand
+
+    monkeypatch.setattr(pb, "GRAMMAR_POOL", 20)
+    project = pb.projection("label-table-grammar-logreg", SHIPPED_MODELS_DIR, tiny_corpus, 1)
+    manifest = json.loads((SHIPPED_MODELS_DIR / "manifest.json").read_text())
+    table = table_from_manifest(manifest["understanding"])
+    encode = eb.shipped_encoder(SHIPPED_MODELS_DIR, 1).encode
+    e = encode(["an old man bows deeply"])
+    np.testing.assert_array_equal(project(e), understand(e, table, action="bow").conditioning)
+    # whatever action the classifier picks, the rest is the table's own step for that action: the
+    # conditioning is the one `understand` gives for one of the actions the tiny corpus trained it on
+    e = encode(["she waves her hand"])
+    trained = ("bow", "walk-turn-left", "walk-turn-right", "wave-left-hand", "wave-right-hand")
+    got = project(e)
+    assert any(np.array_equal(got, understand(e, table, action=a).conditioning) for a in trained)
 
 
 def test_int8_graphs_are_told_from_fp32_ones():

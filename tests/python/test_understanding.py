@@ -59,6 +59,19 @@ def test_understand_picks_action_then_style():
     assert u.conditioning.dtype == np.float32 and u.known
 
 
+def test_an_action_chosen_elsewhere_comes_first_and_keeps_the_style_step():
+    t = toy_table()
+    q = np.eye(8)[1] + 0.6 * np.eye(8)[3]  # wave, happy by the prototypes
+    u = understand(q, t, action="walk")
+    assert [a for a, _ in u.actions] == ["walk", "wave"] and u.style[0] == "happy"
+    assert t.groups[u.group] == ("walk", "happy")
+    assert np.array_equal(u.conditioning, t.anchors[u.group][None])
+    same, plain = understand(q, t, action="wave"), understand(q, t)  # the action it would choose anyway
+    assert same.group == plain.group and same.actions == plain.actions
+    with pytest.raises(ValueError, match="'jump' is not in the label table"):
+        understand(q, t, action="jump")
+
+
 def test_style_margin_prefers_normal():
     q = np.eye(8)[0] + 0.62 * np.eye(8)[2] + 0.58 * np.eye(8)[3]  # walk, barely happy
     assert understand(q, toy_table(0.0)).style[0] == "normal"

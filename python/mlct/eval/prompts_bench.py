@@ -256,8 +256,40 @@ def onnx_generator(
 # built from the corpus' training captions embedded by the models' own text encoder.
 # "label-table": what ships (mlct.inference.understanding, the manifest's table); "none": the prompt's
 # own embedding, as the models ran before the table.
-PROJECTIONS = ("label-table", "none", "action", "action-style-knn")
+PROJECTIONS = ("label-table", "none", "action", "action-style-knn", "label-table-grammar-logreg")
 PROJECTION_K = 5
+# "label-table-grammar-logreg": the label table with its action step done by a logistic regression
+# trained on the caption grammar's sentences (GRAMMAR_POOL per (action, style) of the corpus' train
+# motions, embedded by the PyTorch text encoder the shipped int8 one was quantized from); C chosen
+# among 0.3, 1, 3 and 10 by nearest-label accuracy on the selection prompts (0.883, 0.90, 0.90, 0.925;
+# the table's prototypes: 0.883)
+GRAMMAR_POOL, LOGREG_C = 200, 10.0
+
+
+def grammar_logreg_projection(models: Path, data: Path) -> Callable[[np.ndarray], np.ndarray]:
+    import tempfile
+
+    from sklearn.linear_model import LogisticRegression
+
+    from mlct.data.corpus import read_labels
+    from mlct.inference.understanding import table_from_manifest, understand, unit
+    from mlct.train.caption_pool import grammar_pool
+
+    table = table_from_manifest(json.loads((models / "manifest.json").read_text())["understanding"])
+    ids = (data / "train.txt").read_text(encoding="utf-8").split()
+    pool = grammar_pool(data, ids, GRAMMAR_POOL, Path(tempfile.gettempdir()) / "mlct-grammar-embeddings")
+    actions = read_labels(data, "action") or {}
+    label = np.empty(len(pool.captions), dtype=object)
+    for m, mid in enumerate(ids):
+        label[pool.index[m]] = actions[mid]
+    y = np.array([table.actions.index(a) for a in label])
+    clf = LogisticRegression(C=LOGREG_C, max_iter=3000).fit(unit(pool.embeddings), y)
+
+    def project(e: np.ndarray) -> np.ndarray:
+        chosen = table.actions[int(clf.predict(unit(e).reshape(1, -1))[0])]
+        return understand(e, table, action=chosen).conditioning
+
+    return project
 
 
 def projection(kind: str, models: Path, data: Path, threads: int) -> Callable[[np.ndarray], np.ndarray]:
@@ -266,6 +298,8 @@ def projection(kind: str, models: Path, data: Path, threads: int) -> Callable[[n
     the unit mean of its PROJECTION_K captions nearest to the prompt, the most similar group's."""
     from mlct.eval import encoders_bench as eb
 
+    if kind == "label-table-grammar-logreg":
+        return grammar_logreg_projection(models, data)
     captions = eb.training_captions(data)
     bank = eb.encode_all(eb.shipped_encoder(models, threads).encode, captions.texts)
     if kind == "action":

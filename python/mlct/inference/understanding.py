@@ -76,16 +76,24 @@ def unit(x: np.ndarray) -> np.ndarray:
     return x / np.maximum(np.linalg.norm(x, axis=-1, keepdims=True), 1e-12)
 
 
-def understand(embedding: np.ndarray, table: LabelTable, top: int = 3) -> Understanding:
-    """embedding: (D,) or (1, D) from the shipped text encoder."""
+def understand(
+    embedding: np.ndarray, table: LabelTable, top: int = 3, action: str | None = None
+) -> Understanding:
+    """embedding: (D,) or (1, D) from the shipped text encoder. action: an action chosen by another
+    rule (a benchmark's classifier), which then comes first; the style and anchor steps are as ever."""
     q = unit(np.asarray(embedding, np.float64).reshape(-1))
     if q.shape[0] != table.action_prototypes.shape[1]:
         raise ValueError(
             f"embedding has {q.shape[0]} values; the label table expects {table.action_prototypes.shape[1]}"
         )
     action_sims = table.action_prototypes.astype(np.float64) @ q
-    order = np.argsort(-action_sims, kind="stable")[:top]
-    actions = [(table.actions[i], float(action_sims[i])) for i in order]
+    order = np.argsort(-action_sims, kind="stable")
+    if action is not None:
+        if action not in table.actions:
+            raise ValueError(f"action {action!r} is not in the label table")
+        first = table.actions.index(action)
+        order = np.array([first, *(i for i in order if i != first)])
+    actions = [(table.actions[i], float(action_sims[i])) for i in order[:top]]
     best = actions[0][0]
     group_sims = table.group_prototypes.astype(np.float64) @ q
     candidates = [i for i, (a, _) in enumerate(table.groups) if a == best]
