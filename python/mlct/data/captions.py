@@ -83,21 +83,27 @@ def _style(value: object, name: str, path: Path) -> dict[str, list[str]]:
     }
 
 
-def _read_mapping(path: Path) -> dict:
+def read_data_file(path: Path, what: str) -> object:
+    """A JSON or YAML file's content (by its suffix); a missing, undecodable or malformed file is a
+    one-line error naming the file (`what` names the kind of file, e.g. "phrasings")."""
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise FileNotFoundError(f"{path}: no such phrasings file") from None
+        raise FileNotFoundError(f"{path}: no such {what} file") from None
     except UnicodeDecodeError:
         raise ValueError(f"{path}: not UTF-8 text") from None
     try:
-        data = json.loads(text) if path.suffix.lower() == ".json" else yaml.safe_load(text)
+        return json.loads(text) if path.suffix.lower() == ".json" else yaml.safe_load(text)
     except json.JSONDecodeError as e:
         raise ValueError(f"{path}: not valid JSON (line {e.lineno}: {e.msg})") from None
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         at = f"line {mark.line + 1}: " if mark else ""
         raise ValueError(f"{path}: not valid YAML ({at}{getattr(e, 'problem', None) or e})") from None
+
+
+def _read_mapping(path: Path) -> dict:
+    data = read_data_file(path, "phrasings")
     if not isinstance(data, dict):
         raise ValueError(f"{path}: expected a mapping with keys {' and '.join(USER_KEYS)}")
     return data

@@ -56,9 +56,7 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
-
-from mlct.data.captions import MissingPhrasings, swap_left_right
+from mlct.data.captions import MissingPhrasings, read_data_file, swap_left_right
 
 BUILTIN_FILE = Path(__file__).with_name("caption_grammar.json")
 TOP_KEYS = ("subjects", "actions", "styles", "shapes")
@@ -321,29 +319,12 @@ def _check_complete(g: Grammar, path: str) -> None:
             at, words = words, g.styles[words]
 
 
-def _read_mapping(path: Path) -> object:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise FileNotFoundError(f"{path}: no such caption grammar file") from None
-    except UnicodeDecodeError:
-        raise ValueError(f"{path}: not UTF-8 text") from None
-    try:
-        return json.loads(text) if path.suffix.lower() == ".json" else yaml.safe_load(text)
-    except json.JSONDecodeError as e:
-        raise ValueError(f"{path}: not valid JSON (line {e.lineno}: {e.msg})") from None
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        at = f"line {mark.line + 1}: " if mark else ""
-        raise ValueError(f"{path}: not valid YAML ({at}{getattr(e, 'problem', None) or e})") from None
-
-
 def read_grammar(path: Path | str) -> Layer:
     """A user grammar file (format in the module docstring); raises a one-line ValueError."""
     path = Path(path)
     if path.suffix.lower() not in (".json", ".yaml", ".yml"):
         raise ValueError(f"{path}: a caption grammar must be a .json, .yaml or .yml file")
-    return _parse(_read_mapping(path), str(path), complete=False)
+    return _parse(read_data_file(path, "caption grammar"), str(path), complete=False)
 
 
 def _builtin() -> Grammar:
