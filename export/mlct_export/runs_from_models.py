@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -50,8 +51,13 @@ def _module_path(node_name: str, prefix: str) -> str:
     return ".".join(out)
 
 
+def initializers(path: Path) -> dict[str, np.ndarray]:
+    return {i.name: numpy_helper.to_array(i) for i in onnx.load(str(path)).graph.initializer}
+
+
 def graph_weights(path: Path, prefix: str, strip: str) -> dict[str, np.ndarray]:
-    """Every weight of an exported graph under its torch parameter name (without `strip`)."""
+    """Every weight of an exported graph under its torch parameter name (without `strip`); the
+    traced names (`onnx::...`) stay as they are."""
     model = onnx.load(str(path))
     inits = {i.name: numpy_helper.to_array(i) for i in model.graph.initializer}
     produced = {o: n for n in model.graph.node for o in n.output}
@@ -69,7 +75,7 @@ def graph_weights(path: Path, prefix: str, strip: str) -> dict[str, np.ndarray]:
                     return (q * inits[mul.input[1]]).reshape(inits[node.input[1]])
         return None
 
-    out = {k[len(strip) :]: v for k, v in inits.items() if k.startswith(strip)}
+    out = {k[len(strip) :] if k.startswith(strip) else k: v for k, v in inits.items()}
     for node in model.graph.node:
         if node.op_type != "MatMul":
             continue
@@ -105,6 +111,40 @@ def _sha(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
+def _decoder_run(decoder: Path, ae_run: AERunConfig, out: Path, provenance: dict) -> Path:
+    """out/best.pt: the shipped decoder and a freshly initialised encoder."""
+    torch.manual_seed(0)  # the untrained encoder's initial weights
+    ae = MotionAutoencoder(ae_run.model)
+    dec = graph_weights(decoder, "decoder", "ae.decoder.")
+    # the frame queries are traced folded, queries + query_pos (zero for learned queries), under a
+    # traced name: the one initializer of their shape
+    shape = tuple(ae.decoder.queries.shape)
+    folded = [v for k, v in dec.items() if k.startswith("onnx::") and v.shape == shape]
+    if len(folded) != 1:
+        raise ValueError(f"{decoder}: expected one {shape} query table, found {len(folded)}")
+    dec["queries"] = folded[0] - ae.decoder.query_pos.numpy()
+    _load(ae, dec, str(decoder), prefix="decoder.")
+    out.mkdir(parents=True, exist_ok=True)
+    extra = provenance | {"encoder": "untrained", "decoder_sha256": _sha(decoder)}
+    save_checkpoint(out / "best.pt", {"model": ae.state_dict(), "step": 0, "config": to_dict(ae_run),
+                                      "from_models": extra})
+    (out / "config.json").write_text(json.dumps(to_dict(ae_run), indent=2))
+    return out
+
+
+def _cluster_dictionary(cluster: Path, tokens: int, dim: int) -> ClusterDictionary:
+    """The cluster graph, softmax(scale * c @ keys^T) @ values, with keys stored transposed."""
+    cl = initializers(cluster)
+    values = cl["values"]
+    keys_t = [v for k, v in cl.items() if k != "values" and v.ndim == 2 and v.shape[1] == values.shape[0]]
+    scales = [float(v) for v in cl.values() if v.ndim == 0 and v.dtype == np.float32]
+    if len(keys_t) != 1 or len(scales) != 1:
+        raise ValueError(f"{cluster}: not the cluster graph export writes (keys, values, scale)")
+    k = values.shape[0]
+    return ClusterDictionary(keys_t[0].T.copy(), values.reshape(k, tokens, dim), scales[0],
+                             np.ones(k, dtype=np.int64))
+
+
 def runs_from_models(
     models: Path, out: Path, ct_config: str | None = None, ae_config: str | None = None, data: str = ""
 ) -> dict[str, Path]:
@@ -112,40 +152,19 @@ def runs_from_models(
     if not (models / "manifest.json").exists():
         raise FileNotFoundError(f"{models / 'manifest.json'} is missing: name an exported models folder")
     manifest = json.loads((models / "manifest.json").read_text())
-    ct_name = ct_config or manifest["name"].removeprefix("mlct-")
-    ct_run = load_config(CTRunConfig, ct_name)
+    ct_run = load_config(CTRunConfig, ct_config or manifest["name"].removeprefix("mlct-"))
     ae_run = load_config(AERunConfig, ae_config or Path(ct_run.ae_run).name)
     if data:
-        ae_run = AERunConfig(ae_run.name, data, ae_run.model, ae_run.train)
+        ae_run = replace(ae_run, data=data)
     files = {k: models / v["file"] for k, v in manifest["models"].items()}
     provenance = {"models": str(models), "manifest": manifest["name"], "created": manifest["created"]}
-
-    torch.manual_seed(0)  # the untrained encoder's initial weights
-    ae = MotionAutoencoder(ae_run.model)
-    dec = graph_weights(files["decoder"], "decoder", "ae.decoder.")
-    # the frame queries are traced folded, queries + query_pos (zero for learned queries), under a
-    # traced name: the one initializer of their shape
-    shape = tuple(ae.decoder.queries.shape)
-    inits = onnx.load(str(files["decoder"])).graph.initializer
-    folded = [numpy_helper.to_array(i) for i in inits
-              if i.name.startswith("onnx::") and tuple(i.dims) == shape]
-    if len(folded) != 1:
-        raise ValueError(f"{files['decoder']}: expected one {shape} query table, found {len(folded)}")
-    dec["queries"] = folded[0] - ae.decoder.query_pos.numpy()
-    _load(ae, dec, f"{files['decoder']}", prefix="decoder.")
-    ae_dir = out / "ae"
-    ae_dir.mkdir(parents=True, exist_ok=True)
-    extra = provenance | {"encoder": "untrained", "decoder_sha256": _sha(files["decoder"])}
-    save_checkpoint(ae_dir / "best.pt", {"model": ae.state_dict(), "step": 0, "config": to_dict(ae_run),
-                                         "from_models": extra})
-    (ae_dir / "config.json").write_text(json.dumps(to_dict(ae_run), indent=2))
+    ae_dir = _decoder_run(files["decoder"], ae_run, out / "ae", provenance)
 
     lat = manifest["latent"]
-    model_cfg = ct_run.model.__class__(**{**to_dict(ct_run.model), "latent_tokens": lat["tokens"],
-                                          "latent_dim": lat["dim"]})
-    ct_run = CTRunConfig(ct_run.name, str(ae_dir), "", model_cfg, ct_run.train, ct_run.sampling)
+    model = replace(ct_run.model, latent_tokens=lat["tokens"], latent_dim=lat["dim"])
+    ct_run = replace(ct_run, ae_run=str(ae_dir), latents="", model=model)
     den = LatentDenoiser(ct_run.model, Schedule())
-    _load(den, graph_weights(files["denoiser"], "model", "model."), f"{files['denoiser']}")
+    _load(den, graph_weights(files["denoiser"], "model", "model."), str(files["denoiser"]))
     ct_dir = out / "ct"
     ct_dir.mkdir(parents=True, exist_ok=True)
     extra = provenance | {"denoiser_sha256": _sha(files["denoiser"])}
@@ -153,16 +172,7 @@ def runs_from_models(
     save_checkpoint(ct_dir / "last.pt", {"model": state, "ema": state, "step": 0, "config": to_dict(ct_run),
                                          "from_models": extra})
     (ct_dir / "config.json").write_text(json.dumps(to_dict(ct_run), indent=2))
-    # cluster graph: softmax(scale * c @ keys^T) @ values, keys stored transposed for the MatMul
-    cl = {i.name: numpy_helper.to_array(i) for i in onnx.load(str(files["cluster"])).graph.initializer}
-    values = cl["values"]
-    keys_t = [v for k, v in cl.items() if k != "values" and v.ndim == 2 and v.shape[1] == values.shape[0]]
-    scales = [float(v) for v in cl.values() if v.ndim == 0 and v.dtype == np.float32]
-    if len(keys_t) != 1 or len(scales) != 1:
-        raise ValueError(f"{files['cluster']}: not the cluster graph export writes (keys, values, scale)")
-    k = values.shape[0]
-    ClusterDictionary(keys_t[0].T.copy(), values.reshape(k, lat["tokens"], lat["dim"]), scales[0],
-                      np.ones(k, dtype=np.int64)).save(ct_dir / "clusters.npz")
+    _cluster_dictionary(files["cluster"], lat["tokens"], lat["dim"]).save(ct_dir / "clusters.npz")
     return {"ae": ae_dir, "ct": ct_dir}
 
 

@@ -398,12 +398,11 @@ def train(run: CTRunConfig, out_dir: Path) -> dict:
             rows = draw_rows(train_c.caption_index, idx, rng, pool_index, len(train_c.embeddings),
                              cfg.grammar_share)
             emb = embeddings[rows]
-            if cfg.emb_mix > 0:  # the partner: another draw among the same motion's captions
-                partner = embeddings[draw_rows(train_c.caption_index, idx, rng, pool_index,
-                                               len(train_c.embeddings), cfg.grammar_share)]
+            if cfg.emb_mix > 0 or cfg.emb_noise > 0:  # mix partner: another of the motion's captions
+                partner = emb if cfg.emb_mix <= 0 else embeddings[
+                    draw_rows(train_c.caption_index, idx, rng, pool_index, len(train_c.embeddings),
+                              cfg.grammar_share)]
                 emb = augment_embeddings(emb, partner, rng, cfg.emb_mix, cfg.emb_noise)
-            elif cfg.emb_noise > 0:
-                emb = augment_embeddings(emb, emb, rng, 0.0, cfg.emb_noise)
             x0 = torch.from_numpy(train_c.latents[idx])
             loss, parts = loss_fn(x0, torch.from_numpy(emb), tr.reference(emb), gen)
             check_finite(loss, step)
