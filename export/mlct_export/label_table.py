@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mlct.inference.understanding import LabelTable, build_table, table_to_manifest
+from mlct.inference.understanding import LabelTable, build_table, table_from_manifest, table_to_manifest, unit
 
 UNDERSTANDING_KEY = "understanding"
 # Chosen on the selection prompt set (docs/TEXT.md, "The label table"): a margin for "normal" did not
@@ -26,10 +26,21 @@ STYLE_WEIGHT = 0.5
 # captions reach 0.8, 0.13 of the selection prompts; 0.8 and 0.85 perform the selection prompts
 # equally (0.830 / 0.835), 0.8 costs the test captions less (docs/TEXT.md).
 OWN_FROM = 0.8
+# The action step: a logistic regression on GRAMMAR_PER_PAIR caption-grammar sentences per (action,
+# style) pair (mlct.data.grammar, seed 0), embedded by the shipped text encoder. On the selection
+# prompts it puts more prompts on their action than the nearest prototype does (docs/TEXT.md, "The
+# action classifier"); C chosen there among 0.3, 1, 3 and 10.
+GRAMMAR_PER_PAIR = 200
+CLASSIFIER_C = 10.0
 
 
 def training_caption_table(
-    models_dir: Path, data: Path, threads: int = 2, evaluator: Path | None = None, seeds: int = 8
+    models_dir: Path,
+    data: Path,
+    threads: int = 2,
+    evaluator: Path | None = None,
+    seeds: int = 8,
+    grammar_file: Path | None = None,
 ) -> tuple[LabelTable, dict | None]:
     """The table from the corpus' training captions; with an evaluator, each pair's anchor chosen by
     generating (mlct_export.anchor_calibration), and how it was chosen."""
@@ -47,6 +58,7 @@ def training_caption_table(
         STYLE_WEIGHT,
         OWN_FROM,
     )
+    table = with_action_classifier(table, models_dir, threads, grammar_file)
     if evaluator is None:
         return table, None
     from mlct.eval.prompts_bench import file_sha256
@@ -61,20 +73,97 @@ def training_caption_table(
     return table, ac.calibration_entry(choices, seeds, ac.TOLERANCE, sha)
 
 
+def grammar_sentences(
+    table: LabelTable, per_pair: int = GRAMMAR_PER_PAIR, grammar_file: Path | None = None
+) -> tuple[list[str], list[str]]:
+    """The caption grammar's sentences (the built-in one, or a user's file: docs/CAPTIONS.md) for
+    every pair of the table, with their action labels; the same draws as stage 2's grammar pool
+    (mlct.train.caption_pool)."""
+    from mlct.data.grammar import captions, load_grammar
+
+    grammar = load_grammar(grammar_file)
+    texts: list[str] = []
+    labels: list[str] = []
+    for action, style in table.groups:
+        drawn = captions(action, style, per_pair, key=f"{action}|{style}", seed=0, grammar=grammar)
+        texts += drawn
+        labels += [action] * len(drawn)
+    return texts, labels
+
+
+def fit_action_classifier(
+    table: LabelTable, embeddings: np.ndarray, labels: list[str], c: float = CLASSIFIER_C
+) -> LabelTable:
+    """The table with a multinomial logistic regression on the unit embeddings as its action step."""
+    from dataclasses import replace
+
+    from sklearn.linear_model import LogisticRegression
+
+    unknown = sorted(set(labels) - set(table.actions))
+    if unknown:
+        raise ValueError(f"action classifier: sentences name actions the table lacks: {unknown}")
+    y = np.array([table.actions.index(a) for a in labels])
+    if len(set(y.tolist())) != len(table.actions):
+        raise ValueError("action classifier: every action of the table needs sentences")
+    clf = LogisticRegression(C=c, max_iter=3000).fit(unit(embeddings), y)
+    weights, bias = clf.coef_, clf.intercept_
+    if len(table.actions) == 2:  # sklearn's one row for class 1 against 0: the same logit difference
+        weights, bias = np.concatenate([-weights, weights]) / 2, np.concatenate([-bias, bias]) / 2
+    return replace(table, action_weights=weights.astype(np.float32), action_bias=bias.astype(np.float64))
+
+
+def with_action_classifier(
+    table: LabelTable, models_dir: Path, threads: int = 2, grammar_file: Path | None = None
+) -> LabelTable:
+    """The table with its action classifier; as it was (nearest prototype) when the caption grammar
+    does not know the corpus' actions (a user's own labels: extend the grammar, docs/CAPTIONS.md)."""
+    from tqdm import tqdm
+
+    from mlct.data.captions import MissingPhrasings
+    from mlct.eval import encoders_bench as eb
+
+    try:
+        texts, labels = grammar_sentences(table, grammar_file=grammar_file)
+    except MissingPhrasings as e:
+        print(f"label table: no action classifier ({e}); actions by the nearest prototype")
+        return table
+    encode = eb.shipped_encoder(models_dir, threads).encode
+    batches = [texts[s : s + 64] for s in range(0, len(texts), 64)]
+    emb = np.concatenate([encode(b) for b in tqdm(batches, desc="grammar sentences", unit="batch")])
+    print(f"fitting the action classifier on {len(texts)} sentences (1-2 min)", flush=True)
+    return fit_action_classifier(table, emb, labels)
+
+
 def refresh_label_table(
-    models_dir: Path, data: Path, threads: int = 2, evaluator: Path | None = None, seeds: int = 8
+    models_dir: Path,
+    data: Path,
+    threads: int = 2,
+    evaluator: Path | None = None,
+    seeds: int = 8,
+    classifier_only: bool = False,
+    grammar_file: Path | None = None,
 ) -> Path:
-    """Rewrites models_dir/manifest.json with its `understanding` entry rebuilt, other keys kept."""
+    """Rewrites models_dir/manifest.json with its `understanding` entry rebuilt, other keys kept.
+    classifier_only: only the action classifier is fitted again, the prototypes and anchors kept."""
     path = Path(models_dir) / "manifest.json"
     if not path.is_file():
         raise FileNotFoundError(f"{path} is missing: export the models first (mlct export)")
-    if evaluator is not None and not (Path(evaluator) / "evaluator.pt").is_file():
+    if not classifier_only and evaluator is not None and not (Path(evaluator) / "evaluator.pt").is_file():
         raise FileNotFoundError(f"{evaluator}/evaluator.pt is missing: train it with `mlct train-evaluator`")
-    table, calibration = training_caption_table(Path(models_dir), Path(data), threads, evaluator, seeds)
     manifest = json.loads(path.read_text(encoding="utf-8"))
-    entry = table_to_manifest(table)
-    if calibration is not None:
-        entry["calibration"] = calibration
+    if classifier_only:
+        old = manifest.get(UNDERSTANDING_KEY)
+        if old is None:
+            raise ValueError(f"{path} has no label table to add a classifier to: run `mlct label-table`")
+        table = with_action_classifier(table_from_manifest(old), Path(models_dir), threads, grammar_file)
+        entry = {**old, **table_to_manifest(table)}  # the anchors' calibration record kept
+    else:
+        table, calibration = training_caption_table(
+            Path(models_dir), Path(data), threads, evaluator, seeds, grammar_file
+        )
+        entry = table_to_manifest(table)
+        if calibration is not None:
+            entry["calibration"] = calibration
     manifest[UNDERSTANDING_KEY] = entry
     path.write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
     kb = len(json.dumps(entry)) / 1024
@@ -86,7 +175,10 @@ def refresh_label_table(
 
 def _label_table(args: argparse.Namespace) -> int:
     evaluator = None if args.evaluator in ("", "none") else Path(args.evaluator)
-    refresh_label_table(Path(args.models), Path(args.data), args.threads, evaluator, args.seeds)
+    grammar = Path(args.grammar) if args.grammar else None
+    refresh_label_table(
+        Path(args.models), Path(args.data), args.threads, evaluator, args.seeds, args.classifier_only, grammar
+    )
     return 0
 
 
@@ -108,4 +200,15 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--seeds", type=int, default=8, help="motions per candidate anchor")
     p.add_argument("--threads", type=int, default=2)
+    p.add_argument(
+        "--classifier-only",
+        action="store_true",
+        help="fit only the action classifier again (caption grammar), keeping the prototypes and anchors",
+    )
+    p.add_argument(
+        "--grammar",
+        default="",
+        help="a caption grammar file (JSON or YAML, docs/CAPTIONS.md) for the action classifier; "
+        "default: the built-in one",
+    )
     p.set_defaults(func=_label_table)

@@ -102,6 +102,48 @@ def test_damaged_entry_is_one_clear_error():
         table_from_manifest({"actions": []})
 
 
+def test_the_classifier_ranks_the_actions_and_round_trips():
+    from dataclasses import replace
+
+    t = toy_table()
+    q = np.eye(8)[1] + 0.6 * np.eye(8)[3]  # wave, happy by the prototypes
+    weights = np.zeros((2, 8), np.float32)
+    weights[0, 3] = 2.0  # the classifier reads axis 3 as walking
+    with_clf = replace(t, action_weights=weights, action_bias=np.array([0.0, 0.5]))
+    u = understand(q, with_clf)
+    assert [a for a, _ in u.actions] == ["walk", "wave"]  # logits 1.03 against 0.5
+    # the similarities shown stay cosines to the prototypes
+    assert u.actions == [(a, s) for a, s in reversed(understand(q, t).actions)]
+    assert with_clf.groups[u.group] == ("walk", "happy") and understand(q, t).action == "wave"
+    entry = json.loads(json.dumps(table_to_manifest(with_clf)))
+    assert entry["action_classifier"]["bias"] == [0.0, 0.5]
+    back = table_from_manifest(entry)
+    assert np.array_equal(back.action_weights, weights) and understand(q, back).group == u.group
+    assert "action_classifier" not in table_to_manifest(t)
+    entry["action_classifier"]["bias"] = [0.0]
+    with pytest.raises(ValueError, match="damaged .*classifier's shape"):
+        table_from_manifest(entry)
+    with pytest.raises(ValueError, match="needs both weights and bias"):
+        replace(t, action_weights=weights)
+
+
+def test_fitted_classifier_reads_the_grammar_sentences():
+    from mlct_export.label_table import fit_action_classifier, grammar_sentences
+
+    t = toy_table()
+    with pytest.raises(Exception, match="no phrasings for action 'walk'|no phrasings"):
+        grammar_sentences(t)  # toy labels the grammar does not know
+    rng = np.random.default_rng(1)
+    labels = ["walk"] * 20 + ["wave"] * 20
+    emb = np.stack([np.eye(8)[3 if a == "walk" else 4] for a in labels]) + 0.1 * rng.standard_normal((40, 8))
+    fitted = fit_action_classifier(t, emb, labels)
+    assert understand(np.eye(8)[1] + np.eye(8)[3], fitted).action == "walk"  # the prototypes say wave
+    with pytest.raises(ValueError, match="sentences name actions the table lacks: \\['jump'\\]"):
+        fit_action_classifier(t, emb, labels[:-1] + ["jump"])
+    with pytest.raises(ValueError, match="every action of the table needs sentences"):
+        fit_action_classifier(t, emb[:20], labels[:20])
+
+
 def test_wrong_embedding_size():
     with pytest.raises(ValueError, match="embedding has 5 values; the label table expects 8"):
         understand(np.ones(5), toy_table())

@@ -93,6 +93,29 @@ describe('understand on a toy table', () => {
     expect(u.similarity).toBe(0);
   });
 
+  it('ranks actions by the classifier when the table has one, similarities still cosines', () => {
+    // the classifier weighs the 4th axis towards waving: [1, 0, 1.2, 0.9] is nearer walk, but waves
+    const withClassifier = { ...toyEntry(), action_classifier: { weights: { shape: [2, 4], float16_base64: base64Of([0, 0x3c, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0x3c]) }, bias: [0, 0.5] } };
+    const table = labelTable(withClassifier);
+    const u = understand([1, 0, 1.2, 0.9], table);
+    const norm = Math.hypot(1, 1.2, 0.9);
+    // logits: walk 1 / norm = 0.56, wave 0.9 / norm + 0.5 = 0.95
+    expect(u.actions.map((a) => a.label)).toEqual(['wave-right-hand', 'walk']);
+    expect(u.actions[0]?.similarity).toBeCloseTo(0, 12);
+    expect(u.actions[1]?.similarity).toBeCloseTo(1 / norm, 12);
+    expect(u.group).toBe(2);
+    // without the bias walk wins again (0.56 against 0.45)
+    const noBias = labelTable({ ...withClassifier, action_classifier: { ...withClassifier.action_classifier, bias: [0, 0] } });
+    expect(understand([1, 0, 1.2, 0.9], noBias).actions[0]?.label).toBe('walk');
+  });
+
+  it('refuses a damaged classifier in one line', () => {
+    const bad = { ...toyEntry(), action_classifier: { weights: toyEntry().action_prototypes, bias: [0] } };
+    expect(() => labelTable(bad)).toThrow(/^understanding entry is damaged \(action_classifier\.bias must be 2 numbers\): re-run `mlct label-table`$/);
+    const short = { ...toyEntry(), action_classifier: { weights: { shape: [1, 4], float16_base64: base64Of([0, 0, 0, 0, 0, 0, 0, 0]) }, bias: [0, 0] } };
+    expect(() => labelTable(short)).toThrow(/action_classifier\.weights has 1 rows for 2 labels/);
+  });
+
   it('refuses an embedding of the wrong size in one line', () => {
     expect(() => understand([1, 2, 3], labelTable(toyEntry()))).toThrow(/^embedding has 3 values; the label table expects 4$/);
   });
@@ -116,6 +139,7 @@ describe.skipIf(!have)(`the shipped label table against Python${note}`, () => {
     const repr = (v: number) => (Number.isInteger(v) ? v.toFixed(1) : String(v));
     parts.push(repr(entry.style_margin), repr(entry.known_from));
     if (entry.own_from !== undefined) parts.push(repr(entry.own_from));
+    if (entry.action_classifier) parts.push(entry.action_classifier.weights.float16_base64, ...entry.action_classifier.bias.map(repr));
     const sha = createHash('sha256').update(parts.join('\n')).digest('hex');
     expect(sha, 'tests/vectors/understanding.json is stale: re-run python -m mlct_export.make_vectors').toBe(vector.meta.table_sha256);
   });

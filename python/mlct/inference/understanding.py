@@ -6,6 +6,12 @@ a plausible but often different motion (docs/TEXT.md). So the text side recognis
 the style in the prompt's embedding and hands the denoiser an embedding it was trained on for that
 (action, style): the anchor, the training caption of the pair nearest the pair's mean.
 
+The action is the one a linear classifier on the unit embedding scores highest, when the table has
+one (`action_classifier`: a logistic regression fitted at export on the caption grammar's sentences,
+mlct.data.grammar, which word the actions far more ways than the corpus' captions); without it, the
+nearest action prototype. The similarities shown beside the actions are always cosines to the
+prototypes: how close the wording is to what the model was trained on.
+
 Pure math on a table shipped in the manifest (`understanding`, written by `mlct label-table`):
 no I/O here. web/src/text/understanding.ts is the same algorithm, checked against
 tests/vectors/understanding.json.
@@ -37,9 +43,19 @@ class LabelTable:
     # at or above this the prompt is worded like the training captions and the denoiser gets its own
     # embedding (which it answers as trained); below, the pair's anchor. inf: always the anchor
     own_from: float = float("inf")
+    # optional linear action classifier on the unit embedding: logits = weights @ q + bias
+    action_weights: np.ndarray | None = None  # (A, D)
+    action_bias: np.ndarray | None = None  # (A,)
 
     def __post_init__(self) -> None:
         a, g = len(self.actions), len(self.groups)
+        if (self.action_weights is None) != (self.action_bias is None):
+            raise ValueError("label table: the action classifier needs both weights and bias")
+        if self.action_weights is not None and (
+            self.action_weights.shape != self.action_prototypes.shape
+            or np.shape(self.action_bias) != (a,)
+        ):
+            raise ValueError("label table: the action classifier's shape does not match the actions")
         if self.action_prototypes.shape[0] != a or self.group_prototypes.shape[0] != g:
             raise ValueError("label table: prototype rows do not match the label lists")
         if self.anchors.shape != self.group_prototypes.shape or len(self.example_captions) != g:
@@ -79,15 +95,17 @@ def unit(x: np.ndarray) -> np.ndarray:
 def understand(
     embedding: np.ndarray, table: LabelTable, top: int = 3, action: str | None = None
 ) -> Understanding:
-    """embedding: (D,) or (1, D) from the shipped text encoder. action: an action chosen by another
-    rule (a benchmark's classifier), which then comes first; the style and anchor steps are as ever."""
+    """embedding: (D,) or (1, D) from the shipped text encoder. Actions are ordered by the table's
+    classifier when it has one, else by similarity. action: an action chosen by another rule (a
+    benchmark's), which then comes first; the style and anchor steps are as ever."""
     q = unit(np.asarray(embedding, np.float64).reshape(-1))
     if q.shape[0] != table.action_prototypes.shape[1]:
         raise ValueError(
             f"embedding has {q.shape[0]} values; the label table expects {table.action_prototypes.shape[1]}"
         )
     action_sims = table.action_prototypes.astype(np.float64) @ q
-    order = np.argsort(-action_sims, kind="stable")
+    scores = action_sims if table.action_weights is None else action_logits(q, table)
+    order = np.argsort(-scores, kind="stable")
     if action is not None:
         if action not in table.actions:
             raise ValueError(f"action {action!r} is not in the label table")
@@ -113,6 +131,12 @@ def understand(
         own=own,
         conditioning=raw.copy() if own else table.anchors[chosen].astype(np.float32)[None],
     )
+
+
+def action_logits(q: np.ndarray, table: LabelTable) -> np.ndarray:
+    """The classifier's (A,) logits for a unit embedding q, in float64."""
+    assert table.action_weights is not None and table.action_bias is not None
+    return table.action_weights.astype(np.float64) @ q + table.action_bias.astype(np.float64)
 
 
 # ---------------------------------------------------------------- the manifest's form
@@ -145,13 +169,30 @@ def table_to_manifest(table: LabelTable) -> dict:
         "style_margin": table.style_margin,
         "known_from": table.known_from,
         **({} if table.own_from == float("inf") else {"own_from": table.own_from}),
+        **({} if table.action_weights is None else {"action_classifier": _classifier_entry(table)}),
     }
+
+
+def _classifier_entry(table: LabelTable) -> dict:
+    assert table.action_weights is not None and table.action_bias is not None
+    return {
+        "weights": _pack(table.action_weights),
+        "bias": [float(b) for b in table.action_bias],  # JSON doubles: the same numbers in both languages
+    }
+
+
+def _classifier_from(entry: dict) -> tuple[np.ndarray | None, np.ndarray | None]:
+    clf = entry.get("action_classifier")
+    if clf is None:
+        return None, None
+    return _unpack(clf["weights"]), np.asarray([float(b) for b in clf["bias"]], np.float64)
 
 
 def table_from_manifest(entry: dict) -> LabelTable:
     """The manifest's `understanding` entry; a clear error when it is damaged."""
     try:
         groups = entry["groups"]
+        weights, bias = _classifier_from(entry)
         return LabelTable(
             actions=list(entry["actions"]),
             action_prototypes=_unpack(entry["action_prototypes"]),
@@ -162,6 +203,8 @@ def table_from_manifest(entry: dict) -> LabelTable:
             style_margin=float(entry["style_margin"]),
             known_from=float(entry["known_from"]),
             own_from=float(entry.get("own_from", float("inf"))),
+            action_weights=weights,
+            action_bias=bias,
         )
     except (KeyError, TypeError, ValueError) as e:
         raise ValueError(f"manifest 'understanding' entry is damaged ({e}); re-run `mlct label-table`") from e

@@ -4,8 +4,9 @@
  *
  * The manifest's `understanding` entry (written by `mlct label-table`) holds, in the text
  * encoder's embedding space, a unit prototype per action, one per (action, style) pair and each
- * pair's anchor: the embedding the denoiser was trained on for that pair. understand() picks the
- * nearest actions, the best action's style, and hands back that pair's anchor. Pure math, no I/O;
+ * pair's anchor: the embedding the denoiser was trained on for that pair. understand() ranks the
+ * actions (by the entry's linear action classifier when it has one, else by similarity), picks the
+ * best action's style, and hands back that pair's anchor. Pure math, no I/O;
  * tests/web/understanding.test.ts replays Python's choices from tests/vectors/understanding.json.
  */
 
@@ -29,6 +30,8 @@ export interface UnderstandingEntry {
   readonly known_from: number;
   /** Optional: at or above it the denoiser gets the prompt's own embedding (absent: never). */
   readonly own_from?: number;
+  /** Optional: actions ranked by logits = weights (A, D) . unit embedding + bias (A). */
+  readonly action_classifier?: { readonly weights: Float16Rows; readonly bias: readonly number[] };
 }
 
 /** The entry decoded once: rows as float32 (exactly the float16 values), row-major. */
@@ -42,17 +45,20 @@ export interface LabelTable {
   readonly styleMargin: number;
   readonly knownFrom: number;
   readonly ownFrom: number;
+  /** (A, D) row-major and (A): the action classifier, or null (actions by similarity). */
+  readonly actionWeights: Float32Array | null;
+  readonly actionBias: Float64Array | null;
 }
 
 export interface Scored<T extends string = string> {
   readonly label: T;
-  /** Cosine similarity of the prompt's embedding to the prototype. */
+  /** Cosine similarity of the prompt's embedding to the prototype (also when a classifier ranks). */
   readonly similarity: number;
 }
 
 /** What the page shows; sent by the worker with every result (no arrays). */
 export interface UnderstoodAs {
-  /** The nearest actions, best first. */
+  /** The best-ranked actions, best first. */
   readonly actions: readonly Scored[];
   /** The chosen style of the best action, with its pair's similarity. */
   readonly style: Scored;
@@ -142,6 +148,7 @@ export function labelTable(entry: UnderstandingEntry, embeddingDim: number | nul
     if (entry.own_from !== undefined && (typeof entry.own_from !== 'number' || !Number.isFinite(entry.own_from))) {
       throw new Error('own_from must be a number');
     }
+    const classifier = actionClassifier(entry.action_classifier, actions.length, action.dim, decode);
     return {
       dim: action.dim,
       actions: [...actions],
@@ -152,11 +159,30 @@ export function labelTable(entry: UnderstandingEntry, embeddingDim: number | nul
       styleMargin: entry.style_margin,
       knownFrom: entry.known_from,
       ownFrom: entry.own_from ?? Number.POSITIVE_INFINITY,
+      actionWeights: classifier?.weights ?? null,
+      actionBias: classifier?.bias ?? null,
     };
   } catch (error) {
     const why = error instanceof Error ? error.message : String(error);
     throw new Error(`understanding entry is damaged (${why}): re-run \`mlct label-table\``);
   }
+}
+
+/** The optional action classifier checked (and decoded unless `decode` is false). */
+function actionClassifier(
+  entry: UnderstandingEntry['action_classifier'],
+  count: number,
+  dim: number,
+  decode: boolean,
+): { weights: Float32Array; bias: Float64Array } | null {
+  if (entry === undefined) return null;
+  if (typeof entry !== 'object' || entry === null) throw new Error('action_classifier must be an object');
+  const weights = rows(entry.weights, 'action_classifier.weights', count, dim, decode);
+  const bias = entry.bias;
+  if (!Array.isArray(bias) || bias.length !== count || !bias.every((b) => typeof b === 'number' && Number.isFinite(b))) {
+    throw new Error(`action_classifier.bias must be ${count} numbers`);
+  }
+  return { weights: weights.data, bias: Float64Array.from(bias) };
 }
 
 /**
@@ -187,8 +213,9 @@ function similarities(table: Float32Array, dim: number, q: Float64Array): Float6
 
 /**
  * embedding: (D,) from the shipped text encoder (or the manifest's precomputed table). The
- * same steps as Python's understand(): nearest actions by cosine, then among the best action's
- * pairs the nearest, "normal" unless another style beats it by style_margin.
+ * same steps as Python's understand(): actions ranked by the classifier's logits (or by cosine
+ * without one), then among the best action's pairs the nearest, "normal" unless another style
+ * beats it by style_margin.
  */
 export function understand(embedding: ArrayLike<number>, table: LabelTable, top = 3): Understanding {
   const dim = table.dim;
@@ -198,8 +225,10 @@ export function understand(embedding: ArrayLike<number>, table: LabelTable, top 
   const scale = 1 / Math.max(Math.sqrt(norm), 1e-12);
   const q = Float64Array.from({ length: dim }, (_, k) => (embedding[k] as number) * scale);
   const actionSims = similarities(table.actionPrototypes, dim, q);
+  const { actionWeights, actionBias } = table;
+  const scores = actionWeights && actionBias ? similarities(actionWeights, dim, q).map((v, i) => v + (actionBias[i] as number)) : actionSims;
   // best first; ties keep the table's order (numpy's stable argsort)
-  const order = Array.from(actionSims.keys()).sort((a, b) => (actionSims[b] as number) - (actionSims[a] as number) || a - b);
+  const order = Array.from(scores.keys()).sort((a, b) => (scores[b] as number) - (scores[a] as number) || a - b);
   const actions = order.slice(0, top).map((i) => ({ label: table.actions[i] as string, similarity: actionSims[i] as number }));
   const best = actions[0]?.label;
   const groupSims = similarities(table.groupPrototypes, dim, q);

@@ -1,7 +1,7 @@
 /**
  * "Understood as": what the label table made of the prompt the motion on screen came from
  * (text/understanding.ts; the worker sends it with each result, computed from the same embedding
- * whose anchor the denoiser got). The three nearest known actions and the chosen style, each with
+ * whose anchor the denoiser got). The three best-ranked known actions and the chosen style, each with
  * a <meter> of its cosine similarity; a notice when the prompt is far from all the model knows,
  * saying what it will make instead; and "What can I type?": every action with its styles.
  */
