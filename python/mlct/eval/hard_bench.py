@@ -3,8 +3,11 @@
 Rows: the real test motions, and the shipped ONNX models (public/models, the product's path:
 mlct.inference.onnx_pipeline) at NFE 1, 2, 4 and 8 on the prompt's own text embedding
 (understood=False) plus NFE 2 with the label table's anchor (understood=True, the product's
-default), all at omega 4. Each replication draws one caption per test motion and the reference
-crops exactly as mlct.eval.protocol does (same seeds, so the Real row's old-protocol numbers are
+default), and PyTorch stage-2 runs (the 1,500-step ablations on ae_cpu_v6_refit's latents, folders
+under --runs) at NFE 2 through mlct.inference.generate.Generator, as `mlct bench` generates; a run
+row whose folder is absent is skipped with a one-line note, never filled in. All at omega 4. Each
+replication draws one caption per test motion and the reference crops exactly as
+mlct.eval.protocol does (same seeds, so the Real row's old-protocol numbers, and a run row's, are
 those of `mlct bench`), generates one motion per test motion at its length, and measures on the
 same embeddings: FID, the old R-precision (pools of 32 random test pairs, the caption ranking
 motions, Guo et al.), MM-Dist, Diversity, and the hard R-precision (each motion ranking its caption
@@ -23,6 +26,7 @@ import os
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -39,12 +43,21 @@ class HardRow:
     label: str
     nfe: int | None = None  # None: the real test motions
     understood: bool = False
+    run: str | None = None  # a PyTorch stage-2 run folder under --runs; None: the shipped ONNX models
 
 
+# The stage-2 ablations at their 1,500-step budget on ae_cpu_v6_refit's latents (the encoder fitted to
+# the shipped decoder), each one switch away from the reference: configs/ablations/*_v6.yaml
+ABLATION_RUNS = (
+    ("ablation-short-v6", "MLCT at 1,500 steps, refit latents (ablation reference)", "ct_cpu_short_v6"),
+    ("ablation-vanilla-v6", "Vanilla CT (CFG-format target off), 1,500 steps", "ct_cpu_vanilla_v6"),
+    ("ablation-no-cluster-v6", "No clustering guidance, 1,500 steps", "ct_cpu_nocluster_v6"),
+)
 ROWS = (
     HardRow("real", "Real (test motions)"),
     *(HardRow(f"onnx-nfe{k}", f"Shipped ONNX, NFE {k}, own text embedding", k) for k in NFE_VALUES),
     HardRow("onnx-nfe2-understood", "Shipped ONNX, NFE 2, label table (understood)", 2, True),
+    *(HardRow(key, f"{label}, PyTorch, NFE 2", 2, run=run) for key, label, run in ABLATION_RUNS),
 )
 
 
@@ -53,6 +66,7 @@ class HardBenchConfig:
     data: Path = Path("data/bandai-hml")
     evaluator: Path = Path("runs/evaluator")
     models: Path = SHIPPED_MODELS_DIR
+    runs: Path = Path("runs")  # where the run rows' folders are looked up
     out: Path = DEFAULT_OUT
     replications: int = 5
     omega: float = BENCH_OMEGA
@@ -103,6 +117,35 @@ class OnnxFeatures:
         return joints_to_features(canonicalize(self.joints(caption, min(max(frames + 1, lo), hi), seed)))
 
 
+class RunFeatures:
+    """A PyTorch stage-2 run through mlct.inference.generate.Generator, called as `mlct bench` calls it
+    (mlct.eval.bench: the caption's own embedding, cached): (captions, lengths, seed) -> features, one
+    (length, F) array per caption."""
+
+    def __init__(self, run_dir: Path, nfe: int, omega: float, threads: int) -> None:
+        from mlct.inference.generate import Generator
+
+        self.generator = Generator(run_dir, threads=threads)
+        self.generator.check_controls(nfe, omega)
+        self.nfe, self.omega = nfe, omega
+
+    def __call__(self, captions: list[str], lengths: list[int], seed: int) -> list[np.ndarray]:
+        out = self.generator.generate(captions, lengths, self.nfe, self.omega, seed, cache_text=True)
+        return out.features
+
+
+def missing_run(row: HardRow, runs: Path) -> str | None:
+    """The one-line note of a run row whose run is not here (the row is skipped, never filled in)."""
+    if row.run is None:
+        return None
+    run_dir = runs / row.run
+    if not run_dir.is_dir():
+        return f"{row.key}: skipped, {run_dir} does not exist"
+    if not (run_dir / "last.pt").exists():
+        return f"{row.key}: skipped, {run_dir} has no last.pt (not trained yet)"
+    return None
+
+
 def _labels(data: Path, records) -> list[tuple[str, str]]:
     from mlct.data.corpus import read_labels
 
@@ -127,28 +170,28 @@ def _merge_previous(path: Path, entries: list[dict]) -> list[dict]:
     return [new.get(r.key) or previous[r.key] for r in ROWS if r.key in new or r.key in previous]
 
 
-def run_hard_bench(config: HardBenchConfig) -> list[Path]:
-    import torch
+@dataclass
+class _Setting:
+    """What every row of one bench run shares: the test motions and the hard pools over the bank."""
 
+    config: HardBenchConfig
+    evaluator: Any
+    test: list
+    test_labels: list[tuple[str, str]]
+    bank_size: int
+    text: np.ndarray  # the bank's captions in the evaluator's text space
+    hard: Any  # mlct.eval.hard_protocol.HardPools
+    lookup: dict[str, int]
+    seen_in_training: set[str]
+    diversity_times: int
+    manifest_sha256: str
+
+
+def _setting(config: HardBenchConfig) -> _Setting:
     from mlct.data.corpus import load_split
-    from mlct.eval import metrics
-    from mlct.eval.evaluator import load_evaluator, motion_view
-    from mlct.eval.hard_protocol import CaptionBank, HardPools, hard_r_precision, normal_text
+    from mlct.eval.evaluator import load_evaluator
+    from mlct.eval.hard_protocol import CaptionBank, HardPools, normal_text
     from mlct.eval.protocol import DIVERSITY_TIMES_MAX
-    from mlct.eval.report import provenance, write_json
-    from mlct.eval.train import random_crop
-
-    rows = [r for r in ROWS if not config.only or r.key in config.only]
-    unknown = set(config.only) - {r.key for r in ROWS}
-    if unknown:
-        raise ValueError(f"unknown row keys {sorted(unknown)}; known: {[r.key for r in ROWS]}")
-    if config.limit is not None and config.limit < metrics.R_PRECISION_POOL:
-        raise ValueError(f"--limit must be at least {metrics.R_PRECISION_POOL}, got {config.limit}")
-    if config.replications < 1:
-        raise ValueError(f"--replications must be at least 1, got {config.replications}")
-    torch.set_num_threads(config.threads)
-    meta = provenance()
-    started = time.perf_counter()
 
     splits = {name: load_split(config.data, name) for name in ("test", "train", "val")}
     test = splits["test"][: config.limit]
@@ -157,110 +200,188 @@ def run_hard_bench(config: HardBenchConfig) -> list[Path]:
     evaluator = load_evaluator(config.evaluator)
     print(f"embedding {len(bank.texts)} bank captions with the evaluator")
     text = evaluator.embed_texts(bank.texts)
-    hard = HardPools(_labels(config.data, test), bank, text)
-    lookup = bank.lookup()
-    test_labels = _labels(config.data, test)
-    manifest_sha256 = hashlib.sha256((config.models / "manifest.json").read_bytes()).hexdigest()
-    seen_in_training = {normal_text(c) for r in splits["train"] for c in r.captions}
-    diversity_times = min(DIVERSITY_TIMES_MAX, len(test) // 2)
+    return _Setting(
+        config=config,
+        evaluator=evaluator,
+        test=test,
+        test_labels=_labels(config.data, test),
+        bank_size=len(bank.texts),
+        text=text,
+        hard=HardPools(_labels(config.data, test), bank, text),
+        lookup=bank.lookup(),
+        seen_in_training={normal_text(c) for r in splits["train"] for c in r.captions},
+        diversity_times=min(DIVERSITY_TIMES_MAX, len(test) // 2),
+        manifest_sha256=hashlib.sha256((config.models / "manifest.json").read_bytes()).hexdigest(),
+    )
 
-    generators: dict[tuple[int, bool], OnnxFeatures] = {}
-    entries = []
-    for row in rows:
-        row_start = time.perf_counter()
-        if row.nfe is not None:
-            key = (row.nfe, row.understood)
-            if key not in generators:
-                generators[key] = OnnxFeatures(
-                    config.models, row.nfe, config.omega, row.understood, config.threads
-                )
-        runs: list[dict[str, float]] = []
-        tiers = np.zeros(4, np.int64)
-        heldout_count = 0
-        for r in range(config.replications):
-            # the draws of mlct.eval.protocol._replication, in its order
-            rng = np.random.default_rng([config.seed, r])
-            seeds = np.random.default_rng([config.seed, r, 1])
-            captions = [rec.captions[rng.integers(len(rec.captions))] for rec in test]
-            reference = evaluator.embed_motions([random_crop(rec.features, rng) for rec in test])
-            if row.nfe is None:
-                motions = [random_crop(rec.features, rng) for rec in test]
-            else:
-                generate = generators[(row.nfe, row.understood)]
-                motions = [
-                    generate(c, len(motion_view(rec.features)), int(seeds.integers(2**32)))
-                    for c, rec in zip(captions, test, strict=True)
-                ]
-            motion = evaluator.embed_motions(motions)
-            caption_text = evaluator.embed_texts(captions)
-            own = [lookup[normal_text(c)] for c in captions]
-            pools = hard.pools(own)
-            tiers += hard.tier_counts(pools)
-            old = metrics.r_precision(caption_text, motion, rng)
-            top = hard_r_precision(motion, text, pools)
-            heldout = np.array([normal_text(c) not in seen_in_training for c in captions])
-            heldout_count += int(heldout.sum())
-            top_heldout = hard_r_precision(motion[heldout], text, pools[heldout])
-            recognised = {}
-            if row.understood:  # the label table's reading of the drawn captions against their labels
-                pairs = list(zip([generate.recognised[c] for c in captions], test_labels, strict=True))
-                recognised = {
-                    "recognised_label": float(np.mean([p == y for p, y in pairs])),
-                    "recognised_action": float(np.mean([p[0] == y[0] for p, y in pairs])),
-                }
-            runs.append(
-                recognised
-                | {
-                    "fid": metrics.fid(reference, motion),
-                    "r_precision_top1": float(old[0]),
-                    "r_precision_top2": float(old[1]),
-                    "r_precision_top3": float(old[2]),
-                    "hard_top1": float(top[0]),
-                    "hard_top2": float(top[1]),
-                    "hard_top3": float(top[2]),
-                    "heldout_hard_top1": float(top_heldout[0]),
-                    "heldout_hard_top3": float(top_heldout[2]),
-                    "mm_dist": metrics.mm_dist(caption_text, motion),
-                    "diversity": metrics.diversity(motion, diversity_times, rng),
-                }
-            )
-            print(f"{row.key} replication {r + 1}/{config.replications}: hard R@3 {top[2]:.3f}, "
-                  f"old R@3 {old[2]:.3f}, FID {runs[-1]['fid']:.5f}")
-        entries.append(
-            asdict(row)
-            | {
-                "omega": None if row.nfe is None else config.omega,
-                "metrics": {k: asdict(metrics.mean_interval([x[k] for x in runs])) for k in runs[0]},
-                "distractor_tiers": {
-                    name: float(n / (config.replications * len(test)))
-                    for name, n in zip(("mirror", "style", "family", "other"), tiers, strict=True)
-                },
-                "heldout_motions_per_replication": heldout_count / config.replications,
-                "seconds": round(time.perf_counter() - row_start, 1),
-                "measured": {k: meta[k] for k in ("created", "git_commit", "git_dirty", "load_average_1m")}
-                | {"manifest_sha256": manifest_sha256},
-            }
+
+def _motions(row: HardRow, generate, s: _Setting, captions: list[str], rng, seeds) -> list[np.ndarray]:
+    """The motions under test, with the draws of mlct.eval.protocol._replication: the real crops, one
+    ONNX generation per motion, or a run's generations in `mlct bench`'s batches and seeds."""
+    from mlct.eval.evaluator import motion_view
+    from mlct.eval.protocol import ProtocolConfig, _generate_batched
+    from mlct.eval.train import random_crop
+
+    if row.nfe is None:
+        return [random_crop(rec.features, rng) for rec in s.test]
+    lengths = [len(motion_view(rec.features)) for rec in s.test]
+    if row.run is not None:
+        return _generate_batched(generate, captions, lengths, seeds, ProtocolConfig.batch_size)
+    return [generate(c, n, int(seeds.integers(2**32))) for c, n in zip(captions, lengths, strict=True)]
+
+
+def _replication(row: HardRow, generate, s: _Setting, r: int) -> tuple[dict[str, float], np.ndarray, int]:
+    """One replication's metrics, the distractor tier counts of its pools and its held-out motions."""
+    from mlct.eval import metrics
+    from mlct.eval.hard_protocol import hard_r_precision, normal_text
+    from mlct.eval.train import random_crop
+
+    # the draws of mlct.eval.protocol._replication, in its order
+    rng = np.random.default_rng([s.config.seed, r])
+    seeds = np.random.default_rng([s.config.seed, r, 1])
+    captions = [rec.captions[rng.integers(len(rec.captions))] for rec in s.test]
+    reference = s.evaluator.embed_motions([random_crop(rec.features, rng) for rec in s.test])
+    motion = s.evaluator.embed_motions(_motions(row, generate, s, captions, rng, seeds))
+    caption_text = s.evaluator.embed_texts(captions)
+    pools = s.hard.pools([s.lookup[normal_text(c)] for c in captions])
+    old = metrics.r_precision(caption_text, motion, rng)
+    top = hard_r_precision(motion, s.text, pools)
+    heldout = np.array([normal_text(c) not in s.seen_in_training for c in captions])
+    top_heldout = hard_r_precision(motion[heldout], s.text, pools[heldout])
+    recognised = {}
+    if row.understood:  # the label table's reading of the drawn captions against their labels
+        pairs = list(zip([generate.recognised[c] for c in captions], s.test_labels, strict=True))
+        recognised = {
+            "recognised_label": float(np.mean([p == y for p, y in pairs])),
+            "recognised_action": float(np.mean([p[0] == y[0] for p, y in pairs])),
+        }
+    values = recognised | {
+        "fid": metrics.fid(reference, motion),
+        "r_precision_top1": float(old[0]),
+        "r_precision_top2": float(old[1]),
+        "r_precision_top3": float(old[2]),
+        "hard_top1": float(top[0]),
+        "hard_top2": float(top[1]),
+        "hard_top3": float(top[2]),
+        "heldout_hard_top1": float(top_heldout[0]),
+        "heldout_hard_top3": float(top_heldout[2]),
+        "mm_dist": metrics.mm_dist(caption_text, motion),
+        "diversity": metrics.diversity(motion, s.diversity_times, rng),
+    }
+    return values, s.hard.tier_counts(pools), int(heldout.sum())
+
+
+def _generator(row: HardRow, config: HardBenchConfig, made: dict):
+    """The row's generator (None for the real motions); ONNX ones are shared between rows."""
+    if row.run is not None:
+        return RunFeatures(config.runs / row.run, row.nfe, config.omega, config.threads)
+    if row.nfe is None:
+        return None
+    key = (row.nfe, row.understood)
+    if key not in made:
+        made[key] = OnnxFeatures(config.models, row.nfe, config.omega, row.understood, config.threads)
+    return made[key]
+
+
+def _measure(row: HardRow, generate, s: _Setting, meta: dict) -> dict:
+    from mlct.eval import metrics
+
+    started = time.perf_counter()
+    runs: list[dict[str, float]] = []
+    tiers = np.zeros(4, np.int64)
+    heldout_count = 0
+    for r in range(s.config.replications):
+        values, counts, heldout = _replication(row, generate, s, r)
+        runs.append(values)
+        tiers += counts
+        heldout_count += heldout
+        print(
+            f"{row.key} replication {r + 1}/{s.config.replications}: hard R@3 {values['hard_top3']:.3f}, "
+            f"old R@3 {values['r_precision_top3']:.3f}, FID {values['fid']:.5f}"
         )
+    measured = {k: meta[k] for k in ("created", "git_commit", "git_dirty", "load_average_1m")}
+    if row.run is None:
+        measured["manifest_sha256"] = s.manifest_sha256
+    else:
+        steps = generate.generator.steps_trained
+        measured |= {"run_dir": str(s.config.runs / row.run), "steps_trained": steps}
+    return asdict(row) | {
+        "omega": None if row.nfe is None else s.config.omega,
+        "metrics": {k: asdict(metrics.mean_interval([x[k] for x in runs])) for k in runs[0]},
+        "distractor_tiers": {
+            name: float(n / (s.config.replications * len(s.test)))
+            for name, n in zip(("mirror", "style", "family", "other"), tiers, strict=True)
+        },
+        "heldout_motions_per_replication": heldout_count / s.config.replications,
+        "seconds": round(time.perf_counter() - started, 1),
+        "measured": measured,
+    }
+
+
+def _check(config: HardBenchConfig) -> None:
+    from mlct.eval import metrics
+
+    unknown = set(config.only) - {r.key for r in ROWS}
+    if unknown:
+        raise ValueError(f"unknown row keys {sorted(unknown)}; known: {[r.key for r in ROWS]}")
+    if config.limit is not None and config.limit < metrics.R_PRECISION_POOL:
+        raise ValueError(f"--limit must be at least {metrics.R_PRECISION_POOL}, got {config.limit}")
+    if config.replications < 1:
+        raise ValueError(f"--replications must be at least 1, got {config.replications}")
+
+
+def _models_meta(config: HardBenchConfig, rows: list[HardRow], manifest_sha256: str) -> dict:
+    """The models of the ONNX rows: those measured now, or, when this call measures none (`--only`
+    run rows), the previous file's, which the ONNX rows kept from it were measured with."""
+    import json
+
+    previous = config.out.with_suffix(".json")
+    keys = ("models", "model_name", "manifest_sha256")
+    if all(r.run is not None for r in rows) and previous.exists():
+        old = json.loads(previous.read_text(encoding="utf-8"))["meta"]
+        return {k: old.get(k) for k in keys}
+    manifest = json.loads((config.models / "manifest.json").read_text(encoding="utf-8"))
+    # the label table of the understood row lives in the manifest: which one was measured
+    return dict(zip(keys, (str(config.models), manifest.get("name"), manifest_sha256), strict=True))
+
+
+def run_hard_bench(config: HardBenchConfig) -> list[Path]:
+    import torch
+
+    from mlct.eval.report import provenance, write_json
+
+    _check(config)
+    rows = [r for r in ROWS if not config.only or r.key in config.only]
+    skipped = [note for note in (missing_run(r, config.runs) for r in rows) if note]
+    for note in skipped:
+        print(note)
+    rows = [r for r in rows if missing_run(r, config.runs) is None]
+    if not rows:  # nothing to measure: the bench files stay as they are
+        return []
+    torch.set_num_threads(config.threads)
+    meta = provenance()
+    started = time.perf_counter()
+    s = _setting(config)
+    made: dict = {}
+    entries = [_measure(row, _generator(row, config, made), s, meta) for row in rows]
     if config.only:  # the rows left out keep their previous measurement
         entries = _merge_previous(config.out.with_suffix(".json"), entries)
 
-    model_name = next(iter(generators.values())).pipeline.manifest.get("name") if generators else None
     payload = {
         "meta": meta
         | {
             "data": str(config.data),
             "evaluator": str(config.evaluator),
-            "models": str(config.models),
-            "model_name": model_name,
-            # the label table of the understood row lives in the manifest: which one was measured
-            "manifest_sha256": manifest_sha256,
-            "test_motions": len(test),
-            "bank_captions": len(bank.texts),
+            "runs": str(config.runs),
+            **_models_meta(config, rows, s.manifest_sha256),
+            "test_motions": len(s.test),
+            "bank_captions": s.bank_size,
             "replications": config.replications,
             "omega": config.omega,
             "threads": config.threads,
             "seconds": round(time.perf_counter() - started, 1),
             "load_average_1m_end": os.getloadavg()[0],
+            "skipped": skipped,
         },
         "rows": entries,
     }
@@ -282,12 +403,21 @@ COLUMNS = [  # (metric key, column, decimals)
     ("mm_dist", "MM-Dist ↓", 3),
     ("diversity", "Diversity →", 3),
 ]
-# rows of bench/quality.md whose runs are not in this checkout (runs/ holds only runs/evaluator)
+# rows of bench/quality.md whose runs are not in this checkout
 NOT_REMEASURED = (
     "every PyTorch row of bench/quality.md: the MLCT NFE and omega sweeps of ct_cpu_v7_ae6 in PyTorch, "
     "the history rows (ct_cpu_v2 .. ct_cpu_v7, ct_cpu_v4_student), the latent-diffusion baselines, the "
-    "short-budget ablations and the cluster-count sweep; their run folders are gone, so only the shipped "
-    "model (as ONNX) and the real motions are measured here"
+    "short-budget ablations on the v1 latents (ct_cpu_short, ct_cpu_vanilla, ct_cpu_kl, ct_cpu_nocluster) "
+    "and the cluster-count sweep; their run folders are gone"
+)
+RUN_ROWS_TEXT = (
+    "**PyTorch rows**: a stage-2 run folder under `{runs}`, generated by mlct.inference.generate.Generator "
+    "as `mlct bench` generates (the caption's own text embedding, batches of 64 captions with a fresh seed "
+    "per batch, its decoder's features at the motion's length), NFE 2, omega {omega:g}. The 1,500-step "
+    "rows are the stage-2 ablations retrained on ae_cpu_v6_refit's latents (the encoder fitted to the "
+    "shipped decoder; configs/ablations/ct_cpu_{{short,vanilla,nocluster}}_v6.yaml, 1,500 steps or 25 "
+    "minutes on one thread), not the v1-latent runs of bench/quality.md; each ablation differs from the "
+    "reference row in one switch."
 )
 
 
@@ -315,11 +445,25 @@ def _provenance_lines(rows: list[dict]) -> list[str]:
     lines = ["Rows measured at different times (`--only`):", ""]
     for row in rows:
         m = row.get("measured") or {}
-        lines.append(
-            f"- {row['label']}: {m.get('created')}, commit {m.get('git_commit')}, manifest.json sha256 "
-            f"{str(m.get('manifest_sha256'))[:12]}"
+        what = (
+            f"run {m.get('run_dir')} at step {m.get('steps_trained')}"
+            if row.get("run")
+            else f"manifest.json sha256 {str(m.get('manifest_sha256'))[:12]}"
         )
+        lines.append(f"- {row['label']}: {m.get('created')}, commit {m.get('git_commit')}, {what}")
     return [*lines, ""]
+
+
+def _run_lines(meta: dict, rows: list[dict]) -> list[str]:
+    """What the PyTorch rows are, and the rows skipped because their run is not here."""
+    lines = (
+        [RUN_ROWS_TEXT.format(runs=meta.get("runs", "runs"), omega=meta["omega"]), ""]
+        if any(row.get("run") for row in rows)
+        else []
+    )
+    if meta.get("skipped"):
+        lines += ["Skipped (not filled in):", "", *(f"- {note}" for note in meta["skipped"]), ""]
+    return lines
 
 
 def write_hard_markdown(payload: dict, path: Path) -> Path:
@@ -358,6 +502,7 @@ def write_hard_markdown(payload: dict, path: Path) -> Path:
             markdown_table(header, table),
             "",
             *_recognised_lines(rows),
+            *_run_lines(meta, rows),
             f"Not re-measured: {NOT_REMEASURED}. docs/NFE.md reads the NFE rows.",
             "",
             *_provenance_lines(rows),
@@ -377,6 +522,7 @@ def _cmd(args: argparse.Namespace) -> int:
         data=args.data,
         evaluator=args.evaluator,
         models=args.models,
+        runs=args.runs,
         out=args.out,
         replications=args.replications,
         omega=args.omega,
@@ -392,12 +538,13 @@ def _cmd(args: argparse.Namespace) -> int:
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "bench-hard",
-        help="R-precision on confusable pools beside the old protocol: real motions, ONNX NFE 1-8",
+        help="R-precision on confusable pools beside the old protocol: real motions, ONNX NFE 1-8, runs",
     )
     d = HardBenchConfig()
     p.add_argument("--data", type=Path, default=d.data)
     p.add_argument("--evaluator", type=Path, default=d.evaluator)
     p.add_argument("--models", type=Path, default=d.models)
+    p.add_argument("--runs", type=Path, default=d.runs, help="where the PyTorch rows' run folders are")
     p.add_argument("--out", type=Path, default=d.out, help="writes OUT.json and OUT.md")
     p.add_argument("--replications", type=int, default=d.replications)
     p.add_argument("--omega", type=float, default=d.omega)
