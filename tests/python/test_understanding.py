@@ -209,3 +209,23 @@ def test_a_prompt_worded_like_the_captions_keeps_its_own_embedding():
     back = table_from_manifest(json.loads(json.dumps(table_to_manifest(replace(t, own_from=0.9)))))
     assert back.own_from == 0.9
     assert "own_from" not in table_to_manifest(t)
+
+
+def test_classifier_only_needs_a_table(tmp_path):
+    from mlct_export.label_table import refresh_label_table
+
+    (tmp_path / "manifest.json").write_text(json.dumps({"name": "x"}))
+    with pytest.raises(ValueError, match="has no label table to add a classifier to: run `mlct label-table`"):
+        refresh_label_table(tmp_path, tmp_path, classifier_only=True)
+    with pytest.raises(FileNotFoundError, match="manifest.json is missing"):
+        refresh_label_table(tmp_path / "none", tmp_path, classifier_only=True)
+
+
+def test_shipped_table_has_its_classifier_and_follows_it():
+    entry = json.loads((MODELS / "manifest.json").read_text())["understanding"]
+    table = table_from_manifest(entry)
+    assert table.action_weights is not None and table.action_weights.shape == (len(table.actions), 384)
+    q = unit(np.random.default_rng(3).standard_normal(384))
+    u = understand(q, table)
+    logits = table.action_weights.astype(np.float64) @ q + table.action_bias
+    assert u.action == table.actions[int(np.argmax(logits))]
