@@ -200,14 +200,15 @@ def _setting(config: HardBenchConfig) -> _Setting:
     evaluator = load_evaluator(config.evaluator)
     print(f"embedding {len(bank.texts)} bank captions with the evaluator")
     text = evaluator.embed_texts(bank.texts)
+    test_labels = _labels(config.data, test)
     return _Setting(
         config=config,
         evaluator=evaluator,
         test=test,
-        test_labels=_labels(config.data, test),
+        test_labels=test_labels,
         bank_size=len(bank.texts),
         text=text,
-        hard=HardPools(_labels(config.data, test), bank, text),
+        hard=HardPools(test_labels, bank, text),
         lookup=bank.lookup(),
         seen_in_training={normal_text(c) for r in splits["train"] for c in r.captions},
         diversity_times=min(DIVERSITY_TIMES_MAX, len(test) // 2),
