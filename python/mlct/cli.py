@@ -10,7 +10,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from mlct.apps import gallery, generate_cli, gradio_app, timeline_bench
-from mlct.eval import ae_bench, hard_bench, physics_bench, prompts_bench, style_kept
+from mlct.eval import ae_bench, hard_bench, physics_bench, prompts_bench, recognisers_bench, style_kept
 from mlct.eval import cli as eval_cli
 from mlct.train import ae, ct, rebuild
 from mlct_export import export_onnx, label_table, runs_from_models
@@ -136,6 +136,7 @@ SUBCOMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     gallery.add_subcommands,
     eval_cli.add_subcommands,
     prompts_bench.add_subcommands,
+    recognisers_bench.add_subcommands,
     physics_bench.add_subcommands,
     hard_bench.add_subcommands,
     style_kept.add_subcommands,

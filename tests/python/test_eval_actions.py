@@ -8,6 +8,8 @@ from mlct.data.skeleton import SMPL22, SMPL22_TPOSE
 from mlct.eval.actions import (
     action_prompt,
     knn_labels,
+    labelwise_labels,
+    recognise_labels,
     render_markdown,
     text_topk_hits,
     wrist_swings,
@@ -30,6 +32,36 @@ def test_knn_leave_one_out_skips_the_motion_itself():
     # without leaving itself out, the lone kick recognises itself; with it, it cannot
     assert knn_labels(bank, bank, labels, k=1).tolist() == ["kick", "walk", "walk"]
     assert knn_labels(bank, bank, labels, k=1, exclude_self=True).tolist() == ["walk", "walk", "walk"]
+
+
+def test_labelwise_names_a_label_with_fewer_motions_than_k():
+    # two "respond" motions right beside the query, five "walk" motions a little further: the
+    # majority of the 5 nearest says walk (3 votes against 2); label-wise, respond's own two are nearer
+    angles = [0.05, 0.06, 0.3, 0.31, 0.32, 0.33, 0.34]
+    bank = np.array([[np.cos(a), np.sin(a)] for a in angles])
+    labels = np.array(["respond", "respond", "walk", "walk", "walk", "walk", "walk"])
+    q = np.array([[1.0, 0.0]])
+    assert knn_labels(q, bank, labels, k=5).tolist() == ["walk"]
+    assert labelwise_labels(q, bank, labels, k=5).tolist() == ["respond"]
+    # the scores are mean cosines of each label's own nearest: checked against a direct computation
+    sims = bank @ q[0]
+    respond = sims[:2].mean()
+    walk = np.sort(sims[2:])[::-1][:5].mean()
+    assert respond > walk
+
+
+def test_labelwise_leave_one_out_and_a_label_with_one_motion():
+    bank = np.array([[1, 0], [0, 1], [0.1, 1]], dtype=np.float32)
+    labels = np.array(["kick", "walk", "walk"])
+    assert labelwise_labels(bank, bank, labels, k=3).tolist() == ["kick", "walk", "walk"]
+    # left out, the lone kick has no motion of its own: it cannot be named, and it is not an error
+    assert labelwise_labels(bank, bank, labels, k=3, exclude_self=True).tolist() == ["walk", "walk", "walk"]
+
+
+def test_recognise_labels_refuses_an_unknown_rule():
+    bank = np.eye(2)
+    with pytest.raises(ValueError, match="^unknown recogniser 'vote'; choose one of majority, labelwise$"):
+        recognise_labels(bank, bank, np.array(["a", "b"]), 1, "vote")
 
 
 def test_text_top3_hits():

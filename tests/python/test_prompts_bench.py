@@ -271,7 +271,7 @@ def tiny_evaluator(tiny_corpus: Path, tmp_path_factory) -> Path:
 
 def test_a_real_run_on_two_prompts_and_one_seed(tiny_corpus: Path, tiny_evaluator: Path, tmp_path: Path):
     from mlct.data.features import joints_to_features
-    from mlct.eval.actions import knn_labels
+    from mlct.eval.actions import labelwise_labels
     from mlct.eval.evaluator import load_evaluator
     from mlct.inference.onnx_pipeline import OnnxPipeline
 
@@ -283,12 +283,14 @@ def test_a_real_run_on_two_prompts_and_one_seed(tiny_corpus: Path, tiny_evaluato
     )
     out = tmp_path / "bench" / "prompts"
     config = pb.PromptBenchConfig(
-        prompt_set=str(prompts), data=tiny_corpus, evaluator=tiny_evaluator, out=out, seeds=1, k=1,
+        prompt_set=str(prompts), data=tiny_corpus, evaluator=tiny_evaluator, out=out, seeds=1, k=3,
         command="mlct bench-prompts --seeds 1",
     )  # fmt: skip
     js, md = pb.run_prompt_bench(config)
     result = json.loads(js.read_text())
-    row = result["rows"][f"onnx {pb.display_path(SHIPPED_MODELS_DIR)} / two"]
+    row = result["rows"][f"onnx {pb.display_path(SHIPPED_MODELS_DIR)}, labelwise recogniser / two"]
+    assert row["recogniser"] == "labelwise" and row["k"] == 3
+    assert set(result["real_test"]) == {"labelwise"}
     corpus = pb.load_corpus(tiny_corpus)
     actions = sorted(set(corpus.action_of[r.name] for r in corpus.train))
     assert row["prompts"]["n"] == 2 and row["seeds"] == 1
@@ -298,7 +300,7 @@ def test_a_real_run_on_two_prompts_and_one_seed(tiny_corpus: Path, tiny_evaluato
     assert row["prompts"]["share"] == ((got["t1"] == "bow") + (got["t2"] == "wave-right-hand")) / 2
     assert row["set_sha256"] == pb.file_sha256(prompts)
     assert row["models_manifest_sha256"] == pb.file_sha256(SHIPPED_MODELS_DIR / "manifest.json")
-    # the recorded label is what the shipped pipeline and the kNN give for seed 0 at the typical length
+    # the recorded label is what the shipped pipeline and the recogniser give for seed 0 at the typical length
     pipeline = OnnxPipeline(SHIPPED_MODELS_DIR, threads=1)
     seconds = row["seconds"]["wave-right-hand"]
     joints = pipeline.generate("someone waves the right hand", 2, 4.0, seconds, 0).joints
@@ -306,7 +308,7 @@ def test_a_real_run_on_two_prompts_and_one_seed(tiny_corpus: Path, tiny_evaluato
     evaluator = load_evaluator(tiny_evaluator)
     bank = evaluator.embed_motions([r.features for r in corpus.train])
     labels = np.array([corpus.action_of[r.name] for r in corpus.train])
-    direct = knn_labels(evaluator.embed_motions([joints_to_features(joints)]), bank, labels, 1)
+    direct = labelwise_labels(evaluator.embed_motions([joints_to_features(joints)]), bank, labels, 3)
     assert direct.tolist() == [got["t2"]]
     assert "| onnx" in md.read_text() and "mlct bench-prompts --seeds 1" in md.read_text()
 

@@ -124,6 +124,43 @@ def knn_labels(
     return np.array(out)
 
 
+def labelwise_labels(
+    query: np.ndarray, bank: np.ndarray, labels: np.ndarray, k: int, exclude_self: bool = False
+) -> np.ndarray:
+    """The label whose own k nearest rows of `bank` are nearest on average (cosine), for every row
+    of `query`; a label with fewer than k rows uses all of them. Unlike the majority of the k
+    nearest, it can name a label with fewer than k motions (respond and punch have 2): the
+    recogniser `mlct bench-recognisers` chose on the real test motions (bench/recognisers.md).
+    With exclude_self, query i is bank row i and is skipped."""
+    q = query / np.linalg.norm(query, axis=1, keepdims=True)
+    b = bank / np.linalg.norm(bank, axis=1, keepdims=True)
+    sim = q @ b.T
+    if exclude_self:
+        np.fill_diagonal(sim, -np.inf)
+    names = sorted(set(labels.tolist()))
+    scores = np.full((len(q), len(names)), -np.inf)
+    for j, name in enumerate(names):
+        own = np.sort(sim[:, labels == name], axis=1)[:, ::-1]
+        top = own[:, : min(k, own.shape[1])]
+        finite = np.isfinite(top)
+        count = finite.sum(axis=1)
+        total = np.where(finite, top, 0.0).sum(axis=1)
+        scores[:, j] = np.where(count > 0, total / np.maximum(count, 1), -np.inf)
+    return np.array(names)[np.argmax(scores, axis=1)]
+
+
+RECOGNISER_RULES = {"majority": knn_labels, "labelwise": labelwise_labels}
+
+
+def recognise_labels(
+    query: np.ndarray, bank: np.ndarray, labels: np.ndarray, k: int, rule: str, exclude_self: bool = False
+) -> np.ndarray:
+    """`rule` (RECOGNISER_RULES) over the k nearest rows of `bank`."""
+    if rule not in RECOGNISER_RULES:
+        raise ValueError(f"unknown recogniser {rule!r}; choose one of {', '.join(RECOGNISER_RULES)}")
+    return RECOGNISER_RULES[rule](query, bank, labels, k, exclude_self)
+
+
 SWING_PROMINENCE_M = 0.05  # a swing: a peak of a wrist coordinate standing 5 cm above its valleys
 
 

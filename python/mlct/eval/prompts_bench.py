@@ -4,10 +4,12 @@
 Every prompt is generated with several seeds (0..seeds-1) through the exported ONNX models
 (mlct.inference.onnx_pipeline, the path the product ships; `--models` for a candidate export) or a stage-2
 PyTorch run (`--run`), each at its label's typical length (the median length of the label's
-training motions, as `mlct bench-actions --seconds typical`). Each motion is recognised with the
-bench-actions recogniser: the majority action among the k nearest real training motions in the
-trained evaluator's motion space (mlct.eval.actions.knn_labels). The text side of the evaluator
-plays no part, so a prompt's wording cannot help its own score.
+training motions, as `mlct bench-actions --seconds typical`). Each motion is recognised from the
+k nearest real training motions in the trained evaluator's motion space: by default the label whose
+own k nearest are nearest on average (`labelwise`, mlct.eval.actions.labelwise_labels, the rule
+`mlct bench-recognisers` chose on the real test motions), or bench-actions' majority of the k
+nearest (`--recogniser majority`, the rule of the rows measured before 2026-12-21). The text side
+of the evaluator plays no part, so a prompt's wording cannot help its own score.
 
 A row reports the share recognised overall, per asked label and per asked style, which label each
 miss went to, and the same for the canonical prompts (bench-actions' "a person <label's first
@@ -64,6 +66,7 @@ class PromptBenchConfig:
     nfe: int = BENCH_NFE
     omega: float = BENCH_OMEGA
     k: int = 5
+    recogniser: str = "labelwise"  # a rule of mlct.eval.actions.RECOGNISER_RULES
     threads: int = 1
     add: bool = False  # keep <out>.json's other rows
     project: str = "label-table"  # what the denoiser gets for a prompt (PROJECTIONS); ONNX only
@@ -74,7 +77,8 @@ class PromptBenchConfig:
             return self.name
         source = f"run {self.run}" if self.run else f"onnx {display_path(self.models)}"
         projected = "" if self.project == "label-table" else f" + {self.project} projection"
-        return f"{source}{projected} / {Path(self.prompt_set).stem}"
+        recognised = "" if self.recogniser == "majority" else f", {self.recogniser} recogniser"
+        return f"{source}{projected}{recognised} / {Path(self.prompt_set).stem}"
 
 
 def display_path(path: Path) -> str:
@@ -163,19 +167,26 @@ def labels_at_least(summary: dict, threshold: float) -> int:
 
 # ---------------------------------------------------------------- recognition
 class Recogniser:
-    """bench-actions' kNN recogniser: evaluator motion embeddings against the real training motions."""
+    """Evaluator motion embeddings against the real training motions' (mlct.eval.actions.recognise_labels)."""
 
-    def __init__(self, evaluator, bank: np.ndarray, bank_labels: np.ndarray, k: int) -> None:
+    def __init__(
+        self, evaluator, bank: np.ndarray, bank_labels: np.ndarray, k: int, rule: str = "majority"
+    ) -> None:
+        from mlct.eval.actions import RECOGNISER_RULES
+
+        if rule not in RECOGNISER_RULES:
+            raise ValueError(f"unknown recogniser {rule!r}; choose one of {', '.join(RECOGNISER_RULES)}")
         self.evaluator = evaluator
         self.bank = bank
         self.bank_labels = bank_labels
         self.k = k
+        self.rule = rule
 
     def __call__(self, features: Sequence[np.ndarray]) -> list[str]:
-        from mlct.eval.actions import knn_labels
+        from mlct.eval.actions import recognise_labels
 
         emb = self.evaluator.embed_motions(list(features))
-        return knn_labels(emb, self.bank, self.bank_labels, self.k).tolist()
+        return recognise_labels(emb, self.bank, self.bank_labels, self.k, self.rule).tolist()
 
 
 @dataclass(frozen=True)
@@ -206,13 +217,13 @@ def load_corpus(data: Path) -> Corpus:
     return Corpus(train=train, test=test, action_of=action_of, style_of=style_of)
 
 
-def build_recogniser(evaluator_dir: Path, corpus: Corpus, k: int) -> Recogniser:
+def build_recogniser(evaluator_dir: Path, corpus: Corpus, k: int, rule: str = "majority") -> Recogniser:
     from mlct.eval.evaluator import load_evaluator
 
     evaluator = load_evaluator(evaluator_dir)
     bank = evaluator.embed_motions([r.features for r in corpus.train])
     labels = np.array([corpus.action_of[r.name] for r in corpus.train])
-    return Recogniser(evaluator, bank, labels, k)
+    return Recogniser(evaluator, bank, labels, k, rule)
 
 
 def real_test_summary(recognise: Recogniser, corpus: Corpus) -> dict | None:
@@ -451,6 +462,7 @@ def measure_row(config: PromptBenchConfig, corpus: Corpus, recognise: Recogniser
         "nfe": config.nfe,
         "omega": config.omega,
         "k": config.k,
+        "recogniser": config.recogniser,
         "projection": config.project,
         "evaluator": str(config.evaluator),
         "evaluator_sha256": file_sha256(config.evaluator / "evaluator.pt"),
@@ -474,12 +486,23 @@ def run_prompt_bench(config: PromptBenchConfig) -> list[Path]:
     if config.seeds < 1:
         raise ValueError(f"--seeds must be at least 1, got {config.seeds}")
     rows = previous_rows(config)  # before any work: a broken file fails fast
+    real = previous_real_tests(config)
     corpus = load_corpus(config.data)
-    recognise = build_recogniser(config.evaluator, corpus, config.k)
+    recognise = build_recogniser(config.evaluator, corpus, config.k, config.recogniser)
     row = measure_row(config, corpus, recognise)
     rows[config.row_name()] = row
-    result = {"real_test": real_test_summary(recognise, corpus), "rows": rows}
+    real[config.recogniser] = real_test_summary(recognise, corpus)
+    result = {"real_test": real, "rows": rows}
     return write_result(result | other_sections(config.out), config.out)
+
+
+def previous_real_tests(config: PromptBenchConfig) -> dict[str, dict | None]:
+    """<out>.json's real-test summaries per recogniser, kept with --add (the other rows need them)."""
+    js = config.out.with_suffix(".json")
+    if not config.add or not js.exists():
+        return {}
+    real = json.loads(js.read_text(encoding="utf-8")).get("real_test")
+    return dict(real) if isinstance(real, dict) else {}
 
 
 def other_sections(out: Path) -> dict:
@@ -529,8 +552,11 @@ def render_markdown(result: dict) -> str:
         "",
         "Every prompt of a frozen prompt set (tests/prompts, written blind from the label definitions) "
         "is generated with several seeds at its label's typical length (the median length of the "
-        "label's training motions) and recognised by `mlct bench-actions`' recogniser: the majority "
-        "action among the k nearest real training motions in the evaluator's motion space. **share** = "
+        "label's training motions) and recognised from the k nearest real training motions in the "
+        "evaluator's motion space, by the rule each row names (Settings): **majority**, bench-actions' "
+        "label most of them carry; **labelwise**, the label whose own k nearest are nearest on average, "
+        "which can name a label with fewer than k motions (chosen on the real test motions, "
+        "bench/recognisers.md). **share** = "
         "motions recognised as the asked action. **canonical**: bench-actions' prompt of each label "
         "(\"a person <label's first phrasing>\"), the model's own phrasing, for comparison. "
         "The selection set is for choosing among candidates; the held-out set is for reporting only "
@@ -551,14 +577,14 @@ def render_markdown(result: dict) -> str:
             f"{labels_at_least(p, 0.6)}/{len(p['per_label'])} | {c['share']:.3f} | "
             f"{labels_at_least(c, 0.5)}/{len(c['per_label'])} |"
         )
-    real = result.get("real_test")
-    if real:
-        lines += [
-            "",
-            f"The recogniser on the corpus' {real['n']} real test motions: {real['share']:.3f} recognised as "
-            f"their label ({labels_at_least(real, 0.6)}/{len(real['per_label'])} labels with test motions "
-            "at >= 0.6): the ceiling of the share column.",
-        ]
+    for rule, real in (result.get("real_test") or {}).items():
+        if real:
+            lines += [
+                "",
+                f"The {rule} recogniser on the corpus' {real['n']} real test motions: {real['share']:.3f} "
+                f"recognised as their label ({labels_at_least(real, 0.6)}/{len(real['per_label'])} labels "
+                "with test motions at >= 0.6): the ceiling of the share column.",
+            ]
     lines += ["", "## Settings and provenance", ""]
     for n in names:
         r = rows[n]
@@ -571,7 +597,8 @@ def render_markdown(result: dict) -> str:
             f"- **{n}**: `{r['command']}`; commit {r['measured']['git_commit'][:12]}"
             f"{' (+ uncommitted changes)' if r['measured'].get('git_dirty') else ''}; {what}; set "
             f"{r['set_file']} (sha256 {r['set_sha256'][:12]}); seeds 0-{r['seeds'] - 1}; NFE {r['nfe']}; "
-            f"omega {r['omega']}; kNN k {r['k']}; embedding projection {r.get('projection', 'none')}; "
+            f"omega {r['omega']}; {r.get('recogniser', 'majority')} recogniser, k {r['k']}; "
+            f"embedding projection {r.get('projection', 'none')}; "
             f"evaluator {r['evaluator']} "
             f"(sha256 {r['evaluator_sha256'][:12]}); measured {r['measured']['created']}."
         )
@@ -611,7 +638,7 @@ def _paired_lines(rows: dict, names: list[str]) -> list[str]:
 
 
 def _label_table(result: dict, names: list[str]) -> list[str]:
-    rows, real = result["rows"], result.get("real_test")
+    rows, reals = result["rows"], {r: v for r, v in (result.get("real_test") or {}).items() if v}
     labels = sorted(
         {a for n in names for a in rows[n]["prompts"]["per_label"]}
         | set(rows[names[0]]["canonical"]["per_label"] if names else [])
@@ -623,15 +650,18 @@ def _label_table(result: dict, names: list[str]) -> list[str]:
         "Share recognised as the asked label: the set's prompts, the canonical prompt, and the real test "
         "motions of the label (the recogniser's ceiling; '-': no test motion).",
         "",
-        "| action | seconds | " + " | ".join(f"{n} | {n} canonical" for n in names) + " | real test |",
-        "|---|---|" + "---|---|" * len(names) + "---|",
+        "| action | seconds | "
+        + " | ".join(f"{n} | {n} canonical" for n in names)
+        + "".join(f" | real test, {rule}" for rule in reals)
+        + " |",
+        "|---|---|" + "---|---|" * len(names) + "---|" * len(reals),
     ]
     for a in labels:
         secs = next((rows[n]["seconds"][a] for n in names if a in rows[n]["seconds"]), None)
         cells = [f"{secs:.2f}" if secs is not None else "-"]
         for n in names:
             cells += [_fmt(rows[n]["prompts"]["per_label"], a), _fmt(rows[n]["canonical"]["per_label"], a)]
-        cells.append(_fmt(real["per_label"], a) if real else "-")
+        cells += [_fmt(real["per_label"], a) for real in reals.values()]
         lines.append(f"| {a} | " + " | ".join(cells) + " |")
     return lines
 
@@ -709,6 +739,11 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--nfe", type=int, default=BENCH_NFE)
     p.add_argument("--omega", type=float, default=BENCH_OMEGA)
     p.add_argument("--k", type=int, default=5, help="neighbours of the kNN recogniser")
+    p.add_argument(
+        "--recogniser", choices=("labelwise", "majority"), default="labelwise",
+        help="labelwise: the label whose own k nearest real motions are nearest on average (chosen by "
+        "`mlct bench-recognisers`); majority: the label most of the k nearest carry (rows before 2026-12-21)",
+    )  # fmt: skip
     p.add_argument("--threads", type=int, default=1, help="CPU threads for onnxruntime and torch")
     p.add_argument("--add", action="store_true", help="keep the other rows of <out>.json")
     p.add_argument(
