@@ -32,6 +32,11 @@ OWN_FROM = 0.8
 # action classifier"); C chosen there among 0.3, 1, 3 and 10.
 GRAMMAR_PER_PAIR = 200
 CLASSIFIER_C = 10.0
+# The style step: a logistic regression over the (action, style) pairs on the same sentences; among
+# the recognised action's pairs, the highest logit. On the selection prompts naming a style whose
+# action is right it names the style 0.925 of the time, the nearest pair prototype 0.806 (docs/TEXT.md,
+# "The pair classifier"); C chosen there among 1 and 10.
+PAIR_CLASSIFIER_C = 1.0
 
 
 def training_caption_table(
@@ -58,7 +63,7 @@ def training_caption_table(
         STYLE_WEIGHT,
         OWN_FROM,
     )
-    table = with_action_classifier(table, models_dir, threads, grammar_file)
+    table = with_classifiers(table, models_dir, threads, grammar_file)
     if evaluator is None:
         return table, None
     from mlct.eval.prompts_bench import file_sha256
@@ -73,22 +78,43 @@ def training_caption_table(
     return table, ac.calibration_entry(choices, seeds, ac.TOLERANCE, sha)
 
 
-def grammar_sentences(
+def grammar_sentences_by_pair(
     table: LabelTable, per_pair: int = GRAMMAR_PER_PAIR, grammar_file: Path | None = None
-) -> tuple[list[str], list[str]]:
+) -> tuple[list[str], list[int]]:
     """The caption grammar's sentences (the built-in one, or a user's file: docs/CAPTIONS.md) for
-    every pair of the table, with their action labels; the same draws as stage 2's grammar pool
+    every pair of the table, with the index of their pair; the same draws as stage 2's grammar pool
     (mlct.train.caption_pool)."""
     from mlct.data.grammar import captions, load_grammar
 
     grammar = load_grammar(grammar_file)
     texts: list[str] = []
-    labels: list[str] = []
-    for action, style in table.groups:
+    pairs: list[int] = []
+    for g, (action, style) in enumerate(table.groups):
         drawn = captions(action, style, per_pair, key=f"{action}|{style}", seed=0, grammar=grammar)
         texts += drawn
-        labels += [action] * len(drawn)
-    return texts, labels
+        pairs += [g] * len(drawn)
+    return texts, pairs
+
+
+def grammar_sentences(
+    table: LabelTable, per_pair: int = GRAMMAR_PER_PAIR, grammar_file: Path | None = None
+) -> tuple[list[str], list[str]]:
+    """grammar_sentences_by_pair with each sentence's action label."""
+    texts, pairs = grammar_sentences_by_pair(table, per_pair, grammar_file)
+    return texts, [table.groups[g][0] for g in pairs]
+
+
+def _logistic_regression(
+    x: np.ndarray, y: np.ndarray, classes: int, c: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """(classes, D) weights and (classes,) bias of a multinomial logistic regression on unit rows."""
+    from sklearn.linear_model import LogisticRegression
+
+    clf = LogisticRegression(C=c, max_iter=3000).fit(unit(x), y)
+    weights, bias = clf.coef_, clf.intercept_
+    if classes == 2:  # sklearn's one row for class 1 against 0: the same logit difference
+        weights, bias = np.concatenate([-weights, weights]) / 2, np.concatenate([-bias, bias]) / 2
+    return weights.astype(np.float32), bias.astype(np.float64)
 
 
 def fit_action_classifier(
@@ -97,41 +123,52 @@ def fit_action_classifier(
     """The table with a multinomial logistic regression on the unit embeddings as its action step."""
     from dataclasses import replace
 
-    from sklearn.linear_model import LogisticRegression
-
     unknown = sorted(set(labels) - set(table.actions))
     if unknown:
         raise ValueError(f"action classifier: sentences name actions the table lacks: {unknown}")
     y = np.array([table.actions.index(a) for a in labels])
     if len(set(y.tolist())) != len(table.actions):
         raise ValueError("action classifier: every action of the table needs sentences")
-    clf = LogisticRegression(C=c, max_iter=3000).fit(unit(embeddings), y)
-    weights, bias = clf.coef_, clf.intercept_
-    if len(table.actions) == 2:  # sklearn's one row for class 1 against 0: the same logit difference
-        weights, bias = np.concatenate([-weights, weights]) / 2, np.concatenate([-bias, bias]) / 2
-    return replace(table, action_weights=weights.astype(np.float32), action_bias=bias.astype(np.float64))
+    weights, bias = _logistic_regression(embeddings, y, len(table.actions), c)
+    return replace(table, action_weights=weights, action_bias=bias)
 
 
-def with_action_classifier(
+def fit_pair_classifier(
+    table: LabelTable, embeddings: np.ndarray, pairs: list[int], c: float = PAIR_CLASSIFIER_C
+) -> LabelTable:
+    """The table with a multinomial logistic regression over its (action, style) pairs as its style
+    step (among the recognised action's pairs, the highest logit)."""
+    from dataclasses import replace
+
+    y = np.asarray(pairs)
+    if set(y.tolist()) != set(range(len(table.groups))):
+        raise ValueError("pair classifier: every (action, style) pair of the table needs sentences")
+    weights, bias = _logistic_regression(embeddings, y, len(table.groups), c)
+    return replace(table, pair_weights=weights, pair_bias=bias)
+
+
+def with_classifiers(
     table: LabelTable, models_dir: Path, threads: int = 2, grammar_file: Path | None = None
 ) -> LabelTable:
-    """The table with its action classifier; as it was (nearest prototype) when the caption grammar
-    does not know the corpus' actions (a user's own labels: extend the grammar, docs/CAPTIONS.md)."""
+    """The table with its action and pair classifiers; as it was (nearest prototypes) when the
+    caption grammar does not know the corpus' labels (a user's own: extend the grammar,
+    docs/CAPTIONS.md)."""
     from tqdm import tqdm
 
     from mlct.data.captions import MissingPhrasings
     from mlct.eval import encoders_bench as eb
 
     try:
-        texts, labels = grammar_sentences(table, grammar_file=grammar_file)
+        texts, pairs = grammar_sentences_by_pair(table, grammar_file=grammar_file)
     except MissingPhrasings as e:
-        print(f"label table: no action classifier ({e}); actions by the nearest prototype")
+        print(f"label table: no classifiers ({e}); actions and styles by the nearest prototypes")
         return table
     encode = eb.shipped_encoder(models_dir, threads).encode
     batches = [texts[s : s + 64] for s in range(0, len(texts), 64)]
     emb = np.concatenate([encode(b) for b in tqdm(batches, desc="grammar sentences", unit="batch")])
-    print(f"fitting the action classifier on {len(texts)} sentences (1-2 min)", flush=True)
-    return fit_action_classifier(table, emb, labels)
+    print(f"fitting the action and pair classifiers on {len(texts)} sentences (3-5 min)", flush=True)
+    table = fit_action_classifier(table, emb, [table.groups[g][0] for g in pairs])
+    return fit_pair_classifier(table, emb, pairs)
 
 
 def refresh_label_table(
@@ -144,7 +181,7 @@ def refresh_label_table(
     grammar_file: Path | None = None,
 ) -> Path:
     """Rewrites models_dir/manifest.json with its `understanding` entry rebuilt, other keys kept.
-    classifier_only: only the action classifier is fitted again, the prototypes and anchors kept."""
+    classifier_only: only the classifiers are fitted again, the prototypes and anchors kept."""
     path = Path(models_dir) / "manifest.json"
     if not path.is_file():
         raise FileNotFoundError(f"{path} is missing: export the models first (mlct export)")
@@ -155,7 +192,7 @@ def refresh_label_table(
         old = manifest.get(UNDERSTANDING_KEY)
         if old is None:
             raise ValueError(f"{path} has no label table to add a classifier to: run `mlct label-table`")
-        table = with_action_classifier(table_from_manifest(old), Path(models_dir), threads, grammar_file)
+        table = with_classifiers(table_from_manifest(old), Path(models_dir), threads, grammar_file)
         entry = {**old, **table_to_manifest(table)}  # the anchors' calibration record kept
     else:
         table, calibration = training_caption_table(
@@ -203,12 +240,13 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--classifier-only",
         action="store_true",
-        help="fit only the action classifier again (caption grammar), keeping the prototypes and anchors",
+        help="fit only the action and pair classifiers again (caption grammar), keeping the prototypes "
+        "and anchors",
     )
     p.add_argument(
         "--grammar",
         default="",
-        help="a caption grammar file (JSON or YAML, docs/CAPTIONS.md) for the action classifier; "
+        help="a caption grammar file (JSON or YAML, docs/CAPTIONS.md) for the classifiers; "
         "default: the built-in one",
     )
     p.set_defaults(func=_label_table)

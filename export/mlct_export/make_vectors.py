@@ -179,14 +179,15 @@ def exact_list(a: np.ndarray) -> list[float]:
 
 def table_sha256(entry: dict) -> str:
     """What a vector names the label table by: its anchors' and prototypes' base64, in order, its
-    thresholds, and its action classifier's weights and bias when it has one."""
+    thresholds, and its action and pair classifiers' weights and biases when it has them."""
     parts = [entry[k]["float16_base64"] for k in ("action_prototypes", "group_prototypes", "anchors")]
     parts += [repr(float(entry["style_margin"])), repr(float(entry["known_from"]))]
     if "own_from" in entry:
         parts.append(repr(float(entry["own_from"])))
-    if "action_classifier" in entry:
-        clf = entry["action_classifier"]
-        parts += [clf["weights"]["float16_base64"], *(repr(float(b)) for b in clf["bias"])]
+    for key in ("action_classifier", "pair_classifier"):
+        if key in entry:
+            clf = entry[key]
+            parts += [clf["weights"]["float16_base64"], *(repr(float(b)) for b in clf["bias"])]
     return hashlib.sha256("\n".join(parts).encode("ascii")).hexdigest()
 
 

@@ -127,6 +127,60 @@ def test_the_classifier_ranks_the_actions_and_round_trips():
         replace(t, action_weights=weights)
 
 
+def test_the_pair_classifier_picks_the_style_unless_the_wording_is_a_training_captions():
+    from dataclasses import replace
+
+    t = toy_table()
+    q = np.eye(8)[1] + 0.6 * np.eye(8)[3]  # wave, happy by the prototypes
+    weights = np.zeros((4, 8), np.float32)
+    weights[3, 1] = 3.0  # the classifier reads axis 1 as (wave, normal)
+    with_clf = replace(t, pair_weights=weights, pair_bias=np.array([0.0, 0.0, 0.5, 0.0]))
+    u = understand(q, with_clf)
+    assert with_clf.groups[u.group] == ("wave", "normal")  # logit 3 / |q| = 2.57 against 0.5
+    assert understand(q, t).style[0] == "happy"
+    # the action step is untouched, the similarity is the chosen pair's cosine
+    assert u.actions == understand(q, t).actions
+    assert u.similarity == pytest.approx(float(t.group_prototypes[u.group] @ unit(q)))
+    assert np.array_equal(u.conditioning, t.anchors[u.group][None])
+    # among the recognised action's pairs only: a walking prompt keeps a walking pair
+    walking = understand(np.eye(8)[0] + 0.6 * np.eye(8)[3], with_clf)
+    assert with_clf.groups[walking.group][0] == "walk"
+    # at or above own_from the prompt is worded like a training caption: its nearest pair, own embedding
+    own = understand(q, replace(with_clf, own_from=0.5))
+    assert own.own and own.style[0] == "happy"
+    assert np.array_equal(own.conditioning, q.astype(np.float32)[None])
+    entry = json.loads(json.dumps(table_to_manifest(with_clf)))
+    assert entry["pair_classifier"]["bias"] == [0.0, 0.0, 0.5, 0.0]
+    back = table_from_manifest(entry)
+    assert np.array_equal(back.pair_weights, weights) and understand(q, back).group == u.group
+    assert "pair_classifier" not in table_to_manifest(t)
+    entry["pair_classifier"]["bias"] = [0.0]
+    with pytest.raises(ValueError, match="damaged .*pair classifier's shape"):
+        table_from_manifest(entry)
+    with pytest.raises(ValueError, match="the pair classifier needs both weights and bias"):
+        replace(t, pair_bias=np.zeros(4))
+
+
+def test_fitted_pair_classifier_reads_the_styles():
+    from mlct_export.label_table import fit_pair_classifier
+
+    t = toy_table()
+    rng = np.random.default_rng(2)
+    pairs = [g for g in range(4) for _ in range(15)]
+    # sentences whose style sits on axes 4-5 (happy, normal) where the prototypes put it on 2-3
+    axes = np.eye(8)
+    labels = [t.groups[g] for g in pairs]
+    emb = np.stack([axes[t.actions.index(a)] + axes[4 if s == "happy" else 5] for a, s in labels])
+    emb += 0.1 * rng.standard_normal((60, 8))
+    fitted = fit_pair_classifier(t, emb, pairs)
+    assert fitted.pair_weights.shape == (4, 8) and fitted.pair_bias.shape == (4,)
+    u = understand(np.eye(8)[1] + np.eye(8)[4], fitted)
+    assert u.action == "wave" and u.style[0] == "happy"
+    assert understand(np.eye(8)[1] + np.eye(8)[5], fitted).style[0] == "normal"
+    with pytest.raises(ValueError, match="every \\(action, style\\) pair of the table needs sentences"):
+        fit_pair_classifier(t, emb[:45], pairs[:45])
+
+
 def test_fitted_classifier_reads_the_grammar_sentences():
     from mlct_export.label_table import fit_action_classifier, grammar_sentences
 
@@ -221,7 +275,7 @@ def test_classifier_only_needs_a_table(tmp_path):
         refresh_label_table(tmp_path / "none", tmp_path, classifier_only=True)
 
 
-def test_shipped_table_has_its_classifier_and_follows_it():
+def test_shipped_table_has_its_classifiers_and_follows_them():
     entry = json.loads((MODELS / "manifest.json").read_text())["understanding"]
     table = table_from_manifest(entry)
     assert table.action_weights is not None and table.action_weights.shape == (len(table.actions), 384)
@@ -229,3 +283,7 @@ def test_shipped_table_has_its_classifier_and_follows_it():
     u = understand(q, table)
     logits = table.action_weights.astype(np.float64) @ q + table.action_bias
     assert u.action == table.actions[int(np.argmax(logits))]
+    assert table.pair_weights is not None and table.pair_weights.shape == (len(table.groups), 384)
+    pairs = table.pair_weights.astype(np.float64) @ q + table.pair_bias
+    own_action = [g for g, (a, _) in enumerate(table.groups) if a == u.action]
+    assert not u.own and u.group == max(own_action, key=lambda g: pairs[g])

@@ -116,6 +116,34 @@ describe('understand on a toy table', () => {
     expect(() => labelTable(short)).toThrow(/action_classifier\.weights has 1 rows for 2 labels/);
   });
 
+  it('picks the style by the pair classifier below own_from, the nearest pair at or above it', () => {
+    // the pair classifier reads the 4th axis as (walk, normal); [1, 0, 1.2, 0.9] is nearest (walk, happy)
+    const weights = { shape: [3, 4], float16_base64: base64Of([0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0x3c, 0, 0, 0, 0, 0, 0, 0, 0]) };
+    const withPairs = { ...toyEntry(), pair_classifier: { weights, bias: [0.4, 0, 0] } };
+    const q = [1, 0, 1.2, 0.9];
+    const norm = Math.hypot(1, 1.2, 0.9);
+    expect(understand(q, labelTable(toyEntry())).group).toBe(0);
+    // logits: (walk, happy) 0.4, (walk, normal) 0.9 / norm = 0.499
+    const u = understand(q, labelTable(withPairs));
+    expect(u.group).toBe(1);
+    expect(u.style.label).toBe('normal');
+    expect(u.similarity).toBeCloseTo(1 / norm, 12);
+    expect(u.actions.map((a) => a.label)).toEqual(['walk', 'wave-right-hand']);
+    expect(Array.from(u.conditioning)).toEqual([1, 0, 0, 0]);
+    // a larger bias for (walk, happy) wins it back; the wave pair is never a walk's style
+    expect(understand(q, labelTable({ ...withPairs, pair_classifier: { weights, bias: [0.6, 0, 9] } })).group).toBe(0);
+    // worded like a training caption (nearest pair at own_from or above): that pair, own embedding
+    const own = understand(q, labelTable({ ...withPairs, own_from: 1.2 / norm }));
+    expect(own.own).toBe(true);
+    expect(own.group).toBe(0);
+    expect(Array.from(own.conditioning)).toEqual(Array.from(Float32Array.from(q)));
+  });
+
+  it('refuses a damaged pair classifier in one line', () => {
+    const bad = { ...toyEntry(), pair_classifier: { weights: toyEntry().group_prototypes, bias: [0, 0] } };
+    expect(() => labelTable(bad)).toThrow(/^understanding entry is damaged \(pair_classifier\.bias must be 3 numbers\): re-run `mlct label-table`$/);
+  });
+
   it('refuses an embedding of the wrong size in one line', () => {
     expect(() => understand([1, 2, 3], labelTable(toyEntry()))).toThrow(/^embedding has 3 values; the label table expects 4$/);
   });
@@ -139,7 +167,7 @@ describe.skipIf(!have)(`the shipped label table against Python${note}`, () => {
     const repr = (v: number) => (Number.isInteger(v) ? v.toFixed(1) : String(v));
     parts.push(repr(entry.style_margin), repr(entry.known_from));
     if (entry.own_from !== undefined) parts.push(repr(entry.own_from));
-    if (entry.action_classifier) parts.push(entry.action_classifier.weights.float16_base64, ...entry.action_classifier.bias.map(repr));
+    for (const clf of [entry.action_classifier, entry.pair_classifier]) if (clf) parts.push(clf.weights.float16_base64, ...clf.bias.map(repr));
     const sha = createHash('sha256').update(parts.join('\n')).digest('hex');
     expect(sha, 'tests/vectors/understanding.json is stale: re-run python -m mlct_export.make_vectors').toBe(vector.meta.table_sha256);
   });

@@ -12,7 +12,8 @@ Rows, each over the same actions:
   - generated from each test motion's own first caption, at its length, seed = its index (the
     template captions the models were trained on: the level the issue's target is set at);
   - generated from the frozen held-out prompts that name a style (style other than "normal"), five
-    seeds each, at the label's median training length (as `mlct bench-prompts`).
+    seeds each, at the label's median training length (as `mlct bench-prompts`); `--set selection`
+    for the selection prompts instead, the set for choosing (bench/style_kept_selection.md).
 The held-out prompts are only measured here, never used to choose anything (tests/prompts/README.md).
 """
 
@@ -89,7 +90,17 @@ def kept_share(choice: StyleChoice, asked: list[Label], embeddings: np.ndarray) 
     return {"n": n, "kept": hits / n if n else 0.0, "chance": chance, "per_action": per_action}
 
 
-def run(models: Path, data: Path, evaluator_dir: Path, threads: int, seeds: int = SEEDS) -> dict:
+SET_NAMES = {"heldout": "held-out", "selection": "selection"}
+
+
+def run(
+    models: Path,
+    data: Path,
+    evaluator_dir: Path,
+    threads: int,
+    seeds: int = SEEDS,
+    prompt_set: str = "heldout",
+) -> dict:
     from mlct.data.corpus import load_split
     from mlct.data.features import joints_to_features
     from mlct.eval.evaluator import load_evaluator
@@ -126,16 +137,17 @@ def run(models: Path, data: Path, evaluator_dir: Path, threads: int, seeds: int 
         choice, real_asked, evaluator.embed_motions(feats)
     )
 
-    cases = [c for c in load_prompt_set("heldout") if c.style != "normal"]
+    set_name = SET_NAMES.get(prompt_set, Path(prompt_set).stem)
+    cases = [c for c in load_prompt_set(prompt_set) if c.style != "normal"]
     asked, feats = [], []
-    for c in tqdm(cases, desc="held-out prompts naming a style", unit="prompt"):
+    for c in tqdm(cases, desc=f"{set_name} prompts naming a style", unit="prompt"):
         seconds = corpus.typical_seconds(c.action, pipe.fps)
         for seed in range(seeds):
             feats.append(
                 joints_to_features(pipe.generate(c.prompt, BENCH_NFE, BENCH_OMEGA, seconds, seed).joints)
             )
             asked.append((c.action, c.style))
-    rows[f"generated, held-out prompts naming a style ({len(cases)} x {seeds} seeds)"] = kept_share(
+    rows[f"generated, {set_name} prompts naming a style ({len(cases)} x {seeds} seeds)"] = kept_share(
         choice, asked, evaluator.embed_motions(feats)
     )
     # the same (action, style) mix, each prompt replaced by a template caption of its label (the
@@ -157,6 +169,8 @@ def run(models: Path, data: Path, evaluator_dir: Path, threads: int, seeds: int 
         "meta": {
             "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             "models": pipe.manifest.get("name"),
+            "models_dir": str(models),
+            "prompt_set": prompt_set,
             "evaluator": str(evaluator_dir),
             "nfe": BENCH_NFE,
             "omega": BENCH_OMEGA,
@@ -173,12 +187,13 @@ def markdown(result: dict) -> str:
     lines = [
         "# Is the asked style kept?",
         "",
-        f"`mlct bench-style-kept` on {m['models']}, {m['date']}; NFE {m['nfe']}, ω {m['omega']};",
+        f"`mlct bench-style-kept --set {m.get('prompt_set', 'heldout')}` on {m['models']} "
+        f"({m.get('models_dir', 'public/models')}), {m['date']}; NFE {m['nfe']}, ω {m['omega']};",
         f"evaluator {m['evaluator']}. A motion keeps its style when the evaluator, choosing among its",
         "action's own styles only, puts it nearest its asked style (each style's prototype: the mean",
         "evaluator embedding of that (action, style)'s corpus captions). Actions with one style are left",
         "out; chance is 1 / the action's styles, averaged. The test split holds mostly actions of 7 styles,",
-        "the held-out prompts every action alike: compare the last two rows (the same labels).",
+        "the prompt set every action alike: compare the last two rows (the same labels).",
         "",
         "| motions | n | style kept | chance |",
         "| --- | --- | --- | --- |",
@@ -204,7 +219,7 @@ def markdown(result: dict) -> str:
 
 
 def _cmd(args: argparse.Namespace) -> int:
-    result = run(Path(args.models), Path(args.data), Path(args.evaluator), args.threads, args.seeds)
+    result = run(Path(args.models), Path(args.data), Path(args.evaluator), args.threads, args.seeds, args.set)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.with_suffix(".json").write_text(json.dumps(result, indent=2) + "\n")
@@ -224,4 +239,5 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default="bench/style_kept")
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--seeds", type=int, default=SEEDS)
+    p.add_argument("--set", default="heldout", help="prompt set: heldout (the report), selection, a .jsonl")
     p.set_defaults(func=_cmd)

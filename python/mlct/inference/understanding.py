@@ -9,8 +9,11 @@ the style in the prompt's embedding and hands the denoiser an embedding it was t
 The action is the one a linear classifier on the unit embedding scores highest, when the table has
 one (`action_classifier`: a logistic regression fitted at export on the caption grammar's sentences,
 mlct.data.grammar, which word the actions far more ways than the corpus' captions); without it, the
-nearest action prototype. The similarities shown beside the actions are always cosines to the
-prototypes: how close the wording is to what the model was trained on.
+nearest action prototype. The style is, among that action's (action, style) pairs, the one a second
+classifier (`pair_classifier`, logits over every pair, fitted on the same sentences) scores highest,
+when the table has one and the prompt is not worded like the training captions; otherwise the
+nearest pair prototype. The similarities shown are always cosines to the prototypes: how close the
+wording is to what the model was trained on.
 
 Pure math on a table shipped in the manifest (`understanding`, written by `mlct label-table`):
 no I/O here. web/src/text/understanding.ts is the same algorithm, checked against
@@ -46,16 +49,20 @@ class LabelTable:
     # optional linear action classifier on the unit embedding: logits = weights @ q + bias
     action_weights: np.ndarray | None = None  # (A, D)
     action_bias: np.ndarray | None = None  # (A,)
+    # optional linear classifier over the (action, style) pairs, for the style step
+    pair_weights: np.ndarray | None = None  # (G, D)
+    pair_bias: np.ndarray | None = None  # (G,)
 
     def __post_init__(self) -> None:
         a, g = len(self.actions), len(self.groups)
-        if (self.action_weights is None) != (self.action_bias is None):
-            raise ValueError("label table: the action classifier needs both weights and bias")
-        if self.action_weights is not None and (
-            self.action_weights.shape != self.action_prototypes.shape
-            or np.shape(self.action_bias) != (a,)
+        for what, w, b, protos in (
+            ("action", self.action_weights, self.action_bias, self.action_prototypes),
+            ("pair", self.pair_weights, self.pair_bias, self.group_prototypes),
         ):
-            raise ValueError("label table: the action classifier's shape does not match the actions")
+            if (w is None) != (b is None):
+                raise ValueError(f"label table: the {what} classifier needs both weights and bias")
+            if w is not None and (w.shape != protos.shape or np.shape(b) != (protos.shape[0],)):
+                raise ValueError(f"label table: the {what} classifier's shape does not match the {what}s")
         if self.action_prototypes.shape[0] != a or self.group_prototypes.shape[0] != g:
             raise ValueError("label table: prototype rows do not match the label lists")
         if self.anchors.shape != self.group_prototypes.shape or len(self.example_captions) != g:
@@ -119,8 +126,12 @@ def understand(
     normal = next((i for i in candidates if table.groups[i][1] == NORMAL), None)
     if normal is not None and group_sims[chosen] - group_sims[normal] < table.style_margin:
         chosen = normal
+    # worded like a training caption: that caption's pair, and the prompt's own embedding
+    own = float(group_sims[chosen]) >= table.own_from
+    if not own and table.pair_weights is not None:
+        logits = pair_logits(q, table)
+        chosen = max(candidates, key=lambda i: (logits[i], -i))
     similarity = float(group_sims[chosen])
-    own = similarity >= table.own_from
     raw = np.asarray(embedding, np.float32).reshape(1, -1)
     return Understanding(
         actions=actions,
@@ -134,9 +145,15 @@ def understand(
 
 
 def action_logits(q: np.ndarray, table: LabelTable) -> np.ndarray:
-    """The classifier's (A,) logits for a unit embedding q, in float64."""
+    """The action classifier's (A,) logits for a unit embedding q, in float64."""
     assert table.action_weights is not None and table.action_bias is not None
     return table.action_weights.astype(np.float64) @ q + table.action_bias.astype(np.float64)
+
+
+def pair_logits(q: np.ndarray, table: LabelTable) -> np.ndarray:
+    """The pair classifier's (G,) logits for a unit embedding q, in float64."""
+    assert table.pair_weights is not None and table.pair_bias is not None
+    return table.pair_weights.astype(np.float64) @ q + table.pair_bias.astype(np.float64)
 
 
 # ---------------------------------------------------------------- the manifest's form
@@ -169,20 +186,20 @@ def table_to_manifest(table: LabelTable) -> dict:
         "style_margin": table.style_margin,
         "known_from": table.known_from,
         **({} if table.own_from == float("inf") else {"own_from": table.own_from}),
-        **({} if table.action_weights is None else {"action_classifier": _classifier_entry(table)}),
+        **_classifier_entry("action_classifier", table.action_weights, table.action_bias),
+        **_classifier_entry("pair_classifier", table.pair_weights, table.pair_bias),
     }
 
 
-def _classifier_entry(table: LabelTable) -> dict:
-    assert table.action_weights is not None and table.action_bias is not None
-    return {
-        "weights": _pack(table.action_weights),
-        "bias": [float(b) for b in table.action_bias],  # JSON doubles: the same numbers in both languages
-    }
+def _classifier_entry(key: str, weights: np.ndarray | None, bias: np.ndarray | None) -> dict:
+    if weights is None or bias is None:
+        return {}
+    # bias as JSON doubles: the same numbers in both languages
+    return {key: {"weights": _pack(weights), "bias": [float(b) for b in bias]}}
 
 
-def _classifier_from(entry: dict) -> tuple[np.ndarray | None, np.ndarray | None]:
-    clf = entry.get("action_classifier")
+def _classifier_from(entry: dict, key: str) -> tuple[np.ndarray | None, np.ndarray | None]:
+    clf = entry.get(key)
     if clf is None:
         return None, None
     return _unpack(clf["weights"]), np.asarray([float(b) for b in clf["bias"]], np.float64)
@@ -192,7 +209,8 @@ def table_from_manifest(entry: dict) -> LabelTable:
     """The manifest's `understanding` entry; a clear error when it is damaged."""
     try:
         groups = entry["groups"]
-        weights, bias = _classifier_from(entry)
+        weights, bias = _classifier_from(entry, "action_classifier")
+        pair_weights, pair_bias = _classifier_from(entry, "pair_classifier")
         return LabelTable(
             actions=list(entry["actions"]),
             action_prototypes=_unpack(entry["action_prototypes"]),
@@ -205,6 +223,8 @@ def table_from_manifest(entry: dict) -> LabelTable:
             own_from=float(entry.get("own_from", float("inf"))),
             action_weights=weights,
             action_bias=bias,
+            pair_weights=pair_weights,
+            pair_bias=pair_bias,
         )
     except (KeyError, TypeError, ValueError) as e:
         raise ValueError(f"manifest 'understanding' entry is damaged ({e}); re-run `mlct label-table`") from e

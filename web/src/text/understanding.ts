@@ -6,7 +6,8 @@
  * encoder's embedding space, a unit prototype per action, one per (action, style) pair and each
  * pair's anchor: the embedding the denoiser was trained on for that pair. understand() ranks the
  * actions (by the entry's linear action classifier when it has one, else by similarity), picks the
- * best action's style, and hands back that pair's anchor. Pure math, no I/O;
+ * best action's style (by the linear pair classifier when it has one and the prompt is not worded
+ * like the training captions, else the nearest pair), and hands back that pair's anchor. Pure math, no I/O;
  * tests/web/understanding.test.ts replays Python's choices from tests/vectors/understanding.json.
  */
 
@@ -31,7 +32,15 @@ export interface UnderstandingEntry {
   /** Optional: at or above it the denoiser gets the prompt's own embedding (absent: never). */
   readonly own_from?: number;
   /** Optional: actions ranked by logits = weights (A, D) . unit embedding + bias (A). */
-  readonly action_classifier?: { readonly weights: Float16Rows; readonly bias: readonly number[] };
+  readonly action_classifier?: LinearClassifierEntry;
+  /** Optional: the style step's logits over the pairs = weights (G, D) . unit embedding + bias (G). */
+  readonly pair_classifier?: LinearClassifierEntry;
+}
+
+/** A linear classifier on the unit embedding: float16 weight rows, biases as JSON doubles. */
+export interface LinearClassifierEntry {
+  readonly weights: Float16Rows;
+  readonly bias: readonly number[];
 }
 
 /** The entry decoded once: rows as float32 (exactly the float16 values), row-major. */
@@ -48,6 +57,9 @@ export interface LabelTable {
   /** (A, D) row-major and (A): the action classifier, or null (actions by similarity). */
   readonly actionWeights: Float32Array | null;
   readonly actionBias: Float64Array | null;
+  /** (G, D) row-major and (G): the pair classifier of the style step, or null (nearest pair). */
+  readonly pairWeights: Float32Array | null;
+  readonly pairBias: Float64Array | null;
 }
 
 export interface Scored<T extends string = string> {
@@ -148,7 +160,8 @@ export function labelTable(entry: UnderstandingEntry, embeddingDim: number | nul
     if (entry.own_from !== undefined && (typeof entry.own_from !== 'number' || !Number.isFinite(entry.own_from))) {
       throw new Error('own_from must be a number');
     }
-    const classifier = actionClassifier(entry.action_classifier, actions.length, action.dim, decode);
+    const classifier = linearClassifier(entry.action_classifier, 'action_classifier', actions.length, action.dim, decode);
+    const pairs = linearClassifier(entry.pair_classifier, 'pair_classifier', groups.length, action.dim, decode);
     return {
       dim: action.dim,
       actions: [...actions],
@@ -161,6 +174,8 @@ export function labelTable(entry: UnderstandingEntry, embeddingDim: number | nul
       ownFrom: entry.own_from ?? Number.POSITIVE_INFINITY,
       actionWeights: classifier?.weights ?? null,
       actionBias: classifier?.bias ?? null,
+      pairWeights: pairs?.weights ?? null,
+      pairBias: pairs?.bias ?? null,
     };
   } catch (error) {
     const why = error instanceof Error ? error.message : String(error);
@@ -168,19 +183,20 @@ export function labelTable(entry: UnderstandingEntry, embeddingDim: number | nul
   }
 }
 
-/** The optional action classifier checked (and decoded unless `decode` is false). */
-function actionClassifier(
-  entry: UnderstandingEntry['action_classifier'],
+/** An optional classifier (action_classifier, pair_classifier) checked (and decoded unless `decode` is false). */
+function linearClassifier(
+  entry: LinearClassifierEntry | undefined,
+  name: string,
   count: number,
   dim: number,
   decode: boolean,
 ): { weights: Float32Array; bias: Float64Array } | null {
   if (entry === undefined) return null;
-  if (typeof entry !== 'object' || entry === null) throw new Error('action_classifier must be an object');
-  const weights = rows(entry.weights, 'action_classifier.weights', count, dim, decode);
+  if (typeof entry !== 'object' || entry === null) throw new Error(`${name} must be an object`);
+  const weights = rows(entry.weights, `${name}.weights`, count, dim, decode);
   const bias = entry.bias;
   if (!Array.isArray(bias) || bias.length !== count || !bias.every((b) => typeof b === 'number' && Number.isFinite(b))) {
-    throw new Error(`action_classifier.bias must be ${count} numbers`);
+    throw new Error(`${name}.bias must be ${count} numbers`);
   }
   return { weights: weights.data, bias: Float64Array.from(bias) };
 }
@@ -215,7 +231,7 @@ function similarities(table: Float32Array, dim: number, q: Float64Array): Float6
  * embedding: (D,) from the shipped text encoder (or the manifest's precomputed table). The
  * same steps as Python's understand(): actions ranked by the classifier's logits (or by cosine
  * without one), then among the best action's pairs the nearest, "normal" unless another style
- * beats it by style_margin.
+ * beats it by style_margin; below own_from, the pair classifier's best of those pairs instead.
  */
 export function understand(embedding: ArrayLike<number>, table: LabelTable, top = 3): Understanding {
   const dim = table.dim;
@@ -232,17 +248,26 @@ export function understand(embedding: ArrayLike<number>, table: LabelTable, top 
   const actions = order.slice(0, top).map((i) => ({ label: table.actions[i] as string, similarity: actionSims[i] as number }));
   const best = actions[0]?.label;
   const groupSims = similarities(table.groupPrototypes, dim, q);
+  const candidates: number[] = [];
   let chosen = -1;
   let normal = -1;
   table.groups.forEach((g, i) => {
     if (g.action !== best) return;
+    candidates.push(i);
     if (chosen < 0 || (groupSims[i] as number) > (groupSims[chosen] as number)) chosen = i;
     if (normal < 0 && g.style === NORMAL_STYLE) normal = i;
   });
   if (chosen < 0) throw new Error(`label table: the action "${String(best)}" has no (action, style) pair`);
   if (normal >= 0 && (groupSims[chosen] as number) - (groupSims[normal] as number) < table.styleMargin) chosen = normal;
+  // worded like a training caption: that caption's pair, and the prompt's own embedding
+  const own = (groupSims[chosen] as number) >= table.ownFrom;
+  const { pairWeights, pairBias } = table;
+  if (!own && pairWeights && pairBias) {
+    const logits = similarities(pairWeights, dim, q).map((v, i) => v + (pairBias[i] as number));
+    // the highest logit; ties keep the table's order, as Python's max over (logit, -index)
+    chosen = candidates.reduce((a, b) => ((logits[b] as number) > (logits[a] as number) ? b : a));
+  }
   const similarity = groupSims[chosen] as number;
-  const own = similarity >= table.ownFrom;
   return {
     actions,
     style: { label: (table.groups[chosen] as { style: string }).style, similarity },
