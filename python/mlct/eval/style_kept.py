@@ -105,7 +105,7 @@ def run(
     from mlct.data.features import joints_to_features
     from mlct.eval.evaluator import load_evaluator
     from mlct.eval.prompt_sets import load_prompt_set
-    from mlct.eval.prompts_bench import load_corpus
+    from mlct.eval.prompts_bench import display_path, load_corpus
     from mlct.inference.onnx_pipeline import OnnxPipeline
 
     corpus = load_corpus(data)
@@ -169,7 +169,7 @@ def run(
         "meta": {
             "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             "models": pipe.manifest.get("name"),
-            "models_dir": str(models),
+            "models_dir": display_path(models),
             "prompt_set": prompt_set,
             "evaluator": str(evaluator_dir),
             "nfe": BENCH_NFE,
