@@ -115,16 +115,7 @@ def test_the_classifier_ranks_the_actions_and_round_trips():
     # the similarities shown stay cosines to the prototypes
     assert u.actions == [(a, s) for a, s in reversed(understand(q, t).actions)]
     assert with_clf.groups[u.group] == ("walk", "happy") and understand(q, t).action == "wave"
-    entry = json.loads(json.dumps(table_to_manifest(with_clf)))
-    assert entry["action_classifier"]["bias"] == [0.0, 0.5]
-    back = table_from_manifest(entry)
-    assert np.array_equal(back.action_weights, weights) and understand(q, back).group == u.group
-    assert "action_classifier" not in table_to_manifest(t)
-    entry["action_classifier"]["bias"] = [0.0]
-    with pytest.raises(ValueError, match="damaged .*classifier's shape"):
-        table_from_manifest(entry)
-    with pytest.raises(ValueError, match="needs both weights and bias"):
-        replace(t, action_weights=weights)
+    _classifier_round_trips(t, with_clf, "action", q, u.group)
 
 
 def test_the_pair_classifier_picks_the_style_unless_the_wording_is_a_training_captions():
@@ -149,16 +140,26 @@ def test_the_pair_classifier_picks_the_style_unless_the_wording_is_a_training_ca
     own = understand(q, replace(with_clf, own_from=0.5))
     assert own.own and own.style[0] == "happy"
     assert np.array_equal(own.conditioning, q.astype(np.float32)[None])
+    _classifier_round_trips(t, with_clf, "pair", q, u.group)
+
+
+def _classifier_round_trips(plain, with_clf, what: str, q: np.ndarray, group: int) -> None:
+    """The `what` ("action" or "pair") classifier survives the manifest, is absent from a table
+    without it, and a damaged or half one is refused."""
+    from dataclasses import replace
+
+    key = f"{what}_classifier"
+    weights, bias = getattr(with_clf, f"{what}_weights"), getattr(with_clf, f"{what}_bias")
     entry = json.loads(json.dumps(table_to_manifest(with_clf)))
-    assert entry["pair_classifier"]["bias"] == [0.0, 0.0, 0.5, 0.0]
+    assert entry[key]["bias"] == [float(b) for b in bias]
     back = table_from_manifest(entry)
-    assert np.array_equal(back.pair_weights, weights) and understand(q, back).group == u.group
-    assert "pair_classifier" not in table_to_manifest(t)
-    entry["pair_classifier"]["bias"] = [0.0]
-    with pytest.raises(ValueError, match="damaged .*pair classifier's shape"):
+    assert np.array_equal(getattr(back, f"{what}_weights"), weights) and understand(q, back).group == group
+    assert key not in table_to_manifest(plain)
+    entry[key]["bias"] = [0.0]
+    with pytest.raises(ValueError, match=f"damaged .*the {what} classifier's shape"):
         table_from_manifest(entry)
-    with pytest.raises(ValueError, match="the pair classifier needs both weights and bias"):
-        replace(t, pair_bias=np.zeros(4))
+    with pytest.raises(ValueError, match=f"the {what} classifier needs both weights and bias"):
+        replace(plain, **{f"{what}_weights": weights})
 
 
 def test_fitted_pair_classifier_reads_the_styles():
