@@ -42,3 +42,14 @@ def test_kept_share_counts_the_asked_style_per_action_with_its_chance():
     assert result["per_action"] == {
         "walk": {"n": 3, "kept": pytest.approx(2 / 3), "chance": pytest.approx(1 / 3)}
     }
+
+
+def test_an_unknown_prompt_set_fails_before_any_model_is_read(tmp_path):
+    from pathlib import Path
+
+    from mlct.eval.style_kept import run
+
+    missing = tmp_path / "none"  # no models, corpus or evaluator: the set is checked first
+    with pytest.raises(FileNotFoundError, match="prompt set .*nosuch.jsonl does not exist; name one of"):
+        run(missing, missing, missing, threads=1, prompt_set="nosuch")
+    assert not Path(missing).exists()

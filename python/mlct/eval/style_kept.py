@@ -108,6 +108,9 @@ def run(
     from mlct.eval.prompts_bench import display_path, load_corpus
     from mlct.inference.onnx_pipeline import OnnxPipeline
 
+    # the prompt set first: a wrong name fails before any generation
+    set_name = SET_NAMES.get(prompt_set, Path(prompt_set).stem)
+    cases = [c for c in load_prompt_set(prompt_set) if c.style != "normal"]
     corpus = load_corpus(data)
     evaluator = load_evaluator(evaluator_dir)
     # every split's captions: some (action, style) pairs have their few clips in val only
@@ -137,8 +140,6 @@ def run(
         choice, real_asked, evaluator.embed_motions(feats)
     )
 
-    set_name = SET_NAMES.get(prompt_set, Path(prompt_set).stem)
-    cases = [c for c in load_prompt_set(prompt_set) if c.style != "normal"]
     asked, feats = [], []
     for c in tqdm(cases, desc=f"{set_name} prompts naming a style", unit="prompt"):
         seconds = corpus.typical_seconds(c.action, pipe.fps)
