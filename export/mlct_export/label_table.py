@@ -166,7 +166,7 @@ def with_classifiers(
     encode = eb.shipped_encoder(models_dir, threads).encode
     batches = [texts[s : s + 64] for s in range(0, len(texts), 64)]
     emb = np.concatenate([encode(b) for b in tqdm(batches, desc="grammar sentences", unit="batch")])
-    print(f"fitting the action and pair classifiers on {len(texts)} sentences (3-5 min)", flush=True)
+    print(f"fitting the action and pair classifiers on {len(texts)} sentences (1-2 min)", flush=True)
     table = fit_action_classifier(table, emb, [table.groups[g][0] for g in pairs])
     return fit_pair_classifier(table, emb, pairs)
 
