@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import json
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -152,13 +153,18 @@ def labelwise_labels(
 RECOGNISER_RULES = {"majority": knn_labels, "labelwise": labelwise_labels}
 
 
+def recogniser_rule(rule: str) -> Callable[..., np.ndarray]:
+    """The function of `rule`; a one-line error naming the known rules otherwise."""
+    if rule not in RECOGNISER_RULES:
+        raise ValueError(f"unknown recogniser {rule!r}; choose one of {', '.join(RECOGNISER_RULES)}")
+    return RECOGNISER_RULES[rule]
+
+
 def recognise_labels(
     query: np.ndarray, bank: np.ndarray, labels: np.ndarray, k: int, rule: str, exclude_self: bool = False
 ) -> np.ndarray:
     """`rule` (RECOGNISER_RULES) over the k nearest rows of `bank`."""
-    if rule not in RECOGNISER_RULES:
-        raise ValueError(f"unknown recogniser {rule!r}; choose one of {', '.join(RECOGNISER_RULES)}")
-    return RECOGNISER_RULES[rule](query, bank, labels, k, exclude_self)
+    return recogniser_rule(rule)(query, bank, labels, k, exclude_self)
 
 
 SWING_PROMINENCE_M = 0.05  # a swing: a peak of a wrist coordinate standing 5 cm above its valleys

@@ -172,10 +172,9 @@ class Recogniser:
     def __init__(
         self, evaluator, bank: np.ndarray, bank_labels: np.ndarray, k: int, rule: str = "majority"
     ) -> None:
-        from mlct.eval.actions import RECOGNISER_RULES
+        from mlct.eval.actions import recogniser_rule
 
-        if rule not in RECOGNISER_RULES:
-            raise ValueError(f"unknown recogniser {rule!r}; choose one of {', '.join(RECOGNISER_RULES)}")
+        recogniser_rule(rule)  # an unknown rule fails here, before any motion is generated
         self.evaluator = evaluator
         self.bank = bank
         self.bank_labels = bank_labels
@@ -723,6 +722,8 @@ def command_line() -> str:
 
 
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
+    from mlct.eval.actions import RECOGNISER_RULES
+
     p = sub.add_parser(
         "bench-prompts",
         help="share of a frozen prompt set whose generated motions are recognised as the asked label",
@@ -740,7 +741,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--omega", type=float, default=BENCH_OMEGA)
     p.add_argument("--k", type=int, default=5, help="neighbours of the kNN recogniser")
     p.add_argument(
-        "--recogniser", choices=("labelwise", "majority"), default="labelwise",
+        "--recogniser", choices=tuple(RECOGNISER_RULES), default="labelwise",
         help="labelwise: the label whose own k nearest real motions are nearest on average (chosen by "
         "`mlct bench-recognisers`); majority: the label most of the k nearest carry (rows before 2026-12-21)",
     )  # fmt: skip
