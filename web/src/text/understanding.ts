@@ -227,6 +227,11 @@ function similarities(table: Float32Array, dim: number, q: Float64Array): Float6
   return out;
 }
 
+/** A linear classifier's logits weights . q + bias, in float64 (as Python's action_logits / pair_logits). */
+function logits(weights: Float32Array, bias: Float64Array, dim: number, q: Float64Array): Float64Array {
+  return similarities(weights, dim, q).map((v, i) => v + (bias[i] as number));
+}
+
 /**
  * embedding: (D,) from the shipped text encoder (or the manifest's precomputed table). The
  * same steps as Python's understand(): actions ranked by the classifier's logits (or by cosine
@@ -242,7 +247,7 @@ export function understand(embedding: ArrayLike<number>, table: LabelTable, top 
   const q = Float64Array.from({ length: dim }, (_, k) => (embedding[k] as number) * scale);
   const actionSims = similarities(table.actionPrototypes, dim, q);
   const { actionWeights, actionBias } = table;
-  const scores = actionWeights && actionBias ? similarities(actionWeights, dim, q).map((v, i) => v + (actionBias[i] as number)) : actionSims;
+  const scores = actionWeights && actionBias ? logits(actionWeights, actionBias, dim, q) : actionSims;
   // best first; ties keep the table's order (numpy's stable argsort)
   const order = Array.from(scores.keys()).sort((a, b) => (scores[b] as number) - (scores[a] as number) || a - b);
   const actions = order.slice(0, top).map((i) => ({ label: table.actions[i] as string, similarity: actionSims[i] as number }));
@@ -263,9 +268,9 @@ export function understand(embedding: ArrayLike<number>, table: LabelTable, top 
   const own = (groupSims[chosen] as number) >= table.ownFrom;
   const { pairWeights, pairBias } = table;
   if (!own && pairWeights && pairBias) {
-    const logits = similarities(pairWeights, dim, q).map((v, i) => v + (pairBias[i] as number));
+    const pairLogits = logits(pairWeights, pairBias, dim, q);
     // the highest logit; ties keep the table's order, as Python's max over (logit, -index)
-    chosen = candidates.reduce((a, b) => ((logits[b] as number) > (logits[a] as number) ? b : a));
+    chosen = candidates.reduce((a, b) => ((pairLogits[b] as number) > (pairLogits[a] as number) ? b : a));
   }
   const similarity = groupSims[chosen] as number;
   return {
