@@ -125,6 +125,14 @@ def _cmd_export_embeddings(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_export_web_graphs(args: argparse.Namespace) -> int:
+    from mlct_export.web_graph import refresh_web_graphs
+
+    path = refresh_web_graphs(Path(args.models))
+    print(f"wrote the web graphs of {path}")
+    return 0
+
+
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("export", help="ONNX + int8 models, manifest and test vectors for the browser")
     p.add_argument("--run", default=SHIPPED_RUN_DIR, help="stage-2 run folder (the shipped one)")
@@ -140,3 +148,9 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--models", default="public/models", help="the models folder (manifest.json)")
     p.set_defaults(func=_cmd_export_embeddings)
+    p = sub.add_parser(
+        "export-web-graphs",
+        help="rewrite the browser's prebuilt int8 graphs (<key>.web.onnx) from the shipped files",
+    )
+    p.add_argument("--models", default="public/models", help="the models folder (manifest.json)")
+    p.set_defaults(func=_cmd_export_web_graphs)

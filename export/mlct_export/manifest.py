@@ -187,13 +187,17 @@ def write_models_folder(out: Path, graphs: dict[str, Path], manifest: dict, link
         else:
             shutil.copyfile(src, dst)
         models[key] = _model_entry(dst, src.name.split(".")[1])
+    from mlct_export.web_graph import add_web_graphs
+
+    models = add_web_graphs(out, models)
     write_tokenizer(out)
     (out / "manifest.json").write_text(json.dumps(with_models(manifest, models), indent=2) + "\n")
     return models
 
 
 def shipped_bytes(out: Path, models: dict) -> int:
-    return sum(m["bytes"] for m in models.values()) + sum((out / f).stat().st_size for f in TOKENIZER_FILES)
+    graphs = sum(m["bytes"] + m.get("web_graph", {}).get("bytes", 0) for m in models.values())
+    return graphs + sum((out / f).stat().st_size for f in TOKENIZER_FILES)
 
 
 # ---------------------------------------------------------------- precomputed text embeddings

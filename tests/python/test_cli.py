@@ -13,7 +13,7 @@ SUBCOMMANDS = {
     "prepare-data", "skeleton-template", "render", "train-ae", "encode", "bench-ae", "train-ct", "generate",
     "gallery", "train-evaluator", "bench", "bench-actions", "bench-styles", "plot-wrists", "bench-prompts",
     "bench-physics", "bench-hard", "bench-style-kept", "bench-timeline", "export", "export-embeddings",
-    "label-table", "runs-from-models", "app", "rebuild", "bench-recognisers",
+    "label-table", "runs-from-models", "app", "rebuild", "bench-recognisers", "export-web-graphs",
 }
 
 

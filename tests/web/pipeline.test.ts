@@ -12,6 +12,7 @@ import { MODEL_KEYS, validateManifest, type Manifest } from '../../web/src/manif
 import { verifyAsset } from '../../web/src/assets';
 import { encodeText, encodeTexts, generateMotion, hasPrecomputed, type LoadedModels, type PipelineContext, type TextCondition } from '../../web/src/pipeline';
 import { precomputedTexts } from '../../web/src/textEmbeddings';
+import { buildModelSession } from '../../web/src/runtime/modelSession';
 import { initRuntime, type ModelSession } from '../../web/src/runtime/session';
 import { PromptTokenizer } from '../../web/src/tokenizer';
 import { MODELS_DIR, missingReason, modelsPresent, readJson, vectorCases, vectorsPresent } from './helpers/files';
@@ -79,7 +80,10 @@ describe.skipIf(!have)(`ONNX pipeline in Node (onnxruntime-web)${note}`, () => {
       const spec = manifest.models[key];
       const bytes = new Uint8Array(readFileSync(join(MODELS_DIR, spec.file)));
       await verifyAsset(spec, bytes);
-      sessions[key] = await runtime.createSession(spec.file, bytes);
+      const graph = spec.web_graph ? new Uint8Array(readFileSync(join(MODELS_DIR, spec.web_graph.file))) : null;
+      if (spec.web_graph && graph) await verifyAsset(spec.web_graph, graph);
+      // As the page builds them (web/src/runtime/modelSession.ts): the denoiser from its web form.
+      sessions[key] = await buildModelSession(runtime, key, spec, bytes, graph);
     }
     const models: LoadedModels = {
       textEncoder: sessions.text_encoder!,

@@ -6,6 +6,7 @@
 
 import { textEmbeddingProblems, type TextEmbeddingTable } from './textEmbeddings';
 import { understandingProblems, type UnderstandingEntry } from './text/understanding';
+import type { WebGraphEntry } from './runtime/webGraph';
 
 export const MODEL_KEYS = ['text_encoder', 'cluster', 'denoiser', 'decoder'] as const;
 export type ModelKey = (typeof MODEL_KEYS)[number];
@@ -23,6 +24,8 @@ export interface ModelEntry {
   readonly precision: 'int8' | 'fp32';
   readonly inputs: readonly TensorSpec[];
   readonly outputs: readonly TensorSpec[];
+  /** The int8 graph's web form (runtime/webGraph.ts); absent for fp32 graphs and older exports. */
+  readonly web_graph?: WebGraphEntry;
 }
 
 export interface RangeControl {
@@ -237,7 +240,36 @@ function checkModels(ck: Checker, models: Record<string, Json> | null): void {
         ck.string(ck.field(s, 'name', `${p}.${side}[${i}]`), `${p}.${side}[${i}].name`);
       });
     }
+    if ('web_graph' in m) checkWebGraph(ck, ck.object(m.web_graph, `${p}.web_graph`), `${p}.web_graph`);
   }
+}
+
+function checkWebGraph(ck: Checker, g: Record<string, Json> | null, p: string): void {
+  if (g === null) return;
+  checkFileName(ck, ck.field(g, 'file', p), `${p}.file`);
+  checkFileName(ck, ck.field(g, 'weights', p), `${p}.weights`);
+  for (const key of ['bytes', 'weights_bytes']) ck.number(ck.field(g, key, p), `${p}.${key}`, { integer: true, min: 1 });
+  for (const key of ['sha256', 'weights_sha256']) {
+    const sha = ck.field(g, key, p);
+    if (typeof sha !== 'string' || !SHA256_HEX.test(sha)) ck.problems.push(`${p}.${key} must be 64 lower-case hex digits, got ${describe(sha)}`);
+  }
+  const fixed = ck.object(ck.field(g, 'fixed_dimensions', p), `${p}.fixed_dimensions`);
+  for (const [name, size] of Object.entries(fixed ?? {})) ck.number(size, `${p}.fixed_dimensions.${name}`, { integer: true, min: 1 });
+  const integers = (value: Json, path: string): void => {
+    ck.array(value, path)?.forEach((v, k) => ck.number(v, `${path}[${k}]`, { integer: true, min: 0 }));
+  };
+  ck.array(ck.field(g, 'tensors', p), `${p}.tensors`)?.forEach((tensor, i) => {
+    const tp = `${p}.tensors[${i}]`;
+    const t = ck.object(tensor, tp);
+    if (t === null) return;
+    ck.number(ck.field(t, 'offset', tp), `${tp}.offset`, { integer: true, min: 0 });
+    if ('copy' in t) {
+      if (ck.array(t.copy, `${tp}.copy`, 2)) integers(t.copy, `${tp}.copy`);
+      return;
+    }
+    for (const key of ['values', 'scales']) ck.number(ck.field(t, key, tp), `${tp}.${key}`, { integer: true, min: 0 });
+    for (const key of ['shape', 'scale_shape']) integers(ck.field(t, key, tp), `${tp}.${key}`);
+  });
 }
 
 /** Validates parsed JSON against the contract; throws ManifestError naming every bad field. */

@@ -10,7 +10,8 @@ import { createLatestOnlyQueue, SupersededError, type LatestOnlyQueue } from './
 import { encodeText, encodeTexts, generateMotion, hasPrecomputed, type LoadedModels, type PipelineContext, type TextCondition } from './pipeline';
 import type { FileStage, GenerateParams, LoadFault, LoadReport, RuntimeRequest, StageTimings, SweepPoint, WorkerRequest, WorkerResponse } from './protocol';
 import { isBlankPrompt } from './prompt';
-import { initRuntime, type GraphOptimization, type ModelSession, type Runtime, type RuntimeOptions } from './runtime/session';
+import { buildModelSession, fixedDimensionsOf } from './runtime/modelSession';
+import { initRuntime, type ModelSession, type Runtime, type RuntimeOptions } from './runtime/session';
 import { startSessionHelper, type SessionHelper } from './sessionHelper';
 import { precomputedTexts, type PrecomputedText } from './textEmbeddings';
 import { PromptTokenizer } from './tokenizer';
@@ -354,6 +355,8 @@ let helperTried = false;
 interface Fetched {
   readonly spec: ModelEntry;
   readonly asset: LoadedAsset;
+  /** The int8 graph's web form (runtime/webGraph.ts), when the manifest has one. */
+  readonly webGraph: LoadedAsset | null;
   readonly fetchMs: number;
 }
 
@@ -481,8 +484,13 @@ async function loadKeys(keys: readonly (readonly [ModelKey, keyof LoadedModels])
   const fetchHere = async ([key]: readonly [ModelKey, keyof LoadedModels]): Promise<Fetched> => {
     const t0 = performance.now();
     const spec = manifest.models[key];
-    const asset = await loadAsset(modelsUrl, spec, await c.cacheReady, events);
-    return { spec, asset, fetchMs: performance.now() - t0 };
+    const cache = await c.cacheReady;
+    // Fetched for either backend (80 kB): which one runs is known only once ORT has started.
+    const [asset, webGraph] = await Promise.all([
+      loadAsset(modelsUrl, spec, cache, events),
+      spec.web_graph ? loadAsset(modelsUrl, spec.web_graph, cache, events) : null,
+    ]);
+    return { spec, asset, webGraph, fetchMs: performance.now() - t0 };
   };
   // The helper's models: downloaded, verified and built there. Each resolves to true when
   // built, false when the helper failed for a reason other than a bad file (then done here).
@@ -505,7 +513,7 @@ async function loadKeys(keys: readonly (readonly [ModelKey, keyof LoadedModels])
     fileStage(f.spec.file, 'building');
     const t0 = performance.now();
     try {
-      const session = await runtime.createSession(f.spec.file, f.asset.bytes, fixedDimensionsOf(key, f.spec), optimizationFor(f.spec));
+      const session = await buildModelSession(runtime, key, f.spec, f.asset.bytes, f.webGraph?.bytes ?? null);
       markBuilt(key, field, session, { file: f.spec.file, fromCache: f.asset.fromCache, fetchMs: f.fetchMs, hashMs: f.asset.hashMs, sessionMs: performance.now() - t0, builtIn: 'inference worker' });
     } catch (error) {
       fail(error);
@@ -562,37 +570,14 @@ async function finishLoad(manifest: Manifest, modelsUrl: string, runtime: Runtim
   post({ type: 'ready', runtime: runtime.info, load: loadReport });
   // Older exports' files would otherwise stay in every visitor's storage.
   if (typeof caches !== 'undefined') {
-    const keep = new Set(MODEL_KEYS.map((key) => cacheKey(modelsUrl, manifest.models[key])));
+    const keep = new Set(MODEL_KEYS.flatMap((key) => {
+      const spec = manifest.models[key];
+      return [spec, ...(spec.web_graph ? [spec.web_graph] : [])].map((asset) => cacheKey(modelsUrl, asset));
+    }));
     pruneModelCaches(caches, keep, modelsUrl).catch(() => undefined);
   }
   const models = Object.fromEntries([...built.values()].map((b) => [b.field, b.session])) as unknown as LoadedModels;
   return { manifest, tokenizer: tokenizerLoaded as PromptTokenizer, models, precomputed: precomputedOf(manifest) };
-}
-
-/**
- * fp32 graphs were optimised at export (web_optimize.py): built as they are, they build about a
- * third faster (measured on the decoder, fresh Node processes, 1453-2295 vs 1911-3199 ms under load)
- * and run within 4 % (16.4 vs 17.2 ms median). int8 graphs need the load-time folding of their
- * weight chains: without it the denoiser ran 2x slower.
- */
-function optimizationFor(spec: ModelEntry): GraphOptimization {
-  return spec.precision === 'fp32' ? 'disabled' : 'all';
-}
-
-/**
- * The pipeline feeds one sequence at a time to all but the text encoder, so every input's
- * leading symbolic dimension (manifest: "batch") is pinned to 1 there. The text encoder stays
- * free: a timeline encodes its prompts in batches (pipeline.ts encodeTexts), and its single calls
- * cost the same either way (Node, WASM, 1 thread, interleaved: 15.7 vs 15.8 ms free vs pinned).
- */
-function fixedDimensionsOf(key: ModelKey, spec: ModelEntry): Record<string, number> {
-  const fixed: Record<string, number> = {};
-  if (key === 'text_encoder') return fixed;
-  for (const input of spec.inputs) {
-    const lead = input.shape[0];
-    if (typeof lead === 'string') fixed[lead] = 1;
-  }
-  return fixed;
 }
 
 /** Progress at most every 2 % of a file (and at its end): the page only shows a percentage. */

@@ -50,13 +50,25 @@ export interface ModelSession {
  */
 export type GraphOptimization = 'all' | 'disabled';
 
+/** A graph's external data: the file name the graph gives it and its bytes (runtime/webGraph.ts). */
+export interface ExternalData {
+  readonly path: string;
+  readonly data: Uint8Array;
+}
+
 export interface Runtime {
   readonly info: RuntimeInfo;
   /**
    * `fixedDimensions` pins symbolic input dimensions (e.g. `{ batch: 1 }`), so ORT plans
    * shapes and memory once for them instead of at every run. Runs must then use those sizes.
    */
-  createSession(name: string, bytes: Uint8Array, fixedDimensions?: Readonly<Record<string, number>>, optimization?: GraphOptimization): Promise<ModelSession>;
+  createSession(
+    name: string,
+    bytes: Uint8Array,
+    fixedDimensions?: Readonly<Record<string, number>>,
+    optimization?: GraphOptimization,
+    externalData?: readonly ExternalData[],
+  ): Promise<ModelSession>;
 }
 
 /**
@@ -130,7 +142,11 @@ export async function initRuntime(options: RuntimeOptions): Promise<Runtime> {
     ortVersion: ort.env.versions.web ?? 'unknown',
     notices,
   };
-  return { info, createSession: (name, bytes, fixedDimensions = {}, optimization = 'all') => createSession(ort, backend, name, bytes, fixedDimensions, optimization) };
+  return {
+    info,
+    createSession: (name, bytes, fixedDimensions = {}, optimization = 'all', externalData = []) =>
+      createSession(ort, backend, name, bytes, fixedDimensions, optimization, externalData),
+  };
 }
 
 /** The files ORT fetches from wasmPaths at start-up, per build (vite.config.ts ORT_RUNTIME_FILES). */
@@ -186,6 +202,7 @@ async function createSession(
   bytes: Uint8Array,
   fixedDimensions: Readonly<Record<string, number>>,
   optimization: GraphOptimization,
+  externalData: readonly ExternalData[],
 ): Promise<ModelSession> {
   const providers = providersFor(backend);
   let session: Ort.InferenceSession;
@@ -194,6 +211,7 @@ async function createSession(
       executionProviders: providers,
       graphOptimizationLevel: optimization,
       freeDimensionOverrides: { ...fixedDimensions },
+      ...(externalData.length > 0 ? { externalData: externalData.map((d) => ({ path: d.path, data: d.data })) } : {}),
     });
   } catch (error) {
     throw new Error(`${name}: onnxruntime could not load the model (${error instanceof Error ? error.message : String(error)})`);

@@ -1,0 +1,216 @@
+"""The browser's form of an int8 graph: onnxruntime's load-time work done once, at export.
+
+An int8 graph (quantize.quantize_weights_int8) ships its MatMul weights as int8 + scale chains that
+onnxruntime folds back to fp32 and then fuses ("all" optimisation) every time it builds a session:
+for the denoiser that was most of its 440-570 ms build on the demo's start-up path. `web_graph`
+runs that same work once, here (onnxruntime ORT_ENABLE_EXTENDED, the input dimensions the browser
+pins also pinned), and stores the result as `<key>.web.onnx`: the optimised graph with its large
+initializers moved out as *external data*, so the file holds ops and small constants only
+(80 kB for the denoiser).
+
+The external weights are never shipped: the browser computes them from the int8 file it already
+downloads and verifies, by the recipe in the manifest (`web_graph.tensors`), each tensor either a
+copy of a byte range of the int8 file or an int8 range times its scales (numpy broadcasting), in
+float32, exactly as onnxruntime's constant folding computes them. So the download does not grow,
+the weights have one source (the int8 file, which Python keeps using as it is), and the outputs are
+bit-identical to building the int8 file with "all" (tests/test_web_graph.py, web/test/webGraph).
+
+Measured (onnxruntime-web 1.31.1 WASM, 1 thread, fresh Node processes, load about 1-2):
+denoiser build 335-526 ms for the int8 file with "all" against 57-145 ms for this form with
+optimisation disabled, outputs bit-identical; steady step 1.8-3.1 vs 2.4-3.8 ms (noise).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import onnx
+import onnxruntime as ort
+from onnx import TensorProto, numpy_helper
+from onnx.external_data_helper import set_external_data
+
+WEB_GRAPH_SUFFIX = ".web.onnx"
+# Initializers at least this large go external; the rest stay in the graph file.
+MIN_EXTERNAL_BYTES = 1024
+# Each tensor starts at a multiple of this in the external buffer (typed-array views in the browser).
+ALIGN = 16
+
+
+def web_graph_name(int8_file: str) -> str:
+    """denoiser.int8.onnx -> denoiser.web.onnx"""
+    return int8_file.split(".")[0] + WEB_GRAPH_SUFFIX
+
+
+def weights_location(int8_file: str) -> str:
+    """The external data's file name inside the graph: a name only, never a file on a server."""
+    return int8_file.split(".")[0] + ".web.weights"
+
+
+def _source_ranges(path: Path) -> tuple[onnx.ModelProto, dict[str, tuple[int, np.ndarray]]]:
+    """Each initializer of the int8 file with its raw bytes' offset in the file (found by search:
+    an initializer whose bytes occur more than once is left out, as its place is ambiguous)."""
+    blob = path.read_bytes()
+    model = onnx.load_from_string(blob)
+    ranges = {}
+    for init in model.graph.initializer:
+        raw = init.raw_data
+        if len(raw) < 4:
+            continue
+        at = blob.find(raw)
+        if at >= 0 and blob.find(raw, at + 1) < 0:
+            ranges[init.name] = (at, numpy_helper.to_array(init))
+    return model, ranges
+
+
+def _folded_chains(model: onnx.ModelProto, ranges: dict) -> dict[str, tuple[str, str]]:
+    """sha1 of each int8 chain's fp32 value (Cast -> Mul by an initializer) -> (values, scales)."""
+    consumers: dict[str, list[onnx.NodeProto]] = {}
+    for n in model.graph.node:
+        for x in n.input:
+            consumers.setdefault(x, []).append(n)
+    chains = {}
+    for cast in model.graph.node:
+        if cast.op_type != "Cast" or cast.input[0] not in ranges:
+            continue
+        q = ranges[cast.input[0]][1]
+        nxt = consumers.get(cast.output[0], [])
+        if q.dtype != np.int8 or len(nxt) != 1 or nxt[0].op_type != "Mul":
+            continue
+        scale = [x for x in nxt[0].input if x != cast.output[0]]
+        if len(scale) != 1 or scale[0] not in ranges or ranges[scale[0]][1].dtype != np.float32:
+            continue
+        value = q.astype(np.float32) * ranges[scale[0]][1]
+        chains[hashlib.sha1(value.astype(np.float32).tobytes()).hexdigest()] = (cast.input[0], scale[0])
+    return chains
+
+
+def optimised_graph(path: Path, fixed_dimensions: dict[str, int]) -> onnx.ModelProto:
+    """onnxruntime's own extended optimisation of `path` (what the browser's "all" does at load,
+    without the layout passes that are specific to the machine)."""
+    with tempfile.TemporaryDirectory(prefix="mlct-web-graph-") as tmp:
+        so = ort.SessionOptions()
+        so.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_EXTENDED
+        so.optimized_model_filepath = str(Path(tmp) / "optimised.onnx")
+        for name, size in fixed_dimensions.items():
+            so.add_free_dimension_override_by_name(name, size)
+        ort.InferenceSession(str(path), so, providers=["CPUExecutionProvider"])
+        return onnx.load(so.optimized_model_filepath)
+
+
+def web_graph(int8_path: Path, out_dir: Path, fixed_dimensions: dict[str, int]) -> dict:
+    """Writes `<key>.web.onnx` into out_dir and returns its manifest entry (file, bytes, sha256, the
+    external buffer's name, size and sha256, the pinned dimensions, and each tensor's recipe)."""
+    source, ranges = _source_ranges(int8_path)
+    chains = _folded_chains(source, ranges)
+    by_bytes = {hashlib.sha1(a.tobytes()).hexdigest(): name for name, (_, a) in ranges.items()}
+    graph = optimised_graph(int8_path, fixed_dimensions)
+    location = weights_location(int8_path.name)
+    buffer = bytearray()
+    tensors = []
+    for init in graph.graph.initializer:
+        value = numpy_helper.to_array(init)
+        if value.nbytes < MIN_EXTERNAL_BYTES or init.data_location == TensorProto.EXTERNAL:
+            continue
+        key = hashlib.sha1(value.tobytes()).hexdigest()
+        if key in by_bytes:
+            at, _ = ranges[by_bytes[key]]
+            recipe: dict = {"copy": [at, value.nbytes]}
+        elif value.dtype == np.float32 and key in chains:
+            q_name, s_name = chains[key]
+            (q_at, q), (s_at, s) = ranges[q_name], ranges[s_name]
+            recipe = {"values": q_at, "shape": list(q.shape), "scales": s_at, "scale_shape": list(s.shape)}
+        else:
+            continue  # transformed by a fusion: it stays in the graph file
+        offset = -(-len(buffer) // ALIGN) * ALIGN
+        buffer.extend(b"\0" * (offset - len(buffer)))
+        buffer.extend(value.tobytes())
+        tensors.append({"offset": offset, **recipe})
+        init.raw_data = value.tobytes()  # set_external_data wants raw_data, then it goes
+        set_external_data(init, location, offset=offset, length=value.nbytes)
+        for field in ("raw_data", "float_data", "int32_data", "int64_data"):
+            init.ClearField(field)
+        init.data_location = TensorProto.EXTERNAL
+    out = out_dir / web_graph_name(int8_path.name)
+    out.write_bytes(graph.SerializeToString())
+    return {
+        "file": out.name,
+        "bytes": out.stat().st_size,
+        "sha256": hashlib.sha256(out.read_bytes()).hexdigest(),
+        "weights": location,
+        "weights_bytes": len(buffer),
+        "weights_sha256": hashlib.sha256(bytes(buffer)).hexdigest(),
+        "fixed_dimensions": dict(fixed_dimensions),
+        "tensors": tensors,
+    }
+
+
+def external_weights(int8_bytes: bytes, entry: dict) -> bytes:
+    """The external buffer from the int8 file, by the entry's recipe (web/src/runtime/webGraph.ts
+    does the same in the browser)."""
+    out = bytearray(entry["weights_bytes"])
+    for t in entry["tensors"]:
+        if "copy" in t:
+            at, size = t["copy"]
+            data = int8_bytes[at : at + size]
+        else:
+            q = np.frombuffer(int8_bytes, np.int8, int(np.prod(t["shape"])), t["values"]).reshape(t["shape"])
+            s = np.frombuffer(int8_bytes, np.float32, int(np.prod(t["scale_shape"])), t["scales"])
+            data = (q.astype(np.float32) * s.reshape(t["scale_shape"])).astype(np.float32).tobytes()
+        out[t["offset"] : t["offset"] + len(data)] = data
+    return bytes(out)
+
+
+def web_session(models_dir: Path, entry: dict, int8_file: str, **kwargs) -> ort.InferenceSession:
+    """An onnxruntime session of the web graph with its weights rebuilt from the int8 file, built
+    as the browser builds it (optimisation disabled): for tests and benchmarks."""
+    int8_bytes = (models_dir / int8_file).read_bytes()
+    with tempfile.TemporaryDirectory(prefix="mlct-web-graph-") as tmp:
+        Path(tmp, entry["weights"]).write_bytes(external_weights(int8_bytes, entry))
+        graph = Path(tmp, entry["file"])
+        graph.write_bytes((models_dir / entry["file"]).read_bytes())
+        so = ort.SessionOptions()
+        so.graph_optimization_level = ort.GraphOptimizationLevel.ORT_DISABLE_ALL
+        return ort.InferenceSession(str(graph), so, providers=["CPUExecutionProvider"], **kwargs)
+
+
+def pinned_dimensions(key: str, entry: dict) -> dict[str, int]:
+    """What web/src/worker.ts pins when it builds a model: each input's leading symbolic dimension
+    to 1, except for the text encoder, whose batch stays free (a timeline encodes in batches)."""
+    if key == "text_encoder":
+        return {}
+    return {s["shape"][0]: 1 for s in entry["inputs"] if s["shape"] and isinstance(s["shape"][0], str)}
+
+
+# The int8 graphs that get a web form: those the inference worker builds. The text encoder is built
+# by the session helper (web/src/sessionHelper.ts) from its int8 file, off the first motion's path.
+WEB_GRAPH_KEYS = ("denoiser",)
+
+
+def add_web_graphs(models_dir: Path, models: dict) -> dict:
+    """Writes the web form of each int8 model of WEB_GRAPH_KEYS into models_dir and returns `models`
+    with their `web_graph` entries (any older ones replaced, the other models' removed)."""
+    for stale in Path(models_dir).glob("*" + WEB_GRAPH_SUFFIX):
+        stale.unlink()
+    out = {}
+    for key, entry in models.items():
+        entry = {k: v for k, v in entry.items() if k != "web_graph"}
+        if key in WEB_GRAPH_KEYS and entry["precision"] == "int8":
+            path = Path(models_dir) / entry["file"]
+            entry["web_graph"] = web_graph(path, Path(models_dir), pinned_dimensions(key, entry))
+        out[key] = entry
+    return out
+
+
+def refresh_web_graphs(models_dir: Path) -> Path:
+    """Rewrites models_dir/manifest.json with the web forms recomputed from the int8 files beside it,
+    every other key kept. No retraining, no new weights."""
+    import json
+
+    path = Path(models_dir) / "manifest.json"
+    manifest = json.loads(path.read_text(encoding="utf-8"))
+    manifest["models"] = add_web_graphs(Path(models_dir), manifest["models"])
+    path.write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
+    return path
