@@ -17,7 +17,9 @@ bit-identical to building the int8 file with "all" (tests/test_web_graph.py, web
 
 Measured (onnxruntime-web 1.31.1 WASM, 1 thread, fresh Node processes, load about 1-2):
 denoiser build 335-526 ms for the int8 file with "all" against 57-145 ms for this form with
-optimisation disabled, outputs bit-identical; steady step 1.8-3.1 vs 2.4-3.8 ms (noise).
+optimisation disabled, outputs bit-identical, steady step 1.8-3.1 vs 2.4-3.8 ms (noise); text
+encoder 604-810 vs 339-418 ms, outputs bit-identical. The text encoder's external buffer is 55 MB
+(its fp32 weights; the browser held them anyway once onnxruntime had folded the int8 file).
 """
 
 from __future__ import annotations
@@ -184,9 +186,9 @@ def pinned_dimensions(key: str, entry: dict) -> dict[str, int]:
     return {s["shape"][0]: 1 for s in entry["inputs"] if s["shape"] and isinstance(s["shape"][0], str)}
 
 
-# The int8 graphs that get a web form: those the inference worker builds. The text encoder is built
-# by the session helper (web/src/sessionHelper.ts) from its int8 file, off the first motion's path.
-WEB_GRAPH_KEYS = ("denoiser",)
+# The int8 graphs that get a web form (both of them): the denoiser is on the first motion's path,
+# the text encoder (built by the session helper, web/src/sessionHelper.ts) on the first typed prompt's.
+WEB_GRAPH_KEYS = ("text_encoder", "denoiser")
 
 
 def add_web_graphs(models_dir: Path, models: dict) -> dict:

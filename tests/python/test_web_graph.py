@@ -68,11 +68,12 @@ def _assert_same_denoiser(models_dir: Path, entry: dict) -> None:
 def test_the_shipped_models_that_get_one_have_one():
     models = _manifest()["models"]
     assert sorted(k for k, m in models.items() if "web_graph" in m) == sorted(WEB_GRAPH_KEYS)
-    graph = models["denoiser"]["web_graph"]
-    path = MODELS / graph["file"]
-    assert path.stat().st_size == graph["bytes"] < 200_000
-    assert hashlib.sha256(path.read_bytes()).hexdigest() == graph["sha256"]
-    assert graph["fixed_dimensions"] == {"batch": 1}
+    for key in WEB_GRAPH_KEYS:
+        graph = models[key]["web_graph"]
+        path = MODELS / graph["file"]
+        assert path.stat().st_size == graph["bytes"] < 200_000
+        assert hashlib.sha256(path.read_bytes()).hexdigest() == graph["sha256"]
+    assert models["denoiser"]["web_graph"]["fixed_dimensions"] == {"batch": 1}
 
 
 @shipped
@@ -90,16 +91,28 @@ def test_the_shipped_denoiser_web_graph_is_bit_identical_to_its_int8_file():
 
 
 @shipped
+def test_the_shipped_text_encoder_web_graph_is_bit_identical_to_its_int8_file():
+    entry = _manifest()["models"]["text_encoder"]
+    assert entry["web_graph"]["fixed_dimensions"] == {}  # a timeline encodes its prompts in batches
+    web = web_session(MODELS, entry["web_graph"], entry["file"])
+    int8 = _int8_session(MODELS / entry["file"], {})
+    ids = np.array([[101, 1037, 2711, 10457, 1996, 2157, 2192, 102], [101, 1037, 2711, 7365, 102, 0, 0, 0]])
+    feeds = {"input_ids": ids, "attention_mask": (ids > 0).astype(np.int64)}
+    np.testing.assert_array_equal(web.run(None, feeds)[0], int8.run(None, feeds)[0])
+
+
+@shipped
 def test_refreshing_a_copy_of_the_shipped_folder_gives_an_equivalent_web_graph(tmp_path):
     models = _manifest()["models"]
-    for name in ["manifest.json", models["denoiser"]["file"]]:
+    for name in ["manifest.json", *(models[key]["file"] for key in WEB_GRAPH_KEYS)]:
         shutil.copyfile(MODELS / name, tmp_path / name)
     (tmp_path / "stale.web.onnx").write_bytes(b"old")
     refresh_web_graphs(tmp_path)
-    entry = json.loads((tmp_path / "manifest.json").read_text())["models"]["denoiser"]
+    refreshed = json.loads((tmp_path / "manifest.json").read_text())["models"]
     assert not (tmp_path / "stale.web.onnx").exists()
-    assert len(entry["web_graph"]["tensors"]) == len(models["denoiser"]["web_graph"]["tensors"])
-    _assert_same_denoiser(tmp_path, entry)
+    for key in WEB_GRAPH_KEYS:
+        assert len(refreshed[key]["web_graph"]["tensors"]) == len(models[key]["web_graph"]["tensors"])
+    _assert_same_denoiser(tmp_path, refreshed["denoiser"])
 
 
 def _toy_int8(tmp_path: Path) -> Path:

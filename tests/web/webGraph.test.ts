@@ -89,8 +89,8 @@ describe.skipIf(!have)(`the shipped web graphs${have ? '' : ` (skipped: ${missin
   const manifest = have ? validateManifest(readJson(join(MODELS_DIR, 'manifest.json'))) : null;
   const withGraph = manifest ? (Object.entries(manifest.models).filter(([, m]) => m.web_graph) as [string, (typeof manifest.models)['denoiser']][]) : [];
 
-  it('the denoiser has one', () => {
-    expect(withGraph.map(([key]) => key)).toContain('denoiser');
+  it('the text encoder and the denoiser have one', () => {
+    expect(withGraph.map(([key]) => key).sort()).toEqual(['denoiser', 'text_encoder']);
   });
 
   it("rebuild the buffer whose sha256 Python wrote", async () => {
@@ -119,6 +119,22 @@ describe.skipIf(!have)(`the shipped web graphs${have ? '' : ` (skipped: ${missin
       const [a, b] = [await web.run(feeds), await int8.run(feeds)];
       expect(Array.from(a.denoised!), `t=${t} omega=${omega}`).toEqual(Array.from(b.denoised!));
     }
+    await web.release();
+    await int8.release();
+  });
+
+  it("give the text encoder's outputs bit for bit, a batch of two included", async () => {
+    const runtime = await initRuntime({ backend: 'wasm', threads: 1 });
+    const spec = manifest!.models.text_encoder;
+    const bytes = new Uint8Array(readFileSync(join(MODELS_DIR, spec.file)));
+    const graph = new Uint8Array(readFileSync(join(MODELS_DIR, spec.web_graph!.file)));
+    const web = await buildModelSession(runtime, 'text_encoder', spec, bytes, graph);
+    const int8 = await runtime.createSession(spec.file, bytes, {}, 'all');
+    const ids = BigInt64Array.from([101n, 1037n, 2711n, 10457n, 1996n, 2157n, 2192n, 102n, 101n, 1037n, 2711n, 7365n, 102n, 0n, 0n, 0n]);
+    const feeds = { input_ids: { data: ids, dims: [2, 8] }, attention_mask: { data: ids.map((v) => (v > 0n ? 1n : 0n)), dims: [2, 8] } };
+    const [a, b] = [await web.run(feeds), await int8.run(feeds)];
+    const name = web.outputNames[0] as string;
+    expect(Array.from(a[name]!)).toEqual(Array.from(b[name]!));
     await web.release();
     await int8.release();
   });

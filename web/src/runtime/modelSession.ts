@@ -5,7 +5,7 @@
  */
 import type { ModelEntry, ModelKey } from '../manifest';
 import type { GraphOptimization, ModelSession, Runtime } from './session';
-import { externalWeights } from './webGraph';
+import { externalWeights, type WebGraphEntry } from './webGraph';
 
 /**
  * On the WASM backend an int8 graph with a web form is built from it: optimised at export, its
@@ -23,12 +23,23 @@ export async function buildModelSession(
   bytes: Uint8Array,
   webGraphBytes: Uint8Array | null,
 ): Promise<ModelSession> {
-  const graph = spec.web_graph;
-  if (graph && webGraphBytes && runtime.info.backend === 'wasm') {
-    const weights = externalWeights(bytes, graph);
-    return runtime.createSession(spec.file, webGraphBytes, graph.fixed_dimensions, 'disabled', [{ path: graph.weights, data: weights }]);
-  }
-  return runtime.createSession(spec.file, bytes, fixedDimensionsOf(key, spec), optimizationFor(spec));
+  return (
+    webGraphSession(runtime, spec.file, bytes, spec.web_graph, webGraphBytes) ??
+    runtime.createSession(spec.file, bytes, fixedDimensionsOf(key, spec), optimizationFor(spec))
+  );
+}
+
+/** The session of an int8 file's web form, or null where it is not to be used (see above). */
+export function webGraphSession(
+  runtime: Runtime,
+  file: string,
+  bytes: Uint8Array,
+  graph: WebGraphEntry | undefined,
+  graphBytes: Uint8Array | null,
+): Promise<ModelSession> | null {
+  if (!graph || !graphBytes || runtime.info.backend !== 'wasm') return null;
+  const weights = externalWeights(bytes, graph);
+  return runtime.createSession(file, graphBytes, graph.fixed_dimensions, 'disabled', [{ path: graph.weights, data: weights }]);
 }
 
 /**

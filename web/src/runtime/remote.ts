@@ -13,7 +13,9 @@
  * so it runs in Node tests over a MessageChannel. Host side: `serveSessions`; client: `RemoteRuntime`.
  */
 import { AssetError, type AssetFault, type AssetSpec, type AssetStage, type DownloadPolicy, type LoadedAsset, type LoadOptions, type ProgressListener } from '../assets';
+import { webGraphSession } from './modelSession';
 import type { ModelSession, Runtime, RuntimeInfo, RuntimeOptions, TensorData } from './session';
+import type { WebGraphEntry } from './webGraph';
 
 /** The one side of a Worker, DedicatedWorkerGlobalScope or MessagePort that this file uses. */
 export interface MessageEnd {
@@ -29,6 +31,8 @@ export type HelperRequest =
       readonly id: number;
       readonly baseUrl: string;
       readonly spec: AssetSpec;
+      /** The file's web form (runtime/webGraph.ts), used where modelSession.ts would use it. */
+      readonly webGraph?: WebGraphEntry;
       readonly fixedDimensions: Readonly<Record<string, number>>;
       readonly policy?: DownloadPolicy;
     }
@@ -81,16 +85,17 @@ export function serveSessions(end: MessageEnd, deps: HostDeps): void {
         const t0 = performance.now();
         // The download overlaps this worker's ORT start-up.
         const onStage = (file: string, stage: AssetStage | 'building', note?: string): void => reply({ type: 'stage', id, file, stage, ...(note !== undefined ? { note } : {}) });
-        const asset = await deps.loadAsset(request.baseUrl, spec, {
-          onProgress: progressSender(id, reply),
-          onStage,
-          ...(request.policy ? { policy: request.policy } : {}),
-        });
+        const options = { onProgress: progressSender(id, reply), onStage, ...(request.policy ? { policy: request.policy } : {}) };
+        const [asset, graph] = await Promise.all([
+          deps.loadAsset(request.baseUrl, spec, options),
+          request.webGraph ? deps.loadAsset(request.baseUrl, request.webGraph, options) : null,
+        ]);
         const fetchMs = performance.now() - t0;
         const rt = await runtime;
         onStage(spec.file, 'building');
         const t1 = performance.now();
-        const session = await rt.createSession(spec.file, asset.bytes, request.fixedDimensions);
+        const session = await (webGraphSession(rt, spec.file, asset.bytes, request.webGraph, graph?.bytes ?? null) ??
+          rt.createSession(spec.file, asset.bytes, request.fixedDimensions));
         sessions.set(id, session);
         const { fromCache, hashMs } = asset;
         reply({ type: 'created', id, inputNames: session.inputNames, outputNames: session.outputNames, fromCache, fetchMs, hashMs, sessionMs: performance.now() - t1 });
@@ -199,14 +204,15 @@ export class RemoteRuntime {
   /** Sent at once: the helper downloads while its ORT still starts. */
   async loadSession(
     baseUrl: string,
-    spec: AssetSpec,
+    spec: AssetSpec & { readonly web_graph?: WebGraphEntry },
     fixedDimensions: Readonly<Record<string, number>> = {},
     events: SessionLoadEvents = {},
   ): Promise<RemoteSession> {
     const id = this.nextId++;
     const plainSpec: AssetSpec = { file: spec.file, bytes: spec.bytes, sha256: spec.sha256 };
     const policy = events.policy ? { policy: { stallMs: events.policy.stallMs, attempts: events.policy.attempts } } : {};
-    const reply = await this.request({ type: 'load', id, baseUrl, spec: plainSpec, fixedDimensions: { ...fixedDimensions }, ...policy }, events);
+    const graph = spec.web_graph ? { webGraph: spec.web_graph } : {};
+    const reply = await this.request({ type: 'load', id, baseUrl, spec: plainSpec, ...graph, fixedDimensions: { ...fixedDimensions }, ...policy }, events);
     if (reply.type !== 'created') throw new Error(`session helper: unexpected "${reply.type}" reply to "load"`);
     return this.sessionProxy(id, reply);
   }
