@@ -1,25 +1,28 @@
-"""The browser's form of an int8 graph: onnxruntime's load-time work done once, at export.
+"""The browser's form of a shipped graph: onnxruntime's load-time work done once, at export.
 
-An int8 graph (quantize.quantize_weights_int8) ships its MatMul weights as int8 + scale chains that
-onnxruntime folds back to fp32 and then fuses ("all" optimisation) every time it builds a session:
-for the denoiser that was most of its 440-570 ms build on the demo's start-up path. `web_graph`
-runs that same work once, here (onnxruntime ORT_ENABLE_EXTENDED, the input dimensions the browser
-pins also pinned), and stores the result as `<key>.web.onnx`: the optimised graph with its large
-initializers moved out as *external data*, so the file holds ops and small constants only
-(80 kB for the denoiser).
+onnxruntime optimises a graph every time it builds a session: an int8 graph
+(quantize.quantize_weights_int8) has its int8 + scale weight chains folded back to fp32 and then
+fused ("all"), and an fp32 graph is built as exported ("disabled") or pays the same passes. For the
+denoiser that was most of its 440-570 ms build on the demo's start-up path. `web_graph` runs the
+optimisation once, here (onnxruntime ORT_ENABLE_EXTENDED, the input dimensions the browser pins
+pinned too), and stores the result as `<key>.web.onnx`: the optimised graph with its large
+initializers moved out as *external data*, so the file holds ops and small constants only (80-160 kB).
 
-The external weights are never shipped: the browser computes them from the int8 file it already
+The external weights are never shipped: the browser computes them from the model file it already
 downloads and verifies, by the recipe in the manifest (`web_graph.tensors`), each tensor either a
-copy of a byte range of the int8 file or an int8 range times its scales (numpy broadcasting), in
-float32, exactly as onnxruntime's constant folding computes them. So the download does not grow,
-the weights have one source (the int8 file, which Python keeps using as it is), and the outputs are
-bit-identical to building the int8 file with "all" (tests/test_web_graph.py, web/test/webGraph).
+copy of a byte range of that file or an int8 range times its scales (numpy broadcasting), in
+float32, exactly as onnxruntime's constant folding computes them. So the download grows by the
+graph files only, the weights have one source (the model file, which Python keeps using as it is),
+and the outputs are bit-identical to building the model file with "all" and the same pinned
+dimensions (tests/python/test_web_graph.py, tests/web/webGraph.test.ts).
 
 Measured (onnxruntime-web 1.31.1 WASM, 1 thread, fresh Node processes, load about 1-2):
 denoiser build 335-526 ms for the int8 file with "all" against 57-145 ms for this form with
 optimisation disabled, outputs bit-identical, steady step 1.8-3.1 vs 2.4-3.8 ms (noise); text
-encoder 604-810 vs 339-418 ms, outputs bit-identical. The text encoder's external buffer is 55 MB
-(its fp32 weights; the browser held them anyway once onnxruntime had folded the int8 file).
+encoder 604-810 vs 339-418 ms, outputs bit-identical; decoder 377-454 ms for the fp32 file with
+optimisation disabled (as the browser built it) vs 276-335 ms, run the same. The text encoder's
+external buffer is 55 MB (its fp32 weights; the browser held them anyway once onnxruntime had folded
+the int8 file).
 """
 
 from __future__ import annotations
@@ -41,18 +44,18 @@ MIN_EXTERNAL_BYTES = 1024
 ALIGN = 16
 
 
-def web_graph_name(int8_file: str) -> str:
-    """denoiser.int8.onnx -> denoiser.web.onnx"""
-    return int8_file.split(".")[0] + WEB_GRAPH_SUFFIX
+def web_graph_name(source_file: str) -> str:
+    """denoiser.int8.onnx -> denoiser.web.onnx, decoder.fp32.onnx -> decoder.web.onnx"""
+    return source_file.split(".")[0] + WEB_GRAPH_SUFFIX
 
 
-def weights_location(int8_file: str) -> str:
+def weights_location(source_file: str) -> str:
     """The external data's file name inside the graph: a name only, never a file on a server."""
-    return int8_file.split(".")[0] + ".web.weights"
+    return source_file.split(".")[0] + ".web.weights"
 
 
 def _source_ranges(path: Path) -> tuple[onnx.ModelProto, dict[str, tuple[int, np.ndarray]]]:
-    """Each initializer of the int8 file with its raw bytes' offset in the file (found by search:
+    """Each initializer of the model file with its raw bytes' offset in it (found by search:
     an initializer whose bytes occur more than once is left out, as its place is ambiguous)."""
     blob = path.read_bytes()
     model = onnx.load_from_string(blob)
@@ -102,14 +105,14 @@ def optimised_graph(path: Path, fixed_dimensions: dict[str, int]) -> onnx.ModelP
         return onnx.load(so.optimized_model_filepath)
 
 
-def web_graph(int8_path: Path, out_dir: Path, fixed_dimensions: dict[str, int]) -> dict:
+def web_graph(path: Path, out_dir: Path, fixed_dimensions: dict[str, int]) -> dict:
     """Writes `<key>.web.onnx` into out_dir and returns its manifest entry (file, bytes, sha256, the
     external buffer's name, size and sha256, the pinned dimensions, and each tensor's recipe)."""
-    source, ranges = _source_ranges(int8_path)
+    source, ranges = _source_ranges(path)
     chains = _folded_chains(source, ranges)
     by_bytes = {hashlib.sha1(a.tobytes()).hexdigest(): name for name, (_, a) in ranges.items()}
-    graph = optimised_graph(int8_path, fixed_dimensions)
-    location = weights_location(int8_path.name)
+    graph = optimised_graph(path, fixed_dimensions)
+    location = weights_location(path.name)
     buffer = bytearray()
     tensors = []
     for init in graph.graph.initializer:
@@ -135,7 +138,7 @@ def web_graph(int8_path: Path, out_dir: Path, fixed_dimensions: dict[str, int]) 
         for field in ("raw_data", "float_data", "int32_data", "int64_data"):
             init.ClearField(field)
         init.data_location = TensorProto.EXTERNAL
-    out = out_dir / web_graph_name(int8_path.name)
+    out = out_dir / web_graph_name(path.name)
     out.write_bytes(graph.SerializeToString())
     return {
         "file": out.name,
@@ -149,28 +152,28 @@ def web_graph(int8_path: Path, out_dir: Path, fixed_dimensions: dict[str, int]) 
     }
 
 
-def external_weights(int8_bytes: bytes, entry: dict) -> bytes:
-    """The external buffer from the int8 file, by the entry's recipe (web/src/runtime/webGraph.ts
+def external_weights(source: bytes, entry: dict) -> bytes:
+    """The external buffer from the model file's bytes, by the entry's recipe (web/src/runtime/webGraph.ts
     does the same in the browser)."""
     out = bytearray(entry["weights_bytes"])
     for t in entry["tensors"]:
         if "copy" in t:
             at, size = t["copy"]
-            data = int8_bytes[at : at + size]
+            data = source[at : at + size]
         else:
-            q = np.frombuffer(int8_bytes, np.int8, int(np.prod(t["shape"])), t["values"]).reshape(t["shape"])
-            s = np.frombuffer(int8_bytes, np.float32, int(np.prod(t["scale_shape"])), t["scales"])
+            q = np.frombuffer(source, np.int8, int(np.prod(t["shape"])), t["values"]).reshape(t["shape"])
+            s = np.frombuffer(source, np.float32, int(np.prod(t["scale_shape"])), t["scales"])
             data = (q.astype(np.float32) * s.reshape(t["scale_shape"])).astype(np.float32).tobytes()
         out[t["offset"] : t["offset"] + len(data)] = data
     return bytes(out)
 
 
-def web_session(models_dir: Path, entry: dict, int8_file: str, **kwargs) -> ort.InferenceSession:
-    """An onnxruntime session of the web graph with its weights rebuilt from the int8 file, built
+def web_session(models_dir: Path, entry: dict, source_file: str, **kwargs) -> ort.InferenceSession:
+    """An onnxruntime session of the web graph with its weights rebuilt from the model file, built
     as the browser builds it (optimisation disabled): for tests and benchmarks."""
-    int8_bytes = (models_dir / int8_file).read_bytes()
+    source = (models_dir / source_file).read_bytes()
     with tempfile.TemporaryDirectory(prefix="mlct-web-graph-") as tmp:
-        Path(tmp, entry["weights"]).write_bytes(external_weights(int8_bytes, entry))
+        Path(tmp, entry["weights"]).write_bytes(external_weights(source, entry))
         graph = Path(tmp, entry["file"])
         graph.write_bytes((models_dir / entry["file"]).read_bytes())
         so = ort.SessionOptions()
@@ -186,20 +189,21 @@ def pinned_dimensions(key: str, entry: dict) -> dict[str, int]:
     return {s["shape"][0]: 1 for s in entry["inputs"] if s["shape"] and isinstance(s["shape"][0], str)}
 
 
-# The int8 graphs that get a web form (both of them): the denoiser is on the first motion's path,
-# the text encoder (built by the session helper, web/src/sessionHelper.ts) on the first typed prompt's.
-WEB_GRAPH_KEYS = ("text_encoder", "denoiser")
+# The graphs that get a web form: the denoiser and the decoder are on the first motion's path, the
+# text encoder (built by the session helper, web/src/sessionHelper.ts) on the first typed prompt's.
+# The cluster (1.8 MB, 2 MatMuls) builds in about 20 ms as it is.
+WEB_GRAPH_KEYS = ("text_encoder", "denoiser", "decoder")
 
 
 def add_web_graphs(models_dir: Path, models: dict) -> dict:
-    """Writes the web form of each int8 model of WEB_GRAPH_KEYS into models_dir and returns `models`
+    """Writes the web form of each model of WEB_GRAPH_KEYS into models_dir and returns `models`
     with their `web_graph` entries (any older ones replaced, the other models' removed)."""
     for stale in Path(models_dir).glob("*" + WEB_GRAPH_SUFFIX):
         stale.unlink()
     out = {}
     for key, entry in models.items():
         entry = {k: v for k, v in entry.items() if k != "web_graph"}
-        if key in WEB_GRAPH_KEYS and entry["precision"] == "int8":
+        if key in WEB_GRAPH_KEYS:
             path = Path(models_dir) / entry["file"]
             entry["web_graph"] = web_graph(path, Path(models_dir), pinned_dimensions(key, entry))
         out[key] = entry
@@ -207,7 +211,7 @@ def add_web_graphs(models_dir: Path, models: dict) -> dict:
 
 
 def refresh_web_graphs(models_dir: Path) -> Path:
-    """Rewrites models_dir/manifest.json with the web forms recomputed from the int8 files beside it,
+    """Rewrites models_dir/manifest.json with the web forms recomputed from the model files beside it,
     every other key kept. No retraining, no new weights."""
     import json
 

@@ -1,7 +1,7 @@
-"""export/mlct_export/web_graph.py: the browser's prebuilt form of an int8 graph.
+"""export/mlct_export/web_graph.py: the browser's prebuilt form of a shipped graph.
 
-The external weights rebuilt from the int8 file by the recipe (the sha256 Python wrote), a session
-of the web form against the int8 file built as the browser built it before (batch pinned, "all"):
+The external weights rebuilt from the model file by the recipe (the sha256 Python wrote), a session
+of the web form against the model file built with "all" and the same pinned dimensions:
 bit-identical; a toy int8 graph through quantize_weights_int8 end to end; re-running the exporter on
 the shipped folder gives a web form that behaves the same."""
 
@@ -37,7 +37,7 @@ def _manifest() -> dict:
     return json.loads(MANIFEST_PATH.read_text())
 
 
-def _int8_session(path: Path, fixed: dict[str, int]) -> ort.InferenceSession:
+def _all_session(path: Path, fixed: dict[str, int]) -> ort.InferenceSession:
     so = ort.SessionOptions()
     so.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
     for name, size in fixed.items():
@@ -58,7 +58,7 @@ def _denoiser_feeds(seed: int) -> dict[str, np.ndarray]:
 
 def _assert_same_denoiser(models_dir: Path, entry: dict) -> None:
     web = web_session(models_dir, entry["web_graph"], entry["file"])
-    int8 = _int8_session(models_dir / entry["file"], entry["web_graph"]["fixed_dimensions"])
+    int8 = _all_session(models_dir / entry["file"], entry["web_graph"]["fixed_dimensions"])
     for seed in range(3):
         feeds = _denoiser_feeds(seed)
         np.testing.assert_array_equal(web.run(None, feeds)[0], int8.run(None, feeds)[0])
@@ -95,10 +95,21 @@ def test_the_shipped_text_encoder_web_graph_is_bit_identical_to_its_int8_file():
     entry = _manifest()["models"]["text_encoder"]
     assert entry["web_graph"]["fixed_dimensions"] == {}  # a timeline encodes its prompts in batches
     web = web_session(MODELS, entry["web_graph"], entry["file"])
-    int8 = _int8_session(MODELS / entry["file"], {})
+    int8 = _all_session(MODELS / entry["file"], {})
     ids = np.array([[101, 1037, 2711, 10457, 1996, 2157, 2192, 102], [101, 1037, 2711, 7365, 102, 0, 0, 0]])
     feeds = {"input_ids": ids, "attention_mask": (ids > 0).astype(np.int64)}
     np.testing.assert_array_equal(web.run(None, feeds)[0], int8.run(None, feeds)[0])
+
+
+@shipped
+def test_the_shipped_decoder_web_graph_is_bit_identical_to_its_fp32_file_built_with_all():
+    entry = _manifest()["models"]["decoder"]
+    web = web_session(MODELS, entry["web_graph"], entry["file"])
+    fp32 = _all_session(MODELS / entry["file"], {"batch": 1})
+    latent = np.random.default_rng(0).standard_normal((1, 4, 128), np.float32)
+    for frames in (40, 196):
+        feeds = {"latent": latent, "length": np.array([frames], np.int64)}
+        np.testing.assert_array_equal(web.run(None, feeds)[0], fp32.run(None, feeds)[0])
 
 
 @shipped
@@ -150,6 +161,6 @@ def test_a_toy_int8_graph_round_trips(tmp_path):
     external = [i for i in graph.graph.initializer if i.data_location == TensorProto.EXTERNAL]
     assert len(external) == 2 and all(not i.raw_data for i in external)
     web = web_session(tmp_path, entry, path.name)
-    int8 = _int8_session(path, {"batch": 1})
+    int8 = _all_session(path, {"batch": 1})
     x = np.random.default_rng(0).standard_normal((1, 64), np.float32)
     np.testing.assert_array_equal(web.run(None, {"x": x})[0], int8.run(None, {"x": x})[0])

@@ -1,16 +1,16 @@
 /**
- * runtime/webGraph.ts: the external buffer of an int8 graph's web form, rebuilt from the int8
- * file by the manifest's recipe. Python (export/mlct_export/web_graph.py) wrote the recipe and the
- * buffer's sha256; this replays it on the shipped file, and checks that the session built from the
- * web form gives the int8 file's outputs bit for bit.
+ * runtime/webGraph.ts: the external buffer of a model's web form, rebuilt from the model file
+ * by the manifest's recipe. Python (export/mlct_export/web_graph.py) wrote the recipe and the
+ * buffer's sha256; this replays it on the shipped files, and checks that the session built from a
+ * web form gives its model file's outputs bit for bit.
  */
 import { readFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { describe, expect, it } from 'vitest';
 import { sha256Hex } from '../../web/src/assets';
-import { ManifestError, validateManifest } from '../../web/src/manifest';
+import { ManifestError, validateManifest, type ModelKey } from '../../web/src/manifest';
 import { buildModelSession } from '../../web/src/runtime/modelSession';
-import { initRuntime } from '../../web/src/runtime/session';
+import { initRuntime, type TensorData } from '../../web/src/runtime/session';
 import { externalWeights, type WebGraphEntry } from '../../web/src/runtime/webGraph';
 import { MODELS_DIR, missingReason, modelsPresent, readJson } from './helpers/files';
 
@@ -55,7 +55,7 @@ describe('externalWeights', () => {
   it('names the tensor and the fix when a recipe reads outside the file or does not broadcast', () => {
     const { bytes } = toyFile();
     expect(() => externalWeights(bytes, entry([{ offset: 0, copy: [30, 20] }], 32))).toThrow(
-      'toy.web.onnx: tensor 0 of its recipe reads bytes outside the int8 file (30 + 20 of 41 bytes); re-export the models',
+      'toy.web.onnx: tensor 0 of its recipe reads bytes outside the model file (30 + 20 of 41 bytes); re-export the models',
     );
     expect(() => externalWeights(bytes, entry([{ offset: 0, values: 4, shape: [2, 6], scales: 17, scale_shape: [2, 3] }], 48))).toThrow(
       'toy.web.onnx: tensor 0 of its recipe has scales of shape [2, 3] that do not broadcast to [2, 6]; re-export the models',
@@ -89,53 +89,46 @@ describe.skipIf(!have)(`the shipped web graphs${have ? '' : ` (skipped: ${missin
   const manifest = have ? validateManifest(readJson(join(MODELS_DIR, 'manifest.json'))) : null;
   const withGraph = manifest ? (Object.entries(manifest.models).filter(([, m]) => m.web_graph) as [string, (typeof manifest.models)['denoiser']][]) : [];
 
-  it('the text encoder and the denoiser have one', () => {
-    expect(withGraph.map(([key]) => key).sort()).toEqual(['denoiser', 'text_encoder']);
+  it('the text encoder, the denoiser and the decoder have one', () => {
+    expect(withGraph.map(([key]) => key).sort()).toEqual(['decoder', 'denoiser', 'text_encoder']);
   });
 
-  it("rebuild the buffer whose sha256 Python wrote", async () => {
+  it('rebuild the buffer whose sha256 Python wrote', async () => {
     for (const [, spec] of withGraph) {
       const weights = externalWeights(new Uint8Array(readFileSync(join(MODELS_DIR, spec.file))), spec.web_graph!);
       expect(await sha256Hex(weights), spec.file).toBe(spec.web_graph!.weights_sha256);
     }
   });
 
-  it("give the int8 file's outputs bit for bit (onnxruntime-web, WASM)", async () => {
-    const runtime = await initRuntime({ backend: 'wasm', threads: 1 });
-    const spec = manifest!.models.denoiser;
-    const bytes = new Uint8Array(readFileSync(join(MODELS_DIR, spec.file)));
-    const graph = new Uint8Array(readFileSync(join(MODELS_DIR, spec.web_graph!.file)));
-    const web = await buildModelSession(runtime, 'denoiser', spec, bytes, graph);
-    const int8 = await runtime.createSession(spec.file, bytes, spec.web_graph!.fixed_dimensions, 'all');
-    const wave = (n: number, k: number) => Float32Array.from({ length: n }, (_, i) => Math.sin(i * k));
-    for (const [t, omega] of [[999, 3], [500, 1.5], [20, 0]] as const) {
-      const feeds = {
-        sample: { data: wave(512, 0.37), dims: [1, 4, 128] },
-        timestep: { data: Float32Array.of(t), dims: [1] },
-        embedding: { data: wave(384, 0.11), dims: [1, 384] },
-        omega: { data: Float32Array.of(omega), dims: [1] },
-        reference: { data: wave(512, 0.05), dims: [1, 4, 128] },
-      };
-      const [a, b] = [await web.run(feeds), await int8.run(feeds)];
-      expect(Array.from(a.denoised!), `t=${t} omega=${omega}`).toEqual(Array.from(b.denoised!));
-    }
-    await web.release();
-    await int8.release();
-  });
+  const wave = (n: number, k: number) => Float32Array.from({ length: n }, (_, i) => Math.sin(i * k));
+  const ids = BigInt64Array.from([101n, 1037n, 2711n, 10457n, 1996n, 2157n, 2192n, 102n, 101n, 1037n, 2711n, 7365n, 102n, 0n, 0n, 0n]);
+  /** Inputs per model: the text encoder gets a batch of two (its batch stays free), the decoder two lengths. */
+  const feedsOf: Record<string, Record<string, TensorData>[]> = {
+    text_encoder: [{ input_ids: { data: ids, dims: [2, 8] }, attention_mask: { data: ids.map((v) => (v > 0n ? 1n : 0n)), dims: [2, 8] } }],
+    denoiser: ([[999, 3], [500, 1.5], [20, 0]] as const).map(([t, omega]) => ({
+      sample: { data: wave(512, 0.37), dims: [1, 4, 128] },
+      timestep: { data: Float32Array.of(t), dims: [1] },
+      embedding: { data: wave(384, 0.11), dims: [1, 384] },
+      omega: { data: Float32Array.of(omega), dims: [1] },
+      reference: { data: wave(512, 0.05), dims: [1, 4, 128] },
+    })),
+    decoder: [40n, 196n].map((length) => ({ latent: { data: wave(512, 0.21), dims: [1, 4, 128] }, length: { data: BigInt64Array.of(length), dims: [1] } })),
+  };
 
-  it("give the text encoder's outputs bit for bit, a batch of two included", async () => {
+  it('give the outputs of their model files built with "all" bit for bit (onnxruntime-web, WASM)', async () => {
     const runtime = await initRuntime({ backend: 'wasm', threads: 1 });
-    const spec = manifest!.models.text_encoder;
-    const bytes = new Uint8Array(readFileSync(join(MODELS_DIR, spec.file)));
-    const graph = new Uint8Array(readFileSync(join(MODELS_DIR, spec.web_graph!.file)));
-    const web = await buildModelSession(runtime, 'text_encoder', spec, bytes, graph);
-    const int8 = await runtime.createSession(spec.file, bytes, {}, 'all');
-    const ids = BigInt64Array.from([101n, 1037n, 2711n, 10457n, 1996n, 2157n, 2192n, 102n, 101n, 1037n, 2711n, 7365n, 102n, 0n, 0n, 0n]);
-    const feeds = { input_ids: { data: ids, dims: [2, 8] }, attention_mask: { data: ids.map((v) => (v > 0n ? 1n : 0n)), dims: [2, 8] } };
-    const [a, b] = [await web.run(feeds), await int8.run(feeds)];
-    const name = web.outputNames[0] as string;
-    expect(Array.from(a[name]!)).toEqual(Array.from(b[name]!));
-    await web.release();
-    await int8.release();
+    for (const [key, spec] of withGraph) {
+      const bytes = new Uint8Array(readFileSync(join(MODELS_DIR, spec.file)));
+      const graph = new Uint8Array(readFileSync(join(MODELS_DIR, spec.web_graph!.file)));
+      const web = await buildModelSession(runtime, key as ModelKey, spec, bytes, graph);
+      const plain = await runtime.createSession(spec.file, bytes, spec.web_graph!.fixed_dimensions, 'all');
+      for (const [i, feeds] of (feedsOf[key] ?? []).entries()) {
+        const [a, b] = [await web.run(feeds), await plain.run(feeds)];
+        const name = web.outputNames[0] as string;
+        expect(Array.from(a[name]!), `${key} case ${i}`).toEqual(Array.from(b[name]!));
+      }
+      await web.release();
+      await plain.release();
+    }
   });
 });

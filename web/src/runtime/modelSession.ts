@@ -8,12 +8,11 @@ import type { GraphOptimization, ModelSession, Runtime } from './session';
 import { externalWeights, type WebGraphEntry } from './webGraph';
 
 /**
- * On the WASM backend an int8 graph with a web form is built from it: optimised at export, its
- * weights rebuilt from the int8 file (runtime/webGraph.ts), so ORT neither folds nor fuses at
- * load. The denoiser built in 57-145 ms so against 335-526 ms for its int8 file with "all" (fresh
+ * On the WASM backend a model with a web form is built from it: optimised at export, its weights
+ * rebuilt from the model file (runtime/webGraph.ts), so ORT neither folds nor fuses at load. The denoiser built in 57-145 ms so against 335-526 ms for its int8 file with "all" (fresh
  * Node processes, WASM, 1 thread), outputs bit-identical; on the demo page (headless Chromium,
  * 2 threads, 4 fresh contexts each, interleaved, load 1.9-4.6) 171 vs 455 ms, and the first motion
- * drawn 2630 vs 3182 ms cold, 2340 vs 2710 ms warm (medians). WebGPU keeps the int8 file: the web
+ * drawn 2630 vs 3182 ms cold, 2340 vs 2710 ms warm (medians). WebGPU keeps the model file: the web
  * form holds CPU fusions (com.microsoft ops) that backend need not have.
  */
 export async function buildModelSession(
@@ -29,7 +28,7 @@ export async function buildModelSession(
   );
 }
 
-/** The session of an int8 file's web form, or null where it is not to be used (see above). */
+/** The session of a model file's web form, or null where it is not to be used (see above). */
 export function webGraphSession(
   runtime: Runtime,
   file: string,

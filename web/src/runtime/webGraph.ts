@@ -1,10 +1,10 @@
 /**
- * The web form of an int8 graph (export/mlct_export/web_graph.py; manifest `models.<key>.web_graph`):
+ * The web form of a model (export/mlct_export/web_graph.py; manifest `models.<key>.web_graph`):
  * onnxruntime's graph optimisation done once at export, its large weights kept out of the file as
- * external data. This module rebuilds that external buffer from the int8 file the page already
- * downloaded and verified, by the manifest's recipe: each tensor a copy of a byte range of the int8
- * file, or an int8 range times its scales (numpy broadcasting) in float32, the same numbers as
- * onnxruntime's constant folding (so the session's outputs are bit-identical). Pure: no I/O.
+ * external data. This module rebuilds that external buffer from the model file the page already
+ * downloaded and verified, by the manifest's recipe: each tensor a copy of a byte range of the
+ * model file, or an int8 range times its scales (numpy broadcasting) in float32, the same numbers
+ * as onnxruntime's constant folding (so the session's outputs are bit-identical). Pure: no I/O.
  */
 
 /** One tensor of the external buffer, at `offset` bytes. */
@@ -33,19 +33,19 @@ export interface WebGraphEntry {
 
 const product = (dims: readonly number[]): number => dims.reduce((a, b) => a * b, 1);
 
-/** The external buffer of `entry` from the bytes of its int8 file; throws one line on a bad recipe. */
-export function externalWeights(int8: Uint8Array, entry: WebGraphEntry): Uint8Array {
+/** The external buffer of `entry` from the bytes of its model file; throws one line on a bad recipe. */
+export function externalWeights(source: Uint8Array, entry: WebGraphEntry): Uint8Array {
   const out = new Uint8Array(entry.weights_bytes);
   const bad = (i: number, why: string): Error => new Error(`${entry.file}: tensor ${i} of its recipe ${why}; re-export the models`);
   const range = (i: number, at: number, size: number, what: string): void => {
-    if (!Number.isInteger(at) || at < 0 || at + size > int8.length) throw bad(i, `reads ${what} outside the int8 file (${at} + ${size} of ${int8.length} bytes)`);
+    if (!Number.isInteger(at) || at < 0 || at + size > source.length) throw bad(i, `reads ${what} outside the model file (${at} + ${size} of ${source.length} bytes)`);
   };
   entry.tensors.forEach((t, i) => {
     if ('copy' in t) {
       const [at, size] = t.copy;
       range(i, at, size, 'bytes');
       if (t.offset < 0 || t.offset + size > out.length) throw bad(i, 'writes outside the external buffer');
-      out.set(int8.subarray(at, at + size), t.offset);
+      out.set(source.subarray(at, at + size), t.offset);
       return;
     }
     const count = product(t.shape);
@@ -55,9 +55,9 @@ export function externalWeights(int8: Uint8Array, entry: WebGraphEntry): Uint8Ar
     range(i, t.values, count, 'values');
     range(i, t.scales, product(t.scale_shape) * 4, 'scales');
     if (t.offset < 0 || t.offset % 4 !== 0 || t.offset + count * 4 > out.length) throw bad(i, 'writes outside the external buffer');
-    const q = new Int8Array(int8.buffer, int8.byteOffset + t.values, count);
-    // The int8 file need not align them: a copy gives the scales a float32 view.
-    const s = new Float32Array(int8.slice(t.scales, t.scales + product(t.scale_shape) * 4).buffer);
+    const q = new Int8Array(source.buffer, source.byteOffset + t.values, count);
+    // The model file need not align them: a copy gives the scales a float32 view.
+    const s = new Float32Array(source.slice(t.scales, t.scales + product(t.scale_shape) * 4).buffer);
     dequantize(q, t.shape, s, t.scale_shape, new Float32Array(out.buffer, t.offset, count));
   });
   return out;
