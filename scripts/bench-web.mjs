@@ -4,7 +4,8 @@
  * Chromium on this machine and onnxruntime Python on the same models, in one
  * run, and writes bench/web.json + bench/web.md.
  *   - cold start: navigation start -> first motion's first frame drawn (empty cache), and again from Cache Storage,
- *     with the load's events (worker and page) on the page's clock
+ *     with the load's events (worker and page) on the page's clock; one more cold start traced by Chromium,
+ *     each thread's busy time until the first motion (scripts/lib/startupTrace.mjs)
  *   - slider to screen: a slider's change -> the new motion's first frame drawn, split by step (ui/screenPath.ts)
  *   - main-thread ms per drawn animation frame while playing (viewer.frameTimes), playback frame rate
  *   - a 6-segment timeline on the demo page (one worker request), text encodings included
@@ -18,6 +19,7 @@ import { existsSync, mkdirSync, readFileSync, writeFileSync } from 'node:fs';
 import { cpus, loadavg } from 'node:os';
 import { join, resolve } from 'node:path';
 import { buildSite, chromiumProblem, launchChromium, modelsProblem, PUBLIC_DIR, REPO, startPreview } from './lib/harness.mjs';
+import { traceColdStart } from './lib/startupTrace.mjs';
 
 const NFES = [1, 2, 4, 8];
 const THREADS = [1, 2];
@@ -179,8 +181,11 @@ async function measureThreads(browser, baseUrl, threads) {
     }, [TIMELINE_PROMPTS, TIMELINE_REPEATS]);
     await page.close();
     const inference = await measureInferenceOnly(context, baseUrl, threads);
+    // Its own fresh context, after the timed ones: tracing costs the page time of its own.
+    const coldTrace = await traceColdStart(context.browser(), url);
     return {
       threads,
+      coldTrace,
       runtime: cold.runtime,
       inferenceOnly: inference,
       coldStart: { firstMotionMs: cold.firstMotionMs, firstGenerationTimings: cold.firstTimings, firstPath: cold.firstPath, events: cold.events, load: cold.load },
@@ -195,6 +200,22 @@ async function measureThreads(browser, baseUrl, threads) {
   } finally {
     await context.close();
   }
+}
+
+/** Where a traced cold start's wall time went, per thread group (scripts/lib/startupTrace.mjs). */
+function traceSection(browser) {
+  const traced = browser.filter((b) => b.coldTrace);
+  if (traced.length === 0) return [];
+  const lines = ['', '### Where a cold start\'s time goes (one more cold start, traced by Chromium)', '',
+    'Busy ms of each group of threads from navigation to the first motion drawn (the union of its tasks, per thread, summed over the group\'s threads), and V8\'s WebAssembly compilation within them. These are wall times of threads running or waiting for a core: where they add up to more than cores x window, the threads competed for the CPU. Tracing slows the page a little, so its first motion is not the table\'s.', '',
+    `| threads | window (first motion drawn) ms | ${traced[0].coldTrace.threads.map((t) => t.group).join(' | ')} | ${traced[0].coldTrace.wasm.map((w) => `WASM ${w.what}`).join(' | ')} |`,
+    `| --- | --- | ${traced[0].coldTrace.threads.map(() => '---').join(' | ')} | ${traced[0].coldTrace.wasm.map(() => '---').join(' | ')} |`];
+  for (const b of traced) {
+    const t = b.coldTrace;
+    const busy = traced[0].coldTrace.threads.map((g) => fmt(t.threads.find((x) => x.group === g.group)?.busyMs ?? 0));
+    lines.push(`| ${b.threads} | ${fmt(t.windowMs)} | ${busy.join(' | ')} | ${t.wasm.map((w) => fmt(w.ms)).join(' | ')} |`);
+  }
+  return lines;
 }
 
 /** Step-wise medians of slider-to-screen paths (each step's own median; they need not add up). */
@@ -256,6 +277,7 @@ function markdown(report) {
     const events = (kind === 'cold' ? b.coldStart : b.warmStart).events ?? [];
     lines.push('', `Events of the ${kind} start at ${b.threads} thread${b.threads > 1 ? 's' : ''}, ms since navigation (worker events and page marks): ` + events.map((e) => `${e.event} ${fmt(e.ms)}`).join('; ') + '.');
   }
+  lines.push(...traceSection(report.browser));
   lines.push('', '## Slider to screen (NFE 2, text cached, motion playing), ms', '');
   lines.push('| threads | total | worker | messaging | clean-up | viewer.setMotion | page updates | frame wait | frame | runs |', '| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |');
   for (const b of report.browser) {
