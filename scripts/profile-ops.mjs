@@ -33,9 +33,18 @@ async function child(key) {
   ort.env.logLevel = 'error';
   const manifest = JSON.parse(readFileSync(join(MODELS, 'manifest.json'), 'utf8'));
   const spec = manifest.models[key];
-  const bytes = readFileSync(join(MODELS, spec.file));
-  // As the worker builds them (worker.ts optimizationFor): fp32 graphs as exported, int8 ones folded at load.
-  const options = { executionProviders: ['wasm'], graphOptimizationLevel: spec.precision === 'fp32' ? 'disabled' : 'all', freeDimensionOverrides: { batch: 1 } };
+  // As the worker builds them (web/src/runtime/modelSession.ts): a model with a web form from it,
+  // its weights rebuilt by webGraph.ts (no imports of its own: transformed and loaded as it is).
+  let bytes = readFileSync(join(MODELS, spec.file));
+  let options = { executionProviders: ['wasm'], graphOptimizationLevel: spec.precision === 'fp32' ? 'disabled' : 'all', freeDimensionOverrides: { batch: 1 } };
+  if (spec.web_graph) {
+    const { transformWithOxc } = await import('vite');
+    const { code } = await transformWithOxc(readFileSync(join(REPO, 'web/src/runtime/webGraph.ts'), 'utf8'), 'webGraph.ts', { lang: 'ts' });
+    const { externalWeights } = await import(`data:text/javascript,${encodeURIComponent(code)}`);
+    const externalData = [{ path: spec.web_graph.weights, data: externalWeights(new Uint8Array(bytes), spec.web_graph) }];
+    options = { executionProviders: ['wasm'], graphOptimizationLevel: 'disabled', freeDimensionOverrides: { ...spec.web_graph.fixed_dimensions }, externalData };
+    bytes = readFileSync(join(MODELS, spec.web_graph.file));
+  }
   const plain = await ort.InferenceSession.create(bytes, options);
   const T = (type, data, dims) => new ort.Tensor(type, data, dims);
   const { tokens, dim } = manifest.latent;
