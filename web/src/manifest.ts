@@ -24,7 +24,7 @@ export interface ModelEntry {
   readonly precision: 'int8' | 'fp32';
   readonly inputs: readonly TensorSpec[];
   readonly outputs: readonly TensorSpec[];
-  /** The int8 graph's web form (runtime/webGraph.ts); absent for fp32 graphs and older exports. */
+  /** The model's web form (runtime/webGraph.ts); absent for the cluster and in older exports. */
   readonly web_graph?: WebGraphEntry;
 }
 

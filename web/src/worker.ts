@@ -355,7 +355,7 @@ let helperTried = false;
 interface Fetched {
   readonly spec: ModelEntry;
   readonly asset: LoadedAsset;
-  /** The int8 graph's web form (runtime/webGraph.ts), when the manifest has one. */
+  /** The model's web form (runtime/webGraph.ts), when the manifest has one. */
   readonly webGraph: LoadedAsset | null;
   readonly fetchMs: number;
 }
@@ -485,7 +485,7 @@ async function loadKeys(keys: readonly (readonly [ModelKey, keyof LoadedModels])
     const t0 = performance.now();
     const spec = manifest.models[key];
     const cache = await c.cacheReady;
-    // Fetched for either backend (80 kB): which one runs is known only once ORT has started.
+    // Fetched for either backend (79-149 kB): which one runs is known only once ORT has started.
     const [asset, webGraph] = await Promise.all([
       loadAsset(modelsUrl, spec, cache, events),
       spec.web_graph ? loadAsset(modelsUrl, spec.web_graph, cache, events) : null,

@@ -6,6 +6,7 @@
  * model file, or an int8 range times its scales (numpy broadcasting) in float32, the same numbers
  * as onnxruntime's constant folding (so the session's outputs are bit-identical). Pure: no I/O.
  */
+import type { AssetSpec } from '../assets';
 
 /** One tensor of the external buffer, at `offset` bytes. */
 export type WebGraphTensor =
@@ -18,10 +19,8 @@ export type WebGraphTensor =
       readonly scale_shape: readonly number[];
     };
 
-export interface WebGraphEntry {
-  readonly file: string;
-  readonly bytes: number;
-  readonly sha256: string;
+/** The graph file itself is an asset like the model files (downloaded, verified, cached). */
+export interface WebGraphEntry extends AssetSpec {
   /** The name the graph gives its external data (never a file on the server). */
   readonly weights: string;
   readonly weights_bytes: number;
