@@ -235,8 +235,11 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
     const load = await again.evaluate(async () => (await window.mlct!.ready).load);
     expect(load.files.map((f) => f.fromCache)).toEqual([true, true, true, true]);
     expect(await again.locator('#status').innerText()).toMatch(/from cache/);
-    const manifest = JSON.parse(readFileSync(join(REPO, 'public/models/manifest.json'), 'utf8')) as { models: Record<string, { file: string; sha256: string }> };
-    const current = Object.values(manifest.models).map((m) => `${modelsUrl}${m.file}?sha256=${m.sha256}`).sort();
+    type Asset = { file: string; sha256: string };
+    const manifest = JSON.parse(readFileSync(join(REPO, 'public/models/manifest.json'), 'utf8')) as { models: Record<string, Asset & { web_graph?: Asset }> };
+    // Each model file, and the web form of those that have one (runtime/webGraph.ts).
+    const assets = Object.values(manifest.models).flatMap((m) => [m, ...(m.web_graph ? [m.web_graph] : [])]);
+    const current = assets.map((m) => `${modelsUrl}${m.file}?sha256=${m.sha256}`).sort();
     const storedCount = () => again.evaluate(async () => (await (await caches.open('mlct-models-v1')).keys()).length);
     for (let i = 0; i < 50 && (await storedCount()) !== current.length + 1; i++) await again.waitForTimeout(200);
     const stored = await again.evaluate(async () => ({
@@ -369,16 +372,20 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
     await context.close();
   });
 
-  it('names every damaged file of one load together (a truncated decoder and a byte-flipped denoiser), with Retry', async () => {
+  it("names every damaged file of one load together (a truncated decoder and a byte-flipped denoiser's web form), with Retry", async () => {
     const context = await browser.newContext({ serviceWorkers: 'block' });
     const broken = await context.newPage();
     broken.on('pageerror', (error) => pageErrors.push(error.message));
+    const models = (JSON.parse(readFileSync(join(REPO, 'public/models/manifest.json'), 'utf8')) as { models: Record<string, { file: string; web_graph?: { file: string } }> }).models;
+    const decoderFile = models.decoder!.file;
+    // The denoiser's web form where it has one (its row in the load panel is the denoiser's).
+    const denoiserFile = models.denoiser!.web_graph?.file ?? models.denoiser!.file;
     await broken.route('**/models/*.onnx', async (route) => {
       const url = route.request().url();
-      if (!url.includes('decoder') && !url.includes('denoiser')) return route.fallback();
+      if (!url.endsWith(`/${decoderFile}`) && !url.endsWith(`/${denoiserFile}`)) return route.fallback();
       const response = await route.fetch();
       const body = Buffer.from(await response.body());
-      if (url.includes('decoder')) return route.fulfill({ response, body: body.subarray(0, body.length - 1000) });
+      if (url.endsWith(`/${decoderFile}`)) return route.fulfill({ response, body: body.subarray(0, body.length - 1000) });
       body[body.length >> 1] ^= 0xff;
       return route.fulfill({ response, body });
     });
@@ -388,8 +395,8 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
     expect(await notice.locator('p').innerText()).toBe('2 problems stopped the models from loading; fix them all, then press Retry:');
     const items = (await notice.locator('li').allInnerTexts()).sort();
     expect(items).toHaveLength(2);
-    expect(items[0]).toMatch(/^decoder[^ ]*\.onnx: truncated: \d+ of \d+ bytes/);
-    expect(items[1]).toMatch(/^denoiser[^ ]*\.onnx: sha256 [0-9a-f]{64} does not match/);
+    expect(items[0]).toMatch(new RegExp(`^${decoderFile.replaceAll('.', '\\.')}: truncated: \\d+ of \\d+ bytes`));
+    expect(items[1]).toMatch(new RegExp(`^${denoiserFile.replaceAll('.', '\\.')}: sha256 [0-9a-f]{64} does not match`));
     expect(await notice.locator('button').innerText()).toBe('Retry');
     expect(await broken.locator('#load-files li[data-stage="failed"]').count()).toBe(2);
     await context.close();
@@ -420,7 +427,8 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
     const proxy = await startStallProxy(server.url);
     let starving = true;
     // The text encoder: a third of it at 6 MB/s, then silence, on every try while `starving`.
-    proxy.plan = (path) => (starving && path.includes('text_encoder') ? { share: 1 / 3, bytesPerSecond: 6e6 } : null);
+    const encoderFile = (JSON.parse(readFileSync(join(REPO, 'public/models/manifest.json'), 'utf8')) as { models: { text_encoder: { file: string } } }).models.text_encoder.file;
+    proxy.plan = (path) => (starving && path.endsWith(`/${encoderFile}`) ? { share: 1 / 3, bytesPerSecond: 6e6 } : null);
     // 6 s of silence per try: the page plays its first motion meanwhile (the encoder loads after
     // it), and on a loaded 2-core machine typing and clicking must fit inside the last try.
     const stalled = await openPage('?stall=6', {}, proxy.url);
@@ -438,7 +446,7 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
       );
       await stalled.waitForSelector('[data-notice="generate"]');
       expect(await stalled.locator('#status').innerText()).toBe('Models not loaded.');
-      const encoderTries = proxy.requests.filter((r) => r.path.includes('text_encoder'));
+      const encoderTries = proxy.requests.filter((r) => r.path.endsWith(`/${encoderFile}`));
       expect(encoderTries).toHaveLength(3);
       expect(encoderTries[0]?.range).toBeUndefined();
       expect(encoderTries[1]?.range).toMatch(/^bytes=\d+-$/); // resumed, not started over

@@ -92,6 +92,8 @@ function boot(notices: Notices, early: EarlyBoot): Boot {
   let readyAt = Infinity;
   let failed = false;
   let progress: LoadProgress | null = null;
+  /** Web-form file -> its model file, whose row in the load panel stands for both. */
+  const rowOf = new Map<string, string>();
   const readyListeners: (() => void)[] = [];
   let resolveReady: (value: ReadyInfo) => void = () => undefined;
   const ready = new Promise<ReadyInfo>((resolve) => (resolveReady = resolve));
@@ -131,7 +133,8 @@ function boot(notices: Notices, early: EarlyBoot): Boot {
     onLoadError(_message, faults) {
       failed = true;
       statusLine.textContent = 'Models not loaded.';
-      progress?.failed(new Set(faults.flatMap((f) => (f.file ? [f.file] : []))));
+      // A model's web form has no row of its own: its fault marks the model's row.
+      progress?.failed(new Set(faults.flatMap((f) => (f.file ? [rowOf.get(f.file) ?? f.file] : []))));
       notices.set('load', 'error', loadErrorTitle(faults), {
         items: faults.length > 1 ? faults.map((f) => f.message) : [],
         action: { label: 'Retry', run: retry },
@@ -146,6 +149,10 @@ function boot(notices: Notices, early: EarlyBoot): Boot {
     readyAt: () => readyAt,
     failed: () => failed,
     track(manifest) {
+      for (const key of MODEL_KEYS) {
+        const graph = manifest.models[key].web_graph;
+        if (graph) rowOf.set(graph.file, manifest.models[key].file);
+      }
       progress = createLoadProgress(MODEL_KEYS.map((key) => ({ file: manifest.models[key].file, bytes: manifest.models[key].bytes })));
       statusLine.after(progress.root);
       const total = MODEL_KEYS.reduce((sum, key) => sum + manifest.models[key].bytes, 0);

@@ -486,11 +486,15 @@ async function loadKeys(keys: readonly (readonly [ModelKey, keyof LoadedModels])
     const spec = manifest.models[key];
     const cache = await c.cacheReady;
     // Fetched for either backend (79-149 kB): which one runs is known only once ORT has started.
-    const [asset, webGraph] = await Promise.all([
+    const [asset, webGraph] = await Promise.allSettled([
       loadAsset(modelsUrl, spec, cache, events),
       spec.web_graph ? loadAsset(modelsUrl, spec.web_graph, cache, events) : null,
     ]);
-    return { spec, asset, webGraph, fetchMs: performance.now() - t0 };
+    // Both files bad: both named, as for any two files of one load.
+    const bad = [asset, webGraph].flatMap((r) => (r.status === 'rejected' ? [r.reason as unknown] : []));
+    if (bad.length > 0) throw bad.length === 1 ? bad[0] : new LoadFailure(bad.map(faultOf));
+    const value = <T>(r: PromiseSettledResult<T>): T => (r as PromiseFulfilledResult<T>).value;
+    return { spec, asset: value(asset), webGraph: value(webGraph), fetchMs: performance.now() - t0 };
   };
   // The helper's models: downloaded, verified and built there. Each resolves to true when
   // built, false when the helper failed for a reason other than a bad file (then done here).
