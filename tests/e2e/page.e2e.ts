@@ -329,8 +329,10 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
     const context = await browser.newContext({ serviceWorkers: 'block' });
     const broken = await context.newPage();
     broken.on('pageerror', (error) => pageErrors.push(error.message));
+    // The model file itself (not its web form: that one has its own test below).
+    const file = (JSON.parse(readFileSync(join(REPO, 'public/models/manifest.json'), 'utf8')) as { models: Record<string, { file: string }> }).models[model]!.file;
     await broken.route('**/models/*.onnx', async (route) => {
-      if (!route.request().url().includes(model)) return route.fallback();
+      if (!route.request().url().endsWith(`/${file}`)) return route.fallback();
       if (fault === 'missing') return route.fulfill({ status: 404, body: 'not found' });
       const response = await route.fetch();
       const body = Buffer.from(await response.body());
