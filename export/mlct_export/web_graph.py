@@ -37,6 +37,8 @@ import onnxruntime as ort
 from onnx import TensorProto, numpy_helper
 from onnx.external_data_helper import set_external_data
 
+from mlct_export.web_optimize import ort_optimised, weight_chains
+
 WEB_GRAPH_SUFFIX = ".web.onnx"
 # Initializers at least this large go external; the rest stay in the graph file.
 MIN_EXTERNAL_BYTES = 1024
@@ -71,38 +73,19 @@ def _source_ranges(path: Path) -> tuple[onnx.ModelProto, dict[str, tuple[int, np
 
 
 def _folded_chains(model: onnx.ModelProto, ranges: dict) -> dict[str, tuple[str, str]]:
-    """sha1 of each int8 chain's fp32 value (Cast -> Mul by an initializer) -> (values, scales)."""
-    consumers: dict[str, list[onnx.NodeProto]] = {}
-    for n in model.graph.node:
-        for x in n.input:
-            consumers.setdefault(x, []).append(n)
+    """sha1 of each int8 weight chain's fp32 value (web_optimize.weight_chains) -> (values, scales)."""
     chains = {}
-    for cast in model.graph.node:
-        if cast.op_type != "Cast" or cast.input[0] not in ranges:
+    for nodes, _, _ in weight_chains(model):
+        cast, mul = nodes[0], nodes[1]
+        scale = next(x for x in mul.input if x != cast.output[0])
+        if cast.input[0] not in ranges or scale not in ranges:
             continue
-        q = ranges[cast.input[0]][1]
-        nxt = consumers.get(cast.output[0], [])
-        if q.dtype != np.int8 or len(nxt) != 1 or nxt[0].op_type != "Mul":
+        q, s = ranges[cast.input[0]][1], ranges[scale][1]
+        if q.dtype != np.int8 or s.dtype != np.float32:
             continue
-        scale = [x for x in nxt[0].input if x != cast.output[0]]
-        if len(scale) != 1 or scale[0] not in ranges or ranges[scale[0]][1].dtype != np.float32:
-            continue
-        value = q.astype(np.float32) * ranges[scale[0]][1]
-        chains[hashlib.sha1(value.astype(np.float32).tobytes()).hexdigest()] = (cast.input[0], scale[0])
+        value = (q.astype(np.float32) * s).astype(np.float32)
+        chains[hashlib.sha1(value.tobytes()).hexdigest()] = (cast.input[0], scale)
     return chains
-
-
-def optimised_graph(path: Path, fixed_dimensions: dict[str, int]) -> onnx.ModelProto:
-    """onnxruntime's own extended optimisation of `path` (what the browser's "all" does at load,
-    without the layout passes that are specific to the machine)."""
-    with tempfile.TemporaryDirectory(prefix="mlct-web-graph-") as tmp:
-        so = ort.SessionOptions()
-        so.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_EXTENDED
-        so.optimized_model_filepath = str(Path(tmp) / "optimised.onnx")
-        for name, size in fixed_dimensions.items():
-            so.add_free_dimension_override_by_name(name, size)
-        ort.InferenceSession(str(path), so, providers=["CPUExecutionProvider"])
-        return onnx.load(so.optimized_model_filepath)
 
 
 def web_graph(path: Path, out_dir: Path, fixed_dimensions: dict[str, int]) -> dict:
@@ -111,7 +94,7 @@ def web_graph(path: Path, out_dir: Path, fixed_dimensions: dict[str, int]) -> di
     source, ranges = _source_ranges(path)
     chains = _folded_chains(source, ranges)
     by_bytes = {hashlib.sha1(a.tobytes()).hexdigest(): name for name, (_, a) in ranges.items()}
-    graph = optimised_graph(path, fixed_dimensions)
+    graph = ort_optimised(source, "extended", fixed_dimensions)
     location = weights_location(path.name)
     buffer = bytearray()
     tensors = []
@@ -119,7 +102,8 @@ def web_graph(path: Path, out_dir: Path, fixed_dimensions: dict[str, int]) -> di
         value = numpy_helper.to_array(init)
         if value.nbytes < MIN_EXTERNAL_BYTES or init.data_location == TensorProto.EXTERNAL:
             continue
-        key = hashlib.sha1(value.tobytes()).hexdigest()
+        raw = value.tobytes()
+        key = hashlib.sha1(raw).hexdigest()
         if key in by_bytes:
             at, _ = ranges[by_bytes[key]]
             recipe: dict = {"copy": [at, value.nbytes]}
@@ -131,19 +115,20 @@ def web_graph(path: Path, out_dir: Path, fixed_dimensions: dict[str, int]) -> di
             continue  # transformed by a fusion: it stays in the graph file
         offset = -(-len(buffer) // ALIGN) * ALIGN
         buffer.extend(b"\0" * (offset - len(buffer)))
-        buffer.extend(value.tobytes())
+        buffer.extend(raw)
         tensors.append({"offset": offset, **recipe})
-        init.raw_data = value.tobytes()  # set_external_data wants raw_data, then it goes
+        init.raw_data = raw  # set_external_data wants raw_data, then it goes
         set_external_data(init, location, offset=offset, length=value.nbytes)
         for field in ("raw_data", "float_data", "int32_data", "int64_data"):
             init.ClearField(field)
         init.data_location = TensorProto.EXTERNAL
     out = out_dir / web_graph_name(path.name)
-    out.write_bytes(graph.SerializeToString())
+    blob = graph.SerializeToString()
+    out.write_bytes(blob)
     return {
         "file": out.name,
-        "bytes": out.stat().st_size,
-        "sha256": hashlib.sha256(out.read_bytes()).hexdigest(),
+        "bytes": len(blob),
+        "sha256": hashlib.sha256(blob).hexdigest(),
         "weights": location,
         "weights_bytes": len(buffer),
         "weights_sha256": hashlib.sha256(bytes(buffer)).hexdigest(),

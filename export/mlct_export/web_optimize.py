@@ -41,7 +41,7 @@ from onnx import TensorProto, helper, numpy_helper
 _INT8 = (TensorProto.INT8, TensorProto.UINT8)
 
 
-def _weight_chains(model: onnx.ModelProto) -> list[tuple[list[onnx.NodeProto], str, list[int]]]:
+def weight_chains(model: onnx.ModelProto) -> list[tuple[list[onnx.NodeProto], str, list[int]]]:
     """The Cast -> Mul -> Reshape chains that dequantize an int8 initializer whose every input is an
     initializer: (nodes, output name, output shape)."""
     g = model.graph
@@ -83,7 +83,11 @@ def _weight_chains(model: onnx.ModelProto) -> list[tuple[list[onnx.NodeProto], s
     return chains
 
 
-def _ort_basic(model: onnx.ModelProto, level: str = "basic") -> onnx.ModelProto:
+def ort_optimised(
+    model: onnx.ModelProto, level: str = "basic", fixed_dimensions: dict[str, int] | None = None
+) -> onnx.ModelProto:
+    """`model` as onnxruntime's CPU provider optimises it at `level`, saved back as ONNX;
+    fixed_dimensions pins symbolic input dimensions first (as a session's free-dimension overrides)."""
     import onnxruntime as ort
 
     with tempfile.TemporaryDirectory(prefix="mlct-webopt-") as work:
@@ -95,6 +99,8 @@ def _ort_basic(model: onnx.ModelProto, level: str = "basic") -> onnx.ModelProto:
             "extended": ort.GraphOptimizationLevel.ORT_ENABLE_EXTENDED,
         }[level]
         opts.optimized_model_filepath = str(dst)
+        for name, size in (fixed_dimensions or {}).items():
+            opts.add_free_dimension_override_by_name(name, size)
         opts.intra_op_num_threads = 1
         opts.log_severity_level = 3
         ort.InferenceSession(str(src), opts, providers=["CPUExecutionProvider"])
@@ -109,7 +115,7 @@ def optimize_for_web(model: onnx.ModelProto, level: str = "basic") -> onnx.Model
     g = model.graph
     real_inputs = [i.name for i in g.input]
     outputs = [o.name for o in g.output]
-    chains = _weight_chains(model)
+    chains = weight_chains(model)
     detached = {id(n) for nodes, _, _ in chains for n in nodes}
     kept_nodes = [n for n in g.node if id(n) not in detached]
     chain_nodes = [n for n in g.node if id(n) in detached]  # original order (topological)
@@ -127,7 +133,7 @@ def optimize_for_web(model: onnx.ModelProto, level: str = "basic") -> onnx.Model
         g.input.append(helper.make_tensor_value_info(out, TensorProto.FLOAT, shape))
 
     opset = list(model.opset_import)
-    opt = _ort_basic(model, level)
+    opt = ort_optimised(model, level)
 
     og = opt.graph
     placeholders = {out for _, out, _ in chains}

@@ -64,16 +64,14 @@ export function summariseTrace(events, t0, windowMs) {
   }
   const busy = new Map();
   const wasm = new Map();
+  const add = (map, key, span) => (map.get(key) ?? map.set(key, []).get(key)).push(span);
   for (const e of events) {
     if (e.ph !== 'X' || !(e.dur > 0)) continue;
     const a = Math.max(e.ts, t0);
     const b = Math.min(e.ts + e.dur, end);
     if (b <= a) continue;
-    if (TASKS.has(e.name)) {
-      const key = `${groupOf(processes.get(e.pid) ?? '', names.get(`${e.pid}:${e.tid}`) ?? '')}\t${e.pid}:${e.tid}`;
-      busy.set(key, [...(busy.get(key) ?? []), [a, b]]);
-    }
-    if (e.name in WASM) wasm.set(e.name, [...(wasm.get(e.name) ?? []), [a, b]]);
+    if (TASKS.has(e.name)) add(busy, `${groupOf(processes.get(e.pid) ?? '', names.get(`${e.pid}:${e.tid}`) ?? '')}\t${e.pid}:${e.tid}`, [a, b]);
+    if (e.name in WASM) add(wasm, e.name, [a, b]);
   }
   const groups = new Map(GROUPS.map((g) => [g, 0]));
   for (const [key, spans] of busy) {
