@@ -167,8 +167,9 @@ def web_session(models_dir: Path, entry: dict, source_file: str, **kwargs) -> or
 
 
 def pinned_dimensions(key: str, entry: dict) -> dict[str, int]:
-    """What web/src/worker.ts pins when it builds a model: each input's leading symbolic dimension
-    to 1, except for the text encoder, whose batch stays free (a timeline encodes in batches)."""
+    """What web/src/runtime/modelSession.ts (fixedDimensionsOf) pins when it builds a model: each
+    input's leading symbolic dimension to 1, except for the text encoder, whose batch stays free (a
+    timeline encodes in batches). Written into the manifest as the web form's fixed_dimensions."""
     if key == "text_encoder":
         return {}
     return {s["shape"][0]: 1 for s in entry["inputs"] if s["shape"] and isinstance(s["shape"][0], str)}

@@ -56,6 +56,8 @@ function optimizationFor(spec: ModelEntry): GraphOptimization {
  * leading symbolic dimension (manifest: "batch") is pinned to 1 there. The text encoder stays
  * free: a timeline encodes its prompts in batches (pipeline.ts encodeTexts), and its single calls
  * cost the same either way (Node, WASM, 1 thread, interleaved: 15.7 vs 15.8 ms free vs pinned).
+ * The export applies the same rule to the web forms (web_graph.py pinned_dimensions), whose
+ * manifest entries then carry it as fixed_dimensions.
  */
 export function fixedDimensionsOf(key: ModelKey, spec: ModelEntry): Record<string, number> {
   const fixed: Record<string, number> = {};
