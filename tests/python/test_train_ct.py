@@ -133,7 +133,7 @@ def test_refined_grid_contains_the_samplers_and_is_where_training_draws(ae_run):
     sampler_grid = np.array(S.Schedule().grid)
     run = _run(ae_run, grid_refine=4)
     tr = Trainer(run, np.zeros(384, np.float32), None)
-    fine = tr.grid.double().numpy()
+    fine = tr.grid.t.double().numpy()
     assert len(fine) == 97
     np.testing.assert_allclose(fine[::4], sampler_grid, rtol=1e-6)
     assert np.all(np.diff(fine) > 0)
@@ -152,7 +152,9 @@ def test_refined_grid_contains_the_samplers_and_is_where_training_draws(ae_run):
 
 def test_consistency_only_switches_are_refused_for_diffusion():
     switches = (
-        ("grid_refine", 4), ("target_network", "student"), ("uncond_reference", "empty"), ("cfg_t_max", 0.5)
+        ("grid_refine", 4), ("target_network", "student"), ("uncond_reference", "empty"), ("cfg_t_max", 0.5),
+        ("discretisation", "ict"), ("time_sampling", "lognormal"), ("huber_norm", "vector"),
+        ("loss_weight", "dsigma"),
     )
     for key, value in switches:
         with pytest.raises(ValueError, match=f"train.{key}=.*not used by method: diffusion"):
@@ -177,10 +179,68 @@ def test_guidance_interval_keeps_the_data_target_above_it(ae_run, t_max):
     (x_both, t_both), (x_s, s) = spy.calls
     t, x_t = t_both[:b], x_both[:b]
     # the same step taken with x_hat = x_eps: where they agree, the target was not guided
-    i = torch.searchsorted(tr.grid, t)
-    h = (tr.lam[i - 1] - tr.lam[i])[:, None, None]
-    ratio = (tr.sigma[i - 1] / tr.sigma[i])[:, None, None]
-    plain = ratio * x_t - tr.alpha[i - 1][:, None, None] * torch.expm1(-h) * x0
+    g = tr.grid
+    i = torch.searchsorted(g.t, t)
+    h = (g.lam[i - 1] - g.lam[i])[:, None, None]
+    ratio = (g.sigma[i - 1] / g.sigma[i])[:, None, None]
+    plain = ratio * x_t - g.alpha[i - 1][:, None, None] * torch.expm1(-h) * x0
     guided = (x_s - plain).flatten(1).abs().max(1).values > 1e-5
     assert torch.equal(guided, t <= t_max)
     assert guided.any() and (t_max == 1.0 or (~guided).any())
+
+
+def test_ict_curriculum_doubles_the_grid_from_n_start_to_n_end():
+    from mlct.train.ct import grid_size
+
+    cfg = build(CTRunConfig, {"name": "t", "train": {"discretisation": "ict", "n_start": 10, "n_end": 1280,
+                                                     "max_steps": 8000}}).train
+    # K' = floor(8000 / (log2(128) + 1)) = 1000 steps per stage
+    sizes = [grid_size(k, cfg, S.Schedule()) for k in (0, 999, 1000, 2500, 6999, 7000, 7999, 20000)]
+    assert sizes == [11, 11, 21, 41, 641, 1281, 1281, 1281]
+    fixed = build(CTRunConfig, {"name": "t", "train": {"grid_refine": 4}}).train
+    assert grid_size(0, fixed, S.Schedule()) == grid_size(10**6, fixed, S.Schedule()) == 97
+
+
+def test_lognormal_sampling_and_dsigma_weights_follow_ict(ae_run):
+    """p(i) integrates a lognormal over the noise-to-signal ratio sigma/alpha between adjacent
+    points (truncated to the grid): the mass below exp(mean) is the normal's from the grid's
+    smallest ratio to its median; the weights are 1/d(sigma/alpha) with mean 1 under p, so they
+    are largest near t = eps."""
+    from scipy.stats import norm
+
+    from mlct.train.ct import training_grid
+
+    cfg = _run(ae_run, discretisation="ict", time_sampling="lognormal", loss_weight="dsigma").train
+    g = training_grid(S.Schedule(), 641, cfg)
+    nsr = (g.sigma / g.alpha).double().numpy()
+    z = (np.log(nsr) + 1.1) / 2.0
+    below = float(g.probs.numpy()[nsr[1:] <= np.exp(-1.1)].sum())
+    expected = (norm.cdf(0) - norm.cdf(z[0])) / (norm.cdf(z[-1]) - norm.cdf(z[0]))
+    assert abs(below - expected) < 0.01
+    assert abs(float(g.probs.sum()) - 1) < 1e-9
+    assert abs(float(g.weight.double() @ g.probs) - 1) < 1e-5
+    assert np.all(np.diff(g.weight.numpy()) < 0)
+
+
+def test_ict_run_trains_and_resumes_on_the_grid_of_its_step(ae_run, tmp_path):
+    """A curriculum run stopped mid-way resumes on the grid its step calls for (the log says which)."""
+    import csv
+
+    run = _run(ae_run, discretisation="ict", n_start=2, n_end=8, max_steps=12, time_sampling="lognormal",
+               huber_norm="vector", huber_c=0.01, loss_weight="dsigma", target_network="student", curriculum_steps=12,
+               log_every=1)
+    train(build(CTRunConfig, to_dict_with(run, max_steps=6)), tmp_path / "r")
+    train(run, tmp_path / "r")
+    with open(tmp_path / "r" / "log.csv", newline="") as fh:
+        rows = [r for r in csv.DictReader(fh) if r["grid_points"]]
+    # 12 steps over log2(8/2) + 1 = 3 stages: 4 steps each on 3, 5 and 9 points
+    assert [int(r["grid_points"]) for r in rows] == [3] * 4 + [5] * 4 + [9] * 4
+    assert load_checkpoint(tmp_path / "r" / "last.pt")["step"] == 12
+
+
+def to_dict_with(run: CTRunConfig, **train: object) -> dict:
+    from mlct.config import to_dict
+
+    d = to_dict(run)
+    d["train"] = d["train"] | train
+    return d

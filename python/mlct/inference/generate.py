@@ -116,17 +116,30 @@ class Generator:
         """nfe and omega default to the run's (sampling.nfe, train.omega). cache_text memoises caption
         embeddings (for benchmarks over repeated captions; leave it off when timing, so that text_ms
         measures the encoder)."""
-        nfe = self.run.sampling.nfe if nfe is None else nfe
-        omega = self.run.train.omega if omega is None else omega
-        self.check_controls(nfe, omega)
-        b = len(texts)
-        timings: dict[str, float] = {}
         t0 = time.perf_counter()
         uncond = [is_blank(t) for t in texts]
         emb, truncated = self.embed([t.strip() for t in texts], cache_text)
         emb[np.array(uncond)] = self.empty
-        timings["text_ms"] = 1000 * (time.perf_counter() - t0)
+        text_ms = 1000 * (time.perf_counter() - t0)
+        out = self.generate_from_embeddings(emb, lengths, nfe, omega, seed)
+        out.timings_ms = {"text_ms": text_ms} | out.timings_ms
+        out.timings_ms["total_ms"] += text_ms
+        out.unconditional, out.truncated = uncond, truncated
+        return out
 
+    @torch.no_grad()
+    def generate_from_embeddings(
+        self, emb: np.ndarray, lengths: list[int], nfe: int | None = None, omega: float | None = None,
+        seed: int = 0,
+    ) -> Generation:
+        """The models after the text encoder, on given (B, D) conditions (e.g. the label table's
+        anchors): Algorithm 2 (or DDIM for a diffusion run), then the decoder."""
+        nfe = self.run.sampling.nfe if nfe is None else nfe
+        omega = self.run.train.omega if omega is None else omega
+        self.check_controls(nfe, omega)
+        emb = np.ascontiguousarray(emb, dtype=np.float32)
+        b = len(emb)
+        timings: dict[str, float] = {}
         t0 = time.perf_counter()
         ref_np = self.dictionary.reference(emb) if self.dictionary is not None else None
         timings["cluster_ms"] = 1000 * (time.perf_counter() - t0)
@@ -175,7 +188,7 @@ class Generator:
         joints = [features_to_joints(f, SMPL22.num_joints) for f in feats]
         timings["decode_ms"] = 1000 * (time.perf_counter() - t0)
         timings["total_ms"] = sum(v for k, v in timings.items())
-        return Generation(feats, joints, z.astype(np.float32), timings, uncond, truncated)
+        return Generation(feats, joints, z.astype(np.float32), timings, [False] * b, [False] * b)
 
 
 def load_generator(run_dir: str | Path) -> Generator:

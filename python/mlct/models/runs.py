@@ -124,6 +124,30 @@ class CTTrainConfig:
     # pulls training towards the posterior mean E[x_eps | x_t]; iCT (Song & Dhariwal 2023) refines
     # its grid for this reason. It was only run briefly (configs/history/ct_cpu_v5_fine4_warm.yaml)
     grid_refine: int = 1
+    # The improved consistency-training recipe (iCT, Song & Dhariwal 2023), four switches that
+    # default to the shipped models' training. Why: on a fixed 25-point grid the consistency step
+    # is a long jump whose target is close to the data sample itself, so training settles near the
+    # posterior mean and more sampler steps only add drift (docs/RESULTS.md, "more NFE").
+    # discretisation "ict": the grid grows as N(k) = min(n_start 2^floor(k / K'), n_end) + 1
+    # points with K' = floor(K / (log2(n_end / n_start) + 1)), K = curriculum_steps (max_steps
+    # when 0); Karras spacing in t between eps and T as the sampler's grid. "fixed": grid_refine.
+    discretisation: str = "fixed"
+    n_start: int = 10
+    n_end: int = 1280
+    curriculum_steps: int = 0
+    # which adjacent pair (t_{i-1}, t_i) a batch row trains on: "uniform" over i, or "lognormal":
+    # iCT's p(i) proportional to erf((ln s_i - mean) / (sqrt 2 std)) - erf((ln s_{i-1} - mean) /
+    # (sqrt 2 std)) over the noise-to-signal ratio s = sigma_t / alpha_t (EDM's sigma)
+    time_sampling: str = "uniform"
+    lognormal_mean: float = -1.1
+    lognormal_std: float = 2.0
+    # the distance d: "element", pseudo-Huber per latent coordinate, averaged; "vector", iCT's
+    # sqrt(|a - b|^2 + c^2) - c over the whole latent (iCT's c = 0.00054 sqrt(latent size))
+    huber_norm: str = "element"
+    # the consistency term's weight: "dt" 1 / (t_i - t_{i-1}) as it is; "dsigma" iCT's
+    # 1 / (s_i - s_{i-1}) of s = sigma_t / alpha_t, divided by its mean under the time sampling so
+    # that gradient clipping sees the same scale at every grid size
+    loss_weight: str = "dt"
     # guidance interval (Kynkaenniemi et al. 2024): the CFG-format target only where t_i <= this,
     # the data sample itself (vanilla consistency training) above it. 1.0 = the paper, guided
     # everywhere. Why try it: at high noise the unconditional prediction is near the mean latent,
@@ -184,6 +208,19 @@ class CTTrainConfig:
             raise ValueError(f"train.cfg_t_max must lie in (0, 1], got {self.cfg_t_max}")
         if not (isinstance(self.grid_refine, int) and self.grid_refine >= 1):
             raise ValueError(f"train.grid_refine must be an integer >= 1, got {self.grid_refine!r}")
+        choices = {"discretisation": ("fixed", "ict"), "time_sampling": ("uniform", "lognormal"),
+                   "huber_norm": ("element", "vector"), "loss_weight": ("dt", "dsigma")}
+        for key, allowed in choices.items():
+            if getattr(self, key) not in allowed:
+                raise ValueError(f"train.{key} must be one of {', '.join(allowed)}, got {getattr(self, key)!r}")
+        if self.discretisation == "ict":
+            if not (isinstance(self.n_start, int) and isinstance(self.n_end, int) and 2 <= self.n_start <= self.n_end):
+                raise ValueError(f"train.n_start and train.n_end need 2 <= n_start <= n_end, "
+                                 f"got {self.n_start}, {self.n_end}")
+            if self.grid_refine != 1:
+                raise ValueError("train.grid_refine is for discretisation: fixed; the ict curriculum sets the grid")
+        if self.curriculum_steps < 0 or self.lognormal_std <= 0:
+            raise ValueError("train.curriculum_steps must be >= 0 and train.lognormal_std positive")
         if self.method == "diffusion":
             # these only change consistency training; accepting them silently would mislabel a run
             ct_only = {
@@ -191,6 +228,10 @@ class CTTrainConfig:
                 "target_network": (self.target_network, "ema"),
                 "grid_refine": (self.grid_refine, 1),
                 "cfg_t_max": (self.cfg_t_max, 1.0),
+                "discretisation": (self.discretisation, "fixed"),
+                "time_sampling": (self.time_sampling, "uniform"),
+                "huber_norm": (self.huber_norm, "element"),
+                "loss_weight": (self.loss_weight, "dt"),
             }
             bad = [f"train.{k}={v!r}" for k, (v, default) in ct_only.items() if v != default]
             if bad:

@@ -87,6 +87,64 @@ def pseudo_huber(a: torch.Tensor, b: torch.Tensor, c: float) -> torch.Tensor:
     return (torch.sqrt((a - b) ** 2 + c * c) - c).flatten(1).mean(1)
 
 
+def pseudo_huber_vector(a: torch.Tensor, b: torch.Tensor, c: float) -> torch.Tensor:
+    """iCT's distance: sqrt(|a-b|^2 + c^2) - c over the whole latent, per example (B,)."""
+    return torch.sqrt(((a - b) ** 2).flatten(1).sum(1) + c * c) - c
+
+
+def grid_size(step: int, cfg: CTTrainConfig, schedule: S.Schedule) -> int:
+    """Points of the training grid at `step`: fixed (the sampler's grid, grid_refine times finer,
+    so it contains the sampler's points), or iCT's doubling curriculum from n_start to n_end
+    intervals over curriculum_steps (max_steps when 0)."""
+    if cfg.discretisation == "fixed":
+        return (schedule.N - 1) * cfg.grid_refine + 1
+    total = cfg.curriculum_steps or cfg.max_steps
+    per_stage = math.floor(total / (math.log2(cfg.n_end / cfg.n_start) + 1))
+    if per_stage <= 0:
+        return cfg.n_end + 1
+    return min(cfg.n_start * 2 ** (step // per_stage), cfg.n_end) + 1
+
+
+@dataclass(frozen=True)
+class TrainingGrid:
+    """One discretisation as tensors: times, the VP schedule at them, and per adjacent pair
+    (t_{i-1}, t_i), i = 1..N-1, the loss weight and (lognormal sampling) the draw probabilities."""
+
+    t: torch.Tensor
+    alpha: torch.Tensor
+    sigma: torch.Tensor
+    lam: torch.Tensor
+    weight: torch.Tensor | None  # (N-1,), None: 1 / (t_i - t_{i-1}) as computed per batch
+    probs: torch.Tensor | None  # (N-1,), None: i uniform
+
+
+def training_grid(schedule: S.Schedule, n: int, cfg: CTTrainConfig) -> TrainingGrid:
+    sch = replace(schedule, N=n)
+    grid = np.array(sch.grid)
+    a, sg = S.alpha(sch, grid), S.sigma(sch, grid)
+    nsr = sg / a  # EDM's sigma of each time
+    probs = None
+    if cfg.time_sampling == "lognormal":
+        from scipy.special import erf
+
+        z = (np.log(nsr) - cfg.lognormal_mean) / (math.sqrt(2) * cfg.lognormal_std)
+        p = np.maximum(erf(z[1:]) - erf(z[:-1]), 0.0)
+        probs = torch.tensor(p / p.sum(), dtype=torch.float64)
+    weight = None
+    if cfg.loss_weight == "dsigma":
+        w = 1.0 / np.diff(nsr)
+        mean = float(w @ probs.numpy()) if probs is not None else float(w.mean())
+        weight = torch.tensor(w / mean, dtype=torch.float32)
+    return TrainingGrid(
+        torch.tensor(grid, dtype=torch.float32),
+        torch.tensor(a, dtype=torch.float32),
+        torch.tensor(sg, dtype=torch.float32),
+        torch.tensor(S.log_snr(sch, grid), dtype=torch.float32),
+        weight,
+        probs,
+    )
+
+
 class Trainer:
     """Holds the networks and the schedule as tensors; one call of `step` is one update."""
 
@@ -101,13 +159,16 @@ class Trainer:
         self.empty = torch.from_numpy(empty).float()  # (384,)
         self.dictionary = dictionary
         self.empty_reference = self.reference(empty[None])  # (1, n, d) or None
-        # the training grid: the sampler's, or grid_refine times finer (contains the sampler's)
-        self.train_schedule = replace(self.schedule, N=(self.schedule.N - 1) * self.cfg.grid_refine + 1)
-        grid = np.array(self.train_schedule.grid)
-        self.grid = torch.tensor(grid, dtype=torch.float32)
-        self.alpha = torch.tensor(S.alpha(self.train_schedule, grid), dtype=torch.float32)
-        self.sigma = torch.tensor(S.sigma(self.train_schedule, grid), dtype=torch.float32)
-        self.lam = torch.tensor(S.log_snr(self.train_schedule, grid), dtype=torch.float32)
+        self.distance = pseudo_huber_vector if self.cfg.huber_norm == "vector" else pseudo_huber
+        self._grids: dict[int, TrainingGrid] = {}
+        self.step = 0  # the update being computed: the curriculum's grid depends on it
+
+    @property
+    def grid(self) -> TrainingGrid:
+        n = grid_size(self.step, self.cfg, self.schedule)
+        if n not in self._grids:
+            self._grids = {n: training_grid(self.schedule, n, self.cfg)}  # one grid at a time
+        return self._grids[n]
 
     def reference(self, emb: np.ndarray) -> torch.Tensor | None:
         if self.dictionary is None or not self.run.model.cluster_guidance:
@@ -122,10 +183,13 @@ class Trainer:
     def consistency_loss(
         self, x0: torch.Tensor, c: torch.Tensor, ref: torch.Tensor | None, gen: torch.Generator
     ) -> tuple[torch.Tensor, dict[str, float]]:
-        cfg, b = self.cfg, x0.shape[0]
-        i = torch.randint(1, self.train_schedule.N, (b,), generator=gen)  # t_i > t_{i-1}
-        t, s = self.grid[i], self.grid[i - 1]
-        a_t, s_t = self.alpha[i][:, None, None], self.sigma[i][:, None, None]
+        cfg, b, g = self.cfg, x0.shape[0], self.grid
+        if g.probs is None:
+            i = torch.randint(1, len(g.t), (b,), generator=gen)  # t_i > t_{i-1}
+        else:
+            i = torch.multinomial(g.probs, b, replacement=True, generator=gen) + 1
+        t, s = g.t[i], g.t[i - 1]
+        a_t, s_t = g.alpha[i][:, None, None], g.sigma[i][:, None, None]
         x_t = a_t * x0 + s_t * torch.randn(x0.shape, generator=gen)
         omega = self.sample_omega(b, gen)
         empty = self.empty.expand(b, -1)
@@ -147,17 +211,18 @@ class Trainer:
         if cfg.cfg_target and cfg.cfg_t_max < 1.0:  # guidance interval: vanilla target above it
             x_hat = torch.where((t <= cfg.cfg_t_max)[:, None, None], x_hat, x0)
         # one DPM-Solver++(1) step t_i -> t_{i-1} (eq. 12)
-        h = (self.lam[i - 1] - self.lam[i])[:, None, None]
-        x_s = (self.sigma[i - 1][:, None, None] / s_t) * x_t - self.alpha[i - 1][:, None, None] * torch.expm1(
+        h = (g.lam[i - 1] - g.lam[i])[:, None, None]
+        x_s = (g.sigma[i - 1][:, None, None] / s_t) * x_t - g.alpha[i - 1][:, None, None] * torch.expm1(
             -h
         ) * x_hat
         with torch.no_grad():
             teacher = self.ema if cfg.target_network == "ema" else self.model
             target = teacher(x_s, s, c, omega, ref)
-        weight = 1.0 / (t - s)
-        l_cons = (weight * pseudo_huber(pred_c, target, cfg.huber_c)).mean()
-        l_unc = pseudo_huber(pred_u, x0, cfg.huber_c).mean() if cfg.uncond_loss else torch.zeros(())
-        return l_cons + l_unc, {"consistency": l_cons.item(), "unconditional": l_unc.item()}
+        weight = 1.0 / (t - s) if g.weight is None else g.weight[i - 1]
+        l_cons = (weight * self.distance(pred_c, target, cfg.huber_c)).mean()
+        l_unc = self.distance(pred_u, x0, cfg.huber_c).mean() if cfg.uncond_loss else torch.zeros(())
+        return l_cons + l_unc, {"consistency": l_cons.item(), "unconditional": l_unc.item(),
+                                "grid_points": len(g.t)}
 
     def diffusion_loss(
         self, x0: torch.Tensor, c: torch.Tensor, ref: torch.Tensor | None, gen: torch.Generator
@@ -363,7 +428,8 @@ def train(run: CTRunConfig, out_dir: Path) -> dict:
     (out_dir / "config.json").write_text(json.dumps(to_dict(run), indent=2))
     log = CsvLog(
         out_dir / "log.csv",
-        ["step", "lr", "loss", "consistency", "unconditional", "mse", "val_latent_mse", "elapsed_s"],
+        ["step", "lr", "loss", "consistency", "unconditional", "mse", "grid_points", "val_latent_mse",
+         "elapsed_s"],
         step,
     )
     budget = Budget(cfg.max_minutes, elapsed)
@@ -404,6 +470,7 @@ def train(run: CTRunConfig, out_dir: Path) -> dict:
                               cfg.grammar_share)]
                 emb = augment_embeddings(emb, partner, rng, cfg.emb_mix, cfg.emb_noise)
             x0 = torch.from_numpy(train_c.latents[idx])
+            tr.step = step
             loss, parts = loss_fn(x0, torch.from_numpy(emb), tr.reference(emb), gen)
             check_finite(loss, step)
             tr.opt.zero_grad(set_to_none=True)

@@ -1,0 +1,219 @@
+"""The motion recogniser: which action (and style) a motion performs, from its joints alone.
+
+A metric, never a training signal: it is fitted on the real training clips of the corpus (and
+their mirrors) and nothing else, so a generated motion it recognises looks like real motions of
+that label, not like what the generator was taught. `mlct bench recogniser` fits it and reports it
+per label on the real test clips, on random windows of them, and (for the labels whose every clip
+is in the training split) leaving one clip out; `mlct bench pairs` uses it to score stage 2.
+
+A motion becomes one descriptor vector of hand-made features, in the body's own frame (so that
+left and right, forward and back mean the same for every motion, wherever it walks):
+- the root's path: displacement forward and sideways in the first frame's heading, path length,
+  turn (unwrapped heading change), height range, speed statistics;
+- the pose: every joint relative to the pelvis in the current heading frame, its mean, spread,
+  minimum and maximum over time, and its mean over each third of the motion (a bow goes down and
+  comes back up);
+- the movement: each joint's mean and peak speed in that frame;
+- the rhythm: per wrist and ankle, the number of swings (peaks of 5 cm or more, as
+  mlct.eval.actions counts them) and the share of its motion between 0.8 and 4 Hz;
+- the length in seconds (Bandai's labels differ in length: a hand raise 2.4 s, a wave 6.9 s).
+The classifier over it is a forest of extremely randomised trees with balanced class weights
+(ExtraTrees; `mlct bench recogniser --compare` measures it against gradient boosting on the
+validation split).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import pickle
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from mlct.data.skeleton import FPS, SMPL22
+
+FORMAT = "mlct-recogniser-1"
+SWING_PROMINENCE_M = 0.05
+RHYTHM_BAND_HZ = (0.8, 4.0)
+_J = SMPL22.num_joints
+_R_HIP, _L_HIP, _R_SHOULDER, _L_SHOULDER = SMPL22.face_joints
+_RHYTHM_JOINTS = tuple(SMPL22.index(n) for n in ("l_wrist", "r_wrist", "l_ankle", "r_ankle"))
+
+
+def headings(joints: np.ndarray) -> np.ndarray:
+    """(T,) heading angle of the body per frame: the horizontal normal of the hips and shoulders
+    lines (HumanML3D's face_joints), as atan2(x, z)."""
+    across = (joints[:, _L_HIP] - joints[:, _R_HIP]) + (joints[:, _L_SHOULDER] - joints[:, _R_SHOULDER])
+    # forward = up x across, in the ground plane: (across_z, -across_x) rotated to (x, z)
+    fx, fz = across[:, 2], -across[:, 0]
+    return np.arctan2(fx, fz)
+
+
+def _rotate_to_heading(v: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Express (T, ..., 3) world vectors in a frame whose +Z is the heading of each frame."""
+    c, s = np.cos(angle), np.sin(angle)
+    shape = (-1,) + (1,) * (v.ndim - 2)
+    c, s = c.reshape(shape), s.reshape(shape)
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    return np.stack([c * x - s * z, y, s * x + c * z], axis=-1)
+
+
+def _swings(x: np.ndarray) -> int:
+    from scipy.signal import find_peaks
+
+    return len(find_peaks(x, prominence=SWING_PROMINENCE_M)[0])
+
+
+def _band_share(x: np.ndarray, fps: float) -> float:
+    """The share of a signal's variance between RHYTHM_BAND_HZ (0 for a still one)."""
+    x = x - x.mean()
+    if len(x) < 8:
+        return 0.0
+    power = np.abs(np.fft.rfft(x * np.hanning(len(x)))) ** 2
+    freq = np.fft.rfftfreq(len(x), 1.0 / fps)
+    total = power[1:].sum()
+    if total <= 1e-12:
+        return 0.0
+    band = (freq >= RHYTHM_BAND_HZ[0]) & (freq <= RHYTHM_BAND_HZ[1])
+    return float(power[band].sum() / total)
+
+
+def motion_descriptor(joints: np.ndarray, fps: float = FPS) -> np.ndarray:
+    """(T, 22, 3) joint positions in metres, Y up -> the descriptor vector (float32)."""
+    j = np.asarray(joints, np.float64)
+    if j.ndim != 3 or j.shape[1:] != (_J, 3) or len(j) < 2:
+        raise ValueError(f"the recogniser reads (T >= 2, {_J}, 3) joints, got shape {j.shape}")
+    t = len(j)
+    head = np.unwrap(headings(j))
+    root = j[:, 0]
+    # the root's path in the first frame's heading
+    path = _rotate_to_heading(root - root[0], np.full(t, head[0]))
+    step = np.linalg.norm(np.diff(root[:, [0, 2]], axis=0), axis=1) * fps  # m/s
+    root_feats = [
+        path[-1, 2], path[-1, 0], path[:, 2].max(), path[:, 2].min(), path[:, 0].max(), path[:, 0].min(),
+        step.sum() / fps, step.mean(), step.max(), step.std(),
+        head[-1] - head[0], np.abs(np.diff(head)).sum(),
+        root[:, 1].mean(), root[:, 1].max() - root[:, 1].min(), root[:, 1].std(),
+    ]
+    # the pose in the body's frame: every joint but the pelvis, relative to it
+    local = _rotate_to_heading(j[:, 1:] - root[:, None], head)  # (T, 21, 3)
+    flat = local.reshape(t, -1)
+    thirds = [part.mean(0) for part in np.array_split(flat, 3)] if t >= 3 else [flat.mean(0)] * 3
+    speed = np.linalg.norm(np.diff(local, axis=0), axis=-1) * fps  # (T-1, 21)
+    rhythm = []
+    for k in _RHYTHM_JOINTS:
+        rel = local[:, k - 1]
+        rhythm += [max(_swings(rel[:, c]) for c in range(3))]
+        rhythm += [_band_share(rel[:, c], fps) for c in range(3)]
+    parts = [
+        np.array(root_feats),
+        flat.mean(0), flat.std(0), flat.min(0), flat.max(0), *thirds,
+        speed.mean(0), speed.max(0),
+        np.array(rhythm, float),
+        np.array([t / fps]),
+    ]
+    return np.concatenate(parts).astype(np.float32)
+
+
+def descriptors(motions: list[np.ndarray], fps: float = FPS) -> np.ndarray:
+    return np.stack([motion_descriptor(m, fps) for m in motions])
+
+
+def random_windows(
+    motions: list[np.ndarray], labels: list[str], rng: np.random.Generator, per_motion: int,
+    min_frames: int = int(1.5 * FPS), min_share: float = 0.5,
+) -> tuple[list[np.ndarray], list[str]]:
+    """Random contiguous windows of each motion (at least min_share of it and min_frames long):
+    the recogniser must also know a label from part of a motion (generated motions are cut to a
+    length the user asks for)."""
+    out, out_labels = [], []
+    for m, lab in zip(motions, labels, strict=True):
+        n = len(m)
+        lo = min(n, max(min_frames, int(np.ceil(min_share * n))))
+        for _ in range(per_motion):
+            w = int(rng.integers(lo, n + 1))
+            s = int(rng.integers(0, n - w + 1))
+            out.append(m[s : s + w])
+            out_labels.append(lab)
+    return out, out_labels
+
+
+def make_classifier(kind: str, seed: int):
+    from sklearn.ensemble import ExtraTreesClassifier, HistGradientBoostingClassifier
+
+    if kind == "extra-trees":
+        return ExtraTreesClassifier(
+            n_estimators=400, max_features="sqrt", class_weight="balanced", n_jobs=2, random_state=seed
+        )
+    if kind == "gradient-boosting":
+        return HistGradientBoostingClassifier(
+            max_iter=300, learning_rate=0.1, class_weight="balanced", random_state=seed
+        )
+    raise ValueError(f"unknown recogniser classifier {kind!r}; choose extra-trees or gradient-boosting")
+
+
+@dataclass
+class Recogniser:
+    """Action and style classifiers over motion descriptors, with what they were fitted on."""
+
+    action_model: object
+    style_model: object
+    fitted_on: dict = field(default_factory=dict)  # corpus, clip counts, seed: for the report
+
+    @property
+    def actions(self) -> list[str]:
+        return [str(a) for a in self.action_model.classes_]  # type: ignore[attr-defined]
+
+    def predict(self, motions: list[np.ndarray], fps: float = FPS) -> tuple[np.ndarray, np.ndarray]:
+        """(action, style) per motion of (T, 22, 3) joints."""
+        if not motions:
+            return np.array([], dtype=object), np.array([], dtype=object)
+        x = descriptors(motions, fps)
+        return self.action_model.predict(x), self.style_model.predict(x)  # type: ignore[attr-defined]
+
+    def save(self, path: Path) -> None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        blob = pickle.dumps({"format": FORMAT, "action": self.action_model, "style": self.style_model,
+                             "fitted_on": self.fitted_on})
+        tmp = path.with_suffix(".tmp")
+        tmp.write_bytes(blob)
+        tmp.replace(path)
+        path.with_suffix(".sha256").write_text(hashlib.sha256(blob).hexdigest() + "\n")
+
+    @classmethod
+    def load(cls, path: Path) -> Recogniser:
+        if not path.exists():
+            raise FileNotFoundError(f"{path} is missing: fit it with `mlct bench recogniser`")
+        blob = path.read_bytes()
+        sha = path.with_suffix(".sha256")
+        if sha.exists() and sha.read_text().strip() != hashlib.sha256(blob).hexdigest():
+            raise ValueError(f"{path} does not match {sha.name} (damaged): fit it again with "
+                             "`mlct bench recogniser`")
+        try:
+            d = pickle.loads(blob)  # our own file, written by save() above
+        except Exception as e:
+            raise ValueError(f"{path} is not a recogniser file ({type(e).__name__}): fit it again with "
+                             "`mlct bench recogniser`") from None
+        if not isinstance(d, dict) or d.get("format") != FORMAT:
+            raise ValueError(f"{path} is not a {FORMAT} file: fit it again with `mlct bench recogniser`")
+        return cls(d["action"], d["style"], d.get("fitted_on", {}))
+
+
+def fit(
+    motions: list[np.ndarray], actions: list[str], styles: list[str], seed: int = 0,
+    kind: str = "extra-trees", windows_per_motion: int = 2, fitted_on: dict | None = None,
+) -> Recogniser:
+    """Fit on real motions and `windows_per_motion` random windows of each."""
+    rng = np.random.default_rng(seed)
+    pairs = [f"{a}\t{s}" for a, s in zip(actions, styles, strict=True)]
+    win, win_pairs = random_windows(motions, pairs, rng, windows_per_motion)
+    all_motions = list(motions) + win
+    all_pairs = pairs + win_pairs
+    x = descriptors(all_motions)
+    y_action = np.array([p.split("\t")[0] for p in all_pairs])
+    y_style = np.array([p.split("\t")[1] for p in all_pairs])
+    action_model = make_classifier(kind, seed).fit(x, y_action)
+    style_model = make_classifier(kind, seed).fit(x, y_style)
+    return Recogniser(action_model, style_model, dict(fitted_on or {}) | {"kind": kind, "seed": seed,
+                                                                          "descriptors": len(x)})
