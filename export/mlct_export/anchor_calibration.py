@@ -9,7 +9,7 @@ most of the pair's own wording to the action's prototype (the same for every sty
     the action's prototype towards the pair's prototype, then the action's prototype.
 
 Each candidate is generated with `seeds` seeds (from SEED0, away from the benchmarks' 0-4) at the
-action's typical length and recognised by bench-actions' kNN recogniser (real training motions, the
+action's typical length and recognised by the actions bench's kNN recogniser (real training motions, the
 evaluator's motion space); the style is recognised the same way among the action's own training
 motions. The anchor is the candidate with the most motions recognised as the pair's style among
 those whose action share is within `tolerance` of the best candidate's, earlier candidates first

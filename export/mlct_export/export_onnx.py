@@ -97,7 +97,20 @@ def export(
     return report
 
 
+def _refresh(part: str, models: Path) -> int:
+    """`mlct export --only PART`: one derived part of a models folder rewritten from its own files."""
+    if part == "embeddings":
+        print(f"wrote the text embeddings of {refresh_text_embeddings(models)}")
+    else:
+        from mlct_export.web_graph import refresh_web_graphs
+
+        print(f"wrote the web graphs of {refresh_web_graphs(models)}")
+    return 0
+
+
 def _cmd_export(args: argparse.Namespace) -> int:
+    if args.only:
+        return _refresh(args.only, Path(args.out))
     rep = export(Path(args.run), Path(args.out), Path(args.bench))
     print(
         f"export: precision {rep['precision']}; shipped {rep['shipped_total_bytes'] / 1e6:.1f} MB; "
@@ -119,38 +132,30 @@ def _cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_export_embeddings(args: argparse.Namespace) -> int:
-    path = refresh_text_embeddings(Path(args.models))
-    print(f"wrote the text embeddings of {path}")
-    return 0
-
-
-def _cmd_export_web_graphs(args: argparse.Namespace) -> int:
-    from mlct_export.web_graph import refresh_web_graphs
-
-    path = refresh_web_graphs(Path(args.models))
-    print(f"wrote the web graphs of {path}")
-    return 0
-
-
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("export", help="ONNX + int8 models, manifest and test vectors for the browser")
     p.add_argument("--run", default=SHIPPED_RUN_DIR, help="stage-2 run folder (the shipped one)")
-    p.add_argument("--out", default="public/models")
+    p.add_argument("--out", default="public/models", help="the models folder written")
     p.add_argument("--bench", default="bench")
     p.add_argument("--vectors", default="tests/vectors")
     p.add_argument("--data", default="data/bandai-hml", help="the corpus, for the label table")
     p.add_argument("--evaluator", default="runs/evaluator", help="chooses the label table's anchors")
+    p.add_argument(
+        "--only", choices=("embeddings", "web-graphs"),
+        help="instead of exporting, rewrite one part of OUT from its shipped files: the manifest's "
+        "precomputed text embeddings (from the shipped text encoder), or the browser's prebuilt "
+        "int8 graphs (<key>.web.onnx)",
+    )  # fmt: skip
     p.set_defaults(func=_cmd_export)
-    p = sub.add_parser(
-        "export-embeddings",
-        help="recompute the manifest's precomputed text embeddings from the shipped text encoder",
-    )
-    p.add_argument("--models", default="public/models", help="the models folder (manifest.json)")
-    p.set_defaults(func=_cmd_export_embeddings)
-    p = sub.add_parser(
-        "export-web-graphs",
-        help="rewrite the browser's prebuilt int8 graphs (<key>.web.onnx) from the shipped files",
-    )
-    p.add_argument("--models", default="public/models", help="the models folder (manifest.json)")
-    p.set_defaults(func=_cmd_export_web_graphs)
+
+
+def run_args(args: argparse.Namespace) -> list[Path]:
+    """`mlct bench export`: the export measured into a scratch folder; only bench/export.* is kept."""
+    with tempfile.TemporaryDirectory(prefix="mlct-bench-export-") as scratch:
+        export(Path(args.run), Path(scratch), Path(args.out))
+    return [Path(args.out) / "export.json", Path(args.out) / "export.md"]
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--run", default=SHIPPED_RUN_DIR, help="stage-2 run folder (the shipped one)")
+    p.add_argument("--out", default="bench", help="writes OUT/export.json and OUT/export.md")

@@ -49,10 +49,10 @@ def training_caption_table(
 ) -> tuple[LabelTable, dict | None]:
     """The table from the corpus' training captions; with an evaluator, each pair's anchor chosen by
     generating (mlct_export.anchor_calibration), and how it was chosen."""
-    from mlct.eval import encoders_bench as eb
+    from mlct_export.caption_bank import encode_all, shipped_encoder, training_captions
 
-    captions = eb.training_captions(data)
-    bank = eb.encode_all(eb.shipped_encoder(models_dir, threads).encode, captions.texts)
+    captions = training_captions(data)
+    bank = encode_all(shipped_encoder(models_dir, threads), captions.texts)
     table = build_table(
         bank,
         captions.texts,
@@ -156,14 +156,14 @@ def with_classifiers(
     from tqdm import tqdm
 
     from mlct.data.captions import MissingPhrasings
-    from mlct.eval import encoders_bench as eb
+    from mlct_export.caption_bank import shipped_encoder
 
     try:
         texts, pairs = grammar_sentences_by_pair(table, grammar_file=grammar_file)
     except MissingPhrasings as e:
         print(f"label table: no classifiers ({e}); actions and styles by the nearest prototypes")
         return table
-    encode = eb.shipped_encoder(models_dir, threads).encode
+    encode = shipped_encoder(models_dir, threads)
     batches = [texts[s : s + 64] for s in range(0, len(texts), 64)]
     emb = np.concatenate([encode(b) for b in tqdm(batches, desc="grammar sentences", unit="batch")])
     print(f"fitting the action and pair classifiers on {len(texts)} sentences (1-2 min)", flush=True)

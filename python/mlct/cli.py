@@ -9,9 +9,9 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from mlct.apps import gallery, generate_cli, gradio_app, timeline_bench
-from mlct.eval import ae_bench, hard_bench, physics_bench, prompts_bench, recognisers_bench, style_kept
-from mlct.eval import cli as eval_cli
+from mlct.apps import generate_cli, gradio_app
+from mlct.eval import benches
+from mlct.eval import train as eval_train
 from mlct.train import ae, ct, rebuild
 from mlct_export import export_onnx, label_table, runs_from_models
 
@@ -126,26 +126,19 @@ def _add_skeleton_template(sub: argparse._SubParsersAction) -> None:
 # Every subcommand, in `mlct --help` order. Imported directly: a module that fails to import is an
 # error at start-up, never a subcommand that quietly disappears from `mlct --help`.
 SUBCOMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
-    _add_prepare,
+    generate_cli.add_subcommands,
+    gradio_app.add_subcommands,
     _add_render,
+    _add_prepare,
     _add_skeleton_template,
     ae.add_subcommands,
-    ae_bench.add_subcommands,
     ct.add_subcommands,
-    generate_cli.add_subcommands,
-    gallery.add_subcommands,
-    eval_cli.add_subcommands,
-    prompts_bench.add_subcommands,
-    recognisers_bench.add_subcommands,
-    physics_bench.add_subcommands,
-    hard_bench.add_subcommands,
-    style_kept.add_subcommands,
-    timeline_bench.add_subcommands,
+    eval_train.add_subcommands,
     export_onnx.add_subcommands,
     label_table.add_subcommands,
     runs_from_models.add_subcommands,
-    gradio_app.add_subcommands,
     rebuild.add_subcommands,
+    benches.add_subcommands,
 ]
 
 
@@ -160,7 +153,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser().parse_args(argv)
+    args.argv = argv  # the command as typed, for the bench files' header
     try:
         return int(args.func(args) or 0)
     except ValueError as e:

@@ -119,3 +119,11 @@ def parse_overrides(items: list[str]) -> dict[str, Any]:
         k, v = item.split("=", 1)
         out[k] = yaml.safe_load(v)
     return out
+
+
+def run_mapping(item: str) -> tuple[str, Path]:
+    """'NAME=DIR' (a run and its folder, as the bench commands take them) -> (NAME, DIR)."""
+    name, sep, path = item.partition("=")
+    if not sep or not name or not path:
+        raise ValueError(f"wants NAME=DIR (e.g. ct_cpu=runs/ct_cpu_v4_student), got {item!r}")
+    return name, Path(path)

@@ -287,7 +287,7 @@ def test_vector_edge_cases_are_built_from_the_generated_motions() -> None:
     assert cases["both_planted"]["contacts"] == [[1] * 24, [1] * 24]
 
 
-# ---------------------------------------------------------------- bench-physics's measures
+# ---------------------------------------------------------------- the physics bench's measures
 def test_bench_measures_bone_spread_and_swings() -> None:
     from mlct.eval.physics_bench import bone_spread_mm, wrist_swings
 

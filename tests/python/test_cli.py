@@ -1,4 +1,5 @@
-"""The one CLI: every subcommand is registered, and an OS error is one line, not a traceback."""
+"""The one CLI: the product's subcommands and one bench front, and an OS error is one line, not a
+traceback."""
 
 from __future__ import annotations
 
@@ -6,20 +7,48 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from mlct.cli import build_parser, main
+from mlct.eval.benches import BENCHES, BY_NAME
 
-SUBCOMMANDS = {
-    "prepare-data", "skeleton-template", "render", "train-ae", "encode", "bench-ae", "train-ct", "generate",
-    "gallery", "train-evaluator", "bench", "bench-actions", "bench-styles", "plot-wrists", "bench-prompts",
-    "bench-physics", "bench-hard", "bench-style-kept", "bench-timeline", "export", "export-embeddings",
-    "label-table", "runs-from-models", "app", "rebuild", "bench-recognisers", "export-web-graphs",
-}
+SUBCOMMANDS = [
+    "generate", "app", "render", "prepare-data", "skeleton-template", "train-ae", "encode", "train-ct",
+    "train-evaluator", "export", "label-table", "runs-from-models", "rebuild", "bench",
+]  # fmt: skip
+MOST_SUBCOMMANDS = 15
 
 
-def test_every_subcommand_is_registered():
+def test_every_subcommand_is_registered_in_help_order_and_they_are_few():
     sub = next(a for a in build_parser()._actions if a.dest == "command")
-    assert set(sub.choices) == SUBCOMMANDS
+    assert list(sub.choices) == SUBCOMMANDS
+    assert len(sub.choices) <= MOST_SUBCOMMANDS
+
+
+def test_every_bench_is_a_subcommand_of_the_front_and_listed_on_one_line(capsys):
+    assert main(["bench", "--list"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split()[0] for line in lines] == [b.name for b in BENCHES]
+    bench = next(a for a in build_parser()._actions if a.dest == "command").choices["bench"]
+    names = next(a for a in bench._actions if a.dest == "bench")
+    assert list(names.choices) == list(BY_NAME)
+    for b in BENCHES:
+        if b.module is not None:
+            module = b.load()
+            assert callable(module.add_arguments) and callable(module.run_args), b.name
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["bench"], "mlct bench: error: name a benchmark: quality, hard, "),
+        (["bench", "web"], "mlct bench: error: bench web is not run by mlct: run `npm run bench:web`"),
+    ],
+)
+def test_a_bench_the_front_cannot_run_is_one_line_naming_what_to_run(argv, message, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(message) and "\n" not in err
 
 
 def test_an_os_error_is_one_line(tmp_path, capsys):

@@ -1,5 +1,5 @@
-"""`mlct bench-hard`'s PyTorch rows: a stage-2 run generates through mlct.inference.generate.Generator
-as `mlct bench` calls it, and a row whose run is not here is skipped with one line, never filled in."""
+"""`mlct bench hard`'s PyTorch rows: a stage-2 run generates through mlct.inference.generate.Generator
+as the quality bench calls it, and a row whose run is not here is skipped with one line, never filled in."""
 
 from __future__ import annotations
 
@@ -61,7 +61,7 @@ def test_a_run_row_generates_through_the_pytorch_generator_as_mlct_bench_does(ru
     lengths = [len(motion_view(rec.features)) for rec in test]
     rng, seeds = np.random.default_rng(0), np.random.default_rng([0, 0, 1])
     motions = _motions(row, generate, types.SimpleNamespace(test=test), captions, rng, seeds)
-    # one batch of mlct bench's (fewer than 64 captions): the seed is the first draw of the stream
+    # one batch of the quality bench's (fewer than 64 captions): the seed is the first draw of the stream
     seed = int(np.random.default_rng([0, 0, 1]).integers(2**32))
     expected = Generator(runs / "tiny").generate(captions, lengths, 2, 4.0, seed).features
     assert [m.shape for m in motions] == [(n, 263) for n in lengths]

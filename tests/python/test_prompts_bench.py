@@ -1,5 +1,5 @@
-"""bench-prompts and the text-encoder comparison: their arithmetic on known inputs, the report files'
-round trip, and one real run of bench-prompts through the shipped ONNX models on a tiny corpus."""
+"""`mlct bench prompts`: its arithmetic on known inputs, the report files' round trip, and one real run
+through the shipped ONNX models on a tiny corpus."""
 
 from __future__ import annotations
 
@@ -10,9 +10,7 @@ import numpy as np
 import pytest
 
 from mlct import SHIPPED_MODELS_DIR
-from mlct.eval import encoders_bench as eb
 from mlct.eval import prompts_bench as pb
-from mlct.eval.prompt_sets import PromptCase
 
 
 def outcomes(rows: list[tuple[str, str, str, str]]) -> list[pb.Outcome]:
@@ -95,56 +93,11 @@ def test_summary_of_nothing_is_an_error():
         pb.summarise([])
 
 
-def test_prototypes_are_unit_means_of_their_own_rows():
-    emb = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 2], [0, 0, 4]], dtype=np.float32)
-    names, protos = eb.prototypes(emb, ["walk", "walk", "bow", "bow"])
-    assert names == ["bow", "walk"]
-    np.testing.assert_allclose(protos[0], [0, 0, 1])
-    np.testing.assert_allclose(protos[1], [2**-0.5, 2**-0.5, 0], rtol=1e-6)
-
-
-def test_nearest_label_accuracy_on_a_toy_embedding_set():
-    emb = np.array([[1, 0], [0.8, 0.2], [0, 1], [0.3, 1]], dtype=np.float32)
-    names, protos = eb.prototypes(emb, ["walk", "walk", "wave", "wave"])
-    queries = np.array([[1, 0.1], [0.1, 1], [1, 0.9], [0.2, -1]], dtype=np.float32)
-    got = eb.nearest(queries, protos, names)
-    assert got == ["walk", "wave", "walk", "walk"]
-    acc = eb.accuracy(["walk", "wave", "wave", "wave"], got)
-    assert acc == {"overall": 0.5, "per_label": {"walk": 1.0, "wave": pytest.approx(1 / 3)}, "n": 4}
-
-
-def test_k_nearest_group_means_prefer_a_group_with_close_captions_over_a_close_mean():
-    # group a: two captions around the query's direction and one far off; group b: a tight cluster
-    # between. The action mean of a is pulled away, its 2 nearest captions are not.
-    bank = np.array([[1, 0], [1, 0.1], [-0.2, -1], [0.7, 0.7], [0.72, 0.7]], dtype=np.float32)
-    groups = ["a", "a", "a", "b", "b"]
-    q = np.array([[1, 0.3]], dtype=np.float32)
-    names, protos = eb.prototypes(bank, groups)
-    assert eb.nearest(q, protos, names) == ["b"]
-    assert eb.knn_group_means(q, bank, groups, k=2) == ["a"]
-
-
-def test_projection_scores_report_the_style_of_right_actions():
-    captions = eb.Captions(
-        texts=["w1", "w2", "w3", "b1"],
-        actions=["walk", "walk", "walk", "bow"],
-        styles=["sad", "sad", "happy", "sad"],
-    )
-    caption_emb = np.array([[1, 0, 0], [1, 0.1, 0], [1, 0, 1], [0, 1, 0]], dtype=np.float32)
-    cases = [PromptCase("1", "x", "walk", "happy"), PromptCase("2", "y", "bow", "sad")]
-    prompt_emb = np.array([[1, 0, 0.9], [0, 1, 0.1]], dtype=np.float32)
-    got = eb.projection_scores(prompt_emb, caption_emb, captions, cases, k=1)
-    assert got["action prototype"]["overall"] == 1.0
-    assert got["action x style prototype"]["overall"] == 1.0
-    assert got["action x style prototype"]["style_when_action_right"] == 1.0
-    assert got["k=1 nearest per action x style"]["style_when_action_right"] == 1.0
-
-
 def _row(share_hits: list[bool], name_set: str = "selection") -> dict:
     outs = outcomes([(f"p{i}", "walk", "normal", "walk" if h else "run") for i, h in enumerate(share_hits)])
     summary = pb.summarise(outs)
     return {
-        "command": "mlct bench-prompts",
+        "command": "mlct bench prompts",
         "measured": {
             "git_commit": "abc123def4567890",
             "git_dirty": False,
@@ -167,7 +120,7 @@ def _row(share_hits: list[bool], name_set: str = "selection") -> dict:
     }
 
 
-def test_report_files_round_trip_and_keep_the_encoder_section(tmp_path: Path):
+def test_report_files_round_trip(tmp_path: Path):
     out = tmp_path / "bench" / "prompts"
     result = {"real_test": None, "rows": {"shipped / selection": _row([True, True, False, True])}}
     js, md = pb.write_result(result, out)
@@ -177,49 +130,7 @@ def test_report_files_round_trip_and_keep_the_encoder_section(tmp_path: Path):
     assert f"| shipped / selection | selection | 4 x 1 | **0.750** ± {ci:.3f} | 1/1 | 0.750 | 1/1 |" in text
     assert "walk -> run 1" in text
     assert "never used to choose anything" in text
-    # the encoder comparison adds its section; a later bench-prompts run keeps it
-    enc = {
-        "command": "python -m mlct.eval.encoders_bench",
-        "measured": {"git_commit": "abc"},
-        "set": "selection",
-        "set_sha256": "c" * 64,
-        "prompts": 2,
-        "training_captions": 3,
-        "k": 5,
-        "encoders": {
-            "toy": {
-                "source": "toy",
-                "dim": 2,
-                "fp32_mb": 1.0,
-                "int8_mb": None,
-                "int8_note": "not measured",
-                "encode_ms_1_thread": 0.5,
-                "notes": [],
-                "projections": {
-                    "action prototype": {"overall": 0.5, "per_label": {"walk": 0.5}, "n": 2},
-                    "action x style prototype": {
-                        "overall": 1.0,
-                        "per_label": {},
-                        "n": 2,
-                        "style_when_action_right": 0.5,
-                    },
-                    "k=5 nearest per action x style": {
-                        "overall": 1.0,
-                        "per_label": {},
-                        "n": 2,
-                        "style_when_action_right": None,
-                    },
-                },
-            }
-        },
-    }
-    eb.write_section(enc, out)
-    assert "| toy | 2 | 1.0 | not measured | 0.5 | 0.500 | 1.000 (0.50) | 1.000 |" in md.read_text()
-    pb.write_result(result | pb.other_sections(out), out)
-    assert json.loads(js.read_text())["text_encoders"] == enc
-    final = md.read_text()
-    assert final.count("## Text encoders") == 1 and final.count("# Does the model perform") == 1
-    assert final.index("# Does the model perform") < final.index("## Text encoders")
+    assert text.startswith("# Does the model perform what people type? (`mlct bench prompts`)")
 
 
 def test_add_keeps_other_rows_and_refuses_a_foreign_file(tmp_path: Path):
@@ -229,20 +140,16 @@ def test_add_keeps_other_rows_and_refuses_a_foreign_file(tmp_path: Path):
     assert pb.previous_rows(pb.PromptBenchConfig(out=out, add=False)) == {}
     out.with_suffix(".json").write_text('{"something": 1}')
     with pytest.raises(
-        ValueError, match=r"^--add: .*prompts\.json is not a bench-prompts result; rerun without --add$"
+        ValueError, match=r"^--add: .*prompts\.json is not a `bench prompts` result; rerun without --add$"
     ):
         pb.previous_rows(pb.PromptBenchConfig(out=out, add=True))
 
 
-def test_the_encoder_comparison_refuses_the_heldout_set(tmp_path: Path):
-    with pytest.raises(ValueError, match="^the held-out prompt set is for the final report only"):
-        eb.run_encoder_bench(eb.EncoderBenchConfig(prompt_set="heldout", data=tmp_path))
-
-
 def test_training_captions_are_the_distinct_labelled_train_captions(tiny_corpus: Path):
     from mlct.data.corpus import parse_text_file
+    from mlct_export.caption_bank import training_captions
 
-    caps = eb.training_captions(tiny_corpus)
+    caps = training_captions(tiny_corpus)
     labels = {r["id"]: r for r in json.loads((tiny_corpus / "labels.json").read_text())}
     expected = {}
     for mid in (tiny_corpus / "train.txt").read_text().split():
@@ -284,7 +191,7 @@ def test_a_real_run_on_two_prompts_and_one_seed(tiny_corpus: Path, tiny_evaluato
     out = tmp_path / "bench" / "prompts"
     config = pb.PromptBenchConfig(
         prompt_set=str(prompts), data=tiny_corpus, evaluator=tiny_evaluator, out=out, seeds=1, k=3,
-        command="mlct bench-prompts --seeds 1",
+        command="mlct bench prompts --seeds 1",
     )  # fmt: skip
     js, md = pb.run_prompt_bench(config)
     result = json.loads(js.read_text())
@@ -310,7 +217,7 @@ def test_a_real_run_on_two_prompts_and_one_seed(tiny_corpus: Path, tiny_evaluato
     labels = np.array([corpus.action_of[r.name] for r in corpus.train])
     direct = labelwise_labels(evaluator.embed_motions([joints_to_features(joints)]), bank, labels, 3)
     assert direct.tolist() == [got["t2"]]
-    assert "| onnx" in md.read_text() and "mlct bench-prompts --seeds 1" in md.read_text()
+    assert "| onnx" in md.read_text() and "mlct bench prompts --seeds 1" in md.read_text()
 
 
 def test_a_set_asking_for_labels_the_corpus_lacks_is_refused(
@@ -324,66 +231,3 @@ def test_a_set_asking_for_labels_the_corpus_lacks_is_refused(
     with pytest.raises(ValueError, match=f"^{tiny_corpus}: no training motions of kick asked by {prompts}; "):
         pb.run_prompt_bench(config)
     assert not (tmp_path / "p.json").exists()
-
-
-def test_the_projected_pipeline_with_no_change_is_the_shipped_pipeline():
-    from mlct.data.features import joints_to_features
-    from mlct.inference.onnx_pipeline import OnnxPipeline
-
-    generate, fps = pb.projected_onnx_generator(SHIPPED_MODELS_DIR, 2, 4.0, 1, lambda e: e)
-    pipeline = OnnxPipeline(SHIPPED_MODELS_DIR, threads=1)
-    joints = pipeline.generate("a person kicks", 2, 4.0, 3.0, 7, understood=False).joints
-    np.testing.assert_array_equal(generate("a person kicks", 3.0, 7), joints_to_features(joints))
-    assert fps == 20.0
-
-
-def test_projections_return_the_prototype_of_the_nearest_training_captions(tiny_corpus: Path):
-    caps = eb.training_captions(tiny_corpus)
-    bank = eb.encode_all(eb.shipped_encoder(SHIPPED_MODELS_DIR, 1).encode, caps.texts)
-    query = bank[:1]  # a bow caption: its own action's prototype is the nearest
-    bow = eb.unit(bank[np.asarray(caps.actions) == caps.actions[0]].mean(0))
-    to_action = pb.projection("action", SHIPPED_MODELS_DIR, tiny_corpus, 1)
-    np.testing.assert_allclose(to_action(query)[0], bow, atol=1e-6)
-    # per (action, style): the mean of its 5 captions nearest to the query; the best group's mean wins
-    q = eb.unit(query[0])
-    pairs = list(zip(caps.actions, caps.styles, strict=True))
-    means = []
-    for g in sorted(set(pairs)):
-        rows = eb.unit(bank[[i for i, ag in enumerate(pairs) if ag == g]])
-        near = sorted(range(len(rows)), key=lambda i: -float(rows[i] @ q))[: pb.PROJECTION_K]
-        means.append(eb.unit(rows[near].mean(0)))
-    expected = max(means, key=lambda m: float(m @ q))
-    to_group = pb.projection("action-style-knn", SHIPPED_MODELS_DIR, tiny_corpus, 1)
-    np.testing.assert_allclose(to_group(query)[0], expected, atol=1e-6)
-    assert not np.allclose(expected, bow, atol=1e-3)  # the style-keeping projection is another vector
-    with pytest.raises(
-        ValueError,
-        match="^unknown projection 'mean'; use one of label-table, none, action, action-style-knn, "
-        "label-table-grammar-logreg$",
-    ):
-        pb.projection("mean", SHIPPED_MODELS_DIR, tiny_corpus, 1)
-
-
-def test_the_grammar_classifier_picks_the_action_and_the_table_does_the_rest(tiny_corpus: Path, monkeypatch):
-    import json
-
-    from mlct.inference.understanding import table_from_manifest, understand
-
-    monkeypatch.setattr(pb, "GRAMMAR_POOL", 20)
-    project = pb.projection("label-table-grammar-logreg", SHIPPED_MODELS_DIR, tiny_corpus, 1)
-    manifest = json.loads((SHIPPED_MODELS_DIR / "manifest.json").read_text())
-    table = table_from_manifest(manifest["understanding"])
-    encode = eb.shipped_encoder(SHIPPED_MODELS_DIR, 1).encode
-    e = encode(["an old man bows deeply"])
-    np.testing.assert_array_equal(project(e), understand(e, table, action="bow").conditioning)
-    # whatever action the classifier picks, the rest is the table's own step for that action: the
-    # conditioning is the one `understand` gives for one of the actions the tiny corpus trained it on
-    e = encode(["she waves her hand"])
-    trained = ("bow", "walk-turn-left", "walk-turn-right", "wave-left-hand", "wave-right-hand")
-    got = project(e)
-    assert any(np.array_equal(got, understand(e, table, action=a).conditioning) for a in trained)
-
-
-def test_int8_graphs_are_told_from_fp32_ones():
-    assert eb.is_quantized(SHIPPED_MODELS_DIR / "text_encoder.int8.onnx")
-    assert not eb.is_quantized(SHIPPED_MODELS_DIR / "cluster.fp32.onnx")

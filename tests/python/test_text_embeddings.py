@@ -1,5 +1,5 @@
 """The manifest's precomputed text embeddings (export/mlct_export/manifest.py) are the shipped text
-encoder's own output; `mlct export-embeddings` rewrites them in place, keeping everything else."""
+encoder's own output; `mlct export --only embeddings` rewrites them in place, keeping everything else."""
 
 from __future__ import annotations
 

@@ -322,7 +322,7 @@ def test_bench_timeline_cli_writes_its_tables(tmp_path: Path) -> None:
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         code = main(
-            ["bench-timeline", "--timeline", str(plan), "--threads", "1", "--out", str(tmp_path / "t")]
+            ["bench", "timeline", "--timeline", str(plan), "--threads", "1", "--out", str(tmp_path / "t")]
         )
     assert (code, err.getvalue()) == (0, "")
     result = json.loads((tmp_path / "t.json").read_text())
@@ -337,5 +337,7 @@ def test_bench_timeline_cli_writes_its_tables(tmp_path: Path) -> None:
     (row,) = shipped["cleaned"]["joins"]
     assert {"jerk_ratio", "skating_window", "step_window", "root_window"} <= set(row)
     text = (tmp_path / "t.md").read_text()
-    assert text.startswith("# Timeline joins\n\n`mlct bench-timeline` on ")
+    first, _, text = text.partition("\n\n")  # the shared header, then the bench's own text
+    assert first.startswith("> command `mlct bench timeline --timeline ") and result["header"]["load"] >= 0
+    assert text.startswith("# Timeline joins\n\n`mlct bench timeline` on ")
     assert "## Verdict" in text and "| root step, cm | root jump, cm |" in text

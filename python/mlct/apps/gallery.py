@@ -1,4 +1,4 @@
-"""`mlct gallery`: one row of key poses per action label, generated from a caption that names
+"""`mlct bench gallery`: one row of key poses per action label, generated from a caption that names
 the action (the first phrasing in mlct.data.captions), for eyeballing a trained model."""
 
 from __future__ import annotations
@@ -48,17 +48,14 @@ def gallery(run: Path, out: Path, nfe: int = BENCH_NFE, omega: float = BENCH_OME
     return out
 
 
-def _cmd(args: argparse.Namespace) -> int:
-    print(f"wrote {gallery(Path(args.run), Path(args.out), args.nfe, args.omega, args.seconds, args.seed)}")
-    return 0
+def run_args(args: argparse.Namespace) -> list[Path]:
+    return [gallery(Path(args.run), Path(args.out), args.nfe, args.omega, args.seconds, args.seed)]
 
 
-def add_subcommands(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("gallery", help="a picture of generated key poses for every action label")
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--run", default=SHIPPED_RUN_DIR)
     p.add_argument("--out", default="docs/samples.png")
     p.add_argument("--nfe", type=int, default=BENCH_NFE)
     p.add_argument("--omega", type=float, default=BENCH_OMEGA)
     p.add_argument("--seconds", type=float, default=BENCH_SECONDS)
     p.add_argument("--seed", type=int, default=0)
-    p.set_defaults(func=_cmd)

@@ -1,4 +1,4 @@
-"""`mlct bench-timeline`: bench/timeline.{json,md}, the joins of a long timeline.
+"""`mlct bench timeline`: bench/timeline.{json,md}, the joins of a long timeline.
 
 Six segments from the shipped ONNX models at NFE 2 (or those of `--timeline FILE`) are joined
 several ways (the shipped velocity blend over windows of 0.5, 0.75 and 1 s, a crossfade of
@@ -329,7 +329,7 @@ def markdown(result: dict) -> str:
     lines = [
         "# Timeline joins",
         "",
-        f"`mlct bench-timeline` on {result['models']}: {len(result['segments'])} segments "
+        f"`mlct bench timeline` on {result['models']}: {len(result['segments'])} segments "
         f"({', '.join(f'{p!r} {sec:g} s seed {seed}' for p, sec, seed in result['segments'])}; NFE "
         f"{result['nfe']}, omega {result['omega']}), transition window {result['window_frames']} frames. "
         "Per join, inside the window (plus the 2 frames each side a third difference reaches) against "
@@ -434,22 +434,15 @@ def write(result: dict, out: Path) -> list[Path]:
     return paths
 
 
-def _bench_timeline(args: argparse.Namespace) -> int:
+def run_args(args: argparse.Namespace) -> list[Path]:
     from mlct.apps.timeline_spec import read_timeline
 
     segments = SEGMENTS if args.timeline is None else tuple(read_timeline(args.timeline))
     # the held-out timelines check the default six's choice; a timeline of one's own is measured alone
-    paths = write(run(args.models, args.threads, segments, check=args.timeline is None), args.out)
-    print(f"wrote {paths[0]} and {paths[1]}")
-    return 0
+    return write(run(args.models, args.threads, segments, check=args.timeline is None), args.out)
 
 
-def add_subcommands(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "bench-timeline",
-        help="jerk, foot skating and root jumps at a timeline's joins, by join variant -> "
-        "bench/timeline.{json,md}",
-    )
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--models", type=Path, default=SHIPPED_MODELS_DIR)
     p.add_argument("--threads", type=int, default=2, help="onnxruntime threads")
     p.add_argument("--out", type=Path, default=Path("bench/timeline"), help="writes OUT.json and OUT.md")
@@ -459,4 +452,3 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
         help="the segments to join, as `mlct generate --timeline` reads them (default: the six of "
         "bench/timeline.md); at least 2",
     )
-    p.set_defaults(func=_bench_timeline)

@@ -1,4 +1,4 @@
-"""`mlct bench-actions`: is every action label performed? A per-label recognition table.
+"""`mlct bench actions`: is every action label performed? A per-label recognition table.
 
 The corpus-level metrics (FID, R-precision) are dominated by the frequent labels: Bandai's
 dataset-2 hand raises have ~440 clips, its dataset-1 gestures ~15 (kick and punch 2). This
@@ -33,6 +33,7 @@ be performed by a stage-2 model on those latents, whatever the denoiser learns.
 
 from __future__ import annotations
 
+import argparse
 import json
 from collections import Counter
 from collections.abc import Callable
@@ -62,7 +63,7 @@ class ActionBenchConfig:
 
 
 def comparable_settings(config: ActionBenchConfig) -> dict:
-    """The settings under which two bench-actions results can share one table (the result's
+    """The settings under which two `bench actions` results can share one table (the result's
     "config" is these plus the run names)."""
     return {
         "samples": config.samples,
@@ -216,7 +217,7 @@ def action_labels(data: Path) -> dict[str, str]:
     labels = read_labels(data, "action")
     if labels is None:
         raise FileNotFoundError(
-            f"{data / 'labels.json'} is missing: bench-actions needs the action labels of `mlct prepare-data`"
+            f"{data / 'labels.json'} is missing: the actions bench needs the labels of `mlct prepare-data`"
         )
     return {k: v for k, v in labels.items() if v is not None}
 
@@ -329,7 +330,7 @@ def render_markdown(result: dict) -> str:
         else f"{cfg['seconds']} s"
     )
     lines = [
-        "# Is every action performed? (`mlct bench-actions`)",
+        "# Is every action performed? (`mlct bench actions`)",
         "",
         f"Per action label: {cfg['samples']} generated motions from the prompt "
         f'"a person <label\'s first phrasing>" (NFE {cfg["nfe"]}; latent-diffusion runs '
@@ -407,3 +408,53 @@ def _diagnostics_markdown(rows: dict, counts: dict, names: list[str]) -> list[st
         lines.append(f"| {a} | " + " | ".join(cells) + " |")
     lines.append("")
     return lines
+
+
+def _seconds_or_typical(text: str) -> float | None:
+    if text == "typical":
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seconds or 'typical', got {text!r}") from None
+
+
+def run_args(args: argparse.Namespace) -> list[Path]:
+    import torch
+
+    from mlct.config import config_from_args, run_mapping
+
+    torch.set_num_threads(args.threads)
+    config = config_from_args(
+        ActionBenchConfig,
+        args,
+        runs=tuple(run_mapping(item) for item in args.run),
+        ae_runs=tuple(run_mapping(item) for item in args.ae_run),
+    )
+    return run_action_bench(config)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--run", nargs="+", required=True, metavar="NAME=DIR", help="stage-2 runs, e.g. ct_cpu=runs/ct_cpu"
+    )
+    p.add_argument(
+        "--ae-run", nargs="*", default=[], metavar="NAME=DIR",
+        help="stage-1 runs whose reconstructions of the training motions get a row each",
+    )  # fmt: skip
+    p.add_argument("--data", type=Path, default=Path("data/bandai-hml"))
+    p.add_argument("--evaluator", type=Path, default=Path("runs/evaluator"))
+    p.add_argument("--out", type=Path, default=Path("bench/actions"), help="writes <out>.json and <out>.md")
+    p.add_argument("--samples", type=int, default=10, help="generated motions per label (seeds 0..N-1)")
+    p.add_argument("--nfe", type=int, default=BENCH_NFE)
+    p.add_argument("--omega", type=float, default=BENCH_OMEGA)
+    p.add_argument(
+        "--seconds", type=_seconds_or_typical, default=BENCH_SECONDS,
+        help="length of every generated motion, or 'typical': each label at its training median",
+    )  # fmt: skip
+    p.add_argument("--diffusion-steps", type=int, default=50, help="DDIM steps for latent-diffusion runs")
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads (1 leaves the other cores free)")
+    p.add_argument(
+        "--add", action="store_true",
+        help="keep the rows of <out>.json for the runs not named here (its settings must match)",
+    )  # fmt: skip

@@ -1,4 +1,4 @@
-"""`mlct bench-ae`: the autoencoder table (issue: stage 1) on the TEST split.
+"""`mlct bench ae`: the autoencoder table (issue: stage 1) on the TEST split.
 
 For every stage-1 run given (default: the cpu configuration and its ablations over the
 quantization levels l and the KL-VAE), reports MPJPE in millimetres (root-aligned and global),
@@ -96,7 +96,7 @@ def bench_autoencoders(runs: list[Path], data: str | None, out_dir: Path) -> lis
     lines = [
         "# Stage 1: motion autoencoder on the test split",
         "",
-        "Produced by `mlct bench-ae`. MPJPE is the mean per-joint position error of the reconstruction, "
+        "Produced by `mlct bench ae`. MPJPE is the mean per-joint position error of the reconstruction, "
         "root-aligned (pelvis subtracted per frame) and global (after integrating the root). Training time "
         "is wall clock on a 2-core CPU on the row's CPU threads, other work running. Turn "
         "error: mean absolute error of each motion's total yaw change (the trajectory's turn), in degrees. "
@@ -176,7 +176,7 @@ def probe_table(runs: list[Path], steps: tuple[int, ...], out_dir: Path) -> list
     lines = [
         "# Stage 1 probes: val MPJPE at equal steps",
         "",
-        "Produced by `mlct bench-ae --probes ...`: the val MPJPE (mm, root-aligned) each run logged at "
+        "Produced by `mlct bench ae --probes ...`: the val MPJPE (mm, root-aligned) each run logged at "
         "the same step. Probes are short runs of one change each, stopped early; runs with the same "
         "cosine length share the learning rate step by step, so their columns compare directly.",
         "",
@@ -194,23 +194,16 @@ def probe_table(runs: list[Path], steps: tuple[int, ...], out_dir: Path) -> list
     return rows
 
 
-def _cmd(args: argparse.Namespace) -> int:
+def run_args(args: argparse.Namespace) -> list[Path]:
+    out = Path(args.out)
     if args.probes:
-        probes = [Path(args.runs_dir) / r for r in args.probes]
-        rows = probe_table(probes, tuple(args.probe_steps), Path(args.out))
-        for r in rows:
-            print(r)
-        print(f"wrote {Path(args.out) / 'ae_probes.md'}")
-        return 0
-    runs = [Path(args.runs_dir) / r for r in (args.runs or DEFAULT_RUNS)]
-    for r in bench_autoencoders(runs, args.data, Path(args.out)):
-        print(r)
-    print(f"wrote {Path(args.out) / 'ae.md'}")
-    return 0
+        probe_table([Path(args.runs_dir) / r for r in args.probes], tuple(args.probe_steps), out)
+        return [out / "ae_probes.json", out / "ae_probes.md"]
+    bench_autoencoders([Path(args.runs_dir) / r for r in (args.runs or DEFAULT_RUNS)], args.data, out)
+    return [out / "ae.json", out / "ae.md"]
 
 
-def add_subcommands(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("bench-ae", help="autoencoder reconstruction table on the test split (bench/ae.*)")
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--runs", nargs="*", help=f"run names under --runs-dir (default {' '.join(DEFAULT_RUNS)})")
     p.add_argument("--runs-dir", default="runs")
     p.add_argument("--data", help="corpus (default: each run's)")
@@ -219,4 +212,3 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
         "--probes", nargs="*", help="instead: these runs' val MPJPE at equal steps (bench/ae_probes.*)"
     )
     p.add_argument("--probe-steps", nargs="+", type=int, default=[500, 1000, 1500])
-    p.set_defaults(func=_cmd)

@@ -1,4 +1,4 @@
-"""`mlct bench`: every row of rows.py through the protocol, with its AITS -> bench/quality.*.
+"""`mlct bench quality`: every row of rows.py through the protocol, with its AITS -> bench/quality.*.
 
 A row is measured only when its run directory exists and mlct.inference.generate can load it; otherwise it
 is written as "not trained" (or "not available" when the generation code is not in this checkout)
@@ -199,3 +199,39 @@ def run_bench(config: BenchConfig) -> list[Path]:
     md_path = write_quality_markdown(payload, config.out / "quality.md")
     png_path = plot_quality_vs_aits(entries, config.out / "quality_vs_aits.png")
     return [json_path, md_path, png_path]
+
+
+def run_args(args) -> list[Path]:
+    from mlct.config import config_from_args, run_mapping
+
+    config = config_from_args(
+        BenchConfig,
+        args,
+        mm_repeats=BenchConfig.mm_repeats if args.mm_repeats is None else args.mm_repeats,
+        only=tuple(args.only or ()),
+        run_dirs=tuple(run_mapping(item) for item in args.run_dir or ()),
+    )
+    return run_bench(config)
+
+
+def add_arguments(p) -> None:
+    p.add_argument("--data", type=Path, default=Path("data/bandai-hml"))
+    p.add_argument("--evaluator", type=Path, default=Path("runs/evaluator"))
+    p.add_argument("--runs", type=Path, default=Path("runs"), help="folder holding each row's run directory")
+    p.add_argument("--models", type=Path, default=Path("public/models"), help="exported ONNX models")
+    p.add_argument("--out", type=Path, default=Path("bench"))
+    p.add_argument("--replications", type=int, default=20, help="Guo et al. and the paper use 20")
+    p.add_argument(
+        "--mm-repeats", type=int, help="generations per MultiModality text (default 30, as Guo et al.)"
+    )
+    p.add_argument(
+        "--timing-repeats", type=int, default=20, help="timed generations per AITS (after warm-up)"
+    )
+    p.add_argument("--threads", type=int, default=1, help="CPU threads for PyTorch and onnxruntime")
+    p.add_argument("--only", nargs="*", help="row keys to run (default: all)")
+    p.add_argument(
+        "--run-dir",
+        nargs="*",
+        metavar="NAME=DIR",
+        help="where a run of rows.py lives when not at RUNS/NAME, e.g. ct_cpu=runs/ct_cpu_v4_student",
+    )

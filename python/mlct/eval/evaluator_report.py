@@ -109,3 +109,21 @@ def write_evaluator_report(
     )
     md_path.write_text(md, encoding="utf-8")
     return [json_path, md_path]
+
+
+def run_args(args) -> list[Path]:
+    """`mlct bench evaluator`: the report of an evaluator already trained (`mlct train-evaluator`
+    writes it after training)."""
+    from mlct.data.corpus import load_split
+    from mlct.eval.evaluator import load_evaluator
+
+    torch.set_num_threads(args.threads)
+    evaluator = load_evaluator(args.evaluator)
+    return write_evaluator_report(evaluator, load_split(args.data, "test"), args.evaluator, args.out)
+
+
+def add_arguments(p) -> None:
+    p.add_argument("--data", type=Path, default=Path("data/bandai-hml"))
+    p.add_argument("--evaluator", type=Path, default=Path("runs/evaluator"))
+    p.add_argument("--out", type=Path, default=Path("bench/evaluator"), help="writes <out>.json and <out>.md")
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads")

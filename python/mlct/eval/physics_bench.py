@@ -1,4 +1,4 @@
-"""`mlct bench-physics`: the clean-up's effect on physical plausibility and quality ->
+"""`mlct bench physics`: the clean-up's effect on physical plausibility and quality ->
 bench/physics.{json,md}.
 
 Two sets of motions, each measured as they are and after mlct.inference.cleanup:
@@ -433,7 +433,7 @@ def render_markdown(payload: dict) -> str:
     lines = [
         "# Physical plausibility with and without the clean-up",
         "",
-        f"Measured {meta['created']} at commit {commit_text(meta)} by `mlct bench-physics` on "
+        f"Measured {meta['created']} at commit {commit_text(meta)} by `mlct bench physics` on "
         f"{meta['processor']} ({meta['cpu_count']} cores, load {meta['load_average_1m']:.1f}); "
         "the algorithm is docs/CLEANUP.md's (mlct.inference.cleanup, web/src/motion/cleanup.ts).",
         "",
@@ -521,19 +521,11 @@ def render_markdown(payload: dict) -> str:
 
 
 # ---------------------------------------------------------------- CLI
-def _bench_physics(args: argparse.Namespace) -> int:
-    config = config_from_args(PhysicsBenchConfig, args)
-    for path in run_physics_bench(config):
-        print(f"wrote {path}")
-    return 0
+def run_args(args: argparse.Namespace) -> list[Path]:
+    return run_physics_bench(config_from_args(PhysicsBenchConfig, args))
 
 
-def add_subcommands(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "bench-physics",
-        help="skating, penetration, jerk, bone lengths (and FID) with and "
-        "without the clean-up -> bench/physics.{json,md}",
-    )
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--data", type=Path, default=PhysicsBenchConfig.data)
     p.add_argument("--models", type=Path, default=PhysicsBenchConfig.models)
     p.add_argument("--evaluator", type=Path, default=PhysicsBenchConfig.evaluator)
@@ -553,4 +545,3 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--limit", type=int, help="the first N records only (default: all)")
     p.add_argument("--swing-seeds", type=int, default=PhysicsBenchConfig.swing_seeds)
     p.add_argument("--threads", type=int, default=1, help="onnxruntime threads")
-    p.set_defaults(func=_bench_physics)

@@ -1,18 +1,18 @@
-"""`mlct bench-prompts`: does the model perform what people type? The share of a frozen prompt set
+"""`mlct bench prompts`: does the model perform what people type? The share of a frozen prompt set
 (mlct.eval.prompt_sets) whose generated motions are recognised as the asked action label.
 
 Every prompt is generated with several seeds (0..seeds-1) through the exported ONNX models
 (mlct.inference.onnx_pipeline, the path the product ships; `--models` for a candidate export) or a stage-2
 PyTorch run (`--run`), each at its label's typical length (the median length of the label's
-training motions, as `mlct bench-actions --seconds typical`). Each motion is recognised from the
+training motions, as `mlct bench actions --seconds typical`). Each motion is recognised from the
 k nearest real training motions in the trained evaluator's motion space: by default the label whose
 own k nearest are nearest on average (`labelwise`, mlct.eval.actions.labelwise_labels, the rule
-`mlct bench-recognisers` chose on the real test motions), or bench-actions' majority of the k
+`mlct bench-recognisers` chose on the real test motions), or the actions bench' majority of the k
 nearest (`--recogniser majority`, the rule of the rows measured before 2026-12-21). The text side
 of the evaluator plays no part, so a prompt's wording cannot help its own score.
 
 A row reports the share recognised overall, per asked label and per asked style, which label each
-miss went to, and the same for the canonical prompts (bench-actions' "a person <label's first
+miss went to, and the same for the canonical prompts (the actions bench' "a person <label's first
 phrasing>", one per label) as the reference of what the model does on its own phrasings. The
 recogniser's own accuracy on the real test motions comes with the result, as its ceiling.
 
@@ -26,7 +26,6 @@ import argparse
 import hashlib
 import json
 import shlex
-import sys
 from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
@@ -198,7 +197,7 @@ class Corpus:
     style_of: dict[str, str]
 
     def typical_seconds(self, action: str, fps: float) -> float:
-        """The label's median training length (bench-actions' typical_frames), in seconds."""
+        """The label's median training length (the actions bench' typical_frames), in seconds."""
         from mlct.eval.actions import typical_frames
 
         return typical_frames(self.train, self.action_of, action) / fps
@@ -262,95 +261,9 @@ def onnx_generator(
     return generate, pipeline.fps
 
 
-# The issue's inference-time projections of a prompt's embedding onto what the denoiser was trained on,
-# built from the corpus' training captions embedded by the models' own text encoder.
-# "label-table": what ships (mlct.inference.understanding, the manifest's table); "none": the prompt's
-# own embedding, as the models ran before the table.
-PROJECTIONS = ("label-table", "none", "action", "action-style-knn", "label-table-grammar-logreg")
-PROJECTION_K = 5
-# "label-table-grammar-logreg": the label table with its action step done by a logistic regression
-# trained on the caption grammar's sentences (GRAMMAR_POOL per (action, style) of the corpus' train
-# motions, embedded by the PyTorch text encoder the shipped int8 one was quantized from); C chosen
-# among 0.3, 1, 3 and 10 by nearest-label accuracy on the selection prompts (0.883, 0.90, 0.90, 0.925;
-# the table's prototypes: 0.883)
-GRAMMAR_POOL, LOGREG_C = 200, 10.0
-
-
-def grammar_logreg_projection(models: Path, data: Path) -> Callable[[np.ndarray], np.ndarray]:
-    import tempfile
-
-    from sklearn.linear_model import LogisticRegression
-
-    from mlct.data.corpus import read_labels
-    from mlct.inference.understanding import table_from_manifest, understand, unit
-    from mlct.train.caption_pool import grammar_pool
-
-    table = table_from_manifest(json.loads((models / "manifest.json").read_text())["understanding"])
-    ids = (data / "train.txt").read_text(encoding="utf-8").split()
-    pool = grammar_pool(data, ids, GRAMMAR_POOL, Path(tempfile.gettempdir()) / "mlct-grammar-embeddings")
-    actions = read_labels(data, "action") or {}
-    label = np.empty(len(pool.captions), dtype=object)
-    for m, mid in enumerate(ids):
-        label[pool.index[m]] = actions[mid]
-    y = np.array([table.actions.index(a) for a in label])
-    clf = LogisticRegression(C=LOGREG_C, max_iter=3000).fit(unit(pool.embeddings), y)
-
-    def project(e: np.ndarray) -> np.ndarray:
-        chosen = table.actions[int(clf.predict(unit(e).reshape(1, -1))[0])]
-        return understand(e, table, action=chosen).conditioning
-
-    return project
-
-
-def projection(kind: str, models: Path, data: Path, threads: int) -> Callable[[np.ndarray], np.ndarray]:
-    """embedding (1, D) -> the embedding the denoiser gets instead: "action": the nearest action
-    prototype (unit mean of the action's training captions); "action-style-knn": per (action, style),
-    the unit mean of its PROJECTION_K captions nearest to the prompt, the most similar group's."""
-    from mlct.eval import encoders_bench as eb
-
-    if kind == "label-table-grammar-logreg":
-        return grammar_logreg_projection(models, data)
-    captions = eb.training_captions(data)
-    bank = eb.encode_all(eb.shipped_encoder(models, threads).encode, captions.texts)
-    if kind == "action":
-        _, protos = eb.prototypes(bank, captions.actions)
-        return lambda e: protos[np.argmax(eb.unit(e) @ protos.T, axis=1)].astype(np.float32)
-    if kind == "action-style-knn":
-        groups = np.array([f"{a}|{s}" for a, s in zip(captions.actions, captions.styles, strict=True)])
-        rows = {g: eb.unit(bank[groups == g]) for g in sorted(set(groups.tolist()))}
-
-        def knn(e: np.ndarray) -> np.ndarray:
-            q = eb.unit(e)[0]
-            means = [eb.unit(r[np.argsort(-(r @ q))[:PROJECTION_K]].mean(0)) for r in rows.values()]
-            return np.asarray(means[int(np.argmax([m @ q for m in means]))], np.float32)[None]
-
-        return knn
-    raise ValueError(f"unknown projection {kind!r}; use one of {', '.join(PROJECTIONS)}")
-
-
-def projected_onnx_generator(
-    models: Path, nfe: int, omega: float, threads: int, project: Callable[[np.ndarray], np.ndarray]
-) -> tuple[Generate, float]:
-    """onnx_generator with the text embedding replaced by project(embedding) before the cluster
-    model and the denoiser see it (the pipeline's own stages, in its order)."""
-    from mlct.data.features import joints_to_features
-    from mlct.inference.onnx_pipeline import OnnxPipeline
-
-    pipeline = OnnxPipeline(models, threads=threads)
-    nfe, omega, _, _ = pipeline.check_controls(nfe, omega, float(pipeline.controls["seconds"]["default"]), 0)
-
-    def generate(prompt: str, seconds: float, seed: int) -> np.ndarray:
-        tokens = pipeline.tokenize(prompt)
-        (emb,) = pipeline._run(
-            "text_encoder", input_ids=tokens.input_ids, attention_mask=tokens.attention_mask
-        )
-        emb = project(emb)
-        (reference,) = pipeline._run("cluster", embedding=emb)
-        trace, _ = pipeline._sample(emb, reference, omega, seed, nfe)
-        joints, _ = pipeline._decode(trace.latent.astype(np.float32), pipeline.frames_for(seconds))
-        return joints_to_features(joints)
-
-    return generate, pipeline.fps
+# What the denoiser gets for a prompt: "label-table", what ships (mlct.inference.understanding, the
+# manifest's table); "none": the prompt's own embedding, as the models ran before the table.
+PROJECTIONS = ("label-table", "none")
 
 
 def torch_generator(run: Path, nfe: int, omega: float, threads: int) -> tuple[Generate, float]:
@@ -398,7 +311,7 @@ class CanonicalCase:
 
 
 def canonical_cases(actions: Iterable[str]) -> list[CanonicalCase]:
-    """bench-actions' prompt for every label the corpus has."""
+    """the actions bench' prompt for every label the corpus has."""
     from mlct.eval.actions import action_prompt
 
     return [CanonicalCase(f"canonical-{a}", action_prompt(a), a) for a in sorted(actions)]
@@ -420,14 +333,7 @@ def measure_row(config: PromptBenchConfig, corpus: Corpus, recognise: Recogniser
             f"{config.data}: no training motions of {', '.join(unknown)} asked by {config.prompt_set}; "
             "the recogniser cannot recognise them (prepare the full corpus)"
         )
-    if config.project not in ("none", "label-table"):
-        if config.run:
-            raise ValueError("--project works on the ONNX models; leave out --run")
-        project = projection(config.project, config.models, config.data, config.threads)
-        generate, fps = projected_onnx_generator(
-            config.models, config.nfe, config.omega, config.threads, project
-        )
-    elif config.run:
+    if config.run:
         generate, fps = torch_generator(config.run, config.nfe, config.omega, config.threads)
     else:
         generate, fps = onnx_generator(
@@ -478,7 +384,7 @@ def previous_rows(config: PromptBenchConfig) -> dict[str, dict]:
     try:
         return dict(json.loads(js.read_text(encoding="utf-8"))["rows"])
     except (json.JSONDecodeError, KeyError, TypeError):
-        raise ValueError(f"--add: {js} is not a bench-prompts result; rerun without --add") from None
+        raise ValueError(f"--add: {js} is not a `bench prompts` result; rerun without --add") from None
 
 
 def run_prompt_bench(config: PromptBenchConfig) -> list[Path]:
@@ -492,7 +398,7 @@ def run_prompt_bench(config: PromptBenchConfig) -> list[Path]:
     rows[config.row_name()] = row
     real[config.recogniser] = real_test_summary(recognise, corpus)
     result = {"real_test": real, "rows": rows}
-    return write_result(result | other_sections(config.out), config.out)
+    return write_result(result, config.out)
 
 
 def previous_real_tests(config: PromptBenchConfig) -> dict[str, dict | None]:
@@ -504,38 +410,16 @@ def previous_real_tests(config: PromptBenchConfig) -> dict[str, dict | None]:
     return dict(real) if isinstance(real, dict) else {}
 
 
-def other_sections(out: Path) -> dict:
-    """The parts of <out>.json that other tools write (the text-encoder comparison), kept as they are."""
-    js = out.with_suffix(".json")
-    if not js.exists():
-        return {}
-    try:
-        payload = json.loads(js.read_text(encoding="utf-8"))
-    except json.JSONDecodeError:
-        return {}
-    return {k: v for k, v in payload.items() if k not in ("rows", "real_test")}
-
-
 def write_result(result: dict, out: Path) -> list[Path]:
-    """<out>.json and <out>.md; an existing <out>.md keeps whatever follows the bench's own part
-    (the sections other tools add, such as the text-encoder comparison)."""
     from mlct.eval.report import write_json
 
     js, md = out.with_suffix(".json"), out.with_suffix(".md")
     write_json(js, result)
-    tail = ""
-    if md.exists():
-        text = md.read_text(encoding="utf-8")
-        at = text.find(APPENDIX_MARK)
-        tail = text[at:] if at >= 0 else ""
-    md.write_text(render_markdown(result) + ("\n" + tail if tail else ""), encoding="utf-8")
+    md.write_text(render_markdown(result), encoding="utf-8")
     return [js, md]
 
 
 # ---------------------------------------------------------------- Markdown
-APPENDIX_MARK = "<!-- sections below are written by other tools -->"
-
-
 def _fmt(summary: dict | None, key: str) -> str:
     if summary is None or key not in summary:
         return "-"
@@ -547,16 +431,16 @@ def render_markdown(result: dict) -> str:
     # the held-out rows close the table: they report, the selection rows above them are for choosing
     names = sorted(rows, key=lambda n: rows[n]["set"] == HELDOUT_SET)
     lines = [
-        "# Does the model perform what people type? (`mlct bench-prompts`)",
+        "# Does the model perform what people type? (`mlct bench prompts`)",
         "",
         "Every prompt of a frozen prompt set (tests/prompts, written blind from the label definitions) "
         "is generated with several seeds at its label's typical length (the median length of the "
         "label's training motions) and recognised from the k nearest real training motions in the "
-        "evaluator's motion space, by the rule each row names (Settings): **majority**, bench-actions' "
+        "evaluator's motion space, by the rule each row names (Settings): **majority**, the actions bench' "
         "label most of them carry; **labelwise**, the label whose own k nearest are nearest on average, "
         "which can name a label with fewer than k motions (chosen on the real test motions, "
         "bench/recognisers.md). **share** = "
-        "motions recognised as the asked action. **canonical**: bench-actions' prompt of each label "
+        "motions recognised as the asked action. **canonical**: the actions bench' prompt of each label "
         "(\"a person <label's first phrasing>\"), the model's own phrasing, for comparison. "
         "The selection set is for choosing among candidates; the held-out set is for reporting only "
         "and is never used to choose anything (its row is the final measurement of a model, not a "
@@ -603,8 +487,7 @@ def render_markdown(result: dict) -> str:
         )
     lines += _paired_lines(rows, names)
     lines += _label_table(result, names) + _style_table(rows, names) + _confusion_lines(rows, names)
-    lines += ["", APPENDIX_MARK, ""]
-    return "\n".join(lines)
+    return "\n".join(lines) + "\n"
 
 
 def _paired_lines(rows: dict, names: list[str]) -> list[str]:
@@ -703,32 +586,17 @@ def _confusion_lines(rows: dict, names: list[str]) -> list[str]:
 
 
 # ---------------------------------------------------------------- command line
-def _bench_prompts(args: argparse.Namespace) -> int:
+def run_args(args: argparse.Namespace) -> list[Path]:
     import torch
 
     torch.set_num_threads(args.threads)
-    config = config_from_args(PromptBenchConfig, args, prompt_set=args.set, command=command_line())
-    for path in run_prompt_bench(config):
-        print(f"wrote {path}")
-    return 0
+    command = shlex.join(["mlct", *args.argv])
+    return run_prompt_bench(config_from_args(PromptBenchConfig, args, prompt_set=args.set, command=command))
 
 
-def command_line() -> str:
-    """The command as typed, with the program shown as `mlct`."""
-    args = sys.argv[1:]
-    if args and args[0] != "bench-prompts":
-        args = ["bench-prompts", *args]
-    return shlex.join(["mlct", *args])
-
-
-def add_subcommands(sub: argparse._SubParsersAction) -> None:
+def add_arguments(p: argparse.ArgumentParser) -> None:
     from mlct.eval.actions import RECOGNISER_RULES
 
-    p = sub.add_parser(
-        "bench-prompts",
-        help="share of a frozen prompt set whose generated motions are recognised as the asked label",
-        description="See python/mlct/eval/prompts_bench.py and bench/prompts.md.",
-    )
     p.add_argument("--set", default="selection", help="prompt set: selection, heldout or a .jsonl path")
     p.add_argument("--models", type=Path, default=SHIPPED_MODELS_DIR, help="an exported models folder")
     p.add_argument("--run", type=Path, help="a stage-2 PyTorch run instead of the ONNX models")
@@ -742,15 +610,14 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--k", type=int, default=5, help="neighbours of the kNN recogniser")
     p.add_argument(
         "--recogniser", choices=tuple(RECOGNISER_RULES), default="labelwise",
-        help="labelwise: the label whose own k nearest real motions are nearest on average (chosen by "
-        "`mlct bench-recognisers`); majority: the label most of the k nearest carry (rows before 2026-12-21)",
+        help="labelwise: the label whose own k nearest real motions are nearest on average (chosen on "
+        "the real test motions, docs/RESULTS.md); majority: the label most of the k nearest carry "
+        "(rows before 2026-12-21)",
     )  # fmt: skip
     p.add_argument("--threads", type=int, default=1, help="CPU threads for onnxruntime and torch")
     p.add_argument("--add", action="store_true", help="keep the other rows of <out>.json")
     p.add_argument(
         "--project", choices=PROJECTIONS, default="label-table",
-        help="what the denoiser gets for each prompt: label-table (as shipped: the anchor of the recognised "
-        "action and style), none (the prompt's own embedding), the nearest action prototype, or the mean "
-        f"of the {PROJECTION_K} nearest training captions of the most similar (action, style)",
+        help="what the denoiser gets for each prompt: label-table (as shipped: the anchor of the "
+        "recognised action and style) or none (the prompt's own embedding)",
     )  # fmt: skip
-    p.set_defaults(func=_bench_prompts)

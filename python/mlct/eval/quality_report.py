@@ -83,7 +83,7 @@ def write_quality_markdown(payload: dict, path: Path) -> Path:
             f"average {meta['load_average_1m']:.2f} at the start (other work may run beside the "
             "bench, so timings are upper bounds).",
             "",
-            f"Written by `mlct bench` at commit {commit_text(meta)}, {meta['created']}. Regenerate: "
+            f"Written by `mlct bench quality` at commit {commit_text(meta)}, {meta['created']}. Regenerate: "
             "`mlct bench --data data/bandai-hml --evaluator runs/evaluator`.",
             "",
             markdown_table(header, table),

@@ -51,3 +51,43 @@ def interval_text(value: dict | None, digits: int = 3) -> str:
 def commit_text(meta: dict) -> str:
     """'<sha>' or '<sha> (+ uncommitted changes)' for the prose of a bench file."""
     return meta["git_commit"] + (" (+ uncommitted changes)" if meta.get("git_dirty") else "")
+
+
+HEADER_KEYS = ("command", "commit", "date", "machine", "load")
+
+
+def bench_header(command: str) -> dict:
+    """The header every bench/NAME.{json,md} starts with: the command that rewrites the file, and the
+    commit, date, machine and 1-minute load average of the measurement."""
+    meta = provenance()
+    return {
+        "command": command,
+        "commit": commit_text(meta),
+        "date": meta["created"],
+        "machine": f"{meta['processor']}, {meta['cpu_count']} CPUs",
+        "load": round(meta["load_average_1m"], 2),
+    }
+
+
+def header_markdown(header: dict) -> str:
+    """The header as the first line of a bench .md file."""
+    return (
+        f"> command `{header['command']}` · commit {header['commit']} · date {header['date']} · "
+        f"machine {header['machine']} · load {header['load']}"
+    )
+
+
+def stamp_header(paths: list[Path], header: dict) -> None:
+    """Put `header` first in every .json (key "header") and .md (first line) of `paths`, in place of
+    the header they had."""
+    for path in paths:
+        if path.suffix == ".json":
+            payload = json.loads(path.read_text(encoding="utf-8"))
+            if isinstance(payload, dict):
+                payload.pop("header", None)
+                write_json(path, {"header": header} | payload)
+        elif path.suffix == ".md":
+            text = path.read_text(encoding="utf-8")
+            if text.startswith("> command `"):
+                text = text.split("\n", 1)[1].lstrip("\n") if "\n" in text else ""
+            path.write_text(header_markdown(header) + "\n\n" + text, encoding="utf-8")

@@ -1,4 +1,4 @@
-"""`mlct bench-style-kept`: is the asked style kept? -> bench/style_kept.{json,md}
+"""`mlct bench style-kept`: is the asked style kept? -> bench/style_kept.{json,md}
 
 A motion asked for (action, style) keeps its style when the evaluator, choosing among that
 action's own styles only (the hard protocol's tier 1: the same action in another style), puts it
@@ -12,7 +12,7 @@ Rows, each over the same actions:
   - generated from each test motion's own first caption, at its length, seed = its index (the
     template captions the models were trained on: the level the issue's target is set at);
   - generated from the frozen held-out prompts that name a style (style other than "normal"), five
-    seeds each, at the label's median training length (as `mlct bench-prompts`); `--set selection`
+    seeds each, at the label's median training length (as `mlct bench prompts`); `--set selection`
     for the selection prompts instead, the set for choosing (bench/style_kept_selection.md).
 The held-out prompts are only measured here, never used to choose anything (tests/prompts/README.md).
 """
@@ -188,7 +188,7 @@ def markdown(result: dict) -> str:
     lines = [
         "# Is the asked style kept?",
         "",
-        f"`mlct bench-style-kept --set {m.get('prompt_set', 'heldout')}` on {m['models']} "
+        f"`mlct bench style-kept --set {m.get('prompt_set', 'heldout')}` on {m['models']} "
         f"({m.get('models_dir', 'public/models')}), {m['date']}; NFE {m['nfe']}, ω {m['omega']};",
         f"evaluator {m['evaluator']}. A motion keeps its style when the evaluator, choosing among its",
         "action's own styles only, puts it nearest its asked style (each style's prototype: the mean",
@@ -219,21 +219,16 @@ def markdown(result: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _cmd(args: argparse.Namespace) -> int:
+def run_args(args: argparse.Namespace) -> list[Path]:
     result = run(Path(args.models), Path(args.data), Path(args.evaluator), args.threads, args.seeds, args.set)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.with_suffix(".json").write_text(json.dumps(result, indent=2) + "\n")
     out.with_suffix(".md").write_text(markdown(result))
-    print(f"wrote {out.with_suffix('.json')} and {out.with_suffix('.md')}")
-    return 0
+    return [out.with_suffix(".json"), out.with_suffix(".md")]
 
 
-def add_subcommands(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "bench-style-kept",
-        help="is the asked style kept? evaluator style choice -> bench/style_kept.{json,md}",
-    )
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--models", default=str(SHIPPED_MODELS_DIR))
     p.add_argument("--data", default="data/bandai-hml")
     p.add_argument("--evaluator", default="runs/evaluator")
@@ -241,4 +236,3 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--seeds", type=int, default=SEEDS)
     p.add_argument("--set", default="heldout", help="prompt set: heldout (the report), selection, a .jsonl")
-    p.set_defaults(func=_cmd)

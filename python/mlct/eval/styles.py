@@ -1,4 +1,4 @@
-"""`mlct bench-styles`: wrist swings of one action label, style by style.
+"""`mlct bench styles`: wrist swings of one action label, style by style.
 
 It showed why no stage-2 model up to v5 waved for "a person waves both hands" (found with the v6
 models, 2026-12-13): that prompt is Bandai's *normal* style (the captions phrase it without a style
@@ -16,6 +16,7 @@ The swing count is `mlct.eval.actions.wrist_swings` (peaks of 5 cm or more).
 
 from __future__ import annotations
 
+import argparse
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -59,7 +60,7 @@ def run_style_bench(config: StyleBenchConfig) -> list[Path]:
     label_of = action_labels(config.data)
     style_of = read_labels(config.data, "style")
     if style_of is None:
-        raise FileNotFoundError(f"{config.data / 'labels.json'} has no style labels: bench-styles needs them")
+        raise FileNotFoundError(f"{config.data / 'labels.json'} has no style labels: the bench needs them")
     unknown = [a for a in config.actions if a not in ACTIONS]
     if unknown:
         raise ValueError(f"unknown action label(s) {unknown}; known: {', '.join(sorted(ACTIONS))}")
@@ -125,7 +126,7 @@ def _config_dict(config: StyleBenchConfig) -> dict:
 def render_markdown(result: dict) -> str:
     cfg = result["config"]
     lines = [
-        "# Wrist swings style by style (`mlct bench-styles`)",
+        "# Wrist swings style by style (`mlct bench styles`)",
         "",
         "Mean swings per motion (peaks of 5 cm or more of a wrist relative to the pelvis). **real**: "
         "the training motions of the label and style; **recon**: an autoencoder's reconstructions of "
@@ -152,3 +153,34 @@ def render_markdown(result: dict) -> str:
             lines.append(f"| {style} | {s['clips']} | {s['real']:.1f} | " + " | ".join(cells) + " |")
         lines.append("")
     return "\n".join(lines)
+
+
+def run_args(args: argparse.Namespace) -> list[Path]:
+    import torch
+
+    from mlct.config import config_from_args, run_mapping
+
+    torch.set_num_threads(args.threads)
+    config = config_from_args(
+        StyleBenchConfig,
+        args,
+        runs=tuple(run_mapping(item) for item in args.run),
+        ae_runs=tuple(run_mapping(item) for item in args.ae_run),
+        actions=tuple(args.action),
+    )
+    return run_style_bench(config)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--action", nargs="+", default=list(WAVES), help="action labels (default: the waves)")
+    p.add_argument("--run", nargs="*", default=[], metavar="NAME=DIR", help="stage-2 runs to sample")
+    p.add_argument(
+        "--ae-run", nargs="*", default=[], metavar="NAME=DIR", help="autoencoders to reconstruct with"
+    )
+    p.add_argument("--data", type=Path, default=Path("data/bandai-hml"))
+    p.add_argument("--out", type=Path, default=Path("bench/styles"), help="writes <out>.json and <out>.md")
+    p.add_argument("--samples", type=int, default=8, help="samples per prompt (seeds 0..N-1)")
+    p.add_argument("--nfe", type=int, default=BENCH_NFE)
+    p.add_argument("--omega", type=float, default=BENCH_OMEGA)
+    p.add_argument("--diffusion-steps", type=int, default=50, help="DDIM steps for latent-diffusion runs")
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads (1 leaves the other cores free)")

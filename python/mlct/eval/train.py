@@ -11,6 +11,7 @@ from __future__ import annotations
 import copy
 import time
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -170,3 +171,43 @@ def checkpoint_extra(result: TrainResult, config: TrainConfig) -> dict:
         "history": result.history,
         "train_seconds": result.seconds,
     }
+
+
+def _train_evaluator_command(args) -> int:
+    from mlct.data.corpus import load_split, load_stats
+    from mlct.eval.evaluator import load_evaluator
+    from mlct.eval.evaluator_report import write_evaluator_report
+
+    torch.set_num_threads(args.threads)
+    overrides = {k: getattr(args, k) for k in ("epochs", "patience", "seed") if getattr(args, k) is not None}
+    config = TrainConfig(**overrides)
+    mean, std = load_stats(args.data)
+    sentences = SentenceEmbedder()
+    train, val = load_split(args.data, "train"), load_split(args.data, "val")
+    print(f"train {len(train)} motions, val {len(val)} motions")
+    result = train_evaluator(train, val, mean, std, config, sentences)
+    path = result.evaluator.save(args.out, extra=checkpoint_extra(result, config) | {"data": str(args.data)})
+    print(
+        f"best epoch {result.best_epoch}, val R-precision {result.best_val_r_precision}, "
+        f"{result.seconds:.0f} s; wrote {path}"
+    )
+    if args.report:
+        evaluator = load_evaluator(args.out, sentences)
+        test = load_split(args.data, "test")
+        written = write_evaluator_report(evaluator, test, args.out, Path(args.report))
+        print(f"wrote {', '.join(str(p) for p in written)}")
+    return 0
+
+
+def add_subcommands(sub) -> None:
+    p = sub.add_parser(
+        "train-evaluator", help="train the text-motion retrieval evaluator (train split; val stops)"
+    )
+    p.add_argument("--data", type=Path, default=Path("data/bandai-hml"))
+    p.add_argument("--out", type=Path, default=Path("runs/evaluator"))
+    p.add_argument("--epochs", type=int, help="most epochs (default: TrainConfig's)")
+    p.add_argument("--patience", type=int, help="epochs without val improvement before stopping")
+    p.add_argument("--seed", type=int)
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads (1 leaves the other cores free)")
+    p.add_argument("--report", default="bench/evaluator", help="write <report>.json/.md; '' to skip")
+    p.set_defaults(func=_train_evaluator_command)

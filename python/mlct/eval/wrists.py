@@ -1,6 +1,6 @@
-"""`mlct plot-wrists`: one label's wrist trajectories, real against reconstructed and generated.
+"""`mlct bench wrists`: one label's wrist trajectories, real against reconstructed and generated.
 
-The recognisers of `mlct bench-actions` see a motion's length, and Bandai's lengths depend on the
+The recognisers of `mlct bench actions` see a motion's length, and Bandai's lengths depend on the
 label, so a held hand raise of a wave's length can pass as a wave. This figure shows what the
 wrists do: one panel per source (real training motions, each autoencoder's reconstructions of
 them, each stage-2 run's samples at the label's median length), the height of both wrists above
@@ -11,6 +11,7 @@ Bandai's normal-style waves swing sideways (x), which the height hardly shows.
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 
 import numpy as np
@@ -99,3 +100,44 @@ def plot_wrists(
     fig.savefig(out, dpi=80)
     plt.close(fig)
     return out
+
+
+def run_args(args: argparse.Namespace) -> list[Path]:
+    import torch
+
+    from mlct.config import run_mapping
+
+    torch.set_num_threads(args.threads)
+    path = plot_wrists(
+        args.action,
+        [run_mapping(item) for item in args.run],
+        [run_mapping(item) for item in args.ae_run],
+        args.out,
+        data=args.data,
+        motions=args.motions,
+        nfe=args.nfe,
+        omega=args.omega,
+        diffusion_steps=args.diffusion_steps,
+        style=args.style,
+        axis=args.axis,
+    )
+    return [Path(path)]
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("action", help="an action label, e.g. wave-both-hands")
+    p.add_argument("--run", nargs="*", default=[], metavar="NAME=DIR", help="stage-2 runs to sample")
+    p.add_argument(
+        "--ae-run", nargs="*", default=[], metavar="NAME=DIR", help="autoencoders to reconstruct with"
+    )
+    p.add_argument("--data", type=Path, default=Path("data/bandai-hml"))
+    p.add_argument("--out", type=Path, default=Path("bench/wrists.png"))
+    p.add_argument("--motions", type=int, default=3, help="real motions and samples per panel")
+    p.add_argument("--nfe", type=int, default=BENCH_NFE)
+    p.add_argument("--diffusion-steps", type=int, default=50, help="DDIM steps for latent-diffusion runs")
+    p.add_argument("--omega", type=float, default=BENCH_OMEGA)
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads (1 leaves the other cores free)")
+    p.add_argument(
+        "--style", help="one style's real motions, and the runs asked for it (normal: no style word)"
+    )
+    p.add_argument("--axis", choices=["x", "y", "z"], default="y", help="wrist coordinate (y: height)")

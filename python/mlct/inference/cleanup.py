@@ -50,7 +50,7 @@ SAVGOL = np.array(
 class CleanupConfig:
     fps: float = 20.0
     # per joint, the median over real training motions of the RMS (m) of the band above the
-    # Savitzky-Golay fit, left and right averaged (`mlct bench-physics` measures it again)
+    # Savitzky-Golay fit, left and right averaged (`mlct bench physics` measures it again)
     jitter_rms_m: tuple[float, ...] = (
         0.000096, 0.000107, 0.000107, 0.000093, 0.000204, 0.000204, 0.000102, 0.000051,
         0.000051, 0.000112, 0.000035, 0.000035, 0.000113, 0.000113, 0.000113, 0.000113,

@@ -1,5 +1,5 @@
 """decode(encode(x)) of corpus motions and its measures (MPJPE, feature L1, latent saturation, turn
-error, movement kept): stage 1's validation, `mlct bench-ae` and the evaluation's reconstructed rows."""
+error, movement kept): stage 1's validation, `mlct bench ae` and the evaluation's reconstructed rows."""
 
 from __future__ import annotations
 
