@@ -8,6 +8,7 @@ through OnnxPipeline, and the per-model precision rule), manifest (the shipped f
 from __future__ import annotations
 
 import argparse
+import shlex
 import shutil
 import tempfile
 from pathlib import Path
@@ -111,7 +112,11 @@ def _refresh(part: str, models: Path) -> int:
 def _cmd_export(args: argparse.Namespace) -> int:
     if args.only:
         return _refresh(args.only, Path(args.out))
+    from mlct.eval.report import bench_header, stamp_header
+
+    header = bench_header(shlex.join(["mlct", *args.argv]))
     rep = export(Path(args.run), Path(args.out), Path(args.bench))
+    stamp_header([Path(args.bench) / "export.json", Path(args.bench) / "export.md"], header)
     print(
         f"export: precision {rep['precision']}; shipped {rep['shipped_total_bytes'] / 1e6:.1f} MB; "
         f"pipeline joint error {rep['pipeline']['shipped']['joint_error_mm_mean']:.2f} mm; "

@@ -71,9 +71,10 @@ def bench_header(command: str) -> dict:
 
 def header_markdown(header: dict) -> str:
     """The header as the first line of a bench .md file."""
+    load = "not recorded" if header["load"] is None else header["load"]
     return (
         f"> command `{header['command']}` · commit {header['commit']} · date {header['date']} · "
-        f"machine {header['machine']} · load {header['load']}"
+        f"machine {header['machine']} · load {load}"
     )
 
 

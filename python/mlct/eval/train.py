@@ -9,6 +9,7 @@ computed once up front, so an epoch costs only the small networks.
 from __future__ import annotations
 
 import copy
+import shlex
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -177,7 +178,9 @@ def _train_evaluator_command(args) -> int:
     from mlct.data.corpus import load_split, load_stats
     from mlct.eval.evaluator import load_evaluator
     from mlct.eval.evaluator_report import write_evaluator_report
+    from mlct.eval.report import bench_header, stamp_header
 
+    header = bench_header(shlex.join(["mlct", *args.argv]))
     torch.set_num_threads(args.threads)
     overrides = {k: getattr(args, k) for k in ("epochs", "patience", "seed") if getattr(args, k) is not None}
     config = TrainConfig(**overrides)
@@ -195,6 +198,7 @@ def _train_evaluator_command(args) -> int:
         evaluator = load_evaluator(args.out, sentences)
         test = load_split(args.data, "test")
         written = write_evaluator_report(evaluator, test, args.out, Path(args.report))
+        stamp_header(written, header)
         print(f"wrote {', '.join(str(p) for p in written)}")
     return 0
 
