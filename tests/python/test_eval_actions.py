@@ -158,25 +158,11 @@ def test_markdown_has_a_seconds_column_for_typical_lengths():
     assert "| **mean over labels** | | | **1.00** | **1.00** |" in md
 
 
-def test_plot_wrists_draws_a_real_wave_and_names_unknown_labels(tiny_corpus, tmp_path):
+def test_a_real_wave_swings_a_wrist(tiny_corpus):
     from mlct.data.corpus import load_split
-    from mlct.eval.wrists import plot_wrists, wrist_heights
 
-    out = plot_wrists("wave-right-hand", [], [], tmp_path / "w.png", data=tiny_corpus, motions=1)
-    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     wave = next(r for r in load_split(tiny_corpus, "train") if "wave-right-hand" in r.name)
-    h = wrist_heights(wave.features)
-    assert h.shape == (wave.length, 2) and h.max() > 0.3  # a hand is raised to wave (or its mirror)
     assert wrist_swings(wave.features) >= 3
-    with pytest.raises(ValueError, match="no training motion is labelled 'fly'; labels: .*bow"):
-        plot_wrists("fly", [], [], tmp_path / "x.png", data=tiny_corpus)
-    out = plot_wrists("wave-right-hand", [], [], tmp_path / "s.png", data=tiny_corpus, style="exhausted",
-                      axis="x")
-    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    with pytest.raises(ValueError, match="no wave-right-hand motion has style 'normal'; its styles: exh"):
-        plot_wrists("wave-right-hand", [], [], tmp_path / "n.png", data=tiny_corpus, style="normal")
-    with pytest.raises(ValueError, match="axis must be x, y or z"):
-        plot_wrists("wave-right-hand", [], [], tmp_path / "a.png", data=tiny_corpus, axis="w")
 
 
 def test_bench_styles_counts_real_swings_per_style_and_names_unknown_labels(tiny_corpus, tmp_path):

@@ -44,8 +44,6 @@ BENCHES: tuple[Bench, ...] = (
           "mlct.eval.actions"),
     Bench("styles", "wrist swings style by style: real, reconstructed, generated -> bench/styles.*",
           "mlct.eval.styles"),
-    Bench("wrists", "one label's wrist heights over time: real, reconstructed, generated -> a .png",
-          "mlct.eval.wrists"),
     Bench("prompts", "share of a frozen prompt set performed as the asked label -> bench/prompts.*",
           "mlct.eval.prompts_bench"),
     Bench("style-kept", "is a prompt's asked style kept? -> bench/style_kept.*", "mlct.eval.style_kept"),
