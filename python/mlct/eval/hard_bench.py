@@ -505,7 +505,7 @@ def write_hard_markdown(payload: dict, path: Path) -> Path:
             "",
             *_recognised_lines(rows),
             *_run_lines(meta, rows),
-            f"Not re-measured: {NOT_REMEASURED}. docs/NFE.md reads the NFE rows.",
+            f"Not re-measured: {NOT_REMEASURED}. docs/RESULTS.md reads the NFE rows.",
             "",
             *_provenance_lines(rows),
             f"Written by `mlct bench hard` at commit {commit_text(meta)}, {meta['created']}, in "
