@@ -11,7 +11,7 @@ back as the int8 model computes it, not as the fp32 weights it was quantized fro
 
 The stage-1 encoder is not shipped (the browser only decodes): the stage-1 folder holds the
 shipped decoder and a freshly initialised encoder, marked `encoder: untrained`, to be fitted to
-the frozen decoder (`train.freeze_decoder`, configs/shipped/ae_refit.yaml) before `mlct encode`.
+the frozen decoder (`train.freeze_decoder`, configs/history/ae_cpu_v6_refit.yaml) before `mlct encode`.
 """
 
 from __future__ import annotations

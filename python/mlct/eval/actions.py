@@ -132,7 +132,7 @@ def labelwise_labels(
     """The label whose own k nearest rows of `bank` are nearest on average (cosine), for every row
     of `query`; a label with fewer than k rows uses all of them. Unlike the majority of the k
     nearest, it can name a label with fewer than k motions (respond and punch have 2): the
-    recogniser `mlct bench-recognisers` chose on the real test motions (bench/recognisers.md).
+    recogniser chosen on the real test motions (docs/RESULTS.md, "Text understanding").
     With exclude_self, query i is bank row i and is skipped."""
     q = query / np.linalg.norm(query, axis=1, keepdims=True)
     b = bank / np.linalg.norm(bank, axis=1, keepdims=True)

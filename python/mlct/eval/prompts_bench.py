@@ -7,7 +7,7 @@ PyTorch run (`--run`), each at its label's typical length (the median length of 
 training motions, as `mlct bench actions --seconds typical`). Each motion is recognised from the
 k nearest real training motions in the trained evaluator's motion space: by default the label whose
 own k nearest are nearest on average (`labelwise`, mlct.eval.actions.labelwise_labels, the rule
-`mlct bench-recognisers` chose on the real test motions), or the actions bench' majority of the k
+chosen on the real test motions, docs/RESULTS.md), or the actions bench's majority of the k
 nearest (`--recogniser majority`, the rule of the rows measured before 2026-12-21). The text side
 of the evaluator plays no part, so a prompt's wording cannot help its own score.
 
@@ -439,7 +439,7 @@ def render_markdown(result: dict) -> str:
         "evaluator's motion space, by the rule each row names (Settings): **majority**, the actions bench' "
         "label most of them carry; **labelwise**, the label whose own k nearest are nearest on average, "
         "which can name a label with fewer than k motions (chosen on the real test motions, "
-        "bench/recognisers.md). **share** = "
+        "docs/RESULTS.md). **share** = "
         "motions recognised as the asked action. **canonical**: the actions bench' prompt of each label "
         "(\"a person <label's first phrasing>\"), the model's own phrasing, for comparison. "
         "The selection set is for choosing among candidates; the held-out set is for reporting only "
