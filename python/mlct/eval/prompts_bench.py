@@ -12,7 +12,7 @@ nearest (`--recogniser majority`, the rule of the rows measured before 2026-12-2
 of the evaluator plays no part, so a prompt's wording cannot help its own score.
 
 A row reports the share recognised overall, per asked label and per asked style, which label each
-miss went to, and the same for the canonical prompts (the actions bench' "a person <label's first
+miss went to, and the same for the canonical prompts (the actions bench's "a person <label's first
 phrasing>", one per label) as the reference of what the model does on its own phrasings. The
 recogniser's own accuracy on the real test motions comes with the result, as its ceiling.
 
@@ -197,7 +197,7 @@ class Corpus:
     style_of: dict[str, str]
 
     def typical_seconds(self, action: str, fps: float) -> float:
-        """The label's median training length (the actions bench' typical_frames), in seconds."""
+        """The label's median training length (the actions bench's typical_frames), in seconds."""
         from mlct.eval.actions import typical_frames
 
         return typical_frames(self.train, self.action_of, action) / fps
@@ -311,7 +311,7 @@ class CanonicalCase:
 
 
 def canonical_cases(actions: Iterable[str]) -> list[CanonicalCase]:
-    """the actions bench' prompt for every label the corpus has."""
+    """the actions bench's prompt for every label the corpus has."""
     from mlct.eval.actions import action_prompt
 
     return [CanonicalCase(f"canonical-{a}", action_prompt(a), a) for a in sorted(actions)]
@@ -436,11 +436,11 @@ def render_markdown(result: dict) -> str:
         "Every prompt of a frozen prompt set (tests/prompts, written blind from the label definitions) "
         "is generated with several seeds at its label's typical length (the median length of the "
         "label's training motions) and recognised from the k nearest real training motions in the "
-        "evaluator's motion space, by the rule each row names (Settings): **majority**, the actions bench' "
+        "evaluator's motion space, by the rule each row names (Settings): **majority**, the actions bench's "
         "label most of them carry; **labelwise**, the label whose own k nearest are nearest on average, "
         "which can name a label with fewer than k motions (chosen on the real test motions, "
         "docs/RESULTS.md). **share** = "
-        "motions recognised as the asked action. **canonical**: the actions bench' prompt of each label "
+        "motions recognised as the asked action. **canonical**: the actions bench's prompt of each label "
         "(\"a person <label's first phrasing>\"), the model's own phrasing, for comparison. "
         "The selection set is for choosing among candidates; the held-out set is for reporting only "
         "and is never used to choose anything (its row is the final measurement of a model, not a "
