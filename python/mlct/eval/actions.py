@@ -419,19 +419,21 @@ def _seconds_or_typical(text: str) -> float | None:
         raise argparse.ArgumentTypeError(f"expected seconds or 'typical', got {text!r}") from None
 
 
-def run_args(args: argparse.Namespace) -> list[Path]:
+def config_with_runs(cls: type, args: argparse.Namespace, **values: object):
+    """A bench's config from its arguments, --run and --ae-run read as NAME=DIR; torch set to
+    --threads."""
     import torch
 
     from mlct.config import config_from_args, run_mapping
 
     torch.set_num_threads(args.threads)
-    config = config_from_args(
-        ActionBenchConfig,
-        args,
-        runs=tuple(run_mapping(item) for item in args.run),
-        ae_runs=tuple(run_mapping(item) for item in args.ae_run),
-    )
-    return run_action_bench(config)
+    runs = tuple(run_mapping(item) for item in args.run)
+    ae_runs = tuple(run_mapping(item) for item in args.ae_run)
+    return config_from_args(cls, args, runs=runs, ae_runs=ae_runs, **values)
+
+
+def run_args(args: argparse.Namespace) -> list[Path]:
+    return run_action_bench(config_with_runs(ActionBenchConfig, args))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

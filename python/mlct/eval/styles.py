@@ -156,19 +156,9 @@ def render_markdown(result: dict) -> str:
 
 
 def run_args(args: argparse.Namespace) -> list[Path]:
-    import torch
+    from mlct.eval.actions import config_with_runs
 
-    from mlct.config import config_from_args, run_mapping
-
-    torch.set_num_threads(args.threads)
-    config = config_from_args(
-        StyleBenchConfig,
-        args,
-        runs=tuple(run_mapping(item) for item in args.run),
-        ae_runs=tuple(run_mapping(item) for item in args.ae_run),
-        actions=tuple(args.action),
-    )
-    return run_style_bench(config)
+    return run_style_bench(config_with_runs(StyleBenchConfig, args, actions=tuple(args.action)))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
