@@ -1,2 +1,4 @@
-"""Evaluation: a text-motion retrieval evaluator, the Guo et al. metrics, physical plausibility,
-AITS timing and the `mlct bench quality` tables. Nothing here is imported by training or the apps."""
+"""Evaluation: the text-motion retrieval evaluator, the Guo et al. metrics and physical plausibility,
+AITS timing, the protocols, and the benchmarks that `mlct bench NAME` runs (benches.py registers
+them). Training and inference import nothing from here; the apps' own benchmarks (the gallery, the
+timeline joins) read only its settings and measures."""
