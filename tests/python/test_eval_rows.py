@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from mlct.eval.quality_report import write_quality_markdown
+from mlct.eval.report import stamp_header
 from mlct.eval.rows import default_rows
 
 BENCH = Path(__file__).resolve().parents[2] / "bench"
@@ -57,4 +58,5 @@ def test_same_as_names_a_measured_row_of_the_same_settings(payload: dict):
 
 def test_quality_md_is_what_the_report_writes_from_quality_json(payload: dict, tmp_path: Path):
     written = write_quality_markdown(payload, tmp_path / "quality.md")
+    stamp_header([written], payload["header"])  # as `mlct bench quality` does after writing it
     assert written.read_text(encoding="utf-8") == (BENCH / "quality.md").read_text(encoding="utf-8")
