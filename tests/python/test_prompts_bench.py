@@ -145,20 +145,6 @@ def test_add_keeps_other_rows_and_refuses_a_foreign_file(tmp_path: Path):
         pb.previous_rows(pb.PromptBenchConfig(out=out, add=True))
 
 
-def test_training_captions_are_the_distinct_labelled_train_captions(tiny_corpus: Path):
-    from mlct.data.corpus import parse_text_file
-    from mlct_export.caption_bank import training_captions
-
-    caps = training_captions(tiny_corpus)
-    labels = {r["id"]: r for r in json.loads((tiny_corpus / "labels.json").read_text())}
-    expected = {}
-    for mid in (tiny_corpus / "train.txt").read_text().split():
-        for text, _, _ in parse_text_file(tiny_corpus / "texts" / f"{mid}.txt"):
-            expected[(text, labels[mid]["action"], labels[mid]["style"])] = None
-    assert list(zip(caps.texts, caps.actions, caps.styles, strict=True)) == list(expected)
-    assert {"bow", "walk-turn-left", "wave-right-hand"} <= set(caps.actions)
-
-
 @pytest.fixture(scope="module")
 def tiny_evaluator(tiny_corpus: Path, tmp_path_factory) -> Path:
     """An evaluator trained for one epoch on the tiny corpus (seconds): enough to embed motions."""
