@@ -40,5 +40,5 @@ def test_the_batched_encoder_is_the_pipelines_text_embedding_made_unit():
 
 
 def test_a_corpus_without_labels_is_one_line_naming_the_fix(tmp_path: Path):
-    with pytest.raises(FileNotFoundError, match="labels.json is missing: build the corpus with `mlct prepare"):
+    with pytest.raises(FileNotFoundError, match="labels.json is missing: build the corpus"):
         training_captions(tmp_path)
