@@ -19,6 +19,7 @@ performed by any stage 2 on those latents: a miss is stage 1's there, stage 2's 
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 from collections import Counter, defaultdict
@@ -96,7 +97,8 @@ def summarise(
     for (action, style), got in zip(pairs, recognised, strict=True):
         hits = sum(g == action for g in got)
         lo, hi = wilson(hits, len(got))
-        per_pair[f"{action}/{style}"] = {"hits": hits, "n": len(got), "share": hits / len(got), "ci": [lo, hi]}
+        per_pair[f"{action}/{style}"] = {"hits": hits, "n": len(got), "share": hits / len(got),
+                                         "ci": [lo, hi]}
         by_action[action].append((hits, len(got)))
         confused[action].update(g for g in got if g != action)
     actions = {}
@@ -151,7 +153,8 @@ class OnnxSource:
 
         self.pipe = OnnxPipeline(models, threads=2)
         if self.pipe.labels is None:
-            raise ValueError(f"{models}/manifest.json has no label table: `mlct bench pairs` generates its pairs")
+            raise ValueError(f"{models}/manifest.json has no label table (mlct label-table): "
+                             "its pairs are what `mlct bench pairs` generates")
         self.name = str(self.pipe.manifest.get("model", {}).get("name", models))
 
     def generate(self, anchors: np.ndarray, frames: list[int], nfe: int, omega: float, seed: int):
@@ -313,14 +316,14 @@ def render_markdown(result: dict) -> str:
         "",
     ]
     for name, row in result["rows"].items():
-        lines += [f"## {name}", "", "| NFE | ω | all pairs | common actions | worst common action | variety |",
+        lines += [f"## {name}", "",
+                  "| NFE | ω | all pairs | common actions | worst common action | variety |",
                   "|---|---|---|---|---|---|"]
         for s in row.values():
             c = s.get("common")
-            lines.append(
-                f"| {s['nfe']} | {s['omega']:g} | {_ci(s['overall'])} | {_ci(c) if c else '-'} | "
-                f"{f'{c["worst_action"]} {c["worst_share"]:.2f}' if c else '-'} | {s['variety']:.3f} |"
-            )
+            worst = f"{c['worst_action']} {c['worst_share']:.2f}" if c else "-"
+            lines.append(f"| {s['nfe']} | {s['omega']:g} | {_ci(s['overall'])} | {_ci(c) if c else '-'} | "
+                         f"{worst} | {s['variety']:.3f} |")
         default = row.get(setting_key(cfg["nfe"], cfg["omega"]))
         if default:
             lines += ["", f"Per action at NFE {cfg['nfe']}, ω {cfg['omega']:g} (training clips; what the "
@@ -341,3 +344,31 @@ def render_markdown(result: dict) -> str:
                                                    for n in names) + " |")
         lines.append("")
     return "\n".join(lines)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    d = PairsBenchConfig()
+    p.add_argument("--models", type=Path, default=d.models, help="ONNX models with a label table")
+    p.add_argument("--run", type=Path, help="a PyTorch stage-2 run instead of the ONNX models")
+    p.add_argument("--name", default="", help="the row's name (default: the model's)")
+    p.add_argument("--data", type=Path, default=d.data)
+    p.add_argument("--recogniser", type=Path, default=d.recogniser, help="fitted by `mlct bench recogniser`")
+    p.add_argument("--ae-run", type=Path, help="adds the ceiling: its reconstructions of the test motions")
+    p.add_argument("--out", type=Path, default=d.out, help="writes <out>.json and <out>.md")
+    p.add_argument("--seeds", type=int, default=d.seeds)
+    p.add_argument("--nfes", type=int, nargs="+", default=list(d.nfes), help="the NFE sweep (at --omega)")
+    p.add_argument("--omegas", type=float, nargs="+", default=list(d.omegas), help="the ω sweep (at --nfe)")
+    p.add_argument("--nfe", type=int, default=d.nfe)
+    p.add_argument("--omega", type=float, default=d.omega)
+    p.add_argument("--no-cleanup", action="store_true", help="recognise the raw decoded motions")
+    p.add_argument("--add", action="store_true", help="keep <out>.json's other rows")
+
+
+def run_args(args: argparse.Namespace) -> list[Path]:
+    if args.seeds < 1:
+        raise ValueError(f"--seeds must be at least 1, got {args.seeds}")
+    return run_pairs_bench(PairsBenchConfig(
+        models=args.models, run=args.run, name=args.name, data=args.data, recogniser=args.recogniser,
+        ae_run=args.ae_run, out=args.out, seeds=args.seeds, nfes=tuple(args.nfes),
+        omegas=tuple(args.omegas), nfe=args.nfe, omega=args.omega, cleanup=not args.no_cleanup, add=args.add,
+    ))

@@ -18,7 +18,7 @@ left and right, forward and back mean the same for every motion, wherever it wal
   mlct.eval.actions counts them) and the share of its motion between 0.8 and 4 Hz;
 - the length in seconds (Bandai's labels differ in length: a hand raise 2.4 s, a wave 6.9 s).
 The classifier over it is a forest of extremely randomised trees with balanced class weights
-(ExtraTrees; `mlct bench recogniser --compare` measures it against gradient boosting on the
+(ExtraTrees; `mlct bench recogniser --compare` measures it against a small network on the
 validation split).
 """
 
@@ -139,18 +139,23 @@ def random_windows(
     return out, out_labels
 
 
+CLASSIFIERS = ("extra-trees", "small-network")
+
+
 def make_classifier(kind: str, seed: int):
-    from sklearn.ensemble import ExtraTreesClassifier, HistGradientBoostingClassifier
+    from sklearn.ensemble import ExtraTreesClassifier
+    from sklearn.neural_network import MLPClassifier
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import StandardScaler
 
     if kind == "extra-trees":
         return ExtraTreesClassifier(
-            n_estimators=400, max_features="sqrt", class_weight="balanced", n_jobs=2, random_state=seed
+            n_estimators=300, max_features="sqrt", class_weight="balanced", n_jobs=2, random_state=seed
         )
-    if kind == "gradient-boosting":
-        return HistGradientBoostingClassifier(
-            max_iter=300, learning_rate=0.1, class_weight="balanced", random_state=seed
-        )
-    raise ValueError(f"unknown recogniser classifier {kind!r}; choose extra-trees or gradient-boosting")
+    if kind == "small-network":  # one hidden layer over standardised descriptors
+        return make_pipeline(StandardScaler(), MLPClassifier(
+            (256,), alpha=1e-3, max_iter=300, early_stopping=True, random_state=seed))
+    raise ValueError(f"unknown recogniser classifier {kind!r}; choose one of {', '.join(CLASSIFIERS)}")
 
 
 @dataclass

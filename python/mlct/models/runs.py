@@ -212,13 +212,18 @@ class CTTrainConfig:
                    "huber_norm": ("element", "vector"), "loss_weight": ("dt", "dsigma")}
         for key, allowed in choices.items():
             if getattr(self, key) not in allowed:
-                raise ValueError(f"train.{key} must be one of {', '.join(allowed)}, got {getattr(self, key)!r}")
+                raise ValueError(
+                    f"train.{key} must be one of {', '.join(allowed)}, got {getattr(self, key)!r}"
+                )
         if self.discretisation == "ict":
-            if not (isinstance(self.n_start, int) and isinstance(self.n_end, int) and 2 <= self.n_start <= self.n_end):
+            ints = isinstance(self.n_start, int) and isinstance(self.n_end, int)
+            if not (ints and 2 <= self.n_start <= self.n_end):
                 raise ValueError(f"train.n_start and train.n_end need 2 <= n_start <= n_end, "
                                  f"got {self.n_start}, {self.n_end}")
             if self.grid_refine != 1:
-                raise ValueError("train.grid_refine is for discretisation: fixed; the ict curriculum sets the grid")
+                raise ValueError(
+                    "train.grid_refine is for discretisation: fixed; the ict curriculum sets the grid"
+                )
         if self.curriculum_steps < 0 or self.lognormal_std <= 0:
             raise ValueError("train.curriculum_steps must be >= 0 and train.lognormal_std positive")
         if self.method == "diffusion":

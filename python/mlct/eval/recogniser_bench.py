@@ -1,0 +1,159 @@
+"""`mlct bench recogniser`: fit the motion recogniser on the real training clips and say how well
+it knows each label -> runs/recogniser/recogniser.pkl, bench/recogniser.{json,md}.
+
+Measured on real motions only: the test split's motions (the corpus' windows of the test clips,
+mirrors included) and random windows of them (half a motion or more, at least 1.5 s: generated
+motions have the length a user asks for). Actions whose every clip is in the training split (the
+rarest of Bandai's) are measured by leaving one clip out: the recogniser is fitted again without
+that clip's windows and mirrors, then asked about them. `--compare` fits both classifiers and
+reports them on the validation split, where the choice is made (the test split only reports).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mlct.eval.recogniser import CLASSIFIERS as KINDS
+from mlct.eval.recogniser import Recogniser, fit, random_windows
+
+
+@dataclass
+class RealMotions:
+    joints: list[np.ndarray]
+    actions: list[str]
+    styles: list[str]
+    clips: list[str]
+
+
+def load_real(data: Path, split: str) -> RealMotions:
+    from mlct.data.corpus import load_split
+    from mlct.data.features import features_to_joints
+
+    path = data / "labels.json"
+    if not path.exists():
+        raise FileNotFoundError(f"{path} is missing: the recogniser needs the labels of `mlct prepare-data`")
+    labels = {r["id"]: r for r in json.loads(path.read_text(encoding="utf-8"))}
+    recs = [r for r in load_split(data, split) if r.name in labels and labels[r.name].get("action")]
+    return RealMotions(
+        [features_to_joints(r.features, 22) for r in recs],
+        [labels[r.name]["action"] for r in recs],
+        [labels[r.name]["style"] for r in recs],
+        [labels[r.name]["clip"] for r in recs],
+    )
+
+
+def per_label(predicted: np.ndarray, truth: list[str]) -> dict:
+    hits: dict[str, list[bool]] = defaultdict(list)
+    for p, t in zip(predicted, truth, strict=True):
+        hits[t].append(bool(p == t))
+    out = {a: {"accuracy": float(np.mean(v)), "n": len(v)} for a, v in sorted(hits.items())}
+    return {"overall": float(np.mean([p == t for p, t in zip(predicted, truth, strict=True)])),
+            "mean_over_labels": float(np.mean([v["accuracy"] for v in out.values()])), "labels": out}
+
+
+def score(rec: Recogniser, real: RealMotions, seed: int) -> dict:
+    """Actions and styles on the motions and on two random windows of each."""
+    rng = np.random.default_rng(seed)
+    keys = [f"{a}\t{s}" for a, s in zip(real.actions, real.styles, strict=True)]
+    win, win_keys = random_windows(real.joints, keys, rng, 2)
+    out = {}
+    for name, joints, truth in (("motions", real.joints, keys), ("windows", win, win_keys)):
+        actions, styles = rec.predict(joints)
+        out[name] = {"action": per_label(actions, [k.split("\t")[0] for k in truth]),
+                     "style": per_label(styles, [k.split("\t")[1] for k in truth])}
+    return out
+
+
+def leave_one_clip_out(train: RealMotions, actions: list[str], kind: str, seed: int) -> dict:
+    """For each clip of `actions`: fit without it (windows and mirror), recognise its motions and
+    two random windows of each."""
+    hits: dict[str, list[bool]] = defaultdict(list)
+    for clip in sorted({c for c, a in zip(train.clips, train.actions, strict=True) if a in actions}):
+        keep = [i for i, c in enumerate(train.clips) if c != clip]
+        held = [i for i, c in enumerate(train.clips) if c == clip]
+        rec = fit([train.joints[i] for i in keep], [train.actions[i] for i in keep],
+                  [train.styles[i] for i in keep], seed, kind)
+        joints = [train.joints[i] for i in held]
+        truth = [train.actions[i] for i in held]
+        win, win_truth = random_windows(joints, truth, np.random.default_rng(seed), 2)
+        got, _ = rec.predict(joints + win)
+        for g, t in zip(got, truth + win_truth, strict=True):
+            hits[t].append(bool(g == t))
+    return {a: {"accuracy": float(np.mean(v)), "n": len(v)} for a, v in sorted(hits.items())}
+
+
+def run_recogniser_bench(
+    data: Path, out: Path, model: Path, kind: str, compare: bool, seed: int
+) -> list[Path]:
+    train, test = load_real(data, "train"), load_real(data, "test")
+    result: dict = {"config": {"data": str(data), "classifier": kind, "seed": seed, "model": str(model)}}
+    if compare:
+        val = load_real(data, "val")
+        result["validation"] = {
+            k: score(fit(train.joints, train.actions, train.styles, seed, k), val, seed)["motions"]["action"]
+            for k in KINDS
+        }
+    rec = fit(train.joints, train.actions, train.styles, seed, kind,
+              fitted_on={"data": str(data), "train_motions": len(train.joints)})
+    rec.save(model)
+    result["test"] = score(rec, test, seed)
+    untested = sorted(set(train.actions) - set(test.actions))
+    result["leave_one_clip_out"] = leave_one_clip_out(train, untested, kind, seed) if untested else {}
+    result["train_clips"] = {a: len({c for c, b in zip(train.clips, train.actions, strict=True) if b == a})
+                             for a in sorted(set(train.actions))}
+    out.parent.mkdir(parents=True, exist_ok=True)
+    js, md = out.with_suffix(".json"), out.with_suffix(".md")
+    js.write_text(json.dumps(result, indent=2))
+    md.write_text(render_markdown(result))
+    return [js, md]
+
+
+def render_markdown(result: dict) -> str:
+    test, loco, clips = result["test"], result["leave_one_clip_out"], result["train_clips"]
+    lines = [
+        "# The motion recogniser (`mlct bench recogniser`)",
+        "",
+        f"Action and style from joints (mlct/eval/recogniser.py, {result['config']['classifier']}), fitted "
+        "on the real training clips and their mirrors only. Accuracy on the real test motions, on two "
+        "random windows of each (at least half the motion and 1.5 s), and, for the actions with no test "
+        "clip, leaving one training clip out.",
+        "",
+        "| action | training clips | test motions | test windows | one clip left out |",
+        "|---|---|---|---|---|",
+    ]
+    m, w = test["motions"]["action"]["labels"], test["windows"]["action"]["labels"]
+    for a in sorted(clips, key=lambda x: clips[x]):
+        cell = [f"{d[a]['accuracy']:.3f} ({d[a]['n']})" if a in d else "-" for d in (m, w, loco)]
+        lines.append(f"| {a} | {clips[a]} | " + " | ".join(cell) + " |")
+    for what in ("action", "style"):
+        lines.append(f"| **{what}: all, mean over labels** | | "
+                     + " | ".join(f"{test[k][what]['overall']:.3f}, {test[k][what]['mean_over_labels']:.3f}"
+                                  for k in ("motions", "windows")) + " | |")
+    if "validation" in result:
+        lines += ["", "The choice of classifier, on the validation motions (action):", "",
+                  "| classifier | all | mean over labels |", "|---|---|---|"]
+        for k, v in result["validation"].items():
+            lines.append(f"| {k} | {v['overall']:.3f} | {v['mean_over_labels']:.3f} |")
+    return "\n".join(lines) + "\n"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--data", type=Path, default=Path("data/bandai-hml"))
+    p.add_argument("--out", type=Path, default=Path("bench/recogniser"),
+                   help="writes <out>.json and <out>.md")
+    p.add_argument("--model", type=Path, default=Path("runs/recogniser/recogniser.pkl"),
+                   help="where the fitted recogniser is saved (mlct bench pairs reads it)")
+    p.add_argument("--classifier", choices=KINDS, default=KINDS[0])
+    p.add_argument("--compare", action="store_true",
+                   help="also fit every classifier, scored on the val split")
+    p.add_argument("--seed", type=int, default=0)
+
+
+def run_args(args: argparse.Namespace) -> list[Path]:
+    return run_recogniser_bench(args.data, args.out, args.model, args.classifier, args.compare, args.seed)
