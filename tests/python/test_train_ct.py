@@ -227,8 +227,8 @@ def test_ict_run_trains_and_resumes_on_the_grid_of_its_step(ae_run, tmp_path):
     import csv
 
     run = _run(ae_run, discretisation="ict", n_start=2, n_end=8, max_steps=12, time_sampling="lognormal",
-               huber_norm="vector", huber_c=0.01, loss_weight="dsigma", target_network="student", curriculum_steps=12,
-               log_every=1)
+               huber_norm="vector", huber_c=0.01, loss_weight="dsigma", target_network="student",
+               curriculum_steps=12, log_every=1)
     train(build(CTRunConfig, to_dict_with(run, max_steps=6)), tmp_path / "r")
     train(run, tmp_path / "r")
     with open(tmp_path / "r" / "log.csv", newline="") as fh:

@@ -45,9 +45,8 @@ def headings(joints: np.ndarray) -> np.ndarray:
     """(T,) heading angle of the body per frame: the horizontal normal of the hips and shoulders
     lines (HumanML3D's face_joints), as atan2(x, z)."""
     across = (joints[:, _L_HIP] - joints[:, _R_HIP]) + (joints[:, _L_SHOULDER] - joints[:, _R_SHOULDER])
-    # forward = up x across, in the ground plane: (across_z, -across_x) rotated to (x, z)
-    fx, fz = across[:, 2], -across[:, 0]
-    return np.arctan2(fx, fz)
+    # forward = across x up (the character's left is +X when it faces +Z): (-across_z, 0, across_x)
+    return np.arctan2(-across[:, 2], across[:, 0])
 
 
 def _rotate_to_heading(v: np.ndarray, angle: np.ndarray) -> np.ndarray:
@@ -117,7 +116,11 @@ def motion_descriptor(joints: np.ndarray, fps: float = FPS) -> np.ndarray:
 
 
 def descriptors(motions: list[np.ndarray], fps: float = FPS) -> np.ndarray:
-    return np.stack([motion_descriptor(m, fps) for m in motions])
+    from tqdm import tqdm
+
+    many = len(motions) > 500  # a bar for the corpus, not for a batch of generated motions
+    return np.stack([motion_descriptor(m, fps) for m in tqdm(motions, desc="descriptors", unit="motion",
+                                                             disable=not many, leave=False)])
 
 
 def random_windows(
