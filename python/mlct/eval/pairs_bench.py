@@ -160,11 +160,7 @@ class OnnxSource:
     def generate(self, anchors: np.ndarray, frames: list[int], nfe: int, omega: float, seed: int):
         joints, latents = [], []
         for emb, n in zip(anchors, frames, strict=True):
-            e = emb[None].astype(np.float32)
-            (reference,) = self.pipe._run("cluster", embedding=e)
-            trace, _ = self.pipe._sample(e, reference, omega, seed, nfe)
-            z = trace.latent.astype(np.float32)
-            j, _ = self.pipe._decode(z, n)
+            j, z = self.pipe.sample_from_embedding(emb[None], nfe, omega, n / self.pipe.fps, seed)
             joints.append(j)
             latents.append(z)
         return joints, np.stack(latents)

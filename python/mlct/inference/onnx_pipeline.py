@@ -340,11 +340,18 @@ class OnnxPipeline:
         self, embedding: np.ndarray, nfe: int, omega: float, seconds: float, seed: int
     ) -> np.ndarray:
         """The models after the text encoder, on a given (1, D) condition: (T, J, 3) joints."""
+        return self.sample_from_embedding(embedding, nfe, omega, seconds, seed)[0]
+
+    def sample_from_embedding(
+        self, embedding: np.ndarray, nfe: int, omega: float, seconds: float, seed: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """As generate_from_embedding, with the sampled latent: ((T, J, 3) joints, (n, d) latent)."""
         nfe, omega, seconds, seed = self.check_controls(nfe, omega, seconds, seed)
         (reference,) = self._run("cluster", embedding=embedding)
         trace, _ = self._sample(embedding, reference, omega, seed, nfe)
-        joints, _ = self._decode(trace.latent.astype(np.float32), self.frames_for(seconds))
-        return joints
+        latent = trace.latent.astype(np.float32)
+        joints, _ = self._decode(latent, self.frames_for(seconds))
+        return joints, latent
 
     def _sample(
         self, embedding: np.ndarray, reference: np.ndarray, omega: float, seed: int, nfe: int
