@@ -70,8 +70,7 @@ def calibrate(
     k: int = 5,
 ) -> tuple[LabelTable, list[Choice]]:
     from mlct.data.features import joints_to_features
-    from mlct.eval.actions import knn_labels
-    from mlct.eval.prompts_bench import build_recogniser, load_corpus
+    from mlct.eval.prompts_bench import build_recogniser, knn_labels, load_corpus
     from mlct.inference.onnx_pipeline import OnnxPipeline
 
     pipeline = OnnxPipeline(models_dir, threads=threads)

@@ -75,17 +75,13 @@ def test_a_subcommand_module_that_fails_to_import_stops_the_cli():
 def test_the_run_benches_read_name_equals_dir_into_their_configs():
     from pathlib import Path
 
-    from mlct.eval.actions import ActionBenchConfig, config_with_runs
-    from mlct.eval.styles import StyleBenchConfig
+    from mlct.eval.styles import config_with_runs
 
     parse = build_parser().parse_args
-    args = parse(["bench", "actions", "--run", "v7=runs/ct_cpu_v7", "--seconds", "typical"])
-    config = config_with_runs(ActionBenchConfig, args)
+    config = config_with_runs(parse(["bench", "styles", "--run", "v7=runs/ct_cpu_v7"]))
     assert config.runs == (("v7", Path("runs/ct_cpu_v7")),) and config.ae_runs == ()
-    assert config.seconds is None
-    args = build_parser().parse_args(["bench", "styles", "--ae-run", "ae=runs/ae_cpu_v6", "--action", "bow"])
-    config = config_with_runs(StyleBenchConfig, args, actions=tuple(args.action))
+    args = parse(["bench", "styles", "--ae-run", "ae=runs/ae_cpu_v6", "--action", "bow"])
+    config = config_with_runs(args)
     assert config.ae_runs == (("ae", Path("runs/ae_cpu_v6")),) and config.actions == ("bow",)
-    args = build_parser().parse_args(["bench", "actions", "--run", "no-equals-sign"])
     with pytest.raises(ValueError, match="^wants NAME=DIR"):
-        config_with_runs(ActionBenchConfig, args)
+        config_with_runs(parse(["bench", "styles", "--run", "no-equals-sign"]))

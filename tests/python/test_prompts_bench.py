@@ -164,8 +164,8 @@ def tiny_evaluator(tiny_corpus: Path, tmp_path_factory) -> Path:
 
 def test_a_real_run_on_two_prompts_and_one_seed(tiny_corpus: Path, tiny_evaluator: Path, tmp_path: Path):
     from mlct.data.features import joints_to_features
-    from mlct.eval.actions import labelwise_labels
     from mlct.eval.evaluator import load_evaluator
+    from mlct.eval.prompts_bench import labelwise_labels
     from mlct.inference.onnx_pipeline import OnnxPipeline
 
     prompts = tmp_path / "two.jsonl"

@@ -40,8 +40,6 @@ BENCHES: tuple[Bench, ...] = (
           "mlct.eval.hard_bench"),
     Bench("ae", "autoencoder reconstruction on the test split -> bench/ae.* (--probes: ae_probes.*)",
           "mlct.eval.ae_bench"),
-    Bench("actions", "per action label: is it performed? (kNN and text recognition) -> bench/actions.*",
-          "mlct.eval.actions"),
     Bench("recogniser", "fit the motion recogniser on real clips; accuracy per label -> bench/recogniser.*",
           "mlct.eval.recogniser_bench"),
     Bench("pairs", "every (action, style) pair performed? per NFE and per ω, recognised -> bench/pairs.*",

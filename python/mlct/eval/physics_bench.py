@@ -28,11 +28,11 @@ import numpy as np
 
 from mlct.config import config_from_args
 from mlct.eval import physics
+from mlct.eval.labels import wrist_swings
 from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
 from mlct.inference import cleanup as C
 
 SWING_LABELS = ("wave-right-hand", "wave-left-hand", "wave-both-hands", "byebye", "punch")
-SWING_PROMINENCE_M = 0.05  # as mlct.eval.actions: a peak standing 5 cm above its valleys
 WRISTS = (20, 21)
 MIRROR = (0, 2, 1, 3, 5, 4, 6, 8, 7, 9, 11, 10, 12, 14, 13, 15, 17, 16, 19, 18, 21, 20)
 R_PRECISION_SHUFFLES = 20
@@ -68,17 +68,6 @@ def bone_spread_mm(joints: np.ndarray) -> np.ndarray:
     """(21,) max - min length of each bone over the motion, millimetres."""
     lengths = np.linalg.norm(joints[:, 1:] - joints[:, list(C.PARENTS[1:])], axis=-1)
     return (lengths.max(0) - lengths.min(0)) * 1e3
-
-
-def wrist_swings(joints: np.ndarray) -> int:
-    """Peaks (prominence 5 cm) of either wrist's x, y or z relative to the pelvis, the largest count
-    of the six: mlct.eval.actions.wrist_swings on joints instead of features."""
-    from scipy.signal import find_peaks
-
-    rel = joints[:, list(WRISTS)] - joints[:, None, 0]
-    return max(
-        len(find_peaks(rel[:, w, c], prominence=SWING_PROMINENCE_M)[0]) for w in range(2) for c in range(3)
-    )
 
 
 def peak_wrist_speed(joints: np.ndarray, fps: float) -> float:

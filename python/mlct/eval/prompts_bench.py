@@ -4,16 +4,16 @@
 Every prompt is generated with several seeds (0..seeds-1) through the exported ONNX models
 (mlct.inference.onnx_pipeline, the path the product ships; `--models` for a candidate export) or a stage-2
 PyTorch run (`--run`), each at its label's typical length (the median length of the label's
-training motions, as `mlct bench actions --seconds typical`). Each motion is recognised from the
-k nearest real training motions in the trained evaluator's motion space: by default the label whose
-own k nearest are nearest on average (`labelwise`, mlct.eval.actions.labelwise_labels, the rule
-chosen on the real test motions, docs/RESULTS.md), or the actions bench's majority of the k
-nearest (`--recogniser majority`, the rule of the rows measured before 2026-12-21). The text side
-of the evaluator plays no part, so a prompt's wording cannot help its own score.
+training motions, mlct.eval.labels.typical_frames). Each motion is recognised from the k nearest
+real training motions in the trained evaluator's motion space: the label whose own k nearest are
+nearest on average (`labelwise_labels`, the rule chosen on the real test motions, docs/RESULTS.md;
+the rows measured before 2026-12-21 used the majority of the k nearest, `knn_labels`, which the
+label table's anchor calibration still uses). The text side of the evaluator plays no part, so a
+prompt's wording cannot help its own score.
 
 A row reports the share recognised overall, per asked label and per asked style, which label each
-miss went to, and the same for the canonical prompts (the actions bench's "a person <label's first
-phrasing>", one per label) as the reference of what the model does on its own phrasings. The
+miss went to, and the same for the canonical prompts ("a person <label's first phrasing>", one
+per label) as the reference of what the model does on its own phrasings. The
 recogniser's own accuracy on the real test motions comes with the result, as its ceiling.
 
 The ONNX decoder returns joints, the evaluator reads features: joints go back to features with
@@ -35,6 +35,7 @@ import numpy as np
 
 from mlct import SHIPPED_MODELS_DIR
 from mlct.config import config_from_args
+from mlct.eval.labels import action_labels, action_prompt, typical_frames
 from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
 
 DEFAULT_OUT = Path("bench/prompts")
@@ -65,7 +66,6 @@ class PromptBenchConfig:
     nfe: int = BENCH_NFE
     omega: float = BENCH_OMEGA
     k: int = 5
-    recogniser: str = "labelwise"  # a rule of mlct.eval.actions.RECOGNISER_RULES
     threads: int = 1
     add: bool = False  # keep <out>.json's other rows
     project: str = "label-table"  # what the denoiser gets for a prompt (PROJECTIONS); ONNX only
@@ -76,8 +76,7 @@ class PromptBenchConfig:
             return self.name
         source = f"run {self.run}" if self.run else f"onnx {display_path(self.models)}"
         projected = "" if self.project == "label-table" else f" + {self.project} projection"
-        recognised = "" if self.recogniser == "majority" else f", {self.recogniser} recogniser"
-        return f"{source}{projected}{recognised} / {Path(self.prompt_set).stem}"
+        return f"{source}{projected}, {RULE} recogniser / {Path(self.prompt_set).stem}"
 
 
 def display_path(path: Path) -> str:
@@ -165,15 +164,62 @@ def labels_at_least(summary: dict, threshold: float) -> int:
 
 
 # ---------------------------------------------------------------- recognition
+def knn_labels(
+    query: np.ndarray, bank: np.ndarray, labels: np.ndarray, k: int, exclude_self: bool = False
+) -> np.ndarray:
+    """Majority label of the k nearest rows of `bank` (cosine) for every row of `query`; ties go
+    to the nearest neighbour's label. With exclude_self, query i is bank row i and is skipped."""
+    q = query / np.linalg.norm(query, axis=1, keepdims=True)
+    b = bank / np.linalg.norm(bank, axis=1, keepdims=True)
+    sim = q @ b.T
+    if exclude_self:
+        np.fill_diagonal(sim, -np.inf)
+    near = np.argsort(-sim, axis=1)[:, :k]
+    out = []
+    for row in near:
+        votes = Counter(labels[row].tolist())
+        best = max(votes.values())
+        out.append(next(labels[j] for j in row if votes[labels[j]] == best))
+    return np.array(out)
+
+
+def labelwise_labels(
+    query: np.ndarray, bank: np.ndarray, labels: np.ndarray, k: int, exclude_self: bool = False
+) -> np.ndarray:
+    """The label whose own k nearest rows of `bank` are nearest on average (cosine), for every row
+    of `query`; a label with fewer than k rows uses all of them. Unlike the majority of the k
+    nearest, it can name a label with fewer than k motions (respond and punch have 2): the
+    recogniser chosen on the real test motions (docs/RESULTS.md, "Text understanding").
+    With exclude_self, query i is bank row i and is skipped."""
+    q = query / np.linalg.norm(query, axis=1, keepdims=True)
+    b = bank / np.linalg.norm(bank, axis=1, keepdims=True)
+    sim = q @ b.T
+    if exclude_self:
+        np.fill_diagonal(sim, -np.inf)
+    names = sorted(set(labels.tolist()))
+    scores = np.full((len(q), len(names)), -np.inf)
+    for j, name in enumerate(names):
+        own = np.sort(sim[:, labels == name], axis=1)[:, ::-1]
+        top = own[:, : min(k, own.shape[1])]
+        finite = np.isfinite(top)
+        count = finite.sum(axis=1)
+        total = np.where(finite, top, 0.0).sum(axis=1)
+        scores[:, j] = np.where(count > 0, total / np.maximum(count, 1), -np.inf)
+    return np.array(names)[np.argmax(scores, axis=1)]
+
+
+RECOGNISER_RULES = {"majority": knn_labels, "labelwise": labelwise_labels}
+RULE = "labelwise"  # the bench's rule; the label table's anchor calibration uses majority
+
+
 class Recogniser:
-    """Evaluator motion embeddings against the real training motions' (mlct.eval.actions.recognise_labels)."""
+    """Evaluator motion embeddings against the real training motions', by a rule of RECOGNISER_RULES."""
 
     def __init__(
         self, evaluator, bank: np.ndarray, bank_labels: np.ndarray, k: int, rule: str = "majority"
     ) -> None:
-        from mlct.eval.actions import recogniser_rule
-
-        recogniser_rule(rule)  # an unknown rule fails here, before any motion is generated
+        if rule not in RECOGNISER_RULES:
+            raise ValueError(f"unknown recogniser {rule!r}; choose one of {', '.join(RECOGNISER_RULES)}")
         self.evaluator = evaluator
         self.bank = bank
         self.bank_labels = bank_labels
@@ -181,10 +227,8 @@ class Recogniser:
         self.rule = rule
 
     def __call__(self, features: Sequence[np.ndarray]) -> list[str]:
-        from mlct.eval.actions import recognise_labels
-
         emb = self.evaluator.embed_motions(list(features))
-        return recognise_labels(emb, self.bank, self.bank_labels, self.k, self.rule).tolist()
+        return RECOGNISER_RULES[self.rule](emb, self.bank, self.bank_labels, self.k).tolist()
 
 
 @dataclass(frozen=True)
@@ -197,15 +241,12 @@ class Corpus:
     style_of: dict[str, str]
 
     def typical_seconds(self, action: str, fps: float) -> float:
-        """The label's median training length (the actions bench's typical_frames), in seconds."""
-        from mlct.eval.actions import typical_frames
-
+        """The label's median training length (mlct.eval.labels.typical_frames), in seconds."""
         return typical_frames(self.train, self.action_of, action) / fps
 
 
 def load_corpus(data: Path) -> Corpus:
     from mlct.data.corpus import load_split, read_labels
-    from mlct.eval.actions import action_labels
 
     action_of = action_labels(data)
     style_of = {k: v for k, v in (read_labels(data, "style") or {}).items() if v is not None}
@@ -311,9 +352,7 @@ class CanonicalCase:
 
 
 def canonical_cases(actions: Iterable[str]) -> list[CanonicalCase]:
-    """the actions bench's prompt for every label the corpus has."""
-    from mlct.eval.actions import action_prompt
-
+    """The canonical prompt (mlct.eval.labels.action_prompt) of every label the corpus has."""
     return [CanonicalCase(f"canonical-{a}", action_prompt(a), a) for a in sorted(actions)]
 
 
@@ -367,7 +406,7 @@ def measure_row(config: PromptBenchConfig, corpus: Corpus, recognise: Recogniser
         "nfe": config.nfe,
         "omega": config.omega,
         "k": config.k,
-        "recogniser": config.recogniser,
+        "recogniser": RULE,
         "projection": config.project,
         "evaluator": str(config.evaluator),
         "evaluator_sha256": file_sha256(config.evaluator / "evaluator.pt"),
@@ -393,10 +432,10 @@ def run_prompt_bench(config: PromptBenchConfig) -> list[Path]:
     rows = previous_rows(config)  # before any work: a broken file fails fast
     real = previous_real_tests(config)
     corpus = load_corpus(config.data)
-    recognise = build_recogniser(config.evaluator, corpus, config.k, config.recogniser)
+    recognise = build_recogniser(config.evaluator, corpus, config.k, RULE)
     row = measure_row(config, corpus, recognise)
     rows[config.row_name()] = row
-    real[config.recogniser] = real_test_summary(recognise, corpus)
+    real[RULE] = real_test_summary(recognise, corpus)
     result = {"real_test": real, "rows": rows}
     return write_result(result, config.out)
 
@@ -595,8 +634,6 @@ def run_args(args: argparse.Namespace) -> list[Path]:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from mlct.eval.actions import RECOGNISER_RULES
-
     p.add_argument("--set", default="selection", help="prompt set: selection, heldout or a .jsonl path")
     p.add_argument("--models", type=Path, default=SHIPPED_MODELS_DIR, help="an exported models folder")
     p.add_argument("--run", type=Path, help="a stage-2 PyTorch run instead of the ONNX models")
@@ -608,12 +645,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--nfe", type=int, default=BENCH_NFE)
     p.add_argument("--omega", type=float, default=BENCH_OMEGA)
     p.add_argument("--k", type=int, default=5, help="neighbours of the kNN recogniser")
-    p.add_argument(
-        "--recogniser", choices=tuple(RECOGNISER_RULES), default="labelwise",
-        help="labelwise: the label whose own k nearest real motions are nearest on average (chosen on "
-        "the real test motions, docs/RESULTS.md); majority: the label most of the k nearest carry "
-        "(rows before 2026-12-21)",
-    )  # fmt: skip
     p.add_argument("--threads", type=int, default=1, help="CPU threads for onnxruntime and torch")
     p.add_argument("--add", action="store_true", help="keep the other rows of <out>.json")
     p.add_argument(

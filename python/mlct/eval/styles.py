@@ -11,7 +11,7 @@ all along. This table shows that per style, for every stage of the chain:
 - generated: each stage-2 run's samples for "a person <label's phrasing> <the style's phrasing>"
   at the label's median length; the normal style also gets the style-less prompt.
 
-The swing count is `mlct.eval.actions.wrist_swings` (peaks of 5 cm or more).
+The swing count is `mlct.eval.labels.wrist_swings` (peaks of 5 cm or more).
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from mlct.data.captions import ACTIONS, STYLES
-from mlct.eval.actions import action_labels, action_prompt, typical_frames, wrist_swings
+from mlct.eval.labels import action_labels, action_prompt, feature_swings, typical_frames
 from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
 
 WAVES = ("wave-both-hands", "wave-left-hand", "wave-right-hand")
@@ -108,7 +108,7 @@ def run_style_bench(config: StyleBenchConfig) -> list[Path]:
 
 
 def _mean_swings(features: list[np.ndarray]) -> float:
-    return float(np.mean([wrist_swings(f) for f in features]))
+    return float(np.mean([feature_swings(f) for f in features]))
 
 
 def _config_dict(config: StyleBenchConfig) -> dict:
@@ -155,10 +155,20 @@ def render_markdown(result: dict) -> str:
     return "\n".join(lines)
 
 
-def run_args(args: argparse.Namespace) -> list[Path]:
-    from mlct.eval.actions import config_with_runs
+def config_with_runs(args: argparse.Namespace) -> StyleBenchConfig:
+    """The bench's config from its arguments, --run and --ae-run read as NAME=DIR; torch set to --threads."""
+    import torch
 
-    return run_style_bench(config_with_runs(StyleBenchConfig, args, actions=tuple(args.action)))
+    from mlct.config import config_from_args, run_mapping
+
+    torch.set_num_threads(args.threads)
+    runs = tuple(run_mapping(item) for item in args.run)
+    ae_runs = tuple(run_mapping(item) for item in args.ae_run)
+    return config_from_args(StyleBenchConfig, args, runs=runs, ae_runs=ae_runs, actions=tuple(args.action))
+
+
+def run_args(args: argparse.Namespace) -> list[Path]:
+    return run_style_bench(config_with_runs(args))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

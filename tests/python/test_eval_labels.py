@@ -5,15 +5,8 @@ import pytest
 
 from mlct.data.features import canonicalize, joints_to_features
 from mlct.data.skeleton import SMPL22, SMPL22_TPOSE
-from mlct.eval.actions import (
-    action_prompt,
-    knn_labels,
-    labelwise_labels,
-    recognise_labels,
-    render_markdown,
-    text_topk_hits,
-    wrist_swings,
-)
+from mlct.eval.labels import action_prompt, feature_swings
+from mlct.eval.prompts_bench import Recogniser, knn_labels, labelwise_labels
 
 
 def test_knn_labels_vote_and_break_ties_by_the_nearest():
@@ -58,35 +51,10 @@ def test_labelwise_leave_one_out_and_a_label_with_one_motion():
     assert labelwise_labels(bank, bank, labels, k=3, exclude_self=True).tolist() == ["walk", "walk", "walk"]
 
 
-def test_recognise_labels_refuses_an_unknown_rule():
+def test_the_recogniser_refuses_an_unknown_rule():
     bank = np.eye(2)
     with pytest.raises(ValueError, match="^unknown recogniser 'vote'; choose one of majority, labelwise$"):
-        recognise_labels(bank, bank, np.array(["a", "b"]), 1, "vote")
-
-
-def test_text_top3_hits():
-    motions = np.eye(4, dtype=np.float32)
-    prompts = np.eye(4, dtype=np.float32)
-    assert text_topk_hits(motions, prompts, np.array([0, 1, 2, 3]), k=1).all()
-    assert not text_topk_hits(motions, prompts, np.array([1, 0, 3, 2]), k=1).any()
-
-
-def test_markdown_lists_every_label_rarest_first():
-    result = {
-        "config": {"samples": 2, "nfe": 2, "omega": 4.0, "seconds": 4.0, "k": 5, "evaluator": "ev"},
-        "train_motions": {"walk": 300, "kick": 4},
-        "rows": {
-            "real test": {"walk": {"n": 3, "knn": 1.0, "text_top3": 1.0}},
-            "m": {
-                "walk": {"n": 2, "knn": 1.0, "text_top3": 0.5},
-                "kick": {"n": 2, "knn": 0.0, "text_top3": 1.0},
-            },
-        },
-    }
-    md = render_markdown(result)
-    assert md.index("| kick | 4 |") < md.index("| walk | 300 |")
-    assert "| kick | 4 | - | - | 0.00 | 1.00 |" in md
-    assert "m 1/2" in md and "real test 1/1" in md
+        Recogniser(None, bank, np.array(["a", "b"]), 1, "vote")
     assert action_prompt("walk") == "a person walks forward"
 
 
@@ -103,39 +71,18 @@ def test_wrist_swings_count_a_wave_and_not_a_raise():
     t = np.arange(81) / 20
     wave = np.zeros((81, 3))
     wave[:, 0] = 0.10 * np.sin(2 * np.pi * 2.5 * t)  # a 2.5 Hz swing of 10 cm for 4 s: 10 peaks
-    assert wrist_swings(_standing_with_wrist(wave)) == 10
+    assert feature_swings(_standing_with_wrist(wave)) == 10
     raise_ = np.zeros((81, 3))
     raise_[:, 1] = 0.3 * (1 - np.cos(2 * np.pi * 0.25 * t)) / 2  # up by 30 cm over 2 s and back
-    assert wrist_swings(_standing_with_wrist(raise_)) == 1
+    assert feature_swings(_standing_with_wrist(raise_)) == 1
     small = wave * 0.2  # 2 cm: a tremor, not a swing
-    assert wrist_swings(_standing_with_wrist(small)) == 0
-
-
-def test_markdown_says_where_missed_labels_go_and_the_wrist_motion():
-    diag = {"recognised_as": {"raise-up-both-hands": 0.9, "wave-both-hands": 0.1}, "wrist_swings": 1.25}
-    result = {
-        "config": {"samples": 2, "nfe": 2, "omega": 4.0, "seconds": 4.0, "k": 5, "evaluator": "ev"},
-        "train_motions": {"wave-both-hands": 300, "walk": 400},
-        "rows": {
-            "real test": {"wave-both-hands": {"n": 3, "knn": 1.0, "text_top3": 1.0,
-                                              "recognised_as": {"wave-both-hands": 1.0}, "wrist_swings": 7.0},
-                          "walk": {"n": 3, "knn": 1.0, "text_top3": 1.0,
-                                   "recognised_as": {"walk": 1.0}, "wrist_swings": 9.0}},
-            "m": {"wave-both-hands": {"n": 2, "knn": 0.1, "text_top3": 1.0, **diag},
-                  "walk": {"n": 2, "knn": 1.0, "text_top3": 1.0,
-                           "recognised_as": {"walk": 1.0}, "wrist_swings": 8.5}},
-        },
-    }
-    md = render_markdown(result)
-    assert "- **m**: wave-both-hands -> raise-up-both-hands 0.90, wave-both-hands 0.10" in md
-    assert "- **real test**: none missing" in md
-    assert "| wave-both-hands | 7.0 | 1.2 |" in md
+    assert feature_swings(_standing_with_wrist(small)) == 0
 
 
 def test_typical_lengths_are_the_label_medians_inside_the_generators_range():
     from types import SimpleNamespace
 
-    from mlct.eval.actions import typical_frames
+    from mlct.eval.labels import typical_frames
 
     recs = [SimpleNamespace(name=f"d{i}", length=n) for i, n in enumerate([40, 50, 60])]
     recs += [SimpleNamespace(name="tiny", length=5), SimpleNamespace(name="huge", length=900)]
@@ -145,24 +92,11 @@ def test_typical_lengths_are_the_label_medians_inside_the_generators_range():
     assert typical_frames(recs, label_of, "walk") == 196  # the autoencoder's longest motion
 
 
-def test_markdown_has_a_seconds_column_for_typical_lengths():
-    result = {
-        "config": {"samples": 1, "nfe": 2, "omega": 4.0, "seconds": None, "k": 5, "evaluator": "ev"},
-        "train_motions": {"dash": 20},
-        "generated_seconds": {"dash": 2.5},
-        "rows": {"m": {"dash": {"n": 1, "knn": 1.0, "text_top3": 1.0}}},
-    }
-    md = render_markdown(result)
-    assert "median length of its training motions" in md
-    assert "| dash | 20 | 2.50 | 1.00 | 1.00 |" in md
-    assert "| **mean over labels** | | | **1.00** | **1.00** |" in md
-
-
 def test_a_real_wave_swings_a_wrist(tiny_corpus):
     from mlct.data.corpus import load_split
 
     wave = next(r for r in load_split(tiny_corpus, "train") if "wave-right-hand" in r.name)
-    assert wrist_swings(wave.features) >= 3
+    assert feature_swings(wave.features) >= 3
 
 
 def test_bench_styles_counts_real_swings_per_style_and_names_unknown_labels(tiny_corpus, tmp_path):
@@ -182,45 +116,3 @@ def test_bench_styles_counts_real_swings_per_style_and_names_unknown_labels(tiny
     assert "## wave-right-hand (" in text and "| exhausted | 1 |" in text
     with pytest.raises(ValueError, match=r"unknown action label\(s\) \['fly'\]"):
         run_style_bench(StyleBenchConfig(runs=(), actions=("fly",), data=tiny_corpus, out=tmp_path / "x"))
-
-
-def _result(rows: dict, runs: dict, samples: int = 20) -> dict:
-    return {
-        "config": {"samples": samples, "nfe": 2, "omega": 4.0, "seconds": 4.0, "k": 5,
-                   "diffusion_steps": 50, "evaluator": "runs/evaluator", "runs": runs, "ae_runs": {}},
-        "rows": rows,
-    }
-
-
-def test_add_keeps_other_runs_rows_and_replaces_a_remeasured_one_in_place(tmp_path):
-    import json
-
-    from mlct.eval.actions import ActionBenchConfig, merge_results, previous_result
-
-    out = tmp_path / "actions"
-    prev = _result({"real test": {"bow": 1}, "a": {"bow": 0.1}, "b": {"bow": 0.2}},
-                   {"a": "runs/a", "b": "runs/b"})
-    out.with_suffix(".json").write_text(json.dumps(prev))
-    config = ActionBenchConfig(runs=(("b", tmp_path),), out=out, samples=20, add=True)
-    assert previous_result(config) == prev
-    new = _result({"real test": {"bow": 0.9}, "b": {"bow": 0.5}, "c": {"bow": 0.7}},
-                  {"b": "runs/b2", "c": "runs/c"})
-    merged = merge_results(prev, new)
-    assert list(merged["rows"]) == ["real test", "a", "b", "c"]
-    assert merged["rows"]["a"] == {"bow": 0.1}  # kept
-    assert merged["rows"]["b"] == {"bow": 0.5} and merged["rows"]["real test"] == {"bow": 0.9}
-    assert merged["config"]["runs"] == {"a": "runs/a", "b": "runs/b2", "c": "runs/c"}
-    # without --add, or with nothing to add to, there is no previous result
-    assert previous_result(ActionBenchConfig(runs=(), out=out)) is None
-    assert previous_result(ActionBenchConfig(runs=(), out=tmp_path / "none", add=True)) is None
-
-
-def test_add_refuses_a_table_measured_with_other_settings(tmp_path):
-    import json
-
-    from mlct.eval.actions import ActionBenchConfig, previous_result
-
-    out = tmp_path / "actions"
-    out.with_suffix(".json").write_text(json.dumps(_result({}, {}, samples=20)))
-    with pytest.raises(ValueError, match=r"samples: 20 there, 10 now"):
-        previous_result(ActionBenchConfig(runs=(), out=out, samples=10, add=True))
