@@ -39,18 +39,3 @@ def test_bench_ae_writes_a_row_per_run_and_marks_untrained_ones(tiny_corpus, tmp
     shutil.rmtree(tmp_path / "runs" / "tiny")
     kept, still = bench_autoencoders(runs, None, tmp_path / "b")
     assert kept == tiny and still == nothing
-
-
-def test_probe_table_compares_val_logs_at_equal_steps(tiny_corpus, tmp_path):
-    from mlct.eval.ae_bench import probe_table, val_at_steps
-    from mlct.train.ae import train
-
-    run = tmp_path / "runs" / "p"
-    train(_run_config(tiny_corpus, 6, eval_every=2), run)
-    logged = val_at_steps(run / "log.csv", (2, 4, 8))
-    assert logged[2] is not None and logged[4] is not None and logged[8] is None  # 8 never reached
-    rows = probe_table([run, tmp_path / "runs" / "absent"], (2, 8), tmp_path / "b")
-    assert rows[0]["val_mpjpe_mm"] == {"2": logged[2], "8": None}
-    assert "root/pos 1/1, balance 0" in rows[0]["setting"] and rows[1]["status"] == "not trained"
-    md = (tmp_path / "b" / "ae_probes.md").read_text()
-    assert f"| {logged[2]:.1f} | - |" in md and "| absent | not trained |" in md

@@ -328,10 +328,3 @@ def test_bench_targets_compare_cleaned_generated_motion_with_real() -> None:
     assert met["fid"] == (True, -0.08)
     assert met["r_precision_top1"] == (False, 0.06)
     assert met["r_precision_top3"] == (True, -0.07)
-
-
-def test_bench_refuses_a_split_it_cannot_hold_out() -> None:
-    from mlct.eval.physics_bench import PhysicsBenchConfig, run_physics_bench
-
-    with pytest.raises(ValueError, match=r"^--split must be one of val, test, got 'train'$"):
-        run_physics_bench(PhysicsBenchConfig(split="train"))

@@ -132,73 +132,8 @@ def bench_autoencoders(runs: list[Path], data: str | None, out_dir: Path) -> lis
     return rows
 
 
-def val_at_steps(log_csv: Path, steps: tuple[int, ...]) -> dict[int, float | None]:
-    """Val MPJPE (mm) logged at each of `steps` in a run's log.csv (None where not reached)."""
-    import csv
-
-    seen: dict[int, float] = {}
-    with open(log_csv, newline="") as fh:
-        for row in csv.DictReader(fh):
-            if row.get("val_mpjpe_mm"):
-                seen[int(row["step"])] = float(row["val_mpjpe_mm"])
-    return {k: seen.get(k) for k in steps}
-
-
-def probe_table(runs: list[Path], steps: tuple[int, ...], out_dir: Path) -> list[dict]:
-    """Short probes compared step by step on the val split (their logs), whatever their budget:
-    the same schedule (configs/ae_cpu.yaml's) makes equal steps comparable."""
-    from mlct.config import build
-    from mlct.models.runs import AERunConfig
-
-    rows = []
-    for run_dir in runs:
-        cfg_path, log_path = run_dir / "config.json", run_dir / "log.csv"
-        if not (cfg_path.exists() and log_path.exists()):
-            rows.append({"run": run_dir.name, "status": "not trained"})
-            continue
-        run = build(AERunConfig, json.loads(cfg_path.read_text()))
-        m, t = run.model, run.train
-        rows.append(
-            {
-                "run": run_dir.name,
-                "setting": (
-                    f"{m.latent_tokens}x{m.latent_dim}, stride {m.downsample}, "
-                    f"{m.decoder_queries} queries, "
-                    f"root/pos {t.root_weight:g}/{t.position_weight:g}, balance {t.balance:g}, "
-                    f"beta {t.feature_beta:g}, lr {t.lr:g}, cosine over {t.max_steps} steps"
-                ),
-                "val_mpjpe_mm": {str(k): v for k, v in val_at_steps(log_path, steps).items()},
-            }
-        )
-    out_dir.mkdir(parents=True, exist_ok=True)
-    payload = {"split": "val", "steps": list(steps), "rows": rows}
-    (out_dir / "ae_probes.json").write_text(json.dumps(payload, indent=2) + "\n")
-    lines = [
-        "# Stage 1 probes: val MPJPE at equal steps",
-        "",
-        "Produced by `mlct bench ae --probes ...`: the val MPJPE (mm, root-aligned) each run logged at "
-        "the same step. Probes are short runs of one change each, stopped early; runs with the same "
-        "cosine length share the learning rate step by step, so their columns compare directly.",
-        "",
-        "| run | setting | " + " | ".join(f"step {k}" for k in steps) + " |",
-        "|---|---|" + "---|" * len(steps),
-    ]
-    for r in rows:
-        if r.get("status"):
-            lines.append(f"| {r['run']} | {r['status']} |" + " |" * len(steps))
-            continue
-        vals = [r["val_mpjpe_mm"][str(k)] for k in steps]
-        cells = " | ".join("-" if v is None else f"{v:.1f}" for v in vals)
-        lines.append(f"| {r['run']} | {r['setting']} | {cells} |")
-    (out_dir / "ae_probes.md").write_text("\n".join(lines) + "\n")
-    return rows
-
-
 def run_args(args: argparse.Namespace) -> list[Path]:
     out = Path(args.out)
-    if args.probes:
-        probe_table([Path(args.runs_dir) / r for r in args.probes], tuple(args.probe_steps), out)
-        return [out / "ae_probes.json", out / "ae_probes.md"]
     bench_autoencoders([Path(args.runs_dir) / r for r in (args.runs or DEFAULT_RUNS)], args.data, out)
     return [out / "ae.json", out / "ae.md"]
 
@@ -208,7 +143,3 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--runs-dir", default="runs")
     p.add_argument("--data", help="corpus (default: each run's)")
     p.add_argument("--out", default="bench")
-    p.add_argument(
-        "--probes", nargs="*", help="instead: these runs' val MPJPE at equal steps (bench/ae_probes.*)"
-    )
-    p.add_argument("--probe-steps", nargs="+", type=int, default=[500, 1000, 1500])

@@ -38,7 +38,7 @@ BENCHES: tuple[Bench, ...] = (
           "mlct.eval.bench"),
     Bench("hard", "R-precision on confusable pools beside Guo et al.'s -> bench/quality_hard.*",
           "mlct.eval.hard_bench"),
-    Bench("ae", "autoencoder reconstruction on the test split -> bench/ae.* (--probes: ae_probes.*)",
+    Bench("ae", "autoencoder reconstruction on the test split -> bench/ae.*",
           "mlct.eval.ae_bench"),
     Bench("recogniser", "fit the motion recogniser on real clips; accuracy per label -> bench/recogniser.*",
           "mlct.eval.recogniser_bench"),

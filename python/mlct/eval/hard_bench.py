@@ -3,12 +3,9 @@
 Rows: the real test motions, and the shipped ONNX models (public/models, the product's path:
 mlct.inference.onnx_pipeline) at NFE 1, 2, 4 and 8 on the prompt's own text embedding
 (understood=False) plus NFE 2 with the label table's anchor (understood=True, the product's
-default), and PyTorch stage-2 runs (the 1,500-step ablations on ae_cpu_v6_refit's latents, folders
-under --runs) at NFE 2 through mlct.inference.generate.Generator, as the quality bench generates; a run
-row whose folder is absent is skipped with a one-line note, never filled in. All at omega 4. Each
-replication draws one caption per test motion and the reference crops exactly as
-mlct.eval.protocol does (same seeds, so the Real row's old-protocol numbers, and a run row's, are
-those of the quality bench), generates one motion per test motion at its length, and measures on the
+default), all at omega 4. Each replication draws one caption per test motion and the reference crops
+exactly as mlct.eval.protocol does (same seeds, so the Real row's old-protocol numbers are those of
+the quality bench), generates one motion per test motion at its length, and measures on the
 same embeddings: FID, the old R-precision (pools of 32 random test pairs, the caption ranking
 motions, Guo et al.), MM-Dist, Diversity, and the hard R-precision (each motion ranking its caption
 against 31 confusable captions). The hard R-precision is also given on held-out phrasings: the
@@ -22,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import json
 import os
 import time
 from dataclasses import asdict, dataclass
@@ -43,21 +41,12 @@ class HardRow:
     label: str
     nfe: int | None = None  # None: the real test motions
     understood: bool = False
-    run: str | None = None  # a PyTorch stage-2 run folder under --runs; None: the shipped ONNX models
 
 
-# The stage-2 ablations at their 1,500-step budget on ae_cpu_v6_refit's latents (the encoder fitted to
-# the shipped decoder), each one switch away from the reference: configs/ablations/*_v6.yaml
-ABLATION_RUNS = (
-    ("ablation-short-v6", "MLCT at 1,500 steps, refit latents (ablation reference)", "ct_cpu_short_v6"),
-    ("ablation-vanilla-v6", "Vanilla CT (CFG-format target off), 1,500 steps", "ct_cpu_vanilla_v6"),
-    ("ablation-no-cluster-v6", "No clustering guidance, 1,500 steps", "ct_cpu_nocluster_v6"),
-)
 ROWS = (
     HardRow("real", "Real (test motions)"),
     *(HardRow(f"onnx-nfe{k}", f"Shipped ONNX, NFE {k}, own text embedding", k) for k in NFE_VALUES),
     HardRow("onnx-nfe2-understood", "Shipped ONNX, NFE 2, label table (understood)", 2, True),
-    *(HardRow(key, f"{label}, PyTorch, NFE 2", 2, run=run) for key, label, run in ABLATION_RUNS),
 )
 
 
@@ -66,7 +55,6 @@ class HardBenchConfig:
     data: Path = Path("data/bandai-hml")
     evaluator: Path = Path("runs/evaluator")
     models: Path = SHIPPED_MODELS_DIR
-    runs: Path = Path("runs")  # where the run rows' folders are looked up
     out: Path = DEFAULT_OUT
     replications: int = 5
     omega: float = BENCH_OMEGA
@@ -117,35 +105,6 @@ class OnnxFeatures:
         return joints_to_features(canonicalize(self.joints(caption, min(max(frames + 1, lo), hi), seed)))
 
 
-class RunFeatures:
-    """A PyTorch stage-2 run through mlct.inference.generate.Generator, called as the quality bench calls it
-    (mlct.eval.bench: the caption's own embedding, cached): (captions, lengths, seed) -> features, one
-    (length, F) array per caption."""
-
-    def __init__(self, run_dir: Path, nfe: int, omega: float, threads: int) -> None:
-        from mlct.inference.generate import Generator
-
-        self.generator = Generator(run_dir, threads=threads)
-        self.generator.check_controls(nfe, omega)
-        self.nfe, self.omega = nfe, omega
-
-    def __call__(self, captions: list[str], lengths: list[int], seed: int) -> list[np.ndarray]:
-        out = self.generator.generate(captions, lengths, self.nfe, self.omega, seed, cache_text=True)
-        return out.features
-
-
-def missing_run(row: HardRow, runs: Path) -> str | None:
-    """The one-line note of a run row whose run is not here (the row is skipped, never filled in)."""
-    if row.run is None:
-        return None
-    run_dir = runs / row.run
-    if not run_dir.is_dir():
-        return f"{row.key}: skipped, {run_dir} does not exist"
-    if not (run_dir / "last.pt").exists():
-        return f"{row.key}: skipped, {run_dir} has no last.pt (not trained yet)"
-    return None
-
-
 def _labels(data: Path, records) -> list[tuple[str, str]]:
     from mlct.data.corpus import read_labels
 
@@ -158,8 +117,6 @@ def _labels(data: Path, records) -> list[tuple[str, str]]:
 def _merge_previous(path: Path, entries: list[dict]) -> list[dict]:
     """ROWS order: the new entries, and for the other rows their entry in the previous file (with
     its own `measured`, or the previous file's meta as that)."""
-    import json
-
     previous: dict[str, dict] = {}
     if path.exists():
         old = json.loads(path.read_text(encoding="utf-8"))
@@ -217,17 +174,14 @@ def _setting(config: HardBenchConfig) -> _Setting:
 
 
 def _motions(row: HardRow, generate, s: _Setting, captions: list[str], rng, seeds) -> list[np.ndarray]:
-    """The motions under test, with the draws of mlct.eval.protocol._replication: the real crops, one
-    ONNX generation per motion, or a run's generations in the quality bench's batches and seeds."""
+    """The motions under test, with the draws of mlct.eval.protocol._replication: the real crops or
+    one ONNX generation per motion."""
     from mlct.eval.evaluator import motion_view
-    from mlct.eval.protocol import ProtocolConfig, _generate_batched
     from mlct.eval.train import random_crop
 
     if row.nfe is None:
         return [random_crop(rec.features, rng) for rec in s.test]
     lengths = [len(motion_view(rec.features)) for rec in s.test]
-    if row.run is not None:
-        return _generate_batched(generate, captions, lengths, seeds, ProtocolConfig.batch_size)
     return [generate(c, n, int(seeds.integers(2**32))) for c, n in zip(captions, lengths, strict=True)]
 
 
@@ -274,8 +228,6 @@ def _replication(row: HardRow, generate, s: _Setting, r: int) -> tuple[dict[str,
 
 def _generator(row: HardRow, config: HardBenchConfig, made: dict):
     """The row's generator (None for the real motions); ONNX ones are shared between rows."""
-    if row.run is not None:
-        return RunFeatures(config.runs / row.run, row.nfe, config.omega, config.threads)
     if row.nfe is None:
         return None
     key = (row.nfe, row.understood)
@@ -301,11 +253,7 @@ def _measure(row: HardRow, generate, s: _Setting, meta: dict) -> dict:
             f"old R@3 {values['r_precision_top3']:.3f}, FID {values['fid']:.5f}"
         )
     measured = {k: meta[k] for k in ("created", "git_commit", "git_dirty", "load_average_1m")}
-    if row.run is None:
-        measured["manifest_sha256"] = s.manifest_sha256
-    else:
-        steps = generate.generator.steps_trained
-        measured |= {"run_dir": str(s.config.runs / row.run), "steps_trained": steps}
+    measured["manifest_sha256"] = s.manifest_sha256
     return asdict(row) | {
         "omega": None if row.nfe is None else s.config.omega,
         "metrics": {k: asdict(metrics.mean_interval([x[k] for x in runs])) for k in runs[0]},
@@ -331,21 +279,6 @@ def _check(config: HardBenchConfig) -> None:
         raise ValueError(f"--replications must be at least 1, got {config.replications}")
 
 
-def _models_meta(config: HardBenchConfig, rows: list[HardRow], manifest_sha256: str) -> dict:
-    """The models of the ONNX rows: those measured now, or, when this call measures none (`--only`
-    run rows), the previous file's, which the ONNX rows kept from it were measured with."""
-    import json
-
-    previous = config.out.with_suffix(".json")
-    keys = ("models", "model_name", "manifest_sha256")
-    if all(r.run is not None for r in rows) and previous.exists():
-        old = json.loads(previous.read_text(encoding="utf-8"))["meta"]
-        return {k: old.get(k) for k in keys}
-    manifest = json.loads((config.models / "manifest.json").read_text(encoding="utf-8"))
-    # the label table of the understood row lives in the manifest: which one was measured
-    return dict(zip(keys, (str(config.models), manifest.get("name"), manifest_sha256), strict=True))
-
-
 def run_hard_bench(config: HardBenchConfig) -> list[Path]:
     import torch
 
@@ -353,12 +286,6 @@ def run_hard_bench(config: HardBenchConfig) -> list[Path]:
 
     _check(config)
     rows = [r for r in ROWS if not config.only or r.key in config.only]
-    skipped = [note for note in (missing_run(r, config.runs) for r in rows) if note]
-    for note in skipped:
-        print(note)
-    rows = [r for r in rows if missing_run(r, config.runs) is None]
-    if not rows:  # nothing to measure: the bench files stay as they are
-        return []
     torch.set_num_threads(config.threads)
     meta = provenance()
     started = time.perf_counter()
@@ -367,14 +294,16 @@ def run_hard_bench(config: HardBenchConfig) -> list[Path]:
     entries = [_measure(row, _generator(row, config, made), s, meta) for row in rows]
     if config.only:  # the rows left out keep their previous measurement
         entries = _merge_previous(config.out.with_suffix(".json"), entries)
+    manifest = json.loads((config.models / "manifest.json").read_text(encoding="utf-8"))
 
     payload = {
         "meta": meta
         | {
             "data": str(config.data),
             "evaluator": str(config.evaluator),
-            "runs": str(config.runs),
-            **_models_meta(config, rows, s.manifest_sha256),
+            "models": str(config.models),
+            "model_name": manifest.get("name"),
+            "manifest_sha256": s.manifest_sha256,  # the label table of the understood row lives in it
             "test_motions": len(s.test),
             "bank_captions": s.bank_size,
             "replications": config.replications,
@@ -382,7 +311,6 @@ def run_hard_bench(config: HardBenchConfig) -> list[Path]:
             "threads": config.threads,
             "seconds": round(time.perf_counter() - started, 1),
             "load_average_1m_end": os.getloadavg()[0],
-            "skipped": skipped,
         },
         "rows": entries,
     }
@@ -411,17 +339,6 @@ NOT_REMEASURED = (
     "short-budget ablations on the v1 latents (ct_cpu_short, ct_cpu_vanilla, ct_cpu_kl, ct_cpu_nocluster) "
     "and the cluster-count sweep; their run folders are gone"
 )
-RUN_ROWS_TEXT = (
-    "**PyTorch rows**: a stage-2 run folder under `{runs}`, generated by mlct.inference.generate.Generator "
-    "as the quality bench generates (the caption's own text embedding, batches of 64 captions with a fresh "
-    "seed per batch, its decoder's features at the motion's length), NFE 2, omega {omega:g}. The 1,500-step "
-    "rows are the stage-2 ablations retrained on ae_cpu_v6_refit's latents (the encoder fitted to the "
-    "shipped decoder; configs/ablations/ct_cpu_{{short,vanilla,nocluster}}_v6.yaml, 1,500 steps or 25 "
-    "minutes on one thread), not the v1-latent runs of bench/quality.md; each ablation differs from the "
-    "reference row in one switch."
-)
-
-
 def _recognised_lines(rows: list[dict]) -> list[str]:
     from mlct.eval.report import interval_text
 
@@ -446,25 +363,9 @@ def _provenance_lines(rows: list[dict]) -> list[str]:
     lines = ["Rows measured at different times (`--only`):", ""]
     for row in rows:
         m = row.get("measured") or {}
-        what = (
-            f"run {m.get('run_dir')} at step {m.get('steps_trained')}"
-            if row.get("run")
-            else f"manifest.json sha256 {str(m.get('manifest_sha256'))[:12]}"
-        )
+        what = f"manifest.json sha256 {str(m.get('manifest_sha256'))[:12]}"
         lines.append(f"- {row['label']}: {m.get('created')}, commit {m.get('git_commit')}, {what}")
     return [*lines, ""]
-
-
-def _run_lines(meta: dict, rows: list[dict]) -> list[str]:
-    """What the PyTorch rows are, and the rows skipped because their run is not here."""
-    lines = (
-        [RUN_ROWS_TEXT.format(runs=meta.get("runs", "runs"), omega=meta["omega"]), ""]
-        if any(row.get("run") for row in rows)
-        else []
-    )
-    if meta.get("skipped"):
-        lines += ["Skipped (not filled in):", "", *(f"- {note}" for note in meta["skipped"]), ""]
-    return lines
 
 
 def write_hard_markdown(payload: dict, path: Path) -> Path:
@@ -504,7 +405,6 @@ def write_hard_markdown(payload: dict, path: Path) -> Path:
             markdown_table(header, table),
             "",
             *_recognised_lines(rows),
-            *_run_lines(meta, rows),
             f"Not re-measured: {NOT_REMEASURED}. docs/RESULTS.md reads the NFE rows.",
             "",
             *_provenance_lines(rows),
@@ -524,7 +424,6 @@ def run_args(args: argparse.Namespace) -> list[Path]:
         data=args.data,
         evaluator=args.evaluator,
         models=args.models,
-        runs=args.runs,
         out=args.out,
         replications=args.replications,
         omega=args.omega,
@@ -540,7 +439,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--data", type=Path, default=d.data)
     p.add_argument("--evaluator", type=Path, default=d.evaluator)
     p.add_argument("--models", type=Path, default=d.models)
-    p.add_argument("--runs", type=Path, default=d.runs, help="where the PyTorch rows' run folders are")
     p.add_argument("--out", type=Path, default=d.out, help="writes OUT.json and OUT.md")
     p.add_argument("--replications", type=int, default=d.replications)
     p.add_argument("--omega", type=float, default=d.omega)

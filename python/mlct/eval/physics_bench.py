@@ -2,10 +2,9 @@
 bench/physics.{json,md}.
 
 Two sets of motions, each measured as they are and after mlct.inference.cleanup:
-- generated: one motion per record of the chosen split (--split: val to choose the clean-up's
-  settings, test to report them) from the shipped ONNX models (public/models), its first caption
-  at its length, seed = the record's index, NFE 2, omega 4 (the web page's defaults);
-- real: that split's motions themselves (their features -> joints, as bench/quality's physical
+- generated: one motion per record of the test split from the shipped ONNX models (public/models),
+  its first caption at its length, seed = the record's index, NFE 2, omega 4 (the web page's defaults);
+- real: the test split's motions themselves (their features -> joints, as bench/quality's physical
   columns do).
 Measures: skating ratio, floor penetration (mean depth, share of frames), jerk (mlct.eval.physics),
 and the bone-length spread (max - min of each bone over a motion, mm). With a trained evaluator
@@ -36,7 +35,7 @@ SWING_LABELS = ("wave-right-hand", "wave-left-hand", "wave-both-hands", "byebye"
 WRISTS = (20, 21)
 MIRROR = (0, 2, 1, 3, 5, 4, 6, 8, 7, 9, 11, 10, 12, 14, 13, 15, 17, 16, 19, 18, 21, 20)
 R_PRECISION_SHUFFLES = 20
-EVAL_SPLITS = ("val", "test")  # train is what the jitter references and the model were made from
+SPLIT = "test"  # whose records are generated and compared (the clean-up's settings were chosen on val)
 TARGETS = {  # the issue's: with the clean-up, against real test motions
     "skating_vs_real": 1.2,
     "penetration_m": 0.001,
@@ -55,7 +54,6 @@ class PhysicsBenchConfig:
     evaluator: Path = Path("runs/evaluator")
     out: Path = Path("bench/physics")  # writes .json and .md
     ts_timing: Path = Path("bench/physics_ts.json")
-    split: str = "test"  # whose records are generated and compared: "val" to choose, "test" to report
     limit: int | None = None  # the first N records only
     swing_seeds: int = 5
     nfe: int = BENCH_NFE
@@ -295,10 +293,8 @@ def run_physics_bench(config: PhysicsBenchConfig) -> list[Path]:
 
     if config.limit is not None and config.limit < 32:
         raise ValueError(f"--limit must be at least 32 (one R-precision pool), got {config.limit}")
-    if config.split not in EVAL_SPLITS:
-        raise ValueError(f"--split must be one of {', '.join(EVAL_SPLITS)}, got {config.split!r}")
     pipeline = OnnxPipeline(config.models, threads=config.threads)
-    test = load_split(config.data, config.split)[: config.limit]
+    test = load_split(config.data, SPLIT)[: config.limit]
     train = load_split(config.data, "train")
     label_of = {k: v for k, v in (read_labels(config.data, "action") or {}).items() if v}
 
@@ -316,8 +312,8 @@ def run_physics_bench(config: PhysicsBenchConfig) -> list[Path]:
             "model_name": pipeline.manifest.get("name"),
             "nfe": config.nfe,
             "omega": config.omega,
-            "split": config.split,
-            "generated": f"one motion per {config.split}-split record: its first caption at its length, "
+            "split": SPLIT,
+            "generated": f"one motion per {SPLIT}-split record: its first caption at its length, "
             "seed = index",
             "test_motions": len(test),
             "cleanup_config": C.DEFAULT.as_dict(),
@@ -524,12 +520,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         type=Path,
         default=PhysicsBenchConfig.ts_timing,
         help="scripts/bench-cleanup.mjs's output, copied in when present",
-    )
-    p.add_argument(
-        "--split",
-        choices=EVAL_SPLITS,
-        default=PhysicsBenchConfig.split,
-        help="val to choose the clean-up's settings, test to report them once (default: test)",
     )
     p.add_argument("--limit", type=int, help="the first N records only (default: all)")
     p.add_argument("--swing-seeds", type=int, default=PhysicsBenchConfig.swing_seeds)
