@@ -53,6 +53,11 @@ def _short_run_for_k(k: int) -> str:
     return SHORT_RUN if k == 128 else f"{SHORT_RUN}_k{k}"
 
 
+def _at_nfe2(key: str, label: str, group: str, run: str) -> BenchRow:
+    """A row at the bench's NFE and omega; the label gets ", NFE <n>"."""
+    return BenchRow(key, f"{label}, NFE {DEFAULT_NFE}", group, run, DEFAULT_NFE, DEFAULT_OMEGA)
+
+
 def default_rows() -> list[BenchRow]:
     w, n = DEFAULT_OMEGA, DEFAULT_NFE
     rows = [BenchRow("real", "Real (test motions)", "real", None)]
@@ -60,130 +65,49 @@ def default_rows() -> list[BenchRow]:
         BenchRow(f"mlct-nfe{k}", f"MLCT, NFE {k}", "mlct", MAIN_RUN, k, w, exported=True) for k in NFE_VALUES
     ]
     rows += [
-        BenchRow(
-            "mlct-v3-nfe2",
-            f"v3 model (ct_cpu_v3: caption's reference in the unconditional branch, EMA target), NFE {n}",
-            "history",
-            V3_RUN,
-            n,
-            w,
-        ),
+        _at_nfe2("mlct-v3-nfe2", "v3 model (ct_cpu_v3: caption's reference in the unconditional branch, EMA "
+                 "target)", "history", V3_RUN),
         # the two stage-2 switches of v4 one at a time, on the shipped recipe's autoencoder and budget
-        BenchRow(
-            "v4-ema-target",
-            f"Empty-prompt reference, EMA target (ct_cpu_v4), NFE {n}",
-            "ablation",
-            "ct_cpu_v4",
-            n,
-            w,
-        ),
-        BenchRow(
-            "v4-no-cluster",
-            f"Shipped recipe without clustering guidance, NFE {n}",
-            "ablation",
-            "ct_cpu_v4_student_nocluster",
-            n,
-            w,
-        ),
+        _at_nfe2("v4-ema-target", "Empty-prompt reference, EMA target (ct_cpu_v4)", "ablation", "ct_cpu_v4"),
+        _at_nfe2("v4-no-cluster", "Shipped recipe without clustering guidance", "ablation",
+                 "ct_cpu_v4_student_nocluster"),
         # v5: a guidance interval on the shipped recipe and latents (configs/history/ct_cpu_v5_gi.yaml)
-        BenchRow(
-            "v5-gi",
-            f"Guidance interval (CFG-format target only for t <= 0.6, ct_cpu_v5_gi), NFE {n}",
-            "ablation",
-            "ct_cpu_v5_gi",
-            n,
-            w,
-        ),
-        BenchRow(
-            "v5-ae-v4",
-            f"Shipped recipe on the longer-trained autoencoder (ae_cpu_v4 latents, ct_cpu_v5), NFE {n}",
-            "ablation",
-            "ct_cpu_v5",
-            n,
-            w,
-        ),
+        _at_nfe2("v5-gi", "Guidance interval (CFG-format target only for t <= 0.6, ct_cpu_v5_gi)", "ablation",
+                 "ct_cpu_v5_gi"),
+        _at_nfe2("v5-ae-v4", "Shipped recipe on the longer-trained autoencoder (ae_cpu_v4 latents, "
+                 "ct_cpu_v5)", "ablation", "ct_cpu_v5"),
         # v6: ct_cpu_v5's weights decoded by ae_cpu_v5_half (the frozen ae_cpu_v4 encoder, a 6-layer
         # decoder that keeps the normal-style waves), as they are and trained on 40 minutes
-        BenchRow(
-            "v5-dec6",
-            f"ct_cpu_v5 decoded by the grown decoder (ae_cpu_v5_half, ct_cpu_v5_dec6), NFE {n}",
-            "ablation",
-            "ct_cpu_v5_dec6",
-            n,
-            w,
-        ),
-        BenchRow(
-            "v6",
-            f"ct_cpu_v5 trained on 40 min for the grown decoder (ct_cpu_v6), NFE {n}",
-            "ablation",
-            "ct_cpu_v6",
-            n,
-            w,
-        ),
+        _at_nfe2("v5-dec6", "ct_cpu_v5 decoded by the grown decoder (ae_cpu_v5_half, ct_cpu_v5_dec6)",
+                 "ablation", "ct_cpu_v5_dec6"),
+        _at_nfe2("v6", "ct_cpu_v5 trained on 40 min for the grown decoder (ct_cpu_v6)", "ablation",
+                 "ct_cpu_v6"),
         # v7: ct_cpu_v6 trained on 40 more minutes, still decoded by ae_cpu_v5_half; the shipped
         # ct_cpu_v7_ae6 is these weights decoded by ae_cpu_v6
-        BenchRow(
-            "v7",
-            f"ct_cpu_v6 trained on 40 min (ct_cpu_v7), decoded by ae_cpu_v5_half, NFE {n}",
-            "ablation",
-            "ct_cpu_v7",
-            n,
-            w,
-        ),
+        _at_nfe2("v7", "ct_cpu_v6 trained on 40 min (ct_cpu_v7), decoded by ae_cpu_v5_half", "ablation",
+                 "ct_cpu_v7"),
         # ct_cpu_v4_student, shipped from 2026-12-13 until ct_cpu_v6 (configs/ct_cpu_v4_student.yaml
         # on ae_cpu_v3's latents)
-        BenchRow(
-            "v4-student",
-            f"v4 model (ct_cpu_v4_student, ae_cpu_v3 latents; shipped until ct_cpu_v6), NFE {n}",
-            "history",
-            "ct_cpu_v4_student",
-            n,
-            w,
-        ),
-        BenchRow(
-            "mlct-v2-nfe2",
-            f"v2 model (ct_cpu_v2: 50.7 mm autoencoder, uniform stage-1 sampling), NFE {n}",
-            "history",
-            V2_RUN,
-            n,
-            w,
-        ),
-        BenchRow(
-            "mlct-v1-nfe2",
-            f"v1 model (ct_cpu: 64 mm autoencoder, uniform sampling, K = 128), NFE {n}",
-            "history",
-            V1_RUN,
-            n,
-            w,
-        ),
-        BenchRow(
-            "mlct-bal-nfe2",
-            f"v1 autoencoder + action-balanced sampling, K = 512 (ct_cpu_bal, 4,710 steps), NFE {n}",
-            "history",
-            BALANCED_RUN,
-            n,
-            w,
-        ),
+        _at_nfe2("v4-student", "v4 model (ct_cpu_v4_student, ae_cpu_v3 latents; shipped until ct_cpu_v6)",
+                 "history", "ct_cpu_v4_student"),
+        _at_nfe2("mlct-v2-nfe2", "v2 model (ct_cpu_v2: 50.7 mm autoencoder, uniform stage-1 sampling)",
+                 "history", V2_RUN),
+        _at_nfe2("mlct-v1-nfe2", "v1 model (ct_cpu: 64 mm autoencoder, uniform sampling, K = 128)", "history",
+                 V1_RUN),
+        _at_nfe2("mlct-bal-nfe2", "v1 autoencoder + action-balanced sampling, K = 512 (ct_cpu_bal, 4,710 "
+                 "steps)", "history", BALANCED_RUN),
         # the baseline on the latents, dictionary, balancing and budget of v5
         # (configs/ablations/ld_cpu_v5.yaml)
         BenchRow("ld5-10", "Latent diffusion (ld_cpu_v5), 10 DDIM steps", "baseline", "ld_cpu_v5", 10, w),
         BenchRow("ld5-50", "Latent diffusion (ld_cpu_v5), 50 DDIM steps", "baseline", "ld_cpu_v5", 50, w),
         BenchRow("ld-10", "Latent diffusion, 10 DDIM steps", "baseline", "ld_cpu", 10, w),
         BenchRow("ld-50", "Latent diffusion, 50 DDIM steps", "baseline", "ld_cpu", 50, w),
-        BenchRow(
-            "mlct-short", f"MLCT, short budget (ablation reference), NFE {n}", "ablation", SHORT_RUN, n, w
-        ),
+        _at_nfe2("mlct-short", "MLCT, short budget (ablation reference)", "ablation", SHORT_RUN),
         # configs/ablations/ct_cpu_vanilla.yaml: vanilla consistency training is MLCT with the CFG-format
         # target off, so one run serves both the "vanilla CT" row and the "CFG-format target off" ablation.
-        BenchRow(
-            "vanilla-ct", f"Vanilla CT (CFG-format target off), NFE {n}", "ablation", "ct_cpu_vanilla", n, w
-        ),
-        BenchRow(
-            "ablation-kl", f"KL-VAE latent instead of quantization, NFE {n}", "ablation", "ct_cpu_kl", n, w
-        ),
-        BenchRow(
-            "ablation-no-cluster", f"No clustering guidance, NFE {n}", "ablation", "ct_cpu_nocluster", n, w
-        ),
+        _at_nfe2("vanilla-ct", "Vanilla CT (CFG-format target off)", "ablation", "ct_cpu_vanilla"),
+        _at_nfe2("ablation-kl", "KL-VAE latent instead of quantization", "ablation", "ct_cpu_kl"),
+        _at_nfe2("ablation-no-cluster", "No clustering guidance", "ablation", "ct_cpu_nocluster"),
     ]
     rows += [
         BenchRow(f"omega-{o:g}", f"MLCT, omega {o:g}, NFE {n}", "omega", MAIN_RUN, n, o, exported=True)
