@@ -20,7 +20,6 @@ from mlct.data.skeleton import MAX_FRAMES
 from mlct.eval import metrics
 from mlct.eval.aits import time_onnx, time_pytorch
 from mlct.eval.evaluator import load_evaluator
-from mlct.eval.plot import plot_quality_vs_aits
 from mlct.eval.protocol import ProtocolConfig, evaluate
 from mlct.eval.quality_report import write_quality_markdown
 from mlct.eval.report import provenance, write_json
@@ -197,8 +196,7 @@ def run_bench(config: BenchConfig) -> list[Path]:
     }
     write_json(json_path, payload)
     md_path = write_quality_markdown(payload, config.out / "quality.md")
-    png_path = plot_quality_vs_aits(entries, config.out / "quality_vs_aits.png")
-    return [json_path, md_path, png_path]
+    return [json_path, md_path]
 
 
 def run_args(args) -> list[Path]:

@@ -2,9 +2,9 @@
 (mlct.eval.prompt_sets) whose generated motions are recognised as the asked action label.
 
 Every prompt is generated with several seeds (0..seeds-1) through the exported ONNX models
-(mlct.inference.onnx_pipeline, the path the product ships; `--models` for a candidate export) or a stage-2
-PyTorch run (`--run`), each at its label's typical length (the median length of the label's
-training motions, mlct.eval.labels.typical_frames). Each motion is recognised from the k nearest
+(mlct.inference.onnx_pipeline, the path the product ships; `--models` for a candidate export), each
+at its label's typical length (the median length of the label's training motions,
+mlct.eval.labels.typical_frames). Each motion is recognised from the k nearest
 real training motions in the trained evaluator's motion space: the label whose own k nearest are
 nearest on average (`labelwise_labels`, the rule chosen on the real test motions, docs/RESULTS.md;
 the rows measured before 2026-12-21 used the majority of the k nearest, `knn_labels`, which the
@@ -57,8 +57,7 @@ class Outcome:
 class PromptBenchConfig:
     prompt_set: str = "selection"  # a set name in tests/prompts or a .jsonl path
     models: Path = SHIPPED_MODELS_DIR
-    run: Path | None = None  # a stage-2 PyTorch run instead of the ONNX models
-    name: str | None = None  # the row's name (default: the models folder or run, and the set)
+    name: str | None = None  # the row's name (default: the models folder and the set)
     data: Path = Path("data/bandai-hml")
     evaluator: Path = Path("runs/evaluator")
     out: Path = DEFAULT_OUT  # writes <out>.json and <out>.md
@@ -68,13 +67,13 @@ class PromptBenchConfig:
     k: int = 5
     threads: int = 1
     add: bool = False  # keep <out>.json's other rows
-    project: str = "label-table"  # what the denoiser gets for a prompt (PROJECTIONS); ONNX only
+    project: str = "label-table"  # what the denoiser gets for a prompt (PROJECTIONS)
     command: str = ""  # the command line, for the report
 
     def row_name(self) -> str:
         if self.name:
             return self.name
-        source = f"run {self.run}" if self.run else f"onnx {display_path(self.models)}"
+        source = f"onnx {display_path(self.models)}"
         projected = "" if self.project == "label-table" else f" + {self.project} projection"
         return f"{source}{projected}, {RULE} recogniser / {Path(self.prompt_set).stem}"
 
@@ -307,21 +306,6 @@ def onnx_generator(
 PROJECTIONS = ("label-table", "none")
 
 
-def torch_generator(run: Path, nfe: int, omega: float, threads: int) -> tuple[Generate, float]:
-    """The same through a stage-2 PyTorch run (mlct.inference.generate.Generator)."""
-    from mlct.data.skeleton import FPS
-    from mlct.inference.generate import Generator
-
-    gen = Generator(run, threads=threads)
-    gen.check_controls(nfe, omega)
-
-    def generate(prompt: str, seconds: float, seed: int) -> np.ndarray:
-        frames = int(round(seconds * FPS))
-        return gen.generate([prompt], [frames], nfe, omega, seed, cache_text=True).features[0]
-
-    return generate, float(FPS)
-
-
 def run_cases(
     cases: Iterable,
     seconds_of: Callable[[str], float],
@@ -372,33 +356,18 @@ def measure_row(config: PromptBenchConfig, corpus: Corpus, recognise: Recogniser
             f"{config.data}: no training motions of {', '.join(unknown)} asked by {config.prompt_set}; "
             "the recogniser cannot recognise them (prepare the full corpus)"
         )
-    if config.run:
-        generate, fps = torch_generator(config.run, config.nfe, config.omega, config.threads)
-    else:
-        generate, fps = onnx_generator(
-            config.models,
-            config.nfe,
-            config.omega,
-            config.threads,
-            understood=config.project == "label-table",
-        )
+    understood = config.project == "label-table"
+    generate, fps = onnx_generator(config.models, config.nfe, config.omega, config.threads, understood)
     seconds = {a: corpus.typical_seconds(a, fps) for a in known}
     prompts = run_cases(cases, seconds.__getitem__, generate, recognise, config.seeds, "prompts")
     canon = run_cases(
         canonical_cases(known), seconds.__getitem__, generate, recognise, config.seeds, "canonical"
     )
-    source = (
-        {"run": display_path(config.run)}
-        if config.run
-        else {
-            "models": display_path(config.models),
-            "models_manifest_sha256": file_sha256(config.models / "manifest.json"),
-        }
-    )
     return {
         "command": config.command,
         "measured": provenance(),
-        **source,
+        "models": display_path(config.models),
+        "models_manifest_sha256": file_sha256(config.models / "manifest.json"),
         "set": Path(config.prompt_set).stem,
         "set_file": display_path(prompt_set_path(config.prompt_set)),
         "set_sha256": prompt_set_sha256(config.prompt_set),
@@ -636,8 +605,7 @@ def run_args(args: argparse.Namespace) -> list[Path]:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", default="selection", help="prompt set: selection, heldout or a .jsonl path")
     p.add_argument("--models", type=Path, default=SHIPPED_MODELS_DIR, help="an exported models folder")
-    p.add_argument("--run", type=Path, help="a stage-2 PyTorch run instead of the ONNX models")
-    p.add_argument("--name", help="the row's name in the report (default: models or run, and the set)")
+    p.add_argument("--name", help="the row's name in the report (default: the models folder and the set)")
     p.add_argument("--data", type=Path, default=Path("data/bandai-hml"))
     p.add_argument("--evaluator", type=Path, default=Path("runs/evaluator"))
     p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="writes <out>.json and <out>.md")
