@@ -16,7 +16,7 @@ import torch
 from mlct.data.corpus import MotionRecord
 from mlct.eval import metrics
 from mlct.eval.evaluator import CHECKPOINT_NAME, Evaluator
-from mlct.eval.report import commit_text, interval_text, markdown_table, provenance, write_json
+from mlct.eval.report import commit_text, interval_text, markdown_table, provenance, write_bench_files
 
 REPLICATIONS = 20
 
@@ -71,8 +71,6 @@ def write_evaluator_report(
         },
         "test_retrieval": rows,
     }
-    json_path, md_path = report.with_suffix(".json"), report.with_suffix(".md")
-    write_json(json_path, payload)
     header = ["pairs", "R-precision top-1", "top-2", "top-3", "MM-Dist"]
     table = [
         [name]
@@ -107,8 +105,7 @@ def write_evaluator_report(
             "",
         ]
     )
-    md_path.write_text(md, encoding="utf-8")
-    return [json_path, md_path]
+    return write_bench_files(report, payload, md)
 
 
 def run_args(args) -> list[Path]:

@@ -288,7 +288,7 @@ def browser_cost(ts: dict) -> list[str]:
 def run_physics_bench(config: PhysicsBenchConfig) -> list[Path]:
     from mlct.data.corpus import load_split, read_labels
     from mlct.data.features import features_to_joints
-    from mlct.eval.report import provenance, write_json
+    from mlct.eval.report import provenance, write_bench_files
     from mlct.inference.onnx_pipeline import OnnxPipeline
 
     if config.limit is not None and config.limit < 32:
@@ -338,11 +338,7 @@ def run_physics_bench(config: PhysicsBenchConfig) -> list[Path]:
     if config.ts_timing.exists():
         payload["browser_timing"] = json.loads(config.ts_timing.read_text(encoding="utf-8"))
     payload["targets"] = targets(payload)
-    json_path = config.out.with_suffix(".json")
-    write_json(json_path, payload)
-    md_path = config.out.with_suffix(".md")
-    md_path.write_text(render_markdown(payload), encoding="utf-8")
-    return [json_path, md_path]
+    return write_bench_files(config.out, payload, render_markdown(payload))
 
 
 # ---------------------------------------------------------------- markdown

@@ -419,12 +419,9 @@ def previous_real_tests(config: PromptBenchConfig) -> dict[str, dict | None]:
 
 
 def write_result(result: dict, out: Path) -> list[Path]:
-    from mlct.eval.report import write_json
+    from mlct.eval.report import write_bench_files
 
-    js, md = out.with_suffix(".json"), out.with_suffix(".md")
-    write_json(js, result)
-    md.write_text(render_markdown(result), encoding="utf-8")
-    return [js, md]
+    return write_bench_files(out, result, render_markdown(result))
 
 
 # ---------------------------------------------------------------- Markdown

@@ -35,6 +35,14 @@ def write_json(path: Path, payload: dict) -> None:
     path.write_text(json.dumps(payload, indent=2) + "\n", encoding="utf-8")
 
 
+def write_bench_files(out: Path, payload: dict, markdown: str) -> list[Path]:
+    """<out>.json (write_json) and <out>.md, the folder made; their paths."""
+    js, md = out.with_suffix(".json"), out.with_suffix(".md")
+    write_json(js, payload)
+    md.write_text(markdown, encoding="utf-8")
+    return [js, md]
+
+
 def markdown_table(header: list[str], rows: list[list[str]]) -> str:
     lines = ["| " + " | ".join(header) + " |", "| " + " | ".join("---" for _ in header) + " |"]
     lines += ["| " + " | ".join(row) + " |" for row in rows]

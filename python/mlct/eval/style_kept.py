@@ -20,7 +20,6 @@ The held-out prompts are only measured here, never used to choose anything (test
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import time
 from collections import defaultdict
@@ -31,6 +30,7 @@ import numpy as np
 from tqdm import tqdm
 
 from mlct import SHIPPED_MODELS_DIR
+from mlct.eval.report import write_bench_files
 from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
 
 SEEDS = 5
@@ -221,11 +221,7 @@ def markdown(result: dict) -> str:
 
 def run_args(args: argparse.Namespace) -> list[Path]:
     result = run(Path(args.models), Path(args.data), Path(args.evaluator), args.threads, args.seeds, args.set)
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.with_suffix(".json").write_text(json.dumps(result, indent=2) + "\n")
-    out.with_suffix(".md").write_text(markdown(result))
-    return [out.with_suffix(".json"), out.with_suffix(".md")]
+    return write_bench_files(Path(args.out), result, markdown(result))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -17,7 +17,6 @@ The swing count is `mlct.eval.labels.wrist_swings` (peaks of 5 cm or more).
 from __future__ import annotations
 
 import argparse
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,6 +24,7 @@ import numpy as np
 
 from mlct.data.captions import ACTIONS, STYLES
 from mlct.eval.labels import action_labels, action_prompt, feature_swings, typical_frames
+from mlct.eval.report import write_bench_files
 from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
 
 WAVES = ("wave-both-hands", "wave-left-hand", "wave-right-hand")
@@ -100,11 +100,7 @@ def run_style_bench(config: StyleBenchConfig) -> list[Path]:
                     row["generated"][f"{name} {kind}"] = _mean_swings(feats)
             rows[style] = row
         result["actions"][action] = {"seconds": frames / FPS, "styles": rows}
-    config.out.parent.mkdir(parents=True, exist_ok=True)
-    js, md = config.out.with_suffix(".json"), config.out.with_suffix(".md")
-    js.write_text(json.dumps(result, indent=2))
-    md.write_text(render_markdown(result))
-    return [js, md]
+    return write_bench_files(config.out, result, render_markdown(result))
 
 
 def _mean_swings(features: list[np.ndarray]) -> float:
