@@ -27,7 +27,7 @@ import numpy as np
 
 from mlct.config import config_from_args
 from mlct.eval import physics
-from mlct.eval.labels import wrist_swings
+from mlct.eval.labels import action_prompt, wrist_swings
 from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
 from mlct.inference import cleanup as C
 
@@ -169,8 +169,18 @@ def generate_for_records(pipeline, test, config: PhysicsBenchConfig) -> tuple[li
     return motions, captions
 
 
+def swing_entry(raw: np.ndarray, fps: float) -> dict:
+    """Wrist swings and peak wrist speed of joints as they are and after the clean-up."""
+    clean = C.cleanup(raw)
+    return {
+        "swings_raw": wrist_swings(raw),
+        "swings_cleaned": wrist_swings(clean),
+        "peak_wrist_m_s_raw": peak_wrist_speed(raw, fps),
+        "peak_wrist_m_s_cleaned": peak_wrist_speed(clean, fps),
+    }
+
+
 def swing_section(pipeline, config: PhysicsBenchConfig, train, label_of: dict[str, str]) -> dict:
-    from mlct.data.captions import ACTIONS
     from mlct.data.features import features_to_joints
 
     rows = []
@@ -179,36 +189,14 @@ def swing_section(pipeline, config: PhysicsBenchConfig, train, label_of: dict[st
     for label in SWING_LABELS:
         real = [r for r in train if label_of.get(r.name) == label]
         frames = int(np.clip(round(float(np.median([r.length for r in real]))), lo, hi)) if real else 80
-        prompt = f"a person {ACTIONS[label][0]}"
+        prompt = action_prompt(label)
         for seed in range(config.swing_seeds):
             raw = pipeline.generate(prompt, config.nfe, config.omega, frames / pipeline.fps, seed).joints
-            raw = raw.astype(np.float64)
-            clean = C.cleanup(raw)
-            rows.append(
-                {
-                    "label": label,
-                    "prompt": prompt,
-                    "seed": seed,
-                    "frames": frames,
-                    "swings_raw": wrist_swings(raw),
-                    "swings_cleaned": wrist_swings(clean),
-                    "peak_wrist_m_s_raw": peak_wrist_speed(raw, pipeline.fps),
-                    "peak_wrist_m_s_cleaned": peak_wrist_speed(clean, pipeline.fps),
-                }
-            )
+            entry = swing_entry(raw.astype(np.float64), pipeline.fps)
+            rows.append({"label": label, "prompt": prompt, "seed": seed, "frames": frames} | entry)
         for record in real[: config.swing_seeds * 2]:
-            joints = features_to_joints(record.features)
-            clean = C.cleanup(joints)
-            real_rows.append(
-                {
-                    "label": label,
-                    "motion": record.name,
-                    "swings_raw": wrist_swings(joints),
-                    "swings_cleaned": wrist_swings(clean),
-                    "peak_wrist_m_s_raw": peak_wrist_speed(joints, pipeline.fps),
-                    "peak_wrist_m_s_cleaned": peak_wrist_speed(clean, pipeline.fps),
-                }
-            )
+            entry = swing_entry(features_to_joints(record.features), pipeline.fps)
+            real_rows.append({"label": label, "motion": record.name} | entry)
     return {"generated": rows, "real": real_rows}
 
 
