@@ -36,6 +36,7 @@ import numpy as np
 from mlct import SHIPPED_MODELS_DIR
 from mlct.config import config_from_args
 from mlct.eval.labels import action_labels, action_prompt, typical_frames
+from mlct.eval.report import markdown_table
 from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
 
 DEFAULT_OUT = Path("bench/prompts")
@@ -537,20 +538,17 @@ def _label_table(result: dict, names: list[str]) -> list[str]:
         "Share recognised as the asked label: the set's prompts, the canonical prompt, and the real test "
         "motions of the label (the recogniser's ceiling; '-': no test motion).",
         "",
-        "| action | seconds | "
-        + " | ".join(f"{n} | {n} canonical" for n in names)
-        + "".join(f" | real test, {rule}" for rule in reals)
-        + " |",
-        "|---|---|" + "---|---|" * len(names) + "---|" * len(reals),
     ]
+    table = []
     for a in labels:
         secs = next((rows[n]["seconds"][a] for n in names if a in rows[n]["seconds"]), None)
-        cells = [f"{secs:.2f}" if secs is not None else "-"]
+        cells = [a, f"{secs:.2f}" if secs is not None else "-"]
         for n in names:
             cells += [_fmt(rows[n]["prompts"]["per_label"], a), _fmt(rows[n]["canonical"]["per_label"], a)]
-        cells += [_fmt(real["per_label"], a) for real in reals.values()]
-        lines.append(f"| {a} | " + " | ".join(cells) + " |")
-    return lines
+        table.append(cells + [_fmt(real["per_label"], a) for real in reals.values()])
+    header = ["action", "seconds", *(c for n in names for c in (n, f"{n} canonical"))]
+    header += [f"real test, {rule}" for rule in reals]
+    return [*lines, *markdown_table(header, table, tight=True).split("\n")]
 
 
 def _style_table(rows: dict, names: list[str]) -> list[str]:
@@ -562,16 +560,15 @@ def _style_table(rows: dict, names: list[str]) -> list[str]:
         "Share of the prompts asking for a style (normal: no style word) recognised as their action "
         "(n = prompts x seeds).",
         "",
-        "| style | " + " | ".join(names) + " |",
-        "|---|" + "---|" * len(names),
     ]
+    table = []
     for s in styles:
         cells = []
         for n in names:
             v = rows[n]["prompts"]["per_style"].get(s)
             cells.append(f"{v['share']:.2f} (n {v['n']})" if v else "-")
-        lines.append(f"| {s} | " + " | ".join(cells) + " |")
-    return lines
+        table.append([s, *cells])
+    return [*lines, *markdown_table(["style", *names], table, tight=True).split("\n")]
 
 
 def _confusion_lines(rows: dict, names: list[str]) -> list[str]:

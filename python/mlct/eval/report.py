@@ -43,8 +43,10 @@ def write_bench_files(out: Path, payload: dict, markdown: str) -> list[Path]:
     return [js, md]
 
 
-def markdown_table(header: list[str], rows: list[list[str]]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "| " + " | ".join("---" for _ in header) + " |"]
+def markdown_table(header: list[str], rows: list[list[str]], tight: bool = False) -> str:
+    """A Markdown table; tight: the rule under the header written |---|---| rather than | --- | --- |."""
+    rule = "|" + "---|" * len(header) if tight else "| " + " | ".join("---" for _ in header) + " |"
+    lines = ["| " + " | ".join(header) + " |", rule]
     lines += ["| " + " | ".join(row) + " |" for row in rows]
     return "\n".join(lines)
 

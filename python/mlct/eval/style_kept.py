@@ -30,7 +30,7 @@ import numpy as np
 from tqdm import tqdm
 
 from mlct import SHIPPED_MODELS_DIR
-from mlct.eval.report import write_bench_files
+from mlct.eval.report import markdown_table, write_bench_files
 from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
 
 SEEDS = 5
@@ -196,27 +196,23 @@ def markdown(result: dict) -> str:
         "out; chance is 1 / the action's styles, averaged. The test split holds mostly actions of 7 styles,",
         "the prompt set every action alike: compare the last two rows (the same labels).",
         "",
-        "| motions | n | style kept | chance |",
-        "| --- | --- | --- | --- |",
-    ]
-    for name, row in result["rows"].items():
-        lines.append(f"| {name} | {row['n']} | {row['kept']:.3f} | {row['chance']:.3f} |")
-    names = list(result["rows"])
-    actions = sorted({a for row in result["rows"].values() for a in row["per_action"]})
-    lines += [
+        markdown_table(["motions", "n", "style kept", "chance"],
+                       [[name, str(row["n"]), f"{row['kept']:.3f}", f"{row['chance']:.3f}"]
+                        for name, row in result["rows"].items()]),
         "",
         "Per action (style kept; n):",
         "",
-        "| action | styles | " + " | ".join(names) + " |",
-        "| --- | --- |" + " --- |" * len(names),
     ]
+    names = list(result["rows"])
+    actions = sorted({a for row in result["rows"].values() for a in row["per_action"]})
+    table = []
     for a in actions:
         cells = []
         for name in names:
             p = result["rows"][name]["per_action"].get(a)
             cells.append(f"{p['kept']:.2f} ({p['n']})" if p else "—")
-        lines.append(f"| {a} | {len(m['styles_per_action'][a])} | " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
+        table.append([a, str(len(m["styles_per_action"][a])), *cells])
+    return "\n".join([*lines, markdown_table(["action", "styles", *names], table)]) + "\n"
 
 
 def run_args(args: argparse.Namespace) -> list[Path]:

@@ -24,7 +24,7 @@ import numpy as np
 
 from mlct.data.captions import ACTIONS, STYLES
 from mlct.eval.labels import action_labels, action_prompt, feature_swings, typical_frames
-from mlct.eval.report import write_bench_files
+from mlct.eval.report import markdown_table, write_bench_files
 from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
 
 WAVES = ("wave-both-hands", "wave-left-hand", "wave-right-hand")
@@ -137,17 +137,13 @@ def render_markdown(result: dict) -> str:
         styles = block["styles"]
         recon = list(next(iter(styles.values()))["recon"])
         gen = sorted({k for s in styles.values() for k in s["generated"]})
-        lines += [
-            f"## {action} ({block['seconds']:.2f} s)",
-            "",
-            "| style | clips | real | " + " | ".join([f"{n} recon" for n in recon] + gen) + " |",
-            "|---|---|---|" + "---|" * (len(recon) + len(gen)),
-        ]
+        table = []
         for style, s in styles.items():
             cells = [f"{s['recon'][n]:.1f}" for n in recon]
             cells += [f"{s['generated'][g]:.1f}" if g in s["generated"] else "-" for g in gen]
-            lines.append(f"| {style} | {s['clips']} | {s['real']:.1f} | " + " | ".join(cells) + " |")
-        lines.append("")
+            table.append([style, str(s["clips"]), f"{s['real']:.1f}", *cells])
+        header = ["style", "clips", "real", *(f"{n} recon" for n in recon), *gen]
+        lines += [f"## {action} ({block['seconds']:.2f} s)", "", markdown_table(header, table, True), ""]
     return "\n".join(lines)
 
 
