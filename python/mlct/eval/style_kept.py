@@ -140,32 +140,28 @@ def run(
         choice, real_asked, evaluator.embed_motions(feats)
     )
 
-    asked, feats = [], []
-    for c in tqdm(cases, desc=f"{set_name} prompts naming a style", unit="prompt"):
-        seconds = corpus.typical_seconds(c.action, pipe.fps)
-        for seed in range(seeds):
-            feats.append(
-                joints_to_features(pipe.generate(c.prompt, BENCH_NFE, BENCH_OMEGA, seconds, seed).joints)
-            )
-            asked.append((c.action, c.style))
+    def generate_cases(captions: list[str], desc: str) -> np.ndarray:
+        """Each case's caption with seeds 0..seeds-1 at its label's typical length, embedded."""
+        feats = []
+        for c, caption in zip(tqdm(cases, desc=desc, unit="prompt"), captions, strict=True):
+            seconds = corpus.typical_seconds(c.action, pipe.fps)
+            for seed in range(seeds):
+                joints = pipe.generate(caption, BENCH_NFE, BENCH_OMEGA, seconds, seed).joints
+                feats.append(joints_to_features(joints))
+        return evaluator.embed_motions(feats)
+
+    asked = [(c.action, c.style) for c in cases for _ in range(seeds)]
     rows[f"generated, {set_name} prompts naming a style ({len(cases)} x {seeds} seeds)"] = kept_share(
-        choice, asked, evaluator.embed_motions(feats)
+        choice, asked, generate_cases([c.prompt for c in cases], f"{set_name} prompts naming a style")
     )
     # the same (action, style) mix, each prompt replaced by a template caption of its label (the
     # first caption of the label's first motion, test split, then train, then val): like for like
     template: dict[Label, str] = {}
     for r in everything:
         template.setdefault(label_of[r.name], r.captions[0])
-    feats = []
-    for c in tqdm(cases, desc="their labels' template captions", unit="prompt"):
-        seconds = corpus.typical_seconds(c.action, pipe.fps)
-        caption = template[(c.action, c.style)]
-        for seed in range(seeds):
-            feats.append(
-                joints_to_features(pipe.generate(caption, BENCH_NFE, BENCH_OMEGA, seconds, seed).joints)
-            )
+    captions = [template[(c.action, c.style)] for c in cases]
     name = f"generated, a template caption of each of those prompts' labels ({len(cases)} x {seeds} seeds)"
-    rows[name] = kept_share(choice, asked, evaluator.embed_motions(feats))
+    rows[name] = kept_share(choice, asked, generate_cases(captions, "their labels' template captions"))
     return {
         "meta": {
             "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
