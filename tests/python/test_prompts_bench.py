@@ -135,14 +135,15 @@ def test_report_files_round_trip(tmp_path: Path):
 
 def test_add_keeps_other_rows_and_refuses_a_foreign_file(tmp_path: Path):
     out = tmp_path / "prompts"
-    pb.write_result({"real_test": None, "rows": {"old": _row([True])}}, out)
-    assert list(pb.previous_rows(pb.PromptBenchConfig(out=out, add=True))) == ["old"]
-    assert pb.previous_rows(pb.PromptBenchConfig(out=out, add=False)) == {}
+    pb.write_result({"real_test": {"labelwise": None}, "rows": {"old": _row([True])}}, out)
+    rows, real = pb.previous_result(pb.PromptBenchConfig(out=out, add=True))
+    assert list(rows) == ["old"] and real == {"labelwise": None}
+    assert pb.previous_result(pb.PromptBenchConfig(out=out, add=False)) == ({}, {})
     out.with_suffix(".json").write_text('{"something": 1}')
     with pytest.raises(
         ValueError, match=r"^--add: .*prompts\.json is not a `bench prompts` result; rerun without --add$"
     ):
-        pb.previous_rows(pb.PromptBenchConfig(out=out, add=True))
+        pb.previous_result(pb.PromptBenchConfig(out=out, add=True))
 
 
 @pytest.fixture(scope="module")

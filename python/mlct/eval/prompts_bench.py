@@ -386,21 +386,23 @@ def measure_row(config: PromptBenchConfig, corpus: Corpus, recognise: Recogniser
     }
 
 
-def previous_rows(config: PromptBenchConfig) -> dict[str, dict]:
+def previous_result(config: PromptBenchConfig) -> tuple[dict[str, dict], dict[str, dict | None]]:
+    """With --add, <out>.json's rows and its real-test summaries per recogniser (the rows need them)."""
     js = config.out.with_suffix(".json")
     if not config.add or not js.exists():
-        return {}
+        return {}, {}
     try:
-        return dict(json.loads(js.read_text(encoding="utf-8"))["rows"])
-    except (json.JSONDecodeError, KeyError, TypeError):
+        result = json.loads(js.read_text(encoding="utf-8"))
+        real = result.get("real_test")
+        return dict(result["rows"]), dict(real) if isinstance(real, dict) else {}
+    except (json.JSONDecodeError, KeyError, TypeError, AttributeError):
         raise ValueError(f"--add: {js} is not a `bench prompts` result; rerun without --add") from None
 
 
 def run_prompt_bench(config: PromptBenchConfig) -> list[Path]:
     if config.seeds < 1:
         raise ValueError(f"--seeds must be at least 1, got {config.seeds}")
-    rows = previous_rows(config)  # before any work: a broken file fails fast
-    real = previous_real_tests(config)
+    rows, real = previous_result(config)  # before any work: a broken file fails fast
     corpus = load_corpus(config.data)
     recognise = build_recogniser(config.evaluator, corpus, config.k, RULE)
     row = measure_row(config, corpus, recognise)
@@ -408,15 +410,6 @@ def run_prompt_bench(config: PromptBenchConfig) -> list[Path]:
     real[RULE] = real_test_summary(recognise, corpus)
     result = {"real_test": real, "rows": rows}
     return write_result(result, config.out)
-
-
-def previous_real_tests(config: PromptBenchConfig) -> dict[str, dict | None]:
-    """<out>.json's real-test summaries per recogniser, kept with --add (the other rows need them)."""
-    js = config.out.with_suffix(".json")
-    if not config.add or not js.exists():
-        return {}
-    real = json.loads(js.read_text(encoding="utf-8")).get("real_test")
-    return dict(real) if isinstance(real, dict) else {}
 
 
 def write_result(result: dict, out: Path) -> list[Path]:
