@@ -106,12 +106,10 @@ class OnnxFeatures:
 
 
 def _labels(data: Path, records) -> list[tuple[str, str]]:
-    from mlct.data.corpus import read_labels
+    from mlct.eval.labels import corpus_labels
 
-    actions, styles = read_labels(data, "action"), read_labels(data, "style")
-    if actions is None or styles is None:
-        raise ValueError(f"{data}/labels.json is missing: the hard protocol needs action and style labels")
-    return [(actions[r.name], styles[r.name]) for r in records]
+    actions, styles = corpus_labels(data, "action"), corpus_labels(data, "style")
+    return [(actions.get(r.name), styles.get(r.name)) for r in records]
 
 
 def _merge_previous(path: Path, entries: list[dict]) -> list[dict]:

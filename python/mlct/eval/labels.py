@@ -14,16 +14,21 @@ from mlct.data.captions import ACTIONS
 SWING_PROMINENCE_M = 0.05  # a swing: a peak of a wrist coordinate standing 5 cm above its valleys
 
 
-def action_labels(data: Path) -> dict[str, str]:
-    """Motion name -> action label, for the labelled motions of a corpus made by `mlct prepare-data`."""
+def corpus_labels(data: Path, kind: str, required: bool = True) -> dict[str, str]:
+    """Motion name -> its `kind` label ("action" or "style"), for the motions that have one, from the
+    labels.json of `mlct prepare-data`; without that file a one-line error, or {} when not required."""
     from mlct.data.corpus import read_labels
 
-    labels = read_labels(data, "action")
-    if labels is None:
+    labels = read_labels(data, kind)
+    if labels is None and required:
         raise FileNotFoundError(
             f"{data / 'labels.json'} is missing: the bench needs the labels of `mlct prepare-data`"
         )
-    return {k: v for k, v in labels.items() if v is not None}
+    return {k: v for k, v in (labels or {}).items() if v is not None}
+
+
+def action_labels(data: Path) -> dict[str, str]:
+    return corpus_labels(data, "action")
 
 
 def action_prompt(action: str) -> str:

@@ -27,7 +27,7 @@ import numpy as np
 
 from mlct.config import config_from_args
 from mlct.eval import physics
-from mlct.eval.labels import action_prompt, wrist_swings
+from mlct.eval.labels import action_prompt, corpus_labels, wrist_swings
 from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
 from mlct.inference import cleanup as C
 
@@ -274,7 +274,7 @@ def browser_cost(ts: dict) -> list[str]:
 
 
 def run_physics_bench(config: PhysicsBenchConfig) -> list[Path]:
-    from mlct.data.corpus import load_split, read_labels
+    from mlct.data.corpus import load_split
     from mlct.data.features import features_to_joints
     from mlct.eval.report import provenance, write_bench_files
     from mlct.inference.onnx_pipeline import OnnxPipeline
@@ -284,7 +284,7 @@ def run_physics_bench(config: PhysicsBenchConfig) -> list[Path]:
     pipeline = OnnxPipeline(config.models, threads=config.threads)
     test = load_split(config.data, SPLIT)[: config.limit]
     train = load_split(config.data, "train")
-    label_of = {k: v for k, v in (read_labels(config.data, "action") or {}).items() if v}
+    label_of = corpus_labels(config.data, "action", required=False)
 
     generated, _ = generate_for_records(pipeline, test, config)
     real = [features_to_joints(r.features) for r in test]

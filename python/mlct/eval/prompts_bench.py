@@ -35,7 +35,7 @@ import numpy as np
 
 from mlct import SHIPPED_MODELS_DIR
 from mlct.config import config_from_args
-from mlct.eval.labels import action_labels, action_prompt, typical_frames
+from mlct.eval.labels import action_labels, action_prompt, corpus_labels, typical_frames
 from mlct.eval.report import markdown_table
 from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
 
@@ -246,10 +246,10 @@ class Corpus:
 
 
 def load_corpus(data: Path) -> Corpus:
-    from mlct.data.corpus import load_split, read_labels
+    from mlct.data.corpus import load_split
 
     action_of = action_labels(data)
-    style_of = {k: v for k, v in (read_labels(data, "style") or {}).items() if v is not None}
+    style_of = corpus_labels(data, "style", required=False)
     train, test = ([r for r in load_split(data, s) if r.name in action_of] for s in ("train", "test"))
     if not train:
         raise ValueError(f"{data}: no labelled training motions; prepare it with `mlct prepare-data`")

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from mlct.data.captions import ACTIONS, STYLES
-from mlct.eval.labels import action_labels, action_prompt, feature_swings, typical_frames
+from mlct.eval.labels import action_labels, action_prompt, corpus_labels, feature_swings, typical_frames
 from mlct.eval.report import markdown_table, write_bench_files
 from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
 
@@ -53,14 +53,12 @@ def style_prompt(action: str, style: str) -> str:
 def run_style_bench(config: StyleBenchConfig) -> list[Path]:
     from tqdm import tqdm
 
-    from mlct.data.corpus import load_split, load_stats, read_labels
+    from mlct.data.corpus import load_split, load_stats
     from mlct.data.skeleton import FPS
     from mlct.inference.generate import Generator
 
     label_of = action_labels(config.data)
-    style_of = read_labels(config.data, "style")
-    if style_of is None:
-        raise FileNotFoundError(f"{config.data / 'labels.json'} has no style labels: the bench needs them")
+    style_of = corpus_labels(config.data, "style")
     unknown = [a for a in config.actions if a not in ACTIONS]
     if unknown:
         raise ValueError(f"unknown action label(s) {unknown}; known: {', '.join(sorted(ACTIONS))}")
@@ -79,7 +77,7 @@ def run_style_bench(config: StyleBenchConfig) -> list[Path]:
         groups: dict[str, list] = {}
         for r in records:
             if label_of[r.name] == action:
-                groups.setdefault(style_of[r.name] or "none", []).append(r)
+                groups.setdefault(style_of.get(r.name, "none"), []).append(r)
         rows = {}
         for style, recs in tqdm(sorted(groups.items()), desc=f"styles of {action}", unit="style"):
             row: dict = {"clips": len(recs), "real": _mean_swings([r.features for r in recs]), "recon": {}}
