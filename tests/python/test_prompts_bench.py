@@ -135,14 +135,15 @@ def test_report_files_round_trip(tmp_path: Path):
 
 def test_add_keeps_other_rows_and_refuses_a_foreign_file(tmp_path: Path):
     out = tmp_path / "prompts"
-    pb.write_result({"real_test": None, "rows": {"old": _row([True])}}, out)
-    assert list(pb.previous_rows(pb.PromptBenchConfig(out=out, add=True))) == ["old"]
-    assert pb.previous_rows(pb.PromptBenchConfig(out=out, add=False)) == {}
+    pb.write_result({"real_test": {"labelwise": None}, "rows": {"old": _row([True])}}, out)
+    rows, real = pb.previous_result(pb.PromptBenchConfig(out=out, add=True))
+    assert list(rows) == ["old"] and real == {"labelwise": None}
+    assert pb.previous_result(pb.PromptBenchConfig(out=out, add=False)) == ({}, {})
     out.with_suffix(".json").write_text('{"something": 1}')
     with pytest.raises(
         ValueError, match=r"^--add: .*prompts\.json is not a `bench prompts` result; rerun without --add$"
     ):
-        pb.previous_rows(pb.PromptBenchConfig(out=out, add=True))
+        pb.previous_result(pb.PromptBenchConfig(out=out, add=True))
 
 
 @pytest.fixture(scope="module")
@@ -164,8 +165,8 @@ def tiny_evaluator(tiny_corpus: Path, tmp_path_factory) -> Path:
 
 def test_a_real_run_on_two_prompts_and_one_seed(tiny_corpus: Path, tiny_evaluator: Path, tmp_path: Path):
     from mlct.data.features import joints_to_features
-    from mlct.eval.actions import labelwise_labels
     from mlct.eval.evaluator import load_evaluator
+    from mlct.eval.prompts_bench import labelwise_labels
     from mlct.inference.onnx_pipeline import OnnxPipeline
 
     prompts = tmp_path / "two.jsonl"

@@ -2,10 +2,9 @@
 bench/physics.{json,md}.
 
 Two sets of motions, each measured as they are and after mlct.inference.cleanup:
-- generated: one motion per record of the chosen split (--split: val to choose the clean-up's
-  settings, test to report them) from the shipped ONNX models (public/models), its first caption
-  at its length, seed = the record's index, NFE 2, omega 4 (the web page's defaults);
-- real: that split's motions themselves (their features -> joints, as bench/quality's physical
+- generated: one motion per record of the test split from the shipped ONNX models (public/models),
+  its first caption at its length, seed = the record's index, NFE 2, omega 4 (the web page's defaults);
+- real: the test split's motions themselves (their features -> joints, as bench/quality's physical
   columns do).
 Measures: skating ratio, floor penetration (mean depth, share of frames), jerk (mlct.eval.physics),
 and the bone-length spread (max - min of each bone over a motion, mm). With a trained evaluator
@@ -28,15 +27,15 @@ import numpy as np
 
 from mlct.config import config_from_args
 from mlct.eval import physics
+from mlct.eval.labels import action_prompt, corpus_labels, wrist_swings
 from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
 from mlct.inference import cleanup as C
 
 SWING_LABELS = ("wave-right-hand", "wave-left-hand", "wave-both-hands", "byebye", "punch")
-SWING_PROMINENCE_M = 0.05  # as mlct.eval.actions: a peak standing 5 cm above its valleys
 WRISTS = (20, 21)
 MIRROR = (0, 2, 1, 3, 5, 4, 6, 8, 7, 9, 11, 10, 12, 14, 13, 15, 17, 16, 19, 18, 21, 20)
 R_PRECISION_SHUFFLES = 20
-EVAL_SPLITS = ("val", "test")  # train is what the jitter references and the model were made from
+SPLIT = "test"  # whose records are generated and compared (the clean-up's settings were chosen on val)
 TARGETS = {  # the issue's: with the clean-up, against real test motions
     "skating_vs_real": 1.2,
     "penetration_m": 0.001,
@@ -55,7 +54,6 @@ class PhysicsBenchConfig:
     evaluator: Path = Path("runs/evaluator")
     out: Path = Path("bench/physics")  # writes .json and .md
     ts_timing: Path = Path("bench/physics_ts.json")
-    split: str = "test"  # whose records are generated and compared: "val" to choose, "test" to report
     limit: int | None = None  # the first N records only
     swing_seeds: int = 5
     nfe: int = BENCH_NFE
@@ -68,17 +66,6 @@ def bone_spread_mm(joints: np.ndarray) -> np.ndarray:
     """(21,) max - min length of each bone over the motion, millimetres."""
     lengths = np.linalg.norm(joints[:, 1:] - joints[:, list(C.PARENTS[1:])], axis=-1)
     return (lengths.max(0) - lengths.min(0)) * 1e3
-
-
-def wrist_swings(joints: np.ndarray) -> int:
-    """Peaks (prominence 5 cm) of either wrist's x, y or z relative to the pelvis, the largest count
-    of the six: mlct.eval.actions.wrist_swings on joints instead of features."""
-    from scipy.signal import find_peaks
-
-    rel = joints[:, list(WRISTS)] - joints[:, None, 0]
-    return max(
-        len(find_peaks(rel[:, w, c], prominence=SWING_PROMINENCE_M)[0]) for w in range(2) for c in range(3)
-    )
 
 
 def peak_wrist_speed(joints: np.ndarray, fps: float) -> float:
@@ -182,8 +169,18 @@ def generate_for_records(pipeline, test, config: PhysicsBenchConfig) -> tuple[li
     return motions, captions
 
 
+def swing_entry(raw: np.ndarray, fps: float) -> dict:
+    """Wrist swings and peak wrist speed of joints as they are and after the clean-up."""
+    clean = C.cleanup(raw)
+    return {
+        "swings_raw": wrist_swings(raw),
+        "swings_cleaned": wrist_swings(clean),
+        "peak_wrist_m_s_raw": peak_wrist_speed(raw, fps),
+        "peak_wrist_m_s_cleaned": peak_wrist_speed(clean, fps),
+    }
+
+
 def swing_section(pipeline, config: PhysicsBenchConfig, train, label_of: dict[str, str]) -> dict:
-    from mlct.data.captions import ACTIONS
     from mlct.data.features import features_to_joints
 
     rows = []
@@ -192,36 +189,14 @@ def swing_section(pipeline, config: PhysicsBenchConfig, train, label_of: dict[st
     for label in SWING_LABELS:
         real = [r for r in train if label_of.get(r.name) == label]
         frames = int(np.clip(round(float(np.median([r.length for r in real]))), lo, hi)) if real else 80
-        prompt = f"a person {ACTIONS[label][0]}"
+        prompt = action_prompt(label)
         for seed in range(config.swing_seeds):
             raw = pipeline.generate(prompt, config.nfe, config.omega, frames / pipeline.fps, seed).joints
-            raw = raw.astype(np.float64)
-            clean = C.cleanup(raw)
-            rows.append(
-                {
-                    "label": label,
-                    "prompt": prompt,
-                    "seed": seed,
-                    "frames": frames,
-                    "swings_raw": wrist_swings(raw),
-                    "swings_cleaned": wrist_swings(clean),
-                    "peak_wrist_m_s_raw": peak_wrist_speed(raw, pipeline.fps),
-                    "peak_wrist_m_s_cleaned": peak_wrist_speed(clean, pipeline.fps),
-                }
-            )
+            entry = swing_entry(raw.astype(np.float64), pipeline.fps)
+            rows.append({"label": label, "prompt": prompt, "seed": seed, "frames": frames} | entry)
         for record in real[: config.swing_seeds * 2]:
-            joints = features_to_joints(record.features)
-            clean = C.cleanup(joints)
-            real_rows.append(
-                {
-                    "label": label,
-                    "motion": record.name,
-                    "swings_raw": wrist_swings(joints),
-                    "swings_cleaned": wrist_swings(clean),
-                    "peak_wrist_m_s_raw": peak_wrist_speed(joints, pipeline.fps),
-                    "peak_wrist_m_s_cleaned": peak_wrist_speed(clean, pipeline.fps),
-                }
-            )
+            entry = swing_entry(features_to_joints(record.features), pipeline.fps)
+            real_rows.append({"label": label, "motion": record.name} | entry)
     return {"generated": rows, "real": real_rows}
 
 
@@ -299,19 +274,17 @@ def browser_cost(ts: dict) -> list[str]:
 
 
 def run_physics_bench(config: PhysicsBenchConfig) -> list[Path]:
-    from mlct.data.corpus import load_split, read_labels
+    from mlct.data.corpus import load_split
     from mlct.data.features import features_to_joints
-    from mlct.eval.report import provenance, write_json
+    from mlct.eval.report import provenance, write_bench_files
     from mlct.inference.onnx_pipeline import OnnxPipeline
 
     if config.limit is not None and config.limit < 32:
         raise ValueError(f"--limit must be at least 32 (one R-precision pool), got {config.limit}")
-    if config.split not in EVAL_SPLITS:
-        raise ValueError(f"--split must be one of {', '.join(EVAL_SPLITS)}, got {config.split!r}")
     pipeline = OnnxPipeline(config.models, threads=config.threads)
-    test = load_split(config.data, config.split)[: config.limit]
+    test = load_split(config.data, SPLIT)[: config.limit]
     train = load_split(config.data, "train")
-    label_of = {k: v for k, v in (read_labels(config.data, "action") or {}).items() if v}
+    label_of = corpus_labels(config.data, "action", required=False)
 
     generated, _ = generate_for_records(pipeline, test, config)
     real = [features_to_joints(r.features) for r in test]
@@ -327,8 +300,8 @@ def run_physics_bench(config: PhysicsBenchConfig) -> list[Path]:
             "model_name": pipeline.manifest.get("name"),
             "nfe": config.nfe,
             "omega": config.omega,
-            "split": config.split,
-            "generated": f"one motion per {config.split}-split record: its first caption at its length, "
+            "split": SPLIT,
+            "generated": f"one motion per {SPLIT}-split record: its first caption at its length, "
             "seed = index",
             "test_motions": len(test),
             "cleanup_config": C.DEFAULT.as_dict(),
@@ -353,11 +326,7 @@ def run_physics_bench(config: PhysicsBenchConfig) -> list[Path]:
     if config.ts_timing.exists():
         payload["browser_timing"] = json.loads(config.ts_timing.read_text(encoding="utf-8"))
     payload["targets"] = targets(payload)
-    json_path = config.out.with_suffix(".json")
-    write_json(json_path, payload)
-    md_path = config.out.with_suffix(".md")
-    md_path.write_text(render_markdown(payload), encoding="utf-8")
-    return [json_path, md_path]
+    return write_bench_files(config.out, payload, render_markdown(payload))
 
 
 # ---------------------------------------------------------------- markdown
@@ -535,12 +504,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         type=Path,
         default=PhysicsBenchConfig.ts_timing,
         help="scripts/bench-cleanup.mjs's output, copied in when present",
-    )
-    p.add_argument(
-        "--split",
-        choices=EVAL_SPLITS,
-        default=PhysicsBenchConfig.split,
-        help="val to choose the clean-up's settings, test to report them once (default: test)",
     )
     p.add_argument("--limit", type=int, help="the first N records only (default: all)")
     p.add_argument("--swing-seeds", type=int, default=PhysicsBenchConfig.swing_seeds)

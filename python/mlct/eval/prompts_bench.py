@@ -2,18 +2,18 @@
 (mlct.eval.prompt_sets) whose generated motions are recognised as the asked action label.
 
 Every prompt is generated with several seeds (0..seeds-1) through the exported ONNX models
-(mlct.inference.onnx_pipeline, the path the product ships; `--models` for a candidate export) or a stage-2
-PyTorch run (`--run`), each at its label's typical length (the median length of the label's
-training motions, as `mlct bench actions --seconds typical`). Each motion is recognised from the
-k nearest real training motions in the trained evaluator's motion space: by default the label whose
-own k nearest are nearest on average (`labelwise`, mlct.eval.actions.labelwise_labels, the rule
-chosen on the real test motions, docs/RESULTS.md), or the actions bench's majority of the k
-nearest (`--recogniser majority`, the rule of the rows measured before 2026-12-21). The text side
-of the evaluator plays no part, so a prompt's wording cannot help its own score.
+(mlct.inference.onnx_pipeline, the path the product ships; `--models` for a candidate export), each
+at its label's typical length (the median length of the label's training motions,
+mlct.eval.labels.typical_frames). Each motion is recognised from the k nearest
+real training motions in the trained evaluator's motion space: the label whose own k nearest are
+nearest on average (`labelwise_labels`, the rule chosen on the real test motions, docs/RESULTS.md;
+the rows measured before 2026-12-21 used the majority of the k nearest, `knn_labels`, which the
+label table's anchor calibration still uses). The text side of the evaluator plays no part, so a
+prompt's wording cannot help its own score.
 
 A row reports the share recognised overall, per asked label and per asked style, which label each
-miss went to, and the same for the canonical prompts (the actions bench's "a person <label's first
-phrasing>", one per label) as the reference of what the model does on its own phrasings. The
+miss went to, and the same for the canonical prompts ("a person <label's first phrasing>", one
+per label) as the reference of what the model does on its own phrasings. The
 recogniser's own accuracy on the real test motions comes with the result, as its ceiling.
 
 The ONNX decoder returns joints, the evaluator reads features: joints go back to features with
@@ -35,6 +35,8 @@ import numpy as np
 
 from mlct import SHIPPED_MODELS_DIR
 from mlct.config import config_from_args
+from mlct.eval.labels import action_labels, action_prompt, corpus_labels, typical_frames
+from mlct.eval.report import markdown_table
 from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
 
 DEFAULT_OUT = Path("bench/prompts")
@@ -56,8 +58,7 @@ class Outcome:
 class PromptBenchConfig:
     prompt_set: str = "selection"  # a set name in tests/prompts or a .jsonl path
     models: Path = SHIPPED_MODELS_DIR
-    run: Path | None = None  # a stage-2 PyTorch run instead of the ONNX models
-    name: str | None = None  # the row's name (default: the models folder or run, and the set)
+    name: str | None = None  # the row's name (default: the models folder and the set)
     data: Path = Path("data/bandai-hml")
     evaluator: Path = Path("runs/evaluator")
     out: Path = DEFAULT_OUT  # writes <out>.json and <out>.md
@@ -65,19 +66,17 @@ class PromptBenchConfig:
     nfe: int = BENCH_NFE
     omega: float = BENCH_OMEGA
     k: int = 5
-    recogniser: str = "labelwise"  # a rule of mlct.eval.actions.RECOGNISER_RULES
     threads: int = 1
     add: bool = False  # keep <out>.json's other rows
-    project: str = "label-table"  # what the denoiser gets for a prompt (PROJECTIONS); ONNX only
+    project: str = "label-table"  # what the denoiser gets for a prompt (PROJECTIONS)
     command: str = ""  # the command line, for the report
 
     def row_name(self) -> str:
         if self.name:
             return self.name
-        source = f"run {self.run}" if self.run else f"onnx {display_path(self.models)}"
+        source = f"onnx {display_path(self.models)}"
         projected = "" if self.project == "label-table" else f" + {self.project} projection"
-        recognised = "" if self.recogniser == "majority" else f", {self.recogniser} recogniser"
-        return f"{source}{projected}{recognised} / {Path(self.prompt_set).stem}"
+        return f"{source}{projected}, {RULE} recogniser / {Path(self.prompt_set).stem}"
 
 
 def display_path(path: Path) -> str:
@@ -165,15 +164,62 @@ def labels_at_least(summary: dict, threshold: float) -> int:
 
 
 # ---------------------------------------------------------------- recognition
+def knn_labels(
+    query: np.ndarray, bank: np.ndarray, labels: np.ndarray, k: int, exclude_self: bool = False
+) -> np.ndarray:
+    """Majority label of the k nearest rows of `bank` (cosine) for every row of `query`; ties go
+    to the nearest neighbour's label. With exclude_self, query i is bank row i and is skipped."""
+    q = query / np.linalg.norm(query, axis=1, keepdims=True)
+    b = bank / np.linalg.norm(bank, axis=1, keepdims=True)
+    sim = q @ b.T
+    if exclude_self:
+        np.fill_diagonal(sim, -np.inf)
+    near = np.argsort(-sim, axis=1)[:, :k]
+    out = []
+    for row in near:
+        votes = Counter(labels[row].tolist())
+        best = max(votes.values())
+        out.append(next(labels[j] for j in row if votes[labels[j]] == best))
+    return np.array(out)
+
+
+def labelwise_labels(
+    query: np.ndarray, bank: np.ndarray, labels: np.ndarray, k: int, exclude_self: bool = False
+) -> np.ndarray:
+    """The label whose own k nearest rows of `bank` are nearest on average (cosine), for every row
+    of `query`; a label with fewer than k rows uses all of them. Unlike the majority of the k
+    nearest, it can name a label with fewer than k motions (respond and punch have 2): the
+    recogniser chosen on the real test motions (docs/RESULTS.md, "Text understanding").
+    With exclude_self, query i is bank row i and is skipped."""
+    q = query / np.linalg.norm(query, axis=1, keepdims=True)
+    b = bank / np.linalg.norm(bank, axis=1, keepdims=True)
+    sim = q @ b.T
+    if exclude_self:
+        np.fill_diagonal(sim, -np.inf)
+    names = sorted(set(labels.tolist()))
+    scores = np.full((len(q), len(names)), -np.inf)
+    for j, name in enumerate(names):
+        own = np.sort(sim[:, labels == name], axis=1)[:, ::-1]
+        top = own[:, : min(k, own.shape[1])]
+        finite = np.isfinite(top)
+        count = finite.sum(axis=1)
+        total = np.where(finite, top, 0.0).sum(axis=1)
+        scores[:, j] = np.where(count > 0, total / np.maximum(count, 1), -np.inf)
+    return np.array(names)[np.argmax(scores, axis=1)]
+
+
+RECOGNISER_RULES = {"majority": knn_labels, "labelwise": labelwise_labels}
+RULE = "labelwise"  # the bench's rule; the label table's anchor calibration uses majority
+
+
 class Recogniser:
-    """Evaluator motion embeddings against the real training motions' (mlct.eval.actions.recognise_labels)."""
+    """Evaluator motion embeddings against the real training motions', by a rule of RECOGNISER_RULES."""
 
     def __init__(
         self, evaluator, bank: np.ndarray, bank_labels: np.ndarray, k: int, rule: str = "majority"
     ) -> None:
-        from mlct.eval.actions import recogniser_rule
-
-        recogniser_rule(rule)  # an unknown rule fails here, before any motion is generated
+        if rule not in RECOGNISER_RULES:
+            raise ValueError(f"unknown recogniser {rule!r}; choose one of {', '.join(RECOGNISER_RULES)}")
         self.evaluator = evaluator
         self.bank = bank
         self.bank_labels = bank_labels
@@ -181,10 +227,8 @@ class Recogniser:
         self.rule = rule
 
     def __call__(self, features: Sequence[np.ndarray]) -> list[str]:
-        from mlct.eval.actions import recognise_labels
-
         emb = self.evaluator.embed_motions(list(features))
-        return recognise_labels(emb, self.bank, self.bank_labels, self.k, self.rule).tolist()
+        return RECOGNISER_RULES[self.rule](emb, self.bank, self.bank_labels, self.k).tolist()
 
 
 @dataclass(frozen=True)
@@ -197,18 +241,15 @@ class Corpus:
     style_of: dict[str, str]
 
     def typical_seconds(self, action: str, fps: float) -> float:
-        """The label's median training length (the actions bench's typical_frames), in seconds."""
-        from mlct.eval.actions import typical_frames
-
+        """The label's median training length (mlct.eval.labels.typical_frames), in seconds."""
         return typical_frames(self.train, self.action_of, action) / fps
 
 
 def load_corpus(data: Path) -> Corpus:
-    from mlct.data.corpus import load_split, read_labels
-    from mlct.eval.actions import action_labels
+    from mlct.data.corpus import load_split
 
     action_of = action_labels(data)
-    style_of = {k: v for k, v in (read_labels(data, "style") or {}).items() if v is not None}
+    style_of = corpus_labels(data, "style", required=False)
     train, test = ([r for r in load_split(data, s) if r.name in action_of] for s in ("train", "test"))
     if not train:
         raise ValueError(f"{data}: no labelled training motions; prepare it with `mlct prepare-data`")
@@ -266,21 +307,6 @@ def onnx_generator(
 PROJECTIONS = ("label-table", "none")
 
 
-def torch_generator(run: Path, nfe: int, omega: float, threads: int) -> tuple[Generate, float]:
-    """The same through a stage-2 PyTorch run (mlct.inference.generate.Generator)."""
-    from mlct.data.skeleton import FPS
-    from mlct.inference.generate import Generator
-
-    gen = Generator(run, threads=threads)
-    gen.check_controls(nfe, omega)
-
-    def generate(prompt: str, seconds: float, seed: int) -> np.ndarray:
-        frames = int(round(seconds * FPS))
-        return gen.generate([prompt], [frames], nfe, omega, seed, cache_text=True).features[0]
-
-    return generate, float(FPS)
-
-
 def run_cases(
     cases: Iterable,
     seconds_of: Callable[[str], float],
@@ -311,9 +337,7 @@ class CanonicalCase:
 
 
 def canonical_cases(actions: Iterable[str]) -> list[CanonicalCase]:
-    """the actions bench's prompt for every label the corpus has."""
-    from mlct.eval.actions import action_prompt
-
+    """The canonical prompt (mlct.eval.labels.action_prompt) of every label the corpus has."""
     return [CanonicalCase(f"canonical-{a}", action_prompt(a), a) for a in sorted(actions)]
 
 
@@ -333,33 +357,18 @@ def measure_row(config: PromptBenchConfig, corpus: Corpus, recognise: Recogniser
             f"{config.data}: no training motions of {', '.join(unknown)} asked by {config.prompt_set}; "
             "the recogniser cannot recognise them (prepare the full corpus)"
         )
-    if config.run:
-        generate, fps = torch_generator(config.run, config.nfe, config.omega, config.threads)
-    else:
-        generate, fps = onnx_generator(
-            config.models,
-            config.nfe,
-            config.omega,
-            config.threads,
-            understood=config.project == "label-table",
-        )
+    understood = config.project == "label-table"
+    generate, fps = onnx_generator(config.models, config.nfe, config.omega, config.threads, understood)
     seconds = {a: corpus.typical_seconds(a, fps) for a in known}
     prompts = run_cases(cases, seconds.__getitem__, generate, recognise, config.seeds, "prompts")
     canon = run_cases(
         canonical_cases(known), seconds.__getitem__, generate, recognise, config.seeds, "canonical"
     )
-    source = (
-        {"run": display_path(config.run)}
-        if config.run
-        else {
-            "models": display_path(config.models),
-            "models_manifest_sha256": file_sha256(config.models / "manifest.json"),
-        }
-    )
     return {
         "command": config.command,
         "measured": provenance(),
-        **source,
+        "models": display_path(config.models),
+        "models_manifest_sha256": file_sha256(config.models / "manifest.json"),
         "set": Path(config.prompt_set).stem,
         "set_file": display_path(prompt_set_path(config.prompt_set)),
         "set_sha256": prompt_set_sha256(config.prompt_set),
@@ -367,7 +376,7 @@ def measure_row(config: PromptBenchConfig, corpus: Corpus, recognise: Recogniser
         "nfe": config.nfe,
         "omega": config.omega,
         "k": config.k,
-        "recogniser": config.recogniser,
+        "recogniser": RULE,
         "projection": config.project,
         "evaluator": str(config.evaluator),
         "evaluator_sha256": file_sha256(config.evaluator / "evaluator.pt"),
@@ -377,46 +386,36 @@ def measure_row(config: PromptBenchConfig, corpus: Corpus, recognise: Recogniser
     }
 
 
-def previous_rows(config: PromptBenchConfig) -> dict[str, dict]:
+def previous_result(config: PromptBenchConfig) -> tuple[dict[str, dict], dict[str, dict | None]]:
+    """With --add, <out>.json's rows and its real-test summaries per recogniser (the rows need them)."""
     js = config.out.with_suffix(".json")
     if not config.add or not js.exists():
-        return {}
+        return {}, {}
     try:
-        return dict(json.loads(js.read_text(encoding="utf-8"))["rows"])
-    except (json.JSONDecodeError, KeyError, TypeError):
+        result = json.loads(js.read_text(encoding="utf-8"))
+        real = result.get("real_test")
+        return dict(result["rows"]), dict(real) if isinstance(real, dict) else {}
+    except (json.JSONDecodeError, KeyError, TypeError, AttributeError):
         raise ValueError(f"--add: {js} is not a `bench prompts` result; rerun without --add") from None
 
 
 def run_prompt_bench(config: PromptBenchConfig) -> list[Path]:
     if config.seeds < 1:
         raise ValueError(f"--seeds must be at least 1, got {config.seeds}")
-    rows = previous_rows(config)  # before any work: a broken file fails fast
-    real = previous_real_tests(config)
+    rows, real = previous_result(config)  # before any work: a broken file fails fast
     corpus = load_corpus(config.data)
-    recognise = build_recogniser(config.evaluator, corpus, config.k, config.recogniser)
+    recognise = build_recogniser(config.evaluator, corpus, config.k, RULE)
     row = measure_row(config, corpus, recognise)
     rows[config.row_name()] = row
-    real[config.recogniser] = real_test_summary(recognise, corpus)
+    real[RULE] = real_test_summary(recognise, corpus)
     result = {"real_test": real, "rows": rows}
     return write_result(result, config.out)
 
 
-def previous_real_tests(config: PromptBenchConfig) -> dict[str, dict | None]:
-    """<out>.json's real-test summaries per recogniser, kept with --add (the other rows need them)."""
-    js = config.out.with_suffix(".json")
-    if not config.add or not js.exists():
-        return {}
-    real = json.loads(js.read_text(encoding="utf-8")).get("real_test")
-    return dict(real) if isinstance(real, dict) else {}
-
-
 def write_result(result: dict, out: Path) -> list[Path]:
-    from mlct.eval.report import write_json
+    from mlct.eval.report import write_bench_files
 
-    js, md = out.with_suffix(".json"), out.with_suffix(".md")
-    write_json(js, result)
-    md.write_text(render_markdown(result), encoding="utf-8")
-    return [js, md]
+    return write_bench_files(out, result, render_markdown(result))
 
 
 # ---------------------------------------------------------------- Markdown
@@ -532,20 +531,17 @@ def _label_table(result: dict, names: list[str]) -> list[str]:
         "Share recognised as the asked label: the set's prompts, the canonical prompt, and the real test "
         "motions of the label (the recogniser's ceiling; '-': no test motion).",
         "",
-        "| action | seconds | "
-        + " | ".join(f"{n} | {n} canonical" for n in names)
-        + "".join(f" | real test, {rule}" for rule in reals)
-        + " |",
-        "|---|---|" + "---|---|" * len(names) + "---|" * len(reals),
     ]
+    table = []
     for a in labels:
         secs = next((rows[n]["seconds"][a] for n in names if a in rows[n]["seconds"]), None)
-        cells = [f"{secs:.2f}" if secs is not None else "-"]
+        cells = [a, f"{secs:.2f}" if secs is not None else "-"]
         for n in names:
             cells += [_fmt(rows[n]["prompts"]["per_label"], a), _fmt(rows[n]["canonical"]["per_label"], a)]
-        cells += [_fmt(real["per_label"], a) for real in reals.values()]
-        lines.append(f"| {a} | " + " | ".join(cells) + " |")
-    return lines
+        table.append(cells + [_fmt(real["per_label"], a) for real in reals.values()])
+    header = ["action", "seconds", *(c for n in names for c in (n, f"{n} canonical"))]
+    header += [f"real test, {rule}" for rule in reals]
+    return [*lines, *markdown_table(header, table, tight=True).split("\n")]
 
 
 def _style_table(rows: dict, names: list[str]) -> list[str]:
@@ -557,16 +553,15 @@ def _style_table(rows: dict, names: list[str]) -> list[str]:
         "Share of the prompts asking for a style (normal: no style word) recognised as their action "
         "(n = prompts x seeds).",
         "",
-        "| style | " + " | ".join(names) + " |",
-        "|---|" + "---|" * len(names),
     ]
+    table = []
     for s in styles:
         cells = []
         for n in names:
             v = rows[n]["prompts"]["per_style"].get(s)
             cells.append(f"{v['share']:.2f} (n {v['n']})" if v else "-")
-        lines.append(f"| {s} | " + " | ".join(cells) + " |")
-    return lines
+        table.append([s, *cells])
+    return [*lines, *markdown_table(["style", *names], table, tight=True).split("\n")]
 
 
 def _confusion_lines(rows: dict, names: list[str]) -> list[str]:
@@ -595,12 +590,9 @@ def run_args(args: argparse.Namespace) -> list[Path]:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from mlct.eval.actions import RECOGNISER_RULES
-
     p.add_argument("--set", default="selection", help="prompt set: selection, heldout or a .jsonl path")
     p.add_argument("--models", type=Path, default=SHIPPED_MODELS_DIR, help="an exported models folder")
-    p.add_argument("--run", type=Path, help="a stage-2 PyTorch run instead of the ONNX models")
-    p.add_argument("--name", help="the row's name in the report (default: models or run, and the set)")
+    p.add_argument("--name", help="the row's name in the report (default: the models folder and the set)")
     p.add_argument("--data", type=Path, default=Path("data/bandai-hml"))
     p.add_argument("--evaluator", type=Path, default=Path("runs/evaluator"))
     p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="writes <out>.json and <out>.md")
@@ -608,12 +600,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--nfe", type=int, default=BENCH_NFE)
     p.add_argument("--omega", type=float, default=BENCH_OMEGA)
     p.add_argument("--k", type=int, default=5, help="neighbours of the kNN recogniser")
-    p.add_argument(
-        "--recogniser", choices=tuple(RECOGNISER_RULES), default="labelwise",
-        help="labelwise: the label whose own k nearest real motions are nearest on average (chosen on "
-        "the real test motions, docs/RESULTS.md); majority: the label most of the k nearest carry "
-        "(rows before 2026-12-21)",
-    )  # fmt: skip
     p.add_argument("--threads", type=int, default=1, help="CPU threads for onnxruntime and torch")
     p.add_argument("--add", action="store_true", help="keep the other rows of <out>.json")
     p.add_argument(

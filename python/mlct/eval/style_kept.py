@@ -20,7 +20,6 @@ The held-out prompts are only measured here, never used to choose anything (test
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import time
 from collections import defaultdict
@@ -31,6 +30,7 @@ import numpy as np
 from tqdm import tqdm
 
 from mlct import SHIPPED_MODELS_DIR
+from mlct.eval.report import markdown_table, write_bench_files
 from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
 
 SEEDS = 5
@@ -140,32 +140,28 @@ def run(
         choice, real_asked, evaluator.embed_motions(feats)
     )
 
-    asked, feats = [], []
-    for c in tqdm(cases, desc=f"{set_name} prompts naming a style", unit="prompt"):
-        seconds = corpus.typical_seconds(c.action, pipe.fps)
-        for seed in range(seeds):
-            feats.append(
-                joints_to_features(pipe.generate(c.prompt, BENCH_NFE, BENCH_OMEGA, seconds, seed).joints)
-            )
-            asked.append((c.action, c.style))
+    def generate_cases(captions: list[str], desc: str) -> np.ndarray:
+        """Each case's caption with seeds 0..seeds-1 at its label's typical length, embedded."""
+        feats = []
+        for c, caption in zip(tqdm(cases, desc=desc, unit="prompt"), captions, strict=True):
+            seconds = corpus.typical_seconds(c.action, pipe.fps)
+            for seed in range(seeds):
+                joints = pipe.generate(caption, BENCH_NFE, BENCH_OMEGA, seconds, seed).joints
+                feats.append(joints_to_features(joints))
+        return evaluator.embed_motions(feats)
+
+    asked = [(c.action, c.style) for c in cases for _ in range(seeds)]
     rows[f"generated, {set_name} prompts naming a style ({len(cases)} x {seeds} seeds)"] = kept_share(
-        choice, asked, evaluator.embed_motions(feats)
+        choice, asked, generate_cases([c.prompt for c in cases], f"{set_name} prompts naming a style")
     )
     # the same (action, style) mix, each prompt replaced by a template caption of its label (the
     # first caption of the label's first motion, test split, then train, then val): like for like
     template: dict[Label, str] = {}
     for r in everything:
         template.setdefault(label_of[r.name], r.captions[0])
-    feats = []
-    for c in tqdm(cases, desc="their labels' template captions", unit="prompt"):
-        seconds = corpus.typical_seconds(c.action, pipe.fps)
-        caption = template[(c.action, c.style)]
-        for seed in range(seeds):
-            feats.append(
-                joints_to_features(pipe.generate(caption, BENCH_NFE, BENCH_OMEGA, seconds, seed).joints)
-            )
+    captions = [template[(c.action, c.style)] for c in cases]
     name = f"generated, a template caption of each of those prompts' labels ({len(cases)} x {seeds} seeds)"
-    rows[name] = kept_share(choice, asked, evaluator.embed_motions(feats))
+    rows[name] = kept_share(choice, asked, generate_cases(captions, "their labels' template captions"))
     return {
         "meta": {
             "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
@@ -196,36 +192,28 @@ def markdown(result: dict) -> str:
         "out; chance is 1 / the action's styles, averaged. The test split holds mostly actions of 7 styles,",
         "the prompt set every action alike: compare the last two rows (the same labels).",
         "",
-        "| motions | n | style kept | chance |",
-        "| --- | --- | --- | --- |",
-    ]
-    for name, row in result["rows"].items():
-        lines.append(f"| {name} | {row['n']} | {row['kept']:.3f} | {row['chance']:.3f} |")
-    names = list(result["rows"])
-    actions = sorted({a for row in result["rows"].values() for a in row["per_action"]})
-    lines += [
+        markdown_table(["motions", "n", "style kept", "chance"],
+                       [[name, str(row["n"]), f"{row['kept']:.3f}", f"{row['chance']:.3f}"]
+                        for name, row in result["rows"].items()]),
         "",
         "Per action (style kept; n):",
         "",
-        "| action | styles | " + " | ".join(names) + " |",
-        "| --- | --- |" + " --- |" * len(names),
     ]
+    names = list(result["rows"])
+    actions = sorted({a for row in result["rows"].values() for a in row["per_action"]})
+    table = []
     for a in actions:
         cells = []
         for name in names:
             p = result["rows"][name]["per_action"].get(a)
             cells.append(f"{p['kept']:.2f} ({p['n']})" if p else "—")
-        lines.append(f"| {a} | {len(m['styles_per_action'][a])} | " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
+        table.append([a, str(len(m["styles_per_action"][a])), *cells])
+    return "\n".join([*lines, markdown_table(["action", "styles", *names], table)]) + "\n"
 
 
 def run_args(args: argparse.Namespace) -> list[Path]:
     result = run(Path(args.models), Path(args.data), Path(args.evaluator), args.threads, args.seeds, args.set)
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.with_suffix(".json").write_text(json.dumps(result, indent=2) + "\n")
-    out.with_suffix(".md").write_text(markdown(result))
-    return [out.with_suffix(".json"), out.with_suffix(".md")]
+    return write_bench_files(Path(args.out), result, markdown(result))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

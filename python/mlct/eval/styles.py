@@ -11,20 +11,20 @@ all along. This table shows that per style, for every stage of the chain:
 - generated: each stage-2 run's samples for "a person <label's phrasing> <the style's phrasing>"
   at the label's median length; the normal style also gets the style-less prompt.
 
-The swing count is `mlct.eval.actions.wrist_swings` (peaks of 5 cm or more).
+The swing count is `mlct.eval.labels.wrist_swings` (peaks of 5 cm or more).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from mlct.data.captions import ACTIONS, STYLES
-from mlct.eval.actions import action_labels, action_prompt, typical_frames, wrist_swings
+from mlct.eval.labels import action_labels, action_prompt, corpus_labels, feature_swings, typical_frames
+from mlct.eval.report import markdown_table, write_bench_files
 from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
 
 WAVES = ("wave-both-hands", "wave-left-hand", "wave-right-hand")
@@ -53,14 +53,12 @@ def style_prompt(action: str, style: str) -> str:
 def run_style_bench(config: StyleBenchConfig) -> list[Path]:
     from tqdm import tqdm
 
-    from mlct.data.corpus import load_split, load_stats, read_labels
+    from mlct.data.corpus import load_split, load_stats
     from mlct.data.skeleton import FPS
     from mlct.inference.generate import Generator
 
     label_of = action_labels(config.data)
-    style_of = read_labels(config.data, "style")
-    if style_of is None:
-        raise FileNotFoundError(f"{config.data / 'labels.json'} has no style labels: the bench needs them")
+    style_of = corpus_labels(config.data, "style")
     unknown = [a for a in config.actions if a not in ACTIONS]
     if unknown:
         raise ValueError(f"unknown action label(s) {unknown}; known: {', '.join(sorted(ACTIONS))}")
@@ -79,7 +77,7 @@ def run_style_bench(config: StyleBenchConfig) -> list[Path]:
         groups: dict[str, list] = {}
         for r in records:
             if label_of[r.name] == action:
-                groups.setdefault(style_of[r.name] or "none", []).append(r)
+                groups.setdefault(style_of.get(r.name, "none"), []).append(r)
         rows = {}
         for style, recs in tqdm(sorted(groups.items()), desc=f"styles of {action}", unit="style"):
             row: dict = {"clips": len(recs), "real": _mean_swings([r.features for r in recs]), "recon": {}}
@@ -100,15 +98,11 @@ def run_style_bench(config: StyleBenchConfig) -> list[Path]:
                     row["generated"][f"{name} {kind}"] = _mean_swings(feats)
             rows[style] = row
         result["actions"][action] = {"seconds": frames / FPS, "styles": rows}
-    config.out.parent.mkdir(parents=True, exist_ok=True)
-    js, md = config.out.with_suffix(".json"), config.out.with_suffix(".md")
-    js.write_text(json.dumps(result, indent=2))
-    md.write_text(render_markdown(result))
-    return [js, md]
+    return write_bench_files(config.out, result, render_markdown(result))
 
 
 def _mean_swings(features: list[np.ndarray]) -> float:
-    return float(np.mean([wrist_swings(f) for f in features]))
+    return float(np.mean([feature_swings(f) for f in features]))
 
 
 def _config_dict(config: StyleBenchConfig) -> dict:
@@ -141,24 +135,30 @@ def render_markdown(result: dict) -> str:
         styles = block["styles"]
         recon = list(next(iter(styles.values()))["recon"])
         gen = sorted({k for s in styles.values() for k in s["generated"]})
-        lines += [
-            f"## {action} ({block['seconds']:.2f} s)",
-            "",
-            "| style | clips | real | " + " | ".join([f"{n} recon" for n in recon] + gen) + " |",
-            "|---|---|---|" + "---|" * (len(recon) + len(gen)),
-        ]
+        table = []
         for style, s in styles.items():
             cells = [f"{s['recon'][n]:.1f}" for n in recon]
             cells += [f"{s['generated'][g]:.1f}" if g in s["generated"] else "-" for g in gen]
-            lines.append(f"| {style} | {s['clips']} | {s['real']:.1f} | " + " | ".join(cells) + " |")
-        lines.append("")
+            table.append([style, str(s["clips"]), f"{s['real']:.1f}", *cells])
+        header = ["style", "clips", "real", *(f"{n} recon" for n in recon), *gen]
+        lines += [f"## {action} ({block['seconds']:.2f} s)", "", markdown_table(header, table, True), ""]
     return "\n".join(lines)
 
 
-def run_args(args: argparse.Namespace) -> list[Path]:
-    from mlct.eval.actions import config_with_runs
+def config_with_runs(args: argparse.Namespace) -> StyleBenchConfig:
+    """The bench's config from its arguments, --run and --ae-run read as NAME=DIR; torch set to --threads."""
+    import torch
 
-    return run_style_bench(config_with_runs(StyleBenchConfig, args, actions=tuple(args.action)))
+    from mlct.config import config_from_args, run_mapping
+
+    torch.set_num_threads(args.threads)
+    runs = tuple(run_mapping(item) for item in args.run)
+    ae_runs = tuple(run_mapping(item) for item in args.ae_run)
+    return config_from_args(StyleBenchConfig, args, runs=runs, ae_runs=ae_runs, actions=tuple(args.action))
+
+
+def run_args(args: argparse.Namespace) -> list[Path]:
+    return run_style_bench(config_with_runs(args))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
