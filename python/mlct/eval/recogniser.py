@@ -32,9 +32,9 @@ from pathlib import Path
 import numpy as np
 
 from mlct.data.skeleton import FPS, SMPL22
+from mlct.eval.labels import SWING_PROMINENCE_M
 
 FORMAT = "mlct-recogniser-1"
-SWING_PROMINENCE_M = 0.05
 RHYTHM_BAND_HZ = (0.8, 4.0)
 _J = SMPL22.num_joints
 _R_HIP, _L_HIP, _R_SHOULDER, _L_SHOULDER = SMPL22.face_joints
