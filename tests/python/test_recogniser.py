@@ -127,3 +127,20 @@ def test_settings_are_the_two_sweeps_each_once_and_variety_is_zero_for_equal_see
     assert P.latent_variety(same) == 0.0
     two = np.stack([np.zeros((5, 4, 8)), np.ones((5, 4, 8))])
     assert P.latent_variety(two) == pytest.approx(1.0)
+
+
+def test_rare_actions_get_more_windows_and_single_clips_are_held_out_by_window():
+    from mlct.eval.recogniser import windows_per_motion
+    from mlct.eval.recogniser_bench import RealMotions, holdout_groups
+
+    assert windows_per_motion(["kick"] * 4 + ["walk"] * 400, 300) == [60] * 4 + [2] * 400
+    assert windows_per_motion(["call"] * 12, 300) == [25] * 12
+    z = np.zeros((30, 22, 3))
+    real = RealMotions(
+        [z] * 7,
+        ["kick", "kick", "kick", "kick", "call", "call", "walk"],
+        ["normal"] * 7,
+        ["k1", "k1", "k1", "k1", "c1", "c2", "w1"],
+        [0, 0, 1, 1, 0, 0, 0],  # a window and its mirror share an index
+    )
+    assert holdout_groups(real, ["kick", "call"]) == [[4], [5], [0, 1], [2, 3]]

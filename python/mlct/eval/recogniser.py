@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import hashlib
 import pickle
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -208,14 +209,26 @@ class Recogniser:
         return cls(d["action"], d["style"], d.get("fitted_on", {}))
 
 
+def windows_per_motion(actions: list[str], target: int) -> list[int]:
+    """Random windows to add per motion, so that every action has about `target` of them: a rare
+    action (kick: one clip, four motions with the mirrors) gets many windows of its few motions, a
+    common one two of each (between 2 and 60)."""
+    counts = Counter(actions)
+    return [int(np.clip(np.ceil(target / counts[a]), 2, 60)) for a in actions]
+
+
 def fit(
     motions: list[np.ndarray], actions: list[str], styles: list[str], seed: int = 0,
-    kind: str = "extra-trees", windows_per_motion: int = 2, fitted_on: dict | None = None,
+    kind: str = "small-network", window_target: int = 300, fitted_on: dict | None = None,
 ) -> Recogniser:
-    """Fit on real motions and `windows_per_motion` random windows of each."""
+    """Fit on real motions and random windows of them (windows_per_motion)."""
     rng = np.random.default_rng(seed)
     pairs = [f"{a}\t{s}" for a, s in zip(actions, styles, strict=True)]
-    win, win_pairs = random_windows(motions, pairs, rng, windows_per_motion)
+    win, win_pairs = [], []
+    for m, p, k in zip(motions, pairs, windows_per_motion(actions, window_target), strict=True):
+        w, wp = random_windows([m], [p], rng, k)
+        win += w
+        win_pairs += wp
     all_motions = list(motions) + win
     all_pairs = pairs + win_pairs
     x = descriptors(all_motions)

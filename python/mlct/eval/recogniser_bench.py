@@ -4,8 +4,9 @@ it knows each label -> runs/recogniser/recogniser.pkl, bench/recogniser.{json,md
 Measured on real motions only: the test split's motions (the corpus' windows of the test clips,
 mirrors included) and random windows of them (half a motion or more, at least 1.5 s: generated
 motions have the length a user asks for). Actions whose every clip is in the training split (the
-rarest of Bandai's) are measured by leaving one clip out: the recogniser is fitted again without
-that clip's windows and mirrors, then asked about them. `--compare` fits both classifiers and
+rarest of Bandai's) are measured by leaving some out: the recogniser is fitted again without one
+clip (its windows and mirrors), or, for an action with a single clip, without one window and its
+mirror, then asked about them. `--compare` fits both classifiers and
 reports them on the validation split, where the choice is made (the test split only reports).
 """
 
@@ -29,6 +30,7 @@ class RealMotions:
     actions: list[str]
     styles: list[str]
     clips: list[str]
+    windows: list[int]  # the window's index in its clip (a mirror has its original's)
 
 
 def load_real(data: Path, split: str) -> RealMotions:
@@ -45,6 +47,7 @@ def load_real(data: Path, split: str) -> RealMotions:
         [labels[r.name]["action"] for r in recs],
         [labels[r.name]["style"] for r in recs],
         [labels[r.name]["clip"] for r in recs],
+        [int(labels[r.name].get("window", 0)) for r in recs],
     )
 
 
@@ -70,13 +73,26 @@ def score(rec: Recogniser, real: RealMotions, seed: int) -> dict:
     return out
 
 
-def leave_one_clip_out(train: RealMotions, actions: list[str], kind: str, seed: int) -> dict:
-    """For each clip of `actions`: fit without it (windows and mirror), recognise its motions and
-    two random windows of each."""
+def holdout_groups(real: RealMotions, actions: list[str]) -> list[list[int]]:
+    """The motions held out together: a clip (its windows and their mirrors) for an action with
+    two clips or more, one window and its mirror for an action with a single clip."""
+    clips: dict[str, set[str]] = defaultdict(set)
+    for c, a in zip(real.clips, real.actions, strict=True):
+        clips[a].add(c)
+    groups: dict[tuple, list[int]] = defaultdict(list)
+    for i, (c, a, w) in enumerate(zip(real.clips, real.actions, real.windows, strict=True)):
+        if a in actions:
+            groups[(c,) if len(clips[a]) > 1 else (c, w)].append(i)
+    return [groups[k] for k in sorted(groups)]
+
+
+def leave_one_out(train: RealMotions, actions: list[str], kind: str, seed: int) -> dict:
+    """For each hold-out group of `actions`: fit without it, recognise its motions and two random
+    windows of each."""
     hits: dict[str, list[bool]] = defaultdict(list)
-    for clip in sorted({c for c, a in zip(train.clips, train.actions, strict=True) if a in actions}):
-        keep = [i for i, c in enumerate(train.clips) if c != clip]
-        held = [i for i, c in enumerate(train.clips) if c == clip]
+    for held in holdout_groups(train, actions):
+        out = set(held)
+        keep = [i for i in range(len(train.joints)) if i not in out]
         rec = fit([train.joints[i] for i in keep], [train.actions[i] for i in keep],
                   [train.styles[i] for i in keep], seed, kind)
         joints = [train.joints[i] for i in held]
@@ -104,7 +120,7 @@ def run_recogniser_bench(
     rec.save(model)
     result["test"] = score(rec, test, seed)
     untested = sorted(set(train.actions) - set(test.actions))
-    result["leave_one_clip_out"] = leave_one_clip_out(train, untested, kind, seed) if untested else {}
+    result["left_out"] = leave_one_out(train, untested, kind, seed) if untested else {}
     result["train_clips"] = {a: len({c for c, b in zip(train.clips, train.actions, strict=True) if b == a})
                              for a in sorted(set(train.actions))}
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -115,16 +131,16 @@ def run_recogniser_bench(
 
 
 def render_markdown(result: dict) -> str:
-    test, loco, clips = result["test"], result["leave_one_clip_out"], result["train_clips"]
+    test, loco, clips = result["test"], result["left_out"], result["train_clips"]
     lines = [
         "# The motion recogniser (`mlct bench recogniser`)",
         "",
         f"Action and style from joints (mlct/eval/recogniser.py, {result['config']['classifier']}), fitted "
         "on the real training clips and their mirrors only. Accuracy on the real test motions, on two "
         "random windows of each (at least half the motion and 1.5 s), and, for the actions with no test "
-        "clip, leaving one training clip out.",
+        "clip, leaving one training clip out (one window and its mirror where the action has one clip).",
         "",
-        "| action | training clips | test motions | test windows | one clip left out |",
+        "| action | training clips | test motions | test windows | left out |",
         "|---|---|---|---|---|",
     ]
     m, w = test["motions"]["action"]["labels"], test["windows"]["action"]["labels"]
