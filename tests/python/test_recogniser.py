@@ -144,3 +144,11 @@ def test_rare_actions_get_more_windows_and_single_clips_are_held_out_by_window()
         [0, 0, 1, 1, 0, 0, 0],  # a window and its mirror share an index
     )
     assert holdout_groups(real, ["kick", "call"]) == [[4], [5], [0, 1], [2, 3]]
+
+
+def test_a_bye_recognised_as_a_one_hand_wave_performs_it_but_not_the_reverse():
+    from mlct.eval.recogniser import performs
+
+    assert performs("bye", "wave-right-hand") and performs("bye", "bye") and performs("dash", "run")
+    assert not performs("wave-right-hand", "bye") and not performs("run", "dash")
+    assert not performs("bye", "wave-both-hands")

@@ -94,13 +94,15 @@ def summarise(
     per_pair = {}
     by_action: dict[str, list[tuple[int, int]]] = defaultdict(list)
     confused: dict[str, Counter] = defaultdict(Counter)
+    from mlct.eval.recogniser import performs
+
     for (action, style), got in zip(pairs, recognised, strict=True):
-        hits = sum(g == action for g in got)
+        hits = sum(performs(action, g) for g in got)
         lo, hi = wilson(hits, len(got))
         per_pair[f"{action}/{style}"] = {"hits": hits, "n": len(got), "share": hits / len(got),
                                          "ci": [lo, hi]}
         by_action[action].append((hits, len(got)))
-        confused[action].update(g for g in got if g != action)
+        confused[action].update(g for g in got if not performs(action, g))
     actions = {}
     for a, rows in sorted(by_action.items()):
         share, lo, hi = bootstrap_share(rows)

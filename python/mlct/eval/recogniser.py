@@ -36,6 +36,17 @@ from mlct.data.skeleton import FPS, SMPL22
 from mlct.eval.labels import SWING_PROMINENCE_M
 
 FORMAT = "mlct-recogniser-1"
+# Where Bandai's two recordings name one movement twice: dataset-1's "bye" is a one-hand wave by
+# other performers (dataset-2's wave-left-hand / wave-right-hand), its "dash" a run. Real test
+# motions of bye and dash are recognised as those (bench/recogniser.md), so a motion asked as bye
+# or dash that is recognised as one of these performs it; the reverse is not accepted (a wave asked
+# for one hand is not performed by a bye of either hand).
+SAME_MOVEMENT: dict[str, tuple[str, ...]] = {"bye": ("wave-left-hand", "wave-right-hand"), "dash": ("run",)}
+
+
+def performs(asked: str, recognised: str) -> bool:
+    """Whether a motion recognised as `recognised` performs the action `asked` (SAME_MOVEMENT)."""
+    return recognised == asked or recognised in SAME_MOVEMENT.get(asked, ())
 RHYTHM_BAND_HZ = (0.8, 4.0)
 _J = SMPL22.num_joints
 _R_HIP, _L_HIP, _R_SHOULDER, _L_SHOULDER = SMPL22.face_joints
@@ -167,7 +178,7 @@ class Recogniser:
     """Action and style classifiers over motion descriptors, with what they were fitted on."""
 
     action_model: object
-    style_model: object
+    style_model: object | None
     fitted_on: dict = field(default_factory=dict)  # corpus, clip counts, seed: for the report
 
     @property
@@ -179,7 +190,8 @@ class Recogniser:
         if not motions:
             return np.array([], dtype=object), np.array([], dtype=object)
         x = descriptors(motions, fps)
-        return self.action_model.predict(x), self.style_model.predict(x)  # type: ignore[attr-defined]
+        styles = self.style_model.predict(x) if self.style_model is not None else np.full(len(x), "")
+        return self.action_model.predict(x), styles  # type: ignore[attr-defined]
 
     def save(self, path: Path) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -217,24 +229,44 @@ def windows_per_motion(actions: list[str], target: int) -> list[int]:
     return [int(np.clip(np.ceil(target / counts[a]), 2, 60)) for a in actions]
 
 
+@dataclass
+class TrainingSet:
+    """Descriptors of real motions and of random windows of them, with their labels and, per row,
+    the motion it came from (a hold-out drops a motion's windows with it)."""
+
+    x: np.ndarray
+    actions: np.ndarray
+    styles: np.ndarray
+    source: np.ndarray
+
+
+def training_set(
+    motions: list[np.ndarray], actions: list[str], styles: list[str], seed: int = 0, window_target: int = 300
+) -> TrainingSet:
+    rng = np.random.default_rng(seed)
+    rows, act, sty, src = list(motions), list(actions), list(styles), list(range(len(motions)))
+    for i, k in enumerate(windows_per_motion(actions, window_target)):
+        w, _ = random_windows([motions[i]], [actions[i]], rng, k)
+        rows += w
+        act += [actions[i]] * k
+        sty += [styles[i]] * k
+        src += [i] * k
+    return TrainingSet(descriptors(rows), np.array(act), np.array(sty), np.array(src))
+
+
+def fit_set(data: TrainingSet, seed: int = 0, kind: str = "small-network", styles: bool = True,
+            fitted_on: dict | None = None) -> Recogniser:
+    """The action (and style) classifier on a training set; styles=False leaves the style model
+    out (None), for hold-out refits that only ask for actions."""
+    action_model = make_classifier(kind, seed).fit(data.x, data.actions)
+    style_model = make_classifier(kind, seed).fit(data.x, data.styles) if styles else None
+    return Recogniser(action_model, style_model,
+                      dict(fitted_on or {}) | {"kind": kind, "seed": seed, "descriptors": len(data.x)})
+
+
 def fit(
     motions: list[np.ndarray], actions: list[str], styles: list[str], seed: int = 0,
     kind: str = "small-network", window_target: int = 300, fitted_on: dict | None = None,
 ) -> Recogniser:
     """Fit on real motions and random windows of them (windows_per_motion)."""
-    rng = np.random.default_rng(seed)
-    pairs = [f"{a}\t{s}" for a, s in zip(actions, styles, strict=True)]
-    win, win_pairs = [], []
-    for m, p, k in zip(motions, pairs, windows_per_motion(actions, window_target), strict=True):
-        w, wp = random_windows([m], [p], rng, k)
-        win += w
-        win_pairs += wp
-    all_motions = list(motions) + win
-    all_pairs = pairs + win_pairs
-    x = descriptors(all_motions)
-    y_action = np.array([p.split("\t")[0] for p in all_pairs])
-    y_style = np.array([p.split("\t")[1] for p in all_pairs])
-    action_model = make_classifier(kind, seed).fit(x, y_action)
-    style_model = make_classifier(kind, seed).fit(x, y_style)
-    return Recogniser(action_model, style_model, dict(fitted_on or {}) | {"kind": kind, "seed": seed,
-                                                                          "descriptors": len(x)})
+    return fit_set(training_set(motions, actions, styles, seed, window_target), seed, kind, True, fitted_on)
