@@ -1,7 +1,7 @@
 # v6: ae_cpu_v4's encoder, frozen, with a decoder grown from 3 to 6 layers so that it keeps
 # the small fast waves. ae_cpu_v4 reconstructs Bandai's normal-style waves (a 12 cm side-to-side
 # swing of the wrists, 2 per second) as hands held up: 2.7 swings against the real 10.3 on the
-# test split (`mlct bench-styles`), elderly waves 1.3 against 4.7. The style-less prompt "a person
+# test split (`mlct bench styles`), elderly waves 1.3 against 4.7. The style-less prompt "a person
 # waves both hands" is the normal style (its captions carry no style word), so no stage-2 model
 # could wave for it.
 # Probes from ae_cpu_v4, whole autoencoder trained: the joint velocities weighted 8x (4,500 steps:

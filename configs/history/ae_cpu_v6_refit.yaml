@@ -7,6 +7,8 @@
 # Result: 9,000 steps in 44 min (two threads): test MPJPE 27.0 mm, global 148.9 mm (ae_cpu_v6 with
 # its own encoder: 27.3 / 154.8; bench/ae.md); its latents' cluster means point the way the shipped
 # ones do (cosine median 0.97 against 0.16 for unrelated clusters), so a stage-2 warm start fits.
+# The latents of ct_cpu_ict (2026-12-25) come from a shorter fit: 4,800 steps of this schedule, then
+# resumed with --set train.max_steps=6000 (the cosine laid over 6,000 from there): best val MPJPE 27.2 mm.
 base: ae_cpu_v6.yaml
 name: ae_cpu_v6_refit
 train:

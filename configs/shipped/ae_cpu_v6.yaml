@@ -1,6 +1,6 @@
 # ae_cpu_v6 (2026-12-13): ae_cpu_v5_half's decoder trained on with half of every batch normal- or elderly-style
 # waves. ae_cpu_v5_half brought the normal waves back but still reconstructs elderly waves as
-# hands held up (1.5 swings against the real 5.2 for wave-both-hands, `mlct bench-styles`). The
+# hands held up (1.5 swings against the real 5.2 for wave-both-hands, `mlct bench styles`). The
 # encoder stays frozen (ae_cpu_v4's, bit-identical latents), so ct_cpu_v6 samples for this
 # decoder unchanged.
 # Result: 8,000 steps in 40 min on one thread (beside a stage-2 run); test MPJPE 27.3 mm

@@ -75,7 +75,7 @@ steps:
     out: runs/ct_cpu_v7_ae6
     set: {train.max_minutes: 0}
 
-  # the evaluator: bench-* recognise motions with it, and export chooses the label table's anchors
+  # the evaluator: the benches (mlct bench) recognise motions with it, and export chooses the label table's anchors
   # with it (mlct label-table; docs/TEXT.md); ~9 min
   - name: evaluator
     command: train-evaluator

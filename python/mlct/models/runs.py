@@ -38,7 +38,7 @@ class AETrainConfig:
     position_weight: float = 1.0
     # weight of the root-relative joint velocities (the 3J "local velocity" features): a small fast
     # oscillation (Bandai's normal-style waves, 12 cm twice a second) costs little in positions but
-    # all of its velocity. Alone it did not bring those waves back (configs/ae_cpu_v5.yaml); with
+    # all of its velocity. Alone it did not bring those waves back (configs/history/ae_cpu_v5.yaml); with
     # oversampling and a deeper decoder it is part of the recipe that did
     velocity_weight: float = 1.0
     # smooth-L1's beta on normalised features (1 = the paper's smooth-L1; small = close to L1,
@@ -50,7 +50,7 @@ class AETrainConfig:
     balance_by: str = "action"  # a field of the corpus's labels.json (`mlct prepare-data`)
     # a share of every epoch's draws given to the motions matching these labels.json conditions
     # ("field=pattern"; alternatives on one field, all fields must hold), e.g. the small fast waves
-    # a capacity-limited autoencoder smooths away (configs/ae_cpu_v5.yaml)
+    # a capacity-limited autoencoder smooths away (configs/history/ae_cpu_v5.yaml)
     oversample: tuple[str, ...] = ()
     oversample_share: float = 0.25
     # train the decoder only: the latents stay bit-identical to the init_from run's, so a stage-2
