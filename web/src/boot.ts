@@ -6,25 +6,9 @@
  * Kept small on purpose: everything it imports is on the path to the first download.
  */
 import { MotionClient, type ClientEvents } from './client';
+import type { EarlyBoot } from './earlyBoot';
 import { loadManifest } from './loadManifest';
-import type { Manifest } from './manifest';
-import { readSettings, type PageSettings } from './settings';
-
-export interface EarlyBoot {
-  readonly client: MotionClient;
-  readonly settings: PageSettings;
-  readonly wasmPaths: string | undefined;
-  /** The validated manifest; "init" was sent with it already. */
-  readonly manifest: Promise<Manifest>;
-  /** The worker's events so far are replayed to `events`, and later ones go straight to it. */
-  attach(events: ClientEvents): void;
-}
-
-declare global {
-  interface Window {
-    mlctBoot?: EarlyBoot | { readonly error: unknown };
-  }
-}
+import { readSettings } from './settings';
 
 /** Holds the worker's events until the page attaches its handlers (the load panel needs the manifest first). */
 function forwarder(): { events: ClientEvents; attach(target: ClientEvents): void } {

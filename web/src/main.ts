@@ -2,7 +2,7 @@
  * Page wiring only: manifest -> controls, viewer and worker; results -> viewer,
  * latency panel and downloads. No model maths and no runtime calls here.
  */
-import type { EarlyBoot } from './boot';
+import type { EarlyBoot } from './earlyBoot';
 import type { ClientEvents, GenerateResult, MotionClient, SweepOutcome } from './client';
 import { ManifestError, MODEL_KEYS, type Manifest } from './manifest';
 import { registerOfflineSupport } from './offline';
