@@ -1,6 +1,6 @@
 /**
  * A local HTTP proxy in front of `vite preview` that can starve one file, the way a slow or
- * dying connection does: the page's own code sees real headers, real partial bodies and a
+ * dying connection does, or leave out headers, the way another server would: the page's own code sees real headers, real partial bodies and a
  * socket that stops sending (Playwright's route() can only answer with a whole body or none).
  * It listens on 127.0.0.1 only and ends every open response when closed.
  */
@@ -20,6 +20,8 @@ export interface StallProxy {
   readonly requests: { readonly path: string; readonly range: string | undefined }[];
   /** How to answer the n-th request (1-based) for a path containing `match`; null: normally. */
   plan: (path: string, nth: number) => Starve | null;
+  /** Response headers (lower-case names) left out of every answer, e.g. a server without COOP/COEP. */
+  dropHeaders: ReadonlySet<string>;
   close(): Promise<void>;
 }
 
@@ -33,6 +35,7 @@ export async function startStallProxy(upstream: string): Promise<StallProxy> {
     url: '',
     requests: [],
     plan: () => null,
+    dropHeaders: new Set(),
     close: () =>
       new Promise((resolve) => {
         for (const response of open) response.destroy();
@@ -48,7 +51,7 @@ export async function startStallProxy(upstream: string): Promise<StallProxy> {
     const upstreamResponse = await fetch(new URL(request.url ?? '/', upstream), { headers: range ? { range } : {} });
     const headers: Record<string, string> = {};
     upstreamResponse.headers.forEach((value, key) => {
-      if (key !== 'content-encoding' && key !== 'transfer-encoding' && key !== 'connection') headers[key] = value;
+      if (key !== 'content-encoding' && key !== 'transfer-encoding' && key !== 'connection' && !proxy.dropHeaders.has(key)) headers[key] = value;
     });
     // Headers at once and the body as it comes, as a real server would.
     response.writeHead(upstreamResponse.status, headers);

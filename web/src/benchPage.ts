@@ -3,6 +3,7 @@
  * `npm run bench:web` can time onnxruntime-web without the page's rendering
  * competing for the CPU. The demo page's numbers are measured separately.
  */
+import { inferenceWorker } from './inferenceWorker';
 import { MotionClient, type GenerateResult, type TimelineResult } from './client';
 import { loadManifest } from './loadManifest';
 import type { Manifest } from './manifest';
@@ -35,7 +36,7 @@ async function main(): Promise<void> {
     resolveReady = resolve;
     rejectReady = reject;
   });
-  const client = new MotionClient(new Worker(new URL('./worker.ts', import.meta.url), { type: 'module' }), {
+  const client = new MotionClient(inferenceWorker, {
     onProgress: () => undefined,
     onReady: (runtime, load) => {
       status.textContent = `ready: ${runtime.backend}, ${runtime.threads} thread(s)`;

@@ -5,6 +5,7 @@
  * Then it loads main.ts, which takes over what was started here (earlyBoot()).
  * Kept small on purpose: everything it imports is on the path to the first download.
  */
+import { inferenceWorker } from './inferenceWorker';
 import { MotionClient, type ClientEvents } from './client';
 import type { EarlyBoot } from './earlyBoot';
 import { loadManifest } from './loadManifest';
@@ -32,7 +33,7 @@ function forwarder(): { events: ClientEvents; attach(target: ClientEvents): void
 function boot(): EarlyBoot {
   const settings = readSettings(location.search, navigator.hardwareConcurrency);
   const forward = forwarder();
-  const client = new MotionClient(new Worker(new URL('./worker.ts', import.meta.url), { type: 'module' }), forward.events);
+  const client = new MotionClient(inferenceWorker, forward.events);
   // Builds ship ORT's runtime files under ort/ (vite.config.ts); the dev server serves them itself.
   const wasmPaths = __MLCT_ORT_DIR__ ? new URL(__MLCT_ORT_DIR__, document.baseURI).href : undefined;
   client.startRuntime(settings.backend, settings.threads, wasmPaths);

@@ -37,19 +37,46 @@ interface Waiter {
   reject(error: Error): void;
 }
 
+/** How the client starts a worker: a fresh one on every call, and the URL of its script (for diagnosis). */
+export interface WorkerSource {
+  create(): Worker;
+  /** The built worker script's URL, fetched again to say why the worker did not start. */
+  readonly url: string;
+}
+
 export class MotionClient {
   private nextId = 1;
   private readonly waiting = new Map<number, Waiter>();
   /** Newest generation id, shared with the worker where SharedArrayBuffer exists. */
   private readonly latestId: Int32Array | null =
     globalThis.crossOriginIsolated === true && typeof SharedArrayBuffer !== 'undefined' ? new Int32Array(new SharedArrayBuffer(4)) : null;
+  private worker: Worker;
+  /** What started the runtime and the load, sent again to a fresh worker. */
+  private started: WorkerRequest[] = [];
+  /**
+   * The next Retry needs a fresh worker: this one never started, or its runtime failed (a failed
+   * module import stays failed in the worker that made it, and onnxruntime keeps its failed start).
+   */
+  private freshWorkerNeeded = false;
 
-  constructor(private readonly worker: Worker, private readonly events: ClientEvents) {
+  constructor(private readonly source: WorkerSource, private readonly events: ClientEvents) {
+    this.worker = this.spawn();
+  }
+
+  private spawn(): Worker {
+    const worker = this.source.create();
     worker.onmessage = (event: MessageEvent<WorkerResponse>) => this.receive(event.data);
     worker.onerror = (event) => {
-      const message = `inference worker failed: ${event.message}`;
-      events.onLoadError(message, [{ message }]);
+      if (worker !== this.worker) return;
+      this.freshWorkerNeeded = true;
+      // A script that failed to load or to start gives an Event with no message; the reason is found by fetching it.
+      const known = event instanceof ErrorEvent && event.message ? event.message : null;
+      void (known ? Promise.resolve(`the inference worker stopped: ${known}: press Retry`) : explainWorkerFailure(this.source.url)).then((message) => {
+        if (worker !== this.worker) return;
+        this.events.onLoadError(message, [{ message, restart: true }]);
+      });
     };
+    return worker;
   }
 
   /**
@@ -57,7 +84,7 @@ export class MotionClient {
    * still fetches the manifest. init() must then pass the same settings.
    */
   startRuntime(backend: BackendChoice, threads: number, wasmPaths?: string): void {
-    this.send({ type: 'runtime', backend, threads, ...(wasmPaths ? { wasmPaths } : {}) });
+    this.start({ type: 'runtime', backend, threads, ...(wasmPaths ? { wasmPaths } : {}) });
   }
 
   init(
@@ -70,12 +97,28 @@ export class MotionClient {
   ): void {
     const shared = this.latestId ? { latestId: this.latestId.buffer as SharedArrayBuffer } : {};
     const policy = download ? { download: { stallMs: download.stallMs, attempts: download.attempts ?? DOWNLOAD_ATTEMPTS } } : {};
-    this.send({ type: 'init', manifest, modelsUrl, backend, threads, ...(wasmPaths ? { wasmPaths } : {}), ...shared, ...policy });
+    this.start({ type: 'init', manifest, modelsUrl, backend, threads, ...(wasmPaths ? { wasmPaths } : {}), ...shared, ...policy });
   }
 
-  /** After onLoadError: loads again what failed (files already verified come from Cache Storage). */
+  /**
+   * After onLoadError: loads again what failed (files already verified come from Cache Storage).
+   * When the worker or its runtime failed, a fresh worker starts from scratch instead.
+   */
   retry(): void {
-    this.send({ type: 'retry' });
+    if (!this.freshWorkerNeeded) return this.send({ type: 'retry' });
+    this.freshWorkerNeeded = false;
+    this.worker.onerror = null;
+    this.worker.onmessage = null;
+    this.worker.terminate();
+    // Requests the old worker held are superseded: the page asks again once the models are ready.
+    for (const id of [...this.waiting.keys()]) this.settle(id, (w) => w.resolve(null));
+    this.worker = this.spawn();
+    for (const message of this.started) this.send(message);
+  }
+
+  private start(message: WorkerRequest): void {
+    this.started.push(message);
+    this.send(message);
   }
 
   async generate(params: GenerateParams): Promise<GenerateResult | null> {
@@ -129,6 +172,7 @@ export class MotionClient {
         this.events.onReady(message.runtime, message.load);
         return;
       case 'error':
+        if (message.id === undefined && message.faults?.some((f) => f.restart)) this.freshWorkerNeeded = true;
         if (message.id === undefined) this.events.onLoadError(message.message, message.faults ?? [{ message: message.message, ...(message.file ? { file: message.file } : {}) }]);
         else this.settle(message.id, (w) => w.reject(new WorkerError(message.message, message.file)));
         return;
@@ -148,4 +192,26 @@ export class MotionClient {
     this.waiting.delete(id);
     if (waiter) action(waiter);
   }
+}
+
+/**
+ * Why the worker's script did not start: a module worker that fails to load reports no reason,
+ * so the script is fetched again to name its HTTP status, or the isolation header it lacks.
+ */
+export async function explainWorkerFailure(url: string): Promise<string> {
+  const file = new URL(url).pathname.split('/').pop() ?? url;
+  const what = "the inference worker's script";
+  let response: Response;
+  try {
+    response = await fetch(url, { cache: 'no-store' });
+  } catch (error) {
+    return `${file}: ${what} could not be fetched from ${url} (${String(error)}): check the connection, then press Retry`;
+  }
+  await response.body?.cancel();
+  if (response.status === 404) return `${file}: not found at ${url} (HTTP 404): ${what} is missing: deploy web/dist whole, then press Retry`;
+  if (!response.ok) return `${file}: HTTP ${response.status} from ${url}: the server failed to send ${what}: fix the server, then press Retry`;
+  if (globalThis.crossOriginIsolated === true && response.headers.get('Cross-Origin-Embedder-Policy') !== 'require-corp') {
+    return `${file}: served without "Cross-Origin-Embedder-Policy: require-corp", which this cross-origin isolated page needs for its worker: serve every file with the page's headers, then press Retry`;
+  }
+  return `${file}: ${what} did not start (the browser gave no reason): press Retry, and if it persists reload the page`;
 }

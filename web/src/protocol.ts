@@ -178,4 +178,9 @@ export interface LoadFault {
   /** The file at fault; absent for a failure tied to no file. */
   readonly file?: string;
   readonly message: string;
+  /**
+   * Retry needs a fresh worker: the worker itself or onnxruntime failed to start (a failed module
+   * import stays failed in the worker that made it, and onnxruntime keeps its failed start).
+   */
+  readonly restart?: boolean;
 }

@@ -8,6 +8,11 @@
  * Navigations and models/*.json: network first (an update reaches the user at once), the
  * stored copy when offline. Everything else listed: the stored copy (the names carry a
  * content hash). onnxruntime's WebGPU build is stored the first time it is used.
+ *
+ * Cross-origin isolation: a worker's script must carry the page's Cross-Origin-Embedder-Policy,
+ * so a copy stored while the server sent other isolation headers would stop the page's workers.
+ * The isolation headers of the stored page are compared with each page that comes from the
+ * network; when they differ, every stored copy is dropped and fetched again with the new ones.
  */
 /// <reference lib="webworker" />
 // A module for the type checker (its own `self`); the build emits no import or export for it.
@@ -27,6 +32,13 @@ function listHash(names: readonly string[]): string {
 const CACHE = `${CACHE_PREFIX}${listHash(PRECACHE)}`;
 const scope = (path: string): string => new URL(path, self.registration.scope).href;
 
+/** The headers that decide whether a page is cross-origin isolated, and whether its workers may start. */
+const ISOLATION_HEADERS = ['Cross-Origin-Opener-Policy', 'Cross-Origin-Embedder-Policy'] as const;
+/** Where the isolation headers of the stored files are kept (not a real file of the site). */
+const ISOLATION_KEY = '__mlct-isolation';
+
+const isolationOf = (response: Response): string => ISOLATION_HEADERS.map((name) => response.headers.get(name) ?? '').join('\n');
+
 self.addEventListener('install', (event) => {
   event.waitUntil(
     (async () => {
@@ -36,6 +48,25 @@ self.addEventListener('install', (event) => {
     })(),
   );
 });
+
+/**
+ * A page fetched from the network whose isolation headers differ from those the stored files
+ * came with (the last page's, else those of the page stored at install): the stored files go,
+ * and the page's next requests fetch them again, with the new headers.
+ */
+async function followIsolation(cache: Cache, page: Response): Promise<Cache> {
+  const now = isolationOf(page);
+  const marker = await cache.match(scope(ISOLATION_KEY));
+  const installed = marker ? undefined : await cache.match(scope('./'));
+  const before = marker ? await marker.text() : installed ? isolationOf(installed) : null;
+  if (before === now) return cache;
+  if (before !== null) {
+    await caches.delete(CACHE);
+    cache = await caches.open(CACHE);
+  }
+  await cache.put(scope(ISOLATION_KEY), new Response(now));
+  return cache;
+}
 
 self.addEventListener('activate', (event) => {
   event.waitUntil(
@@ -47,9 +78,11 @@ self.addEventListener('activate', (event) => {
 });
 
 async function networkFirst(request: Request): Promise<Response> {
-  const cache = await caches.open(CACHE);
+  let cache = await caches.open(CACHE);
   try {
     const response = await fetch(request);
+    // Settled before the page gets its response, so none of its scripts comes from a stale copy.
+    if (response.ok && request.mode === 'navigate') cache = await followIsolation(cache, response);
     if (response.ok && request.method === 'GET') await cache.put(stripSearch(request), response.clone());
     return response;
   } catch (error) {

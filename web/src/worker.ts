@@ -89,7 +89,11 @@ self.onmessage = (event: MessageEvent<WorkerRequest>) => {
     return;
   }
   if (request.type === 'retry') {
-    if (lastInit && loadFailed) startLoad(lastInit);
+    // "Models ready in …" then counts from this Retry, not from the first try.
+    if (lastInit && loadFailed) {
+      loadStart = performance.now();
+      startLoad(lastInit);
+    }
     return;
   }
   if (!queue) return post(errorResponse(new Error('the worker got a request before "init"'), request.id));
@@ -330,10 +334,15 @@ function startRuntime(request: RuntimeRequest): Promise<{ runtime: Runtime; runt
   loadStart ??= t0;
   loadEvent('runtime start');
   const options = { backend: request.backend, threads: request.threads, ...(request.wasmPaths ? { wasmPaths: request.wasmPaths } : {}) };
-  const ready = initRuntime(options).then((runtime) => {
-    loadEvent('runtime ready');
-    return { runtime, runtimeMs: performance.now() - t0 };
-  });
+  const ready = initRuntime(options).then(
+    (runtime) => {
+      loadEvent('runtime ready');
+      return { runtime, runtimeMs: performance.now() - t0 };
+    },
+    (error: unknown) => {
+      throw new RuntimeFailure(error);
+    },
+  );
   runtimeStarted = { key, ready, helper: null, options };
   return ready;
 }
@@ -398,7 +407,16 @@ function markBuilt(key: ModelKey, field: keyof LoadedModels, session: ModelSessi
   if (lastInit) core.check(lastInit.manifest);
 }
 
+/** onnxruntime did not start in this worker; only a fresh worker can start it again (LoadFault.restart). */
+class RuntimeFailure extends Error {
+  constructor(readonly reason: unknown) {
+    super(reason instanceof Error ? reason.message : String(reason));
+    this.name = 'RuntimeFailure';
+  }
+}
+
 function faultOf(error: unknown): LoadFault {
+  if (error instanceof RuntimeFailure) return { ...faultOf(error.reason), restart: true };
   if (error instanceof LoadFailure) return error.faults[0] ?? { message: error.message };
   const message = error instanceof Error ? error.message : String(error);
   return error instanceof AssetError ? { file: error.file, message } : { message };

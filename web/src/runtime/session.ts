@@ -123,7 +123,9 @@ export async function initRuntime(options: RuntimeOptions): Promise<Runtime> {
     if (await webGpuAvailable()) backend = 'webgpu';
     else if (options.backend === 'webgpu') notices.push('WebGPU was requested but no adapter is available; using WebAssembly.');
   }
-  const ort = await importOrt(backend);
+  const ort = await importOrt(backend).catch(async (error: unknown) => {
+    throw await explainImportFailure(error);
+  });
   ort.env.wasm.numThreads = plan.threads;
   // We already run inside a worker; ORT's own proxy worker would only add a hop.
   ort.env.wasm.proxy = false;
@@ -149,6 +151,28 @@ export async function initRuntime(options: RuntimeOptions): Promise<Runtime> {
   };
 }
 
+/**
+ * A failed dynamic import says only "Failed to fetch dynamically imported module: <url>".
+ * Fetching that URL again names the HTTP status and what to do.
+ */
+export async function explainImportFailure(error: unknown): Promise<Error> {
+  const raw = error instanceof Error ? error.message : String(error);
+  const what = "onnxruntime's JavaScript loader";
+  const url = /\bhttps?:\/\/\S+/.exec(raw)?.[0];
+  if (!url) return new Error(`${what} could not be loaded (${raw}): press Retry, and if it persists reload the page`);
+  const file = new URL(url).pathname.split('/').pop() || url;
+  let response: Response;
+  try {
+    response = await fetch(url, { cache: 'no-store' });
+  } catch (fetchError) {
+    return new AssetError(file, 'network', `could not be fetched from ${url} (${String(fetchError)}): ${what} needs the network once: check the connection, then press Retry`);
+  }
+  await response.body?.cancel();
+  if (response.status === 404) return new AssetError(file, 'missing', `not found at ${url} (HTTP 404): ${what} is missing from the server: deploy web/dist whole, its assets/ folder included, then press Retry`);
+  if (!response.ok) return new AssetError(file, 'network', `HTTP ${response.status} from ${url}: the server failed to send ${what}: fix the server, then press Retry`);
+  return new AssetError(file, 'invalid', `${what} at ${url} did not run (${raw}): press Retry, and if it persists deploy web/dist whole again`);
+}
+
 /** The files ORT fetches from wasmPaths at start-up, per build (vite.config.ts ORT_RUNTIME_FILES). */
 const ORT_START_FILES: Readonly<Record<Backend, readonly string[]>> = {
   wasm: ['ort-wasm-simd-threaded.mjs', 'ort-wasm-simd-threaded.wasm'],
@@ -163,7 +187,7 @@ const WASM_MAGIC = [0x00, 0x61, 0x73, 0x6d];
  */
 export async function explainStartFailure(error: unknown, backend: Backend, wasmPaths: string | undefined): Promise<Error> {
   const raw = error instanceof Error ? error.message : String(error);
-  const fix = 'onnxruntime cannot start without it: deploy web/dist whole, its ort/ folder included, then reload';
+  const fix = 'onnxruntime cannot start without it: deploy web/dist whole, its ort/ folder included, then press Retry';
   for (const file of wasmPaths ? ORT_START_FILES[backend] : []) {
     const url = new URL(file, wasmPaths).href;
     let response: Response;
@@ -182,7 +206,7 @@ export async function explainStartFailure(error: unknown, backend: Backend, wasm
       }
     } else await response.body?.cancel();
   }
-  return new Error(`onnxruntime-web could not start (${raw}); reload the page, and if it persists try ?backend=wasm`);
+  return new Error(`onnxruntime-web could not start (${raw}): press Retry, and if it persists try ?backend=wasm`);
 }
 
 async function firstBytes(response: Response, count: number): Promise<Uint8Array> {
