@@ -756,9 +756,11 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
     };
     const boxer = await generated('a boxer throws fast jabs');
     expect(boxer?.actions[0]?.label).toBe('punch');
-    expect(await page.locator('label[for="understood-action-0"]').innerText()).toBe('punch');
+    // The chosen action is marked; the rows are in the order of their similarity (panels.e2e.ts).
+    const chosen = page.locator('#understood li[data-chosen="true"]');
+    expect(await chosen.locator('label').innerText()).toBe('punch (chosen)');
     expect(await page.locator('#understood meter').count()).toBe(4); // three actions and the style
-    const shown = await page.locator('#understood-action-0').evaluate((m: HTMLMeterElement) => m.value);
+    const shown = await chosen.locator('meter').evaluate((m: HTMLMeterElement) => m.value);
     expect(shown).toBeCloseTo(boxer?.actions[0]?.similarity ?? -1, 3);
     expect(await page.locator('#understood-far').count()).toBe(0);
 

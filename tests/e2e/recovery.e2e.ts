@@ -4,9 +4,10 @@
  * JavaScript loader or its .wasm failing. Each fault is named in words, and once it is gone
  * Retry (not a reload) reaches "Models ready" within 10 s.
  */
-import type { Browser, BrowserContext, Page } from 'playwright-core';
+import type { Browser, Page } from 'playwright-core';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import { buildSite, chromiumProblem, launchChromium, modelsProblem, startPreview } from '../../scripts/lib/harness.mjs';
+import { newPage as pageIn, waitReady } from './pages';
 import { startStallProxy } from './proxy';
 
 const skipReason = chromiumProblem() ?? modelsProblem();
@@ -17,17 +18,8 @@ let browser: Browser;
 let server: { url: string; close: () => Promise<void> };
 const pageErrors: string[] = [];
 
-async function newPage(context: BrowserContext): Promise<Page> {
-  const page = await context.newPage();
-  page.on('pageerror', (error) => pageErrors.push(error.message));
-  return page;
-}
-
+const newPage = (context: Parameters<typeof pageIn>[0]) => pageIn(context, pageErrors);
 const statusText = (page: Page) => page.locator('#status').innerText();
-
-async function waitReady(page: Page, timeout = 90_000): Promise<void> {
-  await page.waitForFunction(() => /Models ready/.test(document.getElementById('status')?.textContent ?? ''), null, { timeout });
-}
 
 /** Presses Retry and returns the ms until "Models ready" (failing past the bound). */
 async function retryUntilReady(page: Page): Promise<number> {

@@ -226,6 +226,7 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
     latest = result;
     const workerMs = result.timings.totalMs;
     const cleanupMs = present({ ...result, segments: 1, caption: singleCaption(result), fromTimeline: false }, trace, (path) => (lastPath = path ?? lastPath), workerMs);
+    keepInView(viewerBox);
     showTruncation(result.droppedTokens);
     understood.show(result.understood, result.unconditional);
     // A request sent before the models were ready waited for them: its page time means nothing.
@@ -332,6 +333,7 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
     const first = segments[0] as SegmentSpec;
     const params = { ...first, seconds: joined.frames / fps };
     const cleanupMs = present({ joints: joined.joints, frames: joined.frames, contacts: joined.contacts, fps, params, unconditional: false, segments: segments.length, caption: timelineCaption(segments, joined.frames / fps), fromTimeline: true });
+    keepInView(viewerBox);
     showTruncation(dropped);
     understood.clear('A timeline: each segment runs on what its own prompt was understood as.');
     latency.showTimeline({ segmentsMs, joinMs, cleanupMs, pageMs: sent > booted.readyAt() ? performance.now() - sent : null });
@@ -419,13 +421,23 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
     else if (shown === null) void first();
   });
   const downloads = createDownloads(viewer, spec, (message) => notices.set('download', 'error', message));
-  stage.append(createPlaybackBar(viewer), motionLabel, downloads.root);
+  stage.append(createPlaybackBar(viewer, manifest.motion.fps), motionLabel, downloads.root);
 
   // A link with a timeline reproduces the timeline; any other page starts with the single prompt.
   const first = () => (linked.showTimeline ? generateTimeline() : generate());
   void first();
   registerWhenReady(ready);
   return { ready, manifest, generate, sweep, lastResult: () => latest, firstMotionMs: () => firstMotionAt, lastPath: () => lastPath, frameTimes: () => viewer.frameTimes(), generateTimeline, shownMotion: () => shown };
+}
+
+/**
+ * A new motion while the figure is mostly out of sight (a phone scrolled down to the controls or
+ * the timeline): the figure is scrolled back into view, so the motion asked for is seen.
+ */
+function keepInView(viewer: HTMLElement): void {
+  const box = viewer.getBoundingClientRect();
+  const visible = Math.min(box.bottom, window.innerHeight) - Math.max(box.top, 0);
+  if (visible < box.height / 2) viewer.scrollIntoView({ block: 'nearest' });
 }
 
 function registerWhenReady(ready: Promise<ReadyInfo>): void {

@@ -14,6 +14,34 @@ export function motionBounds(joints: JointArray): Box3 {
   return box;
 }
 
+/**
+ * A motion whose pelvis travels this far (horizontally, from its first frame) is locomotion: a
+ * view of its whole path would show the figure at a third of its size or less (frameBounds
+ * frames a sphere of at least 1 m radius), so the camera follows the root instead.
+ */
+export const LOCOMOTION_PATH_M = 3;
+
+/** The farthest the root (joint 0) gets from where it starts, horizontally, metres. */
+export function rootTravel(joints: JointArray, frames: number, jointCount: number): number {
+  let farthest = 0;
+  for (let f = 1; f < frames; f++) {
+    const i = f * jointCount * 3;
+    farthest = Math.max(farthest, Math.hypot(joints[i] - joints[0], joints[i + 2] - joints[2]));
+  }
+  return farthest;
+}
+
+/** Follow the root for locomotion (runs, dashes), frame the whole path for anything else. */
+export function isLocomotion(joints: JointArray, frames: number, jointCount: number): boolean {
+  return rootTravel(joints, frames, jointCount) >= LOCOMOTION_PATH_M;
+}
+
+/** Bounds of one frame's joints: the body as the follow camera frames it. */
+export function frameOfBounds(joints: JointArray, frame: number, jointCount: number): Box3 {
+  const start = frame * jointCount * 3;
+  return motionBounds(joints.subarray(start, start + jointCount * 3));
+}
+
 /** Orbit target height: a fixed chest height, so follow mode does not bob with the pelvis. */
 export const TARGET_HEIGHT_M = 0.9;
 

@@ -10,7 +10,7 @@ import { Vector3, type AnimationClip, type Group, type Material, type SkinnedMes
 import { buildAnimationClip } from './animationClip';
 import { bindOffsets, standOnFloor } from './bindPose';
 import { MotionSolver } from './boneSolver';
-import { followRoot, frameBounds, motionBounds } from './cameraRig';
+import { followRoot, frameBounds, frameOfBounds, isLocomotion, motionBounds } from './cameraRig';
 import { boneNames, buildHumanoid, createBodyMaterial, disposeHumanoid, type Humanoid } from './humanoid';
 import { checkMotionSpec, restOffsets, type MotionSpec, type SkeletonTopology } from './motionSpec';
 import * as playback from './playback';
@@ -35,6 +35,8 @@ export interface FrameInfo {
   readonly playing: boolean;
   /** performance.now() when this frame's animate() step began. */
   readonly startedAt: number;
+  /** Whether the camera follows the root (setFollowRoot; 'auto' decides per motion). */
+  readonly following: boolean;
 }
 
 /** A motion as the viewer holds it (its own copy). */
@@ -55,7 +57,8 @@ export interface Viewer {
   setSpeed(speed: number): void;
   setLoop(loop: boolean): void;
   setStrobe(enabled: boolean): void;
-  setFollowRoot(enabled: boolean): void;
+  /** true / false: the user's choice, kept; 'auto' (the default): on for locomotion (cameraRig.ts isLocomotion). */
+  setFollowRoot(mode: boolean | 'auto'): void;
   /**
    * While held, playback stops advancing and no playback frames are drawn (camera moves and
    * changes still are), so the CPU goes to other work, e.g. inference; on release the motion
@@ -115,6 +118,7 @@ export function createViewer(container: HTMLElement, motionSpec: MotionSpec): Vi
   let loaded: Loaded | null = null;
   let state = playback.initialPlayback(0);
   let strobeOn = false;
+  let followMode: boolean | 'auto' = 'auto';
   let followOn = false;
   let held = false;
   /** rAF time of the last frame that advanced playback; null after a pause or hold, so time resumes without a jump. */
@@ -147,7 +151,7 @@ export function createViewer(container: HTMLElement, motionSpec: MotionSpec): Vi
     dirty = false;
     stage.render();
     const fps = loaded ? loaded.motion.fps : motionSpec.fps;
-    const info: FrameInfo = { time_s: state.time_s, duration_s: state.duration_s, frame: state.time_s * fps, playing: state.playing, startedAt: start };
+    const info: FrameInfo = { time_s: state.time_s, duration_s: state.duration_s, frame: state.time_s * fps, playing: state.playing, startedAt: start, following: followOn };
     listeners.forEach((listener) => listener(info));
     if (frameMs.push(performance.now() - start) > FRAME_TIMES_KEPT) frameMs.shift();
     if (pendingBody && !rebuildQueued) {
@@ -210,7 +214,10 @@ export function createViewer(container: HTMLElement, motionSpec: MotionSpec): Vi
       const centre = bounds.getCenter(new Vector3());
       // One metre of margin so shadows of limbs reaching past the joints' box stay inside.
       fitShadow(stage.sun, centre.x, centre.z, bounds.getSize(new Vector3()).length() / 2 + 1);
-      if (!followOn) frameBounds(stage.camera, stage.controls.target, bounds);
+      const jointCount = motionSpec.parents.length;
+      if (followMode === 'auto') followOn = isLocomotion(motion.joints, frames, jointCount);
+      // Following: the body at its start fills the view; else the whole path does.
+      frameBounds(stage.camera, stage.controls.target, followOn ? frameOfBounds(motion.joints, 0, jointCount) : bounds);
       invalidate();
     },
     play() { alive(); state = playback.play(state); invalidate(); },
@@ -225,7 +232,13 @@ export function createViewer(container: HTMLElement, motionSpec: MotionSpec): Vi
       else if (loaded?.strobe) loaded.strobe.visible = false;
       invalidate();
     },
-    setFollowRoot(enabled) { alive(); followOn = enabled; invalidate(); },
+    setFollowRoot(mode) {
+      alive();
+      followMode = mode;
+      if (mode !== 'auto') followOn = mode;
+      else if (loaded) followOn = isLocomotion(loaded.motion.joints, loaded.motion.frames, motionSpec.parents.length);
+      invalidate();
+    },
     setHold(on) {
       alive();
       held = on;

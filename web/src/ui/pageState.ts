@@ -55,14 +55,28 @@ function readTimeline(text: string | null, c: Controls): { timeline: SegmentSpec
     return { timeline: [], problem: 'The link\'s timeline is not readable JSON; it was left out.' };
   }
   if (!Array.isArray(items)) return { timeline: [], problem: 'The link\'s timeline is not a list of segments; it was left out.' };
-  const timeline = items.map((item) => readSegment(item, c));
-  const bad = timeline.findIndex((s) => s === null);
-  if (bad >= 0) return { timeline: [], problem: `The link's timeline segment ${bad + 1} is out of range; the timeline was left out.` };
-  const kept = timeline as SegmentSpec[];
-  if (kept.reduce((sum, s) => sum + s.seconds, 0) > MAX_TOTAL_S + 1e-9) {
-    return { timeline: [], problem: `The link's timeline lasts over ${MAX_TOTAL_S} s; it was left out.` };
+  // A bad segment, or one past the total, costs only itself: the rest of the timeline stays.
+  const read = items.map((item) => readSegment(item, c));
+  const bad = read.flatMap((s, k) => (s === null ? [k + 1] : []));
+  const timeline: SegmentSpec[] = [];
+  let total = 0;
+  for (const s of read) if (s !== null) total += s.seconds;
+  let sum = 0;
+  let trimmed = 0;
+  // The segments from the first that passes the limit on go: the start of the timeline stays as linked.
+  for (const s of read) {
+    if (s === null) continue;
+    if (trimmed > 0 || sum + s.seconds > MAX_TOTAL_S + 1e-9) trimmed++;
+    else {
+      timeline.push(s);
+      sum += s.seconds;
+    }
   }
-  return { timeline: kept, problem: null };
+  const problems = [
+    ...(bad.length > 0 ? [`The link's timeline segment${bad.length === 1 ? '' : 's'} ${bad.join(', ')} ${bad.length === 1 ? 'is' : 'are'} out of range and left out.`] : []),
+    ...(trimmed > 0 ? [`The link's timeline lasts ${total.toFixed(1)} s, over ${MAX_TOTAL_S} s: ${trimmed === 1 ? 'the segment that passes it was' : `the ${trimmed} segments that pass it were`} left out.`] : []),
+  ];
+  return { timeline, problem: problems.length > 0 ? problems.join(' ') : null };
 }
 
 function readSingle(params: URLSearchParams, c: Controls): { single: GenerateParams | null; problem: string | null } {

@@ -8,16 +8,17 @@ import { el } from './dom';
 
 const SPEEDS = [0.25, 0.5, 1, 1.5, 2] as const;
 
-function toggle(id: string, label: string, checked: boolean, onChange: (on: boolean) => void): HTMLElement {
+function toggle(id: string, label: string, checked: boolean, onChange: (on: boolean) => void): { label: HTMLElement; input: HTMLInputElement } {
   const input = el('input', { attrs: { id, type: 'checkbox' } });
   input.checked = checked;
   input.addEventListener('change', () => onChange(input.checked));
-  return el('label', { className: 'toggle' }, [input, document.createTextNode(` ${label}`)]);
+  return { label: el('label', { className: 'toggle' }, [input, document.createTextNode(` ${label}`)]), input };
 }
 
-export function createPlaybackBar(viewer: Viewer): HTMLElement {
+export function createPlaybackBar(viewer: Viewer, fps: number): HTMLElement {
   const playButton = el('button', { text: 'Pause', attrs: { id: 'play', type: 'button' } });
-  const scrub = el('input', { attrs: { id: 'scrub', type: 'range', min: '0', max: '1', step: '0.001', value: '0', 'aria-label': 'Time' } });
+  // One arrow key: one motion frame (step); the value shown is seconds.
+  const scrub = el('input', { attrs: { id: 'scrub', type: 'range', min: '0', max: '1', step: String(1 / fps), value: '0', 'aria-label': 'Time' } });
   const clock = el('output', { attrs: { id: 'clock', for: 'scrub' }, text: '0.00 s' });
   const speed = el('select', { attrs: { id: 'speed', 'aria-label': 'Playback speed' } },
     SPEEDS.map((s) => {
@@ -27,6 +28,8 @@ export function createPlaybackBar(viewer: Viewer): HTMLElement {
     }));
   let scrubbing = false;
   let playing = true;
+  // Until the user sets it, Follow is the viewer's own choice per motion (on for runs and dashes).
+  const follow = toggle('follow', 'Follow', false, (on) => viewer.setFollowRoot(on));
 
   playButton.addEventListener('click', () => (playing ? viewer.pause() : viewer.play()));
   scrub.addEventListener('pointerdown', () => (scrubbing = true));
@@ -42,6 +45,7 @@ export function createPlaybackBar(viewer: Viewer): HTMLElement {
     scrub.max = String(Math.max(info.duration_s, 0.001));
     if (!scrubbing) scrub.value = String(info.time_s);
     clock.textContent = `${info.time_s.toFixed(2)} s`;
+    follow.input.checked = info.following;
   });
 
   return el('div', { className: 'playback', attrs: { role: 'group', 'aria-label': 'Playback' } }, [
@@ -49,8 +53,8 @@ export function createPlaybackBar(viewer: Viewer): HTMLElement {
     scrub,
     clock,
     speed,
-    toggle('loop', 'Loop', true, (on) => viewer.setLoop(on)),
-    toggle('strobe', 'Strobe', false, (on) => viewer.setStrobe(on)),
-    toggle('follow', 'Follow', false, (on) => viewer.setFollowRoot(on)),
+    toggle('loop', 'Loop', true, (on) => viewer.setLoop(on)).label,
+    toggle('strobe', 'Strobe', false, (on) => viewer.setStrobe(on)).label,
+    follow.label,
   ]);
 }

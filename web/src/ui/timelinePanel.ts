@@ -55,10 +55,14 @@ export function createTimelinePanel(manifest: Manifest, events: TimelineEvents):
   const generate = el('button', { text: 'Generate timeline', attrs: { id: 'timeline-generate', type: 'button' } });
   let rows: Row[] = [];
 
+  /** Seconds of the rows that read (a row with a bad number counts nothing until fixed). */
+  const totalSeconds = () => rows.map((r) => r.read()).reduce((sum, s) => sum + (typeof s === 'string' ? 0 : s.seconds), 0);
+  const describeTotal = (sum: number) =>
+    rows.length === 0 ? 'No segments: Add takes the prompt and controls above.' : `${rows.length} segment${rows.length === 1 ? '' : 's'}, ${sum.toFixed(1)} s of ${MAX_TOTAL_S} s.`;
+
   const changed = () => {
-    const seconds = rows.map((r) => r.read()).map((s) => (typeof s === 'string' ? Number.NaN : s.seconds));
-    const sum = seconds.reduce((a, b) => a + (Number.isFinite(b) ? b : 0), 0);
-    total.textContent = rows.length === 0 ? 'No segments: Add takes the prompt and controls above.' : `${rows.length} segment${rows.length === 1 ? '' : 's'}, ${sum.toFixed(1)} s of ${MAX_TOTAL_S} s.`;
+    const sum = totalSeconds();
+    total.textContent = describeTotal(sum);
     generate.disabled = rows.length === 0;
     add.disabled = sum + SEGMENT_SECONDS.min > MAX_TOTAL_S + 1e-9;
     events.onChange();
@@ -153,7 +157,15 @@ export function createTimelinePanel(manifest: Manifest, events: TimelineEvents):
 
   add.addEventListener('click', () => {
     const current = events.current();
-    rows.push(makeRow({ ...current, seconds: Math.min(SEGMENT_SECONDS.max, Math.max(SEGMENT_SECONDS.min, current.seconds)) }));
+    const seconds = Math.min(SEGMENT_SECONDS.max, Math.max(SEGMENT_SECONDS.min, current.seconds));
+    const sum = totalSeconds();
+    // Refused here, not at Generate: the panel never shows a timeline it cannot generate.
+    if (sum + seconds > MAX_TOTAL_S + 1e-9) {
+      const room = Math.floor((MAX_TOTAL_S - sum) * 10 + 1e-6) / 10;
+      total.textContent = `${describeTotal(sum)} Not added: a ${seconds.toFixed(1)} s segment would make ${(sum + seconds).toFixed(1)} s; set Seconds to ${room.toFixed(1)} s or less, or remove a segment.`;
+      return;
+    }
+    rows.push(makeRow({ ...current, seconds }));
     render();
     rows[rows.length - 1]?.item.querySelector('input')?.focus();
   });

@@ -2,7 +2,9 @@
  * "Understood as": what the label table made of the prompt the motion on screen came from
  * (text/understanding.ts; the worker sends it with each result, computed from the same embedding
  * whose anchor the denoiser got). The three best-ranked known actions and the chosen style, each with
- * a <meter> of its cosine similarity; a notice when the prompt is far from all the model knows,
+ * a <meter> of its cosine similarity, listed by that similarity (the number shown; the ranking
+ * that chose the action may be a classifier's, so the chosen one is marked, not put first);
+ * a notice when the prompt is far from all the model knows,
  * saying what it will make instead; and "What can I type?": every action with its styles.
  */
 import type { Manifest } from '../manifest';
@@ -20,14 +22,14 @@ export interface UnderstoodPanel {
 /** Styles as the page writes them: "not-confident" -> "not confident", "chimpira" stays. */
 const styleLabel = (style: string): string => humanLabel(style);
 
-function meterRow(id: string, name: string, scored: Scored): HTMLElement {
+function meterRow(id: string, name: string, scored: Scored, chosen = false): HTMLElement {
   const value = Math.max(0, Math.min(1, scored.similarity));
-  const label = el('label', { className: 'understood-name', text: name, attrs: { for: id } });
+  const label = el('label', { className: 'understood-name', text: name, attrs: { for: id } }, chosen ? [el('span', { className: 'understood-chosen', text: ' (chosen)' })] : []);
   const meter = el('meter', {
     attrs: { id, min: '0', max: '1', low: '0.45', high: '0.75', optimum: '1', value: value.toFixed(3), title: `cosine similarity ${scored.similarity.toFixed(2)}` },
   });
   meter.textContent = scored.similarity.toFixed(2);
-  return el('li', { className: 'understood-row' }, [label, meter, el('span', { className: 'understood-value', text: scored.similarity.toFixed(2), attrs: { 'aria-hidden': 'true' } })]);
+  return el('li', { className: 'understood-row', attrs: chosen ? { 'data-chosen': 'true' } : {} }, [label, meter, el('span', { className: 'understood-value', text: scored.similarity.toFixed(2), attrs: { 'aria-hidden': 'true' } })]);
 }
 
 /** Every action the table knows, human-readable, with its styles ("normal" first) and a caption to try. */
@@ -80,9 +82,17 @@ export function createUnderstoodPanel(manifest: Manifest, onTry: (prompt: string
       }
       const best = understood.actions[0]?.label ?? '';
       const style = understood.style.label;
-      const actions = el('ul', { className: 'understood-list', attrs: { 'aria-label': 'Nearest known actions' } }, understood.actions.map((a, i) => meterRow(`understood-action-${i}`, humanLabel(a.label), a)));
+      // Highest similarity first; equal ones keep the ranking's order (a stable sort).
+      const shown = understood.actions.map((action, rank) => ({ action, chosen: rank === 0 })).sort((a, b) => b.action.similarity - a.action.similarity);
+      const what = el('p', {
+        className: 'hint',
+        attrs: { id: 'understood-what' },
+        text: 'Cosine similarity of the prompt to each nearest known action and to the chosen style (1: the same meaning), highest first. The motion follows the chosen action.',
+      });
+      const actions = el('ul', { className: 'understood-list', attrs: { 'aria-label': 'Nearest known actions, by similarity' } },
+        shown.map(({ action, chosen }, i) => meterRow(`understood-action-${i}`, humanLabel(action.label), action, chosen)));
       const styles = el('ul', { className: 'understood-list', attrs: { 'aria-label': 'Chosen style' } }, [meterRow('understood-style', `style: ${styleLabel(style)}`, understood.style)]);
-      const parts: HTMLElement[] = [actions, styles];
+      const parts: HTMLElement[] = [what, actions, styles];
       if (!understood.known) {
         const link = el('button', { className: 'link', text: 'What can I type?', attrs: { type: 'button' } });
         link.addEventListener('click', openList);
