@@ -4,7 +4,7 @@ import { threadPlan } from '../../web/src/runtime/session';
 import { parseSeed } from '../../web/src/ui/controls';
 import { fileStem, type ShownMotion } from '../../web/src/ui/downloads';
 import { sentence } from '../../web/src/ui/footer';
-import { timeLeft } from '../../web/src/ui/loadProgress';
+import { RATE_WINDOW_MS, recentRate, timeLeft } from '../../web/src/ui/loadProgress';
 
 const SEED = { min: 0, max: 4294967295, default: 0 };
 
@@ -29,6 +29,33 @@ describe('time left', () => {
     expect(timeLeft(1e6, 3e6)).toBe('under a second left');
     expect(timeLeft(24e6, 3e6)).toBe('about 8 s left');
     expect(timeLeft(36e6, 0.1e6)).toBe('about 6 min left');
+  });
+});
+
+describe('recent download rate', () => {
+  /** Progress events every 100 ms at `rate` bytes/s from `start` ms for `ms`, after `bytes` already in. */
+  const stream = (start: number, ms: number, rate: number, bytes = 0) =>
+    Array.from({ length: ms / 100 }, (_, i) => ({ at: start + (i + 1) * 100, bytes: bytes + (rate * (i + 1)) / 10 }));
+
+  it('is the rate of the last seconds, not the average since the first byte', () => {
+    // 10 s at 4 MB/s, then 10 s at 0.4 MB/s: the average would still say 2.2 MB/s.
+    const fast = stream(0, 10_000, 4e6);
+    const samples = [...fast, ...stream(10_000, 10_000, 0.4e6, 40e6)];
+    expect(recentRate(samples, 20_000)).toBeCloseTo(0.4e6, -3);
+    expect(recentRate(fast, 10_000)).toBeCloseTo(4e6, -3);
+  });
+
+  it('falls with time when nothing arrives, and is 0 once the window holds no byte', () => {
+    const samples = stream(0, 10_000, 1e6);
+    expect(recentRate(samples, 10_000)).toBeCloseTo(1e6, -3);
+    // 2.5 s of silence: half the window without bytes.
+    expect(recentRate(samples, 12_500)).toBeLessThan(0.6e6);
+    expect(recentRate(samples, 10_000 + RATE_WINDOW_MS + 1)).toBe(0);
+  });
+
+  it('is unknown (0) before a second of data', () => {
+    expect(recentRate([], 5_000)).toBe(0);
+    expect(recentRate(stream(0, 500, 1e6), 500)).toBe(0);
   });
 });
 

@@ -124,6 +124,7 @@ function boot(notices: Notices, early: EarlyBoot): Boot {
     onReady(info, load) {
       const cached = load.files.every((f) => f.fromCache) ? ' from cache' : '';
       statusLine.textContent = `${describeRuntime(info)}. Models ready in ${formatMs(load.totalMs)}${cached}.`;
+      progress?.stop();
       progress?.root.remove();
       info.notices.forEach((text, i) => notices.set(`runtime-${i}`, 'warning', text));
       readyAt = performance.now();
@@ -153,7 +154,9 @@ function boot(notices: Notices, early: EarlyBoot): Boot {
         const graph = manifest.models[key].web_graph;
         if (graph) rowOf.set(graph.file, manifest.models[key].file);
       }
-      progress = createLoadProgress(MODEL_KEYS.map((key) => ({ file: manifest.models[key].file, bytes: manifest.models[key].bytes })));
+      // The tokenizer's two files have no row, but count among the files a load can fail on.
+      const tokenizerFiles = [manifest.text.tokenizer, manifest.text.tokenizer_config];
+      progress = createLoadProgress(MODEL_KEYS.map((key) => ({ file: manifest.models[key].file, bytes: manifest.models[key].bytes })), undefined, tokenizerFiles);
       statusLine.after(progress.root);
       const total = MODEL_KEYS.reduce((sum, key) => sum + manifest.models[key].bytes, 0);
       statusLine.textContent = phase = `Loading the models (${formatMB(total)})…`;

@@ -538,7 +538,8 @@ async function loadKeys(keys: readonly (readonly [ModelKey, keyof LoadedModels])
       const session = await buildModelSession(runtime, key, f.spec, f.asset.bytes, f.webGraph?.bytes ?? null);
       markBuilt(key, field, session, { file: f.spec.file, fromCache: f.asset.fromCache, fetchMs: f.fetchMs, hashMs: f.asset.hashMs, sessionMs: performance.now() - t0, builtIn: 'inference worker' });
     } catch (error) {
-      fail(error);
+      // Bytes that passed their check but that onnxruntime cannot read: the model's row is at fault.
+      fail(error instanceof AssetError || error instanceof LoadFailure ? error : new LoadFailure([{ file: f.spec.file, message: error instanceof Error ? error.message : String(error) }]));
     }
   };
   // Building a session blocks this thread (ORT parses and optimises the graph synchronously),

@@ -1,6 +1,6 @@
 import { describe, expect, it } from 'vitest';
 import { PerspectiveCamera, Vector3 } from 'three';
-import { followRoot, frameBounds, motionBounds, TARGET_HEIGHT_M } from '../../../web/src/render/cameraRig';
+import { followRoot, frameBounds, frameOfBounds, isLocomotion, LOCOMOTION_PATH_M, motionBounds, rootTravel, TARGET_HEIGHT_M } from '../../../web/src/render/cameraRig';
 
 describe('cameraRig', () => {
   it('follow mode keeps the camera offset from the target while tracking the root', () => {
@@ -28,5 +28,28 @@ describe('cameraRig', () => {
       expect(Math.abs(ndc.x)).toBeLessThanOrEqual(1);
       expect(Math.abs(ndc.y)).toBeLessThanOrEqual(1);
     }
+  });
+
+  /** Two joints per frame: the root on a straight line along x (ending at `travel` m) and a hand above it. */
+  const path = (travel: number, frames = 40) =>
+    Float32Array.from({ length: frames * 6 }, (_, i) => {
+      const f = Math.floor(i / 6);
+      const x = 1 + (travel * f) / (frames - 1);
+      return [x, 0.9, -2, x + 0.3, 1.5, -2][i % 6] as number;
+    });
+
+  it('calls a motion locomotion from how far its root travels horizontally, not its height or its hands', () => {
+    expect(rootTravel(path(2.5), 40, 2)).toBeCloseTo(2.5, 5);
+    expect(isLocomotion(path(2.5), 40, 2)).toBe(false);
+    expect(isLocomotion(path(LOCOMOTION_PATH_M + 0.01), 40, 2)).toBe(true);
+    // A jump in place: the root goes up 1 m and comes back, it travels nowhere.
+    const jump = Float32Array.from({ length: 20 * 3 }, (_, i) => (i % 3 === 1 ? Math.sin((Math.floor(i / 3) / 19) * Math.PI) : 0));
+    expect(isLocomotion(jump, 20, 1)).toBe(false);
+  });
+
+  it("frames one frame's body: the bounds of that frame's joints alone", () => {
+    const box = frameOfBounds(path(8), 39, 2);
+    expect(box.min.toArray().map((v) => +v.toFixed(5))).toEqual([9, 0.9, -2]);
+    expect(box.max.toArray().map((v) => +v.toFixed(5))).toEqual([9.3, 1.5, -2]);
   });
 });

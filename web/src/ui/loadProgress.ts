@@ -2,6 +2,8 @@
  * Model download panel: one bar for all files (bytes, rate, time left) and one row per
  * file with its step (waiting, bytes, retrying, checking, preparing, ready). The page's
  * status line only hears the phase changes, so a screen reader is not read every 2 %.
+ * The rate and the time left come from the bytes of the last RATE_WINDOW_MS, so a connection
+ * that slows down or stops shows it at once ("stalled" once nothing arrives for STALLED_MS).
  */
 import type { FileStage } from '../protocol';
 import { el } from './dom';
@@ -16,9 +18,12 @@ export interface LoadProgress {
   restart(): void;
   /** One line for the status bar: the phase, the bytes and the time left. */
   summary(): string;
+  /** Stops the clock that updates the rate while no bytes arrive (the panel is done with). */
+  stop(): void;
 }
 
-type RowState = FileStage | 'waiting' | 'downloading' | 'failed';
+/** stopped: the load failed elsewhere before this file's model was built (Retry goes on with it). */
+type RowState = FileStage | 'waiting' | 'downloading' | 'failed' | 'stopped';
 
 interface Row {
   readonly file: string;
@@ -43,10 +48,38 @@ export function timeLeft(remainingBytes: number, bytesPerSecond: number): string
   return `about ${Math.round(seconds / 60)} min left`;
 }
 
+/** The rate is that of the bytes received in this last span of time. */
+export const RATE_WINDOW_MS = 5000;
+/** No byte for this long while files still download: the summary says "stalled" instead of a rate. */
+export const STALLED_MS = 3000;
+/** How often the summary is redrawn without news, so a stall shows while no event comes. */
+const TICK_MS = 1000;
+
+/** Bytes per second over the samples of the last `windowMs` (each { at: ms, bytes: total so far }); 0 when unknown. */
+export function recentRate(samples: readonly { readonly at: number; readonly bytes: number }[], now: number, windowMs = RATE_WINDOW_MS): number {
+  const last = samples[samples.length - 1];
+  if (!last) return 0;
+  // The first sample inside the window, or the last one before it (bytes counted from there).
+  let from = samples.findIndex((s) => s.at >= now - windowMs);
+  if (from < 0) return 0;
+  if (from > 0) from--;
+  const first = samples[from] as { at: number; bytes: number };
+  const span = Math.max(now, last.at) - first.at;
+  return span >= 1000 ? (last.bytes - first.bytes) / (span / 1000) : 0;
+}
+
 /** Rows whose bytes count as done: they no longer need the network. */
 const HAS_ALL_BYTES: ReadonlySet<RowState> = new Set<RowState>(['cached', 'checking', 'building', 'ready']);
 
-export function createLoadProgress(files: readonly { readonly file: string; readonly bytes: number }[], now = () => performance.now()): LoadProgress {
+/**
+ * `files` get a row each; `otherFiles` (the tokenizer's) load without one but count in
+ * "N of M files failed".
+ */
+export function createLoadProgress(
+  files: readonly { readonly file: string; readonly bytes: number }[],
+  now = () => performance.now(),
+  otherFiles: readonly string[] = [],
+): LoadProgress {
   const total = files.reduce((sum, f) => sum + f.bytes, 0);
   const overall = el('progress', { attrs: { id: 'load-overall', max: String(total), value: '0', 'aria-label': 'All model files' } });
   const overallText = el('span', { attrs: { id: 'load-summary' } });
@@ -63,9 +96,13 @@ export function createLoadProgress(files: readonly { readonly file: string; read
     el('div', { className: 'load-overall' }, [overall, overallText]),
     list,
   ]);
-  /** Network bytes since the first one arrived, for the rate (cached files do not count). */
-  let firstByteAt: number | null = null;
+  /** Network bytes received so far, sampled at each progress event (cached files do not count). */
   let networkBytes = 0;
+  let samples: { at: number; bytes: number }[] = [];
+  /** Files without a row that failed (the tokenizer's). */
+  const otherFailed = new Set<string>();
+  /** The load failed (a file, the worker or the runtime); Retry clears it. */
+  let loadFailed = false;
 
   const describe = (r: Row): string => {
     switch (r.state) {
@@ -78,20 +115,29 @@ export function createLoadProgress(files: readonly { readonly file: string; read
       case 'building': return 'preparing';
       case 'ready': return 'ready';
       case 'failed': return 'failed (see the message above)';
+      case 'stopped': return 'stopped: Retry loads it';
     }
   };
   const doneBytes = () => [...rows.values()].reduce((sum, r) => sum + (HAS_ALL_BYTES.has(r.state) ? r.bytes : Math.min(r.loaded, r.bytes)), 0);
   const summary = (): string => {
     const all = [...rows.values()];
     const ready = all.filter((r) => r.state === 'ready').length;
-    if (all.some((r) => r.state === 'failed')) return `Models not loaded: ${all.filter((r) => r.state === 'failed').length} of ${all.length} files failed.`;
+    const failed = all.filter((r) => r.state === 'failed').length + otherFailed.size;
+    if (failed > 0) return `Models not loaded: ${failed} of ${all.length + otherFiles.length} files failed.`;
+    if (loadFailed) return 'Models not loaded (see the message above).';
     const done = doneBytes();
     if (done >= total) return `All ${formatMB(total)} in; preparing the models (${ready} of ${all.length} ready)…`;
-    const elapsed = firstByteAt === null ? 0 : (now() - firstByteAt) / 1000;
-    const rate = elapsed > 1 ? networkBytes / elapsed : 0;
+    const at = now();
+    const head = `Loading the models: ${formatMB(done)} of ${formatMB(total)} (${Math.floor((100 * done) / total)} %`;
+    const lastByteAt = samples[samples.length - 1]?.at;
+    const downloading = all.some((r) => r.state === 'downloading' || r.state === 'retrying');
+    if (lastByteAt !== undefined && downloading && at - lastByteAt >= STALLED_MS) {
+      return `${head}), stalled: nothing arrived for ${Math.floor((at - lastByteAt) / 1000)} s.`;
+    }
+    const rate = recentRate(samples, at);
     const left = timeLeft(total - done, rate);
     const speed = rate > 0 ? `, ${formatMB(rate)}/s` : '';
-    return `Loading the models: ${formatMB(done)} of ${formatMB(total)} (${Math.floor((100 * done) / total)} %${speed})${left ? `, ${left}` : ''}.`;
+    return `${head}${speed})${left ? `, ${left}` : ''}.`;
   };
   const render = (r: Row) => {
     r.bar.value = HAS_ALL_BYTES.has(r.state) ? r.bytes : r.loaded;
@@ -101,14 +147,22 @@ export function createLoadProgress(files: readonly { readonly file: string; read
     overallText.textContent = summary();
   };
   for (const r of rows.values()) render(r);
+  const clock = setInterval(() => {
+    if (!root.isConnected && samples.length > 0) clearInterval(clock);
+    else overallText.textContent = summary();
+  }, TICK_MS);
 
   return {
     root,
     progress(file, loadedBytes) {
       const r = rows.get(file);
       if (!r) return;
-      firstByteAt ??= now();
+      const at = now();
       networkBytes += Math.max(0, loadedBytes - r.loaded);
+      samples.push({ at, bytes: networkBytes });
+      // One sample before the window is kept: the bytes since it count.
+      const from = samples.findIndex((sample) => sample.at >= at - RATE_WINDOW_MS);
+      if (from > 1) samples = samples.slice(from - 1);
       r.loaded = loadedBytes;
       if (r.state === 'waiting' || r.state === 'retrying') r.state = 'downloading';
       render(r);
@@ -121,14 +175,21 @@ export function createLoadProgress(files: readonly { readonly file: string; read
       render(r);
     },
     failed(files) {
+      loadFailed = true;
+      for (const file of files) if (!rows.has(file) && otherFiles.includes(file)) otherFailed.add(file);
       for (const r of rows.values()) {
         if (files.has(r.file)) r.state = 'failed';
+        else if (r.state !== 'ready') r.state = 'stopped';
         render(r);
       }
     },
     restart() {
+      otherFailed.clear();
+      loadFailed = false;
+      // The rate starts again with the new tries' bytes.
+      samples = [];
       for (const r of rows.values()) {
-        if (r.state !== 'failed') continue;
+        if (r.state !== 'failed' && r.state !== 'stopped') continue;
         r.state = 'waiting';
         r.loaded = 0;
         r.note = '';
@@ -136,5 +197,6 @@ export function createLoadProgress(files: readonly { readonly file: string; read
       }
     },
     summary,
+    stop: () => clearInterval(clock),
   };
 }
