@@ -826,6 +826,8 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
       await waitForMotion(visit);
       await visit.evaluate(async () => void (await navigator.serviceWorker.ready));
       await visit.waitForFunction(() => navigator.serviceWorker.controller !== null, null, { timeout: 60_000 });
+      // The site's files are stored once the models are ready (web/src/offline.ts).
+      expect(await visit.evaluate(() => window.mlct!.offlineStored())).toBe(true);
       await own.close();
       await expect(fetch(own.url)).rejects.toThrow();
       await visit.reload();

@@ -58,9 +58,10 @@ describe.skipIf(skipReason !== null)(`recovery in Chromium${skipReason ? ` (skip
       await page.goto(proxy.url);
       await waitReady(page);
       expect(await page.evaluate(() => crossOriginIsolated)).toBe(false);
-      // The service worker registers once the models are ready, and then holds every page file.
+      // Once the models are ready the service worker holds every page file, stored without COOP/COEP.
       await page.evaluate(async () => void (await navigator.serviceWorker.ready));
       await page.waitForFunction(() => navigator.serviceWorker.controller !== null, null, { timeout: 60_000 });
+      expect(await page.evaluate(() => window.mlct!.offlineStored())).toBe(true);
       proxy.dropHeaders = new Set();
       for (let reload = 0; reload < 2; reload++) {
         await page.reload();
@@ -205,6 +206,26 @@ describe.skipIf(skipReason !== null)(`recovery in Chromium${skipReason ? ` (skip
     } finally {
       await context.close();
       await proxy.close();
+    }
+  });
+
+  it('offline before the first visit had its models: a reload shows a page of our own that says what to do', async () => {
+    const own = await startPreview();
+    const context = await browser.newContext();
+    try {
+      const page = await newPage(context);
+      // The models never arrive on this visit: it is offline before "Models ready".
+      await page.route('**/models/*.onnx', () => new Promise<void>(() => undefined));
+      await page.goto(own.url);
+      await page.waitForFunction(() => navigator.serviceWorker.controller !== null, null, { timeout: 60_000 });
+      expect(await statusText(page)).not.toMatch(/Models ready/);
+      await own.close();
+      await page.reload();
+      expect(await page.locator('#offline').innerText()).toMatch(/^You are offline, and this device does not have the demo yet/);
+      expect(await page.locator('button', { hasText: 'Reload' }).count()).toBe(1);
+    } finally {
+      await context.close();
+      await own.close().catch(() => undefined);
     }
   });
 

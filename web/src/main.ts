@@ -50,6 +50,8 @@ export interface PageHandle {
   lastPath(): ScreenPath | null;
   /** Main-thread ms of the viewer's last drawn frames (render/viewer.ts frameTimes). */
   frameTimes(): readonly number[];
+  /** Resolves once the models are ready and the service worker stored the site (false: no service worker). */
+  offlineStored(): Promise<boolean>;
 }
 
 declare global {
@@ -429,8 +431,10 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
   // A link with a timeline reproduces the timeline; any other page starts with the single prompt.
   const first = () => (linked.showTimeline ? generateTimeline() : generate());
   void first();
-  registerWhenReady(ready);
-  return { ready, manifest, generate, sweep, lastResult: () => latest, firstMotionMs: () => firstMotionAt, lastPath: () => lastPath, frameTimes: () => viewer.frameTimes(), generateTimeline, shownMotion: () => shown };
+  const offline = registerOfflineSupport();
+  // Once the models are ready the site's files are stored for offline visits.
+  const offlineStored = ready.then(() => offline.storeForOffline());
+  return { offlineStored: () => offlineStored, ready, manifest, generate, sweep, lastResult: () => latest, firstMotionMs: () => firstMotionAt, lastPath: () => lastPath, frameTimes: () => viewer.frameTimes(), generateTimeline, shownMotion: () => shown };
 }
 
 /**
@@ -441,10 +445,6 @@ function keepInView(viewer: HTMLElement): void {
   const box = viewer.getBoundingClientRect();
   const visible = Math.min(box.bottom, window.innerHeight) - Math.max(box.top, 0);
   if (visible < box.height / 2) viewer.scrollIntoView({ block: 'nearest' });
-}
-
-function registerWhenReady(ready: Promise<ReadyInfo>): void {
-  void ready.then(registerOfflineSupport);
 }
 
 /**

@@ -1,5 +1,6 @@
 /**
- * Service worker: keeps the page's own files so that a visited demo opens offline.
+ * Service worker: keeps the page's own files so that a visited demo opens offline, and answers
+ * a page of its own for a visit offline before the first one finished.
  * Built to sw.js beside index.html (vite.config.ts fills PRECACHE with the build's file
  * names). Self-contained on purpose: with no imports it runs as a classic script in every
  * browser. The model files are not kept here: the inference worker keeps the verified ones
@@ -39,14 +40,30 @@ const ISOLATION_KEY = '__mlct-isolation';
 
 const isolationOf = (response: Response): string => ISOLATION_HEADERS.map((name) => response.headers.get(name) ?? '').join('\n');
 
+/**
+ * Registered as the page starts (so that a reload offline finds this worker), it stores the
+ * site's files only when the page says its models are ready ("store" message), so that these
+ * downloads never compete with the first load. An update (an older version's files are stored)
+ * stores them at once: the visitor has had the models before.
+ */
 self.addEventListener('install', (event) => {
   event.waitUntil(
     (async () => {
-      const cache = await caches.open(CACHE);
-      await cache.addAll(PRECACHE.map(scope));
+      if ((await caches.keys()).some((name) => name.startsWith(CACHE_PREFIX) && name !== CACHE)) await store();
       await self.skipWaiting();
     })(),
   );
+});
+
+async function store(): Promise<void> {
+  const cache = await caches.open(CACHE);
+  await cache.addAll(PRECACHE.map(scope));
+}
+
+self.addEventListener('message', (event) => {
+  if ((event.data as { type?: unknown } | null)?.type !== 'store') return;
+  const reply = (stored: boolean) => event.source?.postMessage({ type: 'stored', stored });
+  event.waitUntil(store().then(() => reply(true), () => reply(false)));
 });
 
 /**
@@ -89,8 +106,24 @@ async function networkFirst(request: Request): Promise<Response> {
     // A navigation to index.html itself finds the page stored under the folder's URL.
     const stored = (await cache.match(request, { ignoreSearch: true, ignoreVary: true })) ?? (request.mode === 'navigate' ? await cache.match(scope('./')) : undefined);
     if (stored) return stored;
+    if (request.mode === 'navigate') return offlinePage();
     throw error;
   }
+}
+
+/** Offline before the site's files were stored (the first visit ended before "Models ready"). */
+function offlinePage(): Response {
+  const html = `<!doctype html>
+<html lang="en"><head><meta charset="utf-8"><meta name="viewport" content="width=device-width, initial-scale=1">
+<title>MLCT Web: offline</title>
+<style>body{font-family:system-ui,sans-serif;background:#111418;color:#e6e9ee;margin:0;padding:1rem;max-width:40rem}
+button{font:inherit;min-height:24px;padding:.25rem .6rem;background:#1e5a8c;color:#e6e9ee;border:1px solid #3a4656;border-radius:4px}</style>
+</head><body><header><h1>MLCT Web</h1></header><main>
+<p id="offline">You are offline, and this device does not have the demo yet: its first visit ended before the models were ready, so nothing was kept for offline use.</p>
+<p>Connect to the internet, then reload. Once the models have loaded, the demo opens offline too.</p>
+<button type="button" onclick="location.reload()">Reload</button>
+</main></body></html>`;
+  return new Response(html, { status: 503, headers: { 'Content-Type': 'text/html; charset=utf-8' } });
 }
 
 async function storedFirst(request: Request): Promise<Response> {
