@@ -1,5 +1,5 @@
 /**
- * Contact-aware clean-up of generated joints: the TypeScript twin of python/mlct/cleanup.py
+ * Contact-aware clean-up of generated joints: the TypeScript twin of python/mlct/inference/cleanup.py
  * (docs/CLEANUP.md). Joints are flat (T * 22 * 3) metres, SMPL order, Y up, floor at y = 0;
  * everything runs in float64 and tests/vectors/cleanup.json holds both languages to 1e-6 m.
  * Steps: jitter above ~5 Hz scaled down to real motion's level, bone lengths fitted (medians),
@@ -44,7 +44,7 @@ export interface CleanupConfig {
   readonly followWindow: number;
 }
 
-/** The same numbers as CleanupConfig() in python/mlct/cleanup.py (the vectors check it). */
+/** The same numbers as CleanupConfig() in python/mlct/inference/cleanup.py (the vectors check it). */
 export const DEFAULT_CLEANUP: CleanupConfig = {
   fps: 20,
   jitterRmsM: [
