@@ -12,9 +12,10 @@
  * walk of tests/vectors/cleanup.json played forwards and backwards to 196 frames.
  * Writes bench/physics_ts.json; `mlct bench-physics` copies it into bench/physics.{json,md}.
  */
-import { readFileSync, writeFileSync } from 'node:fs';
-import { cpus, loadavg } from 'node:os';
-import { join, resolve } from 'node:path';
+import { mkdirSync, mkdtempSync, readdirSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
+import { cpus, loadavg, tmpdir } from 'node:os';
+import { dirname, join, relative, resolve } from 'node:path';
+import { pathToFileURL } from 'node:url';
 import ts from 'typescript';
 import { chromiumProblem, launchChromium, REPO } from './lib/harness.mjs';
 
@@ -33,12 +34,27 @@ const out = resolve(REPO, option('out', 'bench/physics_ts.json'));
 if (!Number.isInteger(repeats) || repeats < 10) throw new Error(`--repeats must be an integer >= 10, got ${option('repeats')}`);
 if (!Number.isInteger(pages) || pages < 1) throw new Error(`--pages must be a positive integer, got ${option('pages')}`);
 
-/** A TS module of web/src/motion/ compiled as it is, its imports of its neighbours as './NAME.js'. */
-function compiled(name) {
-  const { outputText } = ts.transpileModule(readFileSync(join(REPO, 'web/src/motion', name), 'utf8'), {
-    compilerOptions: { target: ts.ScriptTarget.ES2022, module: ts.ModuleKind.ESNext },
-  });
-  return outputText.replace(/from '\.\/(cleanup|timeline)';/g, "from './$1.js';");
+/**
+ * Every TS module of web/src/motion/ (its folders too) compiled as it is, its relative imports
+ * as '….js': path below web/src/motion/ -> JavaScript. Served as they are, not bundled, so the
+ * warm-up and the timed calls share one instance of each module, as on the page.
+ */
+function compiledTree(root = join(REPO, 'web/src/motion')) {
+  const files = new Map();
+  const walk = (dir) => {
+    for (const entry of readdirSync(dir, { withFileTypes: true })) {
+      const path = join(dir, entry.name);
+      if (entry.isDirectory()) walk(path);
+      else if (entry.name.endsWith('.ts')) {
+        const { outputText } = ts.transpileModule(readFileSync(path, 'utf8'), {
+          compilerOptions: { target: ts.ScriptTarget.ES2022, module: ts.ModuleKind.ESNext },
+        });
+        files.set(relative(root, path).replace(/\.ts$/, '.js'), outputText.replace(/from '(\.\.?\/[^']+)';/g, "from '$1.js';"));
+      }
+    }
+  };
+  walk(root);
+  return files;
 }
 
 function longWalk(stride) {
@@ -90,14 +106,18 @@ function summary(times) {
   return { median_ms: quantile(s, 0.5), p90_ms: quantile(s, 0.9), min_ms: s[0], mean_ms: s.reduce((a, b) => a + b, 0) / s.length };
 }
 
-const code = compiled('cleanup.ts');
-const warmUpCode = compiled('cleanupWarmUp.ts');
-const timelineCode = compiled('timeline.ts');
+const modules = compiledTree();
 const joints = longWalk(22 * 3);
 
 // ---------------------------------------------------------------- Node
-const dataUrl = (js) => `data:text/javascript;base64,${Buffer.from(js).toString('base64')}`;
-const { cleanupMotion } = await import(dataUrl(code));
+// Written out for Node's import, which resolves the modules' relative imports on disk.
+const nodeDir = mkdtempSync(join(tmpdir(), 'mlct-bench-cleanup-'));
+for (const [path, js] of modules) {
+  mkdirSync(dirname(join(nodeDir, path)), { recursive: true });
+  writeFileSync(join(nodeDir, path), js);
+}
+const { cleanupMotion } = await import(pathToFileURL(join(nodeDir, 'cleanup.js')).href);
+rmSync(nodeDir, { recursive: true, force: true });
 const nodeFirst = measure(cleanupMotion, joints, FRAMES, 'first', 0, 0, CALLS_PER_PAGE);
 const nodeWarm = measure(cleanupMotion, joints, FRAMES, 'warm', WARM_UP, repeats, 0);
 
@@ -113,8 +133,7 @@ async function openPage() {
   const context = await browser.newContext();
   await context.route(`${ORIGIN}/**`, (route) => {
     const url = route.request().url();
-    const modules = { '/cleanup.js': code, '/cleanupWarmUp.js': warmUpCode, '/timeline.js': timelineCode };
-    const body = modules[new URL(url).pathname] ?? html;
+    const body = modules.get(new URL(url).pathname.slice(1)) ?? html;
     return route.fulfill({ status: 200, headers, contentType: url.endsWith('.js') ? 'text/javascript' : 'text/html', body });
   });
   const page = await context.newPage();
