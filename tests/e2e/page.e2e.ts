@@ -148,7 +148,9 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
     // inference worker imports ORT's module before it starts the helper (worker.ts startRuntime),
     // so the second request for that module is the helper's: failing it makes its ORT start fail.
     let ortImports = 0;
-    await noHelper.route('**/assets/ort.wasm.min*', (route) => (++ortImports === 2 ? route.fulfill({ status: 404, body: 'not found' }) : route.fallback()));
+    // Imports only: a failed import is fetched once more to name its status (runtime/session.ts explainImportFailure).
+    await noHelper.route('**/assets/ort.wasm.min*', (route) =>
+      route.request().resourceType() !== 'fetch' && ++ortImports === 2 ? route.fulfill({ status: 404, body: 'not found' }) : route.fallback());
     await noHelper.goto(new URL('?backend=wasm&threads=1', server.url).href);
     await waitForMotion(noHelper);
     const load = await noHelper.evaluate(async () => (await window.mlct!.ready).load);

@@ -55,17 +55,24 @@ export const STALLED_MS = 3000;
 /** How often the summary is redrawn without news, so a stall shows while no event comes. */
 const TICK_MS = 1000;
 
-/** Bytes per second over the samples of the last `windowMs` (each { at: ms, bytes: total so far }); 0 when unknown. */
+/**
+ * Bytes per second over the last `windowMs` (samples: { at: ms, bytes: total so far }, in time
+ * order), counted from the last sample at or before the window's start (else from the first
+ * byte); 0 (unknown) before a second of data.
+ */
 export function recentRate(samples: readonly { readonly at: number; readonly bytes: number }[], now: number, windowMs = RATE_WINDOW_MS): number {
+  const first = samples[0];
   const last = samples[samples.length - 1];
-  if (!last) return 0;
-  // The first sample inside the window, or the last one before it (bytes counted from there).
-  let from = samples.findIndex((s) => s.at >= now - windowMs);
-  if (from < 0) return 0;
-  if (from > 0) from--;
-  const first = samples[from] as { at: number; bytes: number };
-  const span = Math.max(now, last.at) - first.at;
-  return span >= 1000 ? (last.bytes - first.bytes) / (span / 1000) : 0;
+  if (!first || !last || now - first.at < 1000) return 0;
+  const start = now - windowMs;
+  let base = 0;
+  let since = first.at;
+  for (const sample of samples) {
+    if (sample.at > start) break;
+    base = sample.bytes;
+    since = start;
+  }
+  return (last.bytes - base) / ((now - since) / 1000);
 }
 
 /** Rows whose bytes count as done: they no longer need the network. */
