@@ -148,7 +148,9 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
     // inference worker imports ORT's module before it starts the helper (worker.ts startRuntime),
     // so the second request for that module is the helper's: failing it makes its ORT start fail.
     let ortImports = 0;
-    await noHelper.route('**/assets/ort.wasm.min*', (route) => (++ortImports === 2 ? route.fulfill({ status: 404, body: 'not found' }) : route.fallback()));
+    // Imports only: a failed import is fetched once more to name its status (runtime/session.ts explainImportFailure).
+    await noHelper.route('**/assets/ort.wasm.min*', (route) =>
+      route.request().resourceType() !== 'fetch' && ++ortImports === 2 ? route.fulfill({ status: 404, body: 'not found' }) : route.fallback());
     await noHelper.goto(new URL('?backend=wasm&threads=1', server.url).href);
     await waitForMotion(noHelper);
     const load = await noHelper.evaluate(async () => (await window.mlct!.ready).load);
@@ -756,9 +758,11 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
     };
     const boxer = await generated('a boxer throws fast jabs');
     expect(boxer?.actions[0]?.label).toBe('punch');
-    expect(await page.locator('label[for="understood-action-0"]').innerText()).toBe('punch');
+    // The chosen action is marked; the rows are in the order of their similarity (panels.e2e.ts).
+    const chosen = page.locator('#understood li[data-chosen="true"]');
+    expect(await chosen.locator('label').innerText()).toBe('punch (chosen)');
     expect(await page.locator('#understood meter').count()).toBe(4); // three actions and the style
-    const shown = await page.locator('#understood-action-0').evaluate((m: HTMLMeterElement) => m.value);
+    const shown = await chosen.locator('meter').evaluate((m: HTMLMeterElement) => m.value);
     expect(shown).toBeCloseTo(boxer?.actions[0]?.similarity ?? -1, 3);
     expect(await page.locator('#understood-far').count()).toBe(0);
 
@@ -824,6 +828,8 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
       await waitForMotion(visit);
       await visit.evaluate(async () => void (await navigator.serviceWorker.ready));
       await visit.waitForFunction(() => navigator.serviceWorker.controller !== null, null, { timeout: 60_000 });
+      // The site's files are stored once the models are ready (web/src/offline.ts).
+      expect(await visit.evaluate(() => window.mlct!.offlineStored())).toBe(true);
       await own.close();
       await expect(fetch(own.url)).rejects.toThrow();
       await visit.reload();

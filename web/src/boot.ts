@@ -5,26 +5,11 @@
  * Then it loads main.ts, which takes over what was started here (earlyBoot()).
  * Kept small on purpose: everything it imports is on the path to the first download.
  */
+import { inferenceWorker } from './inferenceWorker';
 import { MotionClient, type ClientEvents } from './client';
+import type { EarlyBoot } from './earlyBoot';
 import { loadManifest } from './loadManifest';
-import type { Manifest } from './manifest';
-import { readSettings, type PageSettings } from './settings';
-
-export interface EarlyBoot {
-  readonly client: MotionClient;
-  readonly settings: PageSettings;
-  readonly wasmPaths: string | undefined;
-  /** The validated manifest; "init" was sent with it already. */
-  readonly manifest: Promise<Manifest>;
-  /** The worker's events so far are replayed to `events`, and later ones go straight to it. */
-  attach(events: ClientEvents): void;
-}
-
-declare global {
-  interface Window {
-    mlctBoot?: EarlyBoot | { readonly error: unknown };
-  }
-}
+import { readSettings } from './settings';
 
 /** Holds the worker's events until the page attaches its handlers (the load panel needs the manifest first). */
 function forwarder(): { events: ClientEvents; attach(target: ClientEvents): void } {
@@ -48,7 +33,7 @@ function forwarder(): { events: ClientEvents; attach(target: ClientEvents): void
 function boot(): EarlyBoot {
   const settings = readSettings(location.search, navigator.hardwareConcurrency);
   const forward = forwarder();
-  const client = new MotionClient(new Worker(new URL('./worker.ts', import.meta.url), { type: 'module' }), forward.events);
+  const client = new MotionClient(inferenceWorker, forward.events);
   // Builds ship ORT's runtime files under ort/ (vite.config.ts); the dev server serves them itself.
   const wasmPaths = __MLCT_ORT_DIR__ ? new URL(__MLCT_ORT_DIR__, document.baseURI).href : undefined;
   client.startRuntime(settings.backend, settings.threads, wasmPaths);

@@ -2,7 +2,7 @@
  * Page wiring only: manifest -> controls, viewer and worker; results -> viewer,
  * latency panel and downloads. No model maths and no runtime calls here.
  */
-import type { EarlyBoot } from './boot';
+import type { EarlyBoot } from './earlyBoot';
 import type { ClientEvents, GenerateResult, MotionClient, SweepOutcome } from './client';
 import { ManifestError, MODEL_KEYS, type Manifest } from './manifest';
 import { registerOfflineSupport } from './offline';
@@ -50,6 +50,8 @@ export interface PageHandle {
   lastPath(): ScreenPath | null;
   /** Main-thread ms of the viewer's last drawn frames (render/viewer.ts frameTimes). */
   frameTimes(): readonly number[];
+  /** Resolves once the models are ready and the service worker stored the site (false: no service worker). */
+  offlineStored(): Promise<boolean>;
 }
 
 declare global {
@@ -124,6 +126,7 @@ function boot(notices: Notices, early: EarlyBoot): Boot {
     onReady(info, load) {
       const cached = load.files.every((f) => f.fromCache) ? ' from cache' : '';
       statusLine.textContent = `${describeRuntime(info)}. Models ready in ${formatMs(load.totalMs)}${cached}.`;
+      progress?.stop();
       progress?.root.remove();
       info.notices.forEach((text, i) => notices.set(`runtime-${i}`, 'warning', text));
       readyAt = performance.now();
@@ -153,7 +156,9 @@ function boot(notices: Notices, early: EarlyBoot): Boot {
         const graph = manifest.models[key].web_graph;
         if (graph) rowOf.set(graph.file, manifest.models[key].file);
       }
-      progress = createLoadProgress(MODEL_KEYS.map((key) => ({ file: manifest.models[key].file, bytes: manifest.models[key].bytes })));
+      // The tokenizer's two files have no row, but count among the files a load can fail on.
+      const tokenizerFiles = [manifest.text.tokenizer, manifest.text.tokenizer_config];
+      progress = createLoadProgress(MODEL_KEYS.map((key) => ({ file: manifest.models[key].file, bytes: manifest.models[key].bytes })), undefined, tokenizerFiles);
       statusLine.after(progress.root);
       const total = MODEL_KEYS.reduce((sum, key) => sum + manifest.models[key].bytes, 0);
       statusLine.textContent = phase = `Loading the models (${formatMB(total)})…`;
@@ -226,6 +231,7 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
     latest = result;
     const workerMs = result.timings.totalMs;
     const cleanupMs = present({ ...result, segments: 1, caption: singleCaption(result), fromTimeline: false }, trace, (path) => (lastPath = path ?? lastPath), workerMs);
+    keepInView(viewerBox);
     showTruncation(result.droppedTokens);
     understood.show(result.understood, result.unconditional);
     // A request sent before the models were ready waited for them: its page time means nothing.
@@ -332,6 +338,7 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
     const first = segments[0] as SegmentSpec;
     const params = { ...first, seconds: joined.frames / fps };
     const cleanupMs = present({ joints: joined.joints, frames: joined.frames, contacts: joined.contacts, fps, params, unconditional: false, segments: segments.length, caption: timelineCaption(segments, joined.frames / fps), fromTimeline: true });
+    keepInView(viewerBox);
     showTruncation(dropped);
     understood.clear('A timeline: each segment runs on what its own prompt was understood as.');
     latency.showTimeline({ segmentsMs, joinMs, cleanupMs, pageMs: sent > booted.readyAt() ? performance.now() - sent : null });
@@ -419,17 +426,25 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
     else if (shown === null) void first();
   });
   const downloads = createDownloads(viewer, spec, (message) => notices.set('download', 'error', message));
-  stage.append(createPlaybackBar(viewer), motionLabel, downloads.root);
+  stage.append(createPlaybackBar(viewer, manifest.motion.fps), motionLabel, downloads.root);
 
   // A link with a timeline reproduces the timeline; any other page starts with the single prompt.
   const first = () => (linked.showTimeline ? generateTimeline() : generate());
   void first();
-  registerWhenReady(ready);
-  return { ready, manifest, generate, sweep, lastResult: () => latest, firstMotionMs: () => firstMotionAt, lastPath: () => lastPath, frameTimes: () => viewer.frameTimes(), generateTimeline, shownMotion: () => shown };
+  const offline = registerOfflineSupport();
+  // Once the models are ready the site's files are stored for offline visits.
+  const offlineStored = ready.then(() => offline.storeForOffline());
+  return { offlineStored: () => offlineStored, ready, manifest, generate, sweep, lastResult: () => latest, firstMotionMs: () => firstMotionAt, lastPath: () => lastPath, frameTimes: () => viewer.frameTimes(), generateTimeline, shownMotion: () => shown };
 }
 
-function registerWhenReady(ready: Promise<ReadyInfo>): void {
-  void ready.then(registerOfflineSupport);
+/**
+ * A new motion while the figure is mostly out of sight (a phone scrolled down to the controls or
+ * the timeline): the figure is scrolled back into view, so the motion asked for is seen.
+ */
+function keepInView(viewer: HTMLElement): void {
+  const box = viewer.getBoundingClientRect();
+  const visible = Math.min(box.bottom, window.innerHeight) - Math.max(box.top, 0);
+  if (visible < box.height / 2) viewer.scrollIntoView({ block: 'nearest' });
 }
 
 /**
