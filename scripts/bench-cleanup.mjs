@@ -10,9 +10,10 @@
  * the page runs while its models load (its own cost is timed too). Then, on one page, the warmed-up
  * time (50 calls untimed first). The same in Node's V8 for comparison. The input is the generated
  * walk of tests/vectors/cleanup.json played forwards and backwards to 196 frames.
- * Writes bench/physics_ts.json; `mlct bench-physics` copies it into bench/physics.{json,md}.
+ * Writes bench/physics_ts.json; `mlct bench physics` copies it into bench/physics.{json,md}.
  */
 import { mkdirSync, mkdtempSync, readdirSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
+import { benchHeader } from './lib/benchHeader.mjs';
 import { cpus, loadavg, tmpdir } from 'node:os';
 import { dirname, join, relative, resolve } from 'node:path';
 import { pathToFileURL } from 'node:url';
@@ -175,6 +176,7 @@ try {
 
 const callMedians = (runs) => Array.from({ length: CALLS_PER_PAGE }, (_, k) => median(runs.map((r) => r[k])));
 const result = {
+  header: benchHeader(`node scripts/bench-cleanup.mjs${process.argv.slice(2).length ? ` ${process.argv.slice(2).join(' ')}` : ''}`),
   what: 'web/src/motion/cleanup.ts cleanupMotion, 196 frames x 22 joints (float32 in, as the worker hands them over)',
   frames: FRAMES,
   chromium: {

@@ -16,6 +16,7 @@
  */
 import { spawnSync } from 'node:child_process';
 import { existsSync, mkdirSync, readFileSync, writeFileSync } from 'node:fs';
+import { benchHeader, headerMarkdown } from './lib/benchHeader.mjs';
 import { cpus, loadavg } from 'node:os';
 import { join, resolve } from 'node:path';
 import { buildSite, chromiumProblem, launchChromium, modelsProblem, PUBLIC_DIR, REPO, startPreview } from './lib/harness.mjs';
@@ -388,7 +389,8 @@ async function main() {
   const prompt = manifest.examples[0] ?? '';
   if (process.argv.includes('--markdown-only')) {
     // Rewrites web.md from web.json (e.g. after editing bench/web_ideas.md), measuring nothing.
-    writeFileSync(join(outDir, 'web.md'), markdown(JSON.parse(readFileSync(join(outDir, 'web.json'), 'utf8'))));
+    const stored = JSON.parse(readFileSync(join(outDir, 'web.json'), 'utf8'));
+    writeFileSync(join(outDir, 'web.md'), `${headerMarkdown(stored.header)}\n\n${markdown(stored)}`);
     return;
   }
   const seconds = manifest.controls.seconds.default;
@@ -413,6 +415,7 @@ async function main() {
   const profiles = runProfiles();
   const git = spawnSync('git', ['rev-parse', '--short', 'HEAD'], { cwd: REPO, encoding: 'utf8' }).stdout.trim() || 'uncommitted';
   const report = {
+    header: benchHeader('npm run bench:web'),
     date: new Date().toISOString(),
     git,
     machine: { cpu: cpus()[0]?.model ?? 'unknown', cpus: cpus().length, loadavg: loadAtStart, loadavgEnd: loadavg() },
@@ -430,7 +433,7 @@ async function main() {
   report.targets = targets(report);
   mkdirSync(outDir, { recursive: true });
   writeFileSync(join(outDir, 'web.json'), `${JSON.stringify(report, null, 2)}\n`);
-  writeFileSync(join(outDir, 'web.md'), markdown(report));
+  writeFileSync(join(outDir, 'web.md'), `${headerMarkdown(report.header)}\n\n${markdown(report)}`);
   console.log(markdown(report));
 }
 

@@ -11,6 +11,7 @@ import { join } from 'node:path';
 import type { Browser, BrowserContextOptions, Page } from 'playwright-core';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import { buildSite, chromiumProblem, launchChromium, modelsProblem, REPO, startPreview } from '../../scripts/lib/harness.mjs';
+import { benchHeader } from '../../scripts/lib/benchHeader.mjs';
 import { displayPrompt, isBlankPrompt } from '../../web/src/prompt';
 import { startStallProxy } from './proxy';
 
@@ -746,7 +747,10 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
     for (const value of [...result.segment_ms, result.join_ms, result.cleanup_ms]) expect(value).toBeGreaterThan(0);
     expect(result.page_total_ms).toBeGreaterThanOrEqual(result.segments_ms);
     // Written only on request (MLCT_BENCH_TIMELINE=1): a routine run must not rewrite a measured file.
-    if (process.env.MLCT_BENCH_TIMELINE === '1') writeFileSync(join(REPO, 'bench/timeline_web.json'), `${JSON.stringify(result, null, 1)}\n`);
+    if (process.env.MLCT_BENCH_TIMELINE === '1') {
+      const header = benchHeader('MLCT_BENCH_TIMELINE=1 npm run test:e2e');
+      writeFileSync(join(REPO, 'bench/timeline_web.json'), `${JSON.stringify({ header, ...result }, null, 1)}\n`);
+    }
   });
 
   it('says what the model understood: punch first for a boxer, a notice naming the closest known for a far prompt, and the list of what to type', async () => {

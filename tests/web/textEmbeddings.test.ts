@@ -67,7 +67,7 @@ describe.skipIf(!have)(`precomputed text embeddings of the shipped manifest${not
 
   it('holds the unconditional prompt and every example, for this text encoder', () => {
     const table = manifest.text_embeddings;
-    expect(table, 'manifest.text_embeddings: run `mlct export-embeddings`').toBeDefined();
+    expect(table, 'manifest.text_embeddings: run `mlct export --only embeddings`').toBeDefined();
     expect(table!.text_encoder_sha256).toBe(manifest.models.text_encoder.sha256);
     const prompts = new Set(table!.entries.map((e) => e.prompt));
     for (const prompt of [manifest.text.unconditional_prompt, ...manifest.examples]) expect(prompts.has(prompt.trim()), prompt).toBe(true);
@@ -125,6 +125,6 @@ describe.skipIf(!have)(`precomputed text embeddings of the shipped manifest${not
     const json = readJson(join(MODELS_DIR, 'manifest.json')) as { text_embeddings: { text_encoder_sha256: string } };
     json.text_embeddings.text_encoder_sha256 = '0'.repeat(64);
     expect(() => validateManifest(json)).toThrow(ManifestError);
-    expect(() => validateManifest(json)).toThrow(/text_embeddings was computed with another text encoder .*mlct export-embeddings/);
+    expect(() => validateManifest(json)).toThrow(/text_embeddings was computed with another text encoder .*mlct export --only embeddings/);
   });
 });

@@ -1,6 +1,6 @@
 /**
  * The manifest's precomputed text embeddings (manifest.text_embeddings, written by
- * export/mlct_export/manifest.py `text_embeddings`, refreshed by `mlct export-embeddings`):
+ * export/mlct_export/manifest.py `text_embeddings`, refreshed by `mlct export --only embeddings`):
  * the shipped text encoder's output for the unconditional prompt and the examples. With them
  * the page's first motion needs neither the 24 MB encoder nor its tokenizer, which then load
  * in the background. A prompt in the table always runs on its table entry (never on the
@@ -50,7 +50,7 @@ export function textEmbeddingProblems(root: Record<string, unknown>, embeddingDi
   const problems: string[] = [];
   if (table.dtype !== 'float32' || table.byte_order !== 'little') problems.push(`${p} must hold little-endian float32 ("dtype": "float32", "byte_order": "little")`);
   if (typeof encoderSha === 'string' && table.text_encoder_sha256 !== encoderSha) {
-    problems.push(`${p} was computed with another text encoder (sha256 ${String(table.text_encoder_sha256)}, the manifest's is ${encoderSha}): run \`mlct export-embeddings\``);
+    problems.push(`${p} was computed with another text encoder (sha256 ${String(table.text_encoder_sha256)}, the manifest's is ${encoderSha}): run \`mlct export --only embeddings\``);
   }
   if (!Array.isArray(table.entries)) return [...problems, `${p}.entries must be an array`];
   table.entries.forEach((entry, i) => {
