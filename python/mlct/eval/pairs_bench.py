@@ -197,9 +197,10 @@ def typical_lengths(data: Path, actions: list[str]) -> dict[str, int]:
 
 def ceiling_row(config: PairsBenchConfig, recogniser, train_clips: dict[str, int]) -> dict:
     """The autoencoder's reconstructions of the real test motions, and the real test motions
-    themselves, through the recogniser (per action)."""
+    themselves, through the recogniser (per action, the movement as the pairs count it)."""
     from mlct.data.corpus import load_split, load_stats
     from mlct.data.features import features_to_joints
+    from mlct.eval.recogniser import performs
     from mlct.models.reconstruction import reconstruct
     from mlct.models.runs import load_autoencoder
 
@@ -213,11 +214,12 @@ def ceiling_row(config: PairsBenchConfig, recogniser, train_clips: dict[str, int
     for name, feats in (("real test motions", [r.features for r in recs]),
                         (f"{config.ae_run} reconstructions", recon)):
         got, _ = recogniser.predict([features_to_joints(f, 22) for f in feats])
-        per: dict[str, list[tuple[int, int]]] = defaultdict(list)
-        for g, t in zip(got, truth, strict=True):
-            per[t].append((int(g == t), 1))
-        rows[name] = {a: sum(h for h, _ in v) / len(v) for a, v in sorted(per.items())}
-        rows[name]["overall"] = float(np.mean([g == t for g, t in zip(got, truth, strict=True)]))
+        hits = [performs(t, g) for g, t in zip(got, truth, strict=True)]
+        per: dict[str, list[bool]] = defaultdict(list)
+        for h, t in zip(hits, truth, strict=True):
+            per[t].append(h)
+        rows[name] = {a: float(np.mean(v)) for a, v in sorted(per.items())}
+        rows[name]["overall"] = float(np.mean(hits))
     return rows
 
 

@@ -8,8 +8,8 @@ is in the training split) leaving one clip out; `mlct bench pairs` uses it to sc
 
 A motion becomes one descriptor vector of hand-made features, in the body's own frame (so that
 left and right, forward and back mean the same for every motion, wherever it walks):
-- the root's path: displacement forward and sideways in the first frame's heading, path length,
-  turn (unwrapped heading change), height range, speed statistics;
+- the root's path: velocity forward and sideways in the first frame's heading, speed statistics,
+  turn rate (unwrapped heading change per second), height range;
 - the pose: every joint relative to the pelvis in the current heading frame, its mean, spread,
   minimum and maximum over time, and its mean over each third of the motion (a bow goes down and
   comes back up);
@@ -96,15 +96,16 @@ def motion_descriptor(joints: np.ndarray, fps: float = FPS) -> np.ndarray:
     if j.ndim != 3 or j.shape[1:] != (_J, 3) or len(j) < 2:
         raise ValueError(f"the recogniser reads (T >= 2, {_J}, 3) joints, got shape {j.shape}")
     t = len(j)
+    seconds = (t - 1) / fps
     head = np.unwrap(headings(j))
     root = j[:, 0]
-    # the root's path in the first frame's heading
+    # the root's path in the first frame's heading, as rates: a benchmark chooses the length of a
+    # motion (each label's typical one), so no feature may count how long it lasts
     path = _rotate_to_heading(root - root[0], np.full(t, head[0]))
     step = np.linalg.norm(np.diff(root[:, [0, 2]], axis=0), axis=1) * fps  # m/s
     root_feats = [
-        path[-1, 2], path[-1, 0], path[:, 2].max(), path[:, 2].min(), path[:, 0].max(), path[:, 0].min(),
-        step.sum() / fps, step.mean(), step.max(), step.std(),
-        head[-1] - head[0], np.abs(np.diff(head)).sum(),
+        path[-1, 2] / seconds, path[-1, 0] / seconds, step.mean(), step.max(), step.std(),
+        (head[-1] - head[0]) / seconds, np.abs(np.diff(head)).sum() / seconds,
         root[:, 1].mean(), root[:, 1].max() - root[:, 1].min(), root[:, 1].std(),
     ]
     # the pose in the body's frame: every joint but the pelvis, relative to it
@@ -115,14 +116,13 @@ def motion_descriptor(joints: np.ndarray, fps: float = FPS) -> np.ndarray:
     rhythm = []
     for k in _RHYTHM_JOINTS:
         rel = local[:, k - 1]
-        rhythm += [max(_swings(rel[:, c]) for c in range(3))]
+        rhythm += [max(_swings(rel[:, c]) for c in range(3)) / seconds]  # swings per second
         rhythm += [_band_share(rel[:, c], fps) for c in range(3)]
     parts = [
         np.array(root_feats),
         flat.mean(0), flat.std(0), flat.min(0), flat.max(0), *thirds,
         speed.mean(0), speed.max(0),
         np.array(rhythm, float),
-        np.array([t / fps]),
     ]
     return np.concatenate(parts).astype(np.float32)
 
