@@ -28,6 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mlct.eval.report import write_bench_files
+
 BOOTSTRAP = 1000
 Z95 = 1.959963984540054
 
@@ -272,11 +274,7 @@ def run_pairs_bench(config: PairsBenchConfig) -> list[Path]:
     if prev is not None:
         result["rows"] = prev["rows"] | result["rows"]
         result.setdefault("ceiling", prev.get("ceiling"))
-    config.out.parent.mkdir(parents=True, exist_ok=True)
-    js, md = config.out.with_suffix(".json"), config.out.with_suffix(".md")
-    js.write_text(json.dumps(result, indent=2))
-    md.write_text(render_markdown(result))
-    return [js, md]
+    return write_bench_files(config.out, result, render_markdown(result))
 
 
 def _settings(config: PairsBenchConfig) -> dict:

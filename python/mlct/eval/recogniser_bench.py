@@ -22,6 +22,7 @@ import numpy as np
 
 from mlct.eval.recogniser import CLASSIFIERS as KINDS
 from mlct.eval.recogniser import Recogniser, TrainingSet, fit_set, performs, random_windows, training_set
+from mlct.eval.report import write_bench_files
 
 
 @dataclass
@@ -126,11 +127,7 @@ def run_recogniser_bench(
     result["left_out"] = leave_one_out(train, data_set, untested, kind, seed) if untested else {}
     result["train_clips"] = {a: len({c for c, b in zip(train.clips, train.actions, strict=True) if b == a})
                              for a in sorted(set(train.actions))}
-    out.parent.mkdir(parents=True, exist_ok=True)
-    js, md = out.with_suffix(".json"), out.with_suffix(".md")
-    js.write_text(json.dumps(result, indent=2))
-    md.write_text(render_markdown(result))
-    return [js, md]
+    return write_bench_files(out, result, render_markdown(result))
 
 
 def render_markdown(result: dict) -> str:
