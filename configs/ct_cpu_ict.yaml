@@ -9,8 +9,8 @@
 # - time_sampling lognormal (mean -1.1, std 2.0 over sigma_t / alpha_t) with iCT's 1/dsigma weights;
 # - the vector pseudo-Huber distance with iCT's c = 0.00054 sqrt(4 x 128) = 0.0122;
 # - the EMA (for sampling only; the teacher is the student) at 0.999 for the longer run;
-# - balance 0.75 by action: the rarest actions (kick, respond, dance-short: one clip and its mirror)
-#   are drawn 20 times as often per motion as at balance 0.
+# - balance 0.75 by action: a motion of the rarest action (respond: one window and its mirror) is
+#   drawn 81 times as often as one of the most common (train-ct prints the ratio).
 # The CFG-format target inside training, omega as an input, clustering guidance (k = 512) and the
 # unconditional branch's empty reference stay. About 9 h on one thread of a 2-core CPU; it
 # checkpoints every 200 steps and resumes exactly (mlct train-ct --config ct_cpu_ict --out DIR again).
