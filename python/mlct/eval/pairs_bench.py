@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mlct.data.skeleton import FPS
 from mlct.eval.report import write_bench_files
 
 BOOTSTRAP = 1000
@@ -186,15 +187,17 @@ class RunSource:
 
 
 def typical_lengths(data: Path, actions: list[str]) -> dict[str, int]:
-    from mlct.data.skeleton import FPS, MAX_FRAMES
+    """Each action's median training length in frames, inside the generator's range (as
+    labels.typical_frames, from labels.json alone: no motion is loaded)."""
+    from mlct.inference.generate import SECONDS_RANGE
 
     rows = json.loads((data / "labels.json").read_text(encoding="utf-8"))
     frames: dict[str, list[int]] = defaultdict(list)
     for r in rows:
         if r.get("split") == "train" and r.get("action") in actions:
             frames[r["action"]].append(int(r["frames"]))
-    lo = FPS  # 1 s: the product's shortest
-    return {a: int(np.clip(round(float(np.median(frames[a]))), lo, MAX_FRAMES)) for a in actions if frames[a]}
+    lo, hi = int(np.ceil(SECONDS_RANGE[0] * FPS)), int(SECONDS_RANGE[1] * FPS)
+    return {a: int(np.clip(round(float(np.median(frames[a]))), lo, hi)) for a in actions if frames[a]}
 
 
 def ceiling_row(config: PairsBenchConfig, recogniser, train_clips: dict[str, int]) -> dict:
@@ -266,7 +269,7 @@ def run_pairs_bench(config: PairsBenchConfig) -> list[Path]:
     result = {
         "config": _settings(config) | {"recogniser": str(config.recogniser)},
         "train_clips": train_clips,
-        "seconds": {a: n / 20 for a, n in lengths.items()},
+        "seconds": {a: n / FPS for a, n in lengths.items()},
         "rows": {config.name or source.name: row},
     }
     if config.ae_run is not None:
