@@ -142,7 +142,9 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
   });
 
   it('falls back to building every session in the inference worker when the helper cannot start', async () => {
-    const context = await browser.newContext();
+    // No service worker: once it controls the page (sooner on an idle machine) it fetches the
+    // helper's import itself, and page.route() never sees that request.
+    const context = await browser.newContext({ serviceWorkers: 'block' });
     const noHelper = await context.newPage();
     noHelper.on('pageerror', (error) => pageErrors.push(error.message));
     // The helper worker's own script is not routable, but its requests are. With ?backend=wasm the
@@ -452,7 +454,8 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
       await stalled.waitForSelector('[data-notice="generate"]');
       expect(await stalled.locator('#status').innerText()).toBe('Models not loaded.');
       const encoderTries = proxy.requests.filter((r) => r.path.endsWith(`/${encoderFile}`));
-      expect(encoderTries).toHaveLength(3);
+      console.log('DBG', JSON.stringify(proxy.requests));
+      expect(encoderTries, JSON.stringify(encoderTries)).toHaveLength(3);
       expect(encoderTries[0]?.range).toBeUndefined();
       expect(encoderTries[1]?.range).toMatch(/^bytes=\d+-$/); // resumed, not started over
       expect(await stalled.locator('#load-files li[data-stage="ready"]').count()).toBe(3);

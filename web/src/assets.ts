@@ -186,8 +186,12 @@ async function fetchInto(
   try {
     let response: Response;
     try {
-      const headers: Record<string, string> = got.loaded > 0 ? { Range: `bytes=${got.loaded}-` } : {};
-      response = await fetch(url, { cache: 'no-cache', signal: controller.signal, headers });
+      const resuming = got.loaded > 0;
+      const headers: Record<string, string> = resuming ? { Range: `bytes=${got.loaded}-` } : {};
+      // A resumed try bypasses the HTTP cache: the earlier bytes are in `got`, and Chromium's
+      // sparse entry of a cut-off response would otherwise split the range into a revalidation
+      // of the piece it kept plus a request for the rest.
+      response = await fetch(url, { cache: resuming ? 'no-store' : 'no-cache', signal: controller.signal, headers });
     } catch (error) {
       throw new TransientFailure(stalled ? why(error) : `could not be fetched from ${url.href} (${String(error)})`);
     }
