@@ -14,10 +14,12 @@
 # The CFG-format target inside training, omega as an input, clustering guidance (k = 512) and the
 # unconditional branch's empty reference stay. About 9 h on one thread of a 2-core CPU; it
 # checkpoints every 200 steps and resumes exactly (mlct train-ct --config ct_cpu_ict --out DIR again).
-# Latents: an encoder fitted to the shipped decoder (ae_cpu_v6_refit), then `mlct encode`.
+# Latents: an encoder fitted to the shipped decoder with the waves oversampled as the decoder was
+# trained (configs/history/ae_cpu_v6_refit_waves.yaml; without that the waves lose their swing),
+# then `mlct encode`.
 base: ct_cpu_v4_student.yaml
 name: ct_cpu_ict
-ae_run: runs/ae_cpu_v6_refit
+ae_run: runs/ae_cpu_v6_refit_waves
 train:
   discretisation: ict
   n_start: 10
