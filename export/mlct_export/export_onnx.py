@@ -98,10 +98,19 @@ def export(
     return report
 
 
-def _refresh(part: str, models: Path) -> int:
+def _refresh(part: str, models: Path, bench: Path) -> int:
     """`mlct export --only PART`: one derived part of a models folder rewritten from its own files."""
     if part == "embeddings":
         print(f"wrote the text embeddings of {refresh_text_embeddings(models)}")
+    elif part == "quality":
+        from mlct_export.quality import refresh_quality
+
+        try:
+            entry = refresh_quality(models, Path(bench) / "pairs.json")
+        except ValueError as e:
+            raise SystemExit(f"mlct export --only quality: {e}") from None
+        shares = ", ".join(f"NFE {p['nfe']} {p['share']:.3f}" for p in entry["nfe_sweep"]["points"])
+        print(f"wrote the quality of {models / 'manifest.json'}: {shares}")
     else:
         from mlct_export.web_graph import refresh_web_graphs
 
@@ -111,7 +120,7 @@ def _refresh(part: str, models: Path) -> int:
 
 def _cmd_export(args: argparse.Namespace) -> int:
     if args.only:
-        return _refresh(args.only, Path(args.out))
+        return _refresh(args.only, Path(args.out), Path(args.bench))
     from mlct.eval.report import bench_header, stamp_header
 
     header = bench_header(shlex.join(["mlct", *args.argv]))
@@ -134,6 +143,12 @@ def _cmd_export(args: argparse.Namespace) -> int:
     refresh_label_table(Path(args.out), Path(args.data), evaluator=evaluator)
     for p in write_vectors(Path(args.out), Path(args.vectors), Path(args.run)):
         print(f"wrote {p}")
+    from mlct_export.quality import refresh_quality
+
+    try:
+        refresh_quality(Path(args.out), Path(args.bench) / "pairs.json")
+    except ValueError as e:
+        print(f"export: no quality per NFE and ω in the manifest yet ({e})")
     return 0
 
 
@@ -146,10 +161,10 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--data", default="data/bandai-hml", help="the corpus, for the label table")
     p.add_argument("--evaluator", default="runs/evaluator", help="chooses the label table's anchors")
     p.add_argument(
-        "--only", choices=("embeddings", "web-graphs"),
+        "--only", choices=("embeddings", "web-graphs", "quality"),
         help="instead of exporting, rewrite one part of OUT from its shipped files: the manifest's "
-        "precomputed text embeddings (from the shipped text encoder), or the browser's prebuilt "
-        "int8 graphs (<key>.web.onnx)",
+        "precomputed text embeddings (from the shipped text encoder), the browser's prebuilt "
+        "int8 graphs (<key>.web.onnx), or the quality per NFE and ω (from BENCH/pairs.json)",
     )  # fmt: skip
     p.set_defaults(func=_cmd_export)
 

@@ -1,11 +1,15 @@
 /**
  * The page's panels in headless Chromium: the figure first on a phone and kept in view by
  * Generate, the desktop layout as it was, the timeline's 60 s limit (Add and links), "Understood
- * as" in the order of the numbers it shows, the time scrubber's step, Follow for locomotion.
+ * as" in the order of the numbers it shows, the time scrubber's step, Follow for locomotion, and
+ * the quality each NFE and ω buys beside the latency chart.
  */
+import { readFileSync } from 'node:fs';
+import { join } from 'node:path';
 import type { Browser, Page } from 'playwright-core';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
-import { buildSite, chromiumProblem, launchChromium, modelsProblem, startPreview } from '../../scripts/lib/harness.mjs';
+import { buildSite, chromiumProblem, launchChromium, modelsProblem, REPO, startPreview } from '../../scripts/lib/harness.mjs';
+import type { QualityEntry } from '../../web/src/quality';
 import { newPage, waitForShown, waitReady } from './pages';
 
 const skipReason = chromiumProblem() ?? modelsProblem();
@@ -61,6 +65,25 @@ describe.skipIf(skipReason !== null)(`panels in Chromium${skipReason ? ` (skippe
   afterAll(async () => {
     await browser?.close();
     await server?.close();
+  });
+
+  it('the latency panel shows the quality the manifest stores per NFE and ω: a table row each and a chart point per NFE', async () => {
+    const quality = (JSON.parse(readFileSync(join(REPO, 'public/models/manifest.json'), 'utf8')) as { quality?: QualityEntry }).quality;
+    if (!quality) {
+      expect(await page.locator('#quality-note').innerText()).toMatch(/^No quality measured for these model files yet/);
+      return;
+    }
+    const pct = (v: number) => `${(100 * v).toFixed(1)}%`;
+    const rows = async (id: string) => page.locator(`#${id} tr[data-setting]`).evaluateAll((trs) => trs.map((tr) => [...tr.children].map((c) => c.textContent)));
+    expect(await rows('quality-nfe')).toEqual(quality.nfe_sweep.points.map((p) => [String(p.nfe), `${pct(p.share)} [${pct(p.ci[0])}–${pct(p.ci[1])}]`, p.variety.toFixed(3)]));
+    expect(await rows('quality-omega')).toEqual(quality.omega_sweep.points.map((p) => [String(p.omega), `${pct(p.share)} [${pct(p.ci[0])}–${pct(p.ci[1])}]`, p.variety.toFixed(3)]));
+    const points = await page.locator('#latency-chart .quality-point').evaluateAll((marks) => marks.map((m) => [Number(m.getAttribute('data-nfe')), Number(m.getAttribute('data-share'))]));
+    expect(points).toEqual(quality.nfe_sweep.points.map((p) => [p.nfe, p.share]));
+    // The chart keeps its latency points beside them, on the same NFE axis.
+    const cx = await page.locator('#latency-chart .quality-point').evaluateAll((marks) => marks.map((m) => Number(m.getAttribute('x')) + 3));
+    const latencyCx = await page.locator('#latency-chart circle.point').evaluateAll((dots) => Object.fromEntries(dots.map((d) => [d.getAttribute('data-nfe'), Number(d.getAttribute('cx'))])));
+    for (const [k, p] of quality.nfe_sweep.points.entries()) if (latencyCx[p.nfe] !== undefined) expect(cx[k]).toBeCloseTo(latencyCx[p.nfe] as number, 3);
+    expect(await page.locator('#quality-note').innerText()).toContain(`${quality.pairs} (action, style) pairs × ${quality.seeds} seeds`);
   });
 
   it('on the desktop: the figure left of the controls, both at the top, the list of known actions not taller than the screen', async () => {

@@ -29,6 +29,16 @@ function goodManifest(): Record<string, unknown> {
   };
 }
 
+/** A quality entry (quality.ts) whose first NFE point takes `point`'s fields. */
+function quality(point: Record<string, unknown>): Record<string, unknown> {
+  const p = (extra: Record<string, unknown>) => ({ share: 0.9, ci: [0.85, 0.95], variety: 0.2, ...extra });
+  return {
+    measure: 'share performed', command: 'mlct bench pairs', date: '2026-12-25', pairs: 197, seeds: 4,
+    nfe_sweep: { omega: 4, points: [p({ nfe: 1, ...point }), p({ nfe: 2 })] },
+    omega_sweep: { nfe: 2, points: [p({ omega: 0 }), p({ omega: 4 })] },
+  };
+}
+
 /** Applies `edit` to a fresh good manifest and returns the validation error's message. */
 function problemsOf(edit: (m: any) => void): string {
   const manifest = goodManifest();
@@ -47,6 +57,8 @@ describe('validateManifest', () => {
     const m = goodManifest();
     m.stats = { mean: [] };
     expect(validateManifest(m).name).toBe('test');
+    m.quality = quality({});
+    expect(validateManifest(m).quality?.nfe_sweep.points[0]?.share).toBe(0.9);
   });
 
   it.skipIf(!modelsPresent())(`accepts the exported public/models/manifest.json${modelsPresent() ? '' : ` (skipped: ${missingReason('public/models/manifest.json')})`}`, () => {
@@ -68,6 +80,9 @@ describe('validateManifest', () => {
     ['a parent after its child', () => problemsOf((m) => (m.motion.parents = [-1, 2, 0])), /motion\.parents\[1\] must point to an earlier joint/],
     ['a rest pose of the wrong size', () => problemsOf((m) => m.motion.rest_pose.pop()), /motion\.rest_pose must have 3 entries, got 2/],
     ['a string where a number goes', () => problemsOf((m) => (m.latent.dim = '256')), /latent\.dim must be a finite number, got "256"/],
+    ['a quality share above 1', () => problemsOf((m) => (m.quality = quality({ share: 1.5 }))), /quality\.nfe_sweep\.points\[0\]\.share must be a number in \[0, 1\]/],
+    ['a quality interval upside down', () => problemsOf((m) => (m.quality = quality({ ci: [0.9, 0.8] }))), /quality\.nfe_sweep\.points\[0\]\.ci must be \[low, high\]/],
+    ['a quality sweep with no points', () => problemsOf((m) => (m.quality = { ...quality({}), omega_sweep: { nfe: 2, points: [] } })), /quality\.omega_sweep\.points must be a non-empty array/],
   ])('rejects %s with a message naming the field', (_name, run, expected) => {
     const message = run();
     expect(message).toMatch(expected);

@@ -405,7 +405,7 @@ function start(manifest: Manifest, notices: Notices, booted: Boot): PageHandle {
   if (linked.problem) notices.set('link', 'warning', linked.problem);
   const { min: nfeMin, max: nfeMax } = manifest.controls.nfe;
   const allNfes = Array.from({ length: nfeMax - nfeMin + 1 }, (_, i) => nfeMin + i);
-  const latency = createLatencyPanel(nfeMin, nfeMax, () => void measure(allNfes, 3));
+  const latency = createLatencyPanel(nfeMin, nfeMax, () => void measure(allNfes, 3), manifest.quality ?? null);
   booted.track(manifest);
   const stage = el('section', { className: 'stage', attrs: { 'aria-label': 'Motion' } }, [viewerBox]);
   // Controls first in the document: the first Tab reaches the prompt, and a phone shows it first.

@@ -4,6 +4,7 @@
  * Keys beyond the contract are ignored so the exporter can add fields safely.
  */
 
+import { qualityProblems, type QualityEntry } from './quality';
 import { textEmbeddingProblems, type TextEmbeddingTable } from './textEmbeddings';
 import { understandingProblems, type UnderstandingEntry } from './text/understanding';
 import type { WebGraphEntry } from './runtime/webGraph';
@@ -83,6 +84,8 @@ export interface Manifest {
   readonly text_embeddings?: TextEmbeddingTable;
   /** The label table (text/understanding.ts, docs/CONTRACT.md "Label table"); absent in older exports. */
   readonly understanding?: UnderstandingEntry;
+  /** What each NFE and ω buys, measured on these files (quality.ts); absent until measured. */
+  readonly quality?: QualityEntry;
 }
 
 export class ManifestError extends Error {
@@ -303,6 +306,7 @@ export function validateManifest(json: Json): Manifest {
   ck.array(ck.field(root, 'examples', 'manifest'), 'examples')?.forEach((e, i) => ck.string(e, `examples[${i}]`));
   ck.problems.push(...textEmbeddingProblems(root, text?.embedding_dim, (root.models as { text_encoder?: { sha256?: unknown } } | undefined)?.text_encoder?.sha256));
   ck.problems.push(...understandingProblems(root, text?.embedding_dim));
+  ck.problems.push(...qualityProblems(root));
   if (ck.problems.length > 0) throw new ManifestError(ck.problems);
   return json as Manifest;
 }

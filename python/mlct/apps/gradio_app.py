@@ -156,6 +156,29 @@ def understood_markdown(u: Understanding | None, table: LabelTable | None, uncon
     return "\n".join(lines)
 
 
+def quality_markdown(quality: dict | None) -> str:
+    """What each NFE and ω buys, beside the sliders: the manifest's `quality` entry (measured offline
+    on these model files by `mlct bench pairs`), as the web page's latency panel shows it."""
+    if not quality:
+        return ("No quality measured for these model files yet "
+                "(`mlct bench pairs`, then `mlct export --only quality`).")
+
+    def row(label: str, p: dict) -> str:
+        lo, hi = p["ci"]
+        return f"| {label} | {100 * p['share']:.1f}% [{100 * lo:.1f}–{100 * hi:.1f}] | {p['variety']:.3f} |"
+
+    nfe, omega = quality["nfe_sweep"], quality["omega_sweep"]
+    lines = ["**What a step and guidance buy** (measured offline)", "",
+             f"| NFE (at ω {nfe['omega']:g}) | shows the asked action | variety |", "|---|---|---|"]
+    lines += [row(str(p["nfe"]), p) for p in nfe["points"]]
+    lines += ["", f"| ω (at NFE {omega['nfe']}) | shows the asked action | variety |", "|---|---|---|"]
+    lines += [row(f"{p['omega']:g}", p) for p in omega["points"]]
+    lines += ["", f"Share of generated motions the motion recogniser reads as the asked action, with its "
+              f"95% interval: {quality['pairs']} (action, style) pairs × {quality['seeds']} seeds, cleaned "
+              f"(`{quality['command']}`, {quality['date']})."]
+    return "\n".join(lines)
+
+
 def make_handler(pipeline: OnnxPipeline, files: RequestFiles) -> Callable[..., tuple]:
     """The click handler: checked inputs -> (preview GLB, [BVH, GLB, .npy], latency rows, summary,
     understood as).
@@ -265,6 +288,7 @@ def build_app(
                     gr.Examples(examples=[[e] for e in pipeline.examples], inputs=[prompt], label="Examples")
                 nfe = _slider(c["nfe"], "Steps (NFE)", step=1)
                 omega = _slider(c["omega"], "Guidance (omega)", step=0.5)
+                gr.Markdown(quality_markdown(pipeline.manifest.get("quality")))
                 seconds = _slider(c["seconds"], "Duration (seconds)", step=0.1)
                 seed = gr.Number(
                     value=c["seed"]["default"],

@@ -154,13 +154,14 @@ class OnnxSource:
     """The shipped ONNX models, one motion per call (as the browser runs them)."""
 
     def __init__(self, models: Path) -> None:
-        from mlct.inference.onnx_pipeline import OnnxPipeline
+        from mlct.inference.onnx_pipeline import OnnxPipeline, models_fingerprint
 
         self.pipe = OnnxPipeline(models, threads=2)
         if self.pipe.labels is None:
             raise ValueError(f"{models}/manifest.json has no label table (mlct label-table): "
                              "its pairs are what `mlct bench pairs` generates")
         self.name = str(self.pipe.manifest.get("model", {}).get("name", models))
+        self.fingerprint = models_fingerprint(self.pipe.manifest)
 
     def generate(self, anchors: np.ndarray, frames: list[int], nfe: int, omega: float, seed: int):
         joints, latents = [], []
@@ -272,10 +273,14 @@ def run_pairs_bench(config: PairsBenchConfig) -> list[Path]:
         "seconds": {a: n / FPS for a, n in lengths.items()},
         "rows": {config.name or source.name: row},
     }
+    # Which files an ONNX row measured (mlct export --only quality copies only a matching row).
+    fingerprint = getattr(source, "fingerprint", None)
+    result["fingerprints"] = {config.name or source.name: fingerprint} if fingerprint else {}
     if config.ae_run is not None:
         result["ceiling"] = ceiling_row(config, recogniser, train_clips)
     if prev is not None:
         result["rows"] = prev["rows"] | result["rows"]
+        result["fingerprints"] = prev.get("fingerprints", {}) | result["fingerprints"]
         result.setdefault("ceiling", prev.get("ceiling"))
     return write_bench_files(config.out, result, render_markdown(result))
 

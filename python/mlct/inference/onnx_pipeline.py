@@ -141,6 +141,15 @@ def load_manifest(models_dir: Path) -> dict:
     return manifest
 
 
+def models_fingerprint(manifest: dict) -> dict[str, str]:
+    """What a measurement of a models folder depends on: each model's sha256 and a hash of the label
+    table (its anchors are what a pairs motion is generated from). A number stored for the page is
+    shown only while the folder still has this fingerprint."""
+    prints = {key: str(entry.get("sha256", "")) for key, entry in sorted(manifest["models"].items())}
+    table = json.dumps(manifest.get("understanding"), sort_keys=True, separators=(",", ":"))
+    return prints | {"understanding": hashlib.sha256(table.encode("utf-8")).hexdigest()}
+
+
 def sibling_file(models_dir: Path, name: object, what: str) -> Path:
     """The file `name` beside the manifest; a name with a folder part is refused, never followed."""
     if not isinstance(name, str) or not name or Path(name).name != name or name.startswith("."):

@@ -1,8 +1,10 @@
 /**
  * Latency of the last generation by stage, plus the latency-vs-NFE chart for
- * the current prompt. Every number shown was measured in this browser.
+ * the current prompt. Every latency shown was measured in this browser; beside it, the
+ * quality each NFE and ω buys, measured offline on these model files (manifest.quality).
  */
 import type { StageTimings, SweepPoint } from '../protocol';
+import { formatShare, type QualityEntry } from '../quality';
 import { el, formatMs } from './dom';
 import { renderLatencyChart } from './latencyChart';
 
@@ -33,7 +35,30 @@ export function samplingMs(t: StageTimings): number {
   return t.stepsMs.reduce((sum, ms) => sum + ms, 0) + t.decodeMs;
 }
 
-export function createLatencyPanel(nfeMin: number, nfeMax: number, onMeasure: () => void): LatencyPanel {
+/** The quality tables: one row per measured NFE (at its ω) and per measured ω (at its NFE). */
+function qualitySection(quality: QualityEntry | null): HTMLElement {
+  if (!quality) {
+    return el('p', { className: 'quality-note', attrs: { id: 'quality-note' }, text: 'No quality measured for these model files yet (mlct bench pairs, then mlct export --only quality).' });
+  }
+  const table = (id: string, head: string, rows: readonly [string, { share: number; ci: readonly [number, number]; variety: number }][]) =>
+    el('table', { className: 'latency quality', attrs: { id } }, [
+      el('tr', {}, [el('th', { text: head }), el('th', { text: 'shows the asked action' }), el('th', { text: 'variety' })]),
+      ...rows.map(([label, p]) => el('tr', { attrs: { 'data-setting': label } }, [el('th', { text: label }), el('td', { text: formatShare(p) }), el('td', { text: p.variety.toFixed(3) })])),
+    ]);
+  const { nfe_sweep: nfe, omega_sweep: omega } = quality;
+  return el('div', { className: 'quality-section' }, [
+    el('h3', { text: 'What a step and guidance buy (measured offline)' }),
+    table('quality-nfe', `NFE (at ω ${nfe.omega})`, nfe.points.map((p) => [String(p.nfe), p])),
+    table('quality-omega', `ω (at NFE ${omega.nfe})`, omega.points.map((p) => [String(p.omega), p])),
+    el('p', {
+      className: 'quality-note',
+      attrs: { id: 'quality-note' },
+      text: `Share of generated motions the motion recogniser reads as the asked action, with its 95% interval: ${quality.pairs} (action, style) pairs × ${quality.seeds} seeds, cleaned (${quality.command}, ${quality.date}). Variety: how far two seeds' motions lie apart.`,
+    }),
+  ]);
+}
+
+export function createLatencyPanel(nfeMin: number, nfeMax: number, onMeasure: () => void, quality: QualityEntry | null = null): LatencyPanel {
   const table = el('table', { className: 'latency', attrs: { id: 'latency-table' } });
   const chart = document.createElementNS('http://www.w3.org/2000/svg', 'svg');
   chart.id = 'latency-chart';
@@ -45,9 +70,10 @@ export function createLatencyPanel(nfeMin: number, nfeMax: number, onMeasure: ()
   const root = el('section', { className: 'latency-panel', attrs: { 'aria-label': 'Latency' } }, [
     el('h2', { text: 'Latency' }),
     table,
-    el('h3', { text: 'Sampling + decoding vs NFE (this prompt)' }),
+    el('h3', { text: quality ? 'Sampling + decoding vs NFE (this prompt), and what each NFE buys' : 'Sampling + decoding vs NFE (this prompt)' }),
     chart,
     measure,
+    qualitySection(quality),
   ]);
 
   let chartPrompt: string | null = null;
@@ -59,7 +85,7 @@ export function createLatencyPanel(nfeMin: number, nfeMax: number, onMeasure: ()
     sampling.clear();
     textMs = null;
   };
-  const redraw = () => renderLatencyChart(chart, { nfeMin, nfeMax, sampling, textMs });
+  const redraw = () => renderLatencyChart(chart, { nfeMin, nfeMax, sampling, textMs, quality: quality?.nfe_sweep ?? null });
   redraw();
 
   const row = (stage: string, label: string, value: string) =>
