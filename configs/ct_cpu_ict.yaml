@@ -16,10 +16,12 @@
 # checkpoints every 200 steps and resumes exactly (mlct train-ct --config ct_cpu_ict --out DIR again).
 # Latents: an encoder fitted to the shipped decoder with the waves oversampled as the decoder was
 # trained (configs/history/ae_cpu_v6_refit_waves.yaml; without that the waves lose their swing),
-# then `mlct encode`.
+# then `mlct encode --refine-steps 100`: each latent refined through the frozen decoder
+# (mlct.train.refine; the encoder's own latents decode the waves as waves about half the time).
 base: ct_cpu_v4_student.yaml
 name: ct_cpu_ict
 ae_run: runs/ae_cpu_v6_refit_waves
+latents: runs/ae_cpu_v6_refit_waves/latents_refined.npz
 train:
   discretisation: ict
   n_start: 10

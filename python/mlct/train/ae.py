@@ -117,6 +117,22 @@ def reconstruction_loss(
     cfg: AETrainConfig,
 ) -> tuple[torch.Tensor, dict[str, float]]:
     recon, _, extras = model(x, mask)
+    loss, parts = decoded_loss(recon, x, mask, mean, std, cfg)
+    if "kl" in extras:
+        loss = loss + cfg.kl_weight * extras["kl"]
+        parts["kl"] = extras["kl"].item()
+    return loss, parts
+
+
+def decoded_loss(
+    recon: torch.Tensor,
+    x: torch.Tensor,
+    mask: torch.Tensor,
+    mean: torch.Tensor,
+    std: torch.Tensor,
+    cfg: AETrainConfig,
+) -> tuple[torch.Tensor, dict[str, float]]:
+    """The reconstruction terms of a decoded batch: weighted smooth-L1 on features + joints."""
     m = mask[..., None].float()
     nj = 22 if x.shape[-1] == 263 else 21
     w = torch.ones(x.shape[-1])
@@ -130,11 +146,7 @@ def reconstruction_loss(
     j_true = features_to_joints(x * std + mean, nj)
     joint = (F.smooth_l1_loss(j_pred, j_true, reduction="none") * m[..., None]).sum() / (m.sum() * nj * 3)
     loss = feat + cfg.lambda_joints * joint
-    parts = {"feature": feat.item(), "joint": joint.item()}
-    if "kl" in extras:
-        loss = loss + cfg.kl_weight * extras["kl"]
-        parts["kl"] = extras["kl"].item()
-    return loss, parts
+    return loss, {"feature": feat.item(), "joint": joint.item()}
 
 
 def load_warm_start(path: Path) -> dict:
@@ -382,6 +394,15 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
 def _cmd_encode(args: argparse.Namespace) -> int:
     run_dir = Path(args.run)
+    if args.refine_steps:
+        from mlct.train.refine import RefineConfig, refine_corpus
+
+        out = Path(args.out or run_dir / "latents_refined.npz")
+        refine = RefineConfig(steps=args.refine_steps, lr=args.refine_lr)
+        res = refine_corpus(run_dir, args.data, out, refine)
+        print(f"encode: {res['motions']} motions refined through the decoder -> {out}; stage-1 loss "
+              f"{res['loss_before']:.4f} (the encoder's) -> {res['loss_after']:.4f}")
+        return 0
     out = Path(args.out or run_dir / "latents.npz")
     res = encode_corpus(run_dir, args.data, out)
     print(
@@ -397,5 +418,8 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("encode", help="write the quantized latents of every clip (for stage 2)")
     p.add_argument("--run", required=True, help="autoencoder run folder")
     p.add_argument("--data", help="corpus (default: the run's)")
-    p.add_argument("--out", help="default RUN/latents.npz")
+    p.add_argument("--out", help="default RUN/latents.npz (RUN/latents_refined.npz with --refine-steps)")
+    p.add_argument("--refine-steps", type=int, default=0,
+                   help="refine each latent through the frozen decoder for N steps (mlct.train.refine)")
+    p.add_argument("--refine-lr", type=float, default=0.03, help="the refinement's Adam step size")
     p.set_defaults(func=_cmd_encode)
