@@ -73,10 +73,10 @@ describe.skipIf(skipReason !== null)(`panels in Chromium${skipReason ? ` (skippe
       expect(await page.locator('#quality-note').innerText()).toMatch(/^No quality measured for these model files yet/);
       return;
     }
-    const pct = (v: number) => `${(100 * v).toFixed(1)}%`;
+    const pct = (v: number) => (100 * v).toFixed(1);
     const rows = async (id: string) => page.locator(`#${id} tr[data-setting]`).evaluateAll((trs) => trs.map((tr) => [...tr.children].map((c) => c.textContent)));
-    expect(await rows('quality-nfe')).toEqual(quality.nfe_sweep.points.map((p) => [String(p.nfe), `${pct(p.share)} [${pct(p.ci[0])}–${pct(p.ci[1])}]`, p.variety.toFixed(3)]));
-    expect(await rows('quality-omega')).toEqual(quality.omega_sweep.points.map((p) => [String(p.omega), `${pct(p.share)} [${pct(p.ci[0])}–${pct(p.ci[1])}]`, p.variety.toFixed(3)]));
+    expect(await rows('quality-nfe')).toEqual(quality.nfe_sweep.points.map((p) => [String(p.nfe), `${pct(p.share)}% [${pct(p.ci[0])}–${pct(p.ci[1])}]`, p.variety.toFixed(3)]));
+    expect(await rows('quality-omega')).toEqual(quality.omega_sweep.points.map((p) => [String(p.omega), `${pct(p.share)}% [${pct(p.ci[0])}–${pct(p.ci[1])}]`, p.variety.toFixed(3)]));
     const points = await page.locator('#latency-chart .quality-point').evaluateAll((marks) => marks.map((m) => [Number(m.getAttribute('data-nfe')), Number(m.getAttribute('data-share'))]));
     expect(points).toEqual(quality.nfe_sweep.points.map((p) => [p.nfe, p.share]));
     // The chart keeps its latency points beside them, on the same NFE axis.
