@@ -308,9 +308,11 @@ EXPORT_CASE = ("a person walks forward", 2.0, 0)  # prompt, seconds, seed
 
 
 def write_motion_export_vector(models: Path, out: Path, commit: str = "unknown") -> Path:
-    """tests/vectors/motion_export.json: joints in, BVH channels and glTF node transforms out."""
+    """tests/vectors/motion_export.json: joints in, BVH channels and glTF node transforms out; and
+    the same motion cleaned up with its rotation-only BVH text."""
+    from mlct.inference.cleanup import cleanup
     from mlct.inference.onnx_pipeline import OnnxPipeline
-    from mlct.motion_io.vectors import export_vector
+    from mlct.motion_io.vectors import export_vector, rotation_only_vector
 
     pipeline = OnnxPipeline(models)
     prompt, seconds, seed = EXPORT_CASE
@@ -320,6 +322,9 @@ def write_motion_export_vector(models: Path, out: Path, commit: str = "unknown")
     )
     vector = export_vector(
         result.joints, pipeline.fps, pipeline.joint_names, pipeline.parents, pipeline.rest_pose
+    )
+    vector["rotation_only"] = rotation_only_vector(
+        cleanup(result.joints), pipeline.fps, pipeline.joint_names, pipeline.parents, pipeline.rest_pose
     )
     meta = _meta("mlct.motion_io", commit) | {
         "prompt": prompt,

@@ -1,10 +1,17 @@
-"""Write joint positions as a Biovision BVH file: hierarchy, then per frame every joint's position
+"""Write joint positions as a Biovision BVH file, in one of two forms.
+
+Rotation-only (rotation_only=True, for cleaned motions, whose bones keep one length): position
+channels on the root only, fixed OFFSETs and rotation channels below it, with a branch joint for
+each extra child of a joint with several (mlct.motion_io.rigid_fit says why). Every reader takes
+this the same way, so three.js, Blender and bvhio reproduce the joints by default.
+
+Per-joint positions (the default, for raw motions, whose bones stretch): every joint has position
 and rotation channels.
 
 Units are the contract's: metres, Y up, facing +Z (Blender's BVH import at scale 1.0 keeps metres
 and its default axes turn Y up into Blender's Z up). Rotation channels are intrinsic in the order
 listed, so "Zrotation Xrotation Yrotation" means R = Rz @ Rx @ Ry, the convention mlct.data.bvh reads.
-Every joint has position channels, which replace its OFFSET (Biovision's convention, Blender's
+In the per-joint form, position channels replace the OFFSET (Biovision's convention, Blender's
 and mlct.data.bvh's; three.js's BVHLoader adds them instead, see docs/EXPORTS.md): they carry the
 generated bone lengths, which change from frame to frame, so the file reproduces the joints exactly.
 The OFFSETs are the bind pose, for readers that ignore position channels below the root.
@@ -21,6 +28,7 @@ from typing import TextIO
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from mlct.motion_io.rigid_fit import RigidFit, branch_name, fit_rigid
 from mlct.motion_io.skeleton_fit import SkeletonFit, fit_skeleton
 
 END_SITE_FRACTION = 0.5  # a leaf's end site continues its incoming bone by this fraction of its length
@@ -35,19 +43,23 @@ def write_bvh(
     parents: Sequence[int],
     rest_pose: np.ndarray | None = None,
     euler_order: str = "ZXY",
+    rotation_only: bool = False,
 ) -> None:
     """Write a (T, J, 3) motion in metres as BVH.
 
     The rotations aim each bone from its rest direction (rest_pose, else the skeleton in
-    mlct.data.skeleton with these joint names) at the generated one (mlct.motion_io.skeleton_fit).
+    mlct.data.skeleton with these joint names) at the generated one (mlct.motion_io.skeleton_fit;
+    mlct.motion_io.rigid_fit for rotation_only, which refuses bones that change length).
     """
     if not (isinstance(fps, int | float) and np.isfinite(fps) and fps > 0):
         raise ValueError(f"fps must be a positive number, got {fps!r}")
     order = euler_order.upper()
     if sorted(order) != ["X", "Y", "Z"]:
         raise ValueError(f"euler_order must be a permutation of XYZ such as ZXY, got {euler_order!r}")
-    fit = fit_skeleton(joints, joint_names, parents, rest_pose)
-    text = bvh_text(fit, list(joint_names), float(fps), order)
+    if rotation_only:
+        text = rigid_bvh_text(fit_rigid(joints, joint_names, parents, rest_pose), list(joint_names), float(fps), order)
+    else:
+        text = bvh_text(fit_skeleton(joints, joint_names, parents, rest_pose), list(joint_names), float(fps), order)
     if isinstance(path_or_file, str | Path):
         Path(path_or_file).write_text(text, encoding="utf-8")
     else:
@@ -71,19 +83,68 @@ def bvh_text(fit: SkeletonFit, joint_names: list[str], fps: float, order: str = 
 def _write_joint(
     out: io.StringIO, fit: SkeletonFit, names: list[str], j: int, depth: int, order: str
 ) -> None:
-    pad = "  " * depth
+    pad = "\t" * depth
     rotations = " ".join(f"{axis}rotation" for axis in order)
     # the root's OFFSET is zero: its position channels hold its world position either way
     offset = np.zeros(3) if j == 0 else fit.offsets[j]
     out.write(f"{pad}{'ROOT' if j == 0 else 'JOINT'} {names[j]}\n{pad}{{\n")
-    out.write(f"{pad}  OFFSET {_vec(offset)}\n{pad}  CHANNELS 6 Xposition Yposition Zposition {rotations}\n")
+    out.write(f"{pad}\tOFFSET {_vec(offset)}\n{pad}\tCHANNELS 6 Xposition Yposition Zposition {rotations}\n")
     kids = fit.children(j)
     for c in kids:
         _write_joint(out, fit, names, c, depth + 1, order)
     if not kids:
-        out.write(
-            f"{pad}  End Site\n{pad}  {{\n{pad}    OFFSET {_vec(end_site(fit.offsets[j]))}\n{pad}  }}\n"
-        )
+        _write_end_site(out, pad, fit.offsets[j])
+    out.write(f"{pad}}}\n")
+
+
+def _write_end_site(out: io.StringIO, pad: str, incoming: np.ndarray) -> None:
+    out.write(f"{pad}\tEnd Site\n{pad}\t{{\n{pad}\t\tOFFSET {_vec(end_site(incoming))}\n{pad}\t}}\n")
+
+
+def rigid_bvh_text(fit: RigidFit, joint_names: list[str], fps: float, order: str = "ZXY") -> str:
+    """The rotation-only form: root position and rotation, then one rotation per joint in file order."""
+    out = io.StringIO()
+    out.write("HIERARCHY\n")
+    _write_rigid_joint(out, fit, joint_names, 0, 0, order)
+    frames = fit.local_rotations.shape[0]
+    out.write(f"MOTION\nFrames: {frames}\nFrame Time: {1.0 / fps:.8f}\n")
+    rotations = [fit.branch_rotations[j] if branch else fit.local_rotations[:, j] for j, branch in rigid_order(fit)]
+    euler = euler_degrees(np.stack(rotations, axis=1), order)
+    rows = np.concatenate([fit.root_positions, euler.reshape(frames, -1)], axis=1)
+    rows[np.abs(rows) < 5e-7] = 0.0  # no "-0.000000"
+    np.savetxt(out, rows, fmt="%.6f")
+    return out.getvalue()
+
+
+def rigid_order(fit: RigidFit, j: int = 0) -> list[tuple[int, bool]]:
+    """(joint, is its branch joint) in the order the rotation-only file lists them: depth first,
+    a branch joint just before the joint it carries."""
+    out = [(j, False)]
+    for c in fit.children(j):
+        out += ([(c, True)] if fit.has_branch(c) else []) + rigid_order(fit, c)
+    return out
+
+
+def _write_rigid_joint(
+    out: io.StringIO, fit: RigidFit, names: list[str], j: int, depth: int, order: str
+) -> None:
+    pad = "\t" * depth
+    rotations = " ".join(f"{axis}rotation" for axis in order)
+    channels = f"CHANNELS 6 Xposition Yposition Zposition {rotations}" if j == 0 else f"CHANNELS 3 {rotations}"
+    out.write(f"{pad}{'ROOT' if j == 0 else 'JOINT'} {names[j]}\n{pad}{{\n")
+    out.write(f"{pad}\tOFFSET {_vec(fit.offsets[j])}\n{pad}\t{channels}\n")
+    kids = fit.children(j)
+    for c in kids:
+        if not fit.has_branch(c):
+            _write_rigid_joint(out, fit, names, c, depth + 1, order)
+            continue
+        inner = pad + "\t"  # the branch joint sits on j (OFFSET zero) and carries c
+        out.write(f"{inner}JOINT {branch_name(names[j], names[c])}\n{inner}{{\n")
+        out.write(f"{inner}\tOFFSET {_vec(np.zeros(3))}\n{inner}\tCHANNELS 3 {rotations}\n")
+        _write_rigid_joint(out, fit, names, c, depth + 2, order)
+        out.write(f"{inner}}}\n")
+    if not kids:
+        _write_end_site(out, pad, fit.offsets[j])
     out.write(f"{pad}}}\n")
 
 
@@ -108,6 +169,20 @@ def bvh_euler_degrees(rotations: np.ndarray, order: str = "ZXY") -> np.ndarray:
         warnings.simplefilter("ignore", UserWarning)
         euler = Rotation.from_matrix(rotations.reshape(-1, 3, 3)).as_euler(order, degrees=True)
     return euler.reshape(frames, num_joints, 3)
+
+
+def euler_degrees(rotations: np.ndarray, order: str = "ZXY") -> np.ndarray:
+    """bvh_euler_degrees, but for ZXY the closed form of three.js's Euler.setFromRotationMatrix,
+    so that the browser's rotation-only file (web/src/export/rigidBones.ts) is byte for byte this
+    one, at gimbal lock too (both then put the Y angle at zero)."""
+    if order != "ZXY":
+        return bvh_euler_degrees(rotations, order)
+    m = rotations
+    x = np.arcsin(np.clip(m[..., 2, 1], -1.0, 1.0))
+    free = np.abs(m[..., 2, 1]) < 0.9999999
+    y = np.where(free, np.arctan2(-m[..., 2, 0], m[..., 2, 2]), 0.0)
+    z = np.where(free, np.arctan2(-m[..., 0, 1], m[..., 1, 1]), np.arctan2(m[..., 1, 0], m[..., 0, 0]))
+    return np.degrees(np.stack([z, x, y], axis=-1))
 
 
 def _vec(v: np.ndarray) -> str:

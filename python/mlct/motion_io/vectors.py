@@ -9,7 +9,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from mlct.motion_io.bvh_writer import bvh_euler_degrees, depth_first, end_site
+from mlct.motion_io.bvh_writer import bvh_euler_degrees, depth_first, end_site, rigid_bvh_text
+from mlct.motion_io.rigid_fit import fit_rigid
 from mlct.motion_io.glb_writer import node_transforms
 from mlct.motion_io.skeleton_fit import fit_skeleton
 
@@ -58,4 +59,18 @@ def export_vector(
             "rotation": _flat(nodes.rotation),
             "inverse_bind": _flat(np.linalg.inv(nodes.world_rest)),  # (J, 4, 4) row-major
         },
+    }
+
+
+def rotation_only_vector(
+    joints: np.ndarray, fps: float, joint_names: Sequence[str], parents: Sequence[int], rest_pose: np.ndarray
+) -> dict:
+    """A cleaned motion and its rotation-only BVH text, which the browser's writer must repeat byte
+    for byte and three.js's BVHLoader read back onto the joints."""
+    rounded = np.round(np.asarray(joints, dtype=np.float64), JOINT_DECIMALS)
+    fit = fit_rigid(rounded, joint_names, parents, rest_pose)
+    return {
+        "frames": int(rounded.shape[0]),
+        "joints": _flat(rounded, JOINT_DECIMALS),
+        "text": rigid_bvh_text(fit, list(joint_names), float(fps)),
     }

@@ -2,10 +2,13 @@
  * Python and the browser write the same files: tests/vectors/motion_export.json holds a
  * generated motion with the BVH channels and glTF node transforms that mlct.motion_io
  * writes for it (export/mlct_export/make_vectors.py); the web exporters must produce the same numbers.
+ * It also holds the motion cleaned up with its rotation-only BVH text, which the browser must
+ * write byte for byte and three.js's BVHLoader, as it comes, must read back onto the joints.
  */
 import { readFileSync } from 'node:fs';
 import { dirname, join } from 'node:path';
 import { fileURLToPath } from 'node:url';
+import { BVHLoader } from 'three/examples/jsm/loaders/BVHLoader.js';
 import { describe, expect, it } from 'vitest';
 import { exportBVH } from '../../../web/src/export/bvh';
 import { exportGLB } from '../../../web/src/export/glb';
@@ -17,12 +20,14 @@ import { checkMotionSpec, type MotionSpec } from '../../../web/src/render/motion
 import { parseBVHNumbers } from './bvhReadBack';
 import { floatAccessor, nodeTracks, readGlb } from './glbReadBack';
 import { installFileReader } from './nodeFileReader';
+import { sampleClipPositions } from '../render/helpers/sampleClip';
 
 const HERE = dirname(fileURLToPath(import.meta.url));
 const vector = JSON.parse(readFileSync(join(HERE, '../../vectors/motion_export.json'), 'utf8')) as {
   fps: number; frames: number; joint_names: string[]; parents: number[]; rest_pose: number[]; joints: number[];
   bvh: { order: string[]; offsets: number[]; end_sites: Record<string, number[]>; channels: string; motion: number[] };
   gltf: { rest_translation: number[]; rest_rotation: number[]; translation: number[]; rotation: number[]; inverse_bind: number[] };
+  rotation_only: { frames: number; joints: number[]; text: string };
 };
 const { fps, frames, joint_names: names } = vector;
 const J = names.length;
@@ -121,5 +126,28 @@ describe('exportGLB against the Python vector', async () => {
       expect(maxDiff(t.translation!, perFrame(vector.gltf.translation, j, 3))).toBeLessThan(METRES);
       expect(maxQuaternionDiff(t.rotation!, perFrame(vector.gltf.rotation, j, 4))).toBeLessThan(QUATERNION);
     });
+  });
+});
+
+describe('rotation-only BVH of the cleaned motion', () => {
+  const cleaned = vector.rotation_only;
+  const cleanedJoints = Float64Array.from(cleaned.joints);
+
+  it('is the Python file byte for byte', () => {
+    expect(exportBVH(cleanedJoints, cleaned.frames, fps, spec, { rotationOnly: true })).toBe(cleaned.text);
+  });
+
+  it('read by three.js\'s BVHLoader with its default settings, is the joints within 1 mm', () => {
+    const { skeleton, clip } = new BVHLoader().parse(cleaned.text);
+    const byName = new Map(skeleton.bones.map((b) => [b.name, b]));
+    const bones = names.map((name) => byName.get(name)!);
+    expect(bones.every(Boolean)).toBe(true);
+    const got = sampleClipPositions(skeleton.bones[0], clip, bones, cleaned.frames, fps);
+    let worst = 0;
+    for (let i = 0; i < got.length; i += 3) {
+      worst = Math.max(worst, Math.hypot(got[i] - cleanedJoints[i], got[i + 1] - cleanedJoints[i + 1], got[i + 2] - cleanedJoints[i + 2]));
+    }
+    expect(worst).toBeLessThan(1e-3);
+    expect(worst).toBeLessThan(1e-5); // the file's micrometre precision, not a fit
   });
 });

@@ -48,7 +48,8 @@ export function bindPositions(skeleton: SkeletonTopology, offsets: Float64Array)
   return positions;
 }
 
-function median(values: Float64Array): number {
+/** The median, as numpy's: the mean of the two middle values for an even count. */
+export function median(values: Float64Array): number {
   const sorted = Float64Array.from(values).sort();
   const mid = sorted.length >> 1;
   return sorted.length % 2 === 1 ? sorted[mid] : 0.5 * (sorted[mid - 1] + sorted[mid]);
