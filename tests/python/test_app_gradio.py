@@ -19,6 +19,7 @@ from test_onnx_pipeline import REAL_MODELS, build_fixture_models
 
 from mlct.apps.gradio_app import MAX_PROMPT_CHARS, RequestFiles, build_app
 from mlct.data.bvh import read_bvh_positions
+from mlct.data.skeleton import SMPL22
 from mlct.inference.onnx_pipeline import OnnxPipeline
 from mlct.motion_io import read_npy
 
@@ -87,8 +88,11 @@ def _check_outputs(outputs: tuple, frames: int, nfe: int) -> np.ndarray:
     joints = read_npy(npy)
     assert joints.shape == (frames, 22, 3)
     positions, names, fps = read_bvh_positions(bvh)
-    assert positions.shape == (frames, 22, 3) and fps == pytest.approx(20.0) and "pelvis" in names
-    np.testing.assert_allclose(positions[:, names.index("pelvis")], joints[:, 0], atol=1e-5)  # root is exact
+    assert positions.shape[:2] == (frames, len(names)) and fps == pytest.approx(20.0)
+    mine = positions[:, [names.index(n) for n in SMPL22.joint_names]]  # the branch joints aside
+    np.testing.assert_allclose(mine[:, 0], joints[:, 0], atol=1e-5)  # root is exact
+    assert "spine3_to_l_collar" in names  # cleaned: rotation-only, so every joint is exact
+    assert np.linalg.norm(mine - joints, axis=-1).max() < 1e-5
     doc = gltf.GLTF2.load_binary(glb)
     assert doc.accessors[doc.animations[0].samplers[0].input].count == frames
     stages = [row[0] for row in latency["data"]]

@@ -139,12 +139,14 @@ def test_bvh_parses_and_follows_the_same_joints(outputs: tuple[Path, str]) -> No
     clip = read_bvh(folder / "wave.bvh")
     assert clip.num_frames == frames()
     assert clip.fps == pytest.approx(FPS)
-    assert sorted(j.name for j in clip.joints) == sorted(JOINT_NAMES)
+    branches = ["pelvis_to_l_hip", "pelvis_to_r_hip", "spine3_to_l_collar", "spine3_to_r_collar"]
+    assert sorted(j.name for j in clip.joints) == sorted(JOINT_NAMES + branches)
+    # cleaned (the default): fixed bones, rotations alone below the root
+    assert [len(j.channels) for j in clip.joints] == [6] + [3] * (len(clip.joints) - 1)
     positions, names, _ = read_bvh_positions(folder / "wave.bvh")
     joints = np.load(folder / "wave.npy")
     positions = positions[:, [names.index(n) for n in JOINT_NAMES]]
-    np.testing.assert_allclose(positions[:, 0], joints[:, 0], atol=1e-4)  # the root is written as is
-    assert np.linalg.norm(positions - joints, axis=-1).mean() < 0.01  # a fitted skeleton: within 1 cm
+    assert np.linalg.norm(positions - joints, axis=-1).max() < 1e-5  # exact to the file's precision
 
 
 def test_glb_parses_with_one_animation_over_the_frames(outputs: tuple[Path, str]) -> None:

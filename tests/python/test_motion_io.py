@@ -27,8 +27,11 @@ from mlct.motion_io import (
     write_glb,
     write_npy,
 )
-from mlct.motion_io.skeleton_fit import bone_directions
-from mlct.motion_io.vectors import export_vector
+from mlct.inference.cleanup import cleanup
+from mlct.motion_io.bvh_writer import depth_first
+from mlct.motion_io.rigid_fit import fit_rigid
+from mlct.motion_io.skeleton_fit import bone_directions, rest_directions
+from mlct.motion_io.vectors import export_vector, rotation_only_vector
 
 NAMES, PARENTS = list(SMPL22.joint_names), list(SMPL22.parents)
 MM = 1e-3
@@ -212,6 +215,77 @@ def test_bvh_rotations_alone_keep_the_motion_close(tmp_path: Path) -> None:
     positions = forward_kinematics_bvh([j.parent for j in clip.joints], quats, trans)
     error = np.abs(_in_smpl_order(positions, [j.name for j in clip.joints]) - joints).max()
     assert MM < error < 0.1  # the stretch, summed along each chain
+
+
+BRANCHES = {"pelvis_to_l_hip": "l_hip", "pelvis_to_r_hip": "r_hip", "spine3_to_l_collar": "l_collar",
+            "spine3_to_r_collar": "r_collar"}
+
+
+def _read_back(text: str) -> tuple[np.ndarray, list[str]]:
+    """Every joint's world position as mlct.data.bvh reads the file (T, J, 3), and the names."""
+    clip = parse_bvh(text)
+    quats, trans = local_transforms(clip)
+    return forward_kinematics_bvh([j.parent for j in clip.joints], quats, trans), [j.name for j in clip.joints]
+
+
+@pytest.mark.parametrize("order", ["ZXY", "XYZ"])
+def test_rotation_only_bvh_of_a_cleaned_motion_is_exact(order: str) -> None:
+    """Cleaned, the stretching bones keep one length: fixed OFFSETs and rotations alone put every
+    joint back within the file's micrometre precision, the pelvis and spine3 children included."""
+    joints = cleanup(stretching_motion(frames=60))
+    buffer = io.StringIO()
+    write_bvh(buffer, joints, FPS, NAMES, PARENTS, euler_order=order, rotation_only=True)
+    positions, names = _read_back(buffer.getvalue())
+    assert np.linalg.norm(_in_smpl_order(positions, names) - joints, axis=-1).max() < 0.01 * MM
+    branch_at = {b: names.index(b) for b in BRANCHES}  # a branch joint sits on its parent joint
+    for branch, child in BRANCHES.items():
+        parent = NAMES[PARENTS[NAMES.index(child)]]
+        np.testing.assert_allclose(positions[:, branch_at[branch]], positions[:, names.index(parent)], atol=1e-12)
+
+
+def test_rotation_only_hierarchy_keeps_the_22_names_and_adds_branch_joints() -> None:
+    joints = cleanup(rigid_motion(frames=10).astype(np.float64))
+    buffer = io.StringIO()
+    write_bvh(buffer, joints, FPS, NAMES, PARENTS, rotation_only=True)
+    clip = parse_bvh(buffer.getvalue())
+    assert [j.name for j in clip.joints if j.name not in BRANCHES] == [NAMES[k] for k in depth_first(PARENTS)]
+    rotations = ["Zrotation", "Xrotation", "Yrotation"]
+    assert clip.joints[0].channels == ["Xposition", "Yposition", "Zposition", *rotations]
+    assert all(j.channels == rotations for j in clip.joints[1:])
+    by_name = {j.name: j for j in clip.joints}
+    parent_of = {j.name: clip.joints[j.parent].name for j in clip.joints[1:]}
+    lengths = np.median(_bone_lengths(joints), axis=0)
+    directions = rest_directions(NAMES, PARENTS, None)
+    for j, name in enumerate(NAMES[1:], start=1):
+        branch = f"{NAMES[PARENTS[j]]}_to_{name}"
+        assert parent_of[name] == (branch if branch in BRANCHES else NAMES[PARENTS[j]])
+        np.testing.assert_allclose(by_name[name].offset, directions[j] * lengths[j - 1], atol=1e-6)
+    for branch, child in BRANCHES.items():
+        assert parent_of[branch] == NAMES[PARENTS[NAMES.index(child)]] and np.all(by_name[branch].offset == 0)
+    # spine1 and neck stay direct children: they continue their parents' bones
+    assert parent_of["spine1"] == "pelvis" and parent_of["neck"] == "spine3"
+    assert buffer.getvalue().count("End Site") == 5
+
+
+def test_rotation_only_refuses_bones_that_change_length() -> None:
+    with pytest.raises(ValueError) as e:
+        write_bvh(io.StringIO(), stretching_motion(), FPS, NAMES, PARENTS, rotation_only=True)
+    assert str(e.value).startswith("bone pelvis->l_hip changes length by ")
+    assert str(e.value).endswith(
+        "mm: a rotation-only BVH needs fixed bone lengths (a cleaned motion); write this one with "
+        "per-joint positions"
+    )
+
+
+def test_rotation_only_fit_aims_the_main_child_exactly() -> None:
+    """pelvis aims spine1 and spine3 aims neck with their own rotation, so a reader that drops the
+    branch joints' rotations still has the spine and head where they are."""
+    joints = cleanup(rigid_motion(frames=20).astype(np.float64))
+    fit = fit_rigid(joints, NAMES, PARENTS)
+    assert {NAMES[j]: NAMES[c] for j, c in enumerate(fit.main_child) if c >= 0} == {
+        "pelvis": "spine1", "spine3": "neck"}
+    assert sorted(NAMES[c] for c in fit.branch_rotations) == sorted(BRANCHES.values())
+    assert np.abs(fit.positions() - joints).max() < 1e-9
 
 
 def test_bvh_rejects_bad_fps_and_order() -> None:
@@ -402,3 +476,11 @@ def test_the_export_vector_matches_the_writers() -> None:
     write_bvh(buffer, joints, vector["fps"], vector["joint_names"], vector["parents"], rest)
     clip = parse_bvh(buffer.getvalue())
     np.testing.assert_allclose(clip.motion.ravel(), vector["bvh"]["motion"], atol=1e-6)
+    # the cleaned motion's rotation-only file, byte for byte
+    cleaned = vector["rotation_only"]
+    shaped = np.reshape(cleaned["joints"], (cleaned["frames"], 22, 3))
+    args = (vector["fps"], vector["joint_names"], vector["parents"], rest)
+    assert rotation_only_vector(shaped, *args)["text"] == cleaned["text"]
+    buffer = io.StringIO()
+    write_bvh(buffer, shaped, *args[:3], rest_pose=rest, rotation_only=True)
+    assert buffer.getvalue() == cleaned["text"]

@@ -7,7 +7,8 @@ models, sampler and seeded noise as the browser; the controls' ranges and defaul
 export's manifest.json. `--run RUN_DIR` samples a PyTorch stage-2 run with
 mlct.inference.generate.Generator instead. Every --out is written from the same joints through
 mlct.motion_io (BVH, GLB, .npy) or mlct.apps.render (GIF/MP4), after the contact-aware clean-up
-(mlct.inference.cleanup; `--no-cleanup` writes the raw joints). Timings are per component, in milliseconds.
+(mlct.inference.cleanup; `--no-cleanup` writes the raw joints). A cleaned motion's bones keep one
+length, so its BVH is rotation-only below the root; a raw one's carries per-joint positions. Timings are per component, in milliseconds.
 """
 
 from __future__ import annotations
@@ -60,31 +61,33 @@ class Motion:
 
 
 # ---------------------------------------------------------------------------- writers
-Writer = Callable[[Path, np.ndarray, Skeleton, str], list[Path]]
+Writer = Callable[[Path, np.ndarray, Skeleton, str, bool], list[Path]]  # ..., title, cleaned
 
 
-def _write_npy(path: Path, joints: np.ndarray, skeleton: Skeleton, title: str) -> list[Path]:
+def _write_npy(path: Path, joints: np.ndarray, skeleton: Skeleton, title: str, cleaned: bool) -> list[Path]:
     from mlct.motion_io.arrays import write_npy
 
     write_npy(path, joints)
     return [path]
 
 
-def _write_bvh(path: Path, joints: np.ndarray, skeleton: Skeleton, title: str) -> list[Path]:
+def _write_bvh(path: Path, joints: np.ndarray, skeleton: Skeleton, title: str, cleaned: bool) -> list[Path]:
     from mlct.motion_io.bvh_writer import write_bvh
 
-    write_bvh(path, joints, skeleton.fps, skeleton.joint_names, skeleton.parents)
+    write_bvh(path, joints, skeleton.fps, skeleton.joint_names, skeleton.parents, rotation_only=cleaned)
     return [path]
 
 
-def _write_glb(path: Path, joints: np.ndarray, skeleton: Skeleton, title: str) -> list[Path]:
+def _write_glb(path: Path, joints: np.ndarray, skeleton: Skeleton, title: str, cleaned: bool) -> list[Path]:
     from mlct.motion_io.glb_writer import write_glb
 
     write_glb(path, joints, skeleton.fps, skeleton.joint_names, skeleton.parents)
     return [path]
 
 
-def _write_animation(path: Path, joints: np.ndarray, skeleton: Skeleton, title: str) -> list[Path]:
+def _write_animation(
+    path: Path, joints: np.ndarray, skeleton: Skeleton, title: str, cleaned: bool
+) -> list[Path]:
     """A stick-figure .gif or .mp4, plus the .png strip of key poses beside it."""
     import imageio.v2 as imageio
 
@@ -112,14 +115,19 @@ MP4_BACKENDS = ("imageio_ffmpeg", "av")  # imageio writes MP4 through either
 
 
 def write_motion(
-    path: Path, joints: np.ndarray, skeleton: Skeleton = SMPL22_SKELETON, title: str = ""
+    path: Path,
+    joints: np.ndarray,
+    skeleton: Skeleton = SMPL22_SKELETON,
+    title: str = "",
+    cleaned: bool = False,
 ) -> list[Path]:
-    """Write one motion in the format the suffix names; returns every file written."""
+    """Write one motion in the format the suffix names; returns every file written. `cleaned`
+    (fixed bone lengths) writes a BVH with rotations alone below the root."""
     writer = WRITERS.get(path.suffix.lower())
     if writer is None:
         raise ValueError(f"{path}: --out must end in one of {', '.join(OUTPUT_FORMATS)}")
     path.parent.mkdir(parents=True, exist_ok=True)
-    return writer(path, joints, skeleton, title)
+    return writer(path, joints, skeleton, title, cleaned)
 
 
 def output_paths(outs: Sequence[str]) -> list[Path]:
@@ -257,8 +265,10 @@ def raw_marked(title: str, clean: bool) -> str:
     return title if clean else f"{title} (raw, no clean-up)"
 
 
-def write_all(outs: Sequence[Path], joints: np.ndarray, skeleton: Skeleton, title: str) -> None:
-    written = [w for out in outs for w in write_motion(out, joints, skeleton, title)]
+def write_all(
+    outs: Sequence[Path], joints: np.ndarray, skeleton: Skeleton, title: str, cleaned: bool
+) -> None:
+    written = [w for out in outs for w in write_motion(out, joints, skeleton, title, cleaned)]
     for path in dict.fromkeys(written):  # a .gif and an .mp4 of one stem share their .png strip
         print(f"wrote {path}")
 
@@ -300,7 +310,7 @@ def _cmd_timeline(args: argparse.Namespace, outs: list[Path]) -> int:
         f"join {result.join_ms:.2f}); {how}"
     )
     title = raw_marked(" / ".join(printable(s.prompt) or "(unconditional)" for s in segments), args.cleanup)
-    write_all(outs, result.joints, Skeleton(pipe.fps, pipe.joint_names, pipe.parents), title)
+    write_all(outs, result.joints, Skeleton(pipe.fps, pipe.joint_names, pipe.parents), title, args.cleanup)
     return 0
 
 
@@ -322,7 +332,7 @@ def _cmd_generate(args: argparse.Namespace) -> int:
     seconds = frames / motion.skeleton.fps
     print(f"generated {frames} frames ({seconds:.1f} s) from {source} in {motion.timing}; {how}")
     title = raw_marked("(unconditional)" if motion.unconditional else printable(args.prompt), args.cleanup)
-    write_all(outs, joints, motion.skeleton, title)
+    write_all(outs, joints, motion.skeleton, title, args.cleanup)
     return 0
 
 

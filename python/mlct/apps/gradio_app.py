@@ -213,7 +213,7 @@ def make_handler(pipeline: OnnxPipeline, files: RequestFiles) -> Callable[..., t
         folder = files.new_folder()
         stem = f"mlct_seed{seed}_nfe{nfe}"  # built from checked integers only
         bvh, glb, npy = folder / f"{stem}.bvh", folder / f"{stem}.glb", folder / f"{stem}.npy"
-        write_bvh(bvh, joints, pipeline.fps, **skeleton)
+        write_bvh(bvh, joints, pipeline.fps, **skeleton, rotation_only=clean)  # fixed bones once cleaned
         write_glb(glb, joints, pipeline.fps, **skeleton)
         write_npy(npy, joints)
         files_ms = (time.perf_counter() - start) * 1e3
