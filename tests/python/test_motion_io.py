@@ -18,6 +18,7 @@ from scipy.spatial.transform import Rotation
 from mlct.data.bvh import forward_kinematics as forward_kinematics_bvh
 from mlct.data.bvh import local_transforms, parse_bvh, read_bvh_positions
 from mlct.data.skeleton import FPS, SMPL22, SMPL22_TPOSE
+from mlct.inference.cleanup import cleanup
 from mlct.motion_io import (
     fit_skeleton,
     forward_kinematics,
@@ -27,7 +28,6 @@ from mlct.motion_io import (
     write_glb,
     write_npy,
 )
-from mlct.inference.cleanup import cleanup
 from mlct.motion_io.bvh_writer import depth_first
 from mlct.motion_io.rigid_fit import fit_rigid
 from mlct.motion_io.skeleton_fit import bone_directions, rest_directions
@@ -225,7 +225,8 @@ def _read_back(text: str) -> tuple[np.ndarray, list[str]]:
     """Every joint's world position as mlct.data.bvh reads the file (T, J, 3), and the names."""
     clip = parse_bvh(text)
     quats, trans = local_transforms(clip)
-    return forward_kinematics_bvh([j.parent for j in clip.joints], quats, trans), [j.name for j in clip.joints]
+    names = [j.name for j in clip.joints]
+    return forward_kinematics_bvh([j.parent for j in clip.joints], quats, trans), names
 
 
 @pytest.mark.parametrize("order", ["ZXY", "XYZ"])
@@ -240,7 +241,8 @@ def test_rotation_only_bvh_of_a_cleaned_motion_is_exact(order: str) -> None:
     branch_at = {b: names.index(b) for b in BRANCHES}  # a branch joint sits on its parent joint
     for branch, child in BRANCHES.items():
         parent = NAMES[PARENTS[NAMES.index(child)]]
-        np.testing.assert_allclose(positions[:, branch_at[branch]], positions[:, names.index(parent)], atol=1e-12)
+        at_parent = positions[:, names.index(parent)]
+        np.testing.assert_allclose(positions[:, branch_at[branch]], at_parent, atol=1e-12)
 
 
 def test_rotation_only_hierarchy_keeps_the_22_names_and_adds_branch_joints() -> None:

@@ -7,8 +7,9 @@ models, sampler and seeded noise as the browser; the controls' ranges and defaul
 export's manifest.json. `--run RUN_DIR` samples a PyTorch stage-2 run with
 mlct.inference.generate.Generator instead. Every --out is written from the same joints through
 mlct.motion_io (BVH, GLB, .npy) or mlct.apps.render (GIF/MP4), after the contact-aware clean-up
-(mlct.inference.cleanup; `--no-cleanup` writes the raw joints). A cleaned motion's bones keep one
-length, so its BVH is rotation-only below the root; a raw one's carries per-joint positions. Timings are per component, in milliseconds.
+(mlct.inference.cleanup; `--no-cleanup` writes the raw joints). A cleaned motion's bones keep
+one length, so its BVH is rotation-only below the root; a raw one's carries per-joint positions.
+Timings are per component, in milliseconds.
 """
 
 from __future__ import annotations

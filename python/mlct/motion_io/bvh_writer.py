@@ -56,10 +56,11 @@ def write_bvh(
     order = euler_order.upper()
     if sorted(order) != ["X", "Y", "Z"]:
         raise ValueError(f"euler_order must be a permutation of XYZ such as ZXY, got {euler_order!r}")
+    names = list(joint_names)
     if rotation_only:
-        text = rigid_bvh_text(fit_rigid(joints, joint_names, parents, rest_pose), list(joint_names), float(fps), order)
+        text = rigid_bvh_text(fit_rigid(joints, names, parents, rest_pose), names, float(fps), order)
     else:
-        text = bvh_text(fit_skeleton(joints, joint_names, parents, rest_pose), list(joint_names), float(fps), order)
+        text = bvh_text(fit_skeleton(joints, names, parents, rest_pose), names, float(fps), order)
     if isinstance(path_or_file, str | Path):
         Path(path_or_file).write_text(text, encoding="utf-8")
     else:
@@ -108,7 +109,9 @@ def rigid_bvh_text(fit: RigidFit, joint_names: list[str], fps: float, order: str
     _write_rigid_joint(out, fit, joint_names, 0, 0, order)
     frames = fit.local_rotations.shape[0]
     out.write(f"MOTION\nFrames: {frames}\nFrame Time: {1.0 / fps:.8f}\n")
-    rotations = [fit.branch_rotations[j] if branch else fit.local_rotations[:, j] for j, branch in rigid_order(fit)]
+    rotations = [
+        fit.branch_rotations[j] if branch else fit.local_rotations[:, j] for j, branch in rigid_order(fit)
+    ]
     euler = euler_degrees(np.stack(rotations, axis=1), order)
     rows = np.concatenate([fit.root_positions, euler.reshape(frames, -1)], axis=1)
     rows[np.abs(rows) < 5e-7] = 0.0  # no "-0.000000"
@@ -130,7 +133,8 @@ def _write_rigid_joint(
 ) -> None:
     pad = "\t" * depth
     rotations = " ".join(f"{axis}rotation" for axis in order)
-    channels = f"CHANNELS 6 Xposition Yposition Zposition {rotations}" if j == 0 else f"CHANNELS 3 {rotations}"
+    positions = "Xposition Yposition Zposition " if j == 0 else ""
+    channels = f"CHANNELS {6 if j == 0 else 3} {positions}{rotations}"
     out.write(f"{pad}{'ROOT' if j == 0 else 'JOINT'} {names[j]}\n{pad}{{\n")
     out.write(f"{pad}\tOFFSET {_vec(fit.offsets[j])}\n{pad}\t{channels}\n")
     kids = fit.children(j)
@@ -171,15 +175,20 @@ def bvh_euler_degrees(rotations: np.ndarray, order: str = "ZXY") -> np.ndarray:
     return euler.reshape(frames, num_joints, 3)
 
 
+# |sin x| at or above this is gimbal lock for ZXY: Y is set to zero and Z takes the whole turn.
+# So close to 1 that the rotation written differs from the solved one by micrometres at most
+# (three.js's Euler uses 0.9999999, which can be off by a millimetre just short of the lock).
+GIMBAL_LOCK = 1.0 - 1e-12
+
+
 def euler_degrees(rotations: np.ndarray, order: str = "ZXY") -> np.ndarray:
-    """bvh_euler_degrees, but for ZXY the closed form of three.js's Euler.setFromRotationMatrix,
-    so that the browser's rotation-only file (web/src/export/rigidBones.ts) is byte for byte this
-    one, at gimbal lock too (both then put the Y angle at zero)."""
+    """bvh_euler_degrees, but for ZXY a closed form from the matrix that the browser repeats
+    (web/src/export/rigidBones.ts: eulerZXY), so both write the rotation-only file byte for byte."""
     if order != "ZXY":
         return bvh_euler_degrees(rotations, order)
     m = rotations
     x = np.arcsin(np.clip(m[..., 2, 1], -1.0, 1.0))
-    free = np.abs(m[..., 2, 1]) < 0.9999999
+    free = np.abs(m[..., 2, 1]) < GIMBAL_LOCK
     y = np.where(free, np.arctan2(-m[..., 2, 0], m[..., 2, 2]), 0.0)
     z = np.where(free, np.arctan2(-m[..., 0, 1], m[..., 1, 1]), np.arctan2(m[..., 1, 0], m[..., 0, 0]))
     return np.degrees(np.stack([z, x, y], axis=-1))

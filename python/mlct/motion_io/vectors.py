@@ -10,8 +10,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from mlct.motion_io.bvh_writer import bvh_euler_degrees, depth_first, end_site, rigid_bvh_text
-from mlct.motion_io.rigid_fit import fit_rigid
 from mlct.motion_io.glb_writer import node_transforms
+from mlct.motion_io.rigid_fit import fit_rigid
 from mlct.motion_io.skeleton_fit import fit_skeleton
 
 JOINT_DECIMALS = 6  # the input as the vector stores it: the expected values are computed from exactly these

@@ -85,6 +85,52 @@ describe('exportBVH', () => {
   });
 });
 
+/** BVHLoader as it comes (no correction): what a user of three.js gets. */
+const plainLoader = (text: string) => new BVHLoader().parse(text);
+/** Six decimals of metres and degrees, summed along a chain of eight bones: tens of micrometres. */
+const FILE_PRECISION = 5e-5;
+const BRANCHES = ['pelvis_to_l_hip', 'pelvis_to_r_hip', 'spine3_to_l_collar', 'spine3_to_r_collar'];
+
+describe('exportBVH rotation-only (cleaned motions: fixed bones)', () => {
+  it('read by BVHLoader with its default settings, reproduces a walk within 1 mm', () => {
+    const joints = jointsFromTrack(walkTrack(100), boneScales(11));
+    const text = exportBVH(joints, 100, FPS, tPoseSpec(), { rotationOnly: true });
+    expect(maxJointError(readBack(text, 100, FPS, plainLoader), joints)).toBeLessThan(FILE_PRECISION);
+  });
+
+  it('reproduces random poses (all Euler ranges, near gimbal lock) within 1 mm', () => {
+    const joints = jointsFromTrack(randomTrack(60, 12), boneScales(13));
+    const text = exportBVH(joints, 60, FPS, armsDownSpec(), { rotationOnly: true });
+    expect(maxJointError(readBack(text, 60, FPS, plainLoader), joints)).toBeLessThan(FILE_PRECISION);
+  });
+
+  it('in centimetres too', () => {
+    const joints = jointsFromTrack(walkTrack(10), boneScales(1));
+    const text = exportBVH(joints, 10, FPS, tPoseSpec(), { rotationOnly: true, unitScale: 100 });
+    expect(maxJointError(readBack(text, 10, FPS, plainLoader).map((v) => v / 100), joints)).toBeLessThan(FILE_PRECISION);
+  });
+
+  it('positions on the root only, rotations below it, a branch joint per extra child of pelvis and spine3', () => {
+    const joints = jointsFromTrack(walkTrack(5), boneScales(1));
+    const bvh = parseBVHNumbers(exportBVH(joints, 5, FPS, tPoseSpec(), { rotationOnly: true }));
+    const perJoint = parseBVHNumbers(exportBVH(joints, 5, FPS, tPoseSpec()));
+    expect(bvh.names.filter((n) => !BRANCHES.includes(n))).toEqual(perJoint.names); // the same 22, in the same order
+    expect([...bvh.names].sort()).toEqual([...SMPL_NAMES, ...BRANCHES].sort());
+    expect(bvh.channels.get('pelvis')).toEqual(['Xposition', 'Yposition', 'Zposition', 'Zrotation', 'Xrotation', 'Yrotation']);
+    for (const name of bvh.names.slice(1)) expect(bvh.channels.get(name)).toEqual(['Zrotation', 'Xrotation', 'Yrotation']);
+    for (const name of BRANCHES) expect(bvh.offsets.get(name)).toEqual([0, 0, 0]);
+    // Each branch joint comes just before the joint it carries.
+    for (const name of BRANCHES) expect(bvh.names[bvh.names.indexOf(name) + 1]).toBe(name.split('_to_')[1]);
+    bvh.motion.forEach((row) => expect(row).toHaveLength(6 + 3 * 25));
+  });
+
+  it('refuses a motion whose bones change length, saying which', () => {
+    const joints = jitter(jointsFromTrack(walkTrack(40), boneScales(2)), 0.02, 9);
+    expect(() => exportBVH(joints, 40, FPS, tPoseSpec(), { rotationOnly: true }))
+      .toThrow(/^bone \w+->\w+ changes length by \d+\.\d\d mm: a rotation-only BVH needs fixed bone lengths \(a cleaned motion\); write this one with per-joint positions$/);
+  });
+});
+
 describe('exportBVH number format', () => {
   it('never writes negative zeros', () => {
     const joints = jointsFromTrack(walkTrack(5), boneScales(1));

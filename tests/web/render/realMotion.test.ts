@@ -6,7 +6,9 @@ import { existsSync, readdirSync, readFileSync } from 'node:fs';
 import { dirname, join } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { describe, expect, it } from 'vitest';
+import { BVHLoader } from 'three/examples/jsm/loaders/BVHLoader.js';
 import { exportBVH } from '../../../web/src/export/bvh';
+import { cleanupMotion } from '../../../web/src/motion/cleanup';
 import { loadBVH } from '../export/bvhReadBack';
 import { forwardKinematics, solveMotion } from '../../../web/src/render/boneSolver';
 import { checkMotionSpec, type MotionSpec } from '../../../web/src/render/motionSpec';
@@ -38,6 +40,17 @@ describe.each([['T-pose rest', tPoseSpec()], ['HumanML3D arms-down rest', armsDo
 
   it('BVH read back by BVHLoader reproduces the joints within 1 mm', () => {
     expect(bvhRoundTrip(walk, fixture.frames, fixture.fps, spec)).toBeLessThan(1e-3);
+  });
+});
+
+describe('real walk, cleaned up', () => {
+  it('rotation-only BVH read by BVHLoader with its default settings reproduces the joints within 1 mm', () => {
+    const cleaned = Float32Array.from(cleanupMotion(walk, fixture.frames));
+    const text = exportBVH(cleaned, fixture.frames, fixture.fps, tPoseSpec(), { rotationOnly: true });
+    const { skeleton, clip } = new BVHLoader().parse(text);
+    const bones = SMPL_NAMES.map((name) => skeleton.bones.find((b) => b.name === name)!);
+    const got = sampleClipPositions(skeleton.bones[0], clip, bones, fixture.frames, fixture.fps);
+    expect(maxJointError(got, cleaned)).toBeLessThan(1e-5);
   });
 });
 

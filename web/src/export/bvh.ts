@@ -16,11 +16,11 @@
  * instead; docs/EXPORTS.md shows the correction. `mlct generate --out x.bvh` writes the
  * same numbers (tests/vectors/motion_export.json).
  */
-import { Euler, Quaternion } from 'three';
+import { Euler, Matrix4, Quaternion } from 'three';
 import { bindOffsets } from '../render/bindPose';
 import { solveMotion, type JointArray } from '../render/boneSolver';
 import { checkMotionSpec, type MotionSpec, type SkeletonTopology } from '../render/motionSpec';
-import { branchName, solveRigid } from './rigidBones';
+import { branchName, eulerZXY, solveRigid } from './rigidBones';
 
 export interface BvhOptions {
   /** Multiplies every length; 1 writes metres (Blender's default import scale), 100 centimetres. */
@@ -138,13 +138,12 @@ function rotationOnlyBVH(skeleton: SkeletonTopology, joints: JointArray, frames:
 
   lines.push('MOTION', `Frames: ${frames}`, `Frame Time: ${(1 / fps).toFixed(8)}`);
   const q = new Quaternion();
-  const euler = new Euler();
-  const degrees = 180 / Math.PI;
+  const matrix = new Matrix4();
   for (let f = 0; f < frames; f++) {
     const values = [vec(joints, (f * n + skeleton.root) * 3)];
     for (const [j, branch] of columns) {
-      euler.setFromQuaternion(q.fromArray(branch ? bones.branchRotations : bones.rotations, (f * n + j) * 4), ROTATION_ORDER);
-      values.push(`${num(euler.z * degrees)} ${num(euler.x * degrees)} ${num(euler.y * degrees)}`);
+      const [z, x, y] = eulerZXY(q.fromArray(branch ? bones.branchRotations : bones.rotations, (f * n + j) * 4), matrix);
+      values.push(`${num(z)} ${num(x)} ${num(y)}`);
     }
     lines.push(values.join(' '));
   }

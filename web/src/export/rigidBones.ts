@@ -12,7 +12,7 @@
  * rule python/mlct/motion_io/rigid_fit.py, so both write the same file byte for byte
  * (tests/vectors/motion_export.json).
  */
-import { Quaternion, Vector3 } from 'three';
+import { Matrix4, Quaternion, Vector3 } from 'three';
 import { median } from '../render/bindPose';
 import type { JointArray } from '../render/boneSolver';
 import { restOffsets, type SkeletonTopology } from '../render/motionSpec';
@@ -31,6 +31,23 @@ export interface RigidBones {
   readonly rotations: Float64Array;
   /** (frames, J, 4) local quaternion of the branch joint above each branched joint (zeros elsewhere). */
   readonly branchRotations: Float64Array;
+}
+
+/**
+ * |sin x| at or above this is gimbal lock for Z-X-Y Euler angles: Y is set to zero and Z takes
+ * the whole turn. three.js's Euler uses 0.9999999, which can be off by a millimetre just short
+ * of the lock; this is off by micrometres at most. bvh_writer.py's GIMBAL_LOCK.
+ */
+const GIMBAL_LOCK = 1 - 1e-12;
+const DEGREES = 180 / Math.PI;
+
+/** Z-X-Y Euler angles in degrees (z, x, y: the channel order) of R = Rz Rx Ry; bvh_writer.py's euler_degrees. */
+export function eulerZXY(q: Quaternion, matrix = new Matrix4()): [number, number, number] {
+  const m = matrix.makeRotationFromQuaternion(q).elements; // column-major: m[col * 4 + row]
+  const m32 = m[6];
+  const x = Math.asin(Math.min(Math.max(m32, -1), 1));
+  if (Math.abs(m32) < GIMBAL_LOCK) return [Math.atan2(-m[4], m[5]) * DEGREES, x * DEGREES, Math.atan2(-m[2], m[10]) * DEGREES];
+  return [Math.atan2(m[1], m[0]) * DEGREES, x * DEGREES, 0];
 }
 
 /** The branch joint between a joint with several children and one of them. */

@@ -63,7 +63,8 @@ export function createDownloads(viewer: Viewer, spec: MotionSpec, onError: (mess
   };
   const buttons = [
     make('download-glb', 'Download GLB', async () => ({ blob: new Blob([await exportGLB(viewer)], { type: 'model/gltf-binary' }), ext: 'glb' })),
-    make('download-bvh', 'Download BVH', async (m) => ({ blob: new Blob([exportBVH(m.joints, m.frames, m.fps, spec)], { type: 'text/plain' }), ext: 'bvh' })),
+    // A cleaned motion keeps its bone lengths: rotations alone, which every BVH reader takes the same way.
+    make('download-bvh', 'Download BVH', async (m) => ({ blob: new Blob([exportBVH(m.joints, m.frames, m.fps, spec, { rotationOnly: m.cleanup })], { type: 'text/plain' }), ext: 'bvh' })),
     make('download-json', 'Download JSON', async (m) => ({
       blob: new Blob([exportJointsJSON(m.joints, m.frames, m.fps, spec, { ...m.params, unconditional: m.unconditional, cleanup: m.cleanup, segments: m.segments })], { type: 'application/json' }),
       ext: 'json',
