@@ -1,9 +1,11 @@
 /**
  * Exported motions as Blender sees them. For walks of 1 s, 4 s and 9.8 s from the shipped
  * models, `mlct generate` writes .bvh, .glb and .npy; the same joints go through the browser's
- * exporters (web/src/export). One Blender process (check_import.py, run by MLCT_BLENDER_PYTHON)
- * imports all twelve files with the settings docs/EXPORTS.md gives and reports bones, hierarchy,
- * frame rate, keyed frames, joint positions per frame against the .npy and rest bone directions.
+ * exporters (web/src/export). Cleaned (the default), the BVH is rotation-only below the root,
+ * with branch joints under pelvis and spine3; a raw 4 s walk (`--no-cleanup`) keeps per-joint
+ * positions. One Blender process (check_import.py, run by MLCT_BLENDER_PYTHON) imports all
+ * sixteen files with the settings docs/EXPORTS.md gives and reports bones, hierarchy, frame rate,
+ * keyed frames, joint positions per frame against the .npy and rest bone directions.
  */
 import { spawnSync } from 'node:child_process';
 import { existsSync, mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
@@ -35,6 +37,24 @@ const manifest = JSON.parse(readFileSync(join(REPO, 'public/models/manifest.json
 };
 const { joint_names: NAMES, parents: PARENTS, fps: FPS } = manifest.motion;
 const SPEC: MotionSpec = { jointNames: NAMES, parents: PARENTS, restPose: manifest.motion.rest_pose, fps: FPS };
+/** The rotation-only BVH's branch joint above each of these joints (web/src/export/rigidBones.ts). */
+const BRANCH_ABOVE: Record<string, string> = {
+  l_hip: 'pelvis_to_l_hip', r_hip: 'pelvis_to_r_hip', l_collar: 'spine3_to_l_collar', r_collar: 'spine3_to_r_collar',
+};
+
+/** Bone -> parent bone as Blender should build it: the skeleton, with branch joints in a rotation-only BVH. */
+function expectedParents(branches: boolean): Record<string, string | null> {
+  const out: Record<string, string | null> = {};
+  NAMES.forEach((name, j) => {
+    const parent = PARENTS[j] === -1 ? null : NAMES[PARENTS[j]];
+    const branch = BRANCH_ABOVE[name];
+    if (branches && branch) {
+      out[name] = branch;
+      out[branch] = parent;
+    } else out[name] = parent;
+  });
+  return out;
+}
 
 interface CaseReport {
   name: string;
@@ -71,11 +91,11 @@ function run(command: string, args: string[], timeout: number): void {
   }
 }
 
-/** The browser's BVH and GLB of joints the CLI wrote. */
-async function webFiles(npy: string, base: string): Promise<void> {
+/** The browser's BVH and GLB of joints the CLI wrote (`cleaned`: the rotation-only BVH, as the page downloads it). */
+async function webFiles(npy: string, base: string, cleaned: boolean): Promise<void> {
   const { shape, data } = readNpyFloat32(npy);
   expect(shape.slice(1)).toEqual([NAMES.length, 3]);
-  writeFileSync(`${base}.bvh`, exportBVH(data, shape[0], FPS, SPEC));
+  writeFileSync(`${base}.bvh`, exportBVH(data, shape[0], FPS, SPEC, { rotationOnly: cleaned }));
   const skeleton = checkMotionSpec(SPEC);
   const solved = solveMotion(skeleton, data, shape[0], FPS);
   const humanoid = buildHumanoid(skeleton, bindOffsets(skeleton, solved));
@@ -85,9 +105,11 @@ async function webFiles(npy: string, base: string): Promise<void> {
 }
 
 const scratch = mkdtempSync(join(tmpdir(), 'mlct-blender-'));
-const CASES = SECONDS.flatMap((s) => ['cli', 'web'].flatMap((source) => ['bvh', 'glb'].map((format) => ({
-  name: `${source} ${format} ${s} s`, source, format, seconds: s, frames: Math.round(s * FPS),
-  file: join(scratch, `${source}-${s}.${format}`), reference: join(scratch, `cli-${s}.npy`),
+const RAW_SECONDS = 4;
+const RUNS = [...SECONDS.map((s) => ({ seconds: s, stem: `${s}`, cleaned: true })), { seconds: RAW_SECONDS, stem: `raw-${RAW_SECONDS}`, cleaned: false }];
+const CASES = RUNS.flatMap(({ seconds: s, stem, cleaned }) => ['cli', 'web'].flatMap((source) => ['bvh', 'glb'].map((format) => ({
+  name: `${source} ${format} ${cleaned ? '' : 'raw '}${s} s`, source, format, seconds: s, frames: Math.round(s * FPS), cleaned,
+  file: join(scratch, `${source}-${stem}.${format}`), reference: join(scratch, `cli-${stem}.npy`),
 }))));
 const reports = new Map<string, CaseReport>();
 
@@ -95,10 +117,10 @@ beforeAll(async () => {
   const python = blenderPython();
   if (!existsSync(CLI)) throw new Error(`${CLI} is missing: install the package with \`.venv/bin/pip install -e .[dev]\``);
   installFileReader();
-  for (const s of SECONDS) {
-    const out = ['bvh', 'glb', 'npy'].flatMap((ext) => ['--out', join(scratch, `cli-${s}.${ext}`)]);
-    run(CLI, ['generate', PROMPT, '--seconds', String(s), '--seed', '0', ...out], 60_000);
-    await webFiles(join(scratch, `cli-${s}.npy`), join(scratch, `web-${s}`));
+  for (const { seconds: s, stem, cleaned } of RUNS) {
+    const out = ['bvh', 'glb', 'npy'].flatMap((ext) => ['--out', join(scratch, `cli-${stem}.${ext}`)]);
+    run(CLI, ['generate', PROMPT, '--seconds', String(s), '--seed', '0', ...out, ...(cleaned ? [] : ['--no-cleanup'])], 60_000);
+    await webFiles(join(scratch, `cli-${stem}.npy`), join(scratch, `web-${stem}`), cleaned);
   }
   const files = join(scratch, 'files.json');
   const report = join(scratch, 'report.json');
@@ -118,11 +140,13 @@ describe.each(CASES)('Blender imports the $name file', (c) => {
     return r;
   };
 
-  it('with 22 bones named and parented as the skeleton, at scale 1', () => {
+  // A cleaned motion's BVH adds a branch joint above each of l_hip, r_hip, l_collar, r_collar.
+  const branches = c.format === 'bvh' && c.cleaned;
+  it(`with ${branches ? '22 + 4 branch' : '22'} bones named and parented as the skeleton, at scale 1`, () => {
     const r = report();
-    expect(r.bones).toHaveLength(22);
-    expect([...r.bones].sort()).toEqual([...NAMES].sort());
-    expect(r.parents).toEqual(Object.fromEntries(NAMES.map((n, j) => [n, PARENTS[j] === -1 ? null : NAMES[PARENTS[j]]])));
+    const parents = expectedParents(branches);
+    expect([...r.bones].sort()).toEqual(Object.keys(parents).sort());
+    expect(r.parents).toEqual(parents);
     expect(r.scale).toEqual([1, 1, 1]);
   });
 
@@ -139,7 +163,7 @@ describe.each(CASES)('Blender imports the $name file', (c) => {
 
   it('with every rest bone pointing at its child', () => {
     const cosines = report().rest_cosine;
-    expect(Object.keys(cosines).sort()).toEqual([...NAMES].sort());
+    expect(Object.keys(cosines).sort()).toEqual(Object.keys(expectedParents(branches)).sort());
     for (const [bone, cosine] of Object.entries(cosines)) expect(cosine, bone).toBeGreaterThan(MIN_REST_COSINE);
   });
 });
