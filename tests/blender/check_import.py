@@ -6,9 +6,9 @@ files.json: {"cases": [{"name", "file" (.bvh or .glb), "reference" (.npy, (T, J,
 facing +Z), "fps"}]}. Each file is imported into a fresh scene with Blender's default import
 settings except those docs/EXPORTS.md tells users to set: for BVH "Scene FPS" and "Scene
 Duration", for glTF the scene frame rate set to the motion's before the import. The report holds,
-per case: bone names and parents, scene fps, the frames the animation keys, the largest distance
-between a bone head and its reference joint over every frame, and per bone the cosine between its
-rest head->tail and the direction to its child (the mean of its children where it has several, the
+per case: bone names and parents, scene fps, the frames the animation keys, the largest and the
+mean distance between a bone head and its reference joint over every frame, and per bone the cosine
+between its rest head->tail and the direction to its child (the mean of its children where it has several, the
 incoming bone where it has none).
 """
 
@@ -85,16 +85,19 @@ def rest_cosines(armature: bpy.types.Object) -> dict[str, float]:
     return out
 
 
-def joint_error(armature: bpy.types.Object, first: int, names: list[str], reference: np.ndarray) -> float:
+def joint_errors(
+    armature: bpy.types.Object, first: int, names: list[str], reference: np.ndarray
+) -> np.ndarray:
+    """(frames, joints) distance in metres from each named bone's head to its reference joint."""
     scene = bpy.context.scene
     want = reference @ CONTRACT_TO_BLENDER.T
-    worst = 0.0
+    out = np.empty(reference.shape[:2])
     world = armature.matrix_world
     for f in range(reference.shape[0]):
         scene.frame_set(first + f)
         got = np.array([tuple(world @ armature.pose.bones[n].head) for n in names])
-        worst = max(worst, float(np.linalg.norm(got - want[f], axis=-1).max()))
-    return worst
+        out[f] = np.linalg.norm(got - want[f], axis=-1)
+    return out
 
 
 def check(case: dict) -> dict:
@@ -118,7 +121,8 @@ def check(case: dict) -> dict:
         "rest_cosine": rest_cosines(armature),
     }
     order = case.get("joint_names", names)
-    report["max_error_m"] = joint_error(armature, first, order, reference)
+    errors = joint_errors(armature, first, order, reference)
+    report["max_error_m"], report["mean_error_m"] = float(errors.max()), float(errors.mean())
     return report
 
 
