@@ -51,6 +51,18 @@ def _errors(got: np.ndarray, want: np.ndarray) -> dict:
     return {"max_mm": float(distance.max() * 1e3), "mean_mm": float(distance.mean() * 1e3)}
 
 
+def without_branches(joints: np.ndarray, names: list[str], parents: list[int], rest: np.ndarray) -> dict:
+    """The error a rotation-only file would have with one rotation per joint and no branch joints:
+    the bone solver's rotations (a best fit over pelvis's and spine3's children) on median OFFSETs,
+    by forward kinematics (reader-independent)."""
+    from mlct.motion_io.skeleton_fit import fit_skeleton, forward_kinematics
+
+    fit = fit_skeleton(joints, names, parents, rest)
+    offsets = np.broadcast_to(fit.offsets, fit.translations.shape).copy()
+    offsets[:, 0] = fit.translations[:, 0]
+    return _errors(forward_kinematics(fit.parents, offsets, fit.local_rotations), joints)
+
+
 def read_mlct(path: Path, names: list[str]) -> np.ndarray:
     from mlct.data.bvh import read_bvh_positions
 
@@ -127,10 +139,13 @@ def run_bvh_bench(config: BvhBenchConfig) -> list[Path]:
     try:
         files: dict[tuple[str, str], Path] = {}
         joints: dict[str, np.ndarray] = {}
+        naive: dict[str, dict] = {}
         for motion, prompt in MOTIONS.items():
             result = pipeline.generate(prompt, int(nfe), float(omega), config.seconds, config.seed)
             joints[motion] = cleanup(result.joints)
             np.save(scratch / f"{motion}.npy", joints[motion])
+            parents = list(pipeline.parents)
+            naive[motion] = without_branches(joints[motion], names, parents, pipeline.rest_pose)
             for form, rotation_only in FORMS.items():
                 path = scratch / f"{motion}-{'rotations' if rotation_only else 'positions'}.bvh"
                 write_bvh(
@@ -185,6 +200,7 @@ def run_bvh_bench(config: BvhBenchConfig) -> list[Path]:
         "cleaned": True,
         "errors": {reader: forms for reader, forms in results.items() if reader not in skipped},
         "not_measured": skipped,
+        "rotation_only_without_branch_joints": naive,
     }
     return write_bench_files(config.out, payload, render_markdown(payload))
 
@@ -213,7 +229,13 @@ def render_markdown(payload: dict) -> str:
     lines += [markdown_table(header, rows), ""]
     for reader, why in payload["not_measured"].items():
         lines.append(f"- {reader}: not measured ({why}).")
+    naive = payload["rotation_only_without_branch_joints"]
+    cells = ", ".join(f"{m} {naive[m]['max_mm']:.1f} / {naive[m]['mean_mm']:.1f}" for m in motions)
     lines += [
+        "",
+        "Why the branch joints: with one rotation per joint (the bone solver's best fit over pelvis's "
+        f"and spine3's children) and the median OFFSETs, a rotation-only file would be off by {cells} mm "
+        "(max / mean; forward kinematics, whatever the reader).",
         "",
         "Per-joint positions is the form raw motions (`--no-cleanup`, clean-up unticked) are written in; "
         "rotation-only is the form of cleaned ones. three.js's BVHLoader adds position channels to the "
