@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from mlct.cli import main
@@ -267,3 +268,23 @@ def test_template_of_a_malformed_bvh_names_file_and_line(tmp_path, capsys):
         f"mlct skeleton-template: error: {bad}: line 4: malformed HIERARCHY (could not convert string to "
         "float: 'zero')"
     )
+
+
+def test_our_rotation_only_bvh_maps_onto_itself_and_reads_back(tmp_path):
+    """A cleaned motion's BVH (branch joints under pelvis and spine3) guesses every SMPL joint as
+    the joint of its own name, and converts back onto the motion written."""
+    from test_motion_io import NAMES, PARENTS, rigid_motion
+
+    from mlct.data.bvh import bvh_to_joints
+    from mlct.inference.cleanup import cleanup
+    from mlct.motion_io import write_bvh
+
+    joints = cleanup(rigid_motion(frames=30).astype(np.float64))
+    bvh = tmp_path / "ours.bvh"
+    write_bvh(bvh, joints, 20.0, NAMES, PARENTS, rotation_only=True)
+    out = tmp_path / "ours_rig.json"
+    assert main(["skeleton-template", str(bvh), "--out", str(out)]) == 0
+    rig = SkeletonMap.load(out)
+    assert rig.joints == {n: n for n in NAMES} and rig.unit_to_metres == 1.0
+    back = bvh_to_joints(bvh, fps=20.0, smap=rig)
+    assert np.linalg.norm(back - joints, axis=-1).max() < 1e-5

@@ -7,9 +7,10 @@ toes, the head and the side of each; the elbow and shoulder are the joints above
 knee and hip those above a foot, the pelvis is where the legs and the spine meet, the chest
 (spine3) where the arms meet, the neck the chest's child towards the head, and spine1/spine2 are
 picked along the joints between pelvis and chest. Finger, twist, roll, end and IK bones are
-never picked (their rotations still reach the mapped joints: conversion runs forward
-kinematics over every joint). A joint it cannot place is written as "?" for the user to fill
-in; `mlct prepare-data --skeleton` refuses a mapping that still has one.
+never picked, nor are the branch joints of mlct's own rotation-only BVH (their rotations still
+reach the mapped joints: conversion runs forward kinematics over every joint). A joint it cannot
+place is written as "?" for the user to fill in; `mlct prepare-data --skeleton` refuses a mapping
+that still has one.
 """
 
 from __future__ import annotations
@@ -134,9 +135,22 @@ def _spine(tree: _Tree, pelvis: int, chest: int) -> dict[str, str | dict]:
     }
 
 
+def branch_joints(clip: BVHClip) -> set[int]:
+    """Joints that are a branch of mlct's rotation-only BVH (mlct.motion_io.rigid_fit): on their
+    parent (OFFSET zero), with one child, named "<parent>_to_<child>"."""
+    out = set()
+    for j, joint in enumerate(clip.joints):
+        kids = [c for c in clip.joints if c.parent == j]
+        if joint.parent >= 0 and len(kids) == 1 and not np.any(joint.offset):
+            if joint.name == f"{clip.joints[joint.parent].name}_to_{kids[0].name}":
+                out.add(j)
+    return out
+
+
 def guess_joints(clip: BVHClip) -> dict[str, str | dict]:
     """SMPL joint -> BVH joint (or lerp between two), UNMAPPED where the hierarchy does not say."""
     tree = _Tree([j.name for j in clip.joints], [j.parent for j in clip.joints])
+    branches = branch_joints(clip)
     names = tree.names
     out: dict[str, str | dict] = {k: UNMAPPED for k in SMPL22.joint_names}
 
@@ -173,7 +187,7 @@ def guess_joints(clip: BVHClip) -> dict[str, str | dict]:
             put(f"{s}_wrist", wrist)
             put(f"{s}_elbow", elbow)
             put(f"{s}_shoulder", shoulder)
-            arm = tree.path_down(chest, hand)
+            arm = [j for j in tree.path_down(chest, hand) if j not in branches]
             collar = arm[0] if arm and shoulder >= 0 and arm[0] != shoulder else -1
             put(f"{s}_collar", collar if collar < 0 or not is_helper(names[collar]) else -1)
     put("head", head)
