@@ -72,13 +72,18 @@ def bvh_text(fit: SkeletonFit, joint_names: list[str], fps: float, order: str = 
     out.write("HIERARCHY\n")
     _write_joint(out, fit, joint_names, 0, 0, order)
     frames = fit.local_rotations.shape[0]
-    out.write(f"MOTION\nFrames: {frames}\nFrame Time: {1.0 / fps:.8f}\n")
     rows = np.concatenate([fit.translations, bvh_euler_degrees(fit.local_rotations, order)], axis=2)
     # MOTION columns follow the hierarchy as written (depth first), not the joint index order
-    rows = rows[:, depth_first(fit.parents)].reshape(frames, -1)
+    _write_motion(out, rows[:, depth_first(fit.parents)].reshape(frames, -1), fps)
+    return out.getvalue()
+
+
+def _write_motion(out: io.StringIO, rows: np.ndarray, fps: float) -> None:
+    """The MOTION section: one row of channel values (frames, channels) per frame."""
+    out.write(f"MOTION\nFrames: {rows.shape[0]}\nFrame Time: {1.0 / fps:.8f}\n")
+    rows = rows.copy()
     rows[np.abs(rows) < 5e-7] = 0.0  # no "-0.000000"
     np.savetxt(out, rows, fmt="%.6f")
-    return out.getvalue()
 
 
 def _write_joint(
@@ -108,14 +113,11 @@ def rigid_bvh_text(fit: RigidFit, joint_names: list[str], fps: float, order: str
     out.write("HIERARCHY\n")
     _write_rigid_joint(out, fit, joint_names, 0, 0, order)
     frames = fit.local_rotations.shape[0]
-    out.write(f"MOTION\nFrames: {frames}\nFrame Time: {1.0 / fps:.8f}\n")
     rotations = [
         fit.branch_rotations[j] if branch else fit.local_rotations[:, j] for j, branch in rigid_order(fit)
     ]
     euler = euler_degrees(np.stack(rotations, axis=1), order)
-    rows = np.concatenate([fit.root_positions, euler.reshape(frames, -1)], axis=1)
-    rows[np.abs(rows) < 5e-7] = 0.0  # no "-0.000000"
-    np.savetxt(out, rows, fmt="%.6f")
+    _write_motion(out, np.concatenate([fit.root_positions, euler.reshape(frames, -1)], axis=1), fps)
     return out.getvalue()
 
 
