@@ -48,6 +48,8 @@ BENCHES: tuple[Bench, ...] = (
           "mlct.eval.styles"),
     Bench("prompts", "share of a frozen prompt set performed as the asked label -> bench/prompts.*",
           "mlct.eval.prompts_bench"),
+    Bench("plan", "prompts as plans: unknown actions flagged, false alarms, sequences and layers "
+          "-> bench/plan.*", "mlct.eval.plan_bench"),
     Bench("style-kept", "is a prompt's asked style kept? -> bench/style_kept.*", "mlct.eval.style_kept"),
     Bench("physics", "skating, penetration, jerk, bone lengths with and without the clean-up "
           "-> bench/physics.*", "mlct.eval.physics_bench"),
