@@ -13,6 +13,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
+import subprocess
+import tempfile
 import time
 from pathlib import Path
 
@@ -74,14 +77,43 @@ def measure(lexicon, sets: dict[str, str]) -> dict:
         "heldout_flagged": round(len(alarms) / len(heldout), 4),
         "compositional_planned": round(1 - len(wrong) / len(comp), 4),
         "ms_per_prompt_python": round(ms, 3),
+        "prompts": [r["prompt"] for r in [*oov, *heldout, *comp]],
         "oov_missed": [{"prompt": p, "planned": a} for p, a in missed],
         "heldout_alarms": [{"prompt": p, "unknown": u} for p, u in alarms],
         "compositional_wrong": [{"prompt": p, "expected": e, "planned": g} for p, e, g in wrong],
     }  # fmt: skip
 
 
+def typescript_speed(lexicon_path: Path, prompts: list[str]) -> dict | None:
+    """web/src/text/plan.ts timed by scripts/bench-plan.mjs in Node (V8); None without Node."""
+    node = shutil.which("node")
+    if node is None:
+        return None
+    script = Path(__file__).resolve().parents[3] / "scripts" / "bench-plan.mjs"
+    with tempfile.TemporaryDirectory() as tmp:
+        listed = Path(tmp) / "prompts.json"
+        listed.write_text(json.dumps(prompts), encoding="utf-8")
+        done = subprocess.run(
+            [node, str(script), str(lexicon_path), str(listed)], capture_output=True, text=True
+        )
+    if done.returncode != 0:
+        raise RuntimeError(f"scripts/bench-plan.mjs failed: {done.stderr.strip().splitlines()[-1:]}")
+    return json.loads(done.stdout)
+
+
 def _meets(value: float, target: tuple[str, float]) -> bool:
     return value >= target[1] if target[0] == ">=" else value <= target[1]
+
+
+def _ts_text(result: dict) -> str:
+    ts = result.get("typescript")
+    if not ts:
+        return "TypeScript: not measured (no Node)."
+    return (
+        f"TypeScript (Node {ts['node']}, V8): {ts['ms_mean']:.3f} ms a prompt on average, "
+        f"p95 {ts['ms_p95']:.3f} ms, "
+        f"slowest {ts['ms_max']:.3f} ms; the lexicon decoded once in {ts['lexicon_ms']:.1f} ms."
+    )
 
 
 def markdown(result: dict, dev: bool) -> str:
@@ -93,7 +125,7 @@ def markdown(result: dict, dev: bool) -> str:
     lines = [
         "# Planner: unknown actions and composition" + (" (dev sets)" if dev else ""),
         "",
-        f"Sets: {sets}. Python: {result['ms_per_prompt_python']:.3f} ms a prompt.",
+        f"Sets: {sets}. Python: {result['ms_per_prompt_python']:.3f} ms a prompt. {_ts_text(result)}",
         "",
         markdown_table(["measure", "value", "target", "met"], rows),
         "",
@@ -127,7 +159,11 @@ def run_args(args: argparse.Namespace) -> list[Path]:
     from mlct.inference.plan import lexicon_of
     from mlct.inference.plan_lexicon import read_lexicon
 
-    lexicon = lexicon_of(read_lexicon(Path(args.models)))
+    models = Path(args.models)
+    lexicon = lexicon_of(read_lexicon(models))
     result = measure(lexicon, DEV if args.dev else FROZEN)
+    manifest = json.loads((models / "manifest.json").read_text(encoding="utf-8"))
+    result["typescript"] = typescript_speed(models / manifest["plan"]["file"], result.pop("prompts"))
+    result["lexicon_sha256"] = manifest["plan"]["sha256"]
     out = Path(args.out + "_dev" if args.dev and args.out == "bench/plan" else args.out)
     return write_bench_files(out, {"dev": args.dev, "targets": TARGETS, **result}, markdown(result, args.dev))

@@ -107,11 +107,26 @@ def split_parts(words: list[str], lex: Lexicon) -> list[Part]:
             lead = lead or (next_sim and not parts)
             sim_next = sim_next or next_sim
 
+    acts = lex.raw["actions"]
+    gesture_verbs = {v for a in lex.raw["gestures"] if a in acts for v in acts[a]["verbs"]}
+    loco_verbs = {v for a in lex.raw["locomotion"] if a in acts for v in acts[a]["verbs"]}
     i = 0
     while i < len(words):
         w = words[i]
         nxt = words[i + 1] if i + 1 < len(words) else ""
-        if w in ",;.!?:":
+        form = lex.forms.get(w)
+        if (
+            form is not None
+            and form[1] == "ing"
+            and form[0] in gesture_verbs
+            and current
+            and current[-1] not in lex.raw["determiners"]
+            and any(x in lex.forms and lex.forms[x][0] in loco_verbs for x in current)
+        ):
+            # "walks forward waving": the participle rides on the locomotion
+            close(True)
+            current.append(w)
+        elif w in ",;.!?:":
             close(False)
         elif w in ("then", "finally", "afterwards", "afterward", "later", "next") and not (
             w == "next" and current and current[-1] in lex.raw["prepositions"]

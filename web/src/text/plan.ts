@@ -171,11 +171,20 @@ export function splitParts(words: readonly string[], lex: PlanLexicon): Part[] {
       simNext = simNext || nextSim;
     }
   };
+  const acts = lex.raw.actions;
+  const verbsOf = (names: Iterable<string>) => new Set([...names].flatMap((a) => own(acts, a)?.verbs ?? []));
+  const gestureVerbs = verbsOf(Object.keys(lex.raw.gestures));
+  const locoVerbs = verbsOf(lex.raw.locomotion);
   for (let i = 0; i < words.length; i++) {
     const w = words[i] as string;
     const nxt = words[i + 1] ?? '';
     const last = current[current.length - 1];
-    if (PUNCTUATION.includes(w)) close(false);
+    const form = lex.forms.get(w);
+    if (form?.kind === 'ing' && gestureVerbs.has(form.lemma) && last !== undefined && !lex.sets.determiners.has(last) && current.some((x) => locoVerbs.has(lex.forms.get(x)?.lemma ?? ''))) {
+      // "walks forward waving": the participle rides on the locomotion
+      close(true);
+      current.push(w);
+    } else if (PUNCTUATION.includes(w)) close(false);
     else if (['then', 'finally', 'afterwards', 'afterward', 'later', 'next'].includes(w) && !(w === 'next' && last !== undefined && lex.sets.prepositions.has(last))) close(false);
     else if (w === 'after' && nxt === 'that') {
       close(false);
