@@ -13,8 +13,8 @@ from mlct.cli import build_parser, main
 from mlct.eval.benches import BENCHES, BY_NAME
 
 SUBCOMMANDS = [
-    "generate", "app", "render", "prepare-data", "skeleton-template", "train-ae", "encode", "train-ct",
-    "train-evaluator", "export", "label-table", "runs-from-models", "rebuild", "bench",
+    "generate", "plan", "app", "render", "prepare-data", "skeleton-template", "train-ae", "encode",
+    "train-ct", "train-evaluator", "export", "label-table", "runs-from-models", "rebuild", "bench",
 ]  # fmt: skip
 MOST_SUBCOMMANDS = 15
 
