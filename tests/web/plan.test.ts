@@ -7,6 +7,7 @@ import { createHash } from 'node:crypto';
 import { readFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { describe, expect, it } from 'vitest';
+import { ManifestError, validateManifest } from '../../web/src/manifest';
 import { lexiconOf, plan, tokens, type Plan, type PlanLexiconFile } from '../../web/src/text/plan';
 import { MODELS_DIR, readJson, VECTORS_DIR } from './helpers/files';
 
@@ -20,6 +21,22 @@ describe('plan lexicon', () => {
     expect(bytes.length).toBe(manifest.plan.bytes);
     expect(createHash('sha256').update(bytes).digest('hex')).toBe(manifest.plan.sha256);
     expect(vectors.meta.lexicon_sha256).toBe(manifest.plan.sha256);
+  });
+
+  it('is checked by the manifest validator: the shipped entry passes, a damaged one is named', () => {
+    expect(() => validateManifest(manifest)).not.toThrow();
+    const damaged = { ...(manifest as object), plan: { file: '../plan.json', bytes: 0, sha256: 'abc' } };
+    let problems: readonly string[] = [];
+    try {
+      validateManifest(damaged);
+    } catch (error) {
+      problems = error instanceof ManifestError ? error.problems : [];
+    }
+    expect(problems).toEqual([
+      'plan.file must be a plain file name beside manifest.json, got "../plan.json"',
+      expect.stringMatching(/^plan\.bytes /),
+      'plan.sha256 must be 64 lower-case hex digits, got "abc"',
+    ]);
   });
 
   it('refuses a lexicon of another format with a one-line error', () => {

@@ -83,6 +83,8 @@ export interface Manifest {
   readonly text_embeddings?: TextEmbeddingTable;
   /** The label table (text/understanding.ts, docs/CONTRACT.md "Label table"); absent in older exports. */
   readonly understanding?: UnderstandingEntry;
+  /** The planner's lexicon beside the manifest (text/plan.ts, docs/PLAN.md); absent in older exports. */
+  readonly plan?: { readonly file: string; readonly bytes: number; readonly sha256: string };
 }
 
 export class ManifestError extends Error {
@@ -150,6 +152,15 @@ function describe(value: Json): string {
 const SHA256_HEX = /^[0-9a-f]{64}$/;
 /** File names beside the manifest: no folders, so a manifest cannot point outside public/models/. */
 const PLAIN_FILE_NAME = /^[A-Za-z0-9._-]+$/;
+
+/** manifest.plan: the lexicon's file beside the manifest, its size and sha256 (the page checks both). */
+function checkPlan(ck: Checker, plan: Record<string, Json> | null): void {
+  if (!plan) return;
+  checkFileName(ck, ck.field(plan, 'file', 'plan'), 'plan.file');
+  ck.number(ck.field(plan, 'bytes', 'plan'), 'plan.bytes', { integer: true, min: 1 });
+  const sha = ck.field(plan, 'sha256', 'plan');
+  if (typeof sha !== 'string' || !SHA256_HEX.test(sha)) ck.problems.push(`plan.sha256 must be 64 lower-case hex digits, got ${describe(sha)}`);
+}
 
 function checkFileName(ck: Checker, value: Json, path: string): void {
   ck.string(value, path);
@@ -303,6 +314,7 @@ export function validateManifest(json: Json): Manifest {
   ck.array(ck.field(root, 'examples', 'manifest'), 'examples')?.forEach((e, i) => ck.string(e, `examples[${i}]`));
   ck.problems.push(...textEmbeddingProblems(root, text?.embedding_dim, (root.models as { text_encoder?: { sha256?: unknown } } | undefined)?.text_encoder?.sha256));
   ck.problems.push(...understandingProblems(root, text?.embedding_dim));
+  if ('plan' in root) checkPlan(ck, ck.object(root.plan as Json, 'plan'));
   if (ck.problems.length > 0) throw new ManifestError(ck.problems);
   return json as Manifest;
 }
