@@ -22,6 +22,7 @@ from mlct.cli import main
 from mlct.data.bvh import read_bvh, read_bvh_positions
 from mlct.inference.cleanup import cleanup
 from mlct.inference.onnx_pipeline import OnnxPipeline
+from mlct.inference.timeline import Segment
 
 PROMPT = "a person waves the right hand"
 SECONDS = 2.5
@@ -107,6 +108,45 @@ def test_prints_what_the_model_understood_and_warns_of_a_far_prompt(
     ]
     code, stdout, stderr = run_cli("", "--nfe", "1", "--seconds", "1", "--out", str(tmp_path / "u.npy"))
     assert code == 0 and "understood as" not in stdout and stderr == ""
+
+
+# ---------------------------------------------------------------------------- plans
+def test_a_prompt_of_several_parts_is_generated_as_its_planned_timeline(
+    tmp_path: Path, pipeline: OnnxPipeline
+) -> None:
+    from mlct.apps.timeline_run import generate_timeline
+
+    prompt = "a person walks forward for 3 seconds and then waves for 2 seconds"
+    code, stdout, stderr = run_cli(prompt, "--nfe", "1", "--seed", "3", "--out", str(tmp_path / "p.npy"))
+    assert (code, stderr) == (0, "")
+    assert stdout.splitlines()[0] == "planned: a person walks forward (3 s) / waves (2 s)"
+    want = generate_timeline(pipeline, [Segment("a person walks forward", 3.0), Segment("waves", 2.0)],
+                             {"nfe": 1, "omega": None, "seed": 3})  # fmt: skip
+    np.testing.assert_allclose(np.load(tmp_path / "p.npy"), want.joints.astype(np.float32), atol=1e-6)
+    code, stdout, _ = run_cli(prompt, "--no-plan", "--nfe", "1", "--out", str(tmp_path / "one.npy"))
+    assert code == 0 and stdout.startswith("understood as: ")
+    code, _, stderr = run_cli(prompt, "--seconds", "4", "--out", str(tmp_path / "s.npy"))
+    assert_one_line_error(code, stderr, (
+        'the prompt plans 2 segments, each with its own seconds: say them in the prompt ("for 3 seconds") '
+        "or give --no-plan to generate it as one"
+    ))  # fmt: skip
+    assert not (tmp_path / "s.npy").exists()
+
+
+def test_an_action_outside_the_vocabulary_and_a_layer_left_out_are_named(tmp_path: Path) -> None:
+    code, _, stderr = run_cli("a person jumps forward", "--nfe", "1", "--out", str(tmp_path / "j.npy"))
+    assert code == 0
+    assert stderr.splitlines()[0] == (
+        'warning: not in the model\'s vocabulary: jump ("a person jumps forward"); '
+        "it makes the nearest known action instead: walk"
+    )
+    layered = "a man walks while waving the right hand"
+    code, _, stderr = run_cli(layered, "--nfe", "1", "--out", str(tmp_path / "l.npy"))
+    assert code == 0
+    assert stderr.splitlines()[0] == (
+        'warning: "waving the right hand" (wave-right-hand on the right arm) at the same time as a '
+        "locomotion is not composed yet: only the locomotion is generated"
+    )
 
 
 # ---------------------------------------------------------------------------- formats

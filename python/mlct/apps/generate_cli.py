@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from mlct import SHIPPED_MODELS_DIR
+from mlct.apps.plan_follow import plan_for, plan_warnings, timeline_segments
 from mlct.apps.timeline_run import generate_timeline
 from mlct.apps.timeline_spec import read_timeline
 from mlct.data.skeleton import FPS, SMPL22
@@ -281,7 +282,10 @@ def check_inputs(args: argparse.Namespace) -> None:
 
 
 def _cmd_timeline(args: argparse.Namespace, outs: list[Path]) -> int:
-    segments = read_timeline(Path(args.timeline))
+    return _run_timeline(args, outs, read_timeline(Path(args.timeline)))
+
+
+def _run_timeline(args: argparse.Namespace, outs: list[Path], segments: list) -> int:
     pipe = load_pipeline(Path(args.models))
     defaults = {"nfe": args.nfe, "omega": args.omega, "seed": args.seed}
     result = generate_timeline(pipe, segments, defaults, clean=args.cleanup)
@@ -309,6 +313,19 @@ def _cmd_generate(args: argparse.Namespace) -> int:
     outs = output_paths(args.out)
     if args.timeline is not None:
         return _cmd_timeline(args, outs)
+    planned = None if args.run or not args.plan else plan_for(args.prompt, Path(args.models))
+    if planned is not None:
+        for line in plan_warnings(planned):
+            print(line, file=sys.stderr)
+        segments = timeline_segments(planned)
+        if len(segments) > 1:
+            if args.seconds is not None:
+                raise ValueError(
+                    f"the prompt plans {len(segments)} segments, each with its own seconds: say them in "
+                    'the prompt ("for 3 seconds") or give --no-plan to generate it as one'
+                )
+            print("planned: " + " / ".join(f"{s.prompt} ({s.seconds:g} s)" for s in segments))
+            return _run_timeline(args, outs, segments)
     motion = generate_torch(args) if args.run else generate_onnx(args)
     if motion.unconditional:
         print("empty prompt: generating an unconditional motion")
@@ -355,6 +372,13 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
         help="several prompts joined into one motion (up to 60 s): a JSON or YAML list of "
         "{prompt, seconds, seed?, nfe?, omega?}, or text with one `prompt | seconds` per line; "
         "--nfe/--omega/--seed are the defaults of segments that do not name their own",
+    )
+    p.add_argument(
+        "--no-plan",
+        dest="plan",
+        action="store_false",
+        help="generate the prompt as one segment (default: a prompt of several parts in sequence is "
+        "planned, mlct plan, and its parts joined like a timeline)",
     )
     p.add_argument(
         "--no-cleanup",
