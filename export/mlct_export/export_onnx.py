@@ -132,8 +132,14 @@ def _cmd_export(args: argparse.Namespace) -> int:
             f"export: no {args.evaluator}/evaluator.pt: label table anchors not chosen by generating"
         )
     refresh_label_table(Path(args.out), Path(args.data), evaluator=evaluator)
+    from mlct.inference.plan_lexicon import write_lexicon
+    from mlct_export import plan_vectors
+
+    # the planner's lexicon reads the label table's actions and styles: after it
+    print(f"wrote {write_lexicon(Path(args.out), Path(args.data))}")
     for p in write_vectors(Path(args.out), Path(args.vectors), Path(args.run)):
         print(f"wrote {p}")
+    print(f"wrote {plan_vectors.write(Path(args.out), Path(args.vectors) / 'plan.json')}")
     return 0
 
 
