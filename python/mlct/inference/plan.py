@@ -65,7 +65,7 @@ class Part:
     action: str | None = None
     unknown: list[str] = field(default_factory=list)
     style: str | None = None
-    verb: str | None = None  # the index word of the part's action verb, for a part that omits it
+    verb: str | None = None  # the word naming its action, lent to a next part that omits its verb
 
 
 def _number(word: str, lex: Lexicon) -> float | None:
