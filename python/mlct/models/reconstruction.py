@@ -7,10 +7,12 @@ import math
 
 import numpy as np
 import torch
+import torch.nn.functional as F
 
 from mlct.data.corpus import MotionRecord
 from mlct.models.autoencoder import MotionAutoencoder
 from mlct.models.motion_ops import features_to_joints
+from mlct.models.runs import AETrainConfig
 
 
 def collate(
@@ -98,3 +100,28 @@ def reconstruct(
         y = model.decode(z, mask.sum(1), x.shape[1]).numpy() * std + mean
         out += [y[k, : records[i].length] for k, i in enumerate(idx)]
     return out
+
+
+def decoded_loss(
+    recon: torch.Tensor,
+    x: torch.Tensor,
+    mask: torch.Tensor,
+    mean: torch.Tensor,
+    std: torch.Tensor,
+    cfg: AETrainConfig,
+) -> tuple[torch.Tensor, dict[str, float]]:
+    """The reconstruction terms of a decoded batch: weighted smooth-L1 on features + joints."""
+    m = mask[..., None].float()
+    nj = 22 if x.shape[-1] == 263 else 21
+    w = torch.ones(x.shape[-1])
+    w[:4] = cfg.root_weight
+    w[4 : 4 + 3 * (nj - 1)] = cfg.position_weight
+    vel = 4 + 3 * (nj - 1) + 6 * (nj - 1)  # after root, positions and 6D rotations (HumanML3D layout)
+    w[vel : vel + 3 * nj] = cfg.velocity_weight
+    feat = F.smooth_l1_loss(recon, x, reduction="none", beta=cfg.feature_beta)
+    feat = (feat * m * w).sum() / (m.sum() * w.sum())
+    j_pred = features_to_joints(recon * std + mean, nj)
+    j_true = features_to_joints(x * std + mean, nj)
+    joint = (F.smooth_l1_loss(j_pred, j_true, reduction="none") * m[..., None]).sum() / (m.sum() * nj * 3)
+    loss = feat + cfg.lambda_joints * joint
+    return loss, {"feature": feat.item(), "joint": joint.item()}

@@ -16,7 +16,6 @@ from pathlib import Path
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 from tqdm import tqdm
 
 from mlct.config import build, load_config, parse_overrides, to_dict
@@ -29,8 +28,7 @@ from mlct.data.corpus import (
     oversampled_weights,
 )
 from mlct.models.autoencoder import MotionAutoencoder, load_growing_decoder
-from mlct.models.motion_ops import features_to_joints
-from mlct.models.reconstruction import collate, evaluate
+from mlct.models.reconstruction import collate, decoded_loss, evaluate
 from mlct.models.runs import AERunConfig, AETrainConfig, load_autoencoder
 from mlct.train.loop import (
     Budget,
@@ -122,31 +120,6 @@ def reconstruction_loss(
         loss = loss + cfg.kl_weight * extras["kl"]
         parts["kl"] = extras["kl"].item()
     return loss, parts
-
-
-def decoded_loss(
-    recon: torch.Tensor,
-    x: torch.Tensor,
-    mask: torch.Tensor,
-    mean: torch.Tensor,
-    std: torch.Tensor,
-    cfg: AETrainConfig,
-) -> tuple[torch.Tensor, dict[str, float]]:
-    """The reconstruction terms of a decoded batch: weighted smooth-L1 on features + joints."""
-    m = mask[..., None].float()
-    nj = 22 if x.shape[-1] == 263 else 21
-    w = torch.ones(x.shape[-1])
-    w[:4] = cfg.root_weight
-    w[4 : 4 + 3 * (nj - 1)] = cfg.position_weight
-    vel = 4 + 3 * (nj - 1) + 6 * (nj - 1)  # after root, positions and 6D rotations (HumanML3D layout)
-    w[vel : vel + 3 * nj] = cfg.velocity_weight
-    feat = F.smooth_l1_loss(recon, x, reduction="none", beta=cfg.feature_beta)
-    feat = (feat * m * w).sum() / (m.sum() * w.sum())
-    j_pred = features_to_joints(recon * std + mean, nj)
-    j_true = features_to_joints(x * std + mean, nj)
-    joint = (F.smooth_l1_loss(j_pred, j_true, reduction="none") * m[..., None]).sum() / (m.sum() * nj * 3)
-    loss = feat + cfg.lambda_joints * joint
-    return loss, {"feature": feat.item(), "joint": joint.item()}
 
 
 def load_warm_start(path: Path) -> dict:

@@ -5,7 +5,7 @@ encoder fitted to a frozen decoder (configs/history/ae_cpu_v6_refit_waves.yaml) 
 latents whose decodings the motion recogniser reads as waves about half the time, although the
 decoder can draw them (the shipped denoiser's waves are read as waves three times in four). Here
 each motion's latent starts from the encoder's and takes N Adam steps on stage 1's own loss
-(ae.decoded_loss) through the decoder alone, staying on the quantization grid by the same
+(models.reconstruction.decoded_loss) through the decoder alone, staying on the quantization grid by the same
 straight-through quantizer: the latent a perfect encoder would give that decoder.
 
 Resumable: each batch's latents go to OUT.parts/ as it is done, with the settings and the
@@ -27,9 +27,8 @@ from tqdm import tqdm
 
 from mlct.data.corpus import load_split, load_stats
 from mlct.models.autoencoder import MotionAutoencoder, quantize
-from mlct.models.reconstruction import collate
+from mlct.models.reconstruction import collate, decoded_loss
 from mlct.models.runs import AETrainConfig, load_autoencoder
-from mlct.train.ae import decoded_loss
 
 SPLITS = ("train", "val", "test")
 
