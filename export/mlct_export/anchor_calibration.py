@@ -9,15 +9,16 @@ most of the pair's own wording to the action's prototype (the same for every sty
     the action's prototype towards the pair's prototype, then the action's prototype.
 
 Each candidate is generated with `seeds` seeds (from SEED0, away from the benchmarks' 0-4) at the
-action's typical length and recognised by the actions bench's kNN recogniser (real training motions, the
-evaluator's motion space); the style is recognised the same way among the action's own training
-motions. The anchor is the candidate with the most motions recognised as the pair's style among
+action's typical length and recognised by the majority of its k nearest real training motions in
+the evaluator's motion space (`knn_labels`); the style is recognised the same way among the action's
+own training motions. The anchor is the candidate with the most motions recognised as the pair's style among
 those whose action share is within `tolerance` of the best candidate's, earlier candidates first
 on ties. Nothing here sees a prompt set.
 """
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -38,6 +39,20 @@ class Choice:
     action_share: float
     style_share: float
     shares: dict[str, tuple[float, float]]  # every candidate's (action, style) share
+
+
+def knn_labels(query: np.ndarray, bank: np.ndarray, labels: np.ndarray, k: int) -> np.ndarray:
+    """Majority label of the k nearest rows of `bank` (cosine) for every row of `query`; ties go
+    to the nearest neighbour's label."""
+    q = query / np.linalg.norm(query, axis=1, keepdims=True)
+    b = bank / np.linalg.norm(bank, axis=1, keepdims=True)
+    near = np.argsort(-(q @ b.T), axis=1)[:, :k]
+    out = []
+    for row in near:
+        votes = Counter(labels[row].tolist())
+        best = max(votes.values())
+        out.append(next(labels[j] for j in row if votes[labels[j]] == best))
+    return np.array(out)
 
 
 def candidates(table: LabelTable, g: int, typical: np.ndarray) -> dict[str, np.ndarray]:
@@ -70,7 +85,7 @@ def calibrate(
     k: int = 5,
 ) -> tuple[LabelTable, list[Choice]]:
     from mlct.data.features import joints_to_features
-    from mlct.eval.prompts_bench import build_recogniser, knn_labels, load_corpus
+    from mlct.eval.prompts_bench import build_recogniser, load_corpus
     from mlct.inference.onnx_pipeline import OnnxPipeline
 
     pipeline = OnnxPipeline(models_dir, threads=threads)

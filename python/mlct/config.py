@@ -87,11 +87,34 @@ def build(cls: type[T], values: dict[str, Any], where: str = "") -> T:
 
 def config_from_args(cls: type[T], args: Any, **values: Any) -> T:
     """A command's config dataclass from its parsed arguments: every field whose name is an argparse
-    destination is taken from `args`, `values` give the others (or override); missing ones keep the
-    dataclass default."""
+    destination is taken from `args` (a list as a tuple), `values` give the others (or override);
+    missing ones keep the dataclass default."""
     names = {f.name for f in dataclasses.fields(cls) if f.init}
-    taken = {k: v for k, v in vars(args).items() if k in names and k not in values}
+    taken = {k: tuple(v) if isinstance(v, list) else v for k, v in vars(args).items()
+             if k in names and k not in values}
     return cls(**taken, **values)
+
+
+def add_config_arguments(parser: Any, cls: type, helps: dict[str, str] | None = None,
+                         skip: tuple[str, ...] = ()) -> None:
+    """One `--field-name` option per field of a config dataclass (but `skip`), typed and defaulted by
+    the field: a tuple takes one or more values, a bool defaulting to False is a switch, `X | None`
+    is an X defaulting to None; `helps`: the options' help by field name."""
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        if not f.init or f.name in skip:
+            continue
+        tp, default = hints[f.name], None if f.default is dataclasses.MISSING else f.default
+        opts: dict[str, Any] = {"help": (helps or {}).get(f.name)}
+        if tp is bool:
+            opts["action"] = "store_true"
+        elif typing.get_origin(tp) is tuple:
+            opts |= {"type": typing.get_args(tp)[0], "nargs": "+", "default": list(default or ())}
+        else:
+            if isinstance(tp, types.UnionType):
+                tp = next(a for a in typing.get_args(tp) if a is not type(None))
+            opts |= {"type": tp, "default": default}
+        parser.add_argument("--" + f.name.replace("_", "-"), **opts)
 
 
 def load_config(cls: type[T], name_or_path: str | Path, overrides: dict[str, Any] | None = None) -> T:

@@ -6,7 +6,8 @@ import pytest
 from mlct.data.features import canonicalize, joints_to_features
 from mlct.data.skeleton import SMPL22, SMPL22_TPOSE
 from mlct.eval.labels import action_prompt, feature_swings
-from mlct.eval.prompts_bench import Recogniser, knn_labels, labelwise_labels
+from mlct.eval.prompts_bench import labelwise_labels
+from mlct_export.anchor_calibration import knn_labels
 
 
 def test_knn_labels_vote_and_break_ties_by_the_nearest():
@@ -17,14 +18,6 @@ def test_knn_labels_vote_and_break_ties_by_the_nearest():
     # k = 2 with one vote each: the nearest neighbour's label wins
     q2 = np.array([[0.7, 0.69]], dtype=np.float32)
     assert knn_labels(q2, bank, labels, k=2).tolist() == ["wave"]
-
-
-def test_knn_leave_one_out_skips_the_motion_itself():
-    bank = np.array([[1, 0], [0, 1], [0.1, 1]], dtype=np.float32)
-    labels = np.array(["kick", "walk", "walk"])
-    # without leaving itself out, the lone kick recognises itself; with it, it cannot
-    assert knn_labels(bank, bank, labels, k=1).tolist() == ["kick", "walk", "walk"]
-    assert knn_labels(bank, bank, labels, k=1, exclude_self=True).tolist() == ["walk", "walk", "walk"]
 
 
 def test_labelwise_names_a_label_with_fewer_motions_than_k():
@@ -43,18 +36,10 @@ def test_labelwise_names_a_label_with_fewer_motions_than_k():
     assert respond > walk
 
 
-def test_labelwise_leave_one_out_and_a_label_with_one_motion():
+def test_labelwise_names_a_label_with_one_motion_and_the_canonical_prompt():
     bank = np.array([[1, 0], [0, 1], [0.1, 1]], dtype=np.float32)
     labels = np.array(["kick", "walk", "walk"])
     assert labelwise_labels(bank, bank, labels, k=3).tolist() == ["kick", "walk", "walk"]
-    # left out, the lone kick has no motion of its own: it cannot be named, and it is not an error
-    assert labelwise_labels(bank, bank, labels, k=3, exclude_self=True).tolist() == ["walk", "walk", "walk"]
-
-
-def test_the_recogniser_refuses_an_unknown_rule():
-    bank = np.eye(2)
-    with pytest.raises(ValueError, match="^unknown recogniser 'vote'; choose one of majority, labelwise$"):
-        Recogniser(None, bank, np.array(["a", "b"]), 1, "vote")
     assert action_prompt("walk") == "a person walks forward"
 
 

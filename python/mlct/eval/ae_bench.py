@@ -1,10 +1,5 @@
-"""`mlct bench ae`: the autoencoder table (issue: stage 1) on the TEST split.
-
-For every stage-1 run given (default: the cpu configuration and its ablations over the
-quantization levels l and the KL-VAE), reports MPJPE in millimetres (root-aligned and global),
-feature L1 on normalised features, the share of latent values saturated at +-1, the training
-steps and the training time measured when it ran. Writes bench/ae.json and bench/ae.md.
-"""
+"""`mlct bench ae`: each stage-1 run's reconstruction of the TEST split -> bench/ae.{json,md}: MPJPE
+(root-aligned and global), feature L1, latent saturation, turn error, movement kept, training cost."""
 
 from __future__ import annotations
 

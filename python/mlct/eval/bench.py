@@ -31,16 +31,16 @@ TIMING_WARMUP = 3
 
 @dataclass(frozen=True)
 class BenchConfig:
-    data: Path
-    evaluator: Path
-    runs: Path
-    models: Path
-    out: Path
-    replications: int = 20
+    data: Path = Path("data/bandai-hml")
+    evaluator: Path = Path("runs/evaluator")
+    runs: Path = Path("runs")  # the folder holding each row's run directory
+    models: Path = Path("public/models")  # the exported ONNX models
+    out: Path = Path("bench")
+    replications: int = 20  # as Guo et al. and the paper
     mm_repeats: int = ProtocolConfig.mm_repeats
-    timing_repeats: int = 20
+    timing_repeats: int = 20  # timed generations per AITS (after warm-up)
     threads: int = 1
-    only: tuple[str, ...] = ()
+    only: tuple[str, ...] = ()  # row keys to run (default: all)
     # run name (rows.py) -> directory, for runs not stored as <runs>/<name>
     run_dirs: tuple[tuple[str, Path], ...] = ()
 
@@ -202,34 +202,18 @@ def run_bench(config: BenchConfig) -> list[Path]:
 def run_args(args) -> list[Path]:
     from mlct.config import config_from_args, run_mapping
 
-    config = config_from_args(
-        BenchConfig,
-        args,
-        mm_repeats=BenchConfig.mm_repeats if args.mm_repeats is None else args.mm_repeats,
-        only=tuple(args.only or ()),
-        run_dirs=tuple(run_mapping(item) for item in args.run_dir or ()),
-    )
-    return run_bench(config)
+    run_dirs = tuple(run_mapping(item) for item in args.run_dir or ())
+    return run_bench(config_from_args(BenchConfig, args, run_dirs=run_dirs))
 
 
 def add_arguments(p) -> None:
-    p.add_argument("--data", type=Path, default=Path("data/bandai-hml"))
-    p.add_argument("--evaluator", type=Path, default=Path("runs/evaluator"))
-    p.add_argument("--runs", type=Path, default=Path("runs"), help="folder holding each row's run directory")
-    p.add_argument("--models", type=Path, default=Path("public/models"), help="exported ONNX models")
-    p.add_argument("--out", type=Path, default=Path("bench"))
-    p.add_argument("--replications", type=int, default=20, help="Guo et al. and the paper use 20")
-    p.add_argument(
-        "--mm-repeats", type=int, help="generations per MultiModality text (default 30, as Guo et al.)"
-    )
-    p.add_argument(
-        "--timing-repeats", type=int, default=20, help="timed generations per AITS (after warm-up)"
-    )
-    p.add_argument("--threads", type=int, default=1, help="CPU threads for PyTorch and onnxruntime")
-    p.add_argument("--only", nargs="*", help="row keys to run (default: all)")
-    p.add_argument(
-        "--run-dir",
-        nargs="*",
-        metavar="NAME=DIR",
-        help="where a run of rows.py lives when not at RUNS/NAME, e.g. ct_cpu=runs/ct_cpu_v4_student",
-    )
+    from mlct.config import add_config_arguments
+
+    add_config_arguments(p, BenchConfig, skip=("run_dirs",), helps={
+        "runs": "folder holding each row's run directory", "models": "exported ONNX models",
+        "replications": "Guo et al. and the paper use 20",
+        "mm_repeats": "generations per MultiModality text (30, as Guo et al.)",
+        "timing_repeats": "timed generations per AITS (after warm-up)",
+        "threads": "CPU threads for PyTorch and onnxruntime", "only": "row keys to run (default: all)"})
+    p.add_argument("--run-dir", nargs="*", metavar="NAME=DIR",
+                   help="where a run of rows.py lives when not at RUNS/NAME (ct_cpu=runs/ct_cpu_v4_student)")

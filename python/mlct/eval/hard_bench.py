@@ -1,18 +1,10 @@
 """`mlct bench hard`: the hard R-precision protocol (mlct.eval.hard_protocol) beside the old one.
 
-Rows: the real test motions, and the shipped ONNX models (public/models, the product's path:
-mlct.inference.onnx_pipeline) at NFE 1, 2, 4 and 8 on the prompt's own text embedding
-(understood=False) plus NFE 2 with the label table's anchor (understood=True, the product's
-default), all at omega 4. Each replication draws one caption per test motion and the reference crops
-exactly as mlct.eval.protocol does (same seeds, so the Real row's old-protocol numbers are those of
-the quality bench), generates one motion per test motion at its length, and measures on the
-same embeddings: FID, the old R-precision (pools of 32 random test pairs, the caption ranking
-motions, Guo et al.), MM-Dist, Diversity, and the hard R-precision (each motion ranking its caption
-against 31 confusable captions). The hard R-precision is also given on held-out phrasings: the
-motions whose drawn caption is not, letter for letter, a caption of any training motion.
-
-The ONNX decoder returns joints; they go back to features with canonicalize + joints_to_features
-(one frame fewer, so one more frame is generated, up to the 196-frame maximum).
+Rows: the real test motions and the shipped ONNX models at NFE 1, 2, 4, 8 on the prompt's own text
+embedding, plus NFE 2 with the label table (the product's default), omega 4. Each replication draws
+captions and crops as mlct.eval.protocol does (same seeds), generates one motion per test motion at
+its length, and measures FID, the old R-precision, MM-Dist, Diversity and the hard R-precision, also
+on held-out phrasings (drawn captions that are no training motion's caption).
 """
 
 from __future__ import annotations
@@ -29,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from mlct import SHIPPED_MODELS_DIR
+from mlct.config import add_config_arguments, config_from_args
 from mlct.eval.settings import BENCH_OMEGA
 
 NFE_VALUES = (1, 2, 4, 8)
@@ -418,28 +411,10 @@ def write_hard_markdown(payload: dict, path: Path) -> Path:
 
 
 def run_args(args: argparse.Namespace) -> list[Path]:
-    config = HardBenchConfig(
-        data=args.data,
-        evaluator=args.evaluator,
-        models=args.models,
-        out=args.out,
-        replications=args.replications,
-        omega=args.omega,
-        threads=args.threads,
-        only=tuple(args.only or ()),
-        limit=args.limit,
-    )
-    return run_hard_bench(config)
+    return run_hard_bench(config_from_args(HardBenchConfig, args))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    d = HardBenchConfig()
-    p.add_argument("--data", type=Path, default=d.data)
-    p.add_argument("--evaluator", type=Path, default=d.evaluator)
-    p.add_argument("--models", type=Path, default=d.models)
-    p.add_argument("--out", type=Path, default=d.out, help="writes OUT.json and OUT.md")
-    p.add_argument("--replications", type=int, default=d.replications)
-    p.add_argument("--omega", type=float, default=d.omega)
-    p.add_argument("--threads", type=int, default=d.threads)
-    p.add_argument("--only", nargs="*", help=f"row keys: {', '.join(r.key for r in ROWS)}")
-    p.add_argument("--limit", type=int, default=None, help="the first N test motions only (>= 32)")
+    add_config_arguments(p, HardBenchConfig, skip=("seed",), helps={
+        "out": "writes OUT.json and OUT.md", "only": f"row keys: {', '.join(r.key for r in ROWS)}",
+        "limit": "the first N test motions only (>= 32)"})

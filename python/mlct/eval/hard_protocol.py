@@ -1,28 +1,15 @@
 """The hard R-precision protocol: each motion ranks its own caption against 31 confusable captions.
 
-Guo et al.'s R-precision pools 32 random test pairs; on this corpus a random pool holds a dozen
-different actions, so the evaluator tells the true caption from the rest almost always (real test
-motions score R@3 0.997) and every row of bench/quality.md looks alike. Here the pool of a motion
-is its drawn caption and 31 distractor captions of *other labels* (action, style), each label's
-captions graded by `confusion_tier`:
-
-  0. the mirrored side's label in the same style (raise-up-right-hand / active for
-     raise-up-left-hand / active): what a left-right mix-up gives;
-  1. the same action in another style (walk / elderly for walk / normal);
-  2. another action of the same family (`ACTION_FAMILIES`: locomotion, one- and two-arm raises and
-     waves, greeting gestures, strikes), any style;
-  3. any other label.
-
-The distractors are the 31 captions of tiers 0-2 nearest to the true caption in the evaluator's text
-space (the confusable captions the evaluator itself reads as most alike), then, only for a motion
-with fewer confusable captions than that, the nearest of tier 3. They come from a caption bank (the
-bench uses every split's captions, which hold more near phrasings of each confusable label than the
-test split alone: with a bank of test captions only, real test motions scored R@3 0.949-0.960 over 3
-replications, above the 0.95 the pools are meant to stay under). A caption text that also describes
-the motion's own label is never a distractor, and no text appears twice in a pool. A pool depends
-only on the motion's label and its drawn caption, never on the motion under test, so every row is
-ranked against the same pools. The motion then ranks the 32 caption embeddings by distance; R@k is
-the share of motions whose own caption is among the k nearest (ties count as misses).
+Guo et al.'s pools of 32 random test pairs hold a dozen different actions on this corpus, so real
+test motions score R@3 0.997 and every row looks alike. Here a motion's pool is its drawn caption and
+the 31 captions of *other labels* (action, style) nearest to it in the evaluator's text space, taken
+from the confusable tiers of `confusion_tier` (0: the mirrored side's label in the same style, 1: the
+same action in another style, 2: another action of its `ACTION_FAMILIES`), then, only when those run
+short, from tier 3 (any other label). The captions come from a bank of every split's captions (a
+test-only bank left real test motions above R@3 0.95); a text that also describes the motion's own
+label is never a distractor, and a pool depends only on the motion's label and drawn caption, so
+every row is ranked against the same pools. R@k: the share of motions whose own caption is among
+the k nearest (ties count as misses).
 """
 
 from __future__ import annotations

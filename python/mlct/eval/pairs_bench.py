@@ -1,20 +1,11 @@
-"""`mlct bench pairs`: is every (action, style) pair performed, and what do the sliders buy?
+"""`mlct bench pairs`: is every (action, style) pair of the label table performed, per NFE and ω?
 
-Every pair of the label table (public/models/manifest.json's understanding.groups, 197 for the
-Bandai corpus) is generated from its anchor, the embedding the denoiser gets when the label
-table understands a prompt as that pair, at its action's typical length (the median of its
-training motions), for `seeds` seeds, at each NFE of `nfes` (ω 4) and each ω of `omegas` (NFE 2),
-cleaned up as the product shows it, and recognised by the motion recogniser
-(mlct.eval.recogniser: trained on real clips only). Reported: the share of motions whose
-recognised action is the pair's, per pair, per action and overall, with 95% intervals (per pair
-Wilson's; per action and overall a bootstrap over pairs, since a pair's seeds share a condition);
-the same over the actions with at least `common_clips` training clips (the must-show's set) and
-for each rare action by itself; and the variety of each setting: the mean distance between two
-seeds' latents of one pair (RMS over the latent), which guidance should lower.
-
-The ceiling row: the autoencoder's reconstructions of the real test motions (decode(encode(x)),
-`--ae-run`) through the same recogniser. A label its reconstructions already lose cannot be
-performed by any stage 2 on those latents: a miss is stage 1's there, stage 2's elsewhere.
+Each pair is generated from its anchor at its action's typical length for `seeds` seeds, at each NFE
+of `nfes` (at ω) and each ω of `omegas` (at NFE), cleaned up as the product shows it, and recognised
+by mlct.eval.recogniser. Reported: the share performed per pair (Wilson interval), per action and
+overall (a bootstrap over pairs), over the actions with at least `common_clips` training clips, and
+the variety of two seeds' latents. The ceiling (`--ae-run`): the real test motions and their
+reconstructions through the same recogniser.
 """
 
 from __future__ import annotations
@@ -28,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mlct.config import add_config_arguments, config_from_args
 from mlct.data.skeleton import FPS
 from mlct.eval.report import write_bench_files
 
@@ -348,28 +340,16 @@ def render_markdown(result: dict) -> str:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    d = PairsBenchConfig()
-    p.add_argument("--models", type=Path, default=d.models, help="ONNX models with a label table")
-    p.add_argument("--run", type=Path, help="a PyTorch stage-2 run instead of the ONNX models")
-    p.add_argument("--name", default="", help="the row's name (default: the model's)")
-    p.add_argument("--data", type=Path, default=d.data)
-    p.add_argument("--recogniser", type=Path, default=d.recogniser, help="fitted by `mlct bench recogniser`")
-    p.add_argument("--ae-run", type=Path, help="adds the ceiling: its reconstructions of the test motions")
-    p.add_argument("--out", type=Path, default=d.out, help="writes <out>.json and <out>.md")
-    p.add_argument("--seeds", type=int, default=d.seeds)
-    p.add_argument("--nfes", type=int, nargs="+", default=list(d.nfes), help="the NFE sweep (at --omega)")
-    p.add_argument("--omegas", type=float, nargs="+", default=list(d.omegas), help="the ω sweep (at --nfe)")
-    p.add_argument("--nfe", type=int, default=d.nfe)
-    p.add_argument("--omega", type=float, default=d.omega)
+    add_config_arguments(p, PairsBenchConfig, skip=("cleanup", "common_clips"), helps={
+        "models": "ONNX models with a label table", "run": "a PyTorch stage-2 run instead of the ONNX models",
+        "name": "the row's name (default: the model's)", "recogniser": "fitted by `mlct bench recogniser`",
+        "ae_run": "adds the ceiling: its reconstructions of the test motions",
+        "out": "writes <out>.json and <out>.md", "nfes": "the NFE sweep (at --omega)",
+        "omegas": "the ω sweep (at --nfe)", "add": "keep <out>.json's other rows"})
     p.add_argument("--no-cleanup", action="store_true", help="recognise the raw decoded motions")
-    p.add_argument("--add", action="store_true", help="keep <out>.json's other rows")
 
 
 def run_args(args: argparse.Namespace) -> list[Path]:
     if args.seeds < 1:
         raise ValueError(f"--seeds must be at least 1, got {args.seeds}")
-    return run_pairs_bench(PairsBenchConfig(
-        models=args.models, run=args.run, name=args.name, data=args.data, recogniser=args.recogniser,
-        ae_run=args.ae_run, out=args.out, seeds=args.seeds, nfes=tuple(args.nfes),
-        omegas=tuple(args.omegas), nfe=args.nfe, omega=args.omega, cleanup=not args.no_cleanup, add=args.add,
-    ))
+    return run_pairs_bench(config_from_args(PairsBenchConfig, args, cleanup=not args.no_cleanup))

@@ -1,18 +1,10 @@
-"""`mlct bench physics`: the clean-up's effect on physical plausibility and quality ->
-bench/physics.{json,md}.
+"""`mlct bench physics`: the clean-up's effect on physical plausibility and quality.
 
-Two sets of motions, each measured as they are and after mlct.inference.cleanup:
-- generated: one motion per record of the test split from the shipped ONNX models (public/models),
-  its first caption at its length, seed = the record's index, NFE 2, omega 4 (the web page's defaults);
-- real: the test split's motions themselves (their features -> joints, as bench/quality's physical
-  columns do).
-Measures: skating ratio, floor penetration (mean depth, share of frames), jerk (mlct.eval.physics),
-and the bone-length spread (max - min of each bone over a motion, mm). With a trained evaluator
-(runs/evaluator), FID against the real motions of the split and R-precision of the captions, with and
-without the clean-up. The action kept: wrist swings and peak wrist speeds of the wave and punch
-prompts ("a person <label>", several seeds) and of real training motions of those labels.
-The per-joint jitter references of CleanupConfig are measured again on the train split, and the
-browser clean-up's time (scripts/bench-cleanup.mjs -> bench/physics_ts.json) is copied in.
+Generated (one motion per test record from the ONNX models: its first caption at its length, seed =
+its index) and real test motions, each as they are and after mlct.inference.cleanup: skating,
+penetration, jerk (mlct.eval.physics), bone-length spread; with a trained evaluator FID and
+R-precision; the wrist swings of the wave and punch prompts; the jitter references of CleanupConfig
+measured again; and the browser clean-up's time (bench/physics_ts.json) copied in.
 """
 
 from __future__ import annotations
@@ -25,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mlct.config import config_from_args
+from mlct.config import add_config_arguments, config_from_args
 from mlct.eval import physics
 from mlct.eval.labels import action_prompt, corpus_labels, wrist_swings
 from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
@@ -495,16 +487,7 @@ def run_args(args: argparse.Namespace) -> list[Path]:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--data", type=Path, default=PhysicsBenchConfig.data)
-    p.add_argument("--models", type=Path, default=PhysicsBenchConfig.models)
-    p.add_argument("--evaluator", type=Path, default=PhysicsBenchConfig.evaluator)
-    p.add_argument("--out", type=Path, default=PhysicsBenchConfig.out, help="writes OUT.json and OUT.md")
-    p.add_argument(
-        "--ts-timing",
-        type=Path,
-        default=PhysicsBenchConfig.ts_timing,
-        help="scripts/bench-cleanup.mjs's output, copied in when present",
-    )
-    p.add_argument("--limit", type=int, help="the first N records only (default: all)")
-    p.add_argument("--swing-seeds", type=int, default=PhysicsBenchConfig.swing_seeds)
-    p.add_argument("--threads", type=int, default=1, help="onnxruntime threads")
+    add_config_arguments(p, PhysicsBenchConfig, skip=("nfe", "omega"), helps={
+        "out": "writes OUT.json and OUT.md",
+        "ts_timing": "scripts/bench-cleanup.mjs's output, copied in when present",
+        "limit": "the first N records only (default: all)", "threads": "onnxruntime threads"})

@@ -1,23 +1,12 @@
-"""`mlct bench prompts`: does the model perform what people type? The share of a frozen prompt set
-(mlct.eval.prompt_sets) whose generated motions are recognised as the asked action label.
+"""`mlct bench prompts`: the share of a frozen prompt set (mlct.eval.prompt_sets) whose generated
+motions are recognised as the asked action label.
 
-Every prompt is generated with several seeds (0..seeds-1) through the exported ONNX models
-(mlct.inference.onnx_pipeline, the path the product ships; `--models` for a candidate export), each
-at its label's typical length (the median length of the label's training motions,
-mlct.eval.labels.typical_frames). Each motion is recognised from the k nearest
-real training motions in the trained evaluator's motion space: the label whose own k nearest are
-nearest on average (`labelwise_labels`, the rule chosen on the real test motions, docs/RESULTS.md;
-the rows measured before 2026-12-21 used the majority of the k nearest, `knn_labels`, which the
-label table's anchor calibration still uses). The text side of the evaluator plays no part, so a
-prompt's wording cannot help its own score.
-
-A row reports the share recognised overall, per asked label and per asked style, which label each
-miss went to, and the same for the canonical prompts ("a person <label's first phrasing>", one
-per label) as the reference of what the model does on its own phrasings. The
-recogniser's own accuracy on the real test motions comes with the result, as its ceiling.
-
-The ONNX decoder returns joints, the evaluator reads features: joints go back to features with
-mlct.data.features.joints_to_features, which gives one frame fewer (features are frame differences).
+Every prompt is generated with seeds 0..seeds-1 through the exported ONNX models (`--models`) at its
+label's typical length (mlct.eval.labels.typical_frames), and recognised from the real training
+motions in the trained evaluator's motion space (`labelwise_labels`, docs/RESULTS.md): the text side
+plays no part, so a prompt's wording cannot help its own score. A row reports the share overall, per
+label and per style, where the misses went, and the same for the canonical prompts ("a person
+<label's first phrasing>"); the recogniser on the real test motions is its ceiling.
 """
 
 from __future__ import annotations
@@ -34,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from mlct import SHIPPED_MODELS_DIR
-from mlct.config import config_from_args
+from mlct.config import add_config_arguments, config_from_args
 from mlct.eval.labels import action_labels, action_prompt, corpus_labels, typical_frames
 from mlct.eval.report import markdown_table
 from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
@@ -164,71 +153,36 @@ def labels_at_least(summary: dict, threshold: float) -> int:
 
 
 # ---------------------------------------------------------------- recognition
-def knn_labels(
-    query: np.ndarray, bank: np.ndarray, labels: np.ndarray, k: int, exclude_self: bool = False
-) -> np.ndarray:
-    """Majority label of the k nearest rows of `bank` (cosine) for every row of `query`; ties go
-    to the nearest neighbour's label. With exclude_self, query i is bank row i and is skipped."""
-    q = query / np.linalg.norm(query, axis=1, keepdims=True)
-    b = bank / np.linalg.norm(bank, axis=1, keepdims=True)
-    sim = q @ b.T
-    if exclude_self:
-        np.fill_diagonal(sim, -np.inf)
-    near = np.argsort(-sim, axis=1)[:, :k]
-    out = []
-    for row in near:
-        votes = Counter(labels[row].tolist())
-        best = max(votes.values())
-        out.append(next(labels[j] for j in row if votes[labels[j]] == best))
-    return np.array(out)
-
-
-def labelwise_labels(
-    query: np.ndarray, bank: np.ndarray, labels: np.ndarray, k: int, exclude_self: bool = False
-) -> np.ndarray:
+def labelwise_labels(query: np.ndarray, bank: np.ndarray, labels: np.ndarray, k: int) -> np.ndarray:
     """The label whose own k nearest rows of `bank` are nearest on average (cosine), for every row
-    of `query`; a label with fewer than k rows uses all of them. Unlike the majority of the k
-    nearest, it can name a label with fewer than k motions (respond and punch have 2): the
-    recogniser chosen on the real test motions (docs/RESULTS.md, "Text understanding").
-    With exclude_self, query i is bank row i and is skipped."""
+    of `query`; a label with fewer than k rows uses all of them, so it can name a label with fewer
+    than k motions (respond and punch have 2), where the majority of the k nearest cannot."""
     q = query / np.linalg.norm(query, axis=1, keepdims=True)
     b = bank / np.linalg.norm(bank, axis=1, keepdims=True)
     sim = q @ b.T
-    if exclude_self:
-        np.fill_diagonal(sim, -np.inf)
     names = sorted(set(labels.tolist()))
-    scores = np.full((len(q), len(names)), -np.inf)
+    scores = np.empty((len(q), len(names)))
     for j, name in enumerate(names):
         own = np.sort(sim[:, labels == name], axis=1)[:, ::-1]
-        top = own[:, : min(k, own.shape[1])]
-        finite = np.isfinite(top)
-        count = finite.sum(axis=1)
-        total = np.where(finite, top, 0.0).sum(axis=1)
-        scores[:, j] = np.where(count > 0, total / np.maximum(count, 1), -np.inf)
+        scores[:, j] = own[:, : min(k, own.shape[1])].mean(axis=1)
     return np.array(names)[np.argmax(scores, axis=1)]
 
 
-RECOGNISER_RULES = {"majority": knn_labels, "labelwise": labelwise_labels}
-RULE = "labelwise"  # the bench's rule; the label table's anchor calibration uses majority
+RULE = "labelwise"  # the rule rows name in the report (rows before 2026-12-21: "majority")
 
 
+@dataclass(frozen=True)
 class Recogniser:
-    """Evaluator motion embeddings against the real training motions', by a rule of RECOGNISER_RULES."""
+    """Evaluator motion embeddings against the real training motions' (bank), by labelwise_labels."""
 
-    def __init__(
-        self, evaluator, bank: np.ndarray, bank_labels: np.ndarray, k: int, rule: str = "majority"
-    ) -> None:
-        if rule not in RECOGNISER_RULES:
-            raise ValueError(f"unknown recogniser {rule!r}; choose one of {', '.join(RECOGNISER_RULES)}")
-        self.evaluator = evaluator
-        self.bank = bank
-        self.bank_labels = bank_labels
-        self.k = k
-        self.rule = rule
+    evaluator: object
+    bank: np.ndarray
+    bank_labels: np.ndarray
+    k: int
 
     def __call__(self, features: Sequence[np.ndarray]) -> list[str]:
-        emb = self.evaluator.embed_motions(list(features))
-        return RECOGNISER_RULES[self.rule](emb, self.bank, self.bank_labels, self.k).tolist()
+        emb = self.evaluator.embed_motions(list(features))  # type: ignore[attr-defined]
+        return labelwise_labels(emb, self.bank, self.bank_labels, self.k).tolist()
 
 
 @dataclass(frozen=True)
@@ -256,13 +210,13 @@ def load_corpus(data: Path) -> Corpus:
     return Corpus(train=train, test=test, action_of=action_of, style_of=style_of)
 
 
-def build_recogniser(evaluator_dir: Path, corpus: Corpus, k: int, rule: str = "majority") -> Recogniser:
+def build_recogniser(evaluator_dir: Path, corpus: Corpus, k: int) -> Recogniser:
     from mlct.eval.evaluator import load_evaluator
 
     evaluator = load_evaluator(evaluator_dir)
     bank = evaluator.embed_motions([r.features for r in corpus.train])
     labels = np.array([corpus.action_of[r.name] for r in corpus.train])
-    return Recogniser(evaluator, bank, labels, k, rule)
+    return Recogniser(evaluator, bank, labels, k)
 
 
 def real_test_summary(recognise: Recogniser, corpus: Corpus) -> dict | None:
@@ -404,7 +358,7 @@ def run_prompt_bench(config: PromptBenchConfig) -> list[Path]:
         raise ValueError(f"--seeds must be at least 1, got {config.seeds}")
     rows, real = previous_result(config)  # before any work: a broken file fails fast
     corpus = load_corpus(config.data)
-    recognise = build_recogniser(config.evaluator, corpus, config.k, RULE)
+    recognise = build_recogniser(config.evaluator, corpus, config.k)
     row = measure_row(config, corpus, recognise)
     rows[config.row_name()] = row
     real[RULE] = real_test_summary(recognise, corpus)
@@ -591,17 +545,12 @@ def run_args(args: argparse.Namespace) -> list[Path]:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", default="selection", help="prompt set: selection, heldout or a .jsonl path")
-    p.add_argument("--models", type=Path, default=SHIPPED_MODELS_DIR, help="an exported models folder")
-    p.add_argument("--name", help="the row's name in the report (default: the models folder and the set)")
-    p.add_argument("--data", type=Path, default=Path("data/bandai-hml"))
-    p.add_argument("--evaluator", type=Path, default=Path("runs/evaluator"))
-    p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="writes <out>.json and <out>.md")
-    p.add_argument("--seeds", type=int, default=5, help="seeds 0..N-1 per prompt")
-    p.add_argument("--nfe", type=int, default=BENCH_NFE)
-    p.add_argument("--omega", type=float, default=BENCH_OMEGA)
-    p.add_argument("--k", type=int, default=5, help="neighbours of the kNN recogniser")
-    p.add_argument("--threads", type=int, default=1, help="CPU threads for onnxruntime and torch")
-    p.add_argument("--add", action="store_true", help="keep the other rows of <out>.json")
+    add_config_arguments(p, PromptBenchConfig, skip=("prompt_set", "command", "project"), helps={
+        "models": "an exported models folder",
+        "name": "the row's name (default: the models folder and the set)",
+        "out": "writes <out>.json and <out>.md", "seeds": "seeds 0..N-1 per prompt",
+        "k": "neighbours of the kNN recogniser", "threads": "CPU threads for onnxruntime and torch",
+        "add": "keep the other rows of <out>.json"})
     p.add_argument(
         "--project", choices=PROJECTIONS, default="label-table",
         help="what the denoiser gets for each prompt: label-table (as shipped: the anchor of the "

@@ -1,25 +1,12 @@
 """The motion recogniser: which action (and style) a motion performs, from its joints alone.
 
-A metric, never a training signal: it is fitted on the real training clips of the corpus (and
-their mirrors) and nothing else, so a generated motion it recognises looks like real motions of
-that label, not like what the generator was taught. `mlct bench recogniser` fits it and reports it
-per label on the real test clips, on random windows of them, and (for the labels whose every clip
-is in the training split) leaving one clip out; `mlct bench pairs` uses it to score stage 2.
-
-A motion becomes one descriptor vector of hand-made features, in the body's own frame (so that
-left and right, forward and back mean the same for every motion, wherever it walks):
-- the root's path: velocity forward and sideways in the first frame's heading, speed statistics,
-  turn rate (unwrapped heading change per second), height range;
-- the pose: every joint relative to the pelvis in the current heading frame, its mean, spread,
-  minimum and maximum over time, and its mean over each third of the motion (a bow goes down and
-  comes back up);
-- the movement: each joint's mean and peak speed in that frame;
-- the rhythm: per wrist and ankle, the number of swings (peaks of 5 cm or more, as
-  mlct.eval.actions counts them) and the share of its motion between 0.8 and 4 Hz;
-- the length in seconds (Bandai's labels differ in length: a hand raise 2.4 s, a wave 6.9 s).
-The classifier over it is a forest of extremely randomised trees with balanced class weights
-(ExtraTrees; `mlct bench recogniser --compare` measures it against a small network on the
-validation split).
+A metric, never a training signal: fitted on the real training clips (and their mirrors) only, so a
+generated motion it recognises looks like real motions of that label. A motion becomes one vector of
+hand-made features in the body's own frame: the root's path (velocities in the first frame's
+heading, speed, turn rate, height), the pose (each joint relative to the pelvis: mean, spread,
+extremes and the mean of each third), each joint's mean and peak speed, the rhythm of the wrists and
+ankles (swings per second, the share of motion between 0.8 and 4 Hz); then a classifier
+(make_classifier; chosen on the validation split, bench/recogniser.md).
 """
 
 from __future__ import annotations

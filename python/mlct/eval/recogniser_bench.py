@@ -1,13 +1,9 @@
 """`mlct bench recogniser`: fit the motion recogniser on the real training clips and say how well
 it knows each label -> runs/recogniser/recogniser.pkl, bench/recogniser.{json,md}.
 
-Measured on real motions only: the test split's motions (the corpus' windows of the test clips,
-mirrors included) and random windows of them (half a motion or more, at least 1.5 s: generated
-motions have the length a user asks for). Actions whose every clip is in the training split (the
-rarest of Bandai's) are measured by leaving some out: the recogniser is fitted again without one
-clip (its windows and mirrors), or, for an action with a single clip, without one window and its
-mirror, then asked about them. `--compare` fits both classifiers and
-reports them on the validation split, where the choice is made (the test split only reports).
+Measured on the real test motions and random windows of them; the actions whose every clip is in
+the training split by leaving a clip (or, for a single clip, a window and its mirror) out.
+`--compare` scores both classifiers on the validation split, where the choice is made.
 """
 
 from __future__ import annotations
@@ -168,14 +164,12 @@ def render_markdown(result: dict) -> str:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--data", type=Path, default=Path("data/bandai-hml"))
-    p.add_argument("--out", type=Path, default=Path("bench/recogniser"),
-                   help="writes <out>.json and <out>.md")
+    p.add_argument("--out", type=Path, default=Path("bench/recogniser"), help="writes <out>.{json,md}")
     p.add_argument("--model", type=Path, default=Path("runs/recogniser/recogniser.pkl"),
                    help="where the fitted recogniser is saved (mlct bench pairs reads it)")
     p.add_argument("--classifier", choices=KINDS, default="small-network",
                    help="small-network: chosen on the validation split (bench/recogniser.md)")
-    p.add_argument("--compare", action="store_true",
-                   help="also fit every classifier, scored on the val split")
+    p.add_argument("--compare", action="store_true", help="also fit every classifier, scored on val")
     p.add_argument("--seed", type=int, default=0)
 
 

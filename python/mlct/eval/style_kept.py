@@ -1,20 +1,11 @@
-"""`mlct bench style-kept`: is the asked style kept? -> bench/style_kept.{json,md}
+"""`mlct bench style-kept`: is the asked style kept?
 
-A motion asked for (action, style) keeps its style when the evaluator, choosing among that
-action's own styles only (the hard protocol's tier 1: the same action in another style), puts it
-nearest its own: each style's prototype is the mean of the evaluator's embeddings of every caption
-of that (action, style) in the corpus, and the motion's evaluator embedding picks the style whose
-prototype is the most similar (cosine). Only actions with two styles or more count; chance is the
-mean of 1 / (the action's styles).
-
-Rows, each over the same actions:
-  - real test motions (what the evaluator can tell at best);
-  - generated from each test motion's own first caption, at its length, seed = its index (the
-    template captions the models were trained on: the level the issue's target is set at);
-  - generated from the frozen held-out prompts that name a style (style other than "normal"), five
-    seeds each, at the label's median training length (as `mlct bench prompts`); `--set selection`
-    for the selection prompts instead, the set for choosing (bench/style_kept_selection.md).
-The held-out prompts are only measured here, never used to choose anything (tests/prompts/README.md).
+A motion asked for (action, style) keeps its style when its evaluator embedding is nearest (cosine)
+to that style's prototype among the action's own styles (a prototype: the mean embedding of the
+(action, style)'s corpus captions). Only actions with two styles or more count. Rows: the real test
+motions; generated from each test motion's first caption; generated from the prompts of a frozen set
+that name a style (`--set`, held-out by default: measured here, never used to choose); and a
+template caption of each of those prompts' labels.
 """
 
 from __future__ import annotations

@@ -1,17 +1,7 @@
-"""`mlct bench styles`: wrist swings of one action label, style by style.
-
-It showed why no stage-2 model up to v5 waved for "a person waves both hands" (found with the v6
-models, 2026-12-13): that prompt is Bandai's *normal* style (the captions phrase it without a style
-word), and its normal waves are small (a 0.22 m swing of the wrist) and fast, which the autoencoder
-reconstructed as a hand held up. Styles with big swings (active, youthful, masculine) were waved
-all along. This table shows that per style, for every stage of the chain:
-
-- real: the training motions of that (label, style);
-- recon: each autoencoder's decode(encode(x)) of the same motions (what stage 2 can reach);
-- generated: each stage-2 run's samples for "a person <label's phrasing> <the style's phrasing>"
-  at the label's median length; the normal style also gets the style-less prompt.
-
-The swing count is `mlct.eval.labels.wrist_swings` (peaks of 5 cm or more).
+"""`mlct bench styles`: wrist swings (mlct.eval.labels.wrist_swings) of action labels, style by
+style, for every stage of the chain: the real training motions of each (label, style), each
+autoencoder's reconstructions of them, and each stage-2 run's samples for "a person <label> <style>"
+at the label's median length (the normal style also gets the style-less prompt). Why: docs/RESULTS.md.
 """
 
 from __future__ import annotations
@@ -162,15 +152,12 @@ def run_args(args: argparse.Namespace) -> list[Path]:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    from mlct.config import add_config_arguments
+
     p.add_argument("--action", nargs="+", default=list(WAVES), help="action labels (default: the waves)")
     p.add_argument("--run", nargs="*", default=[], metavar="NAME=DIR", help="stage-2 runs to sample")
-    p.add_argument(
-        "--ae-run", nargs="*", default=[], metavar="NAME=DIR", help="autoencoders to reconstruct with"
-    )
-    p.add_argument("--data", type=Path, default=Path("data/bandai-hml"))
-    p.add_argument("--out", type=Path, default=Path("bench/styles"), help="writes <out>.json and <out>.md")
-    p.add_argument("--samples", type=int, default=8, help="samples per prompt (seeds 0..N-1)")
-    p.add_argument("--nfe", type=int, default=BENCH_NFE)
-    p.add_argument("--omega", type=float, default=BENCH_OMEGA)
-    p.add_argument("--diffusion-steps", type=int, default=50, help="DDIM steps for latent-diffusion runs")
+    p.add_argument("--ae-run", nargs="*", default=[], metavar="NAME=DIR", help="autoencoders to reconstruct")
+    add_config_arguments(p, StyleBenchConfig, skip=("runs", "ae_runs", "actions"), helps={
+        "out": "writes <out>.json and <out>.md", "samples": "samples per prompt (seeds 0..N-1)",
+        "diffusion_steps": "DDIM steps for latent-diffusion runs"})
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads (1 leaves the other cores free)")
