@@ -64,15 +64,8 @@ def _load_generator(row: BenchRow, config: BenchConfig):
 
 
 def _row_entry(row: BenchRow, config: BenchConfig) -> dict:
-    entry = {
-        "key": row.key,
-        "label": row.label,
-        "group": row.group,
-        "run": row.run,
-        "nfe": row.nfe,
-        "omega": row.omega,
-        "measured": provenance(),
-    }
+    entry = {"key": row.key, "label": row.label, "group": row.group, "run": row.run, "nfe": row.nfe,
+             "omega": row.omega, "measured": provenance()}
     if row.run is not None:
         entry["run_dir"] = str(config.run_dir(row.run))
     return entry
@@ -82,12 +75,8 @@ def _measure_row(row: BenchRow, config: BenchConfig, evaluator, test, protocol: 
     entry = _row_entry(row, config)
     if row.run is None:
         summary, sizes = evaluate(evaluator, test, None, protocol, row.key)
-        return entry | {
-            "status": "ok",
-            "metrics": {k: asdict(v) for k, v in summary.items()},
-            "sizes": asdict(sizes),
-            "aits": {},
-        }
+        return entry | {"status": "ok", "metrics": {k: asdict(v) for k, v in summary.items()},
+                        "sizes": asdict(sizes), "aits": {}}
     generator, problem = _load_generator(row, config)
     if generator is None:
         return entry | {"status": problem[0], "reason": problem[1]}
@@ -101,11 +90,8 @@ def _measure_row(row: BenchRow, config: BenchConfig, evaluator, test, protocol: 
 
     summary, sizes = evaluate(evaluator, test, generate, protocol, row.key)
     prompt = test[0].captions[0]
-    aits = {
-        "pytorch_cpu": time_pytorch(
-            generator, prompt, row.nfe, row.omega, config.timing_repeats, TIMING_WARMUP
-        ).as_dict()
-    }
+    aits = {"pytorch_cpu": time_pytorch(generator, prompt, row.nfe, row.omega, config.timing_repeats,
+                                        TIMING_WARMUP).as_dict()}
     if row.exported and (config.models / "manifest.json").exists():
         aits["onnxruntime_cpu"] = time_onnx(
             config.models, prompt, row.nfe, row.omega, config.timing_repeats, TIMING_WARMUP, config.threads
@@ -152,23 +138,12 @@ def run_bench(config: BenchConfig) -> list[Path]:
     previous = _previous_rows(json_path)
 
     entries = []
-    measured: dict[
-        tuple, dict
-    ] = {}  # (run dir, nfe, omega) -> entry: rows such as NFE 2 and omega 4 coincide
+    measured: dict[tuple, dict] = {}  # (run dir, nfe, omega) -> entry: NFE 2 and omega 4 coincide
     for row in rows:
         if config.only and row.key not in config.only:
-            entries.append(
-                previous.get(
-                    row.key,
-                    {
-                        "key": row.key,
-                        "label": row.label,
-                        "group": row.group,
-                        "status": "not measured",
-                        "reason": "left out with --only",
-                    },
-                )
-            )
+            left_out = {"key": row.key, "label": row.label, "group": row.group, "status": "not measured",
+                        "reason": "left out with --only"}
+            entries.append(previous.get(row.key, left_out))
             continue
         same = (None if row.run is None else str(config.run_dir(row.run)), row.nfe, row.omega)
         if same in measured and measured[same]["status"] == "ok":
@@ -179,8 +154,7 @@ def run_bench(config: BenchConfig) -> list[Path]:
 
     payload = {
         "real_train_vs_test_fid": train_test_fid(evaluator, config.data, test, config.replications),
-        "meta": provenance()
-        | {
+        "meta": provenance() | {
             "data": str(config.data),
             "evaluator": str(config.evaluator),
             "runs": str(config.runs),

@@ -27,19 +27,11 @@ def retrieval_rows(evaluator: Evaluator, records: list[MotionRecord], seed: int 
     for r in range(REPLICATIONS):
         rng = np.random.default_rng([seed, r])
         text = evaluator.embed_texts([rec.captions[rng.integers(len(rec.captions))] for rec in records])
-        for name, paired in (
-            ("real pairs", motion),
-            ("mismatched pairs", motion[rng.permutation(len(motion))]),
-        ):
+        shuffled = motion[rng.permutation(len(motion))]
+        for name, paired in (("real pairs", motion), ("mismatched pairs", shuffled)):
             top = metrics.r_precision(text, paired, rng)
-            runs[name].append(
-                {
-                    "r_precision_top1": top[0],
-                    "r_precision_top2": top[1],
-                    "r_precision_top3": top[2],
-                    "mm_dist": metrics.mm_dist(text, paired),
-                }
-            )
+            runs[name].append({**{f"r_precision_top{k + 1}": top[k] for k in range(3)},
+                               "mm_dist": metrics.mm_dist(text, paired)})
     return {
         name: {key: asdict(metrics.mean_interval([v[key] for v in values])) for key in values[0]}
         for name, values in runs.items()
@@ -52,8 +44,7 @@ def write_evaluator_report(
     checkpoint = torch.load(Path(run_dir) / CHECKPOINT_NAME, map_location="cpu", weights_only=False)
     rows = retrieval_rows(evaluator, test)
     payload = {
-        "meta": provenance()
-        | {
+        "meta": provenance() | {
             "checkpoint": str(Path(run_dir) / CHECKPOINT_NAME),
             "data": checkpoint.get("data"),
             "test_motions": len(test),
@@ -72,17 +63,10 @@ def write_evaluator_report(
         "test_retrieval": rows,
     }
     header = ["pairs", "R-precision top-1", "top-2", "top-3", "MM-Dist"]
-    table = [
-        [name]
-        + [
-            interval_text(v[k])
-            for k in ("r_precision_top1", "r_precision_top2", "r_precision_top3", "mm_dist")
-        ]
-        for name, v in rows.items()
-    ]
+    keys = ("r_precision_top1", "r_precision_top2", "r_precision_top3", "mm_dist")
+    table = [[name] + [interval_text(v[k]) for k in keys] for name, v in rows.items()]
     training = payload["training"]
-    md = "\n".join(
-        [
+    md = "\n".join([
             "# Evaluator: text-motion retrieval on the test split",
             "",
             f"Checkpoint `{payload['meta']['checkpoint']}`, data `{payload['meta']['data']}`, "
@@ -103,8 +87,7 @@ def write_evaluator_report(
             "real-pairs",
             "row is the ceiling that generated motions can be compared against.",
             "",
-        ]
-    )
+    ])
     return write_bench_files(report, payload, md)
 
 

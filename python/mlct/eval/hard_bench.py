@@ -201,19 +201,12 @@ def _replication(row: HardRow, generate, s: _Setting, r: int) -> tuple[dict[str,
             "recognised_label": float(np.mean([p == y for p, y in pairs])),
             "recognised_action": float(np.mean([p[0] == y[0] for p, y in pairs])),
         }
-    values = recognised | {
-        "fid": metrics.fid(reference, motion),
-        "r_precision_top1": float(old[0]),
-        "r_precision_top2": float(old[1]),
-        "r_precision_top3": float(old[2]),
-        "hard_top1": float(top[0]),
-        "hard_top2": float(top[1]),
-        "hard_top3": float(top[2]),
-        "heldout_hard_top1": float(top_heldout[0]),
-        "heldout_hard_top3": float(top_heldout[2]),
-        "mm_dist": metrics.mm_dist(caption_text, motion),
-        "diversity": metrics.diversity(motion, s.diversity_times, rng),
-    }
+    values = recognised | {"fid": metrics.fid(reference, motion)}
+    values |= {f"r_precision_top{k + 1}": float(old[k]) for k in range(3)}
+    values |= {f"hard_top{k + 1}": float(top[k]) for k in range(3)}
+    values |= {"heldout_hard_top1": float(top_heldout[0]), "heldout_hard_top3": float(top_heldout[2]),
+               "mm_dist": metrics.mm_dist(caption_text, motion),
+               "diversity": metrics.diversity(motion, s.diversity_times, rng)}
     return values, s.hard.tier_counts(pools), int(heldout.sum())
 
 
@@ -273,7 +266,7 @@ def _check(config: HardBenchConfig) -> None:
 def run_hard_bench(config: HardBenchConfig) -> list[Path]:
     import torch
 
-    from mlct.eval.report import provenance, write_json
+    from mlct.eval.report import provenance, write_bench_files
 
     _check(config)
     rows = [r for r in ROWS if not config.only or r.key in config.only]
@@ -288,8 +281,7 @@ def run_hard_bench(config: HardBenchConfig) -> list[Path]:
     manifest = json.loads((config.models / "manifest.json").read_text(encoding="utf-8"))
 
     payload = {
-        "meta": meta
-        | {
+        "meta": meta | {
             "data": str(config.data),
             "evaluator": str(config.evaluator),
             "models": str(config.models),
@@ -305,11 +297,7 @@ def run_hard_bench(config: HardBenchConfig) -> list[Path]:
         },
         "rows": entries,
     }
-    config.out.parent.mkdir(parents=True, exist_ok=True)
-    json_path = config.out.with_suffix(".json")
-    write_json(json_path, payload)
-    md_path = write_hard_markdown(payload, config.out.with_suffix(".md"))
-    return [json_path, md_path]
+    return write_bench_files(config.out, payload, hard_markdown(payload))
 
 
 COLUMNS = [  # (metric key, column, decimals)
@@ -359,7 +347,7 @@ def _provenance_lines(rows: list[dict]) -> list[str]:
     return [*lines, ""]
 
 
-def write_hard_markdown(payload: dict, path: Path) -> Path:
+def hard_markdown(payload: dict) -> str:
     from mlct.eval.report import commit_text, interval_text, markdown_table
 
     meta, rows = payload["meta"], payload["rows"]
@@ -369,45 +357,41 @@ def write_hard_markdown(payload: dict, path: Path) -> Path:
     ]
     tiers = rows[0]["distractor_tiers"] if rows else {}
     heldout = rows[0]["heldout_motions_per_replication"] if rows else 0
-    text = "\n".join(
-        [
-            "# Quality on the hard R-precision protocol",
-            "",
-            f"Test split of `{meta['data']}` ({meta['test_motions']} motions), evaluator "
-            f"`{meta['evaluator']}`, models `{meta['models']}` ({meta['model_name']}"
-            + (f", manifest.json sha256 {meta['manifest_sha256'][:12]}" if "manifest_sha256" in meta else "")
-            + "), omega "
-            f"{meta['omega']:g}. Each metric: mean ± 95% "
-            f"interval over {meta['replications']} replications (a subset of the quality bench's 20, to keep "
-            "the CPU cost modest); each replication draws the captions and crops with the quality bench's "
-            "seeds.",
-            "",
-            "**hard R@k**: each motion ranks its own caption against 31 distractor captions of other labels "
-            "(mlct/eval/hard_protocol.py): the captions nearest to the true one in the evaluator's text "
-            "space among the mirrored side's label, the same action's other styles and the same action "
-            f"family, from a bank of {meta['bank_captions']} distinct captions of every split. Per pool: "
-            + ", ".join(f"{v:.1f} {k}" for k, v in tiers.items())
-            + " distractors on average. **held-out phrasings**: the same on the motions whose drawn caption "
-            f"is no training motion's caption ({heldout:.0f} of {meta['test_motions']} per replication). "
-            "**old R@k**: the quality bench's protocol (pools of 32 random test pairs, the caption ranking "
-            "the motions); its R@1 counts same-label motions of the pool as misses, so R@1 is not comparable "
-            "across the two protocols, R@3 is.",
-            "",
-            markdown_table(header, table),
-            "",
-            *_recognised_lines(rows),
-            f"Not re-measured: {NOT_REMEASURED}. docs/RESULTS.md reads the NFE rows.",
-            "",
-            *_provenance_lines(rows),
-            f"Written by `mlct bench hard` at commit {commit_text(meta)}, {meta['created']}, in "
-            f"{meta['seconds']:.0f} s on {meta['threads']} thread(s), 1-minute load average "
-            f"{meta['load_average_1m']:.2f} at the start, {meta['load_average_1m_end']:.2f} at the end. "
-            f"Regenerate: `mlct bench hard --replications {meta['replications']}`.",
-            "",
-        ]
-    )
-    path.write_text(text, encoding="utf-8")
-    return path
+    return "\n".join([
+        "# Quality on the hard R-precision protocol",
+        "",
+        f"Test split of `{meta['data']}` ({meta['test_motions']} motions), evaluator "
+        f"`{meta['evaluator']}`, models `{meta['models']}` ({meta['model_name']}"
+        + (f", manifest.json sha256 {meta['manifest_sha256'][:12]}" if "manifest_sha256" in meta else "")
+        + "), omega "
+        f"{meta['omega']:g}. Each metric: mean ± 95% "
+        f"interval over {meta['replications']} replications (a subset of the quality bench's 20, to keep "
+        "the CPU cost modest); each replication draws the captions and crops with the quality bench's "
+        "seeds.",
+        "",
+        "**hard R@k**: each motion ranks its own caption against 31 distractor captions of other labels "
+        "(mlct/eval/hard_protocol.py): the captions nearest to the true one in the evaluator's text "
+        "space among the mirrored side's label, the same action's other styles and the same action "
+        f"family, from a bank of {meta['bank_captions']} distinct captions of every split. Per pool: "
+        + ", ".join(f"{v:.1f} {k}" for k, v in tiers.items())
+        + " distractors on average. **held-out phrasings**: the same on the motions whose drawn caption "
+        f"is no training motion's caption ({heldout:.0f} of {meta['test_motions']} per replication). "
+        "**old R@k**: the quality bench's protocol (pools of 32 random test pairs, the caption ranking "
+        "the motions); its R@1 counts same-label motions of the pool as misses, so R@1 is not comparable "
+        "across the two protocols, R@3 is.",
+        "",
+        markdown_table(header, table),
+        "",
+        *_recognised_lines(rows),
+        f"Not re-measured: {NOT_REMEASURED}. docs/RESULTS.md reads the NFE rows.",
+        "",
+        *_provenance_lines(rows),
+        f"Written by `mlct bench hard` at commit {commit_text(meta)}, {meta['created']}, in "
+        f"{meta['seconds']:.0f} s on {meta['threads']} thread(s), 1-minute load average "
+        f"{meta['load_average_1m']:.2f} at the start, {meta['load_average_1m_end']:.2f} at the end. "
+        f"Regenerate: `mlct bench hard --replications {meta['replications']}`.",
+        "",
+    ])
 
 
 def run_args(args: argparse.Namespace) -> list[Path]:

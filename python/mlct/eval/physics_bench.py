@@ -28,14 +28,9 @@ WRISTS = (20, 21)
 MIRROR = (0, 2, 1, 3, 5, 4, 6, 8, 7, 9, 11, 10, 12, 14, 13, 15, 17, 16, 19, 18, 21, 20)
 R_PRECISION_SHUFFLES = 20
 SPLIT = "test"  # whose records are generated and compared (the clean-up's settings were chosen on val)
-TARGETS = {  # the issue's: with the clean-up, against real test motions
-    "skating_vs_real": 1.2,
-    "penetration_m": 0.001,
-    "penetration_ratio": 0.05,
-    "jerk_vs_real": 1.2,
-    "bone_spread_mm": 1.0,
-    "quality_change": 0.05,
-    "browser_ms": 2.0,
+TARGETS = {  # with the clean-up, against real test motions
+    "skating_vs_real": 1.2, "penetration_m": 0.001, "penetration_ratio": 0.05, "jerk_vs_real": 1.2,
+    "bone_spread_mm": 1.0, "quality_change": 0.05, "browser_ms": 2.0,
 }
 
 
@@ -106,14 +101,10 @@ def quality(real: np.ndarray, gen: np.ndarray, text: np.ndarray) -> dict:
     (pools of 32, mean over 20 shuffles)."""
     from mlct.eval import metrics
 
-    shuffles = [
-        metrics.r_precision(text, gen, np.random.default_rng([0, r])) for r in range(R_PRECISION_SHUFFLES)
-    ]
-    hits = np.mean(shuffles, 0)
-    return {
-        "fid": metrics.fid(real, gen),
-        **{f"r_precision_top{k + 1}": float(h) for k, h in enumerate(hits)},
-    }
+    hits = np.mean([metrics.r_precision(text, gen, np.random.default_rng([0, r]))
+                    for r in range(R_PRECISION_SHUFFLES)], 0)
+    top = {f"r_precision_top{k + 1}": float(h) for k, h in enumerate(hits)}
+    return {"fid": metrics.fid(real, gen), **top}
 
 
 def train_test_fid(evaluator, train, real_test: np.ndarray) -> float:
@@ -138,14 +129,8 @@ def quality_section(
     raw_emb, clean_emb = motion_embeddings(evaluator, raw), motion_embeddings(evaluator, clean)
     before, after = quality(real, raw_emb, text), quality(real, clean_emb, text)
     change = {k: (after[k] - before[k]) / abs(before[k]) if before[k] else 0.0 for k in before}
-    return {
-        "status": "ok",
-        "real_train_vs_test_fid": train_test_fid(evaluator, train, real),
-        "evaluator": str(config.evaluator),
-        "raw": before,
-        "cleaned": after,
-        "relative_change": change,
-    }
+    return {"status": "ok", "real_train_vs_test_fid": train_test_fid(evaluator, train, real),
+            "evaluator": str(config.evaluator), "raw": before, "cleaned": after, "relative_change": change}
 
 
 # ---------------------------------------------------------------- generation
@@ -164,12 +149,9 @@ def generate_for_records(pipeline, test, config: PhysicsBenchConfig) -> tuple[li
 def swing_entry(raw: np.ndarray, fps: float) -> dict:
     """Wrist swings and peak wrist speed of joints as they are and after the clean-up."""
     clean = C.cleanup(raw)
-    return {
-        "swings_raw": wrist_swings(raw),
-        "swings_cleaned": wrist_swings(clean),
-        "peak_wrist_m_s_raw": peak_wrist_speed(raw, fps),
-        "peak_wrist_m_s_cleaned": peak_wrist_speed(clean, fps),
-    }
+    return {"swings_raw": wrist_swings(raw), "swings_cleaned": wrist_swings(clean),
+            "peak_wrist_m_s_raw": peak_wrist_speed(raw, fps),
+            "peak_wrist_m_s_cleaned": peak_wrist_speed(clean, fps)}
 
 
 def swing_section(pipeline, config: PhysicsBenchConfig, train, label_of: dict[str, str]) -> dict:
@@ -197,19 +179,13 @@ def targets(payload: dict) -> list[dict]:
     real = payload["sets"]["real"]["raw"]
     gen = payload["sets"]["generated"]["cleaned"]
     rows = [
-        (
-            "skating ratio <= 1.2x real",
-            gen["skating_ratio"],
-            TARGETS["skating_vs_real"] * real["skating_ratio"],
-        ),
+        ("skating ratio <= 1.2x real", gen["skating_ratio"],
+         TARGETS["skating_vs_real"] * real["skating_ratio"]),
         ("penetration mean <= 1 mm (m)", gen["penetration_m"], TARGETS["penetration_m"]),
         ("penetration frames <= 5%", gen["penetration_ratio"], TARGETS["penetration_ratio"]),
         ("jerk <= 1.2x real (m/s^3)", gen["jerk_m_s3"], TARGETS["jerk_vs_real"] * real["jerk_m_s3"]),
-        (
-            "every bone constant within 1 mm (largest spread, mm)",
-            gen["bone_spread_mm_max"],
-            TARGETS["bone_spread_mm"],
-        ),
+        ("every bone constant within 1 mm (largest spread, mm)", gen["bone_spread_mm_max"],
+         TARGETS["bone_spread_mm"]),
     ]
     q = payload["quality"]
     if q["status"] == "ok":
@@ -220,19 +196,13 @@ def targets(payload: dict) -> list[dict]:
             rows.append((f"{key} at most 5% below the uncleaned (relative drop)", -change[key], limit))
     ts = payload.get("browser_timing")
     if ts:
-        chromium = ts["chromium"]
+        chromium, limit = ts["chromium"], TARGETS["browser_ms"]
         rows += [
-            (
-                "browser clean-up of 196 frames <= 2 ms, warm (median ms, Chromium)",
-                chromium["warm"]["median_ms"],
-                TARGETS["browser_ms"],
-            ),
-            (
-                "browser clean-up of 196 frames <= 2 ms, a page's first "
-                "(median ms, Chromium, after its warm-up)",
-                chromium["after_warm_up"]["first_call_ms"][0],
-                TARGETS["browser_ms"],
-            ),
+            ("browser clean-up of 196 frames <= 2 ms, warm (median ms, Chromium)",
+             chromium["warm"]["median_ms"], limit),
+            ("browser clean-up of 196 frames <= 2 ms, a page's first "
+             "(median ms, Chromium, after its warm-up)",
+             chromium["after_warm_up"]["first_call_ms"][0], limit),
         ]
     return [
         {"target": name, "value": float(v), "limit": float(limit), "met": bool(v <= limit)}
@@ -285,8 +255,7 @@ def run_physics_bench(config: PhysicsBenchConfig) -> list[Path]:
     measured = jitter_reference([features_to_joints(r.features) for r in train])
 
     payload = {
-        "meta": provenance()
-        | {
+        "meta": provenance() | {
             "data": str(config.data),
             "models": str(config.models),
             "model_name": pipeline.manifest.get("name"),
@@ -299,11 +268,8 @@ def run_physics_bench(config: PhysicsBenchConfig) -> list[Path]:
             "cleanup_config": C.DEFAULT.as_dict(),
         },
         "sets": {
-            "generated": {
-                "motions": len(generated),
-                "raw": set_summary(generated),
-                "cleaned": set_summary(generated_clean),
-            },
+            "generated": {"motions": len(generated), "raw": set_summary(generated),
+                          "cleaned": set_summary(generated_clean)},
             "real": {"motions": len(real), "raw": set_summary(real), "cleaned": set_summary(real_clean)},
         },
         "jitter_reference": {
@@ -322,10 +288,6 @@ def run_physics_bench(config: PhysicsBenchConfig) -> list[Path]:
 
 
 # ---------------------------------------------------------------- markdown
-def _f(v: float, digits: int) -> str:
-    return f"{v:.{digits}f}"
-
-
 def _physics_table(sets: dict, split: str) -> str:
     from mlct.eval.report import markdown_table
 
@@ -333,28 +295,14 @@ def _physics_table(sets: dict, split: str) -> str:
     for name, label in (("generated", "generated"), ("real", f"real {split}")):
         for stage in ("raw", "cleaned"):
             s = sets[name][stage]
-            rows.append(
-                [
-                    f"{label}, {'as they are' if stage == 'raw' else 'cleaned'}",
-                    str(sets[name]["motions"]),
-                    _f(s["skating_ratio"], 3),
-                    _f(s["penetration_m"] * 1e3, 3),
-                    _f(s["penetration_ratio"] * 100, 1),
-                    _f(s["jerk_m_s3"], 1),
-                    _f(s["bone_spread_mm_mean_of_max"], 2),
-                    _f(s["bone_spread_mm_max"], 2),
-                ]
-            )
-    header = [
-        "motions",
-        "n",
-        "skating ratio",
-        "penetration mean (mm)",
-        "penetration frames (%)",
-        "jerk (m/s³)",
-        "bone spread, mean of largest (mm)",
-        "bone spread, largest (mm)",
-    ]
+            rows.append([
+                f"{label}, {'as they are' if stage == 'raw' else 'cleaned'}", str(sets[name]["motions"]),
+                f"{s['skating_ratio']:.3f}", f"{s['penetration_m'] * 1e3:.3f}",
+                f"{s['penetration_ratio'] * 100:.1f}", f"{s['jerk_m_s3']:.1f}",
+                f"{s['bone_spread_mm_mean_of_max']:.2f}", f"{s['bone_spread_mm_max']:.2f}",
+            ])
+    header = ["motions", "n", "skating ratio", "penetration mean (mm)", "penetration frames (%)",
+              "jerk (m/s³)", "bone spread, mean of largest (mm)", "bone spread, largest (mm)"]
     return markdown_table(header, rows)
 
 
@@ -372,19 +320,10 @@ def _swing_lines(swings: dict) -> list[str]:
         by_label: dict[str, list[dict]] = {}
         for r in swings[source]:
             by_label.setdefault(r["label"], []).append(r)
-        for label, items in by_label.items():
-            rows.append(
-                [
-                    source,
-                    label,
-                    str(len(items)),
-                    _before_after(items, "swings", 1),
-                    _before_after(items, "peak_wrist_m_s", 2),
-                ]
-            )
-    return [
-        markdown_table(["motions", "label", "n", "wrist swings (mean)", "peak wrist speed m/s (mean)"], rows)
-    ]
+        rows += [[source, label, str(len(items)), _before_after(items, "swings", 1),
+                  _before_after(items, "peak_wrist_m_s", 2)] for label, items in by_label.items()]
+    header = ["motions", "label", "n", "wrist swings (mean)", "peak wrist speed m/s (mean)"]
+    return [markdown_table(header, rows)]
 
 
 def render_markdown(payload: dict) -> str:
@@ -410,13 +349,9 @@ def render_markdown(payload: dict) -> str:
         "",
         "## Targets (generated motions, cleaned)",
         "",
-        markdown_table(
-            ["target", "value", "limit", "met"],
-            [
-                [t["target"], f"{t['value']:.4g}", f"{t['limit']:.4g}", "yes" if t["met"] else "**no**"]
-                for t in payload["targets"]
-            ],
-        ),
+        markdown_table(["target", "value", "limit", "met"], [
+            [t["target"], f"{t['value']:.4g}", f"{t['limit']:.4g}", "yes" if t["met"] else "**no**"]
+            for t in payload["targets"]]),
         "",
         "## Quality (evaluator)",
         "",
@@ -425,24 +360,16 @@ def render_markdown(payload: dict) -> str:
     if q["status"] == "ok":
         keys = ["fid", "r_precision_top1", "r_precision_top2", "r_precision_top3"]
         lines += [
-            markdown_table(
-                ["generated motions", *keys],
-                [
-                    ["as they are", *(f"{q['raw'][k]:.5f}" for k in keys)],
-                    ["cleaned", *(f"{q['cleaned'][k]:.5f}" for k in keys)],
-                    ["relative change", *(f"{q['relative_change'][k]:+.1%}" for k in keys)],
-                ],
-            ),
+            markdown_table(["generated motions", *keys], [
+                ["as they are", *(f"{q['raw'][k]:.5f}" for k in keys)],
+                ["cleaned", *(f"{q['cleaned'][k]:.5f}" for k in keys)],
+                ["relative change", *(f"{q['relative_change'][k]:+.1%}" for k in keys)]]),
             "",
             f"Evaluator {q['evaluator']}; features computed from the joints for both rows; FID against the "
             f"real {meta.get('split', 'test')} motions; R-precision in pools of 32, mean of 20 shuffles."
-            + (
-                " For scale, FID between as many real training motions and the real "
-                f"{meta.get('split', 'test')} motions: "
-                f"{q['real_train_vs_test_fid']:.5f}."
-                if q.get("real_train_vs_test_fid")
-                else ""
-            ),
+            + (" For scale, FID between as many real training motions and the real "
+               f"{meta.get('split', 'test')} motions: {q['real_train_vs_test_fid']:.5f}."
+               if q.get("real_train_vs_test_fid") else ""),
         ]
     else:
         lines.append(f"Not measured: {q['reason']}.")
@@ -459,10 +386,8 @@ def render_markdown(payload: dict) -> str:
         "",
         "## Cost",
         "",
+        f"Python (numpy) clean-up: median {payload['python_cleanup_ms_median']:.1f} ms per generated motion.",
     ]
-    lines.append(
-        f"Python (numpy) clean-up: median {payload['python_cleanup_ms_median']:.1f} ms per generated motion."
-    )
     ts = payload.get("browser_timing")
     if ts:
         lines += browser_cost(ts)
