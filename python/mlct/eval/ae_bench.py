@@ -57,12 +57,10 @@ def bench_autoencoders(runs: list[Path], data: str | None, out_dir: Path) -> lis
         (mean, std), test, rare = splits[corpus]
         ev = evaluate(model, test, mean, std)
         ev_rare = evaluate(model, rare, mean, std) if rare else None
-        summary = (
-            json.loads((run_dir / "summary.json").read_text()) if (run_dir / "summary.json").exists() else {}
-        )
+        summary_path = run_dir / "summary.json"
+        summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
         ck = torch.load(run_dir / "best.pt", map_location="cpu", weights_only=False)
-        rows.append(
-            {
+        rows.append({
                 "run": run_dir.name,
                 "kind": run.model.kind,
                 "levels": run.model.levels if run.model.kind == "quantized" else None,
@@ -84,8 +82,7 @@ def bench_autoencoders(runs: list[Path], data: str | None, out_dir: Path) -> lis
                 "threads": run.train.threads,
                 "saturated_share": None if np.isnan(ev["saturated_share"]) else ev["saturated_share"],
                 "measured": time.strftime("%Y-%m-%d"),
-            }
-        )
+        })
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "ae.json").write_text(json.dumps({"split": "test", "rows": rows}, indent=2) + "\n")
     lines = [

@@ -30,7 +30,6 @@ Z95 = 1.959963984540054
 @dataclass(frozen=True)
 class PairsBenchConfig:
     models: Path = Path("public/models")  # the shipped ONNX models (with the label table)
-    run: Path | None = None  # a PyTorch stage-2 run instead (its autoencoder decodes)
     name: str = ""  # the row's name (default: the model's)
     data: Path = Path("data/bandai-hml")
     recogniser: Path = Path("runs/recogniser/recogniser.pkl")
@@ -163,21 +162,6 @@ class OnnxSource:
         return joints, np.stack(latents)
 
 
-class RunSource:
-    """A PyTorch stage-2 run (a training candidate), a batch per call."""
-
-    def __init__(self, run: Path) -> None:
-        from mlct.inference.generate import Generator
-
-        self.gen = Generator(run, threads=2)
-        self.name = run.name
-
-    def generate(self, anchors: np.ndarray, frames: list[int], nfe: int, omega: float, seed: int):
-        steps = nfe if self.gen.method == "consistency" else 50
-        res = self.gen.generate_from_embeddings(anchors, frames, steps, omega, seed)
-        return res.joints, res.latents
-
-
 def typical_lengths(data: Path, actions: list[str]) -> dict[str, int]:
     """Each action's median training length in frames, inside the generator's range (as
     labels.typical_frames, from labels.json alone: no motion is loaded)."""
@@ -230,7 +214,7 @@ def run_pairs_bench(config: PairsBenchConfig) -> list[Path]:
 
     prev = _previous(config)
     recogniser = Recogniser.load(config.recogniser)
-    source = RunSource(config.run) if config.run else OnnxSource(config.models)
+    source = OnnxSource(config.models)
     table = table_from_manifest(load_manifest(config.models)["understanding"])
     pairs = list(table.groups)
     train_clips = train_clip_counts(config.data)
@@ -341,7 +325,7 @@ def render_markdown(result: dict) -> str:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_config_arguments(p, PairsBenchConfig, skip=("cleanup", "common_clips"), helps={
-        "models": "ONNX models with a label table", "run": "a PyTorch stage-2 run instead of the ONNX models",
+        "models": "ONNX models with a label table",
         "name": "the row's name (default: the model's)", "recogniser": "fitted by `mlct bench recogniser`",
         "ae_run": "adds the ceiling: its reconstructions of the test motions",
         "out": "writes <out>.json and <out>.md", "nfes": "the NFE sweep (at --omega)",

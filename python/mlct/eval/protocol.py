@@ -46,10 +46,8 @@ class ProtocolConfig:
         if self.replications < 1:
             raise ValueError(f"replications must be at least 1, got {self.replications}")
         if self.mm_repeats <= self.mm_times:
-            raise ValueError(
-                f"mm_repeats ({self.mm_repeats}) must exceed mm_times ({self.mm_times}): "
-                "MultiModality draws mm_times distinct generations per text twice"
-            )
+            raise ValueError(f"mm_repeats ({self.mm_repeats}) must exceed mm_times ({self.mm_times}): "
+                             "MultiModality draws mm_times distinct generations per text twice")
 
 
 @dataclass(frozen=True)
@@ -66,13 +64,9 @@ class ProtocolSizes:
     def for_split(test_motions: int, config: ProtocolConfig) -> ProtocolSizes:
         # Diversity draws pairs without replacement, so it needs more motions than pairs: half the
         # split, capped at Guo's 300. MultiModality: a tenth of the split, capped at Guo's 100 texts.
-        return ProtocolSizes(
-            test_motions=test_motions,
-            diversity_times=min(DIVERSITY_TIMES_MAX, test_motions // 2),
-            mm_texts=min(MM_TEXTS_MAX, max(1, test_motions // 10)),
-            mm_repeats=config.mm_repeats,
-            mm_times=config.mm_times,
-        )
+        diversity = min(DIVERSITY_TIMES_MAX, test_motions // 2)
+        mm_texts = min(MM_TEXTS_MAX, max(1, test_motions // 10))
+        return ProtocolSizes(test_motions, diversity, mm_texts, config.mm_repeats, config.mm_times)
 
 
 def _generate_batched(
@@ -81,25 +75,14 @@ def _generate_batched(
     out: list[np.ndarray] = []
     for start in range(0, len(captions), batch_size):
         # a fresh uint32 seed per call, whatever the generator does with a seed inside a batch
-        out.extend(
-            generate(
-                captions[start : start + batch_size],
-                lengths[start : start + batch_size],
-                int(seeds.integers(2**32)),
-            )
-        )
+        end = start + batch_size
+        out.extend(generate(captions[start:end], lengths[start:end], int(seeds.integers(2**32))))
     return out
 
 
-def _multimodality(
-    evaluator: Evaluator,
-    generate: GenerateFn,
-    records: list[MotionRecord],
-    sizes: ProtocolSizes,
-    config: ProtocolConfig,
-    rng: np.random.Generator,
-    seeds: np.random.Generator,
-) -> float:
+def _multimodality(evaluator: Evaluator, generate: GenerateFn, records: list[MotionRecord],
+                   sizes: ProtocolSizes, config: ProtocolConfig, rng: np.random.Generator,
+                   seeds: np.random.Generator) -> float:
     chosen = rng.choice(len(records), sizes.mm_texts, replace=False)
     captions = [records[i].captions[rng.integers(len(records[i].captions))] for i in chosen]
     lengths = [len(motion_view(records[i].features)) for i in chosen]
@@ -110,14 +93,8 @@ def _multimodality(
     return metrics.multimodality(np.stack(repeats, axis=1), sizes.mm_times, rng)
 
 
-def _replication(
-    evaluator: Evaluator,
-    records: list[MotionRecord],
-    generate: GenerateFn | None,
-    sizes: ProtocolSizes,
-    config: ProtocolConfig,
-    r: int,
-) -> dict[str, float]:
+def _replication(evaluator: Evaluator, records: list[MotionRecord], generate: GenerateFn | None,
+                 sizes: ProtocolSizes, config: ProtocolConfig, r: int) -> dict[str, float]:
     # 1. captions and the reference crops
     rng = np.random.default_rng([config.seed, r])
     seeds = np.random.default_rng([config.seed, r, 1])  # generator seeds, apart from the draws above
@@ -133,14 +110,10 @@ def _replication(
     motion = evaluator.embed_motions(motions)
     text = evaluator.embed_texts(captions)
     top = metrics.r_precision(text, motion, rng)
-    values = {
-        "fid": metrics.fid(reference, motion),
-        "r_precision_top1": float(top[0]),
-        "r_precision_top2": float(top[1]),
-        "r_precision_top3": float(top[2]),
-        "mm_dist": metrics.mm_dist(text, motion),
-        "diversity": metrics.diversity(motion, sizes.diversity_times, rng),
-    }
+    values = {"fid": metrics.fid(reference, motion)}
+    values |= {f"r_precision_top{k + 1}": float(top[k]) for k in range(3)}
+    values |= {"mm_dist": metrics.mm_dist(text, motion),
+               "diversity": metrics.diversity(motion, sizes.diversity_times, rng)}
     if generate is not None:
         values["multimodality"] = _multimodality(evaluator, generate, records, sizes, config, rng, seeds)
     plausibility = physics.mean_plausibility([features_to_joints(m) for m in motions])
@@ -148,18 +121,11 @@ def _replication(
     return values
 
 
-def evaluate(
-    evaluator: Evaluator,
-    records: list[MotionRecord],
-    generate: GenerateFn | None,
-    config: ProtocolConfig,
-    label: str = "",
-) -> tuple[dict[str, metrics.Interval], ProtocolSizes]:
+def evaluate(evaluator: Evaluator, records: list[MotionRecord], generate: GenerateFn | None,
+             config: ProtocolConfig, label: str = "") -> tuple[dict[str, metrics.Interval], ProtocolSizes]:
     """Metrics of one row over `config.replications` replications; generate=None is the Real row."""
     sizes = ProtocolSizes.for_split(len(records), config)
-    runs = [
-        _replication(evaluator, records, generate, sizes, config, r)
-        for r in tqdm(range(config.replications), desc=f"evaluate {label}".strip())
-    ]
+    replications = tqdm(range(config.replications), desc=f"evaluate {label}".strip())
+    runs = [_replication(evaluator, records, generate, sizes, config, r) for r in replications]
     summary = {key: metrics.mean_interval([run[key] for run in runs]) for key in runs[0]}
     return summary, sizes

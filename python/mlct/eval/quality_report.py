@@ -48,27 +48,21 @@ def write_quality_markdown(payload: dict, path: Path) -> Path:
     table = []
     for row in rows:
         if row.get("status") != "ok":
-            table.append(
-                [row["label"], f"{row.get('status')}: {row.get('reason', '')}"] + [""] * (len(header) - 2)
-            )
+            status = f"{row.get('status')}: {row.get('reason', '')}"
+            table.append([row["label"], status] + [""] * (len(header) - 2))
             continue
         values = [interval_text(row["metrics"].get(key), digits) for key, _, digits in METRIC_COLUMNS]
-        table.append(
-            [row["label"], *values, _aits_text(row, "pytorch_cpu"), _aits_text(row, "onnxruntime_cpu")]
-        )
+        aits = (_aits_text(row, backend) for backend in ("pytorch_cpu", "onnxruntime_cpu"))
+        table.append([row["label"], *values, *aits])
     sizes = next((row["sizes"] for row in rows if row.get("status") == "ok" and "sizes" in row), None)
-    size_text = (
-        f"diversity over {sizes['diversity_times']} pairs; MultiModality over {sizes['mm_texts']} test "
-        f"captions x {sizes['mm_repeats']} generations, {sizes['mm_times']} pairs"
-        if sizes
-        else "no row measured"
-    )
+    size_text = (f"diversity over {sizes['diversity_times']} pairs; MultiModality over {sizes['mm_texts']} "
+                 f"test captions x {sizes['mm_repeats']} generations, {sizes['mm_times']} pairs" if sizes
+                 else "no row measured")
     breakdown = _breakdown_lines(rows)
     tt = payload.get("real_train_vs_test_fid")
     sanity = ([f"FID between real train and real test motions (the evaluator's sanity check): "
                f"{interval_text(tt, 5)}.", ""] if tt else [])
-    text = "\n".join(
-        [
+    text = "\n".join([
             "# Quality and inference time",
             "",
             f"Test split of `{meta['data']}` ({meta['test_motions']} motions); evaluator "
@@ -93,8 +87,7 @@ def write_quality_markdown(payload: dict, path: Path) -> Path:
             "",
             *(breakdown or ["No row has a per-component breakdown yet."]),
             "",
-        ]
-    )
+    ])
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(text, encoding="utf-8")
     return path

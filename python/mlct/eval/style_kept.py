@@ -71,11 +71,8 @@ def kept_share(choice: StyleChoice, asked: list[Label], embeddings: np.ndarray) 
     for action, rows in sorted(by_action.items()):
         chosen = choice.choose(action, embeddings[rows])
         kept = sum(c == asked[i][1] for c, i in zip(chosen, rows, strict=True))
-        per_action[action] = {
-            "n": len(rows),
-            "kept": kept / len(rows),
-            "chance": 1 / len(choice.styles[action]),
-        }
+        chance = 1 / len(choice.styles[action])
+        per_action[action] = {"n": len(rows), "kept": kept / len(rows), "chance": chance}
         hits, n = hits + kept, n + len(rows)
     chance = float(np.mean([1 / len(choice.styles[a]) for a, _ in asked if a in choice.styles])) if n else 0.0
     return {"n": n, "kept": hits / n if n else 0.0, "chance": chance, "per_action": per_action}
@@ -84,14 +81,8 @@ def kept_share(choice: StyleChoice, asked: list[Label], embeddings: np.ndarray) 
 SET_NAMES = {"heldout": "held-out", "selection": "selection"}
 
 
-def run(
-    models: Path,
-    data: Path,
-    evaluator_dir: Path,
-    threads: int,
-    seeds: int = SEEDS,
-    prompt_set: str = "heldout",
-) -> dict:
+def run(models: Path, data: Path, evaluator_dir: Path, threads: int, seeds: int = SEEDS,
+        prompt_set: str = "heldout") -> dict:
     from mlct.data.corpus import load_split
     from mlct.data.features import joints_to_features
     from mlct.eval.evaluator import load_evaluator
@@ -105,9 +96,8 @@ def run(
     corpus = load_corpus(data)
     evaluator = load_evaluator(evaluator_dir)
     # every split's captions: some (action, style) pairs have their few clips in val only
-    everything = (
-        corpus.test + corpus.train + [r for r in load_split(data, "val") if r.name in corpus.action_of]
-    )
+    val = [r for r in load_split(data, "val") if r.name in corpus.action_of]
+    everything = corpus.test + corpus.train + val
     label_of = {r.name: (corpus.action_of[r.name], corpus.style_of.get(r.name, "normal")) for r in everything}
     texts: dict[Label, set[str]] = defaultdict(set)
     for r in everything:
@@ -117,9 +107,8 @@ def run(
     pipe = OnnxPipeline(models, threads=threads)
     rows = {}
     real_asked = [label_of[r.name] for r in corpus.test]
-    rows["real test motions"] = kept_share(
-        choice, real_asked, evaluator.embed_motions([r.features for r in corpus.test])
-    )
+    real = evaluator.embed_motions([r.features for r in corpus.test])
+    rows["real test motions"] = kept_share(choice, real_asked, real)
 
     start = time.perf_counter()
     feats = []
@@ -127,9 +116,8 @@ def run(
         seconds = min(len(r.features) / pipe.fps, float(pipe.controls["seconds"]["max"]))
         joints = pipe.generate(r.captions[0], BENCH_NFE, BENCH_OMEGA, seconds, i).joints
         feats.append(joints_to_features(joints))
-    rows["generated, template captions (each test motion's first)"] = kept_share(
-        choice, real_asked, evaluator.embed_motions(feats)
-    )
+    rows["generated, template captions (each test motion's first)"] = kept_share(choice, real_asked,
+                                                                                  evaluator.embed_motions(feats))
 
     def generate_cases(captions: list[str], desc: str) -> np.ndarray:
         """Each case's caption with seeds 0..seeds-1 at its label's typical length, embedded."""

@@ -81,37 +81,20 @@ def validation_r_precision(
     return np.mean([metrics.r_precision(text, motion, rng, pool=pool) for _ in range(config.val_shuffles)], 0)
 
 
-def _batch_loss(
-    model: RetrievalModel,
-    evaluator: Evaluator,
-    records: list[MotionRecord],
-    vectors: list[np.ndarray],
-    index: np.ndarray,
-    config: TrainConfig,
-    rng: np.random.Generator,
-) -> torch.Tensor:
+def _batch_loss(model: RetrievalModel, evaluator: Evaluator, records: list[MotionRecord],
+                vectors: list[np.ndarray], index: np.ndarray, config: TrainConfig,
+                rng: np.random.Generator) -> torch.Tensor:
     """InfoNCE of one batch: random crops of the motions against one random caption each."""
     crops = [evaluator.normalise(random_crop(records[i].features, rng)) for i in index]
     sentence = np.stack([vectors[i][rng.integers(len(vectors[i]))] for i in index])
     motion_batch, lengths = pad_batch(crops)
     sentence_t = torch.from_numpy(sentence)
-    return info_nce(
-        model.text(sentence_t),
-        model.motion(motion_batch, lengths),
-        sentence_t @ sentence_t.T,
-        config.temperature,
-        config.filter_threshold,
-    )
+    return info_nce(model.text(sentence_t), model.motion(motion_batch, lengths), sentence_t @ sentence_t.T,
+                    config.temperature, config.filter_threshold)
 
 
-def train_evaluator(
-    train: list[MotionRecord],
-    val: list[MotionRecord],
-    mean: np.ndarray,
-    std: np.ndarray,
-    config: TrainConfig,
-    sentences: SentenceEmbedder,
-) -> TrainResult:
+def train_evaluator(train: list[MotionRecord], val: list[MotionRecord], mean: np.ndarray, std: np.ndarray,
+                    config: TrainConfig, sentences: SentenceEmbedder) -> TrainResult:
     # 1. data: frozen caption vectors once; motions shorter than one movement cannot be embedded
     started = time.perf_counter()
     torch.manual_seed(config.seed)
@@ -126,9 +109,8 @@ def train_evaluator(
     # 2. model and optimiser
     model = RetrievalModel(config.model)
     evaluator = Evaluator(model, mean, std, sentences)
-    optimiser = torch.optim.AdamW(
-        model.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay
-    )
+    optimiser = torch.optim.AdamW(model.parameters(), lr=config.learning_rate,
+                                  weight_decay=config.weight_decay)
 
     # 3. epochs with early stopping on val R-precision (mean of top-1..3)
     best_score, best_epoch, best_state, best_r = -1.0, -1, None, None
@@ -165,13 +147,9 @@ def train_evaluator(
 
 def checkpoint_extra(result: TrainResult, config: TrainConfig) -> dict:
     """What the checkpoint records about its own training, beside the weights."""
-    return {
-        "train_config": asdict(config),
-        "best_epoch": result.best_epoch,
-        "best_val_r_precision": result.best_val_r_precision,
-        "history": result.history,
-        "train_seconds": result.seconds,
-    }
+    return {"train_config": asdict(config), "best_epoch": result.best_epoch,
+            "best_val_r_precision": result.best_val_r_precision, "history": result.history,
+            "train_seconds": result.seconds}
 
 
 def _train_evaluator_command(args) -> int:
@@ -190,10 +168,8 @@ def _train_evaluator_command(args) -> int:
     print(f"train {len(train)} motions, val {len(val)} motions")
     result = train_evaluator(train, val, mean, std, config, sentences)
     path = result.evaluator.save(args.out, extra=checkpoint_extra(result, config) | {"data": str(args.data)})
-    print(
-        f"best epoch {result.best_epoch}, val R-precision {result.best_val_r_precision}, "
-        f"{result.seconds:.0f} s; wrote {path}"
-    )
+    print(f"best epoch {result.best_epoch}, val R-precision {result.best_val_r_precision}, "
+          f"{result.seconds:.0f} s; wrote {path}")
     if args.report:
         evaluator = load_evaluator(args.out, sentences)
         test = load_split(args.data, "test")
@@ -204,9 +180,7 @@ def _train_evaluator_command(args) -> int:
 
 
 def add_subcommands(sub) -> None:
-    p = sub.add_parser(
-        "train-evaluator", help="train the text-motion retrieval evaluator (train split; val stops)"
-    )
+    p = sub.add_parser("train-evaluator", help="train the text-motion retrieval evaluator (val stops)")
     p.add_argument("--data", type=Path, default=Path("data/bandai-hml"))
     p.add_argument("--out", type=Path, default=Path("runs/evaluator"))
     p.add_argument("--epochs", type=int, help="most epochs (default: TrainConfig's)")
