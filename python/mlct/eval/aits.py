@@ -34,6 +34,13 @@ class Aits:
     def as_dict(self) -> dict:
         return asdict(self)
 
+    @staticmethod
+    def of(backend: str, totals_s, warmup: int, text_ms, cluster_ms, steps_ms, decode_ms) -> Aits:
+        """Means (and the totals' spread) of per-run stage timings."""
+        return Aits(backend, float(np.mean(totals_s)), float(np.std(totals_s)), len(totals_s), warmup,
+                    float(np.mean(text_ms)), float(np.mean(cluster_ms)),
+                    tuple(float(v) for v in np.mean(steps_ms, axis=0)), float(np.mean(decode_ms)))
+
 
 def time_pytorch(generator, prompt: str, nfe: int, omega: float, repeats: int, warmup: int) -> Aits:
     """AITS of a mlct.inference.generate.Generator (threads as the caller set them), batch 1, 196 frames."""
@@ -47,22 +54,12 @@ def time_pytorch(generator, prompt: str, nfe: int, omega: float, repeats: int, w
         timings.append(result.timings_ms)
     # one "step<k>_ms" per denoiser call (k from 1), whatever the sampler
     steps = [[t[f"step{i + 1}_ms"] for i in range(sum(key.startswith("step") for key in t))] for t in timings]
-    return Aits(
-        backend="pytorch-cpu",
-        total_s=float(np.mean(seconds)),
-        total_std_s=float(np.std(seconds)),
-        repeats=repeats,
-        warmup=warmup,
-        text_encoder_ms=float(np.mean([t["text_ms"] for t in timings])),
-        cluster_ms=float(np.mean([t["cluster_ms"] for t in timings])),
-        denoiser_steps_ms=tuple(float(v) for v in np.mean(steps, axis=0)),
-        decoder_ms=float(np.mean([t["decode_ms"] for t in timings])),
-    )
+    return Aits.of("pytorch-cpu", seconds, warmup, [t["text_ms"] for t in timings],
+                   [t["cluster_ms"] for t in timings], steps, [t["decode_ms"] for t in timings])
 
 
-def time_onnx(
-    models_dir: Path, prompt: str, nfe: int, omega: float, repeats: int, warmup: int, threads: int
-) -> Aits:
+def time_onnx(models_dir: Path, prompt: str, nfe: int, omega: float, repeats: int, warmup: int,
+              threads: int) -> Aits:
     """AITS of the exported ONNX models through mlct.inference.onnx_pipeline on the CPU provider."""
     from mlct.inference.onnx_pipeline import OnnxPipeline
 
@@ -71,15 +68,6 @@ def time_onnx(
     for seed in range(warmup):
         pipeline.generate(prompt, nfe, omega, seconds, seed)
     timings = [pipeline.generate(prompt, nfe, omega, seconds, warmup + k).timings for k in range(repeats)]
-    total = np.array([t.total_ms for t in timings]) / 1e3
-    return Aits(
-        backend="onnxruntime-cpu",
-        total_s=float(total.mean()),
-        total_std_s=float(total.std()),
-        repeats=repeats,
-        warmup=warmup,
-        text_encoder_ms=float(np.mean([t.text_ms for t in timings])),
-        cluster_ms=float(np.mean([t.cluster_ms for t in timings])),
-        denoiser_steps_ms=tuple(float(v) for v in np.mean([t.denoiser_ms for t in timings], axis=0)),
-        decoder_ms=float(np.mean([t.decode_ms for t in timings])),
-    )
+    return Aits.of("onnxruntime-cpu", np.array([t.total_ms for t in timings]) / 1e3, warmup,
+                   [t.text_ms for t in timings], [t.cluster_ms for t in timings],
+                   [t.denoiser_ms for t in timings], [t.decode_ms for t in timings])

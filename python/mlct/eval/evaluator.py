@@ -40,13 +40,8 @@ def pad_batch(motions: Sequence[np.ndarray]) -> tuple[torch.Tensor, torch.Tensor
 
 
 class Evaluator:
-    def __init__(
-        self,
-        model: RetrievalModel,
-        mean: np.ndarray,
-        std: np.ndarray,
-        sentences: SentenceEmbedder | None = None,
-    ) -> None:
+    def __init__(self, model: RetrievalModel, mean: np.ndarray, std: np.ndarray,
+                 sentences: SentenceEmbedder | None = None) -> None:
         self.model = model.eval()
         self.mean = mean.astype(np.float32)
         self.std = std.astype(np.float32)

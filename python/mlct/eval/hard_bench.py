@@ -150,18 +150,10 @@ def _setting(config: HardBenchConfig) -> _Setting:
     text = evaluator.embed_texts(bank.texts)
     test_labels = _labels(config.data, test)
     return _Setting(
-        config=config,
-        evaluator=evaluator,
-        test=test,
-        test_labels=test_labels,
-        bank_size=len(bank.texts),
-        text=text,
-        hard=HardPools(test_labels, bank, text),
-        lookup=bank.lookup(),
-        seen_in_training={normal_text(c) for r in splits["train"] for c in r.captions},
+        config, evaluator, test, test_labels, len(bank.texts), text, HardPools(test_labels, bank, text),
+        bank.lookup(), seen_in_training={normal_text(c) for r in splits["train"] for c in r.captions},
         diversity_times=min(DIVERSITY_TIMES_MAX, len(test) // 2),
-        manifest_sha256=hashlib.sha256((config.models / "manifest.json").read_bytes()).hexdigest(),
-    )
+        manifest_sha256=hashlib.sha256((config.models / "manifest.json").read_bytes()).hexdigest())
 
 
 def _motions(row: HardRow, generate, s: _Setting, captions: list[str], rng, seeds) -> list[np.ndarray]:
@@ -232,10 +224,8 @@ def _measure(row: HardRow, generate, s: _Setting, meta: dict) -> dict:
         runs.append(values)
         tiers += counts
         heldout_count += heldout
-        print(
-            f"{row.key} replication {r + 1}/{s.config.replications}: hard R@3 {values['hard_top3']:.3f}, "
-            f"old R@3 {values['r_precision_top3']:.3f}, FID {values['fid']:.5f}"
-        )
+        print(f"{row.key} replication {r + 1}/{s.config.replications}: hard R@3 {values['hard_top3']:.3f}, "
+              f"old R@3 {values['r_precision_top3']:.3f}, FID {values['fid']:.5f}")
     measured = {k: meta[k] for k in ("created", "git_commit", "git_dirty", "load_average_1m")}
     measured["manifest_sha256"] = s.manifest_sha256
     return asdict(row) | {

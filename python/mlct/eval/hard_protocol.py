@@ -112,13 +112,8 @@ def tier_matrix(motion_labels: Sequence[Label], bank: CaptionBank) -> np.ndarray
 class HardPools:
     """The hard pools of a split's motions against a caption bank with its text embeddings."""
 
-    def __init__(
-        self,
-        motion_labels: Sequence[Label],
-        bank: CaptionBank,
-        text_embeddings: np.ndarray,
-        pool: int = R_PRECISION_POOL,
-    ) -> None:
+    def __init__(self, motion_labels: Sequence[Label], bank: CaptionBank, text_embeddings: np.ndarray,
+                 pool: int = R_PRECISION_POOL) -> None:
         if len(text_embeddings) != len(bank.texts):
             raise ValueError(f"{len(text_embeddings)} text embeddings for {len(bank.texts)} texts")
         self.bank, self.pool = bank, pool
@@ -126,10 +121,8 @@ class HardPools:
         self.tier = tier_matrix(motion_labels, bank)
         short = np.flatnonzero((self.tier >= 0).sum(1) < pool - 1)
         if len(short):
-            raise ValueError(
-                f"{len(short)} motion(s) have fewer than {pool - 1} distractor captions in the bank "
-                f"(first: label {tuple(motion_labels[short[0]])})"
-            )
+            raise ValueError(f"{len(short)} motion(s) have fewer than {pool - 1} distractor captions in the "
+                             f"bank (first: label {tuple(motion_labels[short[0]])})")
         self._cache: dict[tuple[int, int], np.ndarray] = {}
 
     def pool_of(self, motion: int, own: int) -> np.ndarray:
@@ -156,9 +149,8 @@ class HardPools:
         return np.bincount(tiers.ravel(), minlength=4)[:4]
 
 
-def hard_r_precision(
-    motion: np.ndarray, text: np.ndarray, pools: np.ndarray, top_k: int = R_PRECISION_TOP_K
-) -> np.ndarray:
+def hard_r_precision(motion: np.ndarray, text: np.ndarray, pools: np.ndarray,
+                     top_k: int = R_PRECISION_TOP_K) -> np.ndarray:
     """(top_k,) share of motions whose own caption (pools[:, 0]) is among the k nearest of its
     pool's caption embeddings. motion: (M, D) embeddings; text: (texts, D) embeddings."""
     if len(motion) != len(pools):

@@ -55,13 +55,8 @@ def fid(real: np.ndarray, generated: np.ndarray) -> float:
     return frechet_distance(*gaussian_statistics(real), *gaussian_statistics(generated))
 
 
-def r_precision(
-    text: np.ndarray,
-    motion: np.ndarray,
-    rng: np.random.Generator,
-    pool: int = R_PRECISION_POOL,
-    top_k: int = R_PRECISION_TOP_K,
-) -> np.ndarray:
+def r_precision(text: np.ndarray, motion: np.ndarray, rng: np.random.Generator, pool: int = R_PRECISION_POOL,
+                top_k: int = R_PRECISION_TOP_K) -> np.ndarray:
     """Top-1..top_k retrieval accuracy (top_k,) of matched pairs text[i] <-> motion[i].
 
     The pairs are shuffled and cut into pools of `pool`; in each pool every text ranks the pool's

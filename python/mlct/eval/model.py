@@ -107,13 +107,8 @@ class RetrievalModel(nn.Module):
         self.text = TextProjector(config)
 
 
-def info_nce(
-    text: torch.Tensor,
-    motion: torch.Tensor,
-    sentence_similarity: torch.Tensor,
-    temperature: float,
-    filter_threshold: float,
-) -> torch.Tensor:
+def info_nce(text: torch.Tensor, motion: torch.Tensor, sentence_similarity: torch.Tensor, temperature: float,
+             filter_threshold: float) -> torch.Tensor:
     """Symmetric InfoNCE over a batch of matched pairs (TMR, eq. 2) with negative filtering.
 
     text, motion: (B, D) unit-norm. sentence_similarity: (B, B) cosine similarity of the frozen

@@ -80,9 +80,8 @@ def bootstrap_share(per_pair: list[tuple[int, int]], seed: int = 0) -> tuple[flo
     return share, float(lo), float(hi)
 
 
-def summarise(
-    pairs: list[tuple[str, str]], recognised: list[list[str]], train_clips: dict[str, int], common_clips: int,
-) -> dict:
+def summarise(pairs: list[tuple[str, str]], recognised: list[list[str]], train_clips: dict[str, int],
+              common_clips: int) -> dict:
     """Shares per pair, per action, overall, over the common actions and per rare action.
     recognised[p]: the recognised actions of pair p's motions."""
     per_pair = {}

@@ -116,9 +116,8 @@ def train_test_fid(evaluator, train, real_test: np.ndarray) -> float:
     return metrics.fid(evaluator.embed_motions([train[i].features for i in pick]), real_test)
 
 
-def quality_section(
-    config: PhysicsBenchConfig, test, train, raw: list[np.ndarray], clean: list[np.ndarray]
-) -> dict:
+def quality_section(config: PhysicsBenchConfig, test, train, raw: list[np.ndarray],
+                    clean: list[np.ndarray]) -> dict:
     from mlct.eval.evaluator import CHECKPOINT_NAME, load_evaluator
 
     if not (config.evaluator / CHECKPOINT_NAME).exists():

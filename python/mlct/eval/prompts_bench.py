@@ -25,6 +25,7 @@ import numpy as np
 from mlct import SHIPPED_MODELS_DIR
 from mlct.config import add_config_arguments, config_from_args
 from mlct.eval.labels import action_labels, action_prompt, corpus_labels, typical_frames
+from mlct.eval.prompt_sets import PromptCase, load_prompt_set, prompt_set_path, prompt_set_sha256
 from mlct.eval.report import markdown_table
 from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
 
@@ -224,10 +225,8 @@ def real_test_summary(recognise: Recogniser, corpus: Corpus) -> dict | None:
     if not corpus.test:
         return None
     seen = recognise([r.features for r in corpus.test])
-    outcomes = [
-        Outcome(r.name, corpus.action_of[r.name], corpus.style_of.get(r.name, "normal"), 0, s)
-        for r, s in zip(corpus.test, seen, strict=True)
-    ]
+    outcomes = [Outcome(r.name, corpus.action_of[r.name], corpus.style_of.get(r.name, "normal"), 0, s)
+                for r, s in zip(corpus.test, seen, strict=True)]
     return {k: v for k, v in summarise(outcomes).items() if k != "per_prompt"}
 
 
@@ -235,9 +234,8 @@ def real_test_summary(recognise: Recogniser, corpus: Corpus) -> dict | None:
 Generate = Callable[[str, float, int], np.ndarray]  # (prompt, seconds, seed) -> (T, F) features
 
 
-def onnx_generator(
-    models: Path, nfe: int, omega: float, threads: int, understood: bool = True
-) -> tuple[Generate, float]:
+def onnx_generator(models: Path, nfe: int, omega: float, threads: int, understood: bool = True
+                   ) -> tuple[Generate, float]:
     """generate(prompt, seconds, seed) -> features through the exported models, and their fps;
     understood: as the product runs them (the manifest's label table), else the prompt's own embedding."""
     from mlct.data.features import joints_to_features
@@ -250,9 +248,8 @@ def onnx_generator(
         return joints_to_features(joints)
 
     if understood and pipeline.labels is None:
-        raise ValueError(
-            f"{models}/manifest.json has no label table: run `mlct label-table` or use --project none"
-        )
+        raise ValueError(f"{models}/manifest.json has no label table: run `mlct label-table` or use "
+                         "--project none")
     return generate, pipeline.fps
 
 
@@ -261,14 +258,9 @@ def onnx_generator(
 PROJECTIONS = ("label-table", "none")
 
 
-def run_cases(
-    cases: Iterable,
-    seconds_of: Callable[[str], float],
-    generate: Generate,
-    recognise: Callable[[Sequence[np.ndarray]], list[str]],
-    seeds: int,
-    progress: str = "",
-) -> list[Outcome]:
+def run_cases(cases: Iterable, seconds_of: Callable[[str], float], generate: Generate,
+              recognise: Callable[[Sequence[np.ndarray]], list[str]], seeds: int,
+              progress: str = "") -> list[Outcome]:
     """Generate every case (id, prompt, action, style) with seeds 0..seeds-1 and recognise each motion."""
     from tqdm import tqdm
 
@@ -282,17 +274,9 @@ def run_cases(
     return [Outcome(c.id, c.action, c.style, seed, s) for (c, seed), s in zip(asked, seen, strict=True)]
 
 
-@dataclass(frozen=True)
-class CanonicalCase:
-    id: str
-    prompt: str
-    action: str
-    style: str = "normal"
-
-
-def canonical_cases(actions: Iterable[str]) -> list[CanonicalCase]:
+def canonical_cases(actions: Iterable[str]) -> list[PromptCase]:
     """The canonical prompt (mlct.eval.labels.action_prompt) of every label the corpus has."""
-    return [CanonicalCase(f"canonical-{a}", action_prompt(a), a) for a in sorted(actions)]
+    return [PromptCase(f"canonical-{a}", action_prompt(a), a, "normal") for a in sorted(actions)]
 
 
 def file_sha256(path: Path) -> str:
@@ -300,7 +284,6 @@ def file_sha256(path: Path) -> str:
 
 
 def measure_row(config: PromptBenchConfig, corpus: Corpus, recognise: Recogniser) -> dict:
-    from mlct.eval.prompt_sets import load_prompt_set, prompt_set_path, prompt_set_sha256
     from mlct.eval.report import provenance
 
     cases = load_prompt_set(config.prompt_set)
@@ -315,9 +298,8 @@ def measure_row(config: PromptBenchConfig, corpus: Corpus, recognise: Recogniser
     generate, fps = onnx_generator(config.models, config.nfe, config.omega, config.threads, understood)
     seconds = {a: corpus.typical_seconds(a, fps) for a in known}
     prompts = run_cases(cases, seconds.__getitem__, generate, recognise, config.seeds, "prompts")
-    canon = run_cases(
-        canonical_cases(known), seconds.__getitem__, generate, recognise, config.seeds, "canonical"
-    )
+    canon = run_cases(canonical_cases(known), seconds.__getitem__, generate, recognise, config.seeds,
+                      "canonical")
     return {
         "command": config.command,
         "measured": provenance(),
@@ -447,29 +429,17 @@ def _paired_lines(rows: dict, names: list[str]) -> list[str]:
     """Each row against the first row measured on the same prompts and seeds."""
     out = []
     for n in names:
-        base = next(
-            (
-                m
-                for m in names
-                if rows[m]["set_sha256"] == rows[n]["set_sha256"] and rows[m]["seeds"] == rows[n]["seeds"]
-            ),
-            n,
-        )
+        same = (rows[n]["set_sha256"], rows[n]["seeds"])
+        base = next((m for m in names if (rows[m]["set_sha256"], rows[m]["seeds"]) == same), n)
         a, b = rows[base]["prompts"], rows[n]["prompts"]
         if base != n and "hits_per_prompt" in a and "hits_per_prompt" in b:
             diff, ci = paired_difference(a, b)
             out.append(f"- {n} minus {base}: {diff:+.3f} ± {ci:.3f}")
     if not out:
         return []
-    return [
-        "",
-        "## Paired differences",
-        "",
-        "Share of a row minus the share of the first row on the same prompts and seeds, with the 95% "
-        "interval of the difference resampling the prompts jointly.",
-        "",
-        *out,
-    ]
+    return ["", "## Paired differences", "", "Share of a row minus the share of the first row on the same "
+            "prompts and seeds, with the 95% interval of the difference resampling the prompts jointly.", "",
+            *out]
 
 
 def _label_table(result: dict, names: list[str]) -> list[str]:
@@ -478,14 +448,9 @@ def _label_table(result: dict, names: list[str]) -> list[str]:
         {a for n in names for a in rows[n]["prompts"]["per_label"]}
         | set(rows[names[0]]["canonical"]["per_label"] if names else [])
     )
-    lines = [
-        "",
-        "## Per action label",
-        "",
-        "Share recognised as the asked label: the set's prompts, the canonical prompt, and the real test "
-        "motions of the label (the recogniser's ceiling; '-': no test motion).",
-        "",
-    ]
+    lines = ["", "## Per action label", "", "Share recognised as the asked label: the set's prompts, the "
+             "canonical prompt, and the real test motions of the label (the recogniser's ceiling; '-': no "
+             "test motion).", ""]
     table = []
     for a in labels:
         secs = next((rows[n]["seconds"][a] for n in names if a in rows[n]["seconds"]), None)
@@ -500,14 +465,8 @@ def _label_table(result: dict, names: list[str]) -> list[str]:
 
 def _style_table(rows: dict, names: list[str]) -> list[str]:
     styles = sorted({s for n in names for s in rows[n]["prompts"]["per_style"]})
-    lines = [
-        "",
-        "## Per asked style",
-        "",
-        "Share of the prompts asking for a style (normal: no style word) recognised as their action "
-        "(n = prompts x seeds).",
-        "",
-    ]
+    lines = ["", "## Per asked style", "", "Share of the prompts asking for a style (normal: no style word) "
+             "recognised as their action (n = prompts x seeds).", ""]
     table = []
     for s in styles:
         cells = []
@@ -519,14 +478,8 @@ def _style_table(rows: dict, names: list[str]) -> list[str]:
 
 
 def _confusion_lines(rows: dict, names: list[str]) -> list[str]:
-    lines = [
-        "",
-        "## Where the misses go",
-        "",
-        "Per asked label: the labels its missed motions were "
-        "recognised as, with counts (of prompts x seeds).",
-        "",
-    ]
+    lines = ["", "## Where the misses go", "", "Per asked label: the labels its missed motions were "
+             "recognised as, with counts (of prompts x seeds).", ""]
     for n in names:
         c = rows[n]["prompts"]["confusions"]
         text = "; ".join(f"{a} -> " + ", ".join(f"{b} {k}" for b, k in v.items()) for a, v in c.items())

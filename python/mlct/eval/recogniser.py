@@ -251,9 +251,7 @@ def fit_set(data: TrainingSet, seed: int = 0, kind: str = "small-network", style
                       dict(fitted_on or {}) | {"kind": kind, "seed": seed, "descriptors": len(data.x)})
 
 
-def fit(
-    motions: list[np.ndarray], actions: list[str], styles: list[str], seed: int = 0,
-    kind: str = "small-network", window_target: int = 300, fitted_on: dict | None = None,
-) -> Recogniser:
+def fit(motions: list[np.ndarray], actions: list[str], styles: list[str], seed: int = 0,
+        kind: str = "small-network", window_target: int = 300, fitted_on: dict | None = None) -> Recogniser:
     """Fit on real motions and random windows of them (windows_per_motion)."""
     return fit_set(training_set(motions, actions, styles, seed, window_target), seed, kind, True, fitted_on)

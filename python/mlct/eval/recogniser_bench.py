@@ -85,9 +85,7 @@ def holdout_groups(real: RealMotions, actions: list[str]) -> list[list[int]]:
     return [groups[k] for k in sorted(groups)]
 
 
-def leave_one_out(
-    train: RealMotions, data: TrainingSet, actions: list[str], kind: str, seed: int
-) -> dict:
+def leave_one_out(train: RealMotions, data: TrainingSet, actions: list[str], kind: str, seed: int) -> dict:
     """For each hold-out group of `actions`: the action classifier fitted without its motions and
     their windows, asked about its motions and two random windows of each (movement, as the pairs
     bench counts it)."""

@@ -15,19 +15,8 @@ from mlct import SHIPPED_RUN
 from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
 
 MAIN_RUN = SHIPPED_RUN  # the ONNX export in public/models is made from it
-# The v3 model, shipped from 2026-12-13 until ct_cpu_v4_student: the caption's own clustering
-# reference in the unconditional branch and the EMA network as consistency target
-# (configs/history/ct_cpu_v3.yaml)
-V3_RUN = "ct_cpu_v3"
-# The v2 model: the same stage-2 recipe on the v2 autoencoder (ae_cpu_v2)
-V2_RUN = "ct_cpu_v2"
-# The v1 model (configs/ablations/ct_cpu.yaml on the v1 autoencoder, ae_cpu) and the same with
-# action-balanced sampling and K = 512 (configs/history/ct_cpu_bal.yaml): the ablation and baseline
-# rows below were all trained on the v1 autoencoder, so they compare with these two.
-V1_RUN = "ct_cpu"
-BALANCED_RUN = "ct_cpu_bal"
-# The ablation runs train on a shorter budget (configs/ablations/ct_cpu_{vanilla,kl,nocluster}.yaml:
-# 1,500 steps), so they are compared with ct_cpu_short, the full method on that same budget.
+# The history rows are the shipped versions of docs/HISTORY.md. The ablation runs train on a shorter
+# budget (configs/ablations/: 1,500 steps), so they compare with ct_cpu_short, the full method on it.
 SHORT_RUN = "ct_cpu_short"
 DEFAULT_OMEGA = BENCH_OMEGA
 DEFAULT_NFE = BENCH_NFE
@@ -49,10 +38,6 @@ class BenchRow:
     exported: bool = False  # the ONNX export in public/models is this run: time onnxruntime too
 
 
-def _short_run_for_k(k: int) -> str:
-    return SHORT_RUN if k == 128 else f"{SHORT_RUN}_k{k}"
-
-
 def _at_nfe2(key: str, label: str, group: str, run: str) -> BenchRow:
     """A row at the bench's NFE and omega; the label gets ", NFE <n>"."""
     return BenchRow(key, f"{label}, NFE {DEFAULT_NFE}", group, run, DEFAULT_NFE, DEFAULT_OMEGA)
@@ -61,43 +46,34 @@ def _at_nfe2(key: str, label: str, group: str, run: str) -> BenchRow:
 def default_rows() -> list[BenchRow]:
     w, n = DEFAULT_OMEGA, DEFAULT_NFE
     rows = [BenchRow("real", "Real (test motions)", "real", None)]
-    rows += [
-        BenchRow(f"mlct-nfe{k}", f"MLCT, NFE {k}", "mlct", MAIN_RUN, k, w, exported=True) for k in NFE_VALUES
-    ]
+    rows += [BenchRow(f"mlct-nfe{k}", f"MLCT, NFE {k}", "mlct", MAIN_RUN, k, w, exported=True)
+             for k in NFE_VALUES]
     rows += [
         _at_nfe2("mlct-v3-nfe2", "v3 model (ct_cpu_v3: caption's reference in the unconditional branch, EMA "
-                 "target)", "history", V3_RUN),
+                 "target)", "history", "ct_cpu_v3"),
         # the two stage-2 switches of v4 one at a time, on the shipped recipe's autoencoder and budget
         _at_nfe2("v4-ema-target", "Empty-prompt reference, EMA target (ct_cpu_v4)", "ablation", "ct_cpu_v4"),
         _at_nfe2("v4-no-cluster", "Shipped recipe without clustering guidance", "ablation",
                  "ct_cpu_v4_student_nocluster"),
-        # v5: a guidance interval on the shipped recipe and latents (configs/history/ct_cpu_v5_gi.yaml)
         _at_nfe2("v5-gi", "Guidance interval (CFG-format target only for t <= 0.6, ct_cpu_v5_gi)", "ablation",
                  "ct_cpu_v5_gi"),
         _at_nfe2("v5-ae-v4", "Shipped recipe on the longer-trained autoencoder (ae_cpu_v4 latents, "
                  "ct_cpu_v5)", "ablation", "ct_cpu_v5"),
-        # v6: ct_cpu_v5's weights decoded by ae_cpu_v5_half (the frozen ae_cpu_v4 encoder, a 6-layer
-        # decoder that keeps the normal-style waves), as they are and trained on 40 minutes
         _at_nfe2("v5-dec6", "ct_cpu_v5 decoded by the grown decoder (ae_cpu_v5_half, ct_cpu_v5_dec6)",
                  "ablation", "ct_cpu_v5_dec6"),
         _at_nfe2("v6", "ct_cpu_v5 trained on 40 min for the grown decoder (ct_cpu_v6)", "ablation",
                  "ct_cpu_v6"),
-        # v7: ct_cpu_v6 trained on 40 more minutes, still decoded by ae_cpu_v5_half; the shipped
-        # ct_cpu_v7_ae6 is these weights decoded by ae_cpu_v6
         _at_nfe2("v7", "ct_cpu_v6 trained on 40 min (ct_cpu_v7), decoded by ae_cpu_v5_half", "ablation",
                  "ct_cpu_v7"),
-        # ct_cpu_v4_student, shipped from 2026-12-13 until ct_cpu_v6 (configs/ct_cpu_v4_student.yaml
-        # on ae_cpu_v3's latents)
         _at_nfe2("v4-student", "v4 model (ct_cpu_v4_student, ae_cpu_v3 latents; shipped until ct_cpu_v6)",
                  "history", "ct_cpu_v4_student"),
         _at_nfe2("mlct-v2-nfe2", "v2 model (ct_cpu_v2: 50.7 mm autoencoder, uniform stage-1 sampling)",
-                 "history", V2_RUN),
+                 "history", "ct_cpu_v2"),
         _at_nfe2("mlct-v1-nfe2", "v1 model (ct_cpu: 64 mm autoencoder, uniform sampling, K = 128)", "history",
-                 V1_RUN),
+                 "ct_cpu"),
         _at_nfe2("mlct-bal-nfe2", "v1 autoencoder + action-balanced sampling, K = 512 (ct_cpu_bal, 4,710 "
-                 "steps)", "history", BALANCED_RUN),
-        # the baseline on the latents, dictionary, balancing and budget of v5
-        # (configs/ablations/ld_cpu_v5.yaml)
+                 "steps)", "history", "ct_cpu_bal"),
+        # the baseline on the latents, dictionary, balancing and budget of v5 (configs/ablations/)
         BenchRow("ld5-10", "Latent diffusion (ld_cpu_v5), 10 DDIM steps", "baseline", "ld_cpu_v5", 10, w),
         BenchRow("ld5-50", "Latent diffusion (ld_cpu_v5), 50 DDIM steps", "baseline", "ld_cpu_v5", 50, w),
         BenchRow("ld-10", "Latent diffusion, 10 DDIM steps", "baseline", "ld_cpu", 10, w),
@@ -109,14 +85,8 @@ def default_rows() -> list[BenchRow]:
         _at_nfe2("ablation-kl", "KL-VAE latent instead of quantization", "ablation", "ct_cpu_kl"),
         _at_nfe2("ablation-no-cluster", "No clustering guidance", "ablation", "ct_cpu_nocluster"),
     ]
-    rows += [
-        BenchRow(f"omega-{o:g}", f"MLCT, omega {o:g}, NFE {n}", "omega", MAIN_RUN, n, o, exported=True)
-        for o in OMEGA_VALUES
-    ]
-    rows += [
-        BenchRow(
-            f"clusters-{k}", f"MLCT short, K = {k} clusters, NFE {n}", "clusters", _short_run_for_k(k), n, w
-        )
-        for k in K_VALUES
-    ]
+    rows += [BenchRow(f"omega-{o:g}", f"MLCT, omega {o:g}, NFE {n}", "omega", MAIN_RUN, n, o, exported=True)
+             for o in OMEGA_VALUES]
+    rows += [BenchRow(f"clusters-{k}", f"MLCT short, K = {k} clusters, NFE {n}", "clusters",
+                      SHORT_RUN if k == 128 else f"{SHORT_RUN}_k{k}", n, w) for k in K_VALUES]
     return rows
