@@ -140,27 +140,6 @@ def train_clip_counts(data: Path) -> dict[str, int]:
     return {a: len(c) for a, c in clips.items()}
 
 
-class OnnxSource:
-    """The shipped ONNX models, one motion per call (as the browser runs them)."""
-
-    def __init__(self, models: Path) -> None:
-        from mlct.inference.onnx_pipeline import OnnxPipeline
-
-        self.pipe = OnnxPipeline(models, threads=2)
-        if self.pipe.labels is None:
-            raise ValueError(f"{models}/manifest.json has no label table (mlct label-table): "
-                             "its pairs are what `mlct bench pairs` generates")
-        self.name = str(self.pipe.manifest.get("model", {}).get("name", models))
-
-    def generate(self, anchors: np.ndarray, frames: list[int], nfe: int, omega: float, seed: int):
-        joints, latents = [], []
-        for emb, n in zip(anchors, frames, strict=True):
-            j, z = self.pipe.sample_from_embedding(emb[None], nfe, omega, n / self.pipe.fps, seed)
-            joints.append(j)
-            latents.append(z)
-        return joints, np.stack(latents)
-
-
 def typical_lengths(data: Path, actions: list[str]) -> dict[str, int]:
     """Each action's median training length in frames, inside the generator's range (as
     labels.typical_frames, from labels.json alone: no motion is loaded)."""
@@ -208,13 +187,16 @@ def run_pairs_bench(config: PairsBenchConfig) -> list[Path]:
 
     from mlct.eval.recogniser import Recogniser
     from mlct.inference.cleanup import cleanup
-    from mlct.inference.onnx_pipeline import load_manifest
-    from mlct.inference.understanding import table_from_manifest
+    from mlct.inference.onnx_pipeline import OnnxPipeline
 
     prev = _previous(config)
     recogniser = Recogniser.load(config.recogniser)
-    source = OnnxSource(config.models)
-    table = table_from_manifest(load_manifest(config.models)["understanding"])
+    pipe = OnnxPipeline(config.models, threads=2)  # one motion per call, as the browser runs them
+    table = pipe.labels
+    if table is None:
+        raise ValueError(f"{config.models}/manifest.json has no label table (mlct label-table): "
+                         "its pairs are what `mlct bench pairs` generates")
+    name = str(pipe.manifest.get("model", {}).get("name", config.models))
     pairs = list(table.groups)
     train_clips = train_clip_counts(config.data)
     lengths = typical_lengths(config.data, sorted({a for a, _ in pairs}))
@@ -223,18 +205,17 @@ def run_pairs_bench(config: PairsBenchConfig) -> list[Path]:
     frames = [lengths[a] for a, _ in pairs]
     row: dict[str, dict] = {}
     settings = settings_of(config)
-    bar = tqdm(total=len(settings) * config.seeds, desc=f"bench pairs {source.name}", unit="seed")
+    bar = tqdm(total=len(settings) * config.seeds, desc=f"bench pairs {name}", unit="seed")
     for nfe, omega in settings:
         recognised: list[list[str]] = [[] for _ in pairs]
         latents = []
         for seed in range(config.seeds):
-            joints, z = source.generate(anchors, frames, nfe, omega, seed)
-            if config.cleanup:
-                joints = [cleanup(j) for j in joints]
-            got, _ = recogniser.predict(list(joints))
+            joints, z = zip(*(pipe.sample_from_embedding(e[None], nfe, omega, n / pipe.fps, seed)
+                              for e, n in zip(anchors, frames, strict=True)), strict=True)
+            got, _ = recogniser.predict([cleanup(j) for j in joints] if config.cleanup else list(joints))
             for k, g in enumerate(got):
                 recognised[k].append(str(g))
-            latents.append(z)
+            latents.append(np.stack(z))
             bar.update(1)
         summary = summarise(pairs, recognised, train_clips, config.common_clips)
         summary["variety"] = latent_variety(np.stack(latents))
@@ -245,7 +226,7 @@ def run_pairs_bench(config: PairsBenchConfig) -> list[Path]:
         "config": _settings(config) | {"recogniser": str(config.recogniser)},
         "train_clips": train_clips,
         "seconds": {a: n / FPS for a, n in lengths.items()},
-        "rows": {config.name or source.name: row},
+        "rows": {config.name or name: row},
     }
     if config.ae_run is not None:
         result["ceiling"] = ceiling_row(config, recogniser, train_clips)
