@@ -10,6 +10,7 @@ on held-out phrasings (drawn captions that are no training motion's caption).
 from __future__ import annotations
 
 import argparse
+import functools
 import hashlib
 import json
 import os
@@ -202,16 +203,6 @@ def _replication(row: HardRow, generate, s: _Setting, r: int) -> tuple[dict[str,
     return values, s.hard.tier_counts(pools), int(heldout.sum())
 
 
-def _generator(row: HardRow, config: HardBenchConfig, made: dict):
-    """The row's generator (None for the real motions); ONNX ones are shared between rows."""
-    if row.nfe is None:
-        return None
-    key = (row.nfe, row.understood)
-    if key not in made:
-        made[key] = OnnxFeatures(config.models, row.nfe, config.omega, row.understood, config.threads)
-    return made[key]
-
-
 def _measure(row: HardRow, generate, s: _Setting, meta: dict) -> dict:
     from mlct.eval import metrics
 
@@ -264,8 +255,11 @@ def run_hard_bench(config: HardBenchConfig) -> list[Path]:
     meta = provenance()
     started = time.perf_counter()
     s = _setting(config)
-    made: dict = {}
-    entries = [_measure(row, _generator(row, config, made), s, meta) for row in rows]
+    # the ONNX generators, shared between rows
+    generator = functools.cache(lambda nfe, understood: OnnxFeatures(config.models, nfe, config.omega,
+                                                                     understood, config.threads))
+    entries = [_measure(row, None if row.nfe is None else generator(row.nfe, row.understood), s, meta)
+               for row in rows]
     if config.only:  # the rows left out keep their previous measurement
         entries = _merge_previous(config.out.with_suffix(".json"), entries)
     manifest = json.loads((config.models / "manifest.json").read_text(encoding="utf-8"))

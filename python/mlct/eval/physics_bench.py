@@ -133,16 +133,12 @@ def quality_section(config: PhysicsBenchConfig, test, train, raw: list[np.ndarra
 
 
 # ---------------------------------------------------------------- generation
-def generate_for_records(pipeline, test, config: PhysicsBenchConfig) -> tuple[list[np.ndarray], list[str]]:
+def generate_for_records(pipeline, test, config: PhysicsBenchConfig) -> list[np.ndarray]:
+    """One motion per record: its first caption at its length (within the models' range), seed = index."""
     lo, hi = pipeline.frame_range
-    motions, captions = [], []
-    for i, record in enumerate(test):
-        frames = int(np.clip(record.length, lo, hi))
-        caption = record.captions[0]
-        res = pipeline.generate(caption, config.nfe, config.omega, frames / pipeline.fps, i)
-        motions.append(res.joints.astype(np.float64))
-        captions.append(caption)
-    return motions, captions
+    seconds = [int(np.clip(r.length, lo, hi)) / pipeline.fps for r in test]
+    return [pipeline.generate(r.captions[0], config.nfe, config.omega, s, i).joints.astype(np.float64)
+            for i, (r, s) in enumerate(zip(test, seconds, strict=True))]
 
 
 def swing_entry(raw: np.ndarray, fps: float) -> dict:
@@ -247,7 +243,7 @@ def run_physics_bench(config: PhysicsBenchConfig) -> list[Path]:
     train = load_split(config.data, "train")
     label_of = corpus_labels(config.data, "action", required=False)
 
-    generated, _ = generate_for_records(pipeline, test, config)
+    generated = generate_for_records(pipeline, test, config)
     real = [features_to_joints(r.features) for r in test]
     generated_clean, gen_ms = timed_cleanup(generated)
     real_clean, _ = timed_cleanup(real)
