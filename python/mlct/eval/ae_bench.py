@@ -13,6 +13,7 @@ import numpy as np
 import torch
 
 from mlct.data.corpus import load_split, load_stats, read_labels
+from mlct.eval.report import write_bench_files
 
 RARE_BELOW = 100  # an action with fewer training motions than this is "rare" (Bandai: dataset-1's)
 DEFAULT_RUNS = [
@@ -83,8 +84,6 @@ def bench_autoencoders(runs: list[Path], data: str | None, out_dir: Path) -> lis
                 "saturated_share": None if np.isnan(ev["saturated_share"]) else ev["saturated_share"],
                 "measured": time.strftime("%Y-%m-%d"),
         })
-    out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "ae.json").write_text(json.dumps({"split": "test", "rows": rows}, indent=2) + "\n")
     lines = [
         "# Stage 1: motion autoencoder on the test split",
         "",
@@ -120,7 +119,7 @@ def bench_autoencoders(runs: list[Path], data: str | None, out_dir: Path) -> lis
             f"{r['test_heading_change_err_deg']:.1f} | {r['test_movement_kept']:.2f} | "
             f"{r['test_feature_l1']:.3f} | {sat} |"
         )
-    (out_dir / "ae.md").write_text("\n".join(lines) + "\n")
+    write_bench_files(out_dir / "ae", {"split": "test", "rows": rows}, "\n".join(lines) + "\n")
     return rows
 
 

@@ -157,30 +157,16 @@ def _setting(config: HardBenchConfig) -> _Setting:
         manifest_sha256=hashlib.sha256((config.models / "manifest.json").read_bytes()).hexdigest())
 
 
-def _motions(row: HardRow, generate, s: _Setting, captions: list[str], rng, seeds) -> list[np.ndarray]:
-    """The motions under test, with the draws of mlct.eval.protocol._replication: the real crops or
-    one ONNX generation per motion."""
-    from mlct.eval.evaluator import motion_view
-    from mlct.eval.train import random_crop
-
-    if row.nfe is None:
-        return [random_crop(rec.features, rng) for rec in s.test]
-    lengths = [len(motion_view(rec.features)) for rec in s.test]
-    return [generate(c, n, int(seeds.integers(2**32))) for c, n in zip(captions, lengths, strict=True)]
-
-
 def _replication(row: HardRow, generate, s: _Setting, r: int) -> tuple[dict[str, float], np.ndarray, int]:
     """One replication's metrics, the distractor tier counts of its pools and its held-out motions."""
     from mlct.eval import metrics
     from mlct.eval.hard_protocol import hard_r_precision, normal_text
-    from mlct.eval.train import random_crop
+    from mlct.eval.protocol import draw
 
-    # the draws of mlct.eval.protocol._replication, in its order
-    rng = np.random.default_rng([s.config.seed, r])
-    seeds = np.random.default_rng([s.config.seed, r, 1])
-    captions = [rec.captions[rng.integers(len(rec.captions))] for rec in s.test]
-    reference = s.evaluator.embed_motions([random_crop(rec.features, rng) for rec in s.test])
-    motion = s.evaluator.embed_motions(_motions(row, generate, s, captions, rng, seeds))
+    # the quality bench's draws, one generation per motion (a seed each)
+    one = None if generate is None else lambda caps, lengths, seed: [generate(caps[0], lengths[0], seed)]
+    rng, _, captions, reference, motions = draw(s.evaluator, s.test, one, s.config.seed, r, batch_size=1)
+    motion = s.evaluator.embed_motions(motions)
     caption_text = s.evaluator.embed_texts(captions)
     pools = s.hard.pools([s.lookup[normal_text(c)] for c in captions])
     old = metrics.r_precision(caption_text, motion, rng)

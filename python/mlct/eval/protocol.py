@@ -93,20 +93,24 @@ def _multimodality(evaluator: Evaluator, generate: GenerateFn, records: list[Mot
     return metrics.multimodality(np.stack(repeats, axis=1), sizes.mm_times, rng)
 
 
-def _replication(evaluator: Evaluator, records: list[MotionRecord], generate: GenerateFn | None,
-                 sizes: ProtocolSizes, config: ProtocolConfig, r: int) -> dict[str, float]:
-    # 1. captions and the reference crops
-    rng = np.random.default_rng([config.seed, r])
-    seeds = np.random.default_rng([config.seed, r, 1])  # generator seeds, apart from the draws above
+def draw(evaluator: Evaluator, records: list[MotionRecord], generate: GenerateFn | None, seed: int, r: int,
+         batch_size: int) -> tuple[np.random.Generator, np.random.Generator, list[str], np.ndarray, list]:
+    """Replication r's draws, in their order: (rng, generator seeds, one caption per motion, the
+    reference crops' embeddings, the motions under test: a second crop draw, or generate's output)."""
+    rng = np.random.default_rng([seed, r])
+    seeds = np.random.default_rng([seed, r, 1])  # generator seeds, apart from the draws above
     captions = [rec.captions[rng.integers(len(rec.captions))] for rec in records]
     reference = evaluator.embed_motions([random_crop(rec.features, rng) for rec in records])
-    # 2. the motions under test
     if generate is None:
-        motions = [random_crop(rec.features, rng) for rec in records]
-    else:
-        lengths = [len(motion_view(rec.features)) for rec in records]
-        motions = _generate_batched(generate, captions, lengths, seeds, config.batch_size)
-    # 3. metrics
+        return rng, seeds, captions, reference, [random_crop(rec.features, rng) for rec in records]
+    lengths = [len(motion_view(rec.features)) for rec in records]
+    return rng, seeds, captions, reference, _generate_batched(generate, captions, lengths, seeds, batch_size)
+
+
+def _replication(evaluator: Evaluator, records: list[MotionRecord], generate: GenerateFn | None,
+                 sizes: ProtocolSizes, config: ProtocolConfig, r: int) -> dict[str, float]:
+    rng, seeds, captions, reference, motions = draw(evaluator, records, generate, config.seed, r,
+                                                    config.batch_size)
     motion = evaluator.embed_motions(motions)
     text = evaluator.embed_texts(captions)
     top = metrics.r_precision(text, motion, rng)
