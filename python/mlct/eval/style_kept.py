@@ -110,29 +110,24 @@ def run(models: Path, data: Path, evaluator_dir: Path, threads: int, seeds: int 
     real = evaluator.embed_motions([r.features for r in corpus.test])
     rows["real test motions"] = kept_share(choice, real_asked, real)
 
+    def generated(jobs: list[tuple[str, float, int]], desc: str) -> np.ndarray:
+        """The evaluator's embeddings of a motion generated for each (caption, seconds, seed)."""
+        joints = (pipe.generate(c, BENCH_NFE, BENCH_OMEGA, t, s).joints for c, t, s in tqdm(jobs, desc=desc))
+        return evaluator.embed_motions([joints_to_features(j) for j in joints])
+
+    def case_jobs(captions: list[str]) -> list[tuple[str, float, int]]:
+        """Each case's caption with seeds 0..seeds-1 at its label's typical length."""
+        return [(caption, corpus.typical_seconds(c.action, pipe.fps), seed)
+                for c, caption in zip(cases, captions, strict=True) for seed in range(seeds)]
+
     start = time.perf_counter()
-    feats = []
-    for i, r in enumerate(tqdm(corpus.test, desc="template captions", unit="motion")):
-        seconds = min(len(r.features) / pipe.fps, float(pipe.controls["seconds"]["max"]))
-        joints = pipe.generate(r.captions[0], BENCH_NFE, BENCH_OMEGA, seconds, i).joints
-        feats.append(joints_to_features(joints))
-    rows["generated, template captions (each test motion's first)"] = kept_share(choice, real_asked,
-                                                                                  evaluator.embed_motions(feats))
-
-    def generate_cases(captions: list[str], desc: str) -> np.ndarray:
-        """Each case's caption with seeds 0..seeds-1 at its label's typical length, embedded."""
-        feats = []
-        for c, caption in zip(tqdm(cases, desc=desc, unit="prompt"), captions, strict=True):
-            seconds = corpus.typical_seconds(c.action, pipe.fps)
-            for seed in range(seeds):
-                joints = pipe.generate(caption, BENCH_NFE, BENCH_OMEGA, seconds, seed).joints
-                feats.append(joints_to_features(joints))
-        return evaluator.embed_motions(feats)
-
+    longest = float(pipe.controls["seconds"]["max"])
+    jobs = [(r.captions[0], min(len(r.features) / pipe.fps, longest), i) for i, r in enumerate(corpus.test)]
+    rows["generated, template captions (each test motion's first)"] = kept_share(
+        choice, real_asked, generated(jobs, "template captions"))
     asked = [(c.action, c.style) for c in cases for _ in range(seeds)]
     rows[f"generated, {set_name} prompts naming a style ({len(cases)} x {seeds} seeds)"] = kept_share(
-        choice, asked, generate_cases([c.prompt for c in cases], f"{set_name} prompts naming a style")
-    )
+        choice, asked, generated(case_jobs([c.prompt for c in cases]), f"{set_name} prompts naming a style"))
     # the same (action, style) mix, each prompt replaced by a template caption of its label (the
     # first caption of the label's first motion, test split, then train, then val): like for like
     template: dict[Label, str] = {}
@@ -140,7 +135,7 @@ def run(models: Path, data: Path, evaluator_dir: Path, threads: int, seeds: int 
         template.setdefault(label_of[r.name], r.captions[0])
     captions = [template[(c.action, c.style)] for c in cases]
     name = f"generated, a template caption of each of those prompts' labels ({len(cases)} x {seeds} seeds)"
-    rows[name] = kept_share(choice, asked, generate_cases(captions, "their labels' template captions"))
+    rows[name] = kept_share(choice, asked, generated(case_jobs(captions), "their labels' template captions"))
     return {
         "meta": {
             "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
