@@ -27,10 +27,6 @@ def corpus_labels(data: Path, kind: str, required: bool = True) -> dict[str, str
     return {k: v for k, v in (labels or {}).items() if v is not None}
 
 
-def action_labels(data: Path) -> dict[str, str]:
-    return corpus_labels(data, "action")
-
-
 def action_prompt(action: str) -> str:
     return f"a person {ACTIONS[action][0]}"
 

@@ -24,7 +24,7 @@ import numpy as np
 
 from mlct import SHIPPED_MODELS_DIR
 from mlct.config import add_config_arguments, config_from_args
-from mlct.eval.labels import action_labels, action_prompt, corpus_labels, typical_frames
+from mlct.eval.labels import action_prompt, corpus_labels, typical_frames
 from mlct.eval.prompt_sets import PromptCase, load_prompt_set, prompt_set_path, prompt_set_sha256
 from mlct.eval.report import markdown_table
 from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
@@ -203,7 +203,7 @@ class Corpus:
 def load_corpus(data: Path) -> Corpus:
     from mlct.data.corpus import load_split
 
-    action_of = action_labels(data)
+    action_of = corpus_labels(data, "action")
     style_of = corpus_labels(data, "style", required=False)
     train, test = ([r for r in load_split(data, s) if r.name in action_of] for s in ("train", "test"))
     if not train:

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from mlct.data.captions import ACTIONS, STYLES
-from mlct.eval.labels import action_labels, action_prompt, corpus_labels, feature_swings, typical_frames
+from mlct.eval.labels import action_prompt, corpus_labels, feature_swings, typical_frames
 from mlct.eval.report import markdown_table, write_bench_files
 from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
 
@@ -47,7 +47,7 @@ def run_style_bench(config: StyleBenchConfig) -> list[Path]:
     from mlct.data.skeleton import FPS
     from mlct.inference.generate import Generator
 
-    label_of = action_labels(config.data)
+    label_of = corpus_labels(config.data, "action")
     style_of = corpus_labels(config.data, "style")
     unknown = [a for a in config.actions if a not in ACTIONS]
     if unknown:
@@ -81,10 +81,8 @@ def run_style_bench(config: StyleBenchConfig) -> list[Path]:
             for name, gen in generators.items():
                 steps = config.nfe if gen.method == "consistency" else config.diffusion_steps
                 for kind, prompt in prompts.items():
-                    feats = [
-                        gen.generate([prompt], [frames], steps, config.omega, seed, True).features[0]
-                        for seed in range(config.samples)
-                    ]
+                    feats = [gen.generate([prompt], [frames], steps, config.omega, seed, True).features[0]
+                             for seed in range(config.samples)]
                     row["generated"][f"{name} {kind}"] = _mean_swings(feats)
             rows[style] = row
         result["actions"][action] = {"seconds": frames / FPS, "styles": rows}
@@ -96,15 +94,9 @@ def _mean_swings(features: list[np.ndarray]) -> float:
 
 
 def _config_dict(config: StyleBenchConfig) -> dict:
-    return {
-        "runs": {n: str(p) for n, p in config.runs},
-        "ae_runs": {n: str(p) for n, p in config.ae_runs},
-        "actions": list(config.actions),
-        "samples": config.samples,
-        "nfe": config.nfe,
-        "omega": config.omega,
-        "diffusion_steps": config.diffusion_steps,
-    }
+    return {"runs": {n: str(p) for n, p in config.runs}, "ae_runs": {n: str(p) for n, p in config.ae_runs},
+            "actions": list(config.actions), "samples": config.samples, "nfe": config.nfe,
+            "omega": config.omega, "diffusion_steps": config.diffusion_steps}
 
 
 def render_markdown(result: dict) -> str:
