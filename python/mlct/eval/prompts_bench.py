@@ -388,29 +388,21 @@ def render_markdown(result: dict) -> str:
     for n in names:
         r = rows[n]
         p, c = r["prompts"], r["canonical"]
-        lines.append(
-            f"| {n} | {r['set']} | {p['n'] // r['seeds']} x {r['seeds']} | **{p['share']:.3f}**"
-            + (f" ± {p['ci95']:.3f}" if "ci95" in p else "")
-            + " | "
-            f"{labels_at_least(p, 0.6)}/{len(p['per_label'])} | {c['share']:.3f} | "
-            f"{labels_at_least(c, 0.5)}/{len(c['per_label'])} |"
-        )
+        ci = f" ± {p['ci95']:.3f}" if "ci95" in p else ""
+        lines.append(f"| {n} | {r['set']} | {p['n'] // r['seeds']} x {r['seeds']} | **{p['share']:.3f}**{ci} "
+                     f"| {labels_at_least(p, 0.6)}/{len(p['per_label'])} | {c['share']:.3f} | "
+                     f"{labels_at_least(c, 0.5)}/{len(c['per_label'])} |")
     for rule, real in (result.get("real_test") or {}).items():
         if real:
-            lines += [
-                "",
-                f"The {rule} recogniser on the corpus' {real['n']} real test motions: {real['share']:.3f} "
-                f"recognised as their label ({labels_at_least(real, 0.6)}/{len(real['per_label'])} labels "
-                "with test motions at >= 0.6): the ceiling of the share column.",
-            ]
+            lines += ["", f"The {rule} recogniser on the corpus' {real['n']} real test motions: "
+                      f"{real['share']:.3f} recognised as their label ({labels_at_least(real, 0.6)}/"
+                      f"{len(real['per_label'])} labels with test motions at >= 0.6): the ceiling of the "
+                      "share column."]
     lines += ["", "## Settings and provenance", ""]
     for n in names:
         r = rows[n]
-        what = (
-            f"models {r['models']} (manifest sha256 {r['models_manifest_sha256'][:12]})"
-            if "models" in r
-            else f"run {r['run']}"
-        )
+        what = (f"models {r['models']} (manifest sha256 {r['models_manifest_sha256'][:12]})" if "models" in r
+                else f"run {r['run']}")
         lines.append(
             f"- **{n}**: `{r['command']}`; commit {r['measured']['git_commit'][:12]}"
             f"{' (+ uncommitted changes)' if r['measured'].get('git_dirty') else ''}; {what}; set "
