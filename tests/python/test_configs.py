@@ -3,6 +3,7 @@ are quoted in bench/ stay what those runs were trained with."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -69,3 +70,30 @@ def test_a_command_config_takes_its_fields_from_the_parsed_arguments():
     assert config_from_args(Bench, args, runs=("a",)) == Bench("data/mine", 5, ("a",))
     assert config_from_args(Bench, argparse.Namespace(samples=3)) == Bench(samples=3)
     assert config_from_args(Bench, args, samples=7).samples == 7
+
+
+
+@dataclass(frozen=True)
+class _Options:
+    out: Path = Path("bench/x")
+    seeds: int = 4
+    omegas: tuple[float, ...] = (0.0, 4.0)
+    limit: int | None = None
+    add: bool = False
+    command: str = ""
+
+
+def test_a_config_dataclass_gives_its_command_its_typed_options():
+    import argparse
+
+    from mlct.config import add_config_arguments, config_from_args
+
+    parser = argparse.ArgumentParser()
+    add_config_arguments(parser, _Options, helps={"seeds": "seeds 0..N-1"}, skip=("command",))
+    assert parser.parse_args([]) == argparse.Namespace(out=Path("bench/x"), seeds=4, omegas=[0.0, 4.0],
+                                                       limit=None, add=False)
+    args = parser.parse_args(["--out", "o", "--seeds", "2", "--omegas", "1", "8", "--limit", "32", "--add"])
+    assert config_from_args(_Options, args) == _Options(Path("o"), 2, (1.0, 8.0), 32, True)
+    assert next(a for a in parser._actions if a.dest == "seeds").help == "seeds 0..N-1"
+    with pytest.raises(SystemExit):
+        parser.parse_args(["--command", "x"])  # skipped fields are no option
