@@ -88,10 +88,8 @@ def load_prompt_set(name_or_path: str | Path) -> list[PromptCase]:
             continue
         case = _parse_line(line, f"{path}:{number}")
         if case.id in first_line_of:
-            raise ValueError(
-                f"{path}:{number}: duplicate id '{case.id}' (first on line {first_line_of[case.id]}); "
-                "give every prompt its own id"
-            )
+            raise ValueError(f"{path}:{number}: duplicate id '{case.id}' (first on line "
+                             f"{first_line_of[case.id]}); give every prompt its own id")
         first_line_of[case.id] = number
         cases.append(case)
     if not cases:
@@ -101,10 +99,8 @@ def load_prompt_set(name_or_path: str | Path) -> list[PromptCase]:
 
 def _existing(path: Path) -> Path:
     if not path.is_file():
-        raise FileNotFoundError(
-            f"prompt set {path} does not exist; name one of {', '.join(SET_NAMES)} "
-            "or give the path of a .jsonl file"
-        )
+        raise FileNotFoundError(f"prompt set {path} does not exist; name one of {', '.join(SET_NAMES)} "
+                                "or give the path of a .jsonl file")
     return path
 
 
@@ -132,7 +128,5 @@ def _check_label(action: str, style: str, where: str) -> None:
     if action not in STYLES_OF:
         raise ValueError(f"{where}: unknown action '{action}'; use one of: {', '.join(ACTIONS)}")
     if style not in STYLES_OF[action]:
-        raise ValueError(
-            f"{where}: action '{action}' has no '{style}' clips in the Bandai data; "
-            f"use one of: {', '.join(STYLES_OF[action])}"
-        )
+        raise ValueError(f"{where}: action '{action}' has no '{style}' clips in the Bandai data; "
+                         f"use one of: {', '.join(STYLES_OF[action])}")
