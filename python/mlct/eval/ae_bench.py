@@ -1,10 +1,5 @@
-"""`mlct bench ae`: the autoencoder table (issue: stage 1) on the TEST split.
-
-For every stage-1 run given (default: the cpu configuration and its ablations over the
-quantization levels l and the KL-VAE), reports MPJPE in millimetres (root-aligned and global),
-feature L1 on normalised features, the share of latent values saturated at +-1, the training
-steps and the training time measured when it ran. Writes bench/ae.json and bench/ae.md.
-"""
+"""`mlct bench ae`: each stage-1 run's reconstruction of the TEST split -> bench/ae.{json,md}: MPJPE
+(root-aligned and global), feature L1, latent saturation, turn error, movement kept, training cost."""
 
 from __future__ import annotations
 
@@ -18,6 +13,7 @@ import numpy as np
 import torch
 
 from mlct.data.corpus import load_split, load_stats, read_labels
+from mlct.eval.report import write_bench_files
 
 RARE_BELOW = 100  # an action with fewer training motions than this is "rare" (Bandai: dataset-1's)
 DEFAULT_RUNS = [
@@ -62,12 +58,10 @@ def bench_autoencoders(runs: list[Path], data: str | None, out_dir: Path) -> lis
         (mean, std), test, rare = splits[corpus]
         ev = evaluate(model, test, mean, std)
         ev_rare = evaluate(model, rare, mean, std) if rare else None
-        summary = (
-            json.loads((run_dir / "summary.json").read_text()) if (run_dir / "summary.json").exists() else {}
-        )
+        summary_path = run_dir / "summary.json"
+        summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
         ck = torch.load(run_dir / "best.pt", map_location="cpu", weights_only=False)
-        rows.append(
-            {
+        rows.append({
                 "run": run_dir.name,
                 "kind": run.model.kind,
                 "levels": run.model.levels if run.model.kind == "quantized" else None,
@@ -89,10 +83,7 @@ def bench_autoencoders(runs: list[Path], data: str | None, out_dir: Path) -> lis
                 "threads": run.train.threads,
                 "saturated_share": None if np.isnan(ev["saturated_share"]) else ev["saturated_share"],
                 "measured": time.strftime("%Y-%m-%d"),
-            }
-        )
-    out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "ae.json").write_text(json.dumps({"split": "test", "rows": rows}, indent=2) + "\n")
+        })
     lines = [
         "# Stage 1: motion autoencoder on the test split",
         "",
@@ -128,7 +119,7 @@ def bench_autoencoders(runs: list[Path], data: str | None, out_dir: Path) -> lis
             f"{r['test_heading_change_err_deg']:.1f} | {r['test_movement_kept']:.2f} | "
             f"{r['test_feature_l1']:.3f} | {sat} |"
         )
-    (out_dir / "ae.md").write_text("\n".join(lines) + "\n")
+    write_bench_files(out_dir / "ae", {"split": "test", "rows": rows}, "\n".join(lines) + "\n")
     return rows
 
 

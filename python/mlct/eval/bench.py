@@ -31,16 +31,16 @@ TIMING_WARMUP = 3
 
 @dataclass(frozen=True)
 class BenchConfig:
-    data: Path
-    evaluator: Path
-    runs: Path
-    models: Path
-    out: Path
-    replications: int = 20
+    data: Path = Path("data/bandai-hml")
+    evaluator: Path = Path("runs/evaluator")
+    runs: Path = Path("runs")  # the folder holding each row's run directory
+    models: Path = Path("public/models")  # the exported ONNX models
+    out: Path = Path("bench")
+    replications: int = 20  # as Guo et al. and the paper
     mm_repeats: int = ProtocolConfig.mm_repeats
-    timing_repeats: int = 20
+    timing_repeats: int = 20  # timed generations per AITS (after warm-up)
     threads: int = 1
-    only: tuple[str, ...] = ()
+    only: tuple[str, ...] = ()  # row keys to run (default: all)
     # run name (rows.py) -> directory, for runs not stored as <runs>/<name>
     run_dirs: tuple[tuple[str, Path], ...] = ()
 
@@ -64,15 +64,8 @@ def _load_generator(row: BenchRow, config: BenchConfig):
 
 
 def _row_entry(row: BenchRow, config: BenchConfig) -> dict:
-    entry = {
-        "key": row.key,
-        "label": row.label,
-        "group": row.group,
-        "run": row.run,
-        "nfe": row.nfe,
-        "omega": row.omega,
-        "measured": provenance(),
-    }
+    entry = {"key": row.key, "label": row.label, "group": row.group, "run": row.run, "nfe": row.nfe,
+             "omega": row.omega, "measured": provenance()}
     if row.run is not None:
         entry["run_dir"] = str(config.run_dir(row.run))
     return entry
@@ -82,12 +75,8 @@ def _measure_row(row: BenchRow, config: BenchConfig, evaluator, test, protocol: 
     entry = _row_entry(row, config)
     if row.run is None:
         summary, sizes = evaluate(evaluator, test, None, protocol, row.key)
-        return entry | {
-            "status": "ok",
-            "metrics": {k: asdict(v) for k, v in summary.items()},
-            "sizes": asdict(sizes),
-            "aits": {},
-        }
+        return entry | {"status": "ok", "metrics": {k: asdict(v) for k, v in summary.items()},
+                        "sizes": asdict(sizes), "aits": {}}
     generator, problem = _load_generator(row, config)
     if generator is None:
         return entry | {"status": problem[0], "reason": problem[1]}
@@ -101,11 +90,8 @@ def _measure_row(row: BenchRow, config: BenchConfig, evaluator, test, protocol: 
 
     summary, sizes = evaluate(evaluator, test, generate, protocol, row.key)
     prompt = test[0].captions[0]
-    aits = {
-        "pytorch_cpu": time_pytorch(
-            generator, prompt, row.nfe, row.omega, config.timing_repeats, TIMING_WARMUP
-        ).as_dict()
-    }
+    aits = {"pytorch_cpu": time_pytorch(generator, prompt, row.nfe, row.omega, config.timing_repeats,
+                                        TIMING_WARMUP).as_dict()}
     if row.exported and (config.models / "manifest.json").exists():
         aits["onnxruntime_cpu"] = time_onnx(
             config.models, prompt, row.nfe, row.omega, config.timing_repeats, TIMING_WARMUP, config.threads
@@ -152,23 +138,12 @@ def run_bench(config: BenchConfig) -> list[Path]:
     previous = _previous_rows(json_path)
 
     entries = []
-    measured: dict[
-        tuple, dict
-    ] = {}  # (run dir, nfe, omega) -> entry: rows such as NFE 2 and omega 4 coincide
+    measured: dict[tuple, dict] = {}  # (run dir, nfe, omega) -> entry: NFE 2 and omega 4 coincide
     for row in rows:
         if config.only and row.key not in config.only:
-            entries.append(
-                previous.get(
-                    row.key,
-                    {
-                        "key": row.key,
-                        "label": row.label,
-                        "group": row.group,
-                        "status": "not measured",
-                        "reason": "left out with --only",
-                    },
-                )
-            )
+            left_out = {"key": row.key, "label": row.label, "group": row.group, "status": "not measured",
+                        "reason": "left out with --only"}
+            entries.append(previous.get(row.key, left_out))
             continue
         same = (None if row.run is None else str(config.run_dir(row.run)), row.nfe, row.omega)
         if same in measured and measured[same]["status"] == "ok":
@@ -179,8 +154,7 @@ def run_bench(config: BenchConfig) -> list[Path]:
 
     payload = {
         "real_train_vs_test_fid": train_test_fid(evaluator, config.data, test, config.replications),
-        "meta": provenance()
-        | {
+        "meta": provenance() | {
             "data": str(config.data),
             "evaluator": str(config.evaluator),
             "runs": str(config.runs),
@@ -202,34 +176,18 @@ def run_bench(config: BenchConfig) -> list[Path]:
 def run_args(args) -> list[Path]:
     from mlct.config import config_from_args, run_mapping
 
-    config = config_from_args(
-        BenchConfig,
-        args,
-        mm_repeats=BenchConfig.mm_repeats if args.mm_repeats is None else args.mm_repeats,
-        only=tuple(args.only or ()),
-        run_dirs=tuple(run_mapping(item) for item in args.run_dir or ()),
-    )
-    return run_bench(config)
+    run_dirs = tuple(run_mapping(item) for item in args.run_dir or ())
+    return run_bench(config_from_args(BenchConfig, args, run_dirs=run_dirs))
 
 
 def add_arguments(p) -> None:
-    p.add_argument("--data", type=Path, default=Path("data/bandai-hml"))
-    p.add_argument("--evaluator", type=Path, default=Path("runs/evaluator"))
-    p.add_argument("--runs", type=Path, default=Path("runs"), help="folder holding each row's run directory")
-    p.add_argument("--models", type=Path, default=Path("public/models"), help="exported ONNX models")
-    p.add_argument("--out", type=Path, default=Path("bench"))
-    p.add_argument("--replications", type=int, default=20, help="Guo et al. and the paper use 20")
-    p.add_argument(
-        "--mm-repeats", type=int, help="generations per MultiModality text (default 30, as Guo et al.)"
-    )
-    p.add_argument(
-        "--timing-repeats", type=int, default=20, help="timed generations per AITS (after warm-up)"
-    )
-    p.add_argument("--threads", type=int, default=1, help="CPU threads for PyTorch and onnxruntime")
-    p.add_argument("--only", nargs="*", help="row keys to run (default: all)")
-    p.add_argument(
-        "--run-dir",
-        nargs="*",
-        metavar="NAME=DIR",
-        help="where a run of rows.py lives when not at RUNS/NAME, e.g. ct_cpu=runs/ct_cpu_v4_student",
-    )
+    from mlct.config import add_config_arguments
+
+    add_config_arguments(p, BenchConfig, skip=("run_dirs",), helps={
+        "runs": "folder holding each row's run directory", "models": "exported ONNX models",
+        "replications": "Guo et al. and the paper use 20",
+        "mm_repeats": "generations per MultiModality text (30, as Guo et al.)",
+        "timing_repeats": "timed generations per AITS (after warm-up)",
+        "threads": "CPU threads for PyTorch and onnxruntime", "only": "row keys to run (default: all)"})
+    p.add_argument("--run-dir", nargs="*", metavar="NAME=DIR",
+                   help="where a run of rows.py lives when not at RUNS/NAME (ct_cpu=runs/ct_cpu_v4_student)")

@@ -1,23 +1,16 @@
 """`mlct bench hard`: the hard R-precision protocol (mlct.eval.hard_protocol) beside the old one.
 
-Rows: the real test motions, and the shipped ONNX models (public/models, the product's path:
-mlct.inference.onnx_pipeline) at NFE 1, 2, 4 and 8 on the prompt's own text embedding
-(understood=False) plus NFE 2 with the label table's anchor (understood=True, the product's
-default), all at omega 4. Each replication draws one caption per test motion and the reference crops
-exactly as mlct.eval.protocol does (same seeds, so the Real row's old-protocol numbers are those of
-the quality bench), generates one motion per test motion at its length, and measures on the
-same embeddings: FID, the old R-precision (pools of 32 random test pairs, the caption ranking
-motions, Guo et al.), MM-Dist, Diversity, and the hard R-precision (each motion ranking its caption
-against 31 confusable captions). The hard R-precision is also given on held-out phrasings: the
-motions whose drawn caption is not, letter for letter, a caption of any training motion.
-
-The ONNX decoder returns joints; they go back to features with canonicalize + joints_to_features
-(one frame fewer, so one more frame is generated, up to the 196-frame maximum).
+Rows: the real test motions and the shipped ONNX models at NFE 1, 2, 4, 8 on the prompt's own text
+embedding, plus NFE 2 with the label table (the product's default), omega 4. Each replication draws
+captions and crops as mlct.eval.protocol does (same seeds), generates one motion per test motion at
+its length, and measures FID, the old R-precision, MM-Dist, Diversity and the hard R-precision, also
+on held-out phrasings (drawn captions that are no training motion's caption).
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import hashlib
 import json
 import os
@@ -29,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from mlct import SHIPPED_MODELS_DIR
+from mlct.config import add_config_arguments, config_from_args
 from mlct.eval.settings import BENCH_OMEGA
 
 NFE_VALUES = (1, 2, 4, 8)
@@ -157,44 +151,22 @@ def _setting(config: HardBenchConfig) -> _Setting:
     text = evaluator.embed_texts(bank.texts)
     test_labels = _labels(config.data, test)
     return _Setting(
-        config=config,
-        evaluator=evaluator,
-        test=test,
-        test_labels=test_labels,
-        bank_size=len(bank.texts),
-        text=text,
-        hard=HardPools(test_labels, bank, text),
-        lookup=bank.lookup(),
-        seen_in_training={normal_text(c) for r in splits["train"] for c in r.captions},
+        config, evaluator, test, test_labels, len(bank.texts), text, HardPools(test_labels, bank, text),
+        bank.lookup(), seen_in_training={normal_text(c) for r in splits["train"] for c in r.captions},
         diversity_times=min(DIVERSITY_TIMES_MAX, len(test) // 2),
-        manifest_sha256=hashlib.sha256((config.models / "manifest.json").read_bytes()).hexdigest(),
-    )
-
-
-def _motions(row: HardRow, generate, s: _Setting, captions: list[str], rng, seeds) -> list[np.ndarray]:
-    """The motions under test, with the draws of mlct.eval.protocol._replication: the real crops or
-    one ONNX generation per motion."""
-    from mlct.eval.evaluator import motion_view
-    from mlct.eval.train import random_crop
-
-    if row.nfe is None:
-        return [random_crop(rec.features, rng) for rec in s.test]
-    lengths = [len(motion_view(rec.features)) for rec in s.test]
-    return [generate(c, n, int(seeds.integers(2**32))) for c, n in zip(captions, lengths, strict=True)]
+        manifest_sha256=hashlib.sha256((config.models / "manifest.json").read_bytes()).hexdigest())
 
 
 def _replication(row: HardRow, generate, s: _Setting, r: int) -> tuple[dict[str, float], np.ndarray, int]:
     """One replication's metrics, the distractor tier counts of its pools and its held-out motions."""
     from mlct.eval import metrics
     from mlct.eval.hard_protocol import hard_r_precision, normal_text
-    from mlct.eval.train import random_crop
+    from mlct.eval.protocol import draw
 
-    # the draws of mlct.eval.protocol._replication, in its order
-    rng = np.random.default_rng([s.config.seed, r])
-    seeds = np.random.default_rng([s.config.seed, r, 1])
-    captions = [rec.captions[rng.integers(len(rec.captions))] for rec in s.test]
-    reference = s.evaluator.embed_motions([random_crop(rec.features, rng) for rec in s.test])
-    motion = s.evaluator.embed_motions(_motions(row, generate, s, captions, rng, seeds))
+    # the quality bench's draws, one generation per motion (a seed each)
+    one = None if generate is None else lambda caps, lengths, seed: [generate(caps[0], lengths[0], seed)]
+    rng, _, captions, reference, motions = draw(s.evaluator, s.test, one, s.config.seed, r, batch_size=1)
+    motion = s.evaluator.embed_motions(motions)
     caption_text = s.evaluator.embed_texts(captions)
     pools = s.hard.pools([s.lookup[normal_text(c)] for c in captions])
     old = metrics.r_precision(caption_text, motion, rng)
@@ -208,30 +180,13 @@ def _replication(row: HardRow, generate, s: _Setting, r: int) -> tuple[dict[str,
             "recognised_label": float(np.mean([p == y for p, y in pairs])),
             "recognised_action": float(np.mean([p[0] == y[0] for p, y in pairs])),
         }
-    values = recognised | {
-        "fid": metrics.fid(reference, motion),
-        "r_precision_top1": float(old[0]),
-        "r_precision_top2": float(old[1]),
-        "r_precision_top3": float(old[2]),
-        "hard_top1": float(top[0]),
-        "hard_top2": float(top[1]),
-        "hard_top3": float(top[2]),
-        "heldout_hard_top1": float(top_heldout[0]),
-        "heldout_hard_top3": float(top_heldout[2]),
-        "mm_dist": metrics.mm_dist(caption_text, motion),
-        "diversity": metrics.diversity(motion, s.diversity_times, rng),
-    }
+    values = recognised | {"fid": metrics.fid(reference, motion)}
+    values |= {f"r_precision_top{k + 1}": float(old[k]) for k in range(3)}
+    values |= {f"hard_top{k + 1}": float(top[k]) for k in range(3)}
+    values |= {"heldout_hard_top1": float(top_heldout[0]), "heldout_hard_top3": float(top_heldout[2]),
+               "mm_dist": metrics.mm_dist(caption_text, motion),
+               "diversity": metrics.diversity(motion, s.diversity_times, rng)}
     return values, s.hard.tier_counts(pools), int(heldout.sum())
-
-
-def _generator(row: HardRow, config: HardBenchConfig, made: dict):
-    """The row's generator (None for the real motions); ONNX ones are shared between rows."""
-    if row.nfe is None:
-        return None
-    key = (row.nfe, row.understood)
-    if key not in made:
-        made[key] = OnnxFeatures(config.models, row.nfe, config.omega, row.understood, config.threads)
-    return made[key]
 
 
 def _measure(row: HardRow, generate, s: _Setting, meta: dict) -> dict:
@@ -246,10 +201,8 @@ def _measure(row: HardRow, generate, s: _Setting, meta: dict) -> dict:
         runs.append(values)
         tiers += counts
         heldout_count += heldout
-        print(
-            f"{row.key} replication {r + 1}/{s.config.replications}: hard R@3 {values['hard_top3']:.3f}, "
-            f"old R@3 {values['r_precision_top3']:.3f}, FID {values['fid']:.5f}"
-        )
+        print(f"{row.key} replication {r + 1}/{s.config.replications}: hard R@3 {values['hard_top3']:.3f}, "
+              f"old R@3 {values['r_precision_top3']:.3f}, FID {values['fid']:.5f}")
     measured = {k: meta[k] for k in ("created", "git_commit", "git_dirty", "load_average_1m")}
     measured["manifest_sha256"] = s.manifest_sha256
     return asdict(row) | {
@@ -280,7 +233,7 @@ def _check(config: HardBenchConfig) -> None:
 def run_hard_bench(config: HardBenchConfig) -> list[Path]:
     import torch
 
-    from mlct.eval.report import provenance, write_json
+    from mlct.eval.report import provenance, write_bench_files
 
     _check(config)
     rows = [r for r in ROWS if not config.only or r.key in config.only]
@@ -288,15 +241,17 @@ def run_hard_bench(config: HardBenchConfig) -> list[Path]:
     meta = provenance()
     started = time.perf_counter()
     s = _setting(config)
-    made: dict = {}
-    entries = [_measure(row, _generator(row, config, made), s, meta) for row in rows]
+    # the ONNX generators, shared between rows
+    generator = functools.cache(lambda nfe, understood: OnnxFeatures(config.models, nfe, config.omega,
+                                                                     understood, config.threads))
+    entries = [_measure(row, None if row.nfe is None else generator(row.nfe, row.understood), s, meta)
+               for row in rows]
     if config.only:  # the rows left out keep their previous measurement
         entries = _merge_previous(config.out.with_suffix(".json"), entries)
     manifest = json.loads((config.models / "manifest.json").read_text(encoding="utf-8"))
 
     payload = {
-        "meta": meta
-        | {
+        "meta": meta | {
             "data": str(config.data),
             "evaluator": str(config.evaluator),
             "models": str(config.models),
@@ -312,11 +267,7 @@ def run_hard_bench(config: HardBenchConfig) -> list[Path]:
         },
         "rows": entries,
     }
-    config.out.parent.mkdir(parents=True, exist_ok=True)
-    json_path = config.out.with_suffix(".json")
-    write_json(json_path, payload)
-    md_path = write_hard_markdown(payload, config.out.with_suffix(".md"))
-    return [json_path, md_path]
+    return write_bench_files(config.out, payload, hard_markdown(payload))
 
 
 COLUMNS = [  # (metric key, column, decimals)
@@ -366,7 +317,7 @@ def _provenance_lines(rows: list[dict]) -> list[str]:
     return [*lines, ""]
 
 
-def write_hard_markdown(payload: dict, path: Path) -> Path:
+def hard_markdown(payload: dict) -> str:
     from mlct.eval.report import commit_text, interval_text, markdown_table
 
     meta, rows = payload["meta"], payload["rows"]
@@ -376,70 +327,48 @@ def write_hard_markdown(payload: dict, path: Path) -> Path:
     ]
     tiers = rows[0]["distractor_tiers"] if rows else {}
     heldout = rows[0]["heldout_motions_per_replication"] if rows else 0
-    text = "\n".join(
-        [
-            "# Quality on the hard R-precision protocol",
-            "",
-            f"Test split of `{meta['data']}` ({meta['test_motions']} motions), evaluator "
-            f"`{meta['evaluator']}`, models `{meta['models']}` ({meta['model_name']}"
-            + (f", manifest.json sha256 {meta['manifest_sha256'][:12]}" if "manifest_sha256" in meta else "")
-            + "), omega "
-            f"{meta['omega']:g}. Each metric: mean ± 95% "
-            f"interval over {meta['replications']} replications (a subset of the quality bench's 20, to keep "
-            "the CPU cost modest); each replication draws the captions and crops with the quality bench's "
-            "seeds.",
-            "",
-            "**hard R@k**: each motion ranks its own caption against 31 distractor captions of other labels "
-            "(mlct/eval/hard_protocol.py): the captions nearest to the true one in the evaluator's text "
-            "space among the mirrored side's label, the same action's other styles and the same action "
-            f"family, from a bank of {meta['bank_captions']} distinct captions of every split. Per pool: "
-            + ", ".join(f"{v:.1f} {k}" for k, v in tiers.items())
-            + " distractors on average. **held-out phrasings**: the same on the motions whose drawn caption "
-            f"is no training motion's caption ({heldout:.0f} of {meta['test_motions']} per replication). "
-            "**old R@k**: the quality bench's protocol (pools of 32 random test pairs, the caption ranking "
-            "the motions); its R@1 counts same-label motions of the pool as misses, so R@1 is not comparable "
-            "across the two protocols, R@3 is.",
-            "",
-            markdown_table(header, table),
-            "",
-            *_recognised_lines(rows),
-            f"Not re-measured: {NOT_REMEASURED}. docs/RESULTS.md reads the NFE rows.",
-            "",
-            *_provenance_lines(rows),
-            f"Written by `mlct bench hard` at commit {commit_text(meta)}, {meta['created']}, in "
-            f"{meta['seconds']:.0f} s on {meta['threads']} thread(s), 1-minute load average "
-            f"{meta['load_average_1m']:.2f} at the start, {meta['load_average_1m_end']:.2f} at the end. "
-            f"Regenerate: `mlct bench hard --replications {meta['replications']}`.",
-            "",
-        ]
-    )
-    path.write_text(text, encoding="utf-8")
-    return path
+    return "\n".join([
+        "# Quality on the hard R-precision protocol",
+        "",
+        f"Test split of `{meta['data']}` ({meta['test_motions']} motions), evaluator "
+        f"`{meta['evaluator']}`, models `{meta['models']}` ({meta['model_name']}"
+        + (f", manifest.json sha256 {meta['manifest_sha256'][:12]}" if "manifest_sha256" in meta else "")
+        + "), omega "
+        f"{meta['omega']:g}. Each metric: mean ± 95% "
+        f"interval over {meta['replications']} replications (a subset of the quality bench's 20, to keep "
+        "the CPU cost modest); each replication draws the captions and crops with the quality bench's "
+        "seeds.",
+        "",
+        "**hard R@k**: each motion ranks its own caption against 31 distractor captions of other labels "
+        "(mlct/eval/hard_protocol.py): the captions nearest to the true one in the evaluator's text "
+        "space among the mirrored side's label, the same action's other styles and the same action "
+        f"family, from a bank of {meta['bank_captions']} distinct captions of every split. Per pool: "
+        + ", ".join(f"{v:.1f} {k}" for k, v in tiers.items())
+        + " distractors on average. **held-out phrasings**: the same on the motions whose drawn caption "
+        f"is no training motion's caption ({heldout:.0f} of {meta['test_motions']} per replication). "
+        "**old R@k**: the quality bench's protocol (pools of 32 random test pairs, the caption ranking "
+        "the motions); its R@1 counts same-label motions of the pool as misses, so R@1 is not comparable "
+        "across the two protocols, R@3 is.",
+        "",
+        markdown_table(header, table),
+        "",
+        *_recognised_lines(rows),
+        f"Not re-measured: {NOT_REMEASURED}. docs/RESULTS.md reads the NFE rows.",
+        "",
+        *_provenance_lines(rows),
+        f"Written by `mlct bench hard` at commit {commit_text(meta)}, {meta['created']}, in "
+        f"{meta['seconds']:.0f} s on {meta['threads']} thread(s), 1-minute load average "
+        f"{meta['load_average_1m']:.2f} at the start, {meta['load_average_1m_end']:.2f} at the end. "
+        f"Regenerate: `mlct bench hard --replications {meta['replications']}`.",
+        "",
+    ])
 
 
 def run_args(args: argparse.Namespace) -> list[Path]:
-    config = HardBenchConfig(
-        data=args.data,
-        evaluator=args.evaluator,
-        models=args.models,
-        out=args.out,
-        replications=args.replications,
-        omega=args.omega,
-        threads=args.threads,
-        only=tuple(args.only or ()),
-        limit=args.limit,
-    )
-    return run_hard_bench(config)
+    return run_hard_bench(config_from_args(HardBenchConfig, args))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    d = HardBenchConfig()
-    p.add_argument("--data", type=Path, default=d.data)
-    p.add_argument("--evaluator", type=Path, default=d.evaluator)
-    p.add_argument("--models", type=Path, default=d.models)
-    p.add_argument("--out", type=Path, default=d.out, help="writes OUT.json and OUT.md")
-    p.add_argument("--replications", type=int, default=d.replications)
-    p.add_argument("--omega", type=float, default=d.omega)
-    p.add_argument("--threads", type=int, default=d.threads)
-    p.add_argument("--only", nargs="*", help=f"row keys: {', '.join(r.key for r in ROWS)}")
-    p.add_argument("--limit", type=int, default=None, help="the first N test motions only (>= 32)")
+    add_config_arguments(p, HardBenchConfig, skip=("seed",), helps={
+        "out": "writes OUT.json and OUT.md", "only": f"row keys: {', '.join(r.key for r in ROWS)}",
+        "limit": "the first N test motions only (>= 32)"})

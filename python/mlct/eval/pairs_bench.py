@@ -1,20 +1,11 @@
-"""`mlct bench pairs`: is every (action, style) pair performed, and what do the sliders buy?
+"""`mlct bench pairs`: is every (action, style) pair of the label table performed, per NFE and ω?
 
-Every pair of the label table (public/models/manifest.json's understanding.groups, 197 for the
-Bandai corpus) is generated from its anchor, the embedding the denoiser gets when the label
-table understands a prompt as that pair, at its action's typical length (the median of its
-training motions), for `seeds` seeds, at each NFE of `nfes` (ω 4) and each ω of `omegas` (NFE 2),
-cleaned up as the product shows it, and recognised by the motion recogniser
-(mlct.eval.recogniser: trained on real clips only). Reported: the share of motions whose
-recognised action is the pair's, per pair, per action and overall, with 95% intervals (per pair
-Wilson's; per action and overall a bootstrap over pairs, since a pair's seeds share a condition);
-the same over the actions with at least `common_clips` training clips (the must-show's set) and
-for each rare action by itself; and the variety of each setting: the mean distance between two
-seeds' latents of one pair (RMS over the latent), which guidance should lower.
-
-The ceiling row: the autoencoder's reconstructions of the real test motions (decode(encode(x)),
-`--ae-run`) through the same recogniser. A label its reconstructions already lose cannot be
-performed by any stage 2 on those latents: a miss is stage 1's there, stage 2's elsewhere.
+Each pair is generated from its anchor at its action's typical length for `seeds` seeds, at each NFE
+of `nfes` (at ω) and each ω of `omegas` (at NFE), cleaned up as the product shows it, and recognised
+by mlct.eval.recogniser. Reported: the share performed per pair (Wilson interval), per action and
+overall (a bootstrap over pairs), over the actions with at least `common_clips` training clips, and
+the variety of two seeds' latents. The ceiling (`--ae-run`): the real test motions and their
+reconstructions through the same recogniser.
 """
 
 from __future__ import annotations
@@ -28,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mlct.config import add_config_arguments, config_from_args
 from mlct.data.skeleton import FPS
 from mlct.eval.report import write_bench_files
 
@@ -38,7 +30,7 @@ Z95 = 1.959963984540054
 @dataclass(frozen=True)
 class PairsBenchConfig:
     models: Path = Path("public/models")  # the shipped ONNX models (with the label table)
-    run: Path | None = None  # a PyTorch stage-2 run instead (its autoencoder decodes)
+    run: Path | None = None  # a PyTorch stage-2 run instead (a training candidate; the same anchors)
     name: str = ""  # the row's name (default: the model's)
     data: Path = Path("data/bandai-hml")
     recogniser: Path = Path("runs/recogniser/recogniser.pkl")
@@ -89,9 +81,8 @@ def bootstrap_share(per_pair: list[tuple[int, int]], seed: int = 0) -> tuple[flo
     return share, float(lo), float(hi)
 
 
-def summarise(
-    pairs: list[tuple[str, str]], recognised: list[list[str]], train_clips: dict[str, int], common_clips: int,
-) -> dict:
+def summarise(pairs: list[tuple[str, str]], recognised: list[list[str]], train_clips: dict[str, int],
+              common_clips: int) -> dict:
     """Shares per pair, per action, overall, over the common actions and per rare action.
     recognised[p]: the recognised actions of pair p's motions."""
     per_pair = {}
@@ -150,43 +141,6 @@ def train_clip_counts(data: Path) -> dict[str, int]:
     return {a: len(c) for a, c in clips.items()}
 
 
-class OnnxSource:
-    """The shipped ONNX models, one motion per call (as the browser runs them)."""
-
-    def __init__(self, models: Path) -> None:
-        from mlct.inference.onnx_pipeline import OnnxPipeline, models_fingerprint
-
-        self.pipe = OnnxPipeline(models, threads=2)
-        if self.pipe.labels is None:
-            raise ValueError(f"{models}/manifest.json has no label table (mlct label-table): "
-                             "its pairs are what `mlct bench pairs` generates")
-        self.name = str(self.pipe.manifest.get("model", {}).get("name", models))
-        self.fingerprint = models_fingerprint(self.pipe.manifest)
-
-    def generate(self, anchors: np.ndarray, frames: list[int], nfe: int, omega: float, seed: int):
-        joints, latents = [], []
-        for emb, n in zip(anchors, frames, strict=True):
-            j, z = self.pipe.sample_from_embedding(emb[None], nfe, omega, n / self.pipe.fps, seed)
-            joints.append(j)
-            latents.append(z)
-        return joints, np.stack(latents)
-
-
-class RunSource:
-    """A PyTorch stage-2 run (a training candidate), a batch per call."""
-
-    def __init__(self, run: Path) -> None:
-        from mlct.inference.generate import Generator
-
-        self.gen = Generator(run, threads=2)
-        self.name = run.name
-
-    def generate(self, anchors: np.ndarray, frames: list[int], nfe: int, omega: float, seed: int):
-        steps = nfe if self.gen.method == "consistency" else 50
-        res = self.gen.generate_from_embeddings(anchors, frames, steps, omega, seed)
-        return res.joints, res.latents
-
-
 def typical_lengths(data: Path, actions: list[str]) -> dict[str, int]:
     """Each action's median training length in frames, inside the generator's range (as
     labels.typical_frames, from labels.json alone: no motion is loaded)."""
@@ -229,18 +183,45 @@ def ceiling_row(config: PairsBenchConfig, recogniser, train_clips: dict[str, int
     return rows
 
 
+def _onnx_motions(pipe):
+    """The ONNX models, one motion per call, as the browser runs them."""
+    def generate(anchors: np.ndarray, frames: list[int], nfe: int, omega: float, seed: int):
+        joints, z = zip(*(pipe.sample_from_embedding(e[None], nfe, omega, n / pipe.fps, seed)
+                          for e, n in zip(anchors, frames, strict=True)), strict=True)
+        return list(joints), np.stack(z)
+    return generate
+
+
+def _run_motions(run: Path):
+    """A PyTorch stage-2 run (a training candidate), the pairs in one batch per seed."""
+    from mlct.inference.generate import Generator
+
+    gen = Generator(run, threads=2)
+
+    def generate(anchors: np.ndarray, frames: list[int], nfe: int, omega: float, seed: int):
+        res = gen.generate_from_embeddings(anchors, frames, nfe, omega, seed)
+        return list(res.joints), res.latents
+    return generate
+
+
 def run_pairs_bench(config: PairsBenchConfig) -> list[Path]:
     from tqdm import tqdm
 
     from mlct.eval.recogniser import Recogniser
     from mlct.inference.cleanup import cleanup
-    from mlct.inference.onnx_pipeline import load_manifest
-    from mlct.inference.understanding import table_from_manifest
+    from mlct.inference.onnx_pipeline import OnnxPipeline, models_fingerprint
 
     prev = _previous(config)
     recogniser = Recogniser.load(config.recogniser)
-    source = RunSource(config.run) if config.run else OnnxSource(config.models)
-    table = table_from_manifest(load_manifest(config.models)["understanding"])
+    pipe = OnnxPipeline(config.models, threads=2)  # one motion per call, as the browser runs them
+    table = pipe.labels
+    if table is None:
+        raise ValueError(f"{config.models}/manifest.json has no label table (mlct label-table): "
+                         "its pairs are what `mlct bench pairs` generates")
+    name = str(pipe.manifest.get("model", {}).get("name", config.models))
+    generate = _onnx_motions(pipe)
+    if config.run is not None:
+        generate, name = _run_motions(config.run), config.run.name
     pairs = list(table.groups)
     train_clips = train_clip_counts(config.data)
     lengths = typical_lengths(config.data, sorted({a for a, _ in pairs}))
@@ -249,15 +230,13 @@ def run_pairs_bench(config: PairsBenchConfig) -> list[Path]:
     frames = [lengths[a] for a, _ in pairs]
     row: dict[str, dict] = {}
     settings = settings_of(config)
-    bar = tqdm(total=len(settings) * config.seeds, desc=f"bench pairs {source.name}", unit="seed")
+    bar = tqdm(total=len(settings) * config.seeds, desc=f"bench pairs {name}", unit="seed")
     for nfe, omega in settings:
         recognised: list[list[str]] = [[] for _ in pairs]
         latents = []
         for seed in range(config.seeds):
-            joints, z = source.generate(anchors, frames, nfe, omega, seed)
-            if config.cleanup:
-                joints = [cleanup(j) for j in joints]
-            got, _ = recogniser.predict(list(joints))
+            joints, z = generate(anchors, frames, nfe, omega, seed)
+            got, _ = recogniser.predict([cleanup(j) for j in joints] if config.cleanup else list(joints))
             for k, g in enumerate(got):
                 recognised[k].append(str(g))
             latents.append(z)
@@ -271,11 +250,10 @@ def run_pairs_bench(config: PairsBenchConfig) -> list[Path]:
         "config": _settings(config) | {"recogniser": str(config.recogniser)},
         "train_clips": train_clips,
         "seconds": {a: n / FPS for a, n in lengths.items()},
-        "rows": {config.name or source.name: row},
+        "rows": {config.name or name: row},
     }
     # Which files an ONNX row measured (mlct export --only quality copies only a matching row).
-    fingerprint = getattr(source, "fingerprint", None)
-    result["fingerprints"] = {config.name or source.name: fingerprint} if fingerprint else {}
+    result["fingerprints"] = {} if config.run else {config.name or name: models_fingerprint(pipe.manifest)}
     if config.ae_run is not None:
         result["ceiling"] = ceiling_row(config, recogniser, train_clips)
     if prev is not None:
@@ -353,28 +331,17 @@ def render_markdown(result: dict) -> str:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    d = PairsBenchConfig()
-    p.add_argument("--models", type=Path, default=d.models, help="ONNX models with a label table")
-    p.add_argument("--run", type=Path, help="a PyTorch stage-2 run instead of the ONNX models")
-    p.add_argument("--name", default="", help="the row's name (default: the model's)")
-    p.add_argument("--data", type=Path, default=d.data)
-    p.add_argument("--recogniser", type=Path, default=d.recogniser, help="fitted by `mlct bench recogniser`")
-    p.add_argument("--ae-run", type=Path, help="adds the ceiling: its reconstructions of the test motions")
-    p.add_argument("--out", type=Path, default=d.out, help="writes <out>.json and <out>.md")
-    p.add_argument("--seeds", type=int, default=d.seeds)
-    p.add_argument("--nfes", type=int, nargs="+", default=list(d.nfes), help="the NFE sweep (at --omega)")
-    p.add_argument("--omegas", type=float, nargs="+", default=list(d.omegas), help="the ω sweep (at --nfe)")
-    p.add_argument("--nfe", type=int, default=d.nfe)
-    p.add_argument("--omega", type=float, default=d.omega)
+    add_config_arguments(p, PairsBenchConfig, skip=("cleanup", "common_clips"), helps={
+        "models": "ONNX models with a label table",
+        "run": "a PyTorch stage-2 run instead (its anchors: --models')",
+        "name": "the row's name (default: the model's)", "recogniser": "fitted by `mlct bench recogniser`",
+        "ae_run": "adds the ceiling: its reconstructions of the test motions",
+        "out": "writes <out>.json and <out>.md", "nfes": "the NFE sweep (at --omega)",
+        "omegas": "the ω sweep (at --nfe)", "add": "keep <out>.json's other rows"})
     p.add_argument("--no-cleanup", action="store_true", help="recognise the raw decoded motions")
-    p.add_argument("--add", action="store_true", help="keep <out>.json's other rows")
 
 
 def run_args(args: argparse.Namespace) -> list[Path]:
     if args.seeds < 1:
         raise ValueError(f"--seeds must be at least 1, got {args.seeds}")
-    return run_pairs_bench(PairsBenchConfig(
-        models=args.models, run=args.run, name=args.name, data=args.data, recogniser=args.recogniser,
-        ae_run=args.ae_run, out=args.out, seeds=args.seeds, nfes=tuple(args.nfes),
-        omegas=tuple(args.omegas), nfe=args.nfe, omega=args.omega, cleanup=not args.no_cleanup, add=args.add,
-    ))
+    return run_pairs_bench(config_from_args(PairsBenchConfig, args, cleanup=not args.no_cleanup))

@@ -1,18 +1,10 @@
-"""`mlct bench physics`: the clean-up's effect on physical plausibility and quality ->
-bench/physics.{json,md}.
+"""`mlct bench physics`: the clean-up's effect on physical plausibility and quality.
 
-Two sets of motions, each measured as they are and after mlct.inference.cleanup:
-- generated: one motion per record of the test split from the shipped ONNX models (public/models),
-  its first caption at its length, seed = the record's index, NFE 2, omega 4 (the web page's defaults);
-- real: the test split's motions themselves (their features -> joints, as bench/quality's physical
-  columns do).
-Measures: skating ratio, floor penetration (mean depth, share of frames), jerk (mlct.eval.physics),
-and the bone-length spread (max - min of each bone over a motion, mm). With a trained evaluator
-(runs/evaluator), FID against the real motions of the split and R-precision of the captions, with and
-without the clean-up. The action kept: wrist swings and peak wrist speeds of the wave and punch
-prompts ("a person <label>", several seeds) and of real training motions of those labels.
-The per-joint jitter references of CleanupConfig are measured again on the train split, and the
-browser clean-up's time (scripts/bench-cleanup.mjs -> bench/physics_ts.json) is copied in.
+Generated (one motion per test record from the ONNX models: its first caption at its length, seed =
+its index) and real test motions, each as they are and after mlct.inference.cleanup: skating,
+penetration, jerk (mlct.eval.physics), bone-length spread; with a trained evaluator FID and
+R-precision; the wrist swings of the wave and punch prompts; the jitter references of CleanupConfig
+measured again; and the browser clean-up's time (bench/physics_ts.json) copied in.
 """
 
 from __future__ import annotations
@@ -25,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mlct.config import config_from_args
+from mlct.config import add_config_arguments, config_from_args
 from mlct.eval import physics
 from mlct.eval.labels import action_prompt, corpus_labels, wrist_swings
 from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
@@ -36,14 +28,9 @@ WRISTS = (20, 21)
 MIRROR = (0, 2, 1, 3, 5, 4, 6, 8, 7, 9, 11, 10, 12, 14, 13, 15, 17, 16, 19, 18, 21, 20)
 R_PRECISION_SHUFFLES = 20
 SPLIT = "test"  # whose records are generated and compared (the clean-up's settings were chosen on val)
-TARGETS = {  # the issue's: with the clean-up, against real test motions
-    "skating_vs_real": 1.2,
-    "penetration_m": 0.001,
-    "penetration_ratio": 0.05,
-    "jerk_vs_real": 1.2,
-    "bone_spread_mm": 1.0,
-    "quality_change": 0.05,
-    "browser_ms": 2.0,
+TARGETS = {  # with the clean-up, against real test motions
+    "skating_vs_real": 1.2, "penetration_m": 0.001, "penetration_ratio": 0.05, "jerk_vs_real": 1.2,
+    "bone_spread_mm": 1.0, "quality_change": 0.05, "browser_ms": 2.0,
 }
 
 
@@ -114,14 +101,10 @@ def quality(real: np.ndarray, gen: np.ndarray, text: np.ndarray) -> dict:
     (pools of 32, mean over 20 shuffles)."""
     from mlct.eval import metrics
 
-    shuffles = [
-        metrics.r_precision(text, gen, np.random.default_rng([0, r])) for r in range(R_PRECISION_SHUFFLES)
-    ]
-    hits = np.mean(shuffles, 0)
-    return {
-        "fid": metrics.fid(real, gen),
-        **{f"r_precision_top{k + 1}": float(h) for k, h in enumerate(hits)},
-    }
+    hits = np.mean([metrics.r_precision(text, gen, np.random.default_rng([0, r]))
+                    for r in range(R_PRECISION_SHUFFLES)], 0)
+    top = {f"r_precision_top{k + 1}": float(h) for k, h in enumerate(hits)}
+    return {"fid": metrics.fid(real, gen), **top}
 
 
 def train_test_fid(evaluator, train, real_test: np.ndarray) -> float:
@@ -133,9 +116,8 @@ def train_test_fid(evaluator, train, real_test: np.ndarray) -> float:
     return metrics.fid(evaluator.embed_motions([train[i].features for i in pick]), real_test)
 
 
-def quality_section(
-    config: PhysicsBenchConfig, test, train, raw: list[np.ndarray], clean: list[np.ndarray]
-) -> dict:
+def quality_section(config: PhysicsBenchConfig, test, train, raw: list[np.ndarray],
+                    clean: list[np.ndarray]) -> dict:
     from mlct.eval.evaluator import CHECKPOINT_NAME, load_evaluator
 
     if not (config.evaluator / CHECKPOINT_NAME).exists():
@@ -146,38 +128,25 @@ def quality_section(
     raw_emb, clean_emb = motion_embeddings(evaluator, raw), motion_embeddings(evaluator, clean)
     before, after = quality(real, raw_emb, text), quality(real, clean_emb, text)
     change = {k: (after[k] - before[k]) / abs(before[k]) if before[k] else 0.0 for k in before}
-    return {
-        "status": "ok",
-        "real_train_vs_test_fid": train_test_fid(evaluator, train, real),
-        "evaluator": str(config.evaluator),
-        "raw": before,
-        "cleaned": after,
-        "relative_change": change,
-    }
+    return {"status": "ok", "real_train_vs_test_fid": train_test_fid(evaluator, train, real),
+            "evaluator": str(config.evaluator), "raw": before, "cleaned": after, "relative_change": change}
 
 
 # ---------------------------------------------------------------- generation
-def generate_for_records(pipeline, test, config: PhysicsBenchConfig) -> tuple[list[np.ndarray], list[str]]:
+def generate_for_records(pipeline, test, config: PhysicsBenchConfig) -> list[np.ndarray]:
+    """One motion per record: its first caption at its length (within the models' range), seed = index."""
     lo, hi = pipeline.frame_range
-    motions, captions = [], []
-    for i, record in enumerate(test):
-        frames = int(np.clip(record.length, lo, hi))
-        caption = record.captions[0]
-        res = pipeline.generate(caption, config.nfe, config.omega, frames / pipeline.fps, i)
-        motions.append(res.joints.astype(np.float64))
-        captions.append(caption)
-    return motions, captions
+    seconds = [int(np.clip(r.length, lo, hi)) / pipeline.fps for r in test]
+    return [pipeline.generate(r.captions[0], config.nfe, config.omega, s, i).joints.astype(np.float64)
+            for i, (r, s) in enumerate(zip(test, seconds, strict=True))]
 
 
 def swing_entry(raw: np.ndarray, fps: float) -> dict:
     """Wrist swings and peak wrist speed of joints as they are and after the clean-up."""
     clean = C.cleanup(raw)
-    return {
-        "swings_raw": wrist_swings(raw),
-        "swings_cleaned": wrist_swings(clean),
-        "peak_wrist_m_s_raw": peak_wrist_speed(raw, fps),
-        "peak_wrist_m_s_cleaned": peak_wrist_speed(clean, fps),
-    }
+    return {"swings_raw": wrist_swings(raw), "swings_cleaned": wrist_swings(clean),
+            "peak_wrist_m_s_raw": peak_wrist_speed(raw, fps),
+            "peak_wrist_m_s_cleaned": peak_wrist_speed(clean, fps)}
 
 
 def swing_section(pipeline, config: PhysicsBenchConfig, train, label_of: dict[str, str]) -> dict:
@@ -205,19 +174,13 @@ def targets(payload: dict) -> list[dict]:
     real = payload["sets"]["real"]["raw"]
     gen = payload["sets"]["generated"]["cleaned"]
     rows = [
-        (
-            "skating ratio <= 1.2x real",
-            gen["skating_ratio"],
-            TARGETS["skating_vs_real"] * real["skating_ratio"],
-        ),
+        ("skating ratio <= 1.2x real", gen["skating_ratio"],
+         TARGETS["skating_vs_real"] * real["skating_ratio"]),
         ("penetration mean <= 1 mm (m)", gen["penetration_m"], TARGETS["penetration_m"]),
         ("penetration frames <= 5%", gen["penetration_ratio"], TARGETS["penetration_ratio"]),
         ("jerk <= 1.2x real (m/s^3)", gen["jerk_m_s3"], TARGETS["jerk_vs_real"] * real["jerk_m_s3"]),
-        (
-            "every bone constant within 1 mm (largest spread, mm)",
-            gen["bone_spread_mm_max"],
-            TARGETS["bone_spread_mm"],
-        ),
+        ("every bone constant within 1 mm (largest spread, mm)", gen["bone_spread_mm_max"],
+         TARGETS["bone_spread_mm"]),
     ]
     q = payload["quality"]
     if q["status"] == "ok":
@@ -228,19 +191,13 @@ def targets(payload: dict) -> list[dict]:
             rows.append((f"{key} at most 5% below the uncleaned (relative drop)", -change[key], limit))
     ts = payload.get("browser_timing")
     if ts:
-        chromium = ts["chromium"]
+        chromium, limit = ts["chromium"], TARGETS["browser_ms"]
         rows += [
-            (
-                "browser clean-up of 196 frames <= 2 ms, warm (median ms, Chromium)",
-                chromium["warm"]["median_ms"],
-                TARGETS["browser_ms"],
-            ),
-            (
-                "browser clean-up of 196 frames <= 2 ms, a page's first "
-                "(median ms, Chromium, after its warm-up)",
-                chromium["after_warm_up"]["first_call_ms"][0],
-                TARGETS["browser_ms"],
-            ),
+            ("browser clean-up of 196 frames <= 2 ms, warm (median ms, Chromium)",
+             chromium["warm"]["median_ms"], limit),
+            ("browser clean-up of 196 frames <= 2 ms, a page's first "
+             "(median ms, Chromium, after its warm-up)",
+             chromium["after_warm_up"]["first_call_ms"][0], limit),
         ]
     return [
         {"target": name, "value": float(v), "limit": float(limit), "met": bool(v <= limit)}
@@ -286,15 +243,14 @@ def run_physics_bench(config: PhysicsBenchConfig) -> list[Path]:
     train = load_split(config.data, "train")
     label_of = corpus_labels(config.data, "action", required=False)
 
-    generated, _ = generate_for_records(pipeline, test, config)
+    generated = generate_for_records(pipeline, test, config)
     real = [features_to_joints(r.features) for r in test]
     generated_clean, gen_ms = timed_cleanup(generated)
     real_clean, _ = timed_cleanup(real)
     measured = jitter_reference([features_to_joints(r.features) for r in train])
 
     payload = {
-        "meta": provenance()
-        | {
+        "meta": provenance() | {
             "data": str(config.data),
             "models": str(config.models),
             "model_name": pipeline.manifest.get("name"),
@@ -307,11 +263,8 @@ def run_physics_bench(config: PhysicsBenchConfig) -> list[Path]:
             "cleanup_config": C.DEFAULT.as_dict(),
         },
         "sets": {
-            "generated": {
-                "motions": len(generated),
-                "raw": set_summary(generated),
-                "cleaned": set_summary(generated_clean),
-            },
+            "generated": {"motions": len(generated), "raw": set_summary(generated),
+                          "cleaned": set_summary(generated_clean)},
             "real": {"motions": len(real), "raw": set_summary(real), "cleaned": set_summary(real_clean)},
         },
         "jitter_reference": {
@@ -330,10 +283,6 @@ def run_physics_bench(config: PhysicsBenchConfig) -> list[Path]:
 
 
 # ---------------------------------------------------------------- markdown
-def _f(v: float, digits: int) -> str:
-    return f"{v:.{digits}f}"
-
-
 def _physics_table(sets: dict, split: str) -> str:
     from mlct.eval.report import markdown_table
 
@@ -341,28 +290,14 @@ def _physics_table(sets: dict, split: str) -> str:
     for name, label in (("generated", "generated"), ("real", f"real {split}")):
         for stage in ("raw", "cleaned"):
             s = sets[name][stage]
-            rows.append(
-                [
-                    f"{label}, {'as they are' if stage == 'raw' else 'cleaned'}",
-                    str(sets[name]["motions"]),
-                    _f(s["skating_ratio"], 3),
-                    _f(s["penetration_m"] * 1e3, 3),
-                    _f(s["penetration_ratio"] * 100, 1),
-                    _f(s["jerk_m_s3"], 1),
-                    _f(s["bone_spread_mm_mean_of_max"], 2),
-                    _f(s["bone_spread_mm_max"], 2),
-                ]
-            )
-    header = [
-        "motions",
-        "n",
-        "skating ratio",
-        "penetration mean (mm)",
-        "penetration frames (%)",
-        "jerk (m/s³)",
-        "bone spread, mean of largest (mm)",
-        "bone spread, largest (mm)",
-    ]
+            rows.append([
+                f"{label}, {'as they are' if stage == 'raw' else 'cleaned'}", str(sets[name]["motions"]),
+                f"{s['skating_ratio']:.3f}", f"{s['penetration_m'] * 1e3:.3f}",
+                f"{s['penetration_ratio'] * 100:.1f}", f"{s['jerk_m_s3']:.1f}",
+                f"{s['bone_spread_mm_mean_of_max']:.2f}", f"{s['bone_spread_mm_max']:.2f}",
+            ])
+    header = ["motions", "n", "skating ratio", "penetration mean (mm)", "penetration frames (%)",
+              "jerk (m/s³)", "bone spread, mean of largest (mm)", "bone spread, largest (mm)"]
     return markdown_table(header, rows)
 
 
@@ -380,19 +315,10 @@ def _swing_lines(swings: dict) -> list[str]:
         by_label: dict[str, list[dict]] = {}
         for r in swings[source]:
             by_label.setdefault(r["label"], []).append(r)
-        for label, items in by_label.items():
-            rows.append(
-                [
-                    source,
-                    label,
-                    str(len(items)),
-                    _before_after(items, "swings", 1),
-                    _before_after(items, "peak_wrist_m_s", 2),
-                ]
-            )
-    return [
-        markdown_table(["motions", "label", "n", "wrist swings (mean)", "peak wrist speed m/s (mean)"], rows)
-    ]
+        rows += [[source, label, str(len(items)), _before_after(items, "swings", 1),
+                  _before_after(items, "peak_wrist_m_s", 2)] for label, items in by_label.items()]
+    header = ["motions", "label", "n", "wrist swings (mean)", "peak wrist speed m/s (mean)"]
+    return [markdown_table(header, rows)]
 
 
 def render_markdown(payload: dict) -> str:
@@ -418,13 +344,9 @@ def render_markdown(payload: dict) -> str:
         "",
         "## Targets (generated motions, cleaned)",
         "",
-        markdown_table(
-            ["target", "value", "limit", "met"],
-            [
-                [t["target"], f"{t['value']:.4g}", f"{t['limit']:.4g}", "yes" if t["met"] else "**no**"]
-                for t in payload["targets"]
-            ],
-        ),
+        markdown_table(["target", "value", "limit", "met"], [
+            [t["target"], f"{t['value']:.4g}", f"{t['limit']:.4g}", "yes" if t["met"] else "**no**"]
+            for t in payload["targets"]]),
         "",
         "## Quality (evaluator)",
         "",
@@ -433,24 +355,16 @@ def render_markdown(payload: dict) -> str:
     if q["status"] == "ok":
         keys = ["fid", "r_precision_top1", "r_precision_top2", "r_precision_top3"]
         lines += [
-            markdown_table(
-                ["generated motions", *keys],
-                [
-                    ["as they are", *(f"{q['raw'][k]:.5f}" for k in keys)],
-                    ["cleaned", *(f"{q['cleaned'][k]:.5f}" for k in keys)],
-                    ["relative change", *(f"{q['relative_change'][k]:+.1%}" for k in keys)],
-                ],
-            ),
+            markdown_table(["generated motions", *keys], [
+                ["as they are", *(f"{q['raw'][k]:.5f}" for k in keys)],
+                ["cleaned", *(f"{q['cleaned'][k]:.5f}" for k in keys)],
+                ["relative change", *(f"{q['relative_change'][k]:+.1%}" for k in keys)]]),
             "",
             f"Evaluator {q['evaluator']}; features computed from the joints for both rows; FID against the "
             f"real {meta.get('split', 'test')} motions; R-precision in pools of 32, mean of 20 shuffles."
-            + (
-                " For scale, FID between as many real training motions and the real "
-                f"{meta.get('split', 'test')} motions: "
-                f"{q['real_train_vs_test_fid']:.5f}."
-                if q.get("real_train_vs_test_fid")
-                else ""
-            ),
+            + (" For scale, FID between as many real training motions and the real "
+               f"{meta.get('split', 'test')} motions: {q['real_train_vs_test_fid']:.5f}."
+               if q.get("real_train_vs_test_fid") else ""),
         ]
     else:
         lines.append(f"Not measured: {q['reason']}.")
@@ -467,10 +381,8 @@ def render_markdown(payload: dict) -> str:
         "",
         "## Cost",
         "",
+        f"Python (numpy) clean-up: median {payload['python_cleanup_ms_median']:.1f} ms per generated motion.",
     ]
-    lines.append(
-        f"Python (numpy) clean-up: median {payload['python_cleanup_ms_median']:.1f} ms per generated motion."
-    )
     ts = payload.get("browser_timing")
     if ts:
         lines += browser_cost(ts)
@@ -495,16 +407,7 @@ def run_args(args: argparse.Namespace) -> list[Path]:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--data", type=Path, default=PhysicsBenchConfig.data)
-    p.add_argument("--models", type=Path, default=PhysicsBenchConfig.models)
-    p.add_argument("--evaluator", type=Path, default=PhysicsBenchConfig.evaluator)
-    p.add_argument("--out", type=Path, default=PhysicsBenchConfig.out, help="writes OUT.json and OUT.md")
-    p.add_argument(
-        "--ts-timing",
-        type=Path,
-        default=PhysicsBenchConfig.ts_timing,
-        help="scripts/bench-cleanup.mjs's output, copied in when present",
-    )
-    p.add_argument("--limit", type=int, help="the first N records only (default: all)")
-    p.add_argument("--swing-seeds", type=int, default=PhysicsBenchConfig.swing_seeds)
-    p.add_argument("--threads", type=int, default=1, help="onnxruntime threads")
+    add_config_arguments(p, PhysicsBenchConfig, skip=("nfe", "omega"), helps={
+        "out": "writes OUT.json and OUT.md",
+        "ts_timing": "scripts/bench-cleanup.mjs's output, copied in when present",
+        "limit": "the first N records only (default: all)", "threads": "onnxruntime threads"})

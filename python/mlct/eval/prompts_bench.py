@@ -1,23 +1,12 @@
-"""`mlct bench prompts`: does the model perform what people type? The share of a frozen prompt set
-(mlct.eval.prompt_sets) whose generated motions are recognised as the asked action label.
+"""`mlct bench prompts`: the share of a frozen prompt set (mlct.eval.prompt_sets) whose generated
+motions are recognised as the asked action label.
 
-Every prompt is generated with several seeds (0..seeds-1) through the exported ONNX models
-(mlct.inference.onnx_pipeline, the path the product ships; `--models` for a candidate export), each
-at its label's typical length (the median length of the label's training motions,
-mlct.eval.labels.typical_frames). Each motion is recognised from the k nearest
-real training motions in the trained evaluator's motion space: the label whose own k nearest are
-nearest on average (`labelwise_labels`, the rule chosen on the real test motions, docs/RESULTS.md;
-the rows measured before 2026-12-21 used the majority of the k nearest, `knn_labels`, which the
-label table's anchor calibration still uses). The text side of the evaluator plays no part, so a
-prompt's wording cannot help its own score.
-
-A row reports the share recognised overall, per asked label and per asked style, which label each
-miss went to, and the same for the canonical prompts ("a person <label's first phrasing>", one
-per label) as the reference of what the model does on its own phrasings. The
-recogniser's own accuracy on the real test motions comes with the result, as its ceiling.
-
-The ONNX decoder returns joints, the evaluator reads features: joints go back to features with
-mlct.data.features.joints_to_features, which gives one frame fewer (features are frame differences).
+Every prompt is generated with seeds 0..seeds-1 through the exported ONNX models (`--models`) at its
+label's typical length (mlct.eval.labels.typical_frames), and recognised from the real training
+motions in the trained evaluator's motion space (`labelwise_labels`, docs/RESULTS.md): the text side
+plays no part, so a prompt's wording cannot help its own score. A row reports the share overall, per
+label and per style, where the misses went, and the same for the canonical prompts ("a person
+<label's first phrasing>"); the recogniser on the real test motions is its ceiling.
 """
 
 from __future__ import annotations
@@ -34,8 +23,9 @@ from pathlib import Path
 import numpy as np
 
 from mlct import SHIPPED_MODELS_DIR
-from mlct.config import config_from_args
-from mlct.eval.labels import action_labels, action_prompt, corpus_labels, typical_frames
+from mlct.config import add_config_arguments, config_from_args
+from mlct.eval.labels import action_prompt, corpus_labels, typical_frames
+from mlct.eval.prompt_sets import PromptCase, load_prompt_set, prompt_set_path, prompt_set_sha256
 from mlct.eval.report import markdown_table
 from mlct.eval.settings import BENCH_NFE, BENCH_OMEGA
 
@@ -164,71 +154,36 @@ def labels_at_least(summary: dict, threshold: float) -> int:
 
 
 # ---------------------------------------------------------------- recognition
-def knn_labels(
-    query: np.ndarray, bank: np.ndarray, labels: np.ndarray, k: int, exclude_self: bool = False
-) -> np.ndarray:
-    """Majority label of the k nearest rows of `bank` (cosine) for every row of `query`; ties go
-    to the nearest neighbour's label. With exclude_self, query i is bank row i and is skipped."""
-    q = query / np.linalg.norm(query, axis=1, keepdims=True)
-    b = bank / np.linalg.norm(bank, axis=1, keepdims=True)
-    sim = q @ b.T
-    if exclude_self:
-        np.fill_diagonal(sim, -np.inf)
-    near = np.argsort(-sim, axis=1)[:, :k]
-    out = []
-    for row in near:
-        votes = Counter(labels[row].tolist())
-        best = max(votes.values())
-        out.append(next(labels[j] for j in row if votes[labels[j]] == best))
-    return np.array(out)
-
-
-def labelwise_labels(
-    query: np.ndarray, bank: np.ndarray, labels: np.ndarray, k: int, exclude_self: bool = False
-) -> np.ndarray:
+def labelwise_labels(query: np.ndarray, bank: np.ndarray, labels: np.ndarray, k: int) -> np.ndarray:
     """The label whose own k nearest rows of `bank` are nearest on average (cosine), for every row
-    of `query`; a label with fewer than k rows uses all of them. Unlike the majority of the k
-    nearest, it can name a label with fewer than k motions (respond and punch have 2): the
-    recogniser chosen on the real test motions (docs/RESULTS.md, "Text understanding").
-    With exclude_self, query i is bank row i and is skipped."""
+    of `query`; a label with fewer than k rows uses all of them, so it can name a label with fewer
+    than k motions (respond and punch have 2), where the majority of the k nearest cannot."""
     q = query / np.linalg.norm(query, axis=1, keepdims=True)
     b = bank / np.linalg.norm(bank, axis=1, keepdims=True)
     sim = q @ b.T
-    if exclude_self:
-        np.fill_diagonal(sim, -np.inf)
     names = sorted(set(labels.tolist()))
-    scores = np.full((len(q), len(names)), -np.inf)
+    scores = np.empty((len(q), len(names)))
     for j, name in enumerate(names):
         own = np.sort(sim[:, labels == name], axis=1)[:, ::-1]
-        top = own[:, : min(k, own.shape[1])]
-        finite = np.isfinite(top)
-        count = finite.sum(axis=1)
-        total = np.where(finite, top, 0.0).sum(axis=1)
-        scores[:, j] = np.where(count > 0, total / np.maximum(count, 1), -np.inf)
+        scores[:, j] = own[:, : min(k, own.shape[1])].mean(axis=1)
     return np.array(names)[np.argmax(scores, axis=1)]
 
 
-RECOGNISER_RULES = {"majority": knn_labels, "labelwise": labelwise_labels}
-RULE = "labelwise"  # the bench's rule; the label table's anchor calibration uses majority
+RULE = "labelwise"  # the rule rows name in the report (rows before 2026-12-21: "majority")
 
 
+@dataclass(frozen=True)
 class Recogniser:
-    """Evaluator motion embeddings against the real training motions', by a rule of RECOGNISER_RULES."""
+    """Evaluator motion embeddings against the real training motions' (bank), by labelwise_labels."""
 
-    def __init__(
-        self, evaluator, bank: np.ndarray, bank_labels: np.ndarray, k: int, rule: str = "majority"
-    ) -> None:
-        if rule not in RECOGNISER_RULES:
-            raise ValueError(f"unknown recogniser {rule!r}; choose one of {', '.join(RECOGNISER_RULES)}")
-        self.evaluator = evaluator
-        self.bank = bank
-        self.bank_labels = bank_labels
-        self.k = k
-        self.rule = rule
+    evaluator: object
+    bank: np.ndarray
+    bank_labels: np.ndarray
+    k: int
 
     def __call__(self, features: Sequence[np.ndarray]) -> list[str]:
-        emb = self.evaluator.embed_motions(list(features))
-        return RECOGNISER_RULES[self.rule](emb, self.bank, self.bank_labels, self.k).tolist()
+        emb = self.evaluator.embed_motions(list(features))  # type: ignore[attr-defined]
+        return labelwise_labels(emb, self.bank, self.bank_labels, self.k).tolist()
 
 
 @dataclass(frozen=True)
@@ -248,7 +203,7 @@ class Corpus:
 def load_corpus(data: Path) -> Corpus:
     from mlct.data.corpus import load_split
 
-    action_of = action_labels(data)
+    action_of = corpus_labels(data, "action")
     style_of = corpus_labels(data, "style", required=False)
     train, test = ([r for r in load_split(data, s) if r.name in action_of] for s in ("train", "test"))
     if not train:
@@ -256,13 +211,13 @@ def load_corpus(data: Path) -> Corpus:
     return Corpus(train=train, test=test, action_of=action_of, style_of=style_of)
 
 
-def build_recogniser(evaluator_dir: Path, corpus: Corpus, k: int, rule: str = "majority") -> Recogniser:
+def build_recogniser(evaluator_dir: Path, corpus: Corpus, k: int) -> Recogniser:
     from mlct.eval.evaluator import load_evaluator
 
     evaluator = load_evaluator(evaluator_dir)
     bank = evaluator.embed_motions([r.features for r in corpus.train])
     labels = np.array([corpus.action_of[r.name] for r in corpus.train])
-    return Recogniser(evaluator, bank, labels, k, rule)
+    return Recogniser(evaluator, bank, labels, k)
 
 
 def real_test_summary(recognise: Recogniser, corpus: Corpus) -> dict | None:
@@ -270,10 +225,8 @@ def real_test_summary(recognise: Recogniser, corpus: Corpus) -> dict | None:
     if not corpus.test:
         return None
     seen = recognise([r.features for r in corpus.test])
-    outcomes = [
-        Outcome(r.name, corpus.action_of[r.name], corpus.style_of.get(r.name, "normal"), 0, s)
-        for r, s in zip(corpus.test, seen, strict=True)
-    ]
+    outcomes = [Outcome(r.name, corpus.action_of[r.name], corpus.style_of.get(r.name, "normal"), 0, s)
+                for r, s in zip(corpus.test, seen, strict=True)]
     return {k: v for k, v in summarise(outcomes).items() if k != "per_prompt"}
 
 
@@ -281,9 +234,8 @@ def real_test_summary(recognise: Recogniser, corpus: Corpus) -> dict | None:
 Generate = Callable[[str, float, int], np.ndarray]  # (prompt, seconds, seed) -> (T, F) features
 
 
-def onnx_generator(
-    models: Path, nfe: int, omega: float, threads: int, understood: bool = True
-) -> tuple[Generate, float]:
+def onnx_generator(models: Path, nfe: int, omega: float, threads: int, understood: bool = True
+                   ) -> tuple[Generate, float]:
     """generate(prompt, seconds, seed) -> features through the exported models, and their fps;
     understood: as the product runs them (the manifest's label table), else the prompt's own embedding."""
     from mlct.data.features import joints_to_features
@@ -296,9 +248,8 @@ def onnx_generator(
         return joints_to_features(joints)
 
     if understood and pipeline.labels is None:
-        raise ValueError(
-            f"{models}/manifest.json has no label table: run `mlct label-table` or use --project none"
-        )
+        raise ValueError(f"{models}/manifest.json has no label table: run `mlct label-table` or use "
+                         "--project none")
     return generate, pipeline.fps
 
 
@@ -307,14 +258,9 @@ def onnx_generator(
 PROJECTIONS = ("label-table", "none")
 
 
-def run_cases(
-    cases: Iterable,
-    seconds_of: Callable[[str], float],
-    generate: Generate,
-    recognise: Callable[[Sequence[np.ndarray]], list[str]],
-    seeds: int,
-    progress: str = "",
-) -> list[Outcome]:
+def run_cases(cases: Iterable, seconds_of: Callable[[str], float], generate: Generate,
+              recognise: Callable[[Sequence[np.ndarray]], list[str]], seeds: int,
+              progress: str = "") -> list[Outcome]:
     """Generate every case (id, prompt, action, style) with seeds 0..seeds-1 and recognise each motion."""
     from tqdm import tqdm
 
@@ -328,17 +274,9 @@ def run_cases(
     return [Outcome(c.id, c.action, c.style, seed, s) for (c, seed), s in zip(asked, seen, strict=True)]
 
 
-@dataclass(frozen=True)
-class CanonicalCase:
-    id: str
-    prompt: str
-    action: str
-    style: str = "normal"
-
-
-def canonical_cases(actions: Iterable[str]) -> list[CanonicalCase]:
+def canonical_cases(actions: Iterable[str]) -> list[PromptCase]:
     """The canonical prompt (mlct.eval.labels.action_prompt) of every label the corpus has."""
-    return [CanonicalCase(f"canonical-{a}", action_prompt(a), a) for a in sorted(actions)]
+    return [PromptCase(f"canonical-{a}", action_prompt(a), a, "normal") for a in sorted(actions)]
 
 
 def file_sha256(path: Path) -> str:
@@ -346,7 +284,6 @@ def file_sha256(path: Path) -> str:
 
 
 def measure_row(config: PromptBenchConfig, corpus: Corpus, recognise: Recogniser) -> dict:
-    from mlct.eval.prompt_sets import load_prompt_set, prompt_set_path, prompt_set_sha256
     from mlct.eval.report import provenance
 
     cases = load_prompt_set(config.prompt_set)
@@ -361,9 +298,8 @@ def measure_row(config: PromptBenchConfig, corpus: Corpus, recognise: Recogniser
     generate, fps = onnx_generator(config.models, config.nfe, config.omega, config.threads, understood)
     seconds = {a: corpus.typical_seconds(a, fps) for a in known}
     prompts = run_cases(cases, seconds.__getitem__, generate, recognise, config.seeds, "prompts")
-    canon = run_cases(
-        canonical_cases(known), seconds.__getitem__, generate, recognise, config.seeds, "canonical"
-    )
+    canon = run_cases(canonical_cases(known), seconds.__getitem__, generate, recognise, config.seeds,
+                      "canonical")
     return {
         "command": config.command,
         "measured": provenance(),
@@ -404,7 +340,7 @@ def run_prompt_bench(config: PromptBenchConfig) -> list[Path]:
         raise ValueError(f"--seeds must be at least 1, got {config.seeds}")
     rows, real = previous_result(config)  # before any work: a broken file fails fast
     corpus = load_corpus(config.data)
-    recognise = build_recogniser(config.evaluator, corpus, config.k, RULE)
+    recognise = build_recogniser(config.evaluator, corpus, config.k)
     row = measure_row(config, corpus, recognise)
     rows[config.row_name()] = row
     real[RULE] = real_test_summary(recognise, corpus)
@@ -452,29 +388,21 @@ def render_markdown(result: dict) -> str:
     for n in names:
         r = rows[n]
         p, c = r["prompts"], r["canonical"]
-        lines.append(
-            f"| {n} | {r['set']} | {p['n'] // r['seeds']} x {r['seeds']} | **{p['share']:.3f}**"
-            + (f" ± {p['ci95']:.3f}" if "ci95" in p else "")
-            + " | "
-            f"{labels_at_least(p, 0.6)}/{len(p['per_label'])} | {c['share']:.3f} | "
-            f"{labels_at_least(c, 0.5)}/{len(c['per_label'])} |"
-        )
+        ci = f" ± {p['ci95']:.3f}" if "ci95" in p else ""
+        lines.append(f"| {n} | {r['set']} | {p['n'] // r['seeds']} x {r['seeds']} | **{p['share']:.3f}**{ci} "
+                     f"| {labels_at_least(p, 0.6)}/{len(p['per_label'])} | {c['share']:.3f} | "
+                     f"{labels_at_least(c, 0.5)}/{len(c['per_label'])} |")
     for rule, real in (result.get("real_test") or {}).items():
         if real:
-            lines += [
-                "",
-                f"The {rule} recogniser on the corpus' {real['n']} real test motions: {real['share']:.3f} "
-                f"recognised as their label ({labels_at_least(real, 0.6)}/{len(real['per_label'])} labels "
-                "with test motions at >= 0.6): the ceiling of the share column.",
-            ]
+            lines += ["", f"The {rule} recogniser on the corpus' {real['n']} real test motions: "
+                      f"{real['share']:.3f} recognised as their label ({labels_at_least(real, 0.6)}/"
+                      f"{len(real['per_label'])} labels with test motions at >= 0.6): the ceiling of the "
+                      "share column."]
     lines += ["", "## Settings and provenance", ""]
     for n in names:
         r = rows[n]
-        what = (
-            f"models {r['models']} (manifest sha256 {r['models_manifest_sha256'][:12]})"
-            if "models" in r
-            else f"run {r['run']}"
-        )
+        what = (f"models {r['models']} (manifest sha256 {r['models_manifest_sha256'][:12]})" if "models" in r
+                else f"run {r['run']}")
         lines.append(
             f"- **{n}**: `{r['command']}`; commit {r['measured']['git_commit'][:12]}"
             f"{' (+ uncommitted changes)' if r['measured'].get('git_dirty') else ''}; {what}; set "
@@ -493,29 +421,17 @@ def _paired_lines(rows: dict, names: list[str]) -> list[str]:
     """Each row against the first row measured on the same prompts and seeds."""
     out = []
     for n in names:
-        base = next(
-            (
-                m
-                for m in names
-                if rows[m]["set_sha256"] == rows[n]["set_sha256"] and rows[m]["seeds"] == rows[n]["seeds"]
-            ),
-            n,
-        )
+        same = (rows[n]["set_sha256"], rows[n]["seeds"])
+        base = next((m for m in names if (rows[m]["set_sha256"], rows[m]["seeds"]) == same), n)
         a, b = rows[base]["prompts"], rows[n]["prompts"]
         if base != n and "hits_per_prompt" in a and "hits_per_prompt" in b:
             diff, ci = paired_difference(a, b)
             out.append(f"- {n} minus {base}: {diff:+.3f} ± {ci:.3f}")
     if not out:
         return []
-    return [
-        "",
-        "## Paired differences",
-        "",
-        "Share of a row minus the share of the first row on the same prompts and seeds, with the 95% "
-        "interval of the difference resampling the prompts jointly.",
-        "",
-        *out,
-    ]
+    return ["", "## Paired differences", "", "Share of a row minus the share of the first row on the same "
+            "prompts and seeds, with the 95% interval of the difference resampling the prompts jointly.", "",
+            *out]
 
 
 def _label_table(result: dict, names: list[str]) -> list[str]:
@@ -524,14 +440,9 @@ def _label_table(result: dict, names: list[str]) -> list[str]:
         {a for n in names for a in rows[n]["prompts"]["per_label"]}
         | set(rows[names[0]]["canonical"]["per_label"] if names else [])
     )
-    lines = [
-        "",
-        "## Per action label",
-        "",
-        "Share recognised as the asked label: the set's prompts, the canonical prompt, and the real test "
-        "motions of the label (the recogniser's ceiling; '-': no test motion).",
-        "",
-    ]
+    lines = ["", "## Per action label", "", "Share recognised as the asked label: the set's prompts, the "
+             "canonical prompt, and the real test motions of the label (the recogniser's ceiling; '-': no "
+             "test motion).", ""]
     table = []
     for a in labels:
         secs = next((rows[n]["seconds"][a] for n in names if a in rows[n]["seconds"]), None)
@@ -546,14 +457,8 @@ def _label_table(result: dict, names: list[str]) -> list[str]:
 
 def _style_table(rows: dict, names: list[str]) -> list[str]:
     styles = sorted({s for n in names for s in rows[n]["prompts"]["per_style"]})
-    lines = [
-        "",
-        "## Per asked style",
-        "",
-        "Share of the prompts asking for a style (normal: no style word) recognised as their action "
-        "(n = prompts x seeds).",
-        "",
-    ]
+    lines = ["", "## Per asked style", "", "Share of the prompts asking for a style (normal: no style word) "
+             "recognised as their action (n = prompts x seeds).", ""]
     table = []
     for s in styles:
         cells = []
@@ -565,14 +470,8 @@ def _style_table(rows: dict, names: list[str]) -> list[str]:
 
 
 def _confusion_lines(rows: dict, names: list[str]) -> list[str]:
-    lines = [
-        "",
-        "## Where the misses go",
-        "",
-        "Per asked label: the labels its missed motions were "
-        "recognised as, with counts (of prompts x seeds).",
-        "",
-    ]
+    lines = ["", "## Where the misses go", "", "Per asked label: the labels its missed motions were "
+             "recognised as, with counts (of prompts x seeds).", ""]
     for n in names:
         c = rows[n]["prompts"]["confusions"]
         text = "; ".join(f"{a} -> " + ", ".join(f"{b} {k}" for b, k in v.items()) for a, v in c.items())
@@ -591,17 +490,12 @@ def run_args(args: argparse.Namespace) -> list[Path]:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", default="selection", help="prompt set: selection, heldout or a .jsonl path")
-    p.add_argument("--models", type=Path, default=SHIPPED_MODELS_DIR, help="an exported models folder")
-    p.add_argument("--name", help="the row's name in the report (default: the models folder and the set)")
-    p.add_argument("--data", type=Path, default=Path("data/bandai-hml"))
-    p.add_argument("--evaluator", type=Path, default=Path("runs/evaluator"))
-    p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="writes <out>.json and <out>.md")
-    p.add_argument("--seeds", type=int, default=5, help="seeds 0..N-1 per prompt")
-    p.add_argument("--nfe", type=int, default=BENCH_NFE)
-    p.add_argument("--omega", type=float, default=BENCH_OMEGA)
-    p.add_argument("--k", type=int, default=5, help="neighbours of the kNN recogniser")
-    p.add_argument("--threads", type=int, default=1, help="CPU threads for onnxruntime and torch")
-    p.add_argument("--add", action="store_true", help="keep the other rows of <out>.json")
+    add_config_arguments(p, PromptBenchConfig, skip=("prompt_set", "command", "project"), helps={
+        "models": "an exported models folder",
+        "name": "the row's name (default: the models folder and the set)",
+        "out": "writes <out>.json and <out>.md", "seeds": "seeds 0..N-1 per prompt",
+        "k": "neighbours of the kNN recogniser", "threads": "CPU threads for onnxruntime and torch",
+        "add": "keep the other rows of <out>.json"})
     p.add_argument(
         "--project", choices=PROJECTIONS, default="label-table",
         help="what the denoiser gets for each prompt: label-table (as shipped: the anchor of the "

@@ -1,20 +1,11 @@
-"""`mlct bench style-kept`: is the asked style kept? -> bench/style_kept.{json,md}
+"""`mlct bench style-kept`: is the asked style kept?
 
-A motion asked for (action, style) keeps its style when the evaluator, choosing among that
-action's own styles only (the hard protocol's tier 1: the same action in another style), puts it
-nearest its own: each style's prototype is the mean of the evaluator's embeddings of every caption
-of that (action, style) in the corpus, and the motion's evaluator embedding picks the style whose
-prototype is the most similar (cosine). Only actions with two styles or more count; chance is the
-mean of 1 / (the action's styles).
-
-Rows, each over the same actions:
-  - real test motions (what the evaluator can tell at best);
-  - generated from each test motion's own first caption, at its length, seed = its index (the
-    template captions the models were trained on: the level the issue's target is set at);
-  - generated from the frozen held-out prompts that name a style (style other than "normal"), five
-    seeds each, at the label's median training length (as `mlct bench prompts`); `--set selection`
-    for the selection prompts instead, the set for choosing (bench/style_kept_selection.md).
-The held-out prompts are only measured here, never used to choose anything (tests/prompts/README.md).
+A motion asked for (action, style) keeps its style when its evaluator embedding is nearest (cosine)
+to that style's prototype among the action's own styles (a prototype: the mean embedding of the
+(action, style)'s corpus captions). Only actions with two styles or more count. Rows: the real test
+motions; generated from each test motion's first caption; generated from the prompts of a frozen set
+that name a style (`--set`, held-out by default: measured here, never used to choose); and a
+template caption of each of those prompts' labels.
 """
 
 from __future__ import annotations
@@ -80,11 +71,8 @@ def kept_share(choice: StyleChoice, asked: list[Label], embeddings: np.ndarray) 
     for action, rows in sorted(by_action.items()):
         chosen = choice.choose(action, embeddings[rows])
         kept = sum(c == asked[i][1] for c, i in zip(chosen, rows, strict=True))
-        per_action[action] = {
-            "n": len(rows),
-            "kept": kept / len(rows),
-            "chance": 1 / len(choice.styles[action]),
-        }
+        chance = 1 / len(choice.styles[action])
+        per_action[action] = {"n": len(rows), "kept": kept / len(rows), "chance": chance}
         hits, n = hits + kept, n + len(rows)
     chance = float(np.mean([1 / len(choice.styles[a]) for a, _ in asked if a in choice.styles])) if n else 0.0
     return {"n": n, "kept": hits / n if n else 0.0, "chance": chance, "per_action": per_action}
@@ -93,14 +81,8 @@ def kept_share(choice: StyleChoice, asked: list[Label], embeddings: np.ndarray) 
 SET_NAMES = {"heldout": "held-out", "selection": "selection"}
 
 
-def run(
-    models: Path,
-    data: Path,
-    evaluator_dir: Path,
-    threads: int,
-    seeds: int = SEEDS,
-    prompt_set: str = "heldout",
-) -> dict:
+def run(models: Path, data: Path, evaluator_dir: Path, threads: int, seeds: int = SEEDS,
+        prompt_set: str = "heldout") -> dict:
     from mlct.data.corpus import load_split
     from mlct.data.features import joints_to_features
     from mlct.eval.evaluator import load_evaluator
@@ -114,9 +96,8 @@ def run(
     corpus = load_corpus(data)
     evaluator = load_evaluator(evaluator_dir)
     # every split's captions: some (action, style) pairs have their few clips in val only
-    everything = (
-        corpus.test + corpus.train + [r for r in load_split(data, "val") if r.name in corpus.action_of]
-    )
+    val = [r for r in load_split(data, "val") if r.name in corpus.action_of]
+    everything = corpus.test + corpus.train + val
     label_of = {r.name: (corpus.action_of[r.name], corpus.style_of.get(r.name, "normal")) for r in everything}
     texts: dict[Label, set[str]] = defaultdict(set)
     for r in everything:
@@ -126,34 +107,27 @@ def run(
     pipe = OnnxPipeline(models, threads=threads)
     rows = {}
     real_asked = [label_of[r.name] for r in corpus.test]
-    rows["real test motions"] = kept_share(
-        choice, real_asked, evaluator.embed_motions([r.features for r in corpus.test])
-    )
+    real = evaluator.embed_motions([r.features for r in corpus.test])
+    rows["real test motions"] = kept_share(choice, real_asked, real)
+
+    def generated(jobs: list[tuple[str, float, int]], desc: str) -> np.ndarray:
+        """The evaluator's embeddings of a motion generated for each (caption, seconds, seed)."""
+        joints = (pipe.generate(c, BENCH_NFE, BENCH_OMEGA, t, s).joints for c, t, s in tqdm(jobs, desc=desc))
+        return evaluator.embed_motions([joints_to_features(j) for j in joints])
+
+    def case_jobs(captions: list[str]) -> list[tuple[str, float, int]]:
+        """Each case's caption with seeds 0..seeds-1 at its label's typical length."""
+        return [(caption, corpus.typical_seconds(c.action, pipe.fps), seed)
+                for c, caption in zip(cases, captions, strict=True) for seed in range(seeds)]
 
     start = time.perf_counter()
-    feats = []
-    for i, r in enumerate(tqdm(corpus.test, desc="template captions", unit="motion")):
-        seconds = min(len(r.features) / pipe.fps, float(pipe.controls["seconds"]["max"]))
-        joints = pipe.generate(r.captions[0], BENCH_NFE, BENCH_OMEGA, seconds, i).joints
-        feats.append(joints_to_features(joints))
+    longest = float(pipe.controls["seconds"]["max"])
+    jobs = [(r.captions[0], min(len(r.features) / pipe.fps, longest), i) for i, r in enumerate(corpus.test)]
     rows["generated, template captions (each test motion's first)"] = kept_share(
-        choice, real_asked, evaluator.embed_motions(feats)
-    )
-
-    def generate_cases(captions: list[str], desc: str) -> np.ndarray:
-        """Each case's caption with seeds 0..seeds-1 at its label's typical length, embedded."""
-        feats = []
-        for c, caption in zip(tqdm(cases, desc=desc, unit="prompt"), captions, strict=True):
-            seconds = corpus.typical_seconds(c.action, pipe.fps)
-            for seed in range(seeds):
-                joints = pipe.generate(caption, BENCH_NFE, BENCH_OMEGA, seconds, seed).joints
-                feats.append(joints_to_features(joints))
-        return evaluator.embed_motions(feats)
-
+        choice, real_asked, generated(jobs, "template captions"))
     asked = [(c.action, c.style) for c in cases for _ in range(seeds)]
     rows[f"generated, {set_name} prompts naming a style ({len(cases)} x {seeds} seeds)"] = kept_share(
-        choice, asked, generate_cases([c.prompt for c in cases], f"{set_name} prompts naming a style")
-    )
+        choice, asked, generated(case_jobs([c.prompt for c in cases]), f"{set_name} prompts naming a style"))
     # the same (action, style) mix, each prompt replaced by a template caption of its label (the
     # first caption of the label's first motion, test split, then train, then val): like for like
     template: dict[Label, str] = {}
@@ -161,7 +135,7 @@ def run(
         template.setdefault(label_of[r.name], r.captions[0])
     captions = [template[(c.action, c.style)] for c in cases]
     name = f"generated, a template caption of each of those prompts' labels ({len(cases)} x {seeds} seeds)"
-    rows[name] = kept_share(choice, asked, generate_cases(captions, "their labels' template captions"))
+    rows[name] = kept_share(choice, asked, generated(case_jobs(captions), "their labels' template captions"))
     return {
         "meta": {
             "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
