@@ -1,7 +1,7 @@
 // Reads BVH files with three.js's BVHLoader as it comes (no options, no correction) and prints,
 // per file, the world position of each named joint at every frame: what a three.js user sees.
 // `node scripts/bvh-read-three.mjs request.json`: {"names": [...], "fps": 20, "files": [...]} ->
-// stdout {"FILE": (frames, names, 3) nested lists}. Used by `mlct bench bvh` (mlct/eval/bvh_bench.py).
+// stdout {"FILE": (frames, names, 3) nested lists}. Used by `mlct bench bvh` (mlct/motion_io/bvh_bench.py).
 import { readFileSync } from 'node:fs';
 import { AnimationMixer, LoopOnce, Vector3 } from 'three';
 import { BVHLoader } from 'three/examples/jsm/loaders/BVHLoader.js';

@@ -60,7 +60,7 @@ BENCHES: tuple[Bench, ...] = (
     Bench("export", "parity, sizes and latency of an export (into a scratch folder) -> bench/export.*",
           "mlct_export.export_onnx"),
     Bench("bvh", "BVH joint error in four readers (mlct, bvhio, three.js, Blender), both BVH forms "
-          "-> bench/bvh.*", "mlct.eval.bvh_bench"),
+          "-> bench/bvh.*", "mlct.motion_io.bvh_bench"),
     Bench("gallery", "key poses generated for every action label -> docs/samples.png", "mlct.apps.gallery"),
     Bench("web", "the page in headless Chromium: latency, cold start -> bench/web.*", None,
           "npm run bench:web"),
