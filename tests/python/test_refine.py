@@ -48,3 +48,18 @@ def test_a_second_run_reuses_every_finished_batch_and_refuses_other_settings(tin
         refine_corpus(tiny_ae, None, out, RefineConfig(steps=6, batch=4))
     with pytest.raises(ValueError, match="--refine-steps must be at least 1"):
         refine_corpus(tiny_ae, None, tmp_path / "x.npz", RefineConfig(steps=0))
+
+
+def test_decoding_an_encode_file_gives_the_reconstructions(tiny_ae, tiny_corpus, tmp_path):
+    """The pairs bench's ceiling of a latents file (--latents) is decode(z) of each motion's own z."""
+    from mlct.data.corpus import load_split, load_stats
+    from mlct.models.reconstruction import decode_latents, reconstruct
+    from mlct.models.runs import load_autoencoder
+
+    encode_corpus(tiny_ae, None, tmp_path / "latents.npz")
+    model, _ = load_autoencoder(tiny_ae)
+    mean, std = load_stats(tiny_corpus)
+    recs = load_split(tiny_corpus, "test")
+    decoded = decode_latents(model, recs, "test", tmp_path / "latents.npz", mean, std)
+    for got, want in zip(decoded, reconstruct(model, recs, mean, std), strict=True):
+        np.testing.assert_allclose(got, want, atol=1e-4)

@@ -35,6 +35,7 @@ class PairsBenchConfig:
     data: Path = Path("data/bandai-hml")
     recogniser: Path = Path("runs/recogniser/recogniser.pkl")
     ae_run: Path | None = None  # the ceiling row: reconstructions of the real test motions
+    latents: Path | None = None  # with ae_run, also a `mlct encode` file's test latents decoded
     out: Path = Path("bench/pairs")
     seeds: int = 4
     nfes: tuple[int, ...] = (1, 2, 4, 8)
@@ -161,7 +162,7 @@ def ceiling_row(config: PairsBenchConfig, recogniser, train_clips: dict[str, int
     from mlct.data.corpus import load_split, load_stats
     from mlct.data.features import features_to_joints
     from mlct.eval.recogniser import performs
-    from mlct.models.reconstruction import reconstruct
+    from mlct.models.reconstruction import decode_latents, reconstruct
     from mlct.models.runs import load_autoencoder
 
     labels = {r["id"]: r["action"] for r in json.loads((config.data / "labels.json").read_text())}
@@ -169,10 +170,12 @@ def ceiling_row(config: PairsBenchConfig, recogniser, train_clips: dict[str, int
     truth = [labels[r.name] for r in recs]
     model, _ = load_autoencoder(config.ae_run)  # type: ignore[arg-type]
     mean, std = load_stats(config.data)
-    recon = reconstruct(model, recs, mean, std)
-    rows = {}
-    for name, feats in (("real test motions", [r.features for r in recs]),
-                        (f"{config.ae_run} reconstructions", recon)):
+    rows, sources = {}, [("real test motions", [r.features for r in recs]),
+                         (f"{config.ae_run} reconstructions", reconstruct(model, recs, mean, std))]
+    if config.latents is not None:
+        decoded = decode_latents(model, recs, "test", config.latents, mean, std)
+        sources.append((f"{config.latents} decoded", decoded))
+    for name, feats in sources:
         got, _ = recogniser.predict([features_to_joints(f, 22) for f in feats])
         hits = [performs(t, g) for g, t in zip(got, truth, strict=True)]
         per: dict[str, list[bool]] = defaultdict(list)
@@ -336,6 +339,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "run": "a PyTorch stage-2 run instead (its anchors: --models')",
         "name": "the row's name (default: the model's)", "recogniser": "fitted by `mlct bench recogniser`",
         "ae_run": "adds the ceiling: its reconstructions of the test motions",
+        "latents": "with --ae-run: the ceiling also decodes this `mlct encode` file's test latents",
         "out": "writes <out>.json and <out>.md", "nfes": "the NFE sweep (at --omega)",
         "omegas": "the ω sweep (at --nfe)", "add": "keep <out>.json's other rows"})
     p.add_argument("--no-cleanup", action="store_true", help="recognise the raw decoded motions")

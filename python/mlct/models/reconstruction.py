@@ -4,6 +4,7 @@ error, movement kept): stage 1's validation, `mlct bench ae` and the evaluation'
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -28,6 +29,28 @@ def collate(
         x[k, :n] = (records[i].features - mean) / std
         mask[k, :n] = True
     return torch.from_numpy(x), torch.from_numpy(mask)
+
+
+@torch.no_grad()
+def decode_latents(
+    model: MotionAutoencoder, records: list[MotionRecord], split: str, latents: Path, mean: np.ndarray,
+    std: np.ndarray, batch: int = 64,
+) -> list[np.ndarray]:
+    """decode(z) of each record's latent in a `mlct encode` file (found by id in `split`):
+    (T, F) un-normalised features, as reconstruct gives."""
+    saved = np.load(latents)
+    ids, splits = saved["ids"], saved["splits"]
+    where = {str(i): k for k, (i, s) in enumerate(zip(ids, splits, strict=True)) if s == split}
+    model.eval()
+    out: list[np.ndarray] = []
+    for s in range(0, len(records), batch):
+        part = records[s : s + batch]
+        z = torch.from_numpy(saved["latents"][[where[r.name] for r in part]])
+        lengths = torch.tensor([r.length for r in part])
+        y = model.decode(z, lengths, int(math.ceil(max(r.length for r in part) / model.cfg.downsample))
+                         * model.cfg.downsample).numpy() * std + mean
+        out += [y[k, : r.length] for k, r in enumerate(part)]
+    return out
 
 
 @torch.no_grad()
