@@ -14,6 +14,8 @@ import { buildSite, chromiumProblem, launchChromium, modelsProblem, REPO, startP
 import { benchHeader } from '../../scripts/lib/benchHeader.mjs';
 import { displayPrompt, isBlankPrompt } from '../../web/src/prompt';
 import { startStallProxy } from './proxy';
+import { AnimationMixer, LoopOnce, Vector3 } from 'three';
+import { BVHLoader } from 'three/examples/jsm/loaders/BVHLoader.js';
 
 const require = createRequire(import.meta.url);
 
@@ -192,6 +194,42 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
     // table shows this machine's load at the time, so a routine test run must not rewrite it.
     if (process.env.MLCT_SCREENSHOT === '1') await page.screenshot({ path: join(REPO, 'docs/screenshot.png') });
     await page.locator('#strobe').uncheck();
+  });
+
+  it('downloads a cleaned motion as a rotation-only BVH that three.js\'s BVHLoader, as it comes, reads within 1 mm of the shown joints', async () => {
+    await waitForMotion(page);
+    await page.waitForFunction(() => window.mlct?.shownMotion() != null, null, { timeout: 60_000 });
+    const shown = await page.evaluate(() => {
+      const m = window.mlct!.shownMotion()!;
+      return { joints: [...m.joints], frames: m.frames, fps: m.fps, cleanup: m.cleanup };
+    });
+    expect(shown.cleanup).toBe(true);
+    const [download] = await Promise.all([page.waitForEvent('download'), page.locator('#download-bvh').click()]);
+    const text = readFileSync(await download.path(), 'utf8');
+    // Position channels on the root only: what a humanoid importer keeps.
+    expect(text.match(/CHANNELS 6 /g)).toHaveLength(1);
+    const { skeleton, clip } = new BVHLoader().parse(text);
+    const names = (JSON.parse(readFileSync(join(REPO, 'public/models/manifest.json'), 'utf8')) as { motion: { joint_names: string[] } }).motion.joint_names;
+    const bones = names.map((name) => skeleton.getBoneByName(name)!);
+    const root = skeleton.bones[0]!;
+    const mixer = new AnimationMixer(root);
+    const action = mixer.clipAction(clip);
+    action.setLoop(LoopOnce, 1);
+    action.clampWhenFinished = true;
+    action.play();
+    let worst = 0;
+    const p = new Vector3();
+    for (let f = 0; f < shown.frames; f++) {
+      action.time = f / shown.fps;
+      mixer.update(0);
+      root.updateMatrixWorld(true);
+      bones.forEach((bone, j) => {
+        bone.getWorldPosition(p);
+        const at = (f * names.length + j) * 3;
+        worst = Math.max(worst, Math.hypot(p.x - (shown.joints[at] as number), p.y - (shown.joints[at + 1] as number), p.z - (shown.joints[at + 2] as number)));
+      });
+    }
+    expect(worst).toBeLessThan(1e-3);
   });
 
   it('downloads a GLB that parses as glTF 2.0 with a skin and an animation', async () => {
@@ -660,6 +698,8 @@ describe.skipIf(skipReason !== null)(`web page in Chromium${skipReason ? ` (skip
 
     await page.locator('#timeline-generate').click();
     await page.waitForFunction(() => window.mlct?.shownMotion()?.segments === 3, null, { timeout: 90_000 });
+    await waitForMotion(page);
+    await page.waitForFunction(() => window.mlct?.shownMotion() != null, null, { timeout: 60_000 });
     const shown = await page.evaluate(() => {
       const m = window.mlct!.shownMotion()!;
       return { frames: m.frames, fps: m.fps, cleanup: m.cleanup, joints: Array.from(m.joints) };
