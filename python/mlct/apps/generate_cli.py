@@ -35,6 +35,7 @@ from mlct.inference.cleanup import cleanup
 from mlct.inference.generate import Generator, seconds_to_frames
 from mlct.inference.onnx_pipeline import ModelFileError, OnnxPipeline, load_manifest
 from mlct.inference.understanding import LabelTable, Understanding
+from mlct.motion_io.rig import Rig, load_rig, preset_names
 
 
 @dataclass(frozen=True)
@@ -116,20 +117,38 @@ OUTPUT_FORMATS = tuple(WRITERS)
 MP4_BACKENDS = ("imageio_ffmpeg", "av")  # imageio writes MP4 through either
 
 
+RIG_FORMATS = (".bvh", ".glb")  # the files --rig writes on the character's skeleton
+
+
 def write_motion(
     path: Path,
     joints: np.ndarray,
     skeleton: Skeleton = SMPL22_SKELETON,
     title: str = "",
     cleaned: bool = False,
+    rig: Rig | None = None,
 ) -> list[Path]:
     """Write one motion in the format the suffix names; returns every file written. `cleaned`
-    (fixed bone lengths) writes a BVH with rotations alone below the root."""
+    (fixed bone lengths) writes a BVH with rotations alone below the root; `rig` writes BVH and
+    GLB on that character's skeleton (mlct.motion_io.retarget) instead of ours."""
     writer = WRITERS.get(path.suffix.lower())
     if writer is None:
         raise ValueError(f"{path}: --out must end in one of {', '.join(OUTPUT_FORMATS)}")
     path.parent.mkdir(parents=True, exist_ok=True)
+    if rig is not None and path.suffix.lower() in RIG_FORMATS:
+        return _write_on_rig(path, joints, skeleton, rig)
     return writer(path, joints, skeleton, title, cleaned)
+
+
+def _write_on_rig(path: Path, joints: np.ndarray, skeleton: Skeleton, rig: Rig) -> list[Path]:
+    from mlct.motion_io.retarget import retarget
+    from mlct.motion_io.rig_files import write_rig_bvh, write_rig_glb
+
+    if tuple(skeleton.joint_names) != SMPL22.joint_names:
+        raise ValueError(f"--rig needs our 22-joint skeleton, not {len(skeleton.joint_names)} joints")
+    write = write_rig_bvh if path.suffix.lower() == ".bvh" else write_rig_glb
+    write(path, retarget(joints, rig), skeleton.fps)
+    return [path]
 
 
 def output_paths(outs: Sequence[str]) -> list[Path]:
@@ -268,9 +287,14 @@ def raw_marked(title: str, clean: bool) -> str:
 
 
 def write_all(
-    outs: Sequence[Path], joints: np.ndarray, skeleton: Skeleton, title: str, cleaned: bool
+    outs: Sequence[Path],
+    joints: np.ndarray,
+    skeleton: Skeleton,
+    title: str,
+    cleaned: bool,
+    rig: Rig | None = None,
 ) -> None:
-    written = [w for out in outs for w in write_motion(out, joints, skeleton, title, cleaned)]
+    written = [w for out in outs for w in write_motion(out, joints, skeleton, title, cleaned, rig)]
     for path in dict.fromkeys(written):  # a .gif and an .mp4 of one stem share their .png strip
         print(f"wrote {path}")
 
@@ -315,13 +339,19 @@ def _run_timeline(args: argparse.Namespace, outs: list[Path], segments: list) ->
         f"join {result.join_ms:.2f}); {how}"
     )
     title = raw_marked(" / ".join(printable(s.prompt) or "(unconditional)" for s in segments), args.cleanup)
-    write_all(outs, result.joints, Skeleton(pipe.fps, pipe.joint_names, pipe.parents), title, args.cleanup)
+    skeleton = Skeleton(pipe.fps, pipe.joint_names, pipe.parents)
+    write_all(outs, result.joints, skeleton, title, args.cleanup, rig_of(args))
     return 0
+
+
+def rig_of(args: argparse.Namespace) -> Rig | None:
+    return None if args.rig is None else load_rig(args.rig)
 
 
 def _cmd_generate(args: argparse.Namespace) -> int:
     check_inputs(args)
     outs = output_paths(args.out)
+    rig_of(args)  # a bad --rig costs nothing: it is read before anything is generated
     if args.timeline is not None:
         return _cmd_timeline(args, outs)
     planned = None if args.run or not args.plan else plan_for(args.prompt, Path(args.models))
@@ -350,7 +380,7 @@ def _cmd_generate(args: argparse.Namespace) -> int:
     seconds = frames / motion.skeleton.fps
     print(f"generated {frames} frames ({seconds:.1f} s) from {source} in {motion.timing}; {how}")
     title = raw_marked("(unconditional)" if motion.unconditional else printable(args.prompt), args.cleanup)
-    write_all(outs, joints, motion.skeleton, title, args.cleanup)
+    write_all(outs, joints, motion.skeleton, title, args.cleanup, rig_of(args))
     return 0
 
 
@@ -412,6 +442,12 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--omega", type=float, help=_control_help("omega", "guidance scale"))
     p.add_argument("--seconds", type=float, help=_control_help("seconds", "duration in seconds"))
     p.add_argument("--seed", type=int, help=_control_help("seed", "noise seed"))
+    p.add_argument(
+        "--rig",
+        metavar="NAME_OR_FILE",
+        help=f"write .bvh and .glb on a character's skeleton, rotations only below the root: a preset "
+        f"({', '.join(preset_names())}) or a rig .json like them (docs/EXPORTS.md, Your rig)",
+    )
     p.add_argument(
         "--out",
         action="append",

@@ -126,9 +126,25 @@ def node_transforms(fit: SkeletonFit) -> NodeTransforms:
 
 
 def build_gltf(fit: SkeletonFit, joint_names: list[str], fps: float) -> gltf.GLTF2:
+    return skinned_gltf(
+        joint_names, fit.parents, node_transforms(fit), fit.bind_positions(), fps, range(len(joint_names))
+    )
+
+
+def skinned_gltf(
+    joint_names: Sequence[str],
+    parents: Sequence[int],
+    transforms: NodeTransforms,
+    bind: np.ndarray,
+    fps: float,
+    translated: Sequence[int],
+) -> gltf.GLTF2:
+    """The document: joint nodes, their skin, a stick figure in the bind pose (bind: (J, 3) world
+    joint positions), and an animation of every node's rotation and of the `translated` nodes'
+    translations (all of them for our skeleton, the root alone for a character rig)."""
     num_joints = len(joint_names)
-    transforms = node_transforms(fit)
     buffers = _BufferBuilder()
+    children = [[c for c, p in enumerate(parents) if p == j] for j in range(num_joints)]
 
     # 1. joint nodes in the bind pose, each turned so that its +Y axis runs along its bone
     nodes = [
@@ -136,7 +152,7 @@ def build_gltf(fit: SkeletonFit, joint_names: list[str], fps: float) -> gltf.GLT
             name=joint_names[j],
             translation=[float(v) for v in transforms.rest_translation[j]],
             rotation=[float(v) for v in transforms.rest_rotation[j]],
-            children=fit.children(j),
+            children=children[j],
         )
         for j in range(num_joints)
     ]
@@ -148,7 +164,7 @@ def build_gltf(fit: SkeletonFit, joint_names: list[str], fps: float) -> gltf.GLT
     skin = gltf.Skin(name="skeleton", joints=list(range(num_joints)), skeleton=0, inverseBindMatrices=ibm)
 
     # 3. mesh in bind-pose world coordinates
-    positions, normals, joint_ids, indices = _stick_figure(fit, fit.bind_positions().astype(np.float32))
+    positions, normals, joint_ids, indices = _stick_figure(parents, bind.astype(np.float32))
     weights = np.zeros((len(positions), 4), dtype=np.float32)
     weights[:, 0] = 1.0
     attributes = gltf.Attributes(
@@ -164,7 +180,7 @@ def build_gltf(fit: SkeletonFit, joint_names: list[str], fps: float) -> gltf.GLT
     nodes.append(gltf.Node(name="body", mesh=0, skin=0))  # skinned meshes ignore their node's transform
 
     # 4. animation
-    animation = _animation(transforms, fps, buffers)
+    animation = _animation(transforms, fps, buffers, set(translated))
 
     blob = buffers.blob()
     document = gltf.GLTF2(
@@ -191,16 +207,16 @@ def build_gltf(fit: SkeletonFit, joint_names: list[str], fps: float) -> gltf.GLT
     return document
 
 
-def _animation(transforms: NodeTransforms, fps: float, buffers: _BufferBuilder) -> gltf.Animation:
+def _animation(
+    transforms: NodeTransforms, fps: float, buffers: _BufferBuilder, translated: set[int]
+) -> gltf.Animation:
     frames, num_joints = transforms.rotation.shape[:2]
     times = (np.arange(frames) / fps).astype(np.float32)
     time_accessor = buffers.add(times, "SCALAR", with_bounds=True)
     samplers, channels = [], []
     for j in range(num_joints):
-        for path, values, kind in (
-            ("translation", transforms.translation[:, j], "VEC3"),
-            ("rotation", transforms.rotation[:, j], "VEC4"),
-        ):
+        moves = [("translation", transforms.translation[:, j], "VEC3")] if j in translated else []
+        for path, values, kind in [*moves, ("rotation", transforms.rotation[:, j], "VEC4")]:
             output = buffers.add(values.astype(np.float32), kind)
             samplers.append(
                 gltf.AnimationSampler(input=time_accessor, output=output, interpolation=gltf.ANIM_LINEAR)
@@ -229,16 +245,16 @@ def _continuous(quats: np.ndarray) -> np.ndarray:
 
 
 def _stick_figure(
-    fit: SkeletonFit, bind: np.ndarray
+    parents: Sequence[int], bind: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Boxes along each bone (moved by the parent joint) and a cube at each joint."""
     boxes = []
-    for j in range(1, len(fit.parents)):
-        p = fit.parents[j]
+    for j in range(1, len(parents)):
+        p = parents[j]
         length = float(np.linalg.norm(bind[j] - bind[p]))
         width = min(BONE_WIDTH_M, BONE_WIDTH_FRACTION * length)
         boxes.append((bind[p], bind[j], width, p))
-    for j in range(len(fit.parents)):
+    for j in range(len(parents)):
         half = np.array([0.0, JOINT_CUBE_M / 2, 0.0], dtype=np.float32)
         boxes.append((bind[j] - half, bind[j] + half, JOINT_CUBE_M, j))
     parts = [_box(start, end, width) for start, end, width, _ in boxes]

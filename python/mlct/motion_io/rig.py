@@ -169,8 +169,9 @@ def _joints(joints: object, names: list[str], parents: list[int], where: str) ->
     if lacking:
         raise RigError(f"{where}: joints name bone(s) the rig lacks: {', '.join(lacking)}")
     index = {k: names.index(v) for k, v in joints.items()}
-    if len(set(index.values())) != len(index):
-        raise RigError(f"{where}: joints: two of our joints drive one bone")
+    shared = [k for k in index if list(index.values()).count(index[k]) > 1]
+    if shared:
+        raise RigError(f"{where}: joints: {' and '.join(shared)} drive one bone, {joints[shared[0]]!r}")
     by_bone = {b: k for k, b in index.items()}
     for j, joint in enumerate(SMPL22.joint_names):
         up = parents[index[joint]]
