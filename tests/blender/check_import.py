@@ -3,7 +3,8 @@
 Run by tests/blender/blender.test.ts with the Blender venv's Python:
     .venv-blender/bin/python tests/blender/check_import.py --manifest files.json --out report.json
 files.json: {"cases": [{"name", "file" (.bvh or .glb), "reference" (.npy, (T, J, 3) metres, Y up,
-facing +Z), "fps"}]}. Each file is imported into a fresh scene with Blender's default import
+facing +Z), "fps", optional "joint_names" (the bones compared with the reference's joints, in its
+order) and "bvh_options"}]}. Each file is imported into a fresh scene with Blender's default import
 settings except those docs/EXPORTS.md tells users to set: for BVH "Scene FPS" and "Scene
 Duration", for glTF the scene frame rate set to the motion's before the import. The report holds,
 per case: bone names and parents, scene fps, the frames the animation keys, the largest and the
@@ -32,13 +33,14 @@ def fresh_scene() -> bpy.types.Scene:
     return bpy.context.scene
 
 
-def import_file(path: Path, fps: float) -> tuple[bpy.types.Object, int]:
-    """Import with the settings docs/EXPORTS.md gives; returns the armature and the scene frame of
-    the motion's first frame."""
+def import_file(path: Path, fps: float, bvh_options: dict | None = None) -> tuple[bpy.types.Object, int]:
+    """Import with the settings docs/EXPORTS.md gives (bvh_options: those it gives for a rig's BVH,
+    global_scale for centimetres, axis_forward/axis_up for Z up); returns the armature and the
+    scene frame of the motion's first frame."""
     scene = fresh_scene()
     if path.suffix.lower() == ".bvh":
         result = bpy.ops.import_anim.bvh(
-            filepath=str(path), update_scene_fps=True, update_scene_duration=True
+            filepath=str(path), update_scene_fps=True, update_scene_duration=True, **(bvh_options or {})
         )
         first = 1  # the importer's default start frame
     elif path.suffix.lower() in (".glb", ".gltf"):
@@ -103,7 +105,7 @@ def joint_errors(
 def check(case: dict) -> dict:
     path = Path(case["file"])
     reference = np.load(case["reference"], allow_pickle=False).astype(np.float64)
-    armature, first = import_file(path, float(case["fps"]))
+    armature, first = import_file(path, float(case["fps"]), case.get("bvh_options"))
     bones = armature.data.bones
     names = [b.name for b in bones]
     keys = keyed_frames(armature)
@@ -123,6 +125,7 @@ def check(case: dict) -> dict:
     order = case.get("joint_names", names)
     errors = joint_errors(armature, first, order, reference)
     report["max_error_m"], report["mean_error_m"] = float(errors.max()), float(errors.mean())
+    report["joint_max_error_m"] = dict(zip(order, errors.max(axis=0).tolist(), strict=True))
     return report
 
 

@@ -187,3 +187,18 @@ def _joints(joints: object, names: list[str], parents: list[int], where: str) ->
                 f"but must hang from {expected}"
             )
     return index
+
+
+def rig_dict(rig: Rig) -> dict:
+    """The rig as a rig file holds it (load_rig reads it back), e.g. to save one with its own rest pose."""
+    return {
+        "name": rig.name,
+        "description": rig.description,
+        "unit_to_metres": rig.unit_to_metres,
+        "up_axis": rig.up_axis,
+        "joints": {k: rig.bones[b] for k, b in rig.joints.items()},
+        "bones": [
+            {"name": n, "parent": rig.bones[p] if p >= 0 else None, "rest": [float(v) for v in rig.rest[b]]}
+            for b, (n, p) in enumerate(zip(rig.bones, rig.parents, strict=True))
+        ],
+    }
