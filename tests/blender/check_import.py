@@ -2,7 +2,7 @@
 
 Run by tests/blender/blender.test.ts with the Blender venv's Python:
     .venv-blender/bin/python tests/blender/check_import.py --manifest files.json --out report.json
-files.json: {"cases": [{"name", "file" (.bvh or .glb), "reference" (.npy, (T, J, 3) metres, Y up,
+files.json: {"cases": [{"name", "file" (.bvh, .glb or .fbx), "reference" (.npy, (T, J, 3) metres, Y up,
 facing +Z), "fps", optional "joint_names" (the bones compared with the reference's joints, in its
 order) and "bvh_options"}]}. Each file is imported into a fresh scene with Blender's default import
 settings except those docs/EXPORTS.md tells users to set: for BVH "Scene FPS" and "Scene
@@ -47,8 +47,12 @@ def import_file(path: Path, fps: float, bvh_options: dict | None = None) -> tupl
         scene.render.fps, scene.render.fps_base = round(fps), 1.0  # keys at t * fps: one per frame
         result = bpy.ops.import_scene.gltf(filepath=str(path))
         first = 0  # glTF keys start at t = 0
+    elif path.suffix.lower() == ".fbx":  # mlct convert's, for a rig: Blender's FBX importer, defaults
+        scene.render.fps, scene.render.fps_base = round(fps), 1.0
+        result = bpy.ops.import_scene.fbx(filepath=str(path))
+        first = 1  # the importer's default animation offset
     else:
-        raise ValueError(f"{path}: expected a .bvh or .glb file")
+        raise ValueError(f"{path}: expected a .bvh, .glb or .fbx file")
     if result != {"FINISHED"}:
         raise RuntimeError(f"{path}: Blender's importer returned {result}")
     armatures = [o for o in scene.objects if o.type == "ARMATURE"]

@@ -2,7 +2,7 @@
  * Motions on character rigs as Blender sees them. For each rig preset (Mixamo, UE5 Mannequin,
  * VRM 1.0, Unity humanoid) tests/blender/rig_cases.py writes a rig file with the preset's bones,
  * hierarchy, axes and units and a 4 s walk's proportions; `mlct generate --rig` writes the walk on
- * it as BVH and GLB; check_import.py imports each into Blender with the settings docs/EXPORTS.md
+ * it as BVH and GLB, `mlct convert` the GLB as FBX (through Blender); check_import.py imports each into Blender with the settings docs/EXPORTS.md
  * gives ("Your rig") and reports the bones, their parents and each driven bone's distance from our
  * joint times the leg-length ratio, per frame.
  */
@@ -40,8 +40,10 @@ beforeAll(() => {
   run(PYTHON, [join(REPO, 'tests/blender/rig_cases.py'), '--joints', join(scratch, 'walk.npy'), '--out', scratch], 60_000);
   cases = (JSON.parse(readFileSync(join(scratch, 'cases.json'), 'utf8')) as { cases: RigCase[] }).cases;
   for (const rig of new Set(cases.map((c) => c.rig))) {
-    const outs = cases.filter((c) => c.rig === rig).flatMap((c) => ['--out', c.file]);
-    run(CLI, [...WALK, '--rig', rig, ...outs], 60_000);
+    const files = cases.filter((c) => c.rig === rig).map((c) => c.file);
+    run(CLI, [...WALK, '--rig', rig, ...files.filter((f) => !f.endsWith('.fbx')).flatMap((f) => ['--out', f])], 60_000);
+    const fbx = files.find((f) => f.endsWith('.fbx'));
+    if (fbx) run(CLI, ['convert', fbx.replace(/\.fbx$/, '.glb'), '--to', 'fbx', '--out', fbx, '--blender', python], 60_000);
   }
   const report = join(scratch, 'report.json');
   run(python, [join(REPO, 'tests/blender/check_import.py'), '--manifest', join(scratch, 'cases.json'), '--out', report], 170_000);
@@ -50,7 +52,7 @@ beforeAll(() => {
 
 afterAll(() => rmSync(scratch, { recursive: true, force: true }));
 
-const NAMES = ['mixamo', 'ue5', 'vrm', 'unity'].flatMap((preset) => ['bvh', 'glb'].map((format) => `${preset} ${format}`));
+const NAMES = ['mixamo', 'ue5', 'vrm', 'unity'].flatMap((preset) => ['bvh', 'glb', 'fbx'].map((format) => `${preset} ${format}`));
 
 describe.each(NAMES)('Blender imports the walk on the %s rig', (name) => {
   const get = (): { c: RigCase; r: Report } => {

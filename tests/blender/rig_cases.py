@@ -4,7 +4,8 @@ Run with the project's Python: .venv/bin/python tests/blender/rig_cases.py --joi
 Per preset it writes DIR/<preset>.json, the preset's bones, hierarchy, axes and units with the
 motion's proportions (tests/python/rig_builder.py), and DIR/<preset>-reference.npy, the joints times
 the rig's leg-length ratio (what its driven bones must follow); DIR/cases.json lists, per preset and
-format, the file `mlct generate --rig DIR/<preset>.json` is to write, the bones that stand for our
+format, the file `mlct generate --rig DIR/<preset>.json` is to write (the .fbx: `mlct convert` of
+the .glb), the bones that stand for our
 joints, the rig's parents and the BVH import settings docs/EXPORTS.md gives for it.
 """
 
@@ -49,7 +50,7 @@ def main() -> None:
         reference = args.out / f"{preset}-reference.npy"
         np.save(reference, (rig.leg_length_m() / leg_length_m(joints) * joints).astype(np.float32))
         parents = {b: rig.bones[p] if p >= 0 else None for b, p in zip(rig.bones, rig.parents, strict=True)}
-        for fmt in ("bvh", "glb"):
+        for fmt in ("bvh", "glb", "fbx"):
             cases.append(
                 {
                     "name": f"{preset} {fmt}",

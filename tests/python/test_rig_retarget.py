@@ -211,3 +211,26 @@ def test_mlct_generate_writes_on_the_rig_and_refuses_an_unknown_one(tmp_path: Pa
         assert main(["generate", "a walk", "--rig", "robot", "--out", str(tmp_path / "x.bvh")]) != 0
     assert "unknown rig 'robot': the presets are mixamo, ue5, unity, vrm" in err.getvalue()
     assert not (tmp_path / "x.bvh").exists()
+
+
+def test_mlct_convert_says_how_to_get_blender_and_what_it_reads(tmp_path: Path, monkeypatch) -> None:
+    from mlct.apps import convert_cli
+
+    glb = tmp_path / "walk.glb"
+    write_rig_glb(glb, retarget(cleaned("walk"), load_rig("unity")), FPS)
+    monkeypatch.delenv("MLCT_BLENDER_PYTHON", raising=False)
+    monkeypatch.setattr(convert_cli, "REPO", tmp_path)  # a checkout without .venv-blender
+    err = io.StringIO()
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
+        assert main(["convert", str(glb), "--to", "fbx"]) == 2
+        assert main(["convert", str(tmp_path / "walk.bvh")]) == 2
+    lines = err.getvalue().splitlines()
+    assert lines[0] == (
+        "mlct convert: error: FBX needs Blender's bpy and none was found: make it with `python3.11 -m venv "
+        ".venv-blender && .venv-blender/bin/pip install bpy==5.0.1` or pass --blender PYTHON"
+    )
+    assert lines[1].endswith(
+        "walk.bvh: mlct convert reads a .glb (write one with `mlct generate ... --out walk.glb`)"
+    )
+    assert not (tmp_path / "walk.fbx").exists()
+    assert convert_cli.motion_fps(glb) == FPS
