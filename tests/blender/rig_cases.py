@@ -2,7 +2,7 @@
 
 Run with the project's Python: .venv/bin/python tests/blender/rig_cases.py --joints walk.npy --out DIR
 Per preset it writes DIR/<preset>.json, the preset's bones, hierarchy, axes and units with the
-motion's proportions (tests/python/rig_builder.py), and DIR/<preset>-reference.npy, the joints times
+motion's proportions (mlct.motion_io.rig_proportions), and DIR/<preset>-reference.npy, the joints times
 the rig's leg-length ratio (what its driven bones must follow); DIR/cases.json lists, per preset and
 format, the file `mlct generate --rig DIR/<preset>.json` is to write (the .fbx: `mlct convert` of
 the .glb), the bones that stand for our
@@ -13,17 +13,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
-from rig_builder import with_proportions  # noqa: E402
-
-from mlct.data.skeleton import FPS, SMPL22  # noqa: E402
-from mlct.motion_io.retarget import leg_length_m  # noqa: E402
-from mlct.motion_io.rig import load_rig, rig_dict  # noqa: E402
+from mlct.data.skeleton import FPS, SMPL22
+from mlct.motion_io.retarget import leg_length_m
+from mlct.motion_io.rig import load_rig, rig_dict
+from mlct.motion_io.rig_proportions import with_proportions
 
 PRESETS = ("mixamo", "ue5", "vrm", "unity")
 

@@ -1,6 +1,6 @@
 """Motions on character rigs: the presets, rotation-only retargeting, and the BVH and GLB of it.
 
-For each preset a rig is built from it with the motion's proportions (rig_builder.py); real
+For each preset a rig is built from it with the motion's proportions (mlct.motion_io.rig_proportions); real
 generated motions after the clean-up (tests/vectors/cleanup.json) are retargeted, written and read
 back, and the rig's mapped bones must follow our joints, times the leg-length ratio, within 2 cm
 at every frame, with nothing but the root translated and the preset's names and hierarchy.
@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 import pygltflib as gltf
 import pytest
-from rig_builder import with_proportions
 from test_motion_io import _accessor, _glb_world
 
 from mlct.cli import main
@@ -25,6 +24,7 @@ from mlct.data.skeleton import SMPL22
 from mlct.motion_io.retarget import retarget
 from mlct.motion_io.rig import PRESET_DIR, RigError, load_rig, preset_names, rig_from_dict
 from mlct.motion_io.rig_files import write_rig_bvh, write_rig_glb
+from mlct.motion_io.rig_proportions import with_proportions
 
 VECTORS = Path(__file__).resolve().parents[1] / "vectors" / "cleanup.json"
 CASES = {c["name"]: c for c in json.loads(VECTORS.read_text())["cases"]}

@@ -1,8 +1,9 @@
-"""Test rigs: a preset's bones, hierarchy, axes, units and rest directions with a motion's proportions.
+"""A rig with a motion's proportions: a preset's bones, hierarchy, axes, units and rest directions.
 
-A rig with the preset's own proportions cannot follow our joints closely (its hips are wider, its
-arms longer); one with ours, scaled by the leg-length ratio, must: only the angle between the
-children of the pelvis and of spine3, which moves a little over a motion, is left to differ. So
+A rig keeps its own bone lengths, so one with the preset's proportions cannot follow our joints
+closely (its hips are wider, its arms longer); one with ours, scaled by the leg-length ratio, can:
+only the angle between the children of the pelvis and of spine3, which moves a little over a
+motion, is left to differ. The tests and `mlct bench rig` measure the retargeting on such rigs. So
 each single-child bone keeps the preset's rest direction (T- or A-pose) with our length times the
 scale, and the children of the pelvis and spine3 sit where our motion puts them on median, in the
 frame of the spine (up) and the hips or collars (left).
