@@ -61,6 +61,8 @@ BENCHES: tuple[Bench, ...] = (
           "mlct_export.export_onnx"),
     Bench("bvh", "BVH joint error in four readers (mlct, bvhio, three.js, Blender), both BVH forms "
           "-> bench/bvh.*", "mlct.motion_io.bvh_bench"),
+    Bench("rig", "retargeting error per rig preset and joint, rotations only -> bench/rig.*",
+          "mlct.motion_io.rig_bench"),
     Bench("gallery", "key poses generated for every action label -> docs/samples.png", "mlct.apps.gallery"),
     Bench("web", "the page in headless Chromium: latency, cold start -> bench/web.*", None,
           "npm run bench:web"),
