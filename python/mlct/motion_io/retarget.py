@@ -20,8 +20,8 @@ import numpy as np
 
 from mlct.data.skeleton import SMPL22
 from mlct.motion_io.rig import Rig
-from mlct.motion_io.rigid_fit import aim_and_twist, main_children
-from mlct.motion_io.skeleton_fit import _aim, forward_kinematics, validate_motion
+from mlct.motion_io.rigid_fit import aim_children, main_children
+from mlct.motion_io.skeleton_fit import forward_kinematics, validate_motion
 
 
 @dataclass(frozen=True)
@@ -78,21 +78,12 @@ def retarget(joints: np.ndarray, rig: Rig) -> RigMotion:
     local = np.broadcast_to(np.eye(3), (frames, num_bones, 3, 3)).copy()
     world = local.copy()
 
-    def in_frame(frame: np.ndarray, j: int, c: int) -> np.ndarray:
-        return np.einsum("tba,tb->ta", frame, pos[:, c] - pos[:, j])  # R^T v: our bone in `frame`
-
     for b in range(num_bones):
         parent_world = world[:, rig.parents[b]] if rig.parents[b] >= 0 else eye
         j = joint_of.get(b)
         kids = [] if j is None else [c for c, p in enumerate(SMPL22.parents) if p == j]
-        if len(kids) == 1:
-            local[:, b] = _aim(directions[kids], in_frame(parent_world, j, kids[0])[:, None])
-        elif kids:
-            others = [c for c in kids if c != main[j]]
-            targets = np.stack([in_frame(parent_world, j, c) for c in others], axis=1)
-            local[:, b] = aim_and_twist(
-                directions[main[j]], in_frame(parent_world, j, main[j]), directions[others], targets
-            )
+        if kids:
+            local[:, b] = aim_children(parent_world, pos, j, kids, main[j], directions)
         world[:, b] = parent_world @ local[:, b]
     scale = rig.leg_length_m() / leg_length_m(pos)
     pelvis = bone_of[0]

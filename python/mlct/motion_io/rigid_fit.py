@@ -135,6 +135,23 @@ def axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
     return quat_wxyz_to_matrix(quat)
 
 
+def aim_children(
+    parent_world: np.ndarray, pos: np.ndarray, j: int, kids: list[int], main: int, directions: np.ndarray
+) -> np.ndarray:
+    """(T, 3, 3) joint j's local rotation under parent_world (T, 3, 3): one child, the shortest arc
+    from its rest direction (directions: (J, 3) per child joint) to pos's; several, `main` aimed
+    exactly and the turn about it that best fits the others."""
+
+    def in_frame(c: int) -> np.ndarray:
+        return np.einsum("tba,tb->ta", parent_world, pos[:, c] - pos[:, j])  # R^T v: the bone in the frame
+
+    if len(kids) == 1:
+        return _aim(directions[kids], in_frame(kids[0])[:, None])
+    others = [c for c in kids if c != main]
+    targets = np.stack([in_frame(c) for c in others], axis=1)
+    return aim_and_twist(directions[main], in_frame(main), directions[others], targets)
+
+
 def fit_rigid(
     joints: np.ndarray,
     joint_names: Sequence[str],
@@ -167,14 +184,8 @@ def fit_rigid(
         if j in branches:
             parent_world = parent_world @ branches[j]
         kids = [c for c in range(num_joints) if parents[c] == j]
-        if len(kids) == 1:
-            local[:, j] = _aim(directions[kids], in_frame(parent_world, j, kids[0])[:, None])
-        elif kids:
-            others = [c for c in kids if c != main[j]]
-            targets = np.stack([in_frame(parent_world, j, c) for c in others], axis=1)
-            local[:, j] = aim_and_twist(
-                directions[main[j]], in_frame(parent_world, j, main[j]), directions[others], targets
-            )
+        if kids:
+            local[:, j] = aim_children(parent_world, pos, j, kids, main[j], directions)
         world[:, j] = parent_world @ local[:, j]
         for c in kids:
             if c != main[j] and len(kids) > 1:
