@@ -22,7 +22,7 @@ from mlct.cli import main
 from mlct.data.bvh import read_bvh, read_bvh_positions
 from mlct.data.skeleton import SMPL22
 from mlct.motion_io.retarget import retarget
-from mlct.motion_io.rig import PRESET_DIR, RigError, load_rig, preset_names, rig_from_dict
+from mlct.motion_io.rig import PRESET_DIR, RigError, load_rig, preset_names, rig_dict, rig_from_dict
 from mlct.motion_io.rig_files import write_rig_bvh, write_rig_glb
 from mlct.motion_io.rig_proportions import with_proportions
 
@@ -234,3 +234,27 @@ def test_mlct_convert_says_how_to_get_blender_and_what_it_reads(tmp_path: Path, 
     )
     assert not (tmp_path / "walk.fbx").exists()
     assert convert_cli.motion_fps(glb) == FPS
+
+
+def test_a_rig_saved_with_its_own_rest_pose_reads_back_and_drives_the_files(tmp_path: Path) -> None:
+    rig = with_proportions(load_rig("ue5"), cleaned("walk"))
+    path = tmp_path / "my_mannequin.json"
+    path.write_text(json.dumps(rig_dict(rig)))
+    again = load_rig(path)
+    assert (again.bones, again.parents, again.joints, again.up_axis) == (
+        rig.bones,
+        rig.parents,
+        rig.joints,
+        "z",
+    )
+    np.testing.assert_allclose(again.rest, rig.rest)
+    bvh = tmp_path / "walk.bvh"
+    argv = ["generate", "a person walks forward", "--seconds", "1", "--no-cleanup", "--rig", str(path)]
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+        assert main([*argv, "--out", str(bvh)]) == 0
+    clip = read_bvh(bvh)  # a raw motion too: the rig keeps its lengths, only the root moves
+    assert clip.joints[0].name == "root" and all(len(j.channels) == 3 for j in clip.joints[1:])
+    hips = clip.joints[[j.name for j in clip.joints].index("thigh_l")]
+    np.testing.assert_allclose(
+        hips.offset, rig.rest[rig.joints["l_hip"]] - rig.rest[rig.joints["pelvis"]], atol=1e-5
+    )
