@@ -1,15 +1,16 @@
 """Test vectors for the TypeScript side (and the Python ONNX pipeline), from the shipped models.
 
 `python -m mlct_export.make_vectors` (also run by `mlct export`) writes tests/vectors/{tokenizer,
-noise,schedule,understanding,sampler_trace,motion_export,cleanup,timeline}.json as docs/CONTRACT.md
-lays out. understanding holds prompts' shipped-encoder embeddings with what the manifest's label
-table makes of them (mlct.inference.understanding), which web/src/text/understanding.ts must
+noise,schedule,understanding,sampler_trace,motion_export,cleanup,rig_retarget,timeline}.json as
+docs/CONTRACT.md lays out. understanding holds prompts' shipped-encoder embeddings with what the
+manifest's label table makes of them (mlct.inference.understanding), which web/src/text/understanding.ts must
 reproduce. The sampler trace records every denoiser input and output of the ONNX pipeline (on the
 label table's anchor, as generate() runs), and the PyTorch pipeline's joints for the same noise
 when a checkpoint is given. motion_export holds a generated
 motion with the BVH channels and glTF node transforms that mlct.motion_io writes for it, which the
 browser's exporters must match (tests/web/export/vectors.test.ts); cleanup and timeline hold the
-clean-up's and the timeline join's output, which their TypeScript twins must reproduce.
+clean-up's and the timeline join's output, which their TypeScript twins must reproduce; rig_retarget
+the cleaned walk on every rig preset (mlct.motion_io.retarget), for a TypeScript twin to repeat.
 """
 
 from __future__ import annotations
@@ -122,6 +123,7 @@ def _write_vectors(models: Path, out: Path, torch_run: Path | None) -> list[Path
         write_sampler_trace(models, manifest, tok, sched, torch_gen, out),
         write_motion_export_vector(models, out, commit),
         write_cleanup_vector(models, out),
+        write_rig_vector(out),
         write_timeline_vector(models, out),
     ]
 
@@ -357,6 +359,21 @@ def write_cleanup_vector(models: Path, out: Path) -> Path:
         "writer": "python -m mlct_export.make_vectors",
     }
     return _dump(out / "cleanup.json", payload)
+
+
+def write_rig_vector(out: Path) -> Path:
+    """tests/vectors/rig_retarget.json: cleanup.json's cleaned walk retargeted onto every rig preset."""
+    from mlct.motion_io.rig import preset_names
+    from mlct.motion_io.vectors import rig_vector
+
+    walk = next(c for c in json.loads((out / "cleanup.json").read_text())["cases"] if c["name"] == "walk")
+    joints = np.array(walk["cleaned"], dtype=np.float64).reshape(walk["frames"], -1, 3)
+    payload = rig_vector(joints, 20.0, preset_names())
+    payload["source"] = {
+        "motion": "cleanup.json: walk, cleaned",
+        "writer": "python -m mlct_export.make_vectors",
+    }
+    return _dump(out / "rig_retarget.json", payload)
 
 
 def write_timeline_vector(models: Path, out: Path) -> Path:

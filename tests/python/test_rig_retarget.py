@@ -258,3 +258,19 @@ def test_a_rig_saved_with_its_own_rest_pose_reads_back_and_drives_the_files(tmp_
     np.testing.assert_allclose(
         hips.offset, rig.rest[rig.joints["l_hip"]] - rig.rest[rig.joints["pelvis"]], atol=1e-5
     )
+
+
+def test_the_rig_vector_is_what_the_retargeting_writes() -> None:
+    """tests/vectors/rig_retarget.json (python -m mlct_export.make_vectors) holds the cleaned walk
+    on every preset, for a TypeScript twin of the retargeting to replay; it must stay current."""
+    from mlct.motion_io.vectors import rig_vector
+
+    vector = json.loads((VECTORS.parent / "rig_retarget.json").read_text())
+    joints = np.array(vector["joints"]).reshape(vector["frames"], SMPL22.num_joints, 3)
+    np.testing.assert_allclose(joints, cleaned("walk")[: vector["frames"]], atol=1e-6)
+    fresh = rig_vector(joints, vector["fps"], [c["preset"] for c in vector["cases"]])
+    assert [c["preset"] for c in vector["cases"]] == preset_names()
+    for stored, now in zip(vector["cases"], fresh["cases"], strict=True):
+        assert stored["rig"] == now["rig"] and stored["bvh"] == now["bvh"]
+        for key in ("scale", "root_positions", "local_rotations"):
+            np.testing.assert_allclose(stored[key], now[key], atol=1e-7)

@@ -8,9 +8,13 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from mlct.motion_io.bvh_writer import bvh_euler_degrees, depth_first, end_site, rigid_bvh_text
 from mlct.motion_io.glb_writer import node_transforms
+from mlct.motion_io.retarget import retarget
+from mlct.motion_io.rig import load_rig, rig_dict
+from mlct.motion_io.rig_files import rig_bvh_text
 from mlct.motion_io.rigid_fit import fit_rigid
 from mlct.motion_io.skeleton_fit import fit_skeleton
 
@@ -73,4 +77,35 @@ def rotation_only_vector(
         "frames": int(rounded.shape[0]),
         "joints": _flat(rounded, JOINT_DECIMALS),
         "text": rigid_bvh_text(fit, list(joint_names), float(fps)),
+    }
+
+
+RIG_VECTOR_FRAMES = 12  # enough frames to turn every bone, few enough to keep the file small
+
+
+def rig_vector(joints: np.ndarray, fps: float, presets: Sequence[str]) -> dict:
+    """A cleaned motion retargeted onto each rig preset: the rig (as its file holds it), the scale,
+    the root's positions, every bone's local rotation (x, y, z, w; the rig's axes) and the BVH text,
+    which a TypeScript twin of mlct.motion_io.retarget must repeat."""
+    rounded = np.round(np.asarray(joints, dtype=np.float64)[:RIG_VECTOR_FRAMES], JOINT_DECIMALS)
+    cases = []
+    for preset in presets:
+        rig = load_rig(preset)
+        motion = retarget(rounded, rig)
+        quats = Rotation.from_matrix(motion.local_rotations.reshape(-1, 3, 3)).as_quat(canonical=True)
+        cases.append(
+            {
+                "preset": preset,
+                "rig": rig_dict(rig),
+                "scale": float(motion.scale),
+                "root_positions": _flat(motion.root_positions),
+                "local_rotations": _flat(quats),  # (frames, bones, 4) in the rig file's bone order
+                "bvh": rig_bvh_text(motion, float(fps)),
+            }
+        )
+    return {
+        "fps": fps,
+        "frames": int(rounded.shape[0]),
+        "joints": _flat(rounded, JOINT_DECIMALS),
+        "cases": cases,
     }
