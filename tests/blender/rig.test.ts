@@ -4,10 +4,11 @@
  * hierarchy, axes and units and a 4 s walk's proportions; `mlct generate --rig` writes the walk on
  * it as BVH and GLB, `mlct convert` the GLB as FBX (through Blender); check_import.py imports each into Blender with the settings docs/EXPORTS.md
  * gives ("Your rig") and reports the bones, their parents and each driven bone's distance from our
- * joint times the leg-length ratio, per frame.
+ * joint times the leg-length ratio, per frame; each GLB also passes gltf-validator.
  */
 import { spawnSync } from 'node:child_process';
 import { mkdtempSync, readFileSync, rmSync } from 'node:fs';
+import { createRequire } from 'node:module';
 import { tmpdir } from 'node:os';
 import { dirname, join, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
@@ -74,5 +75,16 @@ describe.each(NAMES)('Blender imports the walk on the %s rig', (name) => {
     const worst = Object.entries(r.joint_max_error_m).map(([bone, m]) => `${bone} ${(m * 100).toFixed(2)} cm`).join(', ');
     console.log(`${name}: ${worst}`);
     expect(r.max_error_m, worst).toBeLessThan(TOLERANCE_M);
+  });
+});
+
+describe.each(NAMES.filter((n) => n.endsWith('glb')))('The walk on the %s rig', (name) => {
+  it('passes gltf-validator with no errors or warnings', async () => {
+    const file = cases.find((k) => k.name === name)?.file;
+    if (!file) throw new Error(`no case ${name}`);
+    const validator = createRequire(import.meta.url)('gltf-validator') as { validateBytes(data: Uint8Array): Promise<{ issues: { numErrors: number; numWarnings: number; messages: unknown[] } }> };
+    const report = await validator.validateBytes(new Uint8Array(readFileSync(file)));
+    expect(report.issues.messages).toEqual([]);
+    expect([report.issues.numErrors, report.issues.numWarnings]).toEqual([0, 0]);
   });
 });
