@@ -9,7 +9,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from mlct.apps import convert_cli, generate_cli, gradio_app, plan_cli
+from mlct.apps import generate_cli, gradio_app, plan_cli
 from mlct.eval import benches
 from mlct.eval import train as eval_train
 from mlct.train import ae, ct, rebuild
@@ -127,7 +127,6 @@ def _add_skeleton_template(sub: argparse._SubParsersAction) -> None:
 # error at start-up, never a subcommand that quietly disappears from `mlct --help`.
 SUBCOMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     generate_cli.add_subcommands,
-    convert_cli.add_subcommands,
     plan_cli.add_subcommands,
     gradio_app.add_subcommands,
     _add_render,

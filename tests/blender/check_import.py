@@ -47,7 +47,7 @@ def import_file(path: Path, fps: float, bvh_options: dict | None = None) -> tupl
         scene.render.fps, scene.render.fps_base = round(fps), 1.0  # keys at t * fps: one per frame
         result = bpy.ops.import_scene.gltf(filepath=str(path))
         first = 0  # glTF keys start at t = 0
-    elif path.suffix.lower() == ".fbx":  # mlct convert's, for a rig: Blender's FBX importer, defaults
+    elif path.suffix.lower() == ".fbx":  # mlct generate --out x.fbx, for a rig: Blender's FBX importer, defaults
         scene.render.fps, scene.render.fps_base = round(fps), 1.0
         result = bpy.ops.import_scene.fbx(filepath=str(path))
         first = 1  # the importer's default animation offset

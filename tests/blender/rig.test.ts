@@ -2,7 +2,7 @@
  * Motions on character rigs as Blender sees them. For each rig preset (Mixamo, UE5 Mannequin,
  * VRM 1.0, Unity humanoid) tests/blender/rig_cases.py writes a rig file with the preset's bones,
  * hierarchy, axes and units and a 4 s walk's proportions; `mlct generate --rig` writes the walk on
- * it as BVH and GLB, `mlct convert` the GLB as FBX (through Blender); check_import.py imports each into Blender with the settings docs/EXPORTS.md
+ * it as BVH and GLB, and as FBX (`--out walk.fbx`, through Blender); check_import.py imports each into Blender with the settings docs/EXPORTS.md
  * gives ("Your rig") and reports the bones, their parents and each driven bone's distance from our
  * joint times the leg-length ratio, per frame; each GLB also passes gltf-validator.
  */
@@ -42,9 +42,8 @@ beforeAll(() => {
   cases = (JSON.parse(readFileSync(join(scratch, 'cases.json'), 'utf8')) as { cases: RigCase[] }).cases;
   for (const rig of new Set(cases.map((c) => c.rig))) {
     const files = cases.filter((c) => c.rig === rig).map((c) => c.file);
-    run(CLI, [...WALK, '--rig', rig, ...files.filter((f) => !f.endsWith('.fbx')).flatMap((f) => ['--out', f])], 60_000);
-    const fbx = files.find((f) => f.endsWith('.fbx'));
-    if (fbx) run(CLI, ['convert', fbx.replace(/\.fbx$/, '.glb'), '--to', 'fbx', '--out', fbx, '--blender', python], 60_000);
+    // The .fbx goes through Blender (MLCT_BLENDER_PYTHON), from the same GLB.
+    run(CLI, [...WALK, '--rig', rig, ...files.flatMap((f) => ['--out', f])], 120_000);
   }
   const report = join(scratch, 'report.json');
   run(python, [join(REPO, 'tests/blender/check_import.py'), '--manifest', join(scratch, 'cases.json'), '--out', report], 170_000);

@@ -4,7 +4,7 @@ Run with the project's Python: .venv/bin/python tests/blender/rig_cases.py --joi
 Per preset it writes DIR/<preset>.json, the preset's bones, hierarchy, axes and units with the
 motion's proportions (mlct.motion_io.rig_proportions), and DIR/<preset>-reference.npy, the joints times
 the rig's leg-length ratio (what its driven bones must follow); DIR/cases.json lists, per preset and
-format, the file `mlct generate --rig DIR/<preset>.json` is to write (the .fbx: `mlct convert` of
+format, the file `mlct generate --rig DIR/<preset>.json` is to write (the .fbx: through Blender, from
 the .glb), the bones that stand for our
 joints, the rig's parents and the BVH import settings docs/EXPORTS.md gives for it.
 """

@@ -13,10 +13,10 @@ from mlct.cli import build_parser, main
 from mlct.eval.benches import BENCHES, BY_NAME
 
 SUBCOMMANDS = [
-    "generate", "convert", "plan", "app", "render", "prepare-data", "skeleton-template", "train-ae", "encode",
+    "generate", "plan", "app", "render", "prepare-data", "skeleton-template", "train-ae", "encode",
     "train-ct", "train-evaluator", "export", "label-table", "runs-from-models", "rebuild", "bench",
 ]  # fmt: skip
-MOST_SUBCOMMANDS = 16
+MOST_SUBCOMMANDS = 15
 
 
 def test_every_subcommand_is_registered_in_help_order_and_they_are_few():

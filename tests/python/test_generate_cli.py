@@ -273,10 +273,10 @@ def test_blank_prompts_generate_an_unconditional_motion(
 
 # ---------------------------------------------------------------------------- errors
 def test_unknown_extension_is_refused_before_anything_is_written(tmp_path: Path) -> None:
-    good, bad = tmp_path / "w.npy", tmp_path / "w.fbx"
+    good, bad = tmp_path / "w.npy", tmp_path / "w.abc"
     code, stdout, stderr = run_cli(PROMPT, "--out", str(good), "--out", str(bad))
     assert_one_line_error(
-        code, stderr, f"--out {bad}: unknown extension '.fbx'; use one of .bvh, .glb, .npy, .gif, .mp4"
+        code, stderr, f"--out {bad}: unknown extension '.abc'; use one of .bvh, .glb, .fbx, .npy, .gif, .mp4"
     )
     assert stdout == "" and not good.exists()
 

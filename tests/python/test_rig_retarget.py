@@ -213,27 +213,22 @@ def test_mlct_generate_writes_on_the_rig_and_refuses_an_unknown_one(tmp_path: Pa
     assert not (tmp_path / "x.bvh").exists()
 
 
-def test_mlct_convert_says_how_to_get_blender_and_what_it_reads(tmp_path: Path, monkeypatch) -> None:
-    from mlct.apps import convert_cli
+def test_fbx_without_blender_says_how_to_get_it_before_generating(tmp_path: Path, monkeypatch) -> None:
+    from mlct.apps import fbx
 
     glb = tmp_path / "walk.glb"
     write_rig_glb(glb, retarget(cleaned("walk"), load_rig("unity")), FPS)
     monkeypatch.delenv("MLCT_BLENDER_PYTHON", raising=False)
-    monkeypatch.setattr(convert_cli, "REPO", tmp_path)  # a checkout without .venv-blender
+    monkeypatch.setattr(fbx, "REPO", tmp_path)  # a checkout without .venv-blender
     err = io.StringIO()
     with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
-        assert main(["convert", str(glb), "--to", "fbx"]) == 2
-        assert main(["convert", str(tmp_path / "walk.bvh")]) == 2
-    lines = err.getvalue().splitlines()
-    assert lines[0] == (
-        "mlct convert: error: FBX needs Blender's bpy and none was found: make it with `python3.11 -m venv "
-        ".venv-blender && .venv-blender/bin/pip install bpy==5.0.1` or pass --blender PYTHON"
-    )
-    assert lines[1].endswith(
-        "walk.bvh: mlct convert reads a .glb (write one with `mlct generate ... --out walk.glb`)"
+        assert main(["generate", "a walk", "--rig", "unity", "--out", str(tmp_path / "walk.fbx")]) != 0
+    assert err.getvalue().splitlines()[0].endswith(
+        "FBX needs Blender's bpy and none was found: make it with `python3.11 -m venv .venv-blender && "
+        ".venv-blender/bin/pip install bpy==5.0.1` (or set MLCT_BLENDER_PYTHON to a Python that has it)"
     )
     assert not (tmp_path / "walk.fbx").exists()
-    assert convert_cli.motion_fps(glb) == FPS
+    assert fbx.motion_fps(glb) == FPS
 
 
 def test_a_rig_saved_with_its_own_rest_pose_reads_back_and_drives_the_files(tmp_path: Path) -> None:

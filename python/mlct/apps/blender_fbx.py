@@ -1,4 +1,5 @@
-"""GLB -> FBX inside Blender: run by `mlct convert` with a Python that has bpy (Blender as a module).
+"""GLB -> FBX inside Blender: run by mlct.apps.fbx (`mlct generate --out x.fbx`) with a Python
+that has bpy (Blender as a module).
 
     python blender_fbx.py IN.glb OUT.fbx FPS
 
@@ -43,6 +44,6 @@ if __name__ == "__main__":
     src, dst, rate = sys.argv[-3:]
     try:
         convert(src, dst, float(rate))
-    except Exception as error:  # one line for mlct convert to show
+    except Exception as error:  # one line for mlct generate to show
         print(f"error: {error}", file=sys.stderr)
         sys.exit(1)

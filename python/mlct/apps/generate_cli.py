@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import sys
+import tempfile
 import time
 import unicodedata
 import warnings
@@ -106,9 +107,20 @@ def _write_animation(
     return [path, render_strip(joints, path.with_suffix(".png"), title=title)]
 
 
+def _write_fbx(path: Path, joints: np.ndarray, skeleton: Skeleton, title: str, cleaned: bool) -> list[Path]:
+    """The GLB converted through Blender (mlct.apps.fbx), for Unity and Unreal."""
+    from mlct.apps.fbx import glb_to_fbx
+
+    with tempfile.TemporaryDirectory(prefix="mlct-fbx-") as tmp:
+        glb = Path(tmp) / f"{path.stem}.glb"
+        _write_glb(glb, joints, skeleton, title, cleaned)
+        return [glb_to_fbx(glb, path)]
+
+
 WRITERS: dict[str, Writer] = {
     ".bvh": _write_bvh,
     ".glb": _write_glb,
+    ".fbx": _write_fbx,
     ".npy": _write_npy,
     ".gif": _write_animation,
     ".mp4": _write_animation,
@@ -117,7 +129,7 @@ OUTPUT_FORMATS = tuple(WRITERS)
 MP4_BACKENDS = ("imageio_ffmpeg", "av")  # imageio writes MP4 through either
 
 
-RIG_FORMATS = (".bvh", ".glb")  # the files --rig writes on the character's skeleton
+RIG_FORMATS = (".bvh", ".glb", ".fbx")  # the files --rig writes on the character's skeleton
 
 
 def write_motion(
@@ -146,8 +158,17 @@ def _write_on_rig(path: Path, joints: np.ndarray, skeleton: Skeleton, rig: Rig) 
 
     if tuple(skeleton.joint_names) != SMPL22.joint_names:
         raise ValueError(f"--rig needs our 22-joint skeleton, not {len(skeleton.joint_names)} joints")
-    write = write_rig_bvh if path.suffix.lower() == ".bvh" else write_rig_glb
-    write(path, retarget(joints, rig), skeleton.fps)
+    posed = retarget(joints, rig)
+    if path.suffix.lower() == ".bvh":
+        write_rig_bvh(path, posed, skeleton.fps)
+    elif path.suffix.lower() == ".glb":
+        write_rig_glb(path, posed, skeleton.fps)
+    else:
+        from mlct.apps.fbx import glb_to_fbx
+
+        with tempfile.TemporaryDirectory(prefix="mlct-fbx-") as tmp:
+            write_rig_glb(Path(tmp) / f"{path.stem}.glb", posed, skeleton.fps)
+            glb_to_fbx(Path(tmp) / f"{path.stem}.glb", path)
     return [path]
 
 
@@ -160,6 +181,10 @@ def output_paths(outs: Sequence[str]) -> list[Path]:
                 f"--out {path}: unknown extension {repr(path.suffix) if path.suffix else '(none)'}; "
                 f"use one of {', '.join(OUTPUT_FORMATS)}"
             )
+        if path.suffix.lower() == ".fbx":
+            from mlct.apps.fbx import blender_python
+
+            blender_python()  # no Blender: said now, before anything is generated
         if path.suffix.lower() == ".mp4" and not any(importlib.util.find_spec(m) for m in MP4_BACKENDS):
             raise ValueError(f"--out {path}: MP4 needs the imageio-ffmpeg package; write a .gif instead")
     return paths
