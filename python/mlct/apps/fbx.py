@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import os
 import subprocess
+import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 import pygltflib
@@ -57,3 +59,11 @@ def glb_to_fbx(source: Path, target: Path) -> Path:
             f"Blender could not convert {source}: {lines[-1] if lines else f'exit {run.returncode}'}"
         )
     return target
+
+
+def write_fbx(target: Path, write_glb: Callable[[Path], object]) -> Path:
+    """target (.fbx) from the GLB that write_glb(path) writes, in a scratch folder, through Blender."""
+    with tempfile.TemporaryDirectory(prefix="mlct-fbx-") as tmp:
+        glb = Path(tmp) / f"{target.stem}.glb"
+        write_glb(glb)
+        return glb_to_fbx(glb, target)

@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import sys
-import tempfile
 import time
 import unicodedata
 import warnings
@@ -109,12 +108,9 @@ def _write_animation(
 
 def _write_fbx(path: Path, joints: np.ndarray, skeleton: Skeleton, title: str, cleaned: bool) -> list[Path]:
     """The GLB converted through Blender (mlct.apps.fbx), for Unity and Unreal."""
-    from mlct.apps.fbx import glb_to_fbx
+    from mlct.apps.fbx import write_fbx
 
-    with tempfile.TemporaryDirectory(prefix="mlct-fbx-") as tmp:
-        glb = Path(tmp) / f"{path.stem}.glb"
-        _write_glb(glb, joints, skeleton, title, cleaned)
-        return [glb_to_fbx(glb, path)]
+    return [write_fbx(path, lambda glb: _write_glb(glb, joints, skeleton, title, cleaned))]
 
 
 WRITERS: dict[str, Writer] = {
@@ -164,11 +160,9 @@ def _write_on_rig(path: Path, joints: np.ndarray, skeleton: Skeleton, rig: Rig) 
     elif path.suffix.lower() == ".glb":
         write_rig_glb(path, posed, skeleton.fps)
     else:
-        from mlct.apps.fbx import glb_to_fbx
+        from mlct.apps.fbx import write_fbx
 
-        with tempfile.TemporaryDirectory(prefix="mlct-fbx-") as tmp:
-            write_rig_glb(Path(tmp) / f"{path.stem}.glb", posed, skeleton.fps)
-            glb_to_fbx(Path(tmp) / f"{path.stem}.glb", path)
+        write_fbx(path, lambda glb: write_rig_glb(glb, posed, skeleton.fps))
     return [path]
 
 

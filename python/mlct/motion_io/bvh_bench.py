@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from mlct import SHIPPED_MODELS_DIR
+from mlct.config import add_config_arguments, config_from_args
 
 REPO = Path(__file__).resolve().parents[3]
 MOTIONS = {  # name -> prompt: one of each kind of movement the models know
@@ -126,9 +127,17 @@ def _blender_python(config: BvhBenchConfig) -> Path | None:
     return Path(env) if env else (default if default.exists() else None)
 
 
+def cleaned_motions(pipeline, seconds: float, seed: int) -> dict[str, np.ndarray]:
+    """MOTIONS generated at the models' default NFE and ω and cleaned up, as the product writes them."""
+    from mlct.inference.cleanup import cleanup
+
+    nfe, omega = (pipeline.controls[k]["default"] for k in ("nfe", "omega"))
+    return {motion: cleanup(pipeline.generate(prompt, int(nfe), float(omega), seconds, seed).joints)
+            for motion, prompt in MOTIONS.items()}
+
+
 def run_bvh_bench(config: BvhBenchConfig) -> list[Path]:
     from mlct.eval.report import provenance, write_bench_files
-    from mlct.inference.cleanup import cleanup
     from mlct.inference.onnx_pipeline import OnnxPipeline
     from mlct.motion_io import write_bvh
 
@@ -140,9 +149,8 @@ def run_bvh_bench(config: BvhBenchConfig) -> list[Path]:
         files: dict[tuple[str, str], Path] = {}
         joints: dict[str, np.ndarray] = {}
         naive: dict[str, dict] = {}
-        for motion, prompt in MOTIONS.items():
-            result = pipeline.generate(prompt, int(nfe), float(omega), config.seconds, config.seed)
-            joints[motion] = cleanup(result.joints)
+        for motion, cleaned in cleaned_motions(pipeline, config.seconds, config.seed).items():
+            joints[motion] = cleaned
             np.save(scratch / f"{motion}.npy", joints[motion])
             parents = list(pipeline.parents)
             naive[motion] = without_branches(joints[motion], names, parents, pipeline.rest_pose)
@@ -246,16 +254,11 @@ def render_markdown(payload: dict) -> str:
 
 
 def run_args(args: argparse.Namespace) -> list[Path]:
-    config = BvhBenchConfig(args.models, args.out, args.seconds, args.seed, args.blender_python)
-    return run_bvh_bench(config)
+    return run_bvh_bench(config_from_args(BvhBenchConfig, args))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--models", type=Path, default=BvhBenchConfig.models)
-    p.add_argument("--out", type=Path, default=BvhBenchConfig.out, help="writes OUT.json and OUT.md")
-    p.add_argument("--seconds", type=float, default=BvhBenchConfig.seconds)
-    p.add_argument("--seed", type=int, default=BvhBenchConfig.seed)
-    p.add_argument(
-        "--blender-python", type=Path, default=None,
-        help="a Python with bpy (default: $MLCT_BLENDER_PYTHON, else .venv-blender/bin/python if present)",
-    )
+    add_config_arguments(p, BvhBenchConfig, helps={
+        "out": "writes OUT.json and OUT.md",
+        "blender_python": "a Python with bpy (default: $MLCT_BLENDER_PYTHON, else .venv-blender/bin/python "
+                          "if present)"})

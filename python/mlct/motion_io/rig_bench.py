@@ -18,8 +18,9 @@ from pathlib import Path
 import numpy as np
 
 from mlct import SHIPPED_MODELS_DIR
+from mlct.config import add_config_arguments, config_from_args
 from mlct.data.skeleton import SMPL22
-from mlct.motion_io.bvh_bench import MOTIONS
+from mlct.motion_io.bvh_bench import MOTIONS, cleaned_motions
 
 PRESETS = ("mixamo", "ue5", "vrm", "unity")
 
@@ -62,17 +63,13 @@ def measure(joints: np.ndarray, preset: str, scratch: Path) -> dict:
 
 def run_rig_bench(config: RigBenchConfig) -> list[Path]:
     from mlct.eval.report import provenance, write_bench_files
-    from mlct.inference.cleanup import cleanup
     from mlct.inference.onnx_pipeline import OnnxPipeline
 
     pipeline = OnnxPipeline(config.models, threads=1)
     nfe, omega = (pipeline.controls[k]["default"] for k in ("nfe", "omega"))
     results: dict[str, dict] = {}
     with tempfile.TemporaryDirectory(prefix="mlct-rig-bench-") as scratch:
-        for motion, prompt in MOTIONS.items():
-            joints = cleanup(
-                pipeline.generate(prompt, int(nfe), float(omega), config.seconds, config.seed).joints
-            )
+        for motion, joints in cleaned_motions(pipeline, config.seconds, config.seed).items():
             results[motion] = {preset: measure(joints, preset, Path(scratch)) for preset in PRESETS}
     payload = {
         "meta": provenance(),
@@ -133,11 +130,8 @@ def render_markdown(payload: dict) -> str:
 
 
 def run_args(args: argparse.Namespace) -> list[Path]:
-    return run_rig_bench(RigBenchConfig(args.models, args.out, args.seconds, args.seed))
+    return run_rig_bench(config_from_args(RigBenchConfig, args))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--models", type=Path, default=RigBenchConfig.models)
-    p.add_argument("--out", type=Path, default=RigBenchConfig.out, help="writes OUT.json and OUT.md")
-    p.add_argument("--seconds", type=float, default=RigBenchConfig.seconds)
-    p.add_argument("--seed", type=int, default=RigBenchConfig.seed)
+    add_config_arguments(p, RigBenchConfig, helps={"out": "writes OUT.json and OUT.md"})
